@@ -1,7 +1,7 @@
-"""Build the project's FMUs with pythonfmu and make their model descriptions valid FMI 2.0.
+"""Build the project's FMUs with pythonfmu.
 
-pythonfmu 0.7.0 leaves ``ModelStructure/InitialUnknowns`` out, which ``fmpy validate`` rejects:
-:func:`add_initial_unknowns` adds every output whose start value is computed by the FMU.
+The slaves complete their own model descriptions (units, ranges, InitialUnknowns; see
+``fmu_support``), so a build is pythonfmu's, run in a child interpreter.
 """
 
 from __future__ import annotations
@@ -11,8 +11,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import xml.etree.ElementTree as ET
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,40 +36,16 @@ def _support() -> Path:
     return COMPONENTS_DIR / "fmu_support"
 
 
+def _cpg(name: str, script: str) -> Component:
+    folder = COMPONENTS_DIR / "nacpg_fmu"
+    return Component(name, folder / script, (folder / "nacpg", folder / "cpg_slave.py", _support()))
+
+
 COMPONENTS: dict[str, Component] = {
-    "NACPG": Component(
-        "NACPG",
-        COMPONENTS_DIR / "nacpg_fmu" / "nacpg_slave.py",
-        (COMPONENTS_DIR / "nacpg_fmu" / "nacpg", _support()),
-    ),
-    "HopfCPG": Component(
-        "HopfCPG",
-        COMPONENTS_DIR / "nacpg_fmu" / "hopf_slave.py",
-        (COMPONENTS_DIR / "nacpg_fmu" / "nacpg", _support()),
-    ),
+    "NACPG": _cpg("NACPG", "nacpg_slave.py"),
+    "HopfCPG": _cpg("HopfCPG", "hopf_slave.py"),
 }
 """The built-in components by name; scenario files refer to them by these names."""
-
-
-def add_initial_unknowns(fmu: Path) -> None:
-    """Rewrite ``fmu`` so that ModelStructure lists its outputs as InitialUnknowns."""
-    with zipfile.ZipFile(fmu) as archive:
-        entries = {info.filename: archive.read(info.filename) for info in archive.infolist()}
-    root = ET.fromstring(entries["modelDescription.xml"])
-    variables = root.find("ModelVariables")
-    structure = root.find("ModelStructure")
-    assert variables is not None and structure is not None
-    for old in structure.findall("InitialUnknowns"):
-        structure.remove(old)
-    unknowns = ET.SubElement(structure, "InitialUnknowns")
-    for index, variable in enumerate(variables.findall("ScalarVariable"), start=1):
-        if variable.get("causality") == "output" and variable.get("initial") != "exact":
-            ET.SubElement(unknowns, "Unknown", index=str(index))
-    ET.indent(root)
-    entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in entries.items():
-            archive.writestr(name, data)
 
 
 def build_component(component: Component, out_dir: Path) -> Path:
@@ -86,7 +60,10 @@ def build_component(component: Component, out_dir: Path) -> Path:
         staged = []
         for source in component.project_files:
             target = Path(scratch) / source.name
-            shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            if source.is_dir():
+                shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            else:
+                shutil.copy2(source, target)
             staged.append(str(target))
         command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(component.script),
                    "-d", str(out_dir), *staged]
@@ -96,7 +73,6 @@ def build_component(component: Component, out_dir: Path) -> Path:
             f"building {component.name}.fmu failed:\n{result.stdout}\n{result.stderr}"
         )
     fmu = out_dir / f"{component.name}.fmu"
-    add_initial_unknowns(fmu)
     logger.info("built %s", fmu)
     return fmu
 

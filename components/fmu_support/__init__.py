@@ -1,13 +1,22 @@
 """What every slave of this project shares: checked inputs and a fixed base step.
 
-pythonfmu maps any Python exception to fmi2Fatal and forwards log messages only when the
-instance was created with logging on. A slave built on :class:`CheckedSlave` therefore
+pythonfmu 0.7.0 turns a Python exception in any FMI call into fmi2Fatal, and its exception
+path is unsafe: after two or three of them the host process crashes (tests/test_fmu_support.py
+keeps a reproduction). So no exception ever leaves a slave built on :class:`CheckedSlave`:
 
-* refuses a bad value in its setter *before* touching any state, logs the reason at
-  ``fmi2Error`` and raises, so the host sees a non-OK status (fmi2Fatal through pythonfmu)
-  and the instance keeps its previous, consistent state;
-* refuses a communication step that is not a whole multiple of :attr:`base_step` by returning
-  ``False`` from ``do_step`` (fmi2Discard), again with a logged message and no state change.
+* a setter that refuses a value (NaN, out of range, ...) changes nothing, logs at fmi2Error a
+  message naming the variable and the value, and remembers it; the next ``do_step`` reports the
+  refusals again and returns False (fmi2Discard) without stepping. The host gets its non-OK
+  status there, and can set good values and step again;
+* a communication step that is not a whole multiple of :attr:`base_step` is refused the same way;
+* an unexpected error inside a step is logged with its traceback and refuses the step.
+
+pythonfmu forwards log messages only when the instance was created with logging on; the
+fmi2Discard arrives either way.
+
+It also completes the model description pythonfmu writes: units, minimum and maximum on each
+Real (pythonfmu's ``Real`` takes only a start value) and ``ModelStructure/InitialUnknowns``,
+which pythonfmu 0.7.0 leaves out and ``fmpy validate`` requires.
 
 This package is shipped inside each FMU as a project file; the model packages stay free of FMI.
 """
@@ -15,33 +24,13 @@ This package is shipped inside each FMU as a project file; the model packages st
 from __future__ import annotations
 
 import math
+import traceback
 from collections.abc import Callable
 from typing import Any
+from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Status, Fmi2Variability, Real
-
-Check = Callable[[float], "str | None"]
-"""A check returns ``None`` for a valid value, else the reason it is refused."""
-
-
-def finite(value: float) -> str | None:
-    """Refuse NaN and infinities."""
-    return None if math.isfinite(value) else "is not finite"
-
-
-def within(low: float, high: float, *, low_open: bool = False, high_open: bool = False) -> Check:
-    """A finite value in [low, high]; either end may be open."""
-
-    def check(value: float) -> str | None:
-        if not math.isfinite(value):
-            return "is not finite"
-        if value < low or (low_open and value == low):
-            return f"is below the minimum {low:g}" + (" (exclusive)" if low_open else "")
-        if value > high or (high_open and value == high):
-            return f"is above the maximum {high:g}" + (" (exclusive)" if high_open else "")
-        return None
-
-    return check
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
 
 
 def steps_in(step_size: float, base_step: float) -> int | None:
@@ -57,12 +46,43 @@ def steps_in(step_size: float, base_step: float) -> int | None:
 class CheckedSlave(Fmi2Slave):
     """An Fmi2Slave whose real inputs and parameters are validated and whose step is fixed.
 
-    Subclasses register variables with :meth:`register_real`, giving a getter, an optional
-    setter and a check, and implement :meth:`advance`, which runs a whole number of base steps.
+    Subclasses register variables with :meth:`register_real`, giving a getter and an optional
+    setter that raises ValueError (naming what is wrong) before it changes anything, and
+    implement :meth:`advance`, which runs a whole number of base steps.
     """
 
     base_step: float = 0.01
     """The model's own update period [s]; every communication step must be a multiple of it."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.real_attributes: dict[str, dict[str, Any]] = {}
+        """unit, min and max of each registered Real, by name."""
+        self.refusals: list[str] = []
+        """Values refused since the last step, reported and cleared by the next ``do_step``."""
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """pythonfmu's model description, with units, ranges and InitialUnknowns added."""
+        root = super().to_xml(model_options or {})
+        variables = root.find("ModelVariables")
+        units = set()
+        for variable in variables.findall("ScalarVariable"):
+            for key, value in self.real_attributes.get(variable.get("name"), {}).items():
+                variable.find("Real").set(key, value if key == "unit" else f"{value:.16g}")
+                if key == "unit":
+                    units.add(value)
+        if units:
+            definitions = Element("UnitDefinitions")
+            for unit in sorted(units):
+                SubElement(definitions, "Unit", name=unit)
+            after = list(root).index(root.find("CoSimulation")) + 1  # the schema's order
+            root.insert(after, definitions)
+        structure = root.find("ModelStructure")
+        unknowns = SubElement(structure, "InitialUnknowns")
+        for index, variable in enumerate(variables.findall("ScalarVariable"), start=1):
+            if variable.get("causality") == "output" and variable.get("initial") != "exact":
+                SubElement(unknowns, "Unknown", index=str(index))
+        return root
 
     def register_real(
         self,
@@ -70,11 +90,18 @@ class CheckedSlave(Fmi2Slave):
         causality: Fmi2Causality,
         getter: Callable[[], float],
         setter: Callable[[float], Any] | None = None,
-        check: Check = finite,
         variability: Fmi2Variability | None = None,
+        unit: str | None = None,
+        minimum: float | None = None,
+        maximum: float | None = None,
         **attributes: Any,
     ) -> None:
-        """Register a Real whose setter runs ``check`` first and refuses a bad value."""
+        """Register a Real whose setter refuses NaN, infinities and what ``setter`` rejects.
+
+        ``unit``, ``minimum`` and ``maximum`` go into the model description.
+        """
+        declared = {"unit": unit, "min": minimum, "max": maximum}
+        self.real_attributes[name] = {key: value for key, value in declared.items() if value is not None}
         if variability is None:
             variability = (
                 Fmi2Variability.tunable
@@ -84,12 +111,14 @@ class CheckedSlave(Fmi2Slave):
         checked_setter = None
         if setter is not None:
 
-            def checked_setter(value: float, _name=name, _setter=setter, _check=check) -> None:
+            def checked_setter(value: float, _name=name, _setter=setter) -> None:
                 value = float(value)
-                problem = _check(value)
-                if problem is not None:
-                    self.refuse(f"{_name} = {value!r} {problem}; the value is refused and nothing changed")
-                _setter(value)
+                try:
+                    if not math.isfinite(value):
+                        raise ValueError("not finite")
+                    _setter(value)
+                except Exception as error:  # noqa: BLE001 - nothing may escape to pythonfmu
+                    self.refuse(f"{_name} = {value!r} refused, nothing changed: {error}")
 
         self.register_variable(
             Real(name, causality=causality, variability=variability, getter=getter,
@@ -97,11 +126,16 @@ class CheckedSlave(Fmi2Slave):
         )
 
     def refuse(self, message: str) -> None:
-        """Log ``message`` at fmi2Error and raise, which pythonfmu turns into a non-OK status."""
+        """Log ``message`` at fmi2Error; the next step reports it and is refused."""
         self.log(message, status=Fmi2Status.error)
-        raise ValueError(message)
+        self.refusals.append(message)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.refusals:
+            self.log(f"step at t = {current_time!r} s refused after refused values: "
+                     + "; ".join(self.refusals), status=Fmi2Status.error)
+            self.refusals.clear()
+            return False
         count = steps_in(step_size, self.base_step)
         if count is None:
             self.log(
@@ -110,7 +144,12 @@ class CheckedSlave(Fmi2Slave):
                 status=Fmi2Status.error,
             )
             return False
-        return self.advance(count)
+        try:
+            return self.advance(count)
+        except Exception:  # noqa: BLE001 - an exception here would reach pythonfmu
+            self.log(f"step at t = {current_time!r} s failed:\n{traceback.format_exc()}",
+                     status=Fmi2Status.error)
+            return False
 
     def advance(self, count: int) -> bool:
         """Run ``count`` base steps; return False (fmi2Discard) to refuse."""

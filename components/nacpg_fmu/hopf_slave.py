@@ -1,0 +1,56 @@
+"""HopfCPG.fmu: the original Hopf CPG of eq. (1), the baseline (FMI 2.0 co-simulation)."""
+
+from __future__ import annotations
+
+import math
+
+from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
+from pythonfmu.enums import Fmi2Status
+from nacpg.graph import phases_from_lags
+from nacpg.hopf import HopfCPG as HopfModel
+
+
+class HopfCPG(CpgSlave):
+    """Original Hopf CPG over a chain of 4 oscillators, explicit Euler every 10 ms.
+
+    It is not normalised: theta_k = y_k, and it oscillates, converges slowly or diverges where
+    the paper's Fig. 2 says. Once its state is no longer finite, do_step refuses (fmi2Discard)
+    with a logged message. Bad values and steps are refused as in NACPG.fmu.
+
+    | Name | Causality | Variability | Unit | Start | Description |
+    |---|---|---|---|---|---|
+    | omega | input | continuous | rad/s | 2 pi | angular frequency, 0 < omega <= 50 |
+    | A_1..A_4 | input | continuous | rad | 0.1745 (10 deg) | amplitude, 0 <= A <= pi |
+    | dphi_1..dphi_3 | input | continuous | rad | 0 | lag of joint k+1 behind joint k, abs <= 2 pi |
+    | alpha | parameter | fixed | 1/s | 30 | learning rate |
+    | h | parameter | fixed | 1/s | 2 | coupling weight between neighbouring joints |
+    | theta_1..theta_4 | output | continuous | rad | calculated | joint angle y |
+    | x_1..x_4, y_1..y_4 | output | continuous | rad | calculated | oscillator state |
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.add_input("omega", "omega", 2 * math.pi, lambda v: self.model.set_omega(v),
+                       "angular frequency")
+        for k in range(JOINTS):
+            self.add_input(f"A_{k + 1}", "amplitude", math.radians(10.0),
+                           lambda v, k=k: self.model.set_amplitude(k, v), f"amplitude of joint {k + 1}")
+        self.add_lag_inputs()
+        self.add_parameter("alpha", 30.0, "learning rate", "1/s")
+        self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)
+        self.rebuild()
+        self.add_outputs()
+
+    def make_model(self) -> HopfModel:
+        v = self.values
+        return HopfModel(
+            self.graph(), alpha=v["alpha"], dt=self.base_step, omega=v["omega"],
+            amplitude=[v[f"A_{k + 1}"] for k in range(JOINTS)], phase=phases_from_lags(self.lags()),
+        )
+
+    def advance(self, count: int) -> bool:
+        if self.model.diverged:
+            self.log(f"the Hopf CPG has diverged (state not finite) at t = {self.model.time:g} s; "
+                     "the step is refused", status=Fmi2Status.error)
+            return False
+        return super().advance(count)

@@ -1,0 +1,408 @@
+"""The NA-CPG rhythm generator (paper sections 2.2-2.4), in pure Python.
+
+Oscillator i has a normalised state z_i = x_i + j y_i on a unit limit cycle centred at (0, b_i);
+its output is the joint angle theta_i = A_i * y_i (eq. 6, read as in NACPG_NOTES.md). Two
+integration schemes share the inputs, the coupling graph and the constraint function:
+
+``"paper"``
+    Eqs. (2)-(5) as printed: explicit Euler on the Cartesian field
+    z' = [alpha (1 - r^2) + j omega/zeta] u + sum_j h_ij R(dphi_ij) u_j,  u = z - j b,
+    zeta from the sign of the previous x' (eq. 3), the derivative clamped per component to
+    [z'_old - CF, z'_old + CF] (eq. 4), and on an amplitude change the state divided by the old
+    amplitude and multiplied by the new one so that theta stays continuous (section 2.2). The
+    coupling adds to the radial growth, so r settles near sqrt(1 + sum_j h_ij / alpha): the
+    paper's few per cent of amplitude error.
+
+``"precise"`` (default)
+    The same limit cycle in phase-amplitude form, stepped exactly. The radius follows the exact
+    solution of r' = alpha r (1 - r^2); the uniform phase psi advances at omega and is coupled as
+    psi_i' = omega_i + sum_j h_ij sin(psi_j - psi_i + dphi_ij), so the coupling moves phases only
+    and never the amplitude; the cycle angle is psi mapped piecewise so that the half with x' > 0
+    runs at omega/(1 - h_a) and the other at omega/(1 + h_a) (eq. 3) with the switch placed
+    exactly. A, b and the set phases follow their inputs along bounded-speed C1 transitions
+    (:mod:`nacpg.shaping`), so theta is continuous with a bounded rate whatever the inputs do.
+    The amplitude error is that of sampling a sinusoid, below 0.1 %. The same constraint
+    function bounds what is left: off-cycle transients.
+
+The constraint function of eqs. (4)/(12) is :func:`constraint`.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from nacpg.graph import Graph
+from nacpg.limits import check
+from nacpg.shaping import Transition
+
+TWO_PI = 2.0 * math.pi
+SCHEMES = ("precise", "paper")
+
+
+def constraint(omega: float, asymmetry: float, dt: float, gain: float = 1.0) -> float:
+    """CF(omega) of eqs. (4)/(12): the largest change of x' or y' allowed in one step.
+
+    The paper fits CF to the largest x' and y' seen at each frequency. On the unit cycle these
+    peak at the fast half's rate omega_f = omega / (1 - |h_a|) (``tests/test_nacpg_model.py``
+    measures it); the steady derivative turns by omega_f^2 dt per step and jumps by less than
+    omega_f where zeta switches. CF = gain * omega_f * (1 + omega_f dt) passes both, so it never
+    touches the steady cycle, and bounds off-cycle transients (where alpha (1 - r^2) alone can
+    reach tens per step) to the scale of the rhythm itself.
+    """
+    fast = omega / (1.0 - abs(asymmetry))
+    return gain * fast * (1.0 + fast * dt)
+
+
+def angle_from_phase(phase: float, asymmetry: float) -> float:
+    """Cycle angle for a uniform phase: the upper half (y > b) lasts pi (1 + h_a) of 2 pi."""
+    phase %= TWO_PI
+    upper = math.pi * (1.0 + asymmetry)
+    if phase < upper:
+        return phase / (1.0 + asymmetry)
+    return math.pi + (phase - upper) / (1.0 - asymmetry)
+
+
+def phase_from_angle(angle: float, asymmetry: float) -> float:
+    """Inverse of :func:`angle_from_phase`."""
+    angle %= TWO_PI
+    if angle < math.pi:
+        return angle * (1.0 + asymmetry)
+    return math.pi * (1.0 + asymmetry) + (angle - math.pi) * (1.0 - asymmetry)
+
+
+@dataclass(frozen=True)
+class NacpgSettings:
+    """The inherent parameters (section 2.4): fixed while the generator runs."""
+
+    alpha: float = 30.0
+    """Learning rate alpha [1/s]: how fast the radius returns to 1."""
+    dt: float = 0.01
+    """Control period [s] (the STM32 timer period of the paper)."""
+    scheme: str = "precise"
+    """"precise" (default) or "paper"; see the module docstring."""
+    cf_gain: float = 1.0
+    """Scale of the constraint function CF; values below 1 clamp the steady cycle too."""
+    amplitude_rate: float = 0.5
+    """Precise scheme: peak |A'| of an amplitude transition, per unit of omega * A."""
+    offset_rate: float = 0.2
+    """Precise scheme: peak |b'| of an offset transition, per unit of omega."""
+    phase_rate: float = 0.2
+    """Precise scheme: peak speed of a set-phase transition, per unit of omega."""
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme = {self.scheme!r} is not one of {SCHEMES}")
+        for name in ("alpha", "dt", "cf_gain", "amplitude_rate", "offset_rate", "phase_rate"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} = {value!r} must be finite and > 0")
+
+
+class CoupledOscillators:
+    """What the NA-CPG and the Hopf baseline share: inputs, graph, outputs and stepping.
+
+    Inputs are per oscillator: the angular frequency omega_i [rad/s], the amplitude A_i [rad]
+    and the set phase of each oscillator (dphi_ij = phase_i - phase_j; :meth:`set_lags` sets
+    those of a chain). Every setter checks its value first and changes nothing when it refuses.
+    """
+
+    def __init__(self, graph: Graph, dt: float) -> None:
+        self.graph = graph
+        self.size = graph.size
+        self.dt = dt
+        self.time = 0.0
+        """Seconds since the last reset."""
+        self._steps = 0
+        self._neighbours: list[list[tuple[int, float]]] = [[] for _ in range(graph.size)]
+        for i, j, weight in graph.edges:
+            self._neighbours[i].append((j, weight))
+        self.x = [0.0] * graph.size
+        """Normalised state x_i."""
+        self.y = [0.0] * graph.size
+        """Normalised state y_i (with the offset); theta_i = A_i y_i."""
+
+    @property
+    def theta(self) -> list[float]:
+        """Joint angles theta_i [rad]."""
+        amplitude = self.amplitude
+        return [a * y for a, y in zip(amplitude, self.y)]
+
+    @property
+    def amplitude(self) -> list[float]:
+        """The gain A_i applied to y_i now [rad]."""
+        raise NotImplementedError
+
+    def step(self, count: int = 1) -> None:
+        """Advance ``count`` control periods."""
+        for _ in range(count):
+            self._step()
+        self._steps += count
+        self.time = self._steps * self.dt
+
+    def _step(self) -> None:
+        raise NotImplementedError
+
+    def set_lags(self, lags: Sequence[float]) -> None:
+        """Chain convenience: joint k+1 lags joint k by ``lags[k]`` [rad]."""
+        if len(lags) != self.size - 1:
+            raise ValueError(f"{self.size} oscillators take {self.size - 1} lags, got {len(lags)}")
+        for k, lag in enumerate(lags):
+            check("lag", lag, f"lag[{k}]")
+        phases = [0.0]
+        for lag in lags:
+            phases.append(phases[-1] - float(lag))
+        for i, phase in enumerate(phases):
+            self.set_phase(i, phase)
+
+    def set_phase(self, i: int, value: float) -> None:
+        raise NotImplementedError
+
+    def _index(self, i: int) -> int:
+        if not 0 <= i < self.size:
+            raise IndexError(f"oscillator index {i} is outside 0..{self.size - 1}")
+        return i
+
+
+class NACPG(CoupledOscillators):
+    """Normalised asymmetric CPG over any coupling graph (eqs. 2-12).
+
+    Per oscillator inputs: omega_i [rad/s], A_i [rad], b_i [-] (offset ratio: theta is centred
+    at A_i b_i), h_a,i [-] (asymmetry, |h_a| < 1) and the set phase. The generator starts on its
+    limit cycle, phase-locked, at the given inputs; :meth:`reset` puts it there again.
+    """
+
+    def __init__(
+        self,
+        graph: Graph,
+        settings: NacpgSettings | None = None,
+        *,
+        omega: float = TWO_PI,
+        amplitude: Sequence[float] | float = 1.0,
+        offset: Sequence[float] | float = 0.0,
+        asymmetry: Sequence[float] | float = 0.0,
+        phase: Sequence[float] | float = 0.0,
+    ) -> None:
+        self.settings = settings or NacpgSettings()
+        super().__init__(graph, self.settings.dt)
+        n = self.size
+        self._omega = [check("omega", omega)] * n
+        self._asymmetry = [check("asymmetry", v, f"asymmetry[{i}]") for i, v in enumerate(_per(asymmetry, n))]
+        self._amp = [Transition(check("amplitude", v, f"amplitude[{i}]")) for i, v in enumerate(_per(amplitude, n))]
+        self._off = [Transition(check("offset", v, f"offset[{i}]")) for i, v in enumerate(_per(offset, n))]
+        self._pha = [Transition(check("phase", v, f"phase[{i}]")) for i, v in enumerate(_per(phase, n))]
+        self._moving: set[Transition] = set()
+        self._decay = math.exp(-2.0 * self.settings.alpha * self.dt)
+        self._cf = [0.0] * n
+        self._derivative = [0j] * n  # z' of the previous step, for CF and zeta
+        self._zeta = [1.0] * n  # paper scheme: eq. (3)
+        self._radius = [1.0] * n  # precise scheme
+        self._psi = [0.0] * n  # precise scheme: uniform phase
+        self._step = self._step_precise if self.settings.scheme == "precise" else self._step_paper
+        self.reset()
+
+    # -- inputs ----------------------------------------------------------------------------
+    def set_omega(self, value: float, i: int | None = None) -> None:
+        """Angular frequency [rad/s] of oscillator ``i``, or of all when ``i`` is None."""
+        value = check("omega", value)
+        for k in range(self.size) if i is None else (self._index(i),):
+            self._omega[k] = value
+            self._update_constraint(k)
+
+    def set_amplitude(self, i: int, value: float) -> None:
+        """Amplitude A_i [rad]; theta stays continuous (see the module docstring)."""
+        value = check("amplitude", value, f"amplitude[{i}]")
+        transition = self._amp[self._index(i)]
+        if self.settings.scheme == "paper":
+            old = transition.value
+            if old > 0.0 and value > 0.0:  # section 2.2: rescale the state, theta unchanged
+                ratio = old / value
+                self._derivative[i] *= ratio
+                self.x[i] *= ratio
+                self.y[i] *= ratio
+            transition.jump(value)
+        else:
+            rate = self.settings.amplitude_rate * self._omega[i] * max(transition.value, value)
+            self._retarget(transition, value, rate)
+
+    def set_offset(self, i: int, value: float) -> None:
+        """Offset ratio b_i [-]: the cycle is centred at y = b_i."""
+        value = check("offset", value, f"offset[{i}]")
+        transition = self._off[self._index(i)]
+        if self.settings.scheme == "paper":
+            transition.jump(value)
+        else:
+            self._retarget(transition, value, self.settings.offset_rate * self._omega[i])
+
+    def set_asymmetry(self, i: int, value: float) -> None:
+        """Asymmetry h_a,i: the half with x' > 0 runs at omega/(1 - h_a), the other at omega/(1 + h_a)."""
+        value = check("asymmetry", value, f"asymmetry[{i}]")
+        i = self._index(i)
+        if self.settings.scheme == "precise":  # keep the cycle angle, hence theta, continuous
+            angle = angle_from_phase(self._psi[i], self._asymmetry[i])
+            self._psi[i] = phase_from_angle(angle, value)
+        self._asymmetry[i] = value
+        self._update_constraint(i)
+
+    def set_phase(self, i: int, value: float) -> None:
+        """Set phase of oscillator i [rad]; the graph locks phase_i - phase_j = dphi_ij.
+
+        Only phases modulo 2 pi matter, so the precise scheme moves the set phase the short way.
+        """
+        value = check("phase", value, f"phase[{i}]")
+        transition = self._pha[self._index(i)]
+        if self.settings.scheme == "paper":
+            transition.jump(value)
+        else:
+            value = transition.value + math.remainder(value - transition.value, TWO_PI)
+            self._retarget(transition, value, self.settings.phase_rate * self._omega[i])
+
+    def _retarget(self, transition: Transition, value: float, rate: float) -> None:
+        if value != transition.target:  # hosts re-send unchanged inputs every step
+            transition.retarget(value, rate)
+            self._moving.add(transition)
+
+    def _update_constraint(self, i: int) -> None:
+        self._cf[i] = constraint(self._omega[i], self._asymmetry[i], self.dt, self.settings.cf_gain)
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def amplitude(self) -> list[float]:
+        return [t.value for t in self._amp]
+
+    @property
+    def omega(self) -> list[float]:
+        """Angular frequencies omega_i [rad/s]."""
+        return list(self._omega)
+
+    @property
+    def offset(self) -> list[float]:
+        """Offsets b_i in effect now."""
+        return [t.value for t in self._off]
+
+    @property
+    def asymmetry(self) -> list[float]:
+        """Asymmetries h_a,i."""
+        return list(self._asymmetry)
+
+    @property
+    def phase(self) -> list[float]:
+        """Set phases in effect now [rad]."""
+        return [t.value for t in self._pha]
+
+    def reset(self, start_radius: float = 1.0) -> None:
+        """Start phase-locked with all transitions done, at ``start_radius`` (1: on the cycle)."""
+        for transition in (*self._amp, *self._off, *self._pha):
+            transition.jump(transition.target)
+        self._moving.clear()
+        self._steps = 0
+        self.time = 0.0
+        for i in range(self.size):
+            self._update_constraint(i)
+            h = self._asymmetry[i]
+            phase = self._pha[i].value % TWO_PI
+            self._psi[i] = phase
+            self._radius[i] = start_radius
+            u = start_radius * cmath.exp(1j * angle_from_phase(phase, h))
+            self.x[i], self.y[i] = u.real, u.imag + self._off[i].value
+            rate = self._omega[i] / (1.0 + h if u.imag >= 0.0 else 1.0 - h)
+            self._derivative[i] = 1j * rate * u
+            self._zeta[i] = 1.0 - h * math.copysign(1.0, self._derivative[i].real)
+
+    def _advance_transitions(self) -> None:
+        for transition in list(self._moving):
+            transition.advance(self.dt)
+            if not transition.active:
+                self._moving.discard(transition)
+
+    def _clamped(self, i: int, derivative: complex) -> complex:
+        """Eq. (4): each component of z' within CF of its previous value."""
+        old = self._derivative[i]
+        bound = self._cf[i]
+        real, imag = derivative.real, derivative.imag
+        if real > old.real + bound:
+            real = old.real + bound
+        elif real < old.real - bound:
+            real = old.real - bound
+        if imag > old.imag + bound:
+            imag = old.imag + bound
+        elif imag < old.imag - bound:
+            imag = old.imag - bound
+        return complex(real, imag)
+
+    def _step_precise(self) -> None:
+        if self._moving:
+            self._advance_transitions()
+        dt, decay = self.dt, self._decay
+        x, y, psi, radius = self.x, self.y, self._psi, self._radius
+        relative = [p - t.value for p, t in zip(psi, self._pha)]
+        new_psi = [
+            p + dt * (self._omega[i] + sum(w * math.sin(relative[j] - relative[i]) for j, w in self._neighbours[i]))
+            for i, p in enumerate(psi)
+        ]
+        for i in range(self.size):
+            h = self._asymmetry[i]
+            r = radius[i]
+            r *= 1.0 / math.sqrt(r * r + (1.0 - r * r) * decay)
+            angle = angle_from_phase(new_psi[i], h)
+            b = self._off[i].value
+            new_x, new_y = r * math.cos(angle), r * math.sin(angle) + b
+            derivative = complex((new_x - x[i]) / dt, (new_y - y[i]) / dt)
+            clamped = self._clamped(i, derivative)
+            if clamped != derivative:  # CF binds: the state is where the clamp put it
+                new_x, new_y = x[i] + clamped.real * dt, y[i] + clamped.imag * dt
+                u = complex(new_x, new_y - b)
+                r = abs(u)
+                new_psi[i] = phase_from_angle(cmath.phase(u), h)
+            self._derivative[i] = clamped
+            x[i], y[i], radius[i], psi[i] = new_x, new_y, r, new_psi[i] % TWO_PI
+
+    def _step_paper(self) -> None:
+        dt, alpha = self.dt, self.settings.alpha
+        x, y = self.x, self.y
+        u = [complex(x[i], y[i] - self._off[i].value) for i in range(self.size)]
+        rotated = [cmath.exp(-1j * t.value) * ui for t, ui in zip(self._pha, u)]
+        for i in range(self.size):
+            ui = u[i]
+            coupling = cmath.exp(1j * self._pha[i].value) * sum(w * rotated[j] for j, w in self._neighbours[i])
+            old_x_rate = self._derivative[i].real
+            if old_x_rate != 0.0:
+                self._zeta[i] = 1.0 - self._asymmetry[i] * math.copysign(1.0, old_x_rate)
+            r2 = ui.real * ui.real + ui.imag * ui.imag
+            derivative = complex(alpha * (1.0 - r2), self._omega[i] / self._zeta[i]) * ui + coupling
+            clamped = self._clamped(i, derivative)
+            self._derivative[i] = clamped
+            x[i] += clamped.real * dt
+            y[i] += clamped.imag * dt
+
+    def system_matrix(self) -> np.ndarray:
+        """The 2n x 2n matrix of eq. (11) at the current state, for the paper scheme.
+
+        Diagonal blocks K_ii (eq. 8), off-diagonal blocks h_ij R(dphi_ij) (eq. 9); multiplied by
+        the stacked [x_i; y_i - b_i] it gives the unclamped derivative of eq. (2).
+        """
+        n = self.size
+        matrix = np.zeros((2 * n, 2 * n))
+        for i in range(n):
+            r2 = self.x[i] ** 2 + (self.y[i] - self._off[i].value) ** 2
+            radial, turn = self.settings.alpha * (1.0 - r2), self._omega[i] / self._zeta[i]
+            matrix[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = [[radial, -turn], [turn, radial]]
+            for j, weight in self._neighbours[i]:
+                angle = self._pha[i].value - self._pha[j].value
+                c, s = math.cos(angle), math.sin(angle)
+                matrix[2 * i : 2 * i + 2, 2 * j : 2 * j + 2] = [[weight * c, -weight * s], [weight * s, weight * c]]
+        return matrix
+
+
+def _per(value: Sequence[float] | float, size: int) -> list[float]:
+    """A per-oscillator list from a scalar or a sequence of the right length."""
+    if isinstance(value, (int, float)):
+        return [float(value)] * size
+    values = [float(v) for v in value]
+    if len(values) != size:
+        raise ValueError(f"expected {size} values, got {len(values)}")
+    return values

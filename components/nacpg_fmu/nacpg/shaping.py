@@ -1,0 +1,71 @@
+"""Smooth set-point transitions: how an abrupt input becomes a C1 ramp of bounded speed.
+
+With theta = A * y, a step in the amplitude A is a step in theta unless the gain itself moves
+smoothly (NACPG_NOTES.md). :class:`Transition` moves a value from where it is, with the speed it
+has, to a new target along a cubic Hermite curve that ends at rest. Its duration is chosen so
+that the peak speed of a transition from rest is ``rate``: for a cubic from rest to rest the peak
+speed is 1.5 * |change| / duration. The value and its speed stay continuous when a new target
+arrives mid-way, and the transition ends exactly at the target (no overshoot, no tail).
+"""
+
+from __future__ import annotations
+
+MIN_DURATION = 0.05
+"""Shortest transition [s], so that even a tiny step is spread over a few control periods."""
+
+
+class Transition:
+    """A scalar that follows its target along bounded-speed cubic segments."""
+
+    __slots__ = ("value", "speed", "target", "_start", "_start_speed", "_duration", "_elapsed")
+
+    def __init__(self, value: float) -> None:
+        self.value = value
+        """Current value."""
+        self.speed = 0.0
+        """Current rate of change [unit/s]."""
+        self.target = value
+        """Where the value is heading."""
+        self._start = value
+        self._start_speed = 0.0
+        self._duration = 0.0
+        self._elapsed = 0.0
+
+    @property
+    def active(self) -> bool:
+        """True while the value is still moving towards its target."""
+        return self._elapsed < self._duration
+
+    def jump(self, value: float) -> None:
+        """Set value and target at once, at rest (used before a run starts)."""
+        self.value = self.target = self._start = value
+        self.speed = self._start_speed = 0.0
+        self._duration = self._elapsed = 0.0
+
+    def retarget(self, target: float, rate: float) -> None:
+        """Head for ``target`` from the current value and speed; peak speed about ``rate``."""
+        self.target = target
+        self._start = self.value
+        self._start_speed = self.speed
+        change = abs(target - self.value)
+        self._duration = max(MIN_DURATION, 1.5 * change / rate) if rate > 0 else MIN_DURATION
+        self._elapsed = 0.0
+
+    def advance(self, dt: float) -> None:
+        """Move on by ``dt`` seconds."""
+        self._elapsed += dt
+        duration = self._duration
+        if self._elapsed >= duration:
+            self.value, self.speed = self.target, 0.0
+            self._duration = self._elapsed = 0.0
+            return
+        s = self._elapsed / duration
+        s2 = s * s
+        s3 = s2 * s
+        start, scaled_speed, target = self._start, self._start_speed * duration, self.target
+        self.value = (
+            (2 * s3 - 3 * s2 + 1) * start + (s3 - 2 * s2 + s) * scaled_speed + (3 * s2 - 2 * s3) * target
+        )
+        self.speed = (
+            (6 * s2 - 6 * s) * start + (3 * s2 - 4 * s + 1) * scaled_speed + (6 * s - 6 * s2) * target
+        ) / duration

@@ -1,0 +1,75 @@
+"""NACPG.fmu: the normalised asymmetric CPG driving 4 joints (FMI 2.0 co-simulation)."""
+
+from __future__ import annotations
+
+import math
+
+from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
+from nacpg.graph import phases_from_lags
+from nacpg.model import NACPG as NacpgModel
+from nacpg.model import SCHEMES, NacpgSettings
+
+
+class NACPG(CpgSlave):
+    """NA-CPG over a chain of 4 oscillators, one per tail joint, stepped every 10 ms.
+
+    A communication step of k x 10 ms runs k updates; any other step is refused (fmi2Discard).
+    A refused value (NaN, out of range) gives a non-OK status, an fmi2Error log line naming the
+    variable and the value, and leaves the state unchanged.
+
+    | Name | Causality | Variability | Unit | Start | Description |
+    |---|---|---|---|---|---|
+    | omega | input | continuous | rad/s | 2 pi | angular frequency, 0 < omega <= 50 |
+    | A_1..A_4 | input | continuous | rad | 0.1745 (10 deg) | joint amplitude, 0 <= A <= pi |
+    | b_1..b_4 | input | continuous | - | 0 | offset ratio: theta is centred at A b, -1 <= b <= 1 |
+    | h_a_1..h_a_4 | input | continuous | - | 0 | asymmetry, -1 < h_a < 1 |
+    | dphi_1..dphi_3 | input | continuous | rad | 0 | lag of joint k+1 behind joint k, abs <= 2 pi |
+    | alpha | parameter | fixed | 1/s | 30 | learning rate |
+    | h | parameter | fixed | 1/s | 2 | coupling weight between neighbouring joints |
+    | cf_gain | parameter | fixed | - | 1 | scale of the constraint function CF |
+    | amplitude_rate | parameter | fixed | - | 0.5 | peak A' of a transition per omega A (precise) |
+    | offset_rate | parameter | fixed | - | 0.2 | peak b' of a transition per omega (precise) |
+    | phase_rate | parameter | fixed | - | 0.2 | peak set-phase speed per omega (precise) |
+    | scheme | parameter | fixed | - | "precise" | "precise" or "paper" (eqs. 2-5 as printed) |
+    | theta_1..theta_4 | output | continuous | rad | calculated | joint angle A y |
+    | x_1..x_4, y_1..y_4 | output | continuous | - | calculated | normalised oscillator state |
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.add_input("omega", "omega", 2 * math.pi, lambda v: self.model.set_omega(v),
+                       "angular frequency")
+        for k in range(JOINTS):
+            self.add_input(f"A_{k + 1}", "amplitude", math.radians(10.0),
+                           lambda v, k=k: self.model.set_amplitude(k, v), f"amplitude of joint {k + 1}")
+        for k in range(JOINTS):
+            self.add_input(f"b_{k + 1}", "offset", 0.0,
+                           lambda v, k=k: self.model.set_offset(k, v), f"offset ratio of joint {k + 1}")
+        for k in range(JOINTS):
+            self.add_input(f"h_a_{k + 1}", "asymmetry", 0.0,
+                           lambda v, k=k: self.model.set_asymmetry(k, v), f"asymmetry of joint {k + 1}")
+        self.add_lag_inputs()
+        defaults = NacpgSettings()
+        self.add_parameter("alpha", defaults.alpha, "learning rate", "1/s")
+        self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)
+        self.add_parameter("cf_gain", defaults.cf_gain, "scale of the constraint function")
+        self.add_parameter("amplitude_rate", defaults.amplitude_rate, "peak A' of a transition per omega A")
+        self.add_parameter("offset_rate", defaults.offset_rate, "peak b' of a transition per omega")
+        self.add_parameter("phase_rate", defaults.phase_rate, "peak set-phase speed per omega")
+        self.add_string_parameter("scheme", defaults.scheme, SCHEMES, '"precise" or "paper"')
+        self.rebuild()
+        self.add_outputs()
+
+    def make_model(self) -> NacpgModel:
+        v = self.values
+        settings = NacpgSettings(
+            alpha=v["alpha"], dt=self.base_step, scheme=self.scheme, cf_gain=v["cf_gain"],
+            amplitude_rate=v["amplitude_rate"], offset_rate=v["offset_rate"], phase_rate=v["phase_rate"],
+        )
+        return NacpgModel(
+            self.graph(), settings, omega=v["omega"],
+            amplitude=[v[f"A_{k + 1}"] for k in range(JOINTS)],
+            offset=[v[f"b_{k + 1}"] for k in range(JOINTS)],
+            asymmetry=[v[f"h_a_{k + 1}"] for k in range(JOINTS)],
+            phase=phases_from_lags(self.lags()),
+        )
