@@ -16,8 +16,8 @@ integration schemes share the inputs, the coupling graph and the constraint func
 ``"precise"`` (default)
     The same limit cycle in phase-amplitude form, stepped exactly. The radius follows the exact
     solution of r' = alpha r (1 - r^2); the uniform phase psi advances at omega and is coupled as
-    psi_i' = omega_i + sum_j h_ij sin(psi_j - psi_i + dphi_ij), so the coupling moves phases only
-    and never the amplitude; the cycle angle is psi mapped piecewise so that the half with x' > 0
+    psi_i' = omega_i + phase_i' + sum_j h_ij sin(psi_j - psi_i + dphi_ij), so the coupling moves
+    phases only and never the amplitude, and a moving set phase carries its oscillator along; the cycle angle is psi mapped piecewise so that the half with x' > 0
     runs at omega/(1 - h_a) and the other at omega/(1 + h_a) (eq. 3) with the switch placed
     exactly. A, b and the set phases follow their inputs along bounded-speed C1 transitions
     (:mod:`nacpg.shaping`), so theta is continuous with a bounded rate whatever the inputs do.
@@ -42,20 +42,24 @@ from nacpg.shaping import Transition
 
 TWO_PI = 2.0 * math.pi
 SCHEMES = ("precise", "paper")
+PAPER_RESCALE_MIN, PAPER_RESCALE_MAX = 1e-3, 1e3
+"""The paper scheme rescales its state on an amplitude change only for ratios within these:
+dividing by a near-zero amplitude would leave a state too far off the cycle to come back."""
 
 
-def constraint(omega: float, asymmetry: float, dt: float, gain: float = 1.0) -> float:
+def constraint(omega: float, asymmetry: float, dt: float, gain: float = 1.0, pull: float = 0.0) -> float:
     """CF(omega) of eqs. (4)/(12): the largest change of x' or y' allowed in one step.
 
     The paper fits CF to the largest x' and y' seen at each frequency. On the unit cycle these
-    peak at the fast half's rate omega_f = omega / (1 - |h_a|) (``tests/test_nacpg_model.py``
-    measures it); the steady derivative turns by omega_f^2 dt per step and jumps by less than
-    omega_f where zeta switches. CF = gain * omega_f * (1 + omega_f dt) passes both, so it never
-    touches the steady cycle, and bounds off-cycle transients (where alpha (1 - r^2) alone can
-    reach tens per step) to the scale of the rhythm itself.
+    peak at the fastest turn rate s = (omega + pull) / (1 - |h_a|), where ``pull`` = sum_j h_ij
+    is the most the coupling can add to the phase speed (``tests/test_nacpg_model.py`` measures
+    the peak). The steady
+    derivative turns by about s^2 dt per step and jumps by less than s where zeta switches, so
+    CF = gain * s * (1 + s dt) never touches the steady cycle, while it bounds off-cycle
+    transients (where alpha (1 - r^2) alone can reach tens per step) to the scale of the rhythm.
     """
-    fast = omega / (1.0 - abs(asymmetry))
-    return gain * fast * (1.0 + fast * dt)
+    fastest = (omega + pull) / (1.0 - abs(asymmetry))
+    return gain * fastest * (1.0 + fastest * dt)
 
 
 def angle_from_phase(phase: float, asymmetry: float) -> float:
@@ -198,11 +202,14 @@ class NACPG(CoupledOscillators):
         self._moving: set[Transition] = set()
         self._decay = math.exp(-2.0 * self.settings.alpha * self.dt)
         self._cf = [0.0] * n
+        self._pull = [sum(w for _, w in neighbours) for neighbours in self._neighbours]
         self._derivative = [0j] * n  # z' of the previous step, for CF and zeta
         self._zeta = [1.0] * n  # paper scheme: eq. (3)
         self._radius = [1.0] * n  # precise scheme
         self._psi = [0.0] * n  # precise scheme: uniform phase
         self._step = self._step_precise if self.settings.scheme == "precise" else self._step_paper
+        self.constraint_hits = 0
+        """How many oscillator updates the constraint function has clamped since the reset."""
         self.reset()
 
     # -- inputs ----------------------------------------------------------------------------
@@ -210,8 +217,9 @@ class NACPG(CoupledOscillators):
         """Angular frequency [rad/s] of oscillator ``i``, or of all when ``i`` is None."""
         value = check("omega", value)
         for k in range(self.size) if i is None else (self._index(i),):
+            before = self._turn_rate(k)
             self._omega[k] = value
-            self._update_constraint(k)
+            self._rebase(k, before)
 
     def set_amplitude(self, i: int, value: float) -> None:
         """Amplitude A_i [rad]; theta stays continuous (see the module docstring)."""
@@ -219,8 +227,8 @@ class NACPG(CoupledOscillators):
         transition = self._amp[self._index(i)]
         if self.settings.scheme == "paper":
             old = transition.value
-            if old > 0.0 and value > 0.0:  # section 2.2: rescale the state, theta unchanged
-                ratio = old / value
+            ratio = old / value if value > 0.0 else 0.0
+            if PAPER_RESCALE_MIN <= ratio <= PAPER_RESCALE_MAX:  # section 2.2: theta unchanged
                 self._derivative[i] *= ratio
                 self.x[i] *= ratio
                 self.y[i] *= ratio
@@ -242,10 +250,36 @@ class NACPG(CoupledOscillators):
         """Asymmetry h_a,i: the half with x' > 0 runs at omega/(1 - h_a), the other at omega/(1 + h_a)."""
         value = check("asymmetry", value, f"asymmetry[{i}]")
         i = self._index(i)
+        before = self._turn_rate(i)
         if self.settings.scheme == "precise":  # keep the cycle angle, hence theta, continuous
             angle = angle_from_phase(self._psi[i], self._asymmetry[i])
             self._psi[i] = phase_from_angle(angle, value)
         self._asymmetry[i] = value
+        self._zeta[i] = 1.0 - value * math.copysign(1.0, self._derivative[i].real)
+        self._rebase(i, before)
+
+    def _turn_rate(self, i: int) -> float:
+        """How fast oscillator i turns on its cycle now [rad/s]: omega/zeta of its current half."""
+        if self.settings.scheme == "paper":
+            return self._omega[i] / self._zeta[i]
+        upper = self.y[i] - self._off[i].value >= 0.0
+        return self._omega[i] / (1.0 + self._asymmetry[i] if upper else 1.0 - self._asymmetry[i])
+
+    def _rebase(self, i: int, rate_before: float) -> None:
+        """After omega or h_a changed: remember the derivative the new rhythm has here.
+
+        The constraint then bounds only what departs from the new rhythm; without this,
+        CF(omega_new) after a large drop of omega would brake the old speed over many steps and
+        overshoot the amplitude. The paper scheme's field changes by j (rate change) u; the
+        precise scheme's step is the chord of an exact turn by rate * dt.
+        """
+        u = complex(self.x[i], self.y[i] - self._off[i].value)
+        rate = self._turn_rate(i)
+        if self.settings.scheme == "paper":
+            self._derivative[i] += 1j * (rate - rate_before) * u
+        else:
+            chord = (cmath.exp(1j * rate * self.dt) - 1.0) / self.dt
+            self._derivative[i] = chord * u + 1j * self._off[i].speed
         self._update_constraint(i)
 
     def set_phase(self, i: int, value: float) -> None:
@@ -267,7 +301,8 @@ class NACPG(CoupledOscillators):
             self._moving.add(transition)
 
     def _update_constraint(self, i: int) -> None:
-        self._cf[i] = constraint(self._omega[i], self._asymmetry[i], self.dt, self.settings.cf_gain)
+        self._cf[i] = constraint(self._omega[i], self._asymmetry[i], self.dt, self.settings.cf_gain,
+                                 self._pull[i])
 
     # -- state -----------------------------------------------------------------------------
     @property
@@ -301,8 +336,8 @@ class NACPG(CoupledOscillators):
         self._moving.clear()
         self._steps = 0
         self.time = 0.0
+        self.constraint_hits = 0
         for i in range(self.size):
-            self._update_constraint(i)
             h = self._asymmetry[i]
             phase = self._pha[i].value % TWO_PI
             self._psi[i] = phase
@@ -312,6 +347,7 @@ class NACPG(CoupledOscillators):
             rate = self._omega[i] / (1.0 + h if u.imag >= 0.0 else 1.0 - h)
             self._derivative[i] = 1j * rate * u
             self._zeta[i] = 1.0 - h * math.copysign(1.0, self._derivative[i].real)
+            self._rebase(i, rate)
 
     def _advance_transitions(self) -> None:
         for transition in list(self._moving):
@@ -332,16 +368,21 @@ class NACPG(CoupledOscillators):
             imag = old.imag + bound
         elif imag < old.imag - bound:
             imag = old.imag - bound
-        return complex(real, imag)
+        if real != derivative.real or imag != derivative.imag:
+            self.constraint_hits += 1
+            return complex(real, imag)
+        return derivative
 
     def _step_precise(self) -> None:
         if self._moving:
             self._advance_transitions()
         dt, decay = self.dt, self._decay
         x, y, psi, radius = self.x, self.y, self._psi, self._radius
-        relative = [p - t.value for p, t in zip(psi, self._pha)]
-        new_psi = [
-            p + dt * (self._omega[i] + sum(w * math.sin(relative[j] - relative[i]) for j, w in self._neighbours[i]))
+        phases = self._pha
+        relative = [p - t.value for p, t in zip(psi, phases)]
+        new_psi = [  # a moving set phase carries its oscillator along (feed-forward)
+            p + dt * (self._omega[i] + phases[i].speed
+                      + sum(w * math.sin(relative[j] - relative[i]) for j, w in self._neighbours[i]))
             for i, p in enumerate(psi)
         ]
         for i in range(self.size):
@@ -353,7 +394,7 @@ class NACPG(CoupledOscillators):
             new_x, new_y = r * math.cos(angle), r * math.sin(angle) + b
             derivative = complex((new_x - x[i]) / dt, (new_y - y[i]) / dt)
             clamped = self._clamped(i, derivative)
-            if clamped != derivative:  # CF binds: the state is where the clamp put it
+            if clamped is not derivative:  # CF binds: the state is where the clamp put it
                 new_x, new_y = x[i] + clamped.real * dt, y[i] + clamped.imag * dt
                 u = complex(new_x, new_y - b)
                 r = abs(u)

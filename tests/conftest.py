@@ -1,0 +1,23 @@
+"""Shared fixtures: the project's FMUs, built once per test session from the current sources."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from hypothesis import settings
+
+settings.register_profile("default", max_examples=100, deadline=None)
+settings.register_profile("long", max_examples=3000, deadline=None)  # HYPOTHESIS_PROFILE=long
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    """A folder with every built-in FMU, built by ``orchestration.build`` for this session."""
+    from orchestration.build import build_all
+
+    out = tmp_path_factory.mktemp("fmus")
+    build_all(out)
+    return out

@@ -1,0 +1,211 @@
+"""NACPG.fmu and HopfCPG.fmu: valid FMI 2.0, the pure model's outputs, bad input refused."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmi_host import FMICallException, Instance
+from fmpy.validation import validate_fmu
+
+from nacpg import NACPG, HopfCPG, NacpgSettings, chain, phases_from_lags
+
+pytestmark = pytest.mark.integration
+
+JOINTS = range(1, 5)
+OUTPUTS = [f"{kind}_{k}" for kind in ("theta", "x", "y") for k in JOINTS]
+START = {"omega": 2 * math.pi, "A_1": 0.15, "A_2": 0.25, "A_3": 0.35, "A_4": 0.45,
+         "dphi_1": 0.5, "dphi_2": 0.3, "dphi_3": 0.2, "h_a_3": 0.2, "b_4": 0.1}
+# (step, variable, value): every kind of input changes at least once, some drastically
+SCHEDULE = [(40, "omega", 4.0), (70, "A_2", 0.6), (90, "h_a_1", -0.4), (120, "b_2", -0.5),
+            (150, "dphi_1", 1.2), (180, "omega", 30.0), (200, "A_1", 0.0), (230, "dphi_3", -0.4)]
+STEP_SIZES = [0.01, 0.03, 0.01, 0.02]  # a doStep of k x 10 ms runs k updates
+
+
+def model_like(start: dict, scheme: str = "precise") -> NACPG:
+    lags = [start.get(f"dphi_{k}", 0.0) for k in (1, 2, 3)]
+    return NACPG(chain(4, 2.0), NacpgSettings(scheme=scheme), omega=start["omega"],
+                 amplitude=[start.get(f"A_{k}", math.radians(10)) for k in JOINTS],
+                 offset=[start.get(f"b_{k}", 0.0) for k in JOINTS],
+                 asymmetry=[start.get(f"h_a_{k}", 0.0) for k in JOINTS], phase=phases_from_lags(lags))
+
+
+def apply_to_model(model: NACPG, lags: list[float], name: str, value: float) -> None:
+    kind, _, index = name.rpartition("_")
+    if name == "omega":
+        model.set_omega(value)
+    elif kind == "A":
+        model.set_amplitude(int(index) - 1, value)
+    elif kind == "b":
+        model.set_offset(int(index) - 1, value)
+    elif kind == "h_a":
+        model.set_asymmetry(int(index) - 1, value)
+    else:
+        lags[int(index) - 1] = value
+        model.set_lags(lags)
+
+
+def model_outputs(model) -> list[float]:
+    return [*model.theta, *model.x, *model.y]
+
+
+def run_both(instance: Instance, model: NACPG, steps: int = 260) -> float:
+    """Run the schedule through the FMU and the pure model; the largest output difference."""
+    lags = [START[f"dphi_{k}"] for k in (1, 2, 3)]
+    events = {step: (name, value) for step, name, value in SCHEDULE}
+    worst, k, sizes = 0.0, 0, iter(STEP_SIZES * steps)
+    while k < steps:
+        if k in events:
+            instance.set(*events[k])
+            apply_to_model(model, lags, *events[k])
+        size = next(sizes)
+        count = round(size / 0.01)
+        instance.step(size)
+        model.step(count)
+        k += count
+        worst = max(worst, float(np.max(np.abs(np.subtract(instance.get(*OUTPUTS), model_outputs(model))))))
+    return worst
+
+
+@pytest.mark.parametrize("name", ["NACPG", "HopfCPG"])
+def test_fmpy_validate_finds_no_problem(fmu_dir, name):
+    assert validate_fmu(str(fmu_dir / f"{name}.fmu")) == []
+
+
+def test_model_description_declares_units_ranges_and_the_10ms_step(fmu_dir):
+    instance = Instance(fmu_dir / "NACPG.fmu")
+    variables = {v.name: v for v in instance.description.modelVariables}
+    assert instance.description.defaultExperiment.stepSize == "0.01" or \
+        float(instance.description.defaultExperiment.stepSize) == 0.01
+    assert (variables["omega"].unit, variables["omega"].max) == ("rad/s", "50")
+    assert (variables["A_1"].unit, variables["theta_4"].unit, variables["h_a_2"].min) == ("rad", "rad", "-1")
+    assert [v.name for v in instance.description.modelVariables if v.causality == "input"] == [
+        "omega", *[f"A_{k}" for k in JOINTS], *[f"b_{k}" for k in JOINTS], *[f"h_a_{k}" for k in JOINTS],
+        "dphi_1", "dphi_2", "dphi_3"]
+    instance.close()
+
+
+@pytest.mark.parametrize("scheme", ["precise", "paper"])
+def test_fmu_gives_the_pure_models_outputs_through_fmpy(fmu_dir, scheme):
+    instance = Instance(fmu_dir / "NACPG.fmu", {**START, "scheme": scheme})
+    assert run_both(instance, model_like(START, scheme)) <= 1e-12
+    instance.close()
+
+
+def test_fmu_gives_the_pure_models_outputs_through_libcosim(fmu_dir):
+    """libcosim: an independent C++ master loading the FMU in this process."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    execution = CosimExecution.from_step_size(step_size=10_000_000)  # nanoseconds
+    slave = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu_dir / "NACPG.fmu"), instance_name="cpg"))
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(slave)}
+    for name, value in START.items():
+        execution.real_initial_value(slave, refs[name], value)
+    observer, override = CosimObserver.create_last_value(), CosimManipulator.create_override()
+    execution.add_observer(observer)
+    execution.add_manipulator(override)
+    model, lags = model_like(START), [START[f"dphi_{k}"] for k in (1, 2, 3)]
+    events = {step: (name, value) for step, name, value in SCHEDULE}
+    worst = 0.0
+    for k in range(260):
+        if k in events:
+            override.slave_real_values(slave, [refs[events[k][0]]], [events[k][1]])
+            apply_to_model(model, lags, *events[k])
+        execution.step(1)
+        model.step()
+        fmu = observer.last_real_values(slave, [refs[name] for name in OUTPUTS])
+        worst = max(worst, float(np.max(np.abs(np.subtract(fmu, model_outputs(model))))))
+    assert worst <= 1e-12
+
+
+def test_hopf_fmu_gives_the_pure_models_outputs_and_refuses_to_step_once_diverged(fmu_dir):
+    start = {"A_1": 0.2, "A_2": 0.2, "A_3": 0.2, "A_4": 0.2, "dphi_1": 0.3}
+    instance = Instance(fmu_dir / "HopfCPG.fmu", start)
+    model = HopfCPG(chain(4, 2.0), amplitude=0.2, phase=phases_from_lags([0.3, 0.0, 0.0]))
+    for k in range(100):
+        instance.step()
+        model.step()
+    assert instance.get(*OUTPUTS) == pytest.approx(model_outputs(model), abs=1e-12)
+    for k in JOINTS:  # Fig. 2(d): a drastic amplitude change diverges
+        instance.set(f"A_{k}", 3.0)
+    with pytest.raises(FMICallException, match="discard"):
+        for _ in range(300):
+            instance.step()
+    assert any("diverged" in text for _, text in instance.messages)
+    instance.close()
+
+
+BAD_VALUES = [("A_2", -0.1, "must be >= 0"), ("h_a_1", 1.0, "must be < 1"), ("h_a_4", -1.0, "must be > -1"),
+              ("omega", 0.0, "must be > 0"), ("omega", 51.0, "must be <= 50"), ("b_3", math.nan, "not finite"),
+              ("dphi_2", math.inf, "not finite")]
+
+
+@pytest.mark.parametrize("name, value, reason", BAD_VALUES)
+def test_bad_value_is_refused_by_name_logged_and_changes_nothing(fmu_dir, name, value, reason):
+    instance, twin = Instance(fmu_dir / "NACPG.fmu", START), Instance(fmu_dir / "NACPG.fmu", START)
+    for fmu in (instance, twin):
+        for _ in range(25):
+            fmu.step()
+    instance.set(name, value)  # refused: logged now, reported by the next step
+    logged = [text for status, text in instance.messages if status == 3]
+    assert logged and logged[0].startswith(f"{name} = {value!r} refused") and reason in logged[0]
+    with pytest.raises(FMICallException, match="discard"):
+        instance.step()
+    instance.time -= 0.01  # that step did not happen
+    assert instance.get(name) == twin.get(name)
+    for _ in range(40):  # and the instance goes on exactly as if nothing had been sent
+        instance.step()
+        twin.step()
+    assert instance.get(*OUTPUTS) == twin.get(*OUTPUTS)
+    instance.close()
+    twin.close()
+
+
+@pytest.mark.parametrize("logging_on", [True, False])
+def test_step_that_is_not_a_multiple_of_10ms_is_refused(fmu_dir, logging_on):
+    instance = Instance(fmu_dir / "NACPG.fmu", START, logging_on=logging_on)
+    instance.step()
+    before = instance.get(*OUTPUTS)
+    with pytest.raises(FMICallException, match="discard"):
+        instance.slave.doStep(0.01, 0.015)
+    assert instance.get(*OUTPUTS) == before
+    if logging_on:
+        assert any("0.015 s" in text and "not a whole multiple" in text for _, text in instance.messages)
+    else:
+        assert instance.messages == []
+    instance.step(0.02)  # a good step still works
+    instance.close()
+
+
+def test_many_refusals_in_a_row_leave_the_host_alive(fmu_dir):
+    """pythonfmu's exception path crashes the host after a few fmi2Fatal; refusals never use it."""
+    instance = Instance(fmu_dir / "NACPG.fmu", START)
+    for k in range(20):
+        instance.set("A_1", -1.0)
+        with pytest.raises(FMICallException, match="discard"):
+            instance.step()
+        instance.time -= 0.01
+        instance.step()
+    assert len([m for m in instance.messages if m[0] == 3]) == 40
+    instance.close()
+
+
+def test_parameters_are_fixed_after_initialization(fmu_dir):
+    instance = Instance(fmu_dir / "NACPG.fmu", {"alpha": 20.0, "h": 1.0, "scheme": "paper"})
+    assert instance.get("alpha", "h") == [20.0, 1.0]
+    instance.set("alpha", 50.0)
+    instance.set("scheme", "precise")
+    assert instance.get("alpha") == [20.0]
+    assert instance.slave.getString([instance.refs["scheme"]]) == [b"paper"]
+    errors = [text for status, text in instance.messages if status == 3]
+    assert "alpha = 50.0 refused" in errors[0] and "fixed after initialization" in errors[1]
+
+
+def test_unknown_scheme_is_refused_at_initialization(fmu_dir):
+    instance = Instance(fmu_dir / "NACPG.fmu", {"scheme": "rk4"})
+    assert instance.slave.getString([instance.refs["scheme"]]) == [b"precise"]
+    assert "scheme = 'rk4' refused" in instance.messages[0][1]
