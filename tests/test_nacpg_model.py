@@ -393,3 +393,25 @@ def test_random_drastic_schedules_stay_finite_and_bounded(events, scheme):
     assert np.all(np.isfinite(theta))
     if scheme == "precise":  # the paper scheme's amplitude error exceeds 5 % by design
         assert np.all(np.abs(theta) <= 1.05 * np.array(amplitude_max) * (1 + np.array(offset_max)) + 1e-12)
+
+
+# -- transitions ---------------------------------------------------------------------------------
+@given(st.lists(st.tuples(st.integers(1, 80), st.floats(-3, 3), st.floats(0.1, 20)), min_size=1, max_size=8))
+def test_transitions_stay_between_start_and_target_and_arrive(retargets):
+    from nacpg.shaping import MIN_DURATION, Transition
+
+    value = Transition(0.0)
+    for steps, target, rate in retargets:
+        low, high = sorted((value.value, target))
+        from_rest = value.speed == 0.0
+        value.retarget(target, rate)
+        peak = 0.0
+        for _ in range(steps):
+            previous = value.value
+            value.advance(DT)
+            assert low - 1e-12 <= value.value <= high + 1e-12
+            peak = max(peak, abs(value.value - previous) / DT)
+        if from_rest:  # a segment from rest peaks at 1.5 |change| / duration
+            assert peak <= max(rate, 1.5 * (high - low) / MIN_DURATION) * (1 + 1e-9)
+    value.advance(1e9)
+    assert value.value == retargets[-1][1] and value.speed == 0.0 and not value.active

@@ -4,11 +4,14 @@ With theta = A * y, a step in the amplitude A is a step in theta unless the gain
 smoothly (NACPG_NOTES.md). :class:`Transition` moves a value from where it is, with the speed it
 has, to a new target along a cubic Hermite curve that ends at rest. Its duration is chosen so
 that the peak speed of a transition from rest is ``rate``: for a cubic from rest to rest the peak
-speed is 1.5 * |change| / duration. The value and its speed stay continuous when a new target
-arrives mid-way, and the transition ends exactly at the target (no overshoot, no tail).
+speed is 1.5 * |change| / duration. The value stays continuous, and so does its speed when a new target
+arrives mid-way in the same direction; the transition ends exactly at the target and never
+overshoots it.
 """
 
 from __future__ import annotations
+
+import math
 
 MIN_DURATION = 0.05
 """Shortest transition [s], so that even a tiny step is spread over a few control periods."""
@@ -43,12 +46,24 @@ class Transition:
         self._duration = self._elapsed = 0.0
 
     def retarget(self, target: float, rate: float) -> None:
-        """Head for ``target`` from the current value and speed; peak speed about ``rate``."""
+        """Head for ``target`` from the current value; peak speed about ``rate`` from rest.
+
+        The segment never leaves the interval between its start and ``target``: it keeps the
+        current speed when that already points at the target (shortening the segment if needed
+        so that it cannot overshoot; a cubic ending at rest is monotone while v0 T <= 3 |change|),
+        and starts from rest when the new target reverses the motion, trading a kink in the
+        rate for no overshoot.
+        """
+        change = target - self.value
+        speed = self.speed if self.speed * change > 0.0 else 0.0
+        duration = max(MIN_DURATION, 1.5 * abs(change) / rate) if rate > 0 else MIN_DURATION
+        if speed:
+            duration = max(min(duration, 3.0 * abs(change) / abs(speed)), MIN_DURATION)
+            speed = math.copysign(min(abs(speed), 3.0 * abs(change) / duration), speed)
         self.target = target
         self._start = self.value
-        self._start_speed = self.speed
-        change = abs(target - self.value)
-        self._duration = max(MIN_DURATION, 1.5 * change / rate) if rate > 0 else MIN_DURATION
+        self._start_speed = speed
+        self._duration = duration
         self._elapsed = 0.0
 
     def advance(self, dt: float) -> None:
