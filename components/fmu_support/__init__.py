@@ -112,7 +112,9 @@ class CheckedSlave(Fmi2Slave):
         checked_setter = None
         if setter is not None:
 
-            def checked_setter(value: float, _name=name, _setter=setter) -> None:
+            def checked_setter(value: float, _name=name, _setter=setter, _getter=getter) -> None:
+                if value == _getter():  # hosts re-send unchanged inputs every step
+                    return
                 value = float(value)
                 try:
                     if not math.isfinite(value):
@@ -132,25 +134,26 @@ class CheckedSlave(Fmi2Slave):
         self.refusals.append(message)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.refusals:
-            self.log(f"step at t = {current_time!r} s refused after refused values: "
-                     + "; ".join(self.refusals), status=Fmi2Status.error)
-            self.refusals.clear()
-            return False
-        count = steps_in(step_size, self.base_step)
-        if count is None:
-            self.log(
-                f"communication step {step_size!r} s at t = {current_time!r} s is not a whole "
-                f"multiple of the {self.base_step:g} s base step; the step is refused",
-                status=Fmi2Status.error,
-            )
-            return False
+        count = 1 if step_size == self.base_step else steps_in(step_size, self.base_step)
+        if count is None or self.refusals:
+            return self._refuse_step(current_time, step_size, count)
         try:
             return self.advance(count)
         except Exception:  # noqa: BLE001 - an exception here would reach pythonfmu
             self.log(f"step at t = {current_time!r} s failed:\n{traceback.format_exc()}",
                      status=Fmi2Status.error)
             return False
+
+    def _refuse_step(self, current_time: float, step_size: float, count: int | None) -> bool:
+        if self.refusals:
+            self.log(f"step at t = {current_time!r} s refused after refused values: "
+                     + "; ".join(self.refusals), status=Fmi2Status.error)
+            self.refusals.clear()
+        else:
+            self.log(f"communication step {step_size!r} s at t = {current_time!r} s is not a whole "
+                     f"multiple of the {self.base_step:g} s base step; the step is refused",
+                     status=Fmi2Status.error)
+        return False
 
     def advance(self, count: int) -> bool:
         """Run ``count`` base steps; return False (fmi2Discard) to refuse."""

@@ -200,10 +200,13 @@ class NACPG(CoupledOscillators):
         self._off = [Transition(check("offset", v, f"offset[{i}]")) for i, v in enumerate(_per(offset, n))]
         self._pha = [Transition(check("phase", v, f"phase[{i}]")) for i, v in enumerate(_per(phase, n))]
         self._moving: set[Transition] = set()
+        # what the transitions hold now, as plain lists for the hot loop (see _sync)
+        self._gain, self._centre, self._set_phase, self._phase_speed = [], [], [], []
         self._decay = math.exp(-2.0 * self.settings.alpha * self.dt)
         self._cf = [0.0] * n
         self._pull = [sum(w for _, w in neighbours) for neighbours in self._neighbours]
-        self._derivative = [0j] * n  # z' of the previous step, for CF and zeta
+        self._rate_x = [0.0] * n  # x' and y' of the previous step, for CF and zeta
+        self._rate_y = [0.0] * n
         self._zeta = [1.0] * n  # paper scheme: eq. (3)
         self._radius = [1.0] * n  # precise scheme
         self._psi = [0.0] * n  # precise scheme: uniform phase
@@ -226,13 +229,14 @@ class NACPG(CoupledOscillators):
         value = check("amplitude", value, f"amplitude[{i}]")
         transition = self._amp[self._index(i)]
         if self.settings.scheme == "paper":
-            old = transition.value
-            ratio = old / value if value > 0.0 else 0.0
+            ratio = transition.value / value if value > 0.0 else 0.0
             if PAPER_RESCALE_MIN <= ratio <= PAPER_RESCALE_MAX:  # section 2.2: theta unchanged
-                self._derivative[i] *= ratio
+                self._rate_x[i] *= ratio
+                self._rate_y[i] *= ratio
                 self.x[i] *= ratio
                 self.y[i] *= ratio
             transition.jump(value)
+            self._sync()
         else:
             rate = self.settings.amplitude_rate * self._omega[i] * max(transition.value, value)
             self._retarget(transition, value, rate)
@@ -243,6 +247,7 @@ class NACPG(CoupledOscillators):
         transition = self._off[self._index(i)]
         if self.settings.scheme == "paper":
             transition.jump(value)
+            self._sync()
         else:
             self._retarget(transition, value, self.settings.offset_rate * self._omega[i])
 
@@ -255,14 +260,14 @@ class NACPG(CoupledOscillators):
             angle = angle_from_phase(self._psi[i], self._asymmetry[i])
             self._psi[i] = phase_from_angle(angle, value)
         self._asymmetry[i] = value
-        self._zeta[i] = 1.0 - value * math.copysign(1.0, self._derivative[i].real)
+        self._zeta[i] = 1.0 - value * math.copysign(1.0, self._rate_x[i])
         self._rebase(i, before)
 
     def _turn_rate(self, i: int) -> float:
         """How fast oscillator i turns on its cycle now [rad/s]: omega/zeta of its current half."""
         if self.settings.scheme == "paper":
             return self._omega[i] / self._zeta[i]
-        upper = self.y[i] - self._off[i].value >= 0.0
+        upper = self.y[i] - self._centre[i] >= 0.0
         return self._omega[i] / (1.0 + self._asymmetry[i] if upper else 1.0 - self._asymmetry[i])
 
     def _rebase(self, i: int, rate_before: float) -> None:
@@ -273,13 +278,15 @@ class NACPG(CoupledOscillators):
         overshoot the amplitude. The paper scheme's field changes by j (rate change) u; the
         precise scheme's step is the chord of an exact turn by rate * dt.
         """
-        u = complex(self.x[i], self.y[i] - self._off[i].value)
+        u = complex(self.x[i], self.y[i] - self._centre[i])
         rate = self._turn_rate(i)
         if self.settings.scheme == "paper":
-            self._derivative[i] += 1j * (rate - rate_before) * u
+            self._rate_x[i] -= (rate - rate_before) * u.imag
+            self._rate_y[i] += (rate - rate_before) * u.real
         else:
             chord = (cmath.exp(1j * rate * self.dt) - 1.0) / self.dt
-            self._derivative[i] = chord * u + 1j * self._off[i].speed
+            turn = chord * u
+            self._rate_x[i], self._rate_y[i] = turn.real, turn.imag + self._off[i].speed
         self._update_constraint(i)
 
     def set_phase(self, i: int, value: float) -> None:
@@ -291,6 +298,7 @@ class NACPG(CoupledOscillators):
         transition = self._pha[self._index(i)]
         if self.settings.scheme == "paper":
             transition.jump(value)
+            self._sync()
         else:
             value = transition.value + math.remainder(value - transition.value, TWO_PI)
             self._retarget(transition, value, self.settings.phase_rate * self._omega[i])
@@ -307,7 +315,11 @@ class NACPG(CoupledOscillators):
     # -- state -----------------------------------------------------------------------------
     @property
     def amplitude(self) -> list[float]:
-        return [t.value for t in self._amp]
+        return list(self._gain)
+
+    @property
+    def theta(self) -> list[float]:
+        return [a * y for a, y in zip(self._gain, self.y)]
 
     @property
     def omega(self) -> list[float]:
@@ -317,7 +329,7 @@ class NACPG(CoupledOscillators):
     @property
     def offset(self) -> list[float]:
         """Offsets b_i in effect now."""
-        return [t.value for t in self._off]
+        return list(self._centre)
 
     @property
     def asymmetry(self) -> list[float]:
@@ -327,26 +339,27 @@ class NACPG(CoupledOscillators):
     @property
     def phase(self) -> list[float]:
         """Set phases in effect now [rad]."""
-        return [t.value for t in self._pha]
+        return list(self._set_phase)
 
     def reset(self, start_radius: float = 1.0) -> None:
         """Start phase-locked with all transitions done, at ``start_radius`` (1: on the cycle)."""
         for transition in (*self._amp, *self._off, *self._pha):
             transition.jump(transition.target)
         self._moving.clear()
+        self._sync()
         self._steps = 0
         self.time = 0.0
         self.constraint_hits = 0
         for i in range(self.size):
             h = self._asymmetry[i]
-            phase = self._pha[i].value % TWO_PI
+            phase = self._set_phase[i] % TWO_PI
             self._psi[i] = phase
             self._radius[i] = start_radius
             u = start_radius * cmath.exp(1j * angle_from_phase(phase, h))
-            self.x[i], self.y[i] = u.real, u.imag + self._off[i].value
+            self.x[i], self.y[i] = u.real, u.imag + self._centre[i]
             rate = self._omega[i] / (1.0 + h if u.imag >= 0.0 else 1.0 - h)
-            self._derivative[i] = 1j * rate * u
-            self._zeta[i] = 1.0 - h * math.copysign(1.0, self._derivative[i].real)
+            self._rate_x[i], self._rate_y[i] = -rate * u.imag, rate * u.real
+            self._zeta[i] = 1.0 - h * math.copysign(1.0, self._rate_x[i])
             self._rebase(i, rate)
 
     def _advance_transitions(self) -> None:
@@ -354,71 +367,81 @@ class NACPG(CoupledOscillators):
             transition.advance(self.dt)
             if not transition.active:
                 self._moving.discard(transition)
+        self._sync()
 
-    def _clamped(self, i: int, derivative: complex) -> complex:
-        """Eq. (4): each component of z' within CF of its previous value."""
-        old = self._derivative[i]
-        bound = self._cf[i]
-        real, imag = derivative.real, derivative.imag
-        if real > old.real + bound:
-            real = old.real + bound
-        elif real < old.real - bound:
-            real = old.real - bound
-        if imag > old.imag + bound:
-            imag = old.imag + bound
-        elif imag < old.imag - bound:
-            imag = old.imag - bound
-        if real != derivative.real or imag != derivative.imag:
+    def _sync(self) -> None:
+        self._gain = [t.value for t in self._amp]
+        self._centre = [t.value for t in self._off]
+        self._set_phase = [t.value for t in self._pha]
+        self._phase_speed = [t.speed for t in self._pha]
+
+    def _clamped(self, i: int, rate_x: float, rate_y: float) -> tuple[float, float]:
+        """Eq. (4): x' and y' each within CF of their previous values."""
+        old_x, old_y, bound = self._rate_x[i], self._rate_y[i], self._cf[i]
+        clamped_x = min(max(rate_x, old_x - bound), old_x + bound)
+        clamped_y = min(max(rate_y, old_y - bound), old_y + bound)
+        if clamped_x != rate_x or clamped_y != rate_y:
             self.constraint_hits += 1
-            return complex(real, imag)
-        return derivative
+        return clamped_x, clamped_y
 
     def _step_precise(self) -> None:
+        # The hot loop of the FMU: plain floats, locals, no per-oscillator calls on the cycle.
         if self._moving:
             self._advance_transitions()
-        dt, decay = self.dt, self._decay
-        x, y, psi, radius = self.x, self.y, self._psi, self._radius
-        phases = self._pha
-        relative = [p - t.value for p, t in zip(psi, phases)]
-        new_psi = [  # a moving set phase carries its oscillator along (feed-forward)
-            p + dt * (self._omega[i] + phases[i].speed
-                      + sum(w * math.sin(relative[j] - relative[i]) for j, w in self._neighbours[i]))
-            for i, p in enumerate(psi)
-        ]
-        for i in range(self.size):
-            h = self._asymmetry[i]
+        dt, decay, sin, cos = self.dt, self._decay, math.sin, math.cos
+        x, y, psi, radius, old_x, old_y = self.x, self.y, self._psi, self._radius, self._rate_x, self._rate_y
+        omega, asymmetry, centre, bounds = self._omega, self._asymmetry, self._centre, self._cf
+        relative = [p - q for p, q in zip(psi, self._set_phase)]
+        phase_speed = self._phase_speed
+        for i, neighbours in enumerate(self._neighbours):
+            own = relative[i]
+            pull = 0.0
+            for j, weight in neighbours:
+                pull += weight * sin(relative[j] - own)
+            # a moving set phase carries its oscillator along (feed-forward)
+            phase = psi[i] + dt * (omega[i] + phase_speed[i] + pull)
+            if phase >= TWO_PI or phase < 0.0:
+                phase %= TWO_PI
             r = radius[i]
-            r *= 1.0 / math.sqrt(r * r + (1.0 - r * r) * decay)
-            angle = angle_from_phase(new_psi[i], h)
-            b = self._off[i].value
-            new_x, new_y = r * math.cos(angle), r * math.sin(angle) + b
-            derivative = complex((new_x - x[i]) / dt, (new_y - y[i]) / dt)
-            clamped = self._clamped(i, derivative)
-            if clamped is not derivative:  # CF binds: the state is where the clamp put it
-                new_x, new_y = x[i] + clamped.real * dt, y[i] + clamped.imag * dt
+            if r != 1.0:
+                r /= math.sqrt(r * r + (1.0 - r * r) * decay)
+            h = asymmetry[i]
+            angle = phase if h == 0.0 else angle_from_phase(phase, h)
+            b = centre[i]
+            new_x = r * cos(angle)
+            new_y = r * sin(angle) + b
+            rate_x = (new_x - x[i]) / dt
+            rate_y = (new_y - y[i]) / dt
+            bound = bounds[i]
+            if abs(rate_x - old_x[i]) > bound or abs(rate_y - old_y[i]) > bound:
+                rate_x, rate_y = self._clamped(i, rate_x, rate_y)  # CF binds: the state is
+                new_x, new_y = x[i] + rate_x * dt, y[i] + rate_y * dt  # where the clamp put it
                 u = complex(new_x, new_y - b)
                 r = abs(u)
-                new_psi[i] = phase_from_angle(cmath.phase(u), h)
-            self._derivative[i] = clamped
-            x[i], y[i], radius[i], psi[i] = new_x, new_y, r, new_psi[i] % TWO_PI
+                phase = phase_from_angle(cmath.phase(u), h)
+            old_x[i] = rate_x
+            old_y[i] = rate_y
+            x[i] = new_x
+            y[i] = new_y
+            radius[i] = r
+            psi[i] = phase
 
     def _step_paper(self) -> None:
         dt, alpha = self.dt, self.settings.alpha
         x, y = self.x, self.y
-        u = [complex(x[i], y[i] - self._off[i].value) for i in range(self.size)]
-        rotated = [cmath.exp(-1j * t.value) * ui for t, ui in zip(self._pha, u)]
+        u = [complex(xi, yi - b) for xi, yi, b in zip(x, y, self._centre)]
+        rotated = [cmath.exp(-1j * p) * ui for p, ui in zip(self._set_phase, u)]
         for i in range(self.size):
             ui = u[i]
-            coupling = cmath.exp(1j * self._pha[i].value) * sum(w * rotated[j] for j, w in self._neighbours[i])
-            old_x_rate = self._derivative[i].real
-            if old_x_rate != 0.0:
-                self._zeta[i] = 1.0 - self._asymmetry[i] * math.copysign(1.0, old_x_rate)
+            coupling = cmath.exp(1j * self._set_phase[i]) * sum(w * rotated[j] for j, w in self._neighbours[i])
+            if self._rate_x[i] != 0.0:
+                self._zeta[i] = 1.0 - self._asymmetry[i] * math.copysign(1.0, self._rate_x[i])
             r2 = ui.real * ui.real + ui.imag * ui.imag
             derivative = complex(alpha * (1.0 - r2), self._omega[i] / self._zeta[i]) * ui + coupling
-            clamped = self._clamped(i, derivative)
-            self._derivative[i] = clamped
-            x[i] += clamped.real * dt
-            y[i] += clamped.imag * dt
+            rate_x, rate_y = self._clamped(i, derivative.real, derivative.imag)
+            self._rate_x[i], self._rate_y[i] = rate_x, rate_y
+            x[i] += rate_x * dt
+            y[i] += rate_y * dt
 
     def system_matrix(self) -> np.ndarray:
         """The 2n x 2n matrix of eq. (11) at the current state, for the paper scheme.
@@ -429,11 +452,11 @@ class NACPG(CoupledOscillators):
         n = self.size
         matrix = np.zeros((2 * n, 2 * n))
         for i in range(n):
-            r2 = self.x[i] ** 2 + (self.y[i] - self._off[i].value) ** 2
+            r2 = self.x[i] ** 2 + (self.y[i] - self._centre[i]) ** 2
             radial, turn = self.settings.alpha * (1.0 - r2), self._omega[i] / self._zeta[i]
             matrix[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = [[radial, -turn], [turn, radial]]
             for j, weight in self._neighbours[i]:
-                angle = self._pha[i].value - self._pha[j].value
+                angle = self._set_phase[i] - self._set_phase[j]
                 c, s = math.cos(angle), math.sin(angle)
                 matrix[2 * i : 2 * i + 2, 2 * j : 2 * j + 2] = [[weight * c, -weight * s], [weight * s, weight * c]]
         return matrix

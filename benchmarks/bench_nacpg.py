@@ -1,0 +1,126 @@
+"""NA-CPG speed: the pure model over graph sizes, and NACPG.fmu against an empty pythonfmu FMU.
+
+    python benchmarks/bench_nacpg.py [--quick]
+
+Prints steps per second of the pure model (both schemes) for n = 4, 16, 64, 256 oscillators in
+the chain and fully connected graphs, and the median set(4) + doStep + get(4) cycle of NACPG.fmu
+beside that of an empty pythonfmu FMU with the same 4 inputs and 4 outputs, built and measured in
+the same run, blocks of the two interleaved. Goals: the FMU within 1.5 x the empty cycle at
+n = 4; the chain O(n). Figures, not a timed test: machines here are shared and noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from nacpg import NACPG, NacpgSettings, chain, fully_connected
+from orchestration.build import build_all
+
+EMPTY_SLAVE = textwrap.dedent('''
+    from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Real
+
+    class Empty(Fmi2Slave):
+        """4 inputs, 4 outputs, a do_step that does nothing: the floor of a pythonfmu cycle."""
+
+        default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.01)
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            for k in range(1, 5):
+                setattr(self, f"u_{k}", 0.0)
+                setattr(self, f"y_{k}", 0.0)
+                self.register_variable(Real(f"u_{k}", causality=Fmi2Causality.input))
+            for k in range(1, 5):
+                self.register_variable(Real(f"y_{k}", causality=Fmi2Causality.output))
+
+        def do_step(self, current_time, step_size):
+            return True
+''')
+
+
+def model_rates(sizes: list[int], seconds: float) -> None:
+    print("pure model, steps per second (per-oscillator cost in us)")
+    print(f"{'n':>5} {'graph':>6} {'precise':>20} {'paper':>20}")
+    for n in sizes:
+        for name, graph in (("chain", chain(n, 2.0)), ("full", fully_connected(n, 2.0 / max(1, n - 1)))):
+            cells = []
+            for scheme in ("precise", "paper"):
+                model = NACPG(graph, NacpgSettings(scheme=scheme), amplitude=0.3)
+                steps, start = 0, time.perf_counter()
+                while time.perf_counter() - start < seconds:
+                    model.step(10)
+                    steps += 10
+                rate = steps / (time.perf_counter() - start)
+                cells.append(f"{rate:10.0f} ({1e6 / rate / n:5.2f})")
+            print(f"{n:>5} {name:>6} {cells[0]:>20} {cells[1]:>20}")
+
+
+def open_fmu(path: Path, inputs: list[str], outputs: list[str]) -> tuple[FMU2Slave, list[int], list[int]]:
+    description = read_model_description(str(path))
+    refs = {v.name: v.valueReference for v in description.modelVariables}
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path)),
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="bench")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, [refs[name] for name in inputs], [refs[name] for name in outputs]
+
+
+def cycle_block(slave: FMU2Slave, inputs: list[int], outputs: list[int], cycles: int, step: list[int]) -> float:
+    """Median microseconds of set(4) + doStep + get(4) over one block."""
+    values = [0.2, 0.25, 0.3, 0.35]
+    samples = []
+    for _ in range(cycles):
+        start = time.perf_counter()
+        slave.setReal(inputs, values)
+        slave.doStep(step[0] * 0.01, 0.01)
+        slave.getReal(outputs)
+        samples.append(time.perf_counter() - start)
+        step[0] += 1
+    return statistics.median(samples) * 1e6
+
+
+def fmu_cycles(blocks: int, cycles: int) -> None:
+    with tempfile.TemporaryDirectory(prefix="bench_nacpg_") as scratch:
+        scratch = Path(scratch)
+        (scratch / "empty_slave.py").write_text(EMPTY_SLAVE)
+        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(scratch / "empty_slave.py"),
+                        "-d", str(scratch)], check=True, capture_output=True)
+        build_all(scratch, ["NACPG"])
+        four = range(1, 5)
+        empty = open_fmu(scratch / "Empty.fmu", [f"u_{k}" for k in four], [f"y_{k}" for k in four])
+        nacpg = open_fmu(scratch / "NACPG.fmu", [f"A_{k}" for k in four], [f"theta_{k}" for k in four])
+        empty_step, nacpg_step = [0], [0]
+        empty_times, nacpg_times = [], []
+        for _ in range(blocks):  # interleave, so drifting load hits both alike
+            empty_times.append(cycle_block(*empty, cycles, empty_step))
+            nacpg_times.append(cycle_block(*nacpg, cycles, nacpg_step))
+        empty_us, nacpg_us = statistics.median(empty_times), statistics.median(nacpg_times)
+        print("\nset(4) + doStep + get(4) through fmpy, median of block medians")
+        print(f"  empty pythonfmu FMU  {empty_us:7.1f} us")
+        print(f"  NACPG.fmu            {nacpg_us:7.1f} us")
+        print(f"  ratio                {nacpg_us / empty_us:7.2f}   (goal <= 1.5)")
+        print(f"  NACPG.fmu real-time factor at 10 ms: {10_000 / nacpg_us:.0f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="shorter measurements")
+    args = parser.parse_args()
+    model_rates([4, 16, 64, 256], 0.3 if args.quick else 1.0)
+    fmu_cycles(blocks=5 if args.quick else 20, cycles=500 if args.quick else 2000)
+
+
+if __name__ == "__main__":
+    main()
