@@ -205,6 +205,7 @@ class NACPG(CoupledOscillators):
         self._decay = math.exp(-2.0 * self.settings.alpha * self.dt)
         self._cf = [0.0] * n
         self._pull = [sum(w for _, w in neighbours) for neighbours in self._neighbours]
+        self._pairs = _pairs(graph)
         self._rate_x = [0.0] * n  # x' and y' of the previous step, for CF and zeta
         self._rate_y = [0.0] * n
         self._zeta = [1.0] * n  # paper scheme: eq. (3)
@@ -391,15 +392,15 @@ class NACPG(CoupledOscillators):
         dt, decay, sin, cos = self.dt, self._decay, math.sin, math.cos
         x, y, psi, radius, old_x, old_y = self.x, self.y, self._psi, self._radius, self._rate_x, self._rate_y
         omega, asymmetry, centre, bounds = self._omega, self._asymmetry, self._centre, self._cf
-        relative = [p - q for p, q in zip(psi, self._set_phase)]
-        phase_speed = self._phase_speed
-        for i, neighbours in enumerate(self._neighbours):
-            own = relative[i]
-            pull = 0.0
-            for j, weight in neighbours:
-                pull += weight * sin(relative[j] - own)
+        set_phase, phase_speed = self._set_phase, self._phase_speed
+        pull = [0.0] * self.size  # sum_j h_ij sin(psi_j - psi_i + dphi_ij), once per pair
+        for i, j, weight_ij, weight_ji in self._pairs:
+            pulled = sin((psi[j] - set_phase[j]) - (psi[i] - set_phase[i]))
+            pull[i] += weight_ij * pulled
+            pull[j] -= weight_ji * pulled
+        for i in range(self.size):
             # a moving set phase carries its oscillator along (feed-forward)
-            phase = psi[i] + dt * (omega[i] + phase_speed[i] + pull)
+            phase = psi[i] + dt * (omega[i] + phase_speed[i] + pull[i])
             if phase >= TWO_PI or phase < 0.0:
                 phase %= TWO_PI
             r = radius[i]
@@ -460,6 +461,15 @@ class NACPG(CoupledOscillators):
                 c, s = math.cos(angle), math.sin(angle)
                 matrix[2 * i : 2 * i + 2, 2 * j : 2 * j + 2] = [[weight * c, -weight * s], [weight * s, weight * c]]
         return matrix
+
+
+def _pairs(graph: Graph) -> list[tuple[int, int, float, float]]:
+    """Each coupled pair once, (i, j, h_ij, h_ji) with i < j: sin is odd, so one call serves both."""
+    weights: dict[tuple[int, int], list[float]] = {}
+    for i, j, weight in graph.edges:
+        pair = weights.setdefault((min(i, j), max(i, j)), [0.0, 0.0])
+        pair[0 if i < j else 1] = weight
+    return [(i, j, w_ij, w_ji) for (i, j), (w_ij, w_ji) in sorted(weights.items())]
 
 
 def _per(value: Sequence[float] | float, size: int) -> list[float]:
