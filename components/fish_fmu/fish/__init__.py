@@ -1,0 +1,1 @@
+"""Pure model of the robotic fish: parameters, servos, multi-body hydrodynamics, swim metrics."""

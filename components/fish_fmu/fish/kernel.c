@@ -1,0 +1,243 @@
+/* Compiled dynamics of the robotic fish: the same equations as fish/model.py, for the hot loop.
+ *
+ * fish/model.py is the reference; tests check this file against it to about 1e-12. One call of
+ * fish_advance runs every RK4 sub-step of a communication step, so the FMU crosses from Python
+ * into C once per step. The parameter array is the one fish.bodies.Layout.packed() writes:
+ *   [strip count, 6 bodies x BODY_FIELDS, SCALAR_FIELDS, strips x STRIP_FIELDS].
+ * State: x, y, psi, x_dot, y_dot, r, theta_1..4, theta_dot_1..4.
+ * Outputs (fish.model.OUTPUT_NAMES): x, y, psi, vx, vy, r, u, v, theta_1..4, tau_1..4, power,
+ *   dissipation, kinetic_energy.
+ */
+#include <math.h>
+
+#define BODIES 6
+#define JOINTS 4
+#define STATE_SIZE 14
+#define MAX_POINTS 64
+
+enum { JOINT_DISTANCE, CENTROID_OFFSET, MASS, INERTIA, M11, M22, M66, BODY_STRIDE };
+enum { SURGE_DRAG, FIN_PRESSURE, FIN_LIFT_SLOPE, FIN_DRAG_MINIMUM, FIN_DRAG_CROSSFLOW,
+       FIN_FORCE_OFFSET, FIN_FLOW_OFFSET, SERVO_NATURAL_FREQUENCY, SERVO_RATE_LIMIT, SCALARS };
+enum { STRIP_BODY, STRIP_OFFSET, STRIP_NORMAL, STRIP_FRICTION, STRIP_DAMPING, STRIP_STRIDE };
+
+#define BODY(p, b, field) ((p)[1 + BODY_STRIDE * (b) + (field)])
+#define SCALAR(p, field) ((p)[1 + BODY_STRIDE * BODIES + (field)])
+#define STRIP(p, i, field) ((p)[1 + BODY_STRIDE * BODIES + SCALARS + STRIP_STRIDE * (i) + (field)])
+
+typedef struct { double x, y; } vec;
+
+static vec add(vec a, vec b) { return (vec){a.x + b.x, a.y + b.y}; }
+static vec scale(double k, vec a) { return (vec){k * a.x, k * a.y}; }
+static vec perp(vec a) { return (vec){-a.y, a.x}; }
+static double dot(vec a, vec b) { return a.x * b.x + a.y * b.y; }
+static double cross(vec a, vec b) { return a.x * b.y - a.y * b.x; }
+
+typedef struct {
+    vec centroid, velocity, bias, gamma;
+    double mxx, mxy, myy; /* rigid plus added mass matrix in the world frame */
+    double munk, rotary, omega, alpha_bias;
+} body_state;
+
+typedef struct { int body; vec at, velocity, force; } point_force;
+
+/* d(acceleration of a point at arm r from the head)/d(q_ddot) applied to q_ddot. */
+static vec jacobian_times(vec arm, const double *qdd) {
+    return (vec){qdd[0] - arm.y * qdd[2], qdd[1] + arm.x * qdd[2]};
+}
+
+static vec matrix_times(const body_state *b, vec a) {
+    return (vec){b->mxx * a.x + b->mxy * a.y, b->mxy * a.x + b->myy * a.y};
+}
+
+static void servo_acceleration(const double *p, const double *s, const double *cmd, double *thdd) {
+    double wn = SCALAR(p, SERVO_NATURAL_FREQUENCY), rate = SCALAR(p, SERVO_RATE_LIMIT);
+    for (int k = 0; k < JOINTS; ++k) {
+        double target = 0.5 * wn * (cmd[k] - s[6 + k]);
+        target = target > rate ? rate : (target < -rate ? -rate : target);
+        thdd[k] = 2.0 * wn * (target - s[6 + JOINTS + k]);
+    }
+}
+
+static vec fin_force(const double *p, vec flow, vec e, vec n) {
+    double speed = sqrt(dot(flow, flow));
+    if (speed < 1e-12) return (vec){0.0, 0.0};
+    double along = -dot(flow, e), across = dot(flow, n);
+    /* C_L |U|^2 = 2 C_Lmax across along; lift is along -perp(U_hat). */
+    double lift = SCALAR(p, FIN_LIFT_SLOPE) * 2.0 * across * along / speed;
+    double drag = SCALAR(p, FIN_DRAG_MINIMUM) * speed + SCALAR(p, FIN_DRAG_CROSSFLOW) * across * across / speed;
+    vec force = add(scale(lift, (vec){flow.y, -flow.x}), scale(drag, flow));
+    return scale(SCALAR(p, FIN_PRESSURE), force);
+}
+
+/* Derivative of the state; with extra != 0 also torques[4], power, dissipation, kinetic energy,
+ * momentum[3]. Returns 0, or -1 for a layout with too many strip points or a singular matrix. */
+static int dynamics(const double *p, const double *s, const double *cmd, double *deriv, double *extra) {
+    int strips = (int)p[0];
+    if (strips + 2 > MAX_POINTS) return -1;
+    double thdd[JOINTS];
+    servo_acceleration(p, s, cmd, thdd);
+
+    body_state bodies[BODIES];
+    vec origins[BODIES];
+    point_force points[MAX_POINTS];
+    int count = 0;
+    vec head = {s[0], s[1]}, origin = head, origin_velocity = {s[3], s[4]}, origin_bias = {0.0, 0.0};
+    double phi = s[2], omega = s[5], alpha = 0.0;
+    for (int b = 0; b < BODIES; ++b) {
+        if (b >= 1 && b <= JOINTS) {
+            phi += s[5 + b];
+            omega += s[5 + JOINTS + b];
+            alpha += thdd[b - 1];
+        }
+        vec e = {cos(phi), sin(phi)}, n = perp(e);
+        body_state *body = &bodies[b];
+        origins[b] = origin;
+        vec arm = scale(-BODY(p, b, CENTROID_OFFSET), e);
+        body->centroid = add(origin, arm);
+        body->velocity = add(origin_velocity, scale(omega, perp(arm)));
+        body->bias = add(origin_bias, add(scale(alpha, perp(arm)), scale(-omega * omega, arm)));
+        double u = dot(body->velocity, e), v = dot(body->velocity, n);
+        double m = BODY(p, b, MASS), m11 = BODY(p, b, M11), m22 = BODY(p, b, M22);
+        body->mxx = m + m11 * e.x * e.x + m22 * n.x * n.x;
+        body->mxy = m11 * e.x * e.y + m22 * n.x * n.y;
+        body->myy = m + m11 * e.y * e.y + m22 * n.y * n.y;
+        body->gamma = scale((m22 - m11) * omega, add(scale(v, e), scale(u, n)));
+        body->munk = (m22 - m11) * u * v;
+        body->rotary = BODY(p, b, INERTIA) + BODY(p, b, M66);
+        body->omega = omega;
+        body->alpha_bias = alpha;
+
+        for (int i = 0; i < strips; ++i) {
+            if ((int)STRIP(p, i, STRIP_BODY) != b) continue;
+            vec r = scale(-STRIP(p, i, STRIP_OFFSET), e);
+            vec vp = add(origin_velocity, scale(omega, perp(r)));
+            double vn = dot(vp, n), vt = dot(vp, e);
+            vec force = add(scale(-STRIP(p, i, STRIP_NORMAL) * fabs(vn) * vn, n),
+                            scale(-STRIP(p, i, STRIP_FRICTION) * fabs(vt) * vt, e));
+            force = add(force, scale(-STRIP(p, i, STRIP_DAMPING), vp));
+            points[count++] = (point_force){b, add(origin, r), vp, force};
+        }
+        if (b == 0) {
+            vec force = scale(-SCALAR(p, SURGE_DRAG) * fabs(u) * u, e);
+            points[count++] = (point_force){b, body->centroid, body->velocity, force};
+        }
+        if (b == BODIES - 1) {
+            vec flow_arm = scale(-SCALAR(p, FIN_FLOW_OFFSET), e);
+            vec flow = scale(-1.0, add(origin_velocity, scale(omega, perp(flow_arm))));
+            vec force_arm = scale(-SCALAR(p, FIN_FORCE_OFFSET), e);
+            vec vp = add(origin_velocity, scale(omega, perp(force_arm)));
+            points[count++] = (point_force){b, add(origin, force_arm), vp, fin_force(p, flow, e, n)};
+        }
+
+        vec step = scale(-BODY(p, b, JOINT_DISTANCE), e);
+        origin_bias = add(origin_bias, add(scale(alpha, perp(step)), scale(-omega * omega, step)));
+        origin_velocity = add(origin_velocity, scale(omega, perp(step)));
+        origin = add(origin, step);
+    }
+
+    /* Mass matrix A (symmetric 3x3) and forcing f of the head's equation of motion. */
+    double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, f[3] = {0, 0, 0};
+    for (int b = 0; b < BODIES; ++b) {
+        const body_state *body = &bodies[b];
+        vec r = add(body->centroid, scale(-1.0, head));
+        vec mj2 = matrix_times(body, perp(r)); /* M times the psi column of J */
+        a00 += body->mxx; a01 += body->mxy; a11 += body->myy;
+        a02 += mj2.x; a12 += mj2.y;
+        a22 += dot(perp(r), mj2) + body->rotary;
+        vec load = add(body->gamma, scale(-1.0, matrix_times(body, body->bias)));
+        f[0] += load.x; f[1] += load.y;
+        f[2] += dot(perp(r), load) - body->rotary * body->alpha_bias - body->munk;
+    }
+    for (int i = 0; i < count; ++i) {
+        f[0] += points[i].force.x; f[1] += points[i].force.y;
+        f[2] += cross(add(points[i].at, scale(-1.0, head)), points[i].force);
+    }
+    double c00 = a11 * a22 - a12 * a12, c01 = a02 * a12 - a01 * a22, c02 = a01 * a12 - a02 * a11;
+    double c11 = a00 * a22 - a02 * a02, c12 = a01 * a02 - a00 * a12, c22 = a00 * a11 - a01 * a01;
+    double det = a00 * c00 + a01 * c01 + a02 * c02;
+    if (!(fabs(det) > 0.0)) return -1;
+    double qdd[3] = {(c00 * f[0] + c01 * f[1] + c02 * f[2]) / det,
+                     (c01 * f[0] + c11 * f[1] + c12 * f[2]) / det,
+                     (c02 * f[0] + c12 * f[1] + c22 * f[2]) / det};
+
+    deriv[0] = s[3]; deriv[1] = s[4]; deriv[2] = s[5];
+    deriv[3] = qdd[0]; deriv[4] = qdd[1]; deriv[5] = qdd[2];
+    for (int k = 0; k < JOINTS; ++k) {
+        deriv[6 + k] = s[6 + JOINTS + k];
+        deriv[6 + JOINTS + k] = thdd[k];
+    }
+    if (!extra) return 0;
+
+    double power = 0.0, dissipation = 0.0, kinetic = 0.0, momentum[3] = {0, 0, 0};
+    for (int k = 1; k <= JOINTS; ++k) {
+        double tau = 0.0;
+        for (int b = k; b < BODIES; ++b) {
+            const body_state *body = &bodies[b];
+            vec acceleration = add(body->bias, jacobian_times(add(body->centroid, scale(-1.0, head)), qdd));
+            vec inertial = add(matrix_times(body, acceleration), scale(-1.0, body->gamma));
+            tau += cross(add(body->centroid, scale(-1.0, origins[k])), inertial)
+                 + body->rotary * (qdd[2] + body->alpha_bias) + body->munk;
+        }
+        for (int i = 0; i < count; ++i)
+            if (points[i].body >= k)
+                tau -= cross(add(points[i].at, scale(-1.0, origins[k])), points[i].force);
+        extra[k - 1] = tau;
+        power += tau * s[5 + JOINTS + k];
+    }
+    for (int i = 0; i < count; ++i) dissipation -= dot(points[i].force, points[i].velocity);
+    for (int b = 0; b < BODIES; ++b) {
+        const body_state *body = &bodies[b];
+        vec impulse = matrix_times(body, body->velocity);
+        kinetic += 0.5 * dot(body->velocity, impulse) + 0.5 * body->rotary * body->omega * body->omega;
+        momentum[0] += impulse.x; momentum[1] += impulse.y;
+        momentum[2] += cross(body->centroid, impulse) + body->rotary * body->omega;
+    }
+    extra[4] = power; extra[5] = dissipation; extra[6] = kinetic;
+    extra[7] = momentum[0]; extra[8] = momentum[1]; extra[9] = momentum[2];
+    return 0;
+}
+
+/* d(state)/dt, as fish.model.rhs. */
+int fish_rhs(const double *p, const double *state, const double *cmd, double *deriv) {
+    return dynamics(p, state, cmd, deriv, 0);
+}
+
+/* Derivative plus torques[4], power, dissipation, kinetic energy, momentum[3] (10 values). */
+int fish_evaluate(const double *p, const double *state, const double *cmd, double *deriv, double *extra) {
+    return dynamics(p, state, cmd, deriv, extra);
+}
+
+/* The outputs named by fish.model.OUTPUT_NAMES at state under cmd. */
+int fish_outputs(const double *p, const double *state, const double *cmd, double *out) {
+    double deriv[STATE_SIZE], extra[10];
+    int status = dynamics(p, state, cmd, deriv, extra);
+    double c = cos(state[2]), s = sin(state[2]);
+    for (int i = 0; i < 6; ++i) out[i] = state[i];
+    out[6] = c * state[3] + s * state[4];
+    out[7] = -s * state[3] + c * state[4];
+    for (int k = 0; k < JOINTS; ++k) {
+        out[8 + k] = state[6 + k];
+        out[8 + JOINTS + k] = extra[k];
+    }
+    out[16] = extra[4]; out[17] = extra[5]; out[18] = extra[6];
+    return status;
+}
+
+/* steps x substeps classical RK4 steps of size h with cmd held, then the outputs at the end. */
+int fish_advance(const double *p, double *state, const double *cmd, double h, int steps,
+                 int substeps, double *out) {
+    double k1[STATE_SIZE], k2[STATE_SIZE], k3[STATE_SIZE], k4[STATE_SIZE], trial[STATE_SIZE];
+    int status = 0;
+    for (int n = 0; n < steps * substeps; ++n) {
+        status |= dynamics(p, state, cmd, k1, 0);
+        for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k1[i];
+        status |= dynamics(p, trial, cmd, k2, 0);
+        for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k2[i];
+        status |= dynamics(p, trial, cmd, k3, 0);
+        for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + h * k3[i];
+        status |= dynamics(p, trial, cmd, k4, 0);
+        for (int i = 0; i < STATE_SIZE; ++i)
+            state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    return status | fish_outputs(p, state, cmd, out);
+}

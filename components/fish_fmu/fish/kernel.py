@@ -1,0 +1,123 @@
+"""Compile and load the C kernel (kernel.c) with the system C compiler and ctypes.
+
+:func:`load_kernel` looks, in this order, for
+
+1. the library shipped beside this file (``orchestrate build`` compiles it into the FMU);
+2. the per-user cache ``~/.cache/nacpg-cosim/`` (``$XDG_CACHE_HOME`` honoured), compiling it
+   there on first use;
+
+and returns None with a logged warning when neither works (no compiler), so callers fall back
+to the numpy reference in :mod:`fish.model`. The library's file name carries a hash of the source
+and compiler flags, so a stale build is never loaded for a changed kernel.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+logger = logging.getLogger(__name__)
+
+SOURCE = Path(__file__).with_name("kernel.c")
+FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
+"""No -ffast-math and no -march: the kernel must match the reference to rounding and run anywhere."""
+
+
+class KernelBuildError(RuntimeError):
+    """The kernel could not be compiled."""
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """A loaded kernel library and where it came from."""
+
+    library: ctypes.CDLL
+    path: Path
+    origin: str
+    """"shipped" (beside this file), "cache" (found in the user cache) or "compiled" (just built)."""
+    compile_seconds: float = 0.0
+    """Time spent compiling during this load [s]; 0 when an existing library was used."""
+
+
+def library_name() -> str:
+    """File name of the library for the current source and flags."""
+    digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS).encode()).hexdigest()[:16]
+    return f"fish_kernel_{digest}.so"
+
+
+def cache_dir() -> Path:
+    """Per-user folder for compiled kernels."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "nacpg-cosim"
+
+
+def find_compiler() -> str | None:
+    """$CC, else cc, else gcc; None if there is none."""
+    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+
+
+def compile_kernel(target: Path) -> float:
+    """Compile kernel.c into ``target`` (atomically) and return the seconds it took."""
+    compiler = find_compiler()
+    if compiler is None:
+        raise KernelBuildError("no C compiler found ($CC, cc or gcc)")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    handle, scratch = tempfile.mkstemp(suffix=".so", dir=target.parent)
+    os.close(handle)
+    started = time.perf_counter()
+    try:
+        result = subprocess.run([compiler, *FLAGS, "-o", scratch, str(SOURCE), "-lm"],
+                                capture_output=True, text=True)
+        if result.returncode != 0:
+            raise KernelBuildError(f"{compiler} failed on {SOURCE}:\n{result.stderr}")
+        os.replace(scratch, target)
+    finally:
+        if os.path.exists(scratch):
+            os.remove(scratch)
+    return time.perf_counter() - started
+
+
+def _open(path: Path, origin: str, compile_seconds: float = 0.0) -> Kernel:
+    library = ctypes.CDLL(str(path))
+    pointer, real, integer = ctypes.c_void_p, ctypes.c_double, ctypes.c_int
+    library.fish_rhs.argtypes = (pointer,) * 4
+    library.fish_evaluate.argtypes = (pointer,) * 5
+    library.fish_outputs.argtypes = (pointer,) * 4
+    library.fish_advance.argtypes = (pointer, pointer, pointer, real, integer, integer, pointer)
+    for function in (library.fish_rhs, library.fish_evaluate, library.fish_outputs,
+                     library.fish_advance):
+        function.restype = integer
+    return Kernel(library, path, origin, compile_seconds)
+
+
+def load_kernel() -> Kernel | None:
+    """The kernel library, compiled into the cache if needed; None if it cannot be had."""
+    name = library_name()
+    shipped = SOURCE.with_name(name)
+    if shipped.exists():
+        try:
+            return _open(shipped, "shipped")
+        except OSError as error:
+            logger.warning("shipped fish kernel %s does not load (%s); trying the cache", shipped, error)
+    cached = cache_dir() / name
+    if cached.exists():
+        try:
+            return _open(cached, "cache")
+        except OSError as error:
+            logger.warning("cached fish kernel %s does not load (%s); recompiling", cached, error)
+    try:
+        seconds = compile_kernel(cached)
+        kernel = _open(cached, "compiled", seconds)
+    except (KernelBuildError, OSError) as error:
+        logger.warning("fish kernel unavailable, using the slow numpy reference: %s", error)
+        return None
+    logger.info("compiled the fish kernel into %s in %.2f s", cached, seconds)
+    return kernel

@@ -1,0 +1,123 @@
+"""The fish advanced in whole communication steps, by the C kernel or the numpy reference.
+
+A swimmer owns its state, the command held over a step and the outputs at the last
+communication point (named by :data:`fish.model.OUTPUT_NAMES`). Both implementations expose
+``command`` and ``output`` as indexable sequences of floats that stay the same objects for the
+swimmer's life, so a caller in a hot loop can write and read them without allocating.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+
+from . import model
+from .bodies import JOINT_COUNT, STATE_SIZE, build_layout, initial_state
+from .kernel import Kernel, load_kernel
+from .parameters import FishParameters
+
+logger = logging.getLogger(__name__)
+
+OUTPUT_SIZE = len(model.OUTPUT_NAMES)
+
+
+class KernelError(RuntimeError):
+    """The kernel reported a layout it cannot handle or a singular mass matrix."""
+
+
+class Swimmer:
+    """Common part: parameters, layout, step and sub-step count."""
+
+    def __init__(self, params: FishParameters, step: float = 0.01, substeps: int = 4):
+        if substeps < 1:
+            raise ValueError(f"substeps = {substeps!r} must be at least 1")
+        self.step = step
+        """Communication step [s]."""
+        self.substeps = substeps
+        """RK4 sub-steps per communication step."""
+        self.params = params
+        self.layout = build_layout(params)
+        self.reset()
+
+    def reset(self, state: Sequence[float] | None = None) -> None:
+        """Restart from ``state`` (default: the parameters' initial state) with a zero command."""
+        raise NotImplementedError
+
+    def advance(self, steps: int = 1) -> None:
+        """Integrate ``steps`` communication steps with the command held, then update outputs."""
+        raise NotImplementedError
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the state x, y, psi, x_dot, y_dot, r, theta_1..4, theta_dot_1..4."""
+        raise NotImplementedError
+
+
+class CompiledSwimmer(Swimmer):
+    """Advances through kernel.c: one foreign call per :meth:`advance`."""
+
+    def __init__(self, params: FishParameters, kernel: Kernel, step: float = 0.01,
+                 substeps: int = 4):
+        self.kernel = kernel
+        self.command = (ctypes.c_double * JOINT_COUNT)()
+        self.output = (ctypes.c_double * OUTPUT_SIZE)()
+        self._state = (ctypes.c_double * STATE_SIZE)()
+        super().__init__(params, step, substeps)
+
+    def reset(self, state: Sequence[float] | None = None) -> None:
+        packed = self.layout.packed()
+        self._packed = (ctypes.c_double * len(packed))(*packed)
+        self._state[:] = list(initial_state(self.params) if state is None else state)
+        self.command[:] = [0.0] * JOINT_COUNT
+        address = ctypes.addressof
+        self._call_arguments = (address(self._packed), address(self._state), address(self.command))
+        self._output_address = address(self.output)
+        self._check(self.kernel.library.fish_outputs(*self._call_arguments, self._output_address))
+
+    def advance(self, steps: int = 1) -> None:
+        self._check(self.kernel.library.fish_advance(
+            *self._call_arguments, self.step / self.substeps, steps, self.substeps,
+            self._output_address))
+
+    @staticmethod
+    def _check(status: int) -> None:
+        if status != 0:
+            raise KernelError("the fish kernel failed (too many strip points or a singular mass matrix)")
+
+    @property
+    def state(self) -> np.ndarray:
+        return np.array(self._state[:])
+
+
+class ReferenceSwimmer(Swimmer):
+    """Advances through the numpy reference; slow (milliseconds per step), always available."""
+
+    def reset(self, state: Sequence[float] | None = None) -> None:
+        self._state = np.array(initial_state(self.params) if state is None else state, dtype=float)
+        self.command = [0.0] * JOINT_COUNT
+        self.output = model.outputs(self.layout, self._state, np.array(self.command)).tolist()
+
+    def advance(self, steps: int = 1) -> None:
+        command = np.array(self.command, dtype=float)
+        self._state = model.rk4_step(self.layout, self._state, command, steps * self.step,
+                                     steps * self.substeps)
+        self.output[:] = model.outputs(self.layout, self._state, command).tolist()
+
+    @property
+    def state(self) -> np.ndarray:
+        return self._state.copy()
+
+
+def make_swimmer(params: FishParameters | None = None, step: float = 0.01, substeps: int = 4,
+                 compiled: bool = True) -> Swimmer:
+    """A compiled swimmer if the kernel loads (and ``compiled``), else the numpy reference."""
+    params = FishParameters() if params is None else params
+    kernel = load_kernel() if compiled else None
+    if kernel is None:
+        if compiled:
+            logger.warning("falling back to the numpy reference swimmer (about 100x slower)")
+        return ReferenceSwimmer(params, step, substeps)
+    return CompiledSwimmer(params, kernel, step, substeps)
