@@ -32,6 +32,9 @@ class Component:
     """The pythonfmu slave script."""
     project_files: tuple[Path, ...] = field(default=())
     """Packages copied into the FMU's resources, importable by the script."""
+    prepare: tuple[str, ...] = field(default=())
+    """Arguments to the Python interpreter, run in the staging folder after the project files
+    are copied there and before the FMU is packed (e.g. to compile a kernel into a package)."""
 
 
 def _support() -> Path:
@@ -48,6 +51,12 @@ COMPONENTS: dict[str, Component] = {
         "HopfCPG",
         COMPONENTS_DIR / "nacpg_fmu" / "hopf_slave.py",
         (COMPONENTS_DIR / "nacpg_fmu" / "nacpg", _support()),
+    ),
+    "RoboticFish": Component(
+        "RoboticFish",
+        COMPONENTS_DIR / "fish_fmu" / "fish_slave.py",
+        (COMPONENTS_DIR / "fish_fmu" / "fish", _support()),
+        prepare=("-m", "fish.kernel", "fish"),
     ),
 }
 """The built-in components by name; scenario files refer to them by these names."""
@@ -88,17 +97,26 @@ def build_component(component: Component, out_dir: Path) -> Path:
             target = Path(scratch) / source.name
             shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
             staged.append(str(target))
+        if component.prepare:
+            _run_checked([sys.executable, *component.prepare], component, "preparing", cwd=scratch)
         command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(component.script),
                    "-d", str(out_dir), *staged]
-        result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        raise RuntimeError(
-            f"building {component.name}.fmu failed:\n{result.stdout}\n{result.stderr}"
-        )
+        _run_checked(command, component, "building")
     fmu = out_dir / f"{component.name}.fmu"
     add_initial_unknowns(fmu)
     logger.info("built %s", fmu)
     return fmu
+
+
+def _run_checked(command: list[str], component: Component, stage: str, cwd: str | None = None) -> None:
+    """Run ``command``; log its output, and raise with it if it fails."""
+    result = subprocess.run(command, capture_output=True, text=True, cwd=cwd)
+    if result.returncode != 0:
+        raise RuntimeError(
+            f"{stage} {component.name}.fmu failed:\n{result.stdout}\n{result.stderr}"
+        )
+    if result.stdout.strip():
+        logger.info("%s %s: %s", stage, component.name, result.stdout.strip())
 
 
 def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None) -> list[Path]:

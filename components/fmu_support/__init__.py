@@ -18,7 +18,8 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Status, Fmi2Variability, Real
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
 
 Check = Callable[[float], "str | None"]
 """A check returns ``None`` for a valid value, else the reason it is refused."""

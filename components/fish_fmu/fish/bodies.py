@@ -21,8 +21,8 @@ from .parameters import FishParameters
 
 BODY_COUNT = 6
 JOINT_COUNT = 4
-STATE_SIZE = 6 + 2 * JOINT_COUNT
-"""x, y, psi, x_dot, y_dot, r, theta_1..4, theta_dot_1..4."""
+STATE_SIZE = 6 + 2 * JOINT_COUNT + 2
+"""x, y, psi, x_dot, y_dot, r, theta_1..4, theta_dot_1..4, shaft energy, dissipated energy."""
 HEAD_STRIP_POINTS = 4
 """Gauss points of the resistive strips on the head."""
 LINK_STRIP_POINTS = 3

@@ -4,15 +4,16 @@
  * fish_advance runs every RK4 sub-step of a communication step, so the FMU crosses from Python
  * into C once per step. The parameter array is the one fish.bodies.Layout.packed() writes:
  *   [strip count, 6 bodies x BODY_FIELDS, SCALAR_FIELDS, strips x STRIP_FIELDS].
- * State: x, y, psi, x_dot, y_dot, r, theta_1..4, theta_dot_1..4.
+ * State: x, y, psi, x_dot, y_dot, r, theta_1..4, theta_dot_1..4, shaft energy, dissipated energy.
  * Outputs (fish.model.OUTPUT_NAMES): x, y, psi, vx, vy, r, u, v, theta_1..4, tau_1..4, power,
- *   dissipation, kinetic_energy.
+ *   dissipation, kinetic_energy, shaft_energy, dissipated_energy.
  */
 #include <math.h>
 
 #define BODIES 6
 #define JOINTS 4
-#define STATE_SIZE 14
+#define STATE_SIZE 16
+#define EXTRA_SIZE 10
 #define MAX_POINTS 64
 
 enum { JOINT_DISTANCE, CENTROID_OFFSET, MASS, INERTIA, M11, M22, M66, BODY_STRIDE };
@@ -69,7 +70,7 @@ static vec fin_force(const double *p, vec flow, vec e, vec n) {
     return scale(SCALAR(p, FIN_PRESSURE), force);
 }
 
-/* Derivative of the state; with extra != 0 also torques[4], power, dissipation, kinetic energy,
+/* Derivative of the state, and in extra torques[4], power, dissipation, kinetic energy,
  * momentum[3]. Returns 0, or -1 for a layout with too many strip points or a singular matrix. */
 static int dynamics(const double *p, const double *s, const double *cmd, double *deriv, double *extra) {
     int strips = (int)p[0];
@@ -166,7 +167,6 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
         deriv[6 + k] = s[6 + JOINTS + k];
         deriv[6 + JOINTS + k] = thdd[k];
     }
-    if (!extra) return 0;
 
     double power = 0.0, dissipation = 0.0, kinetic = 0.0, momentum[3] = {0, 0, 0};
     for (int k = 1; k <= JOINTS; ++k) {
@@ -194,12 +194,15 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
     }
     extra[4] = power; extra[5] = dissipation; extra[6] = kinetic;
     extra[7] = momentum[0]; extra[8] = momentum[1]; extra[9] = momentum[2];
+    deriv[6 + 2 * JOINTS] = power;
+    deriv[7 + 2 * JOINTS] = dissipation;
     return 0;
 }
 
 /* d(state)/dt, as fish.model.rhs. */
 int fish_rhs(const double *p, const double *state, const double *cmd, double *deriv) {
-    return dynamics(p, state, cmd, deriv, 0);
+    double extra[EXTRA_SIZE];
+    return dynamics(p, state, cmd, deriv, extra);
 }
 
 /* Derivative plus torques[4], power, dissipation, kinetic energy, momentum[3] (10 values). */
@@ -209,7 +212,7 @@ int fish_evaluate(const double *p, const double *state, const double *cmd, doubl
 
 /* The outputs named by fish.model.OUTPUT_NAMES at state under cmd. */
 int fish_outputs(const double *p, const double *state, const double *cmd, double *out) {
-    double deriv[STATE_SIZE], extra[10];
+    double deriv[STATE_SIZE], extra[EXTRA_SIZE];
     int status = dynamics(p, state, cmd, deriv, extra);
     double c = cos(state[2]), s = sin(state[2]);
     for (int i = 0; i < 6; ++i) out[i] = state[i];
@@ -220,6 +223,7 @@ int fish_outputs(const double *p, const double *state, const double *cmd, double
         out[8 + JOINTS + k] = extra[k];
     }
     out[16] = extra[4]; out[17] = extra[5]; out[18] = extra[6];
+    out[19] = state[6 + 2 * JOINTS]; out[20] = state[7 + 2 * JOINTS];
     return status;
 }
 
@@ -227,15 +231,16 @@ int fish_outputs(const double *p, const double *state, const double *cmd, double
 int fish_advance(const double *p, double *state, const double *cmd, double h, int steps,
                  int substeps, double *out) {
     double k1[STATE_SIZE], k2[STATE_SIZE], k3[STATE_SIZE], k4[STATE_SIZE], trial[STATE_SIZE];
+    double extra[EXTRA_SIZE];
     int status = 0;
     for (int n = 0; n < steps * substeps; ++n) {
-        status |= dynamics(p, state, cmd, k1, 0);
+        status |= dynamics(p, state, cmd, k1, extra);
         for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k1[i];
-        status |= dynamics(p, trial, cmd, k2, 0);
+        status |= dynamics(p, trial, cmd, k2, extra);
         for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k2[i];
-        status |= dynamics(p, trial, cmd, k3, 0);
+        status |= dynamics(p, trial, cmd, k3, extra);
         for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + h * k3[i];
-        status |= dynamics(p, trial, cmd, k4, 0);
+        status |= dynamics(p, trial, cmd, k4, extra);
         for (int i = 0; i < STATE_SIZE; ++i)
             state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }

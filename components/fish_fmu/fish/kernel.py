@@ -9,6 +9,9 @@
 and returns None with a logged warning when neither works (no compiler), so callers fall back
 to the numpy reference in :mod:`fish.model`. The library's file name carries a hash of the source
 and compiler flags, so a stale build is never loaded for a changed kernel.
+
+``python -m fish.kernel FOLDER`` compiles the library into FOLDER; the FMU build runs it on the
+staged copy of this package, so the FMU ships a ready library.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import logging
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -121,3 +125,16 @@ def load_kernel() -> Kernel | None:
         return None
     logger.info("compiled the fish kernel into %s in %.2f s", cached, seconds)
     return kernel
+
+
+def main(argv: list[str]) -> None:
+    """Compile the library into the folder given as the only argument and say how long it took."""
+    if len(argv) != 1:
+        raise SystemExit("usage: python -m fish.kernel FOLDER")
+    target = Path(argv[0]) / library_name()
+    seconds = compile_kernel(target)
+    print(f"compiled {target} in {seconds:.3f} s")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

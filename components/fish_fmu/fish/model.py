@@ -21,9 +21,11 @@ from .servo import servo_acceleration
 
 OUTPUT_NAMES = ("x", "y", "psi", "vx", "vy", "r", "u", "v",
                 *(f"theta_{k}" for k in range(1, 5)), *(f"tau_{k}" for k in range(1, 5)),
-                "power", "dissipation", "kinetic_energy")
-"""What :func:`outputs` returns, in order; dissipation is the power lost to the water [W] and
-kinetic_energy that of body plus entrained fluid [J]."""
+                "power", "dissipation", "kinetic_energy", "shaft_energy", "dissipated_energy")
+"""What :func:`outputs` returns, in order. dissipation is the power lost to the water [W],
+kinetic_energy that of body plus entrained fluid [J]; shaft_energy and dissipated_energy are
+the time integrals of power and dissipation since the start [J], integrated with the state so
+that no transient inside a communication step is missed."""
 
 
 def _perp(a: np.ndarray) -> np.ndarray:
@@ -55,14 +57,14 @@ class Evaluation:
 
 def evaluate(layout: Layout, state: np.ndarray, command: np.ndarray) -> Evaluation:
     """Solve the head's equation of motion and the servo torques at ``state``."""
-    theta, theta_dot = state[6:6 + JOINT_COUNT], state[6 + JOINT_COUNT:]
+    theta, theta_dot = state[6:6 + JOINT_COUNT], state[6 + JOINT_COUNT:6 + 2 * JOINT_COUNT]
     return evaluate_joint_motion(layout, state, servo_acceleration(layout, theta, theta_dot, command))
 
 
 def evaluate_joint_motion(layout: Layout, state: np.ndarray, theta_ddot: np.ndarray) -> Evaluation:
     """As :func:`evaluate`, with the joint accelerations given instead of a servo command."""
     x, y, psi, x_dot, y_dot, r = state[:6]
-    theta, theta_dot = state[6:6 + JOINT_COUNT], state[6 + JOINT_COUNT:]
+    theta, theta_dot = state[6:6 + JOINT_COUNT], state[6 + JOINT_COUNT:6 + 2 * JOINT_COUNT]
     phi = psi + np.cumsum([0.0, *theta, 0.0])
     omega = r + np.cumsum([0.0, *theta_dot, 0.0])
     alpha_bias = np.cumsum([0.0, *theta_ddot, 0.0])
@@ -141,15 +143,11 @@ def evaluate_joint_motion(layout: Layout, state: np.ndarray, theta_ddot: np.ndar
     for (centroid, vc, _, M, _, _, rotary), w in zip(bodies, omega):
         impulse = M @ vc
         momentum += [*impulse, _cross(centroid, impulse) + rotary * w]
-    derivative = np.concatenate([[x_dot, y_dot, r], head_acceleration, theta_dot, theta_ddot])
-    return Evaluation(
-        derivative=derivative,
-        torques=torques,
-        power=float(torques @ theta_dot),
-        dissipation=-sum(float(force @ vp) for _, _, vp, force in point_forces),
-        kinetic_energy=float(kinetic),
-        momentum=momentum,
-    )
+    power = float(torques @ theta_dot)
+    dissipation = -sum(float(force @ vp) for _, _, vp, force in point_forces)
+    derivative = np.concatenate([[x_dot, y_dot, r], head_acceleration, theta_dot, theta_ddot,
+                                 [power, dissipation]])
+    return Evaluation(derivative, torques, power, dissipation, float(kinetic), momentum)
 
 
 def _fin_force(layout: Layout, point, e: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -190,4 +188,17 @@ def outputs(layout: Layout, state: np.ndarray, command: np.ndarray) -> np.ndarra
     c, s = np.cos(psi), np.sin(psi)
     return np.array([*state[:3], vx, vy, state[5], c * vx + s * vy, -s * vx + c * vy,
                      *state[6:6 + JOINT_COUNT], *evaluation.torques, evaluation.power,
-                     evaluation.dissipation, evaluation.kinetic_energy])
+                     evaluation.dissipation, evaluation.kinetic_energy, *state[6 + 2 * JOINT_COUNT:]])
+
+
+def trailing_edge(layout: Layout, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
+                  theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World position of the fin's trailing edge for samples of the head pose and joint angles.
+
+    ``theta`` has shape (n, 4); returns the x and y arrays of shape (n,).
+    """
+    phi = np.asarray(psi)[:, None] + np.cumsum(np.column_stack([np.zeros(len(theta)), theta,
+                                                                np.zeros(len(theta))]), axis=1)
+    tip_x = np.asarray(x) - np.cos(phi) @ layout.joint_distance
+    tip_y = np.asarray(y) - np.sin(phi) @ layout.joint_distance
+    return tip_x, tip_y

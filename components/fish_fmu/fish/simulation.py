@@ -12,7 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import OUTPUT_NAMES
+from . import metrics
+from .bodies import build_layout
+from .model import OUTPUT_NAMES, trailing_edge
 from .parameters import FishParameters
 from .servo import limit_command
 from .swimmer import Swimmer, make_swimmer
@@ -84,3 +86,43 @@ def sinusoidal_gait(amplitudes: Sequence[float], phase_lags: Sequence[float], fr
 def degrees(values: Sequence[float]) -> list[float]:
     """Degrees to radians, for gaits written as in the paper."""
     return [math.radians(v) for v in values]
+
+
+@dataclass(frozen=True)
+class SwimSummary:
+    """The metrics of :mod:`fish.metrics` for one trajectory."""
+
+    speed: float
+    """Mean speed along the mean path [m/s]."""
+    lateral_swing: float
+    """Peak-to-peak head velocity perpendicular to the mean path, at the chosen point [m/s]."""
+    yaw_peak_to_peak: float
+    """[rad]"""
+    strouhal: float
+    """f A / U with A the trailing edge's peak-to-peak excursion [1]."""
+    body_lengths_per_second: float
+    """[1/s]"""
+    cost_of_transport: float
+    """Shaft work per weight and distance [1]."""
+
+
+def summarize(trajectory: Trajectory, params: FishParameters, frequency: float,
+              settle: float = 5.0, head_point: str = "centre_of_mass") -> SwimSummary:
+    """All swimming metrics over whole gait periods after ``settle`` seconds."""
+    t, x, y, psi = trajectory.time, trajectory["x"], trajectory["y"], trajectory["psi"]
+    period = 1.0 / frequency
+    speed = metrics.mean_speed(t, x, y, period, settle)
+    offset = metrics.head_point_offset(head_point, params.head_length, params.head_joint_offset)
+    tip = trailing_edge(build_layout(params), x, y, psi, trajectory.theta)
+    return SwimSummary(
+        speed=speed,
+        lateral_swing=metrics.lateral_velocity_swing(
+            t, x, y, psi, trajectory["vx"], trajectory["vy"], trajectory["r"], period, settle,
+            offset),
+        yaw_peak_to_peak=metrics.yaw_peak_to_peak(t, psi, period, settle),
+        strouhal=metrics.strouhal_number(
+            frequency, metrics.lateral_excursion(t, x, y, *tip, period, settle), speed),
+        body_lengths_per_second=metrics.body_lengths_per_second(speed, params.body_length),
+        cost_of_transport=metrics.cost_of_transport(t, x, y, trajectory["shaft_energy"],
+                                                    params.total_mass, period, settle),
+    )

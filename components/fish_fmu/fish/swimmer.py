@@ -38,6 +38,10 @@ class Swimmer:
         """Communication step [s]."""
         self.substeps = substeps
         """RK4 sub-steps per communication step."""
+        self.set_parameters(params)
+
+    def set_parameters(self, params: FishParameters) -> None:
+        """Use ``params`` from now on and restart from their initial state."""
         self.params = params
         self.layout = build_layout(params)
         self.reset()
@@ -46,13 +50,17 @@ class Swimmer:
         """Restart from ``state`` (default: the parameters' initial state) with a zero command."""
         raise NotImplementedError
 
+    def refresh(self) -> None:
+        """Recompute the outputs at the current state under the current command."""
+        raise NotImplementedError
+
     def advance(self, steps: int = 1) -> None:
         """Integrate ``steps`` communication steps with the command held, then update outputs."""
         raise NotImplementedError
 
     @property
     def state(self) -> np.ndarray:
-        """A copy of the state x, y, psi, x_dot, y_dot, r, theta_1..4, theta_dot_1..4."""
+        """A copy of the state (see :data:`fish.bodies.STATE_SIZE`)."""
         raise NotImplementedError
 
 
@@ -75,6 +83,9 @@ class CompiledSwimmer(Swimmer):
         address = ctypes.addressof
         self._call_arguments = (address(self._packed), address(self._state), address(self.command))
         self._output_address = address(self.output)
+        self.refresh()
+
+    def refresh(self) -> None:
         self._check(self.kernel.library.fish_outputs(*self._call_arguments, self._output_address))
 
     def advance(self, steps: int = 1) -> None:
@@ -95,16 +106,24 @@ class CompiledSwimmer(Swimmer):
 class ReferenceSwimmer(Swimmer):
     """Advances through the numpy reference; slow (milliseconds per step), always available."""
 
+    def __init__(self, params: FishParameters, step: float = 0.01, substeps: int = 4):
+        self.command = [0.0] * JOINT_COUNT
+        self.output = [0.0] * OUTPUT_SIZE
+        super().__init__(params, step, substeps)
+
     def reset(self, state: Sequence[float] | None = None) -> None:
         self._state = np.array(initial_state(self.params) if state is None else state, dtype=float)
-        self.command = [0.0] * JOINT_COUNT
-        self.output = model.outputs(self.layout, self._state, np.array(self.command)).tolist()
+        self.command[:] = [0.0] * JOINT_COUNT
+        self.refresh()
+
+    def refresh(self) -> None:
+        self.output[:] = model.outputs(self.layout, self._state, np.array(self.command)).tolist()
 
     def advance(self, steps: int = 1) -> None:
         command = np.array(self.command, dtype=float)
         self._state = model.rk4_step(self.layout, self._state, command, steps * self.step,
                                      steps * self.substeps)
-        self.output[:] = model.outputs(self.layout, self._state, command).tolist()
+        self.refresh()
 
     @property
     def state(self) -> np.ndarray:

@@ -1,0 +1,132 @@
+"""Swimming metrics of a recorded trajectory: arrays in, floats out, SI units.
+
+Every metric that averages or takes a peak-to-peak value does so over a whole number of gait
+periods, starting at the first sample at or after ``settle`` seconds (to skip the start-up
+transient) and ending at the last sample that completes a period. The *mean path* is the
+straight line through the head's centre of mass at the window's two ends: the direction of
+travel with the in-period wiggle averaged out. Time samples must be increasing; positions,
+velocities and angles are those of the head (the FMU's x, y, psi, vx, vy, r).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+GRAVITY = 9.81
+"""Standard gravity for the cost of transport [m/s2]."""
+
+
+def whole_periods(time: np.ndarray, period: float, settle: float = 0.0) -> slice:
+    """Index slice of the longest whole number of periods starting at ``settle``.
+
+    Raises ValueError if less than one period was recorded after ``settle``.
+    """
+    time = np.asarray(time, dtype=float)
+    if not period > 0.0:
+        raise ValueError(f"period = {period!r} must be > 0")
+    start = int(np.searchsorted(time, settle - 1e-9 * max(1.0, abs(settle))))
+    if start >= len(time):
+        raise ValueError(f"no samples after settle = {settle!r} s")
+    periods = math.floor((time[-1] - time[start]) / period + 1e-9)
+    if periods < 1:
+        raise ValueError(f"less than one period of {period!r} s recorded after {settle!r} s")
+    end_time = time[start] + periods * period
+    end = int(np.searchsorted(time, end_time - 1e-9 * max(1.0, end_time)))
+    return slice(start, end + 1)
+
+
+def mean_path_direction(time: np.ndarray, x: np.ndarray, y: np.ndarray, period: float,
+                        settle: float = 0.0) -> np.ndarray:
+    """Unit vector from the window's first to its last head position."""
+    window = whole_periods(time, period, settle)
+    displacement = np.array([x[window][-1] - x[window][0], y[window][-1] - y[window][0]])
+    length = float(np.hypot(*displacement))
+    if length == 0.0:
+        raise ValueError("the head did not move over the window: no mean path")
+    return displacement / length
+
+
+def mean_speed(time: np.ndarray, x: np.ndarray, y: np.ndarray, period: float,
+               settle: float = 0.0) -> float:
+    """Distance travelled along the mean path per second over whole periods [m/s]."""
+    window = whole_periods(time, period, settle)
+    t, xs, ys = np.asarray(time)[window], np.asarray(x)[window], np.asarray(y)[window]
+    return float(np.hypot(xs[-1] - xs[0], ys[-1] - ys[0]) / (t[-1] - t[0]))
+
+
+def head_point_offset(name: str, head_length: float, head_joint_offset: float) -> float:
+    """Distance ahead of the head's centre of mass of a named point on its axis [m].
+
+    ``"centre_of_mass"`` is 0, ``"joint_1"`` the tail joint behind it, ``"nose"`` the tip.
+    """
+    offsets = {"centre_of_mass": 0.0, "joint_1": -head_joint_offset,
+               "nose": head_length - head_joint_offset}
+    if name not in offsets:
+        raise ValueError(f"unknown head point {name!r}; known: {sorted(offsets)}")
+    return offsets[name]
+
+
+def head_point_velocity(vx: np.ndarray, vy: np.ndarray, psi: np.ndarray, r: np.ndarray,
+                        offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """World velocity of the head point ``offset`` metres ahead of the centre of mass [m/s]."""
+    vx, vy, psi, r = map(np.asarray, (vx, vy, psi, r))
+    return vx - r * offset * np.sin(psi), vy + r * offset * np.cos(psi)
+
+
+def lateral_velocity_swing(time: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
+                           vx: np.ndarray, vy: np.ndarray, r: np.ndarray, period: float,
+                           settle: float = 0.0, point_offset: float = 0.0) -> float:
+    """Peak-to-peak head velocity perpendicular to the mean path [m/s]: the paper's V_range.
+
+    Measured at the head point ``point_offset`` metres ahead of the centre of mass (see
+    :func:`head_point_offset`); the figure depends strongly on that choice.
+    """
+    window = whole_periods(time, period, settle)
+    normal = mean_path_direction(time, x, y, period, settle) @ np.array([[0.0, 1.0], [-1.0, 0.0]])
+    px, py = head_point_velocity(vx, vy, psi, r, point_offset)
+    return float(np.ptp(px[window] * normal[0] + py[window] * normal[1]))
+
+
+def yaw_peak_to_peak(time: np.ndarray, psi: np.ndarray, period: float, settle: float = 0.0) -> float:
+    """Peak-to-peak heading over whole periods [rad]."""
+    return float(np.ptp(np.asarray(psi)[whole_periods(time, period, settle)]))
+
+
+def lateral_excursion(time: np.ndarray, x: np.ndarray, y: np.ndarray, point_x: np.ndarray,
+                      point_y: np.ndarray, period: float, settle: float = 0.0) -> float:
+    """Peak-to-peak sideways displacement of a point (e.g. the tail tip) from the mean path [m]."""
+    window = whole_periods(time, period, settle)
+    normal = mean_path_direction(time, x, y, period, settle) @ np.array([[0.0, 1.0], [-1.0, 0.0]])
+    return float(np.ptp(np.asarray(point_x)[window] * normal[0] + np.asarray(point_y)[window] * normal[1]))
+
+
+def strouhal_number(frequency: float, tail_excursion: float, speed: float) -> float:
+    """St = f A / U with A the peak-to-peak tail-tip excursion [1]; efficient swimmers sit near 0.2-0.4."""
+    if not speed > 0.0:
+        raise ValueError(f"speed = {speed!r} must be > 0 for a Strouhal number")
+    return frequency * tail_excursion / speed
+
+
+def body_lengths_per_second(speed: float, body_length: float) -> float:
+    """Speed in body lengths per second [1/s]."""
+    return speed / body_length
+
+
+def cost_of_transport(time: np.ndarray, x: np.ndarray, y: np.ndarray, shaft_energy: np.ndarray,
+                      mass: float, period: float, settle: float = 0.0) -> float:
+    """Shaft work over whole periods divided by mass x gravity x distance along the mean path [1].
+
+    ``shaft_energy`` is the cumulative shaft work [J] (the swimmer's ``shaft_energy`` output),
+    not sampled power: power jumps inside every communication step when a new command arrives,
+    and samples at the communication points miss that. Net work: phases where the water drives
+    the joints count against the others.
+    """
+    window = whole_periods(time, period, settle)
+    work = np.asarray(shaft_energy)[window]
+    t = np.asarray(time)[window]
+    distance = mean_speed(time, x, y, period, settle) * (t[-1] - t[0])
+    if not distance > 0.0:
+        raise ValueError("no distance travelled: cost of transport undefined")
+    return float((work[-1] - work[0]) / (mass * GRAVITY * distance))
