@@ -88,6 +88,12 @@ def degrees(values: Sequence[float]) -> list[float]:
     return [math.radians(v) for v in values]
 
 
+PAPER_INITIAL_AMPLITUDES = tuple(degrees([10, 15, 20, 25]))
+"""The paper's initial gait: joint amplitudes [rad]."""
+PAPER_INITIAL_PHASE_LAGS = tuple(degrees([30, 15, 15]))
+"""The paper's initial gait: phase lags between neighbouring joints [rad]."""
+
+
 @dataclass(frozen=True)
 class SwimSummary:
     """The metrics of :mod:`fish.metrics` for one trajectory."""
