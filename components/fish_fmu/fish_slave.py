@@ -15,9 +15,26 @@ from fish.swimmer import CompiledSwimmer, make_swimmer
 SUBSTEPS = 4
 """RK4 sub-steps per 10 ms base step."""
 
-OUTPUTS = {**{name: name for name in OUTPUT_NAMES[:OUTPUT_NAMES.index("power") + 1]},
-           "energy": "shaft_energy"}
-"""FMU output name -> swimmer output name: x .. power keep theirs."""
+INPUTS = tuple((f"theta_cmd_{k}", "rad", f"Commanded angle of joint {k} (1 next to the head)")
+               for k in range(1, 5))
+"""FMU input name, unit, description."""
+
+OUTPUTS = (
+    ("x", "x", "m", "x of the head centre of mass, world frame"),
+    ("y", "y", "m", "y of the head centre of mass, world frame"),
+    ("psi", "psi", "rad", "Heading of the head, world frame"),
+    ("vx", "vx", "m/s", "x velocity of the head centre of mass, world frame"),
+    ("vy", "vy", "m/s", "y velocity of the head centre of mass, world frame"),
+    ("r", "r", "rad/s", "Yaw rate"),
+    ("u", "u", "m/s", "Surge velocity of the head centre of mass, head frame"),
+    ("v", "v", "m/s", "Sway velocity of the head centre of mass, head frame"),
+    *((f"theta_{k}", f"theta_{k}", "rad", f"Actual angle of joint {k}") for k in range(1, 5)),
+    *((f"tau_{k}", f"tau_{k}", "N m", f"Servo torque at joint {k} on the links behind it")
+      for k in range(1, 5)),
+    ("power", "power", "W", "Shaft power, sum of tau_k theta_dot_k"),
+    ("energy", "shaft_energy", "J", "Shaft work since the start (time integral of power)"),
+)
+"""FMU output name, swimmer output name, unit, description."""
 
 
 class RoboticFish(CheckedSlave):
@@ -28,20 +45,12 @@ class RoboticFish(CheckedSlave):
     ``servo.summed_angle_limit`` on their sum, by scaling all four) are clamped, and the first
     clamping is logged as a warning; NaN or infinite commands are refused. tau and power are
     those at the end of the step under the command held during it. Parameters are ``fixed``:
-    set them before initialisation; an invalid value is refused with a logged message.
+    set them before initialisation. A refused value changes nothing, is logged at fmi2Error with
+    the variable's name and the value, and the next doStep is discarded (see ``fmu_support``).
 
-    | Name | Causality | Variability | Unit | Start | Description |
-    |---|---|---|---|---|---|
-    | theta_cmd_1..theta_cmd_4 | input | continuous | rad | 0 | Commanded joint angles, head to tail |
-    | x, y | output | continuous | m | | Head centre of mass, world frame |
-    | psi | output | continuous | rad | | Heading of the head |
-    | vx, vy | output | continuous | m/s | | Velocity of the head centre of mass, world frame |
-    | r | output | continuous | rad/s | | Yaw rate |
-    | u, v | output | continuous | m/s | | Surge and sway of the head centre of mass, head frame |
-    | theta_1..theta_4 | output | continuous | rad | | Actual joint angles |
-    | tau_1..tau_4 | output | continuous | N m | | Servo torques on the distal part |
-    | power | output | continuous | W | | Shaft power sum tau_k theta_dot_k |
-    | energy | output | continuous | J | | Shaft work since the start (integral of power) |
+    The variable table below is generated from :data:`INPUTS`, :data:`OUTPUTS` and
+    :class:`fish.parameters.FishParameters`, so it cannot drift from what is registered.
+
     """
 
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.01)
@@ -59,34 +68,30 @@ class RoboticFish(CheckedSlave):
         else:
             self.log("no C kernel: the slow numpy reference runs", status=Fmi2Status.warning)
 
-        for k in range(4):
-            self.register_real(f"theta_cmd_{k + 1}", Fmi2Causality.input,
-                               getter=lambda k=k: self._commands[k],
+        for k, (name, unit, _) in enumerate(INPUTS):
+            self.register_real(name, Fmi2Causality.input, getter=lambda k=k: self._commands[k],
                                setter=lambda value, k=k: self._commands.__setitem__(k, value),
-                               start=0.0)
-        for name, source in OUTPUTS.items():
+                               unit=unit, start=0.0)
+        for name, source, unit, _ in OUTPUTS:
             index = OUTPUT_NAMES.index(source)
-            self.register_real(name, Fmi2Causality.output,
+            self.register_real(name, Fmi2Causality.output, unit=unit,
                                getter=lambda index=index: self._swimmer.output[index])
         for spec in scalar_parameters():
-            self.register_real(spec.name, Fmi2Causality.parameter,
+            self.register_real(spec.name, Fmi2Causality.parameter, unit=spec.unit,
                                getter=lambda name=spec.name: get_scalar(self._params, name),
                                setter=lambda value, name=spec.name: self._set_parameter(name, value),
-                               check=lambda value, name=spec.name: self._parameter_problem(name, value),
                                variability=Fmi2Variability.fixed)
 
-    def _parameter_problem(self, name: str, value: float) -> str | None:
-        if self._initialized:
-            return "cannot change after initialisation (fixed parameter)"
-        try:
-            with_scalar(self._params, name, value)
-        except ParameterError as error:
-            return error.reason if error.name == name else f"is inconsistent: {error}"
-        return None
-
     def _set_parameter(self, name: str, value: float) -> None:
-        self._params = with_scalar(self._params, name, value)
-        self._swimmer.set_parameters(self._params)
+        """Validate and apply a parameter; raises ValueError (refused) if invalid or too late."""
+        if self._initialized:
+            raise ValueError("a fixed parameter cannot change after initialisation")
+        try:
+            params = with_scalar(self._params, name, value)
+        except ParameterError as error:
+            raise ValueError(error.reason if error.name == name else str(error)) from None
+        self._params = params
+        self._swimmer.set_parameters(params)
 
     def exit_initialization_mode(self):
         self._initialized = True
@@ -110,3 +115,17 @@ class RoboticFish(CheckedSlave):
         self._swimmer.advance(count)
         return True
 
+
+def _variable_table() -> str:
+    """The class docstring's table of every variable, from what the class registers."""
+    default = FishParameters()
+    rows = ["| Name | Causality | Variability | Unit | Start | Description |", "|---|---|---|---|---|---|"]
+    rows += [f"| {name} | input | continuous | {unit} | 0 | {text} |" for name, unit, text in INPUTS]
+    rows += [f"| {name} | output | continuous | {unit} | | {text} |" for name, _, unit, text in OUTPUTS]
+    rows += [f"| {spec.name} | parameter | fixed | {spec.unit} | "
+             f"{get_scalar(default, spec.name):.6g} | {spec.description} |"
+             for spec in scalar_parameters()]
+    return "".join(f"    {row}\n" for row in rows)
+
+
+RoboticFish.__doc__ = RoboticFish.__doc__.rstrip(" ") + _variable_table()
