@@ -197,3 +197,18 @@ def test_commands_beyond_the_servo_limits_are_clamped_and_logged_once(fish, caps
         fish.fmu.doStep(n * 0.01, 0.01)
     assert max(fish.get("theta_1", "theta_3")) <= FishParameters().servo_angle_limit
     assert capsys.readouterr().out.count("exceeds the servo limits") == 1
+
+
+def test_reset_starts_the_same_swim_again(fish):
+    first = run_fmpy(fish)[:100]
+    fish.fmu.reset()
+    fish.fmu.setupExperiment(startTime=0.0)
+    fish.fmu.enterInitializationMode()
+    fish.initialize()
+    assert fish.get("x", "u", "theta_1") == [0.0, 0.0, 0.0]
+    again = []
+    for n in range(100):
+        fish.command(GAIT(n * 0.01))
+        fish.fmu.doStep(n * 0.01, 0.01)
+        again.append(fish.get(*OUTPUTS))
+    assert np.array_equal(np.array(again), first)
