@@ -15,6 +15,7 @@ the fish package, so the FMU runs its own shipped copy.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -168,3 +169,8 @@ def main(argv: list[str]) -> None:
 
 if __name__ == "__main__":
     main(sys.argv[1:])
+    # pythonfmu 0.7.0's library destructor (finalizePythonInterpreter) reads C++ statics that
+    # the exit handlers already freed (valgrind: invalid read), which can abort this process at
+    # exit with "corrupted double-linked list". Everything is printed; skip the exit handlers.
+    sys.stdout.flush()
+    os._exit(0)

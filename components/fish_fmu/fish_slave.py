@@ -15,7 +15,7 @@ from fish.swimmer import CompiledSwimmer, make_swimmer
 SUBSTEPS = 4
 """RK4 sub-steps per 10 ms base step."""
 
-INPUTS = tuple((f"theta_cmd_{k}", "rad", f"Commanded angle of joint {k} (1 next to the head)")
+INPUTS = tuple((f"theta_cmd_{k}", "rad", f"Commanded angle of joint {k}, counted from the head")
                for k in range(1, 5))
 """FMU input name, unit, description."""
 
