@@ -142,6 +142,22 @@ def assert_step_discarded(fish, time):
     assert caught.value.status == fmi2Discard
 
 
+def test_a_host_runs_the_fmu_again_after_the_first_extraction_is_gone(fmu_path):
+    # fmpy extracts to a new folder per run and deletes it; the host keeps the first run's
+    # modules, so a second run must not need that folder's files.
+    script = f"""
+import fmpy
+runs = [fmpy.simulate_fmu({str(fmu_path)!r}, stop_time=0.5,
+                          start_values={{"initial.surge_speed": 0.3}}) for _ in range(3)]
+assert all((run["u"] == runs[0]["u"]).all() for run in runs), "runs differ"
+print(runs[0]["u"][-1])
+"""
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert 0.15 < float(result.stdout.split()[-1]) < 0.3
+
+
 def test_nan_and_infinite_commands_are_refused_and_change_nothing(fish, capsys):
     fish.command([0.1, 0.1, 0.1, 0.1])
     fish.fmu.doStep(0.0, 0.01)

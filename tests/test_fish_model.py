@@ -170,8 +170,8 @@ def test_kernel_step_equals_the_reference_step():
 
 def test_kernel_is_cached_by_source_hash(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    first = kernel.load_kernel()
-    second = kernel.load_kernel()
+    first = kernel.locate_kernel()
+    second = kernel.locate_kernel()
     if first is None:
         pytest.skip("no C compiler")
     expected = tmp_path / "nacpg-cosim" / kernel.library_name()
@@ -179,7 +179,16 @@ def test_kernel_is_cached_by_source_hash(tmp_path, monkeypatch):
     assert (second.origin, second.path) == ("cache", expected)
 
 
-def test_without_a_compiler_the_reference_runs_with_a_warning(tmp_path, monkeypatch, caplog):
+@pytest.fixture
+def fresh_process_kernel():
+    """load_kernel as in a new process; the real one is restored afterwards."""
+    kernel.load_kernel.cache_clear()
+    yield
+    kernel.load_kernel.cache_clear()
+
+
+def test_without_a_compiler_the_reference_runs_with_a_warning(tmp_path, monkeypatch, caplog,
+                                                               fresh_process_kernel):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
     with caplog.at_level(logging.WARNING):

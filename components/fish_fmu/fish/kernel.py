@@ -1,6 +1,6 @@
 """Compile and load the C kernel (kernel.c) with the system C compiler and ctypes.
 
-:func:`load_kernel` looks, in this order, for
+:func:`locate_kernel` looks, in this order, for
 
 1. the library shipped beside this file (``orchestrate build`` compiles it into the FMU);
 2. the per-user cache ``~/.cache/nacpg-cosim/`` (``$XDG_CACHE_HOME`` honoured), compiling it
@@ -8,7 +8,8 @@
 
 and returns None with a logged warning when neither works (no compiler), so callers fall back
 to the numpy reference in :mod:`fish.model`. The library's file name carries a hash of the source
-and compiler flags, so a stale build is never loaded for a changed kernel.
+and compiler flags, so a stale build is never loaded for a changed kernel. :func:`load_kernel`,
+which the swimmers use, does this once per process.
 
 ``python -m fish.kernel FOLDER`` compiles the library into FOLDER; the FMU build runs it on the
 staged copy of this package, so the FMU ships a ready library.
@@ -17,6 +18,7 @@ staged copy of this package, so the FMU ships a ready library.
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import logging
 import os
@@ -102,7 +104,18 @@ def _open(path: Path, origin: str, compile_seconds: float = 0.0) -> Kernel:
     return Kernel(library, path, origin, compile_seconds)
 
 
+@functools.cache
 def load_kernel() -> Kernel | None:
+    """The kernel of this process: located (or compiled) by :func:`locate_kernel` once, then
+    shared by every swimmer.
+
+    Once per process also because an FMU host keeps the first FMU instance's copy of this
+    package in ``sys.modules``: later instances run it even after its folder was deleted.
+    """
+    return locate_kernel()
+
+
+def locate_kernel() -> Kernel | None:
     """The kernel library, compiled into the cache if needed; None if it cannot be had."""
     name = library_name()
     shipped = SOURCE.with_name(name)
