@@ -228,3 +228,16 @@ def test_reset_starts_the_same_swim_again(fish):
         fish.fmu.doStep(n * 0.01, 0.01)
         again.append(fish.get(*OUTPUTS))
     assert np.array_equal(np.array(again), first)
+
+
+def test_two_instances_in_one_process_are_independent(fmu_path, description, tmp_path):
+    swimming = Fish(fmu_path, description, tmp_path / "a")
+    resting = Fish(fmu_path, description, tmp_path / "b")
+    for n in range(100):
+        swimming.command(GAIT(n * 0.01))
+        swimming.fmu.doStep(n * 0.01, 0.01)
+        resting.fmu.doStep(n * 0.01, 0.01)
+    assert swimming.get("x")[0] > 0.01
+    assert resting.get(*OUTPUTS) == [0.0] * len(OUTPUTS)
+    swimming.close()
+    resting.close()
