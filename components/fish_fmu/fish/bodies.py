@@ -56,7 +56,8 @@ class Layout:
     m66: np.ndarray
     """Added yaw inertia [kg m2]."""
     strips: np.ndarray
-    """One row per Gauss point, columns STRIP_FIELDS; drag factors hold rho/2, C, h or P and the Gauss weight dxi."""
+    """One row per Gauss point, columns STRIP_FIELDS; the drag factors hold rho/2, the coefficient,
+    h or P and the Gauss weight dxi."""
     surge_drag: float
     """rho/2 C_Dx A_front of the head [kg/m]."""
     fin_pressure: float

@@ -65,7 +65,8 @@ static vec fin_force(const double *p, vec flow, vec e, vec n) {
     double along = -dot(flow, e), across = dot(flow, n);
     /* C_L |U|^2 = 2 C_Lmax across along; lift is along -perp(U_hat). */
     double lift = SCALAR(p, FIN_LIFT_SLOPE) * 2.0 * across * along / speed;
-    double drag = SCALAR(p, FIN_DRAG_MINIMUM) * speed + SCALAR(p, FIN_DRAG_CROSSFLOW) * across * across / speed;
+    double drag = SCALAR(p, FIN_DRAG_MINIMUM) * speed
+                + SCALAR(p, FIN_DRAG_CROSSFLOW) * across * across / speed;
     vec force = add(scale(lift, (vec){flow.y, -flow.x}), scale(drag, flow));
     return scale(SCALAR(p, FIN_PRESSURE), force);
 }
@@ -173,7 +174,8 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
         double tau = 0.0;
         for (int b = k; b < BODIES; ++b) {
             const body_state *body = &bodies[b];
-            vec acceleration = add(body->bias, jacobian_times(add(body->centroid, scale(-1.0, head)), qdd));
+            vec arm = add(body->centroid, scale(-1.0, head));
+            vec acceleration = add(body->bias, jacobian_times(arm, qdd));
             vec inertial = add(matrix_times(body, acceleration), scale(-1.0, body->gamma));
             tau += cross(add(body->centroid, scale(-1.0, origins[k])), inertial)
                  + body->rotary * (qdd[2] + body->alpha_bias) + body->munk;

@@ -13,6 +13,7 @@ simulations use :mod:`fish.kernel`, which computes the same quantities in C.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -63,100 +64,158 @@ def evaluate(layout: Layout, state: np.ndarray, command: np.ndarray) -> Evaluati
 
 def evaluate_joint_motion(layout: Layout, state: np.ndarray, theta_ddot: np.ndarray) -> Evaluation:
     """As :func:`evaluate`, with the joint accelerations given instead of a servo command."""
-    x, y, psi, x_dot, y_dot, r = state[:6]
-    theta, theta_dot = state[6:6 + JOINT_COUNT], state[6 + JOINT_COUNT:6 + 2 * JOINT_COUNT]
-    phi = psi + np.cumsum([0.0, *theta, 0.0])
-    omega = r + np.cumsum([0.0, *theta_dot, 0.0])
-    alpha_bias = np.cumsum([0.0, *theta_ddot, 0.0])
-
-    head = np.array([x, y])
-    origin, origin_velocity, origin_bias = head.copy(), np.array([x_dot, y_dot]), np.zeros(2)
-    origins, bodies, point_forces = [], [], []
-    for b in range(BODY_COUNT):
-        e = np.array([np.cos(phi[b]), np.sin(phi[b])])
-        n = _perp(e)
-
-        def point(s, e=e, origin=origin, origin_velocity=origin_velocity, b=b):
-            """Position and velocity of the point s behind O_b."""
-            p = origin - s * e
-            return p, origin_velocity + omega[b] * _perp(p - origin)
-
-        centroid, centroid_velocity = point(layout.centroid_offset[b])
-        arm = centroid - origin
-        centroid_bias = origin_bias + alpha_bias[b] * _perp(arm) - omega[b] ** 2 * arm
-        u, v = centroid_velocity @ e, centroid_velocity @ n
-        added = layout.m11[b] * np.outer(e, e) + layout.m22[b] * np.outer(n, n)
-        mass_matrix = layout.mass[b] * np.eye(2) + added
-        gamma = (layout.m22[b] - layout.m11[b]) * omega[b] * (v * e + u * n)
-        munk = (layout.m22[b] - layout.m11[b]) * u * v
-        bodies.append((centroid, centroid_velocity, centroid_bias, mass_matrix, gamma, munk,
-                       layout.inertia[b] + layout.m66[b]))
-        origins.append(origin)
-
-        for _, offset, normal, friction, damping in layout.strips[layout.strips[:, 0] == b]:
-            p, vp = point(offset)
-            vn, vt = vp @ n, vp @ e
-            force = -(normal * abs(vn) * vn * n + friction * abs(vt) * vt * e) - damping * vp
-            point_forces.append((b, p, vp, force))
-        if b == 0:
-            force = -layout.surge_drag * abs(u) * u * e
-            point_forces.append((b, centroid, centroid_velocity, force))
-        if b == BODY_COUNT - 1:
-            point_forces.append((b, *point(layout.fin_force_offset), _fin_force(layout, point, e, n)))
-
-        step = -layout.joint_distance[b] * e
-        origin_bias = origin_bias + alpha_bias[b] * _perp(step) - omega[b] ** 2 * step
-        origin_velocity = origin_velocity + omega[b] * _perp(step)
-        origin = origin + step
-
-    def jacobian(p):
-        """d(acceleration of p)/d(q_ddot)."""
-        return np.column_stack([np.eye(2), _perp(p - head)])
-
-    system, forcing = np.zeros((3, 3)), np.zeros(3)
-    for (centroid, _, bias, mass_matrix, gamma, munk, rotary), alpha in zip(bodies, alpha_bias):
-        J = jacobian(centroid)
-        system += J.T @ mass_matrix @ J
-        system[2, 2] += rotary
-        forcing += J.T @ (gamma - mass_matrix @ bias)
-        forcing[2] -= rotary * alpha + munk
-    for _, p, _, force in point_forces:
-        forcing += np.array([*force, _cross(p - head, force)])
-    head_acceleration = np.linalg.solve(system, forcing)
-
-    torques = np.zeros(JOINT_COUNT)
-    for k in range(1, JOINT_COUNT + 1):
-        joint = origins[k]
-        for b in range(k, BODY_COUNT):
-            centroid, _, bias, mass_matrix, gamma, munk, rotary = bodies[b]
-            acceleration = bias + jacobian(centroid) @ head_acceleration
-            inertial = mass_matrix @ acceleration - gamma
-            torques[k - 1] += (_cross(centroid - joint, inertial)
-                               + rotary * (head_acceleration[2] + alpha_bias[b]) + munk)
-        for b, p, _, force in point_forces:
-            if b >= k:
-                torques[k - 1] -= _cross(p - joint, force)
-
-    kinetic = sum(0.5 * vc @ M @ vc + 0.5 * rotary * w**2
-                  for (_, vc, _, M, _, _, rotary), w in zip(bodies, omega))
+    head = state[:2]
+    theta_dot = state[6 + JOINT_COUNT:6 + 2 * JOINT_COUNT]
+    bodies = _bodies(layout, state, theta_ddot)
+    forces = _point_forces(layout, bodies)
+    head_acceleration = _head_acceleration(bodies, forces, head)
+    torques = _servo_torques(bodies, forces, head, head_acceleration)
+    kinetic = sum(0.5 * b.velocity @ b.mass_matrix @ b.velocity + 0.5 * b.rotary * b.omega**2
+                  for b in bodies)
     momentum = np.zeros(3)
-    for (centroid, vc, _, M, _, _, rotary), w in zip(bodies, omega):
-        impulse = M @ vc
-        momentum += [*impulse, _cross(centroid, impulse) + rotary * w]
+    for b in bodies:
+        impulse = b.mass_matrix @ b.velocity
+        momentum += [*impulse, _cross(b.centroid, impulse) + b.rotary * b.omega]
     power = float(torques @ theta_dot)
-    dissipation = -sum(float(force @ vp) for _, _, vp, force in point_forces)
-    derivative = np.concatenate([[x_dot, y_dot, r], head_acceleration, theta_dot, theta_ddot,
+    dissipation = -sum(float(f.force @ f.velocity) for f in forces)
+    derivative = np.concatenate([state[3:6], head_acceleration, theta_dot, theta_ddot,
                                  [power, dissipation]])
     return Evaluation(derivative, torques, power, dissipation, float(kinetic), momentum)
 
 
-def _fin_force(layout: Layout, point, e: np.ndarray, n: np.ndarray) -> np.ndarray:
+class _Body(NamedTuple):
+    """Kinematics of one body, with its head acceleration taken as zero (the "bias")."""
+
+    origin: np.ndarray
+    """O_b, its joint (the head's centre of mass for b = 0)."""
+    origin_velocity: np.ndarray
+    e: np.ndarray
+    """Unit vector forward along the body."""
+    n: np.ndarray
+    omega: float
+    alpha_bias: float
+    """sum of theta_ddot_k for k <= b."""
+    centroid: np.ndarray
+    velocity: np.ndarray
+    """Of the centroid."""
+    bias: np.ndarray
+    """Acceleration of the centroid at zero head acceleration."""
+    mass_matrix: np.ndarray
+    """M_b^w = m I + m11 e e^T + m22 n n^T."""
+    gamma: np.ndarray
+    """Kirchhoff force (m22 - m11) omega (v e + u n)."""
+    munk: float
+    """(m22 - m11) u v; the Munk moment on the body is its negative."""
+    rotary: float
+    """I + m66."""
+
+    def point(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity of the point ``s`` behind O_b."""
+        arm = -s * self.e
+        return self.origin + arm, self.origin_velocity + self.omega * _perp(arm)
+
+
+class _PointForce(NamedTuple):
+    body: int
+    at: np.ndarray
+    velocity: np.ndarray
+    """Of the point where the force acts."""
+    force: np.ndarray
+
+
+def _bodies(layout: Layout, state: np.ndarray, theta_ddot: np.ndarray) -> list[_Body]:
+    """Positions, velocities and bias accelerations, recursing from the head to the fin."""
+    theta = state[6:6 + JOINT_COUNT]
+    phi = state[2] + np.cumsum([0.0, *theta, 0.0])
+    omega = state[5] + np.cumsum([0.0, *state[6 + JOINT_COUNT:6 + 2 * JOINT_COUNT], 0.0])
+    alpha_bias = np.cumsum([0.0, *theta_ddot, 0.0])
+    origin, origin_velocity, origin_bias = state[:2].copy(), state[3:5].copy(), np.zeros(2)
+    bodies = []
+    for b in range(BODY_COUNT):
+        e = np.array([np.cos(phi[b]), np.sin(phi[b])])
+        n = _perp(e)
+        arm = -layout.centroid_offset[b] * e
+        velocity = origin_velocity + omega[b] * _perp(arm)
+        u, v = velocity @ e, velocity @ n
+        difference = layout.m22[b] - layout.m11[b]
+        bodies.append(_Body(
+            origin=origin, origin_velocity=origin_velocity, e=e, n=n, omega=omega[b],
+            alpha_bias=alpha_bias[b], centroid=origin + arm, velocity=velocity,
+            bias=origin_bias + alpha_bias[b] * _perp(arm) - omega[b] ** 2 * arm,
+            mass_matrix=(layout.mass[b] * np.eye(2) + layout.m11[b] * np.outer(e, e)
+                         + layout.m22[b] * np.outer(n, n)),
+            gamma=difference * omega[b] * (v * e + u * n), munk=difference * u * v,
+            rotary=layout.inertia[b] + layout.m66[b]))
+        step = -layout.joint_distance[b] * e
+        origin_bias = origin_bias + alpha_bias[b] * _perp(step) - omega[b] ** 2 * step
+        origin_velocity = origin_velocity + omega[b] * _perp(step)
+        origin = origin + step
+    return bodies
+
+
+def _point_forces(layout: Layout, bodies: list[_Body]) -> list[_PointForce]:
+    """Resistive strips, the head's surge drag and the fin's lift and drag."""
+    forces = []
+    for body_index, offset, normal, friction, damping in layout.strips:
+        b = int(body_index)
+        body = bodies[b]
+        at, velocity = body.point(offset)
+        vn, vt = velocity @ body.n, velocity @ body.e
+        force = -(normal * abs(vn) * vn * body.n + friction * abs(vt) * vt * body.e) - damping * velocity
+        forces.append(_PointForce(b, at, velocity, force))
+    head = bodies[0]
+    surge = head.velocity @ head.e
+    forces.append(_PointForce(0, head.centroid, head.velocity,
+                              -layout.surge_drag * abs(surge) * surge * head.e))
+    fin = bodies[-1]
+    forces.append(_PointForce(BODY_COUNT - 1, *fin.point(layout.fin_force_offset),
+                              _fin_force(layout, fin)))
+    return forces
+
+
+def _jacobian(p: np.ndarray, head: np.ndarray) -> np.ndarray:
+    """d(acceleration of the point p)/d(q_ddot), q = (x, y, psi) of the head."""
+    return np.column_stack([np.eye(2), _perp(p - head)])
+
+
+def _head_acceleration(bodies: list[_Body], forces: list[_PointForce], head: np.ndarray) -> np.ndarray:
+    """q_ddot from [sum J^T M^w J + e3 e3^T sum (I + m66)] q_ddot = forcing (eq. 16)."""
+    system, forcing = np.zeros((3, 3)), np.zeros(3)
+    for b in bodies:
+        J = _jacobian(b.centroid, head)
+        system += J.T @ b.mass_matrix @ J
+        system[2, 2] += b.rotary
+        forcing += J.T @ (b.gamma - b.mass_matrix @ b.bias)
+        forcing[2] -= b.rotary * b.alpha_bias + b.munk
+    for f in forces:
+        forcing += np.array([*f.force, _cross(f.at - head, f.force)])
+    return np.linalg.solve(system, forcing)
+
+
+def _servo_torques(bodies: list[_Body], forces: list[_PointForce], head: np.ndarray,
+                   head_acceleration: np.ndarray) -> np.ndarray:
+    """Torque of each servo on the bodies behind it: their moment balance about its joint."""
+    torques = np.zeros(JOINT_COUNT)
+    for k in range(1, JOINT_COUNT + 1):
+        joint = bodies[k].origin
+        for b in bodies[k:]:
+            acceleration = b.bias + _jacobian(b.centroid, head) @ head_acceleration
+            inertial = b.mass_matrix @ acceleration - b.gamma
+            torques[k - 1] += (_cross(b.centroid - joint, inertial)
+                               + b.rotary * (head_acceleration[2] + b.alpha_bias) + b.munk)
+        for f in forces:
+            if f.body >= k:
+                torques[k - 1] -= _cross(f.at - joint, f.force)
+    return torques
+
+
+def _fin_force(layout: Layout, fin: _Body) -> np.ndarray:
     """Quasi-steady lift and drag of the caudal fin from the flow at its three-quarter chord."""
-    flow = -point(layout.fin_flow_offset)[1]
+    flow = -fin.point(layout.fin_flow_offset)[1]
     speed = float(np.hypot(*flow))
     if speed < 1e-12:
         return np.zeros(2)
-    along, across = -(flow @ e), flow @ n
+    along, across = -(flow @ fin.e), flow @ fin.n
     # C_L |U|^2 = C_Lmax sin(2 alpha) |U|^2 = 2 C_Lmax across along; lift is along -perp(U_hat).
     lift = layout.fin_lift_slope * 2 * across * along / speed * np.array([flow[1], -flow[0]])
     drag = (layout.fin_drag_minimum * speed + layout.fin_drag_crossflow * across**2 / speed) * flow
