@@ -1,0 +1,131 @@
+"""RoboticFish: the fish plant as an FMI 2.0 co-simulation slave, a thin adapter over :mod:`fish`."""
+
+from __future__ import annotations
+
+from fmu_support import CheckedSlave
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability
+from pythonfmu.enums import Fmi2Status
+
+from fish.model import OUTPUT_NAMES
+from fish.parameters import (FishParameters, ParameterError, get_scalar, scalar_parameters,
+                             with_scalar)
+from fish.servo import limit_command
+from fish.swimmer import CompiledSwimmer, make_swimmer
+
+SUBSTEPS = 4
+"""RK4 sub-steps per 10 ms base step."""
+
+INPUTS = tuple((f"theta_cmd_{k}", "rad", f"Commanded angle of joint {k}, counted from the head")
+               for k in range(1, 5))
+"""FMU input name, unit, description."""
+
+OUTPUTS = (
+    ("x", "x", "m", "x of the head centre of mass, world frame"),
+    ("y", "y", "m", "y of the head centre of mass, world frame"),
+    ("psi", "psi", "rad", "Heading of the head, world frame"),
+    ("vx", "vx", "m/s", "x velocity of the head centre of mass, world frame"),
+    ("vy", "vy", "m/s", "y velocity of the head centre of mass, world frame"),
+    ("r", "r", "rad/s", "Yaw rate"),
+    ("u", "u", "m/s", "Surge velocity of the head centre of mass, head frame"),
+    ("v", "v", "m/s", "Sway velocity of the head centre of mass, head frame"),
+    *((f"theta_{k}", f"theta_{k}", "rad", f"Actual angle of joint {k}") for k in range(1, 5)),
+    *((f"tau_{k}", f"tau_{k}", "N m", f"Servo torque at joint {k} on the links behind it")
+      for k in range(1, 5)),
+    ("power", "power", "W", "Shaft power, sum of tau_k theta_dot_k"),
+    ("energy", "shaft_energy", "J", "Shaft work since the start (time integral of power)"),
+)
+"""FMU output name, swimmer output name, unit, description."""
+
+
+class RoboticFish(CheckedSlave):
+    """Planar robotic fish: free head, four servo-driven tail links and a caudal fin (FISH_MODEL.md).
+
+    Each 10 ms base step integrates the multi-body hydrodynamics with 4 RK4 sub-steps, the
+    commands held. Commands beyond the servo limits (``servo.angle_limit`` per joint, then
+    ``servo.summed_angle_limit`` on their sum, by scaling all four) are clamped, and the first
+    clamping is logged as a warning; NaN or infinite commands are refused. tau and power are
+    those at the end of the step under the command held during it. Parameters are ``fixed``:
+    set them before initialisation. A refused value changes nothing, is logged at fmi2Error with
+    the variable's name and the value, and the next doStep is discarded (see ``fmu_support``).
+
+    The variable table below is generated from :data:`INPUTS`, :data:`OUTPUTS` and
+    :class:`fish.parameters.FishParameters`, so it cannot drift from what is registered.
+
+    """
+
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.01)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._params = FishParameters()
+        self._swimmer = make_swimmer(self._params, self.base_step, SUBSTEPS)
+        self._commands = [0.0, 0.0, 0.0, 0.0]
+        self._clamping_logged = False
+        self._initialized = False
+        if isinstance(self._swimmer, CompiledSwimmer):
+            kernel = self._swimmer.kernel
+            self.log(f"fish kernel: {kernel.origin} {kernel.path}")
+        else:
+            self.log("no C kernel: the slow numpy reference runs", status=Fmi2Status.warning)
+
+        for k, (name, unit, _) in enumerate(INPUTS):
+            self.register_real(name, Fmi2Causality.input, getter=lambda k=k: self._commands[k],
+                               setter=lambda value, k=k: self._commands.__setitem__(k, value),
+                               unit=unit, start=0.0)
+        for name, source, unit, _ in OUTPUTS:
+            index = OUTPUT_NAMES.index(source)
+            self.register_real(name, Fmi2Causality.output, unit=unit,
+                               getter=lambda index=index: self._swimmer.output[index])
+        for spec in scalar_parameters():
+            self.register_real(spec.name, Fmi2Causality.parameter, unit=spec.unit,
+                               getter=lambda name=spec.name: get_scalar(self._params, name),
+                               setter=lambda value, name=spec.name: self._set_parameter(name, value),
+                               variability=Fmi2Variability.fixed)
+
+    def _set_parameter(self, name: str, value: float) -> None:
+        """Validate and apply a parameter; raises ValueError (refused) if invalid or too late."""
+        if self._initialized:
+            raise ValueError("a fixed parameter cannot change after initialisation")
+        try:
+            params = with_scalar(self._params, name, value)
+        except ParameterError as error:
+            raise ValueError(error.reason if error.name == name else str(error)) from None
+        self._params = params
+        self._swimmer.set_parameters(params)
+
+    def exit_initialization_mode(self):
+        self._initialized = True
+        self._apply_commands()
+        self._swimmer.refresh()
+
+    def _apply_commands(self) -> None:
+        """Hand the limited commands to the swimmer, logging the first clamping."""
+        params = self._params
+        limited, clamped = limit_command(self._commands, params.servo_angle_limit,
+                                         params.servo_summed_angle_limit)
+        if clamped and not self._clamping_logged:
+            self._clamping_logged = True
+            self.log(f"theta_cmd = {self._commands!r} rad exceeds the servo limits; clamped to "
+                     f"{limited!r} (logged once)", status=Fmi2Status.warning)
+        command = self._swimmer.command
+        command[0], command[1], command[2], command[3] = limited
+
+    def advance(self, count: int) -> bool:
+        self._apply_commands()
+        self._swimmer.advance(count)
+        return True
+
+
+def _variable_table() -> str:
+    """The class docstring's table of every variable, from what the class registers."""
+    default = FishParameters()
+    rows = ["| Name | Causality | Variability | Unit | Start | Description |", "|---|---|---|---|---|---|"]
+    rows += [f"| {name} | input | continuous | {unit} | 0 | {text} |" for name, unit, text in INPUTS]
+    rows += [f"| {name} | output | continuous | {unit} | | {text} |" for name, _, unit, text in OUTPUTS]
+    rows += [f"| {spec.name} | parameter | fixed | {spec.unit} | "
+             f"{get_scalar(default, spec.name):.6g} | {spec.description} |"
+             for spec in scalar_parameters()]
+    return "".join(f"    {row}\n" for row in rows)
+
+
+RoboticFish.__doc__ = RoboticFish.__doc__.rstrip(" ") + _variable_table()
