@@ -1,0 +1,141 @@
+"""The fixed-step master algorithm: Jacobi or Gauss-Seidel, with per-FMU decimation.
+
+Call order, as libcosim's ``algorithm``: construct, :meth:`FixedStepAlgorithm.initialize` (while
+the FMUs are in initialization mode), then :meth:`FixedStepAlgorithm.do_step` once per master
+step, numbered from 0.
+
+Every Real value the master reads (connected outputs and recorded variables) lives in one
+array, :attr:`FixedStepAlgorithm.signals`: each FMU's fmi2GetReal writes straight into its
+slice, connections gather from it and observers copy from it.
+
+* **Jacobi** (default): the FMUs due at a step all get their inputs from the signals as they
+  were before the step, then all step, then all outputs are read.
+* **Gauss-Seidel**: in the given order, each FMU gets its inputs, steps and publishes its
+  outputs before the next one, so later FMUs see this step's outputs of earlier ones.
+
+An FMU with decimation ``k`` steps at master steps 0, k, 2k, ... with a step of ``k * h``; its
+outputs hold in between.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestration.errors import FmuCallError
+from orchestration.fmu import FmuInstance, RealPort, Variable
+from orchestration.system import Connection
+
+SCHEMES = ("jacobi", "gauss-seidel")
+
+
+@dataclass
+class Slot:
+    """One FMU as the algorithm sees it."""
+
+    name: str
+    instance: FmuInstance
+    decimation: int
+    inputs: RealPort
+    """Connected inputs, written before each of this FMU's steps."""
+    sources: np.ndarray
+    """For each connected input, the index of its source in the signals."""
+    outputs: RealPort
+    """This FMU's slice of the signals."""
+
+
+class FixedStepAlgorithm:
+    def __init__(self, instances: dict[str, FmuInstance], decimations: dict[str, int],
+                 read: Sequence[tuple[str, Variable]], connections: Sequence[Connection],
+                 step_size: float, start_time: float, scheme: str = "jacobi",
+                 order: Sequence[str] | None = None) -> None:
+        if scheme not in SCHEMES:
+            raise ValueError(f"unknown scheme {scheme!r}; known: {SCHEMES}")
+        self.step_size = step_size
+        self.start_time = start_time
+        self.scheme = scheme
+        order = list(order or instances)
+        needed: dict[str, list[Variable]] = {name: [] for name in order}
+        for component, variable in list(read) + [(c.source, c.source_variable)
+                                                 for c in connections]:
+            if variable not in needed[component]:
+                needed[component].append(variable)
+        self.index: dict[tuple[str, str], int] = {}
+        for component in order:
+            for variable in needed[component]:
+                self.index[(component, variable.name)] = len(self.index)
+        self.signals = np.zeros(len(self.index))
+        self.slots: list[Slot] = []
+        offset = 0
+        for component in order:
+            variables = needed[component]
+            incoming = [c for c in connections if c.target == component]
+            self.slots.append(Slot(
+                name=component,
+                instance=instances[component],
+                decimation=decimations[component],
+                inputs=RealPort([c.target_variable.value_reference for c in incoming],
+                                np.zeros(len(incoming))),
+                sources=np.array([self.index[(c.source, c.source_variable.name)]
+                                  for c in incoming], dtype=np.intp),
+                outputs=RealPort([v.value_reference for v in variables],
+                                 self.signals[offset:offset + len(variables)]),
+            ))
+            offset += len(variables)
+        cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
+        self._due = [[s for s in self.slots if phase % s.decimation == 0]
+                     for phase in range(cycle)]
+
+    def time(self, step: int) -> float:
+        """The time of master step ``step``: integer steps, so it never drifts."""
+        return self.start_time + step * self.step_size
+
+    def _located(self, error: FmuCallError, slot: Slot, step: int) -> FmuCallError:
+        return error.located(slot.name, self.time(step), slot.instance.recent_log())
+
+    def _feed(self, slot: Slot) -> None:
+        if slot.inputs.size:
+            np.take(self.signals, slot.sources, out=slot.inputs.values)
+            slot.instance.write(slot.inputs)
+
+    def read_outputs(self) -> None:
+        """Read every FMU's outputs into the signals."""
+        for slot in self.slots:
+            slot.instance.read(slot.outputs)
+
+    def initialize(self) -> None:
+        """In initialization mode: settle connected inputs on the outputs' initial values.
+
+        One pass per FMU propagates initial values along any chain of direct connections.
+        """
+        for _ in self.slots:
+            for slot in self.slots:
+                try:
+                    slot.instance.read(slot.outputs)
+                    self._feed(slot)
+                except FmuCallError as error:
+                    raise self._located(error, slot, 0) from error
+
+    def do_step(self, step: int) -> None:
+        """Advance every FMU due at master step ``step`` from ``time(step)``."""
+        due = self._due[step % len(self._due)]
+        time = self.start_time + step * self.step_size
+        slot = None
+        try:
+            if self.scheme == "jacobi":
+                for slot in due:
+                    self._feed(slot)
+                for slot in due:
+                    slot.instance.do_step(time, slot.decimation * self.step_size)
+                for slot in due:
+                    slot.instance.read(slot.outputs)
+            else:
+                for slot in due:
+                    self._feed(slot)
+                    slot.instance.do_step(time, slot.decimation * self.step_size)
+                    slot.instance.read(slot.outputs)
+        except FmuCallError as error:
+            raise self._located(error, slot, step) from error

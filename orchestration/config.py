@@ -1,0 +1,383 @@
+"""Scenario files: YAML in, frozen dataclasses out, every problem reported with its line.
+
+This is the CLI boundary of STYLE.md: nothing past it sees YAML. The format::
+
+    name: paper-initial-gait
+    stop_time: 20.0          # s
+    step_size: 0.01          # s, the master step (default 0.01)
+    start_time: 0.0          # s (default 0)
+    algorithm: jacobi        # or gauss-seidel
+    order: [cpg, fish]       # Gauss-Seidel order (default: the order of `components`)
+    components:
+      cpg:
+        fmu: NACPG           # a built-in component, or a path to any .fmu (relative to this file)
+        start: {omega: 1 Hz, A_1: 10 deg}
+        decimation: 1        # steps this FMU every `decimation` master steps
+    connections:
+      - cpg.theta_1 -> fish.theta_cmd_1
+    events:
+      - {at: 10.0, set: {cpg.A_4: 30 deg}}
+    outputs: [cpg.theta_1, fish.x]   # leave out to record every output
+    results: results/paper-initial-gait   # relative to the working directory
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from orchestration.errors import ConfigError, Problem
+from orchestration.units import Quantity, UnitError, parse_quantity
+
+ALGORITHMS = ("jacobi", "gauss-seidel")
+DEFAULT_STEP = 0.01
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_CONNECTION = re.compile(r"^\s*(?P<source>\S+)\s*->\s*(?P<target>\S+)\s*$")
+
+
+@dataclass(frozen=True)
+class VariableRef:
+    """``component.variable`` as written in the scenario."""
+
+    component: str
+    variable: str
+    """The FMU variable's name; it may itself contain dots."""
+    line: int | None = None
+
+    def __str__(self) -> str:
+        return f"{self.component}.{self.variable}"
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A value for one variable: a start value, an event's action or a ``--set``."""
+
+    target: VariableRef
+    value: Quantity
+    line: int | None = None
+
+
+@dataclass(frozen=True)
+class ComponentConfig:
+    name: str
+    """The instance name that connections and outputs use."""
+    fmu: str
+    """A built-in component name or a path to an .fmu file."""
+    start: tuple[Setting, ...] = ()
+    """Start values, applied before initialization."""
+    decimation: int = 1
+    """The FMU steps every ``decimation`` master steps, with ``decimation * step_size``."""
+    line: int | None = None
+
+
+@dataclass(frozen=True)
+class ConnectionConfig:
+    source: VariableRef
+    """An output."""
+    target: VariableRef
+    """An input."""
+    line: int | None = None
+
+
+@dataclass(frozen=True)
+class EventConfig:
+    time: float
+    """When the values are set: before the step that starts at this time [s]."""
+    settings: tuple[Setting, ...]
+    line: int | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One co-simulation experiment."""
+
+    name: str
+    stop_time: float
+    """[s]"""
+    components: tuple[ComponentConfig, ...]
+    step_size: float = DEFAULT_STEP
+    """The master step [s]."""
+    start_time: float = 0.0
+    connections: tuple[ConnectionConfig, ...] = ()
+    events: tuple[EventConfig, ...] = ()
+    outputs: tuple[VariableRef, ...] | None = None
+    """What to record; None records every output of every component."""
+    results: Path | None = None
+    """Where ``orchestrate run`` writes, unless --results says otherwise."""
+    algorithm: str = "jacobi"
+    order: tuple[str, ...] | None = None
+    """Gauss-Seidel order of the components; None keeps the order of ``components``."""
+    source: Path | None = None
+    """The scenario file, if it came from one; FMU paths are relative to its folder."""
+
+    def with_overrides(self, stop_time: float | None = None, results: Path | None = None,
+                       settings: Iterable[Setting] = ()) -> Scenario:
+        """A copy with a new stop time, results folder and extra start values (``--set``)."""
+        extra: dict[str, list[Setting]] = {}
+        for setting in settings:
+            extra.setdefault(setting.target.component, []).append(setting)
+        components = tuple(
+            dataclasses.replace(c, start=c.start + tuple(extra.get(c.name, ())))
+            for c in self.components
+        )
+        return dataclasses.replace(
+            self,
+            stop_time=self.stop_time if stop_time is None else stop_time,
+            results=self.results if results is None else results,
+            components=components,
+        )
+
+
+@dataclass
+class Located:
+    """A YAML value and the 1-based line it starts on."""
+
+    value: Any
+    line: int
+
+
+def _compose(text: str) -> Located:
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        problems: list[Problem] = []
+
+        def convert(node: yaml.Node) -> Located:
+            line = node.start_mark.line + 1
+            if isinstance(node, yaml.MappingNode):
+                mapping: dict[Any, Located] = {}
+                for key_node, value_node in node.value:
+                    key = loader.construct_object(key_node, deep=True)
+                    if key in mapping:
+                        problems.append(Problem(f"duplicate key '{key}'",
+                                                key_node.start_mark.line + 1))
+                    mapping[key] = convert(value_node)
+                return Located(mapping, line)
+            if isinstance(node, yaml.SequenceNode):
+                return Located([convert(item) for item in node.value], line)
+            return Located(loader.construct_object(node, deep=True), line)
+
+        document = convert(node) if node is not None else Located(None, 1)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        raise ConfigError([Problem(f"malformed YAML: {error}".replace("\n", " "),
+                                   mark.line + 1 if mark else None)]) from error
+    finally:
+        loader.dispose()
+    if problems:
+        raise ConfigError(problems)
+    return document
+
+
+def parse_variable_ref(text: Any, line: int | None = None) -> VariableRef:
+    """``"component.variable"`` -> :class:`VariableRef`; raises ValueError."""
+    if not isinstance(text, str) or "." not in text:
+        raise ValueError(f"expected 'component.variable', got {text!r}")
+    component, variable = text.strip().split(".", 1)
+    if not _NAME.match(component) or not variable:
+        raise ValueError(f"expected 'component.variable', got {text!r}")
+    return VariableRef(component, variable, line)
+
+
+def parse_assignment(text: str) -> Setting:
+    """A ``--set`` argument, ``component.variable=VALUE`` with an optional unit."""
+    name, sep, value = text.partition("=")
+    if not sep:
+        raise ValueError(f"expected component.variable=VALUE, got {text!r}")
+    try:
+        quantity = parse_quantity(value.strip())
+    except UnitError as error:
+        raise ValueError(str(error)) from error
+    return Setting(parse_variable_ref(name.strip()), quantity)
+
+
+class _Reader:
+    """Collects problems while reading the YAML tree."""
+
+    def __init__(self) -> None:
+        self.problems: list[Problem] = []
+
+    def problem(self, message: str, line: int | None) -> None:
+        self.problems.append(Problem(message, line))
+
+    def get(self, mapping: dict[str, Located], key: str, kind: Callable[[Any], Any],
+            what: str, line: int, default: Any = None, required: bool = False) -> Any:
+        if key not in mapping:
+            if required:
+                self.problem(f"missing required key '{key}' ({what})", line)
+            return default
+        item = mapping[key]
+        try:
+            return kind(item.value)
+        except (TypeError, ValueError) as error:
+            self.problem(f"'{key}': {error}", item.line)
+            return default
+
+    def mapping(self, item: Located | None, what: str) -> dict[str, Located]:
+        if item is None:
+            return {}
+        if not isinstance(item.value, dict):
+            self.problem(f"{what} must be a mapping", item.line)
+            return {}
+        return item.value
+
+    def sequence(self, item: Located | None, what: str) -> list[Located]:
+        if item is None:
+            return []
+        if not isinstance(item.value, list):
+            self.problem(f"{what} must be a list", item.line)
+            return []
+        return item.value
+
+    def unknown_keys(self, mapping: dict[str, Located], known: Iterable[str], what: str) -> None:
+        for key, item in mapping.items():
+            if key not in known:
+                self.problem(f"unknown key '{key}' in {what}; known: {', '.join(known)}",
+                             item.line)
+
+    def settings(self, item: Located | None, what: str,
+                 component: str | None = None) -> tuple[Setting, ...]:
+        """``{name: value}``: variable names of ``component``, or ``component.variable``."""
+        found = []
+        for key, value in self.mapping(item, what).items():
+            try:
+                target = (VariableRef(component, str(key), value.line) if component
+                          else parse_variable_ref(key, value.line))
+                found.append(Setting(target, parse_quantity(value.value), value.line))
+            except (ValueError, UnitError) as error:
+                self.problem(f"{what}: {key}: {error}", value.line)
+        return tuple(found)
+
+
+def _positive(value: Any) -> float:
+    number = _number(value)
+    if not number > 0.0:
+        raise ValueError(f"must be positive, got {value!r}")
+    return number
+
+
+def _number(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise ValueError(f"expected a number, got {value!r}")
+    return parse_quantity(value).to("s")
+
+
+def _decimation(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"must be a whole number >= 1, got {value!r}")
+    return value
+
+
+TOP_KEYS = ("name", "stop_time", "step_size", "start_time", "algorithm", "order", "components",
+            "connections", "events", "outputs", "results")
+COMPONENT_KEYS = ("fmu", "start", "decimation")
+EVENT_KEYS = ("at", "set")
+
+
+def parse_scenario(text: str, source: Path | None = None) -> Scenario:
+    """Read a scenario from YAML text; raises :class:`ConfigError` listing every problem."""
+    label = str(source) if source else None
+    try:
+        document = _compose(text)
+    except ConfigError as error:
+        raise ConfigError(error.problems, label) from None
+    reader = _Reader()
+    top = reader.mapping(document, "the scenario")
+    if not top and not reader.problems:
+        reader.problem("the scenario is empty", 1)
+    reader.unknown_keys(top, TOP_KEYS, "the scenario")
+    name = reader.get(top, "name", str, "the scenario's name", 1,
+                      default=source.stem if source else "scenario")
+    stop_time = reader.get(top, "stop_time", _number, "seconds", 1, required=True)
+    step_size = reader.get(top, "step_size", _positive, "seconds", 1, default=DEFAULT_STEP)
+    start_time = reader.get(top, "start_time", _number, "seconds", 1, default=0.0)
+    if stop_time is not None and start_time is not None and stop_time <= start_time:
+        reader.problem(f"stop_time {stop_time:g} must be after start_time {start_time:g}",
+                       top["stop_time"].line)
+    algorithm = reader.get(top, "algorithm", str, "jacobi or gauss-seidel", 1, default="jacobi")
+    if algorithm not in ALGORITHMS:
+        reader.problem(f"algorithm '{algorithm}' is not one of {', '.join(ALGORITHMS)}",
+                       top["algorithm"].line)
+
+    components = []
+    components_node = top.get("components")
+    if components_node is None:
+        reader.problem("missing required key 'components'", 1)
+    for comp_name, comp_node in reader.mapping(components_node, "components").items():
+        if not _NAME.match(str(comp_name)):
+            reader.problem(f"component name '{comp_name}' is not an identifier", comp_node.line)
+            continue
+        body = reader.mapping(comp_node, f"component '{comp_name}'")
+        reader.unknown_keys(body, COMPONENT_KEYS, f"component '{comp_name}'")
+        fmu = reader.get(body, "fmu", str, "a built-in name or a path", comp_node.line,
+                         required=True)
+        start = reader.settings(body.get("start"), f"start of '{comp_name}'", str(comp_name))
+        decimation = reader.get(body, "decimation", _decimation, "steps", comp_node.line,
+                                default=1)
+        if fmu is not None:
+            components.append(ComponentConfig(str(comp_name), fmu, start, decimation,
+                                              comp_node.line))
+
+    connections = []
+    for item in reader.sequence(top.get("connections"), "connections"):
+        match = _CONNECTION.match(item.value) if isinstance(item.value, str) else None
+        if match is None:
+            reader.problem(f"a connection must read 'comp.output -> comp.input', got "
+                           f"{item.value!r}", item.line)
+            continue
+        try:
+            connections.append(ConnectionConfig(parse_variable_ref(match["source"], item.line),
+                                                parse_variable_ref(match["target"], item.line),
+                                                item.line))
+        except ValueError as error:
+            reader.problem(f"connection: {error}", item.line)
+
+    events = []
+    for item in reader.sequence(top.get("events"), "events"):
+        body = reader.mapping(item, "an event")
+        reader.unknown_keys(body, EVENT_KEYS, "an event")
+        time = reader.get(body, "at", _number, "seconds", item.line, required=True)
+        settings = reader.settings(body.get("set"), "event")
+        if "set" not in body:
+            reader.problem("missing required key 'set' in an event", item.line)
+        if time is not None:
+            events.append(EventConfig(time, settings, item.line))
+
+    outputs = None
+    if "outputs" in top:
+        outputs = []
+        for item in reader.sequence(top["outputs"], "outputs"):
+            try:
+                outputs.append(parse_variable_ref(item.value, item.line))
+            except ValueError as error:
+                reader.problem(f"outputs: {error}", item.line)
+        outputs = tuple(outputs)
+
+    order = None
+    if "order" in top:
+        order = tuple(str(item.value) for item in reader.sequence(top["order"], "order"))
+    results = reader.get(top, "results", Path, "a folder", 1)
+
+    if reader.problems:
+        raise ConfigError(reader.problems, label)
+    return Scenario(name=name, stop_time=stop_time, components=tuple(components),
+                    step_size=step_size, start_time=start_time, connections=tuple(connections),
+                    events=tuple(events), outputs=outputs, results=results, algorithm=algorithm,
+                    order=order, source=source)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario file; raises :class:`ConfigError` listing every problem."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError([Problem(f"cannot read the scenario: {error.strerror}")],
+                          str(path)) from error
+    return parse_scenario(text, path)

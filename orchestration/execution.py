@@ -1,0 +1,263 @@
+"""The execution: time as an integer step counter, the FMUs, the algorithm, events and observers.
+
+This is the Python API (the RL env uses it)::
+
+    with Execution.from_scenario("scenarios/paper-initial-gait.yaml") as execution:
+        execution.run()                       # to the scenario's stop time
+        arrays = execution.recorder.arrays()  # {"time": ..., "fish.x": ...}
+        execution.reset()                     # fmi2Reset: no re-extraction, no re-instantiation
+        execution.set_values({"cpg.A_1": "12 deg"})
+        execution.run_for(5.0)
+
+Each master step runs, in this order, the scenario manager (events due at this step), the
+algorithm's step, then every observer's ``step_complete`` (libcosim's ``execution``).
+"""
+
+from __future__ import annotations
+
+import logging
+import time as clock
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+from orchestration.algorithm import FixedStepAlgorithm
+from orchestration.build import DEFAULT_OUT
+from orchestration.config import Scenario, Setting, load_scenario, parse_variable_ref
+from orchestration.errors import ConfigError, CosimError, ErrorCode, FmuCallError, Problem
+from orchestration.fmu import FmuInstance
+from orchestration.observers import Observer, TimeSeriesRecorder
+from orchestration.scenario import ScenarioManager
+from orchestration.system import Assignment, System, on_grid, resolve
+from orchestration.units import UnitError, parse_quantity
+
+logger = logging.getLogger(__name__)
+
+FMI_FATAL = 4
+
+
+class Execution:
+    """Runs one :class:`~orchestration.system.System`; create it once, reset it cheaply."""
+
+    def __init__(self, system: System, record: bool = True, owns_system: bool = False,
+                 fmi_call_logger: Callable[[str], None] | None = None) -> None:
+        """
+        :param system: the resolved system (see :func:`orchestration.system.resolve`).
+        :param record: keep a :class:`TimeSeriesRecorder` of ``system.outputs``.
+        :param owns_system: close the system (delete the extracted FMUs) on :meth:`close`.
+        :param fmi_call_logger: receives a line per FMI call (tracing).
+        """
+        self.system = system
+        self._owns_system = owns_system
+        self.instances: dict[str, FmuInstance] = {}
+        try:
+            for name, spec in system.components.items():
+                self.instances[name] = spec.model.instantiate(name, fmi_call_logger)
+        except FmuCallError as error:
+            self._free()
+            raise error.located(error.component or "?", None, error.log) from error
+        self.algorithm = FixedStepAlgorithm(
+            self.instances, {n: c.decimation for n, c in system.components.items()},
+            system.outputs, system.connections, system.step_size, system.start_time,
+            system.scenario.algorithm, system.order)
+        self.scenario_manager = ScenarioManager(system.events, self._apply)
+        self.recorder: TimeSeriesRecorder | None = None
+        self.observers: list[Observer] = []
+        if record:
+            self.recorder = TimeSeriesRecorder(
+                self.algorithm.signals,
+                [self.algorithm.index[(c, v.name)] for c, v in system.outputs],
+                [f"{c}.{v.name}" for c, v in system.outputs],
+                capacity=system.steps + 1, start_time=system.start_time,
+                step_size=system.step_size)
+            self.observers.append(self.recorder)
+        self.step_count = 0
+        """Master steps completed since the start."""
+        self.wall_time = 0.0
+        """Seconds spent initializing and stepping since the last (re)start."""
+        self.failure: FmuCallError | None = None
+        self._fatal: set[str] = set()
+        self._initialized = False
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario | str | Path, fmu_dir: Path = DEFAULT_OUT,
+                      **kwargs) -> Execution:
+        """Load (if a path), resolve and instantiate a scenario, then initialize it."""
+        if not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario)
+        system = resolve(scenario, fmu_dir)
+        try:
+            execution = cls(system, owns_system=True, **kwargs)
+        except CosimError:
+            system.close()
+            raise
+        try:
+            execution.initialize()
+        except CosimError:
+            execution.close()
+            raise
+        return execution
+
+    # --- time ------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.algorithm.time(self.step_count)
+
+    @property
+    def stop_time(self) -> float:
+        return self.algorithm.time(self.system.steps)
+
+    # --- lifecycle -------------------------------------------------------------------------
+    def initialize(self) -> None:
+        """Apply start values, initialize the FMUs and settle the connected inputs.
+
+        A start value an FMU refuses is a scenario problem: every refusal is collected, with
+        the FMU's log line, into one ConfigError.
+        """
+        started = clock.perf_counter()
+        self.step_count = 0
+        self.failure = None
+        problems = []
+        for name, instance in self.instances.items():
+            instance.setup_experiment(self.system.start_time, self.stop_time)
+            for assignment in self.system.components[name].start:
+                try:
+                    instance.set_value(assignment.variable, assignment.value)
+                except FmuCallError:
+                    log = "; ".join(instance.recent_log(2)) or "no log message"
+                    problems.append(Problem(f"{name}: the FMU refused the start value "
+                                            f"{assignment}: {log}", assignment.line))
+        if problems:
+            raise ConfigError(problems, self._source())
+        for instance in self.instances.values():
+            self._guarded(instance, instance.enter_initialization_mode)
+        self.algorithm.initialize()
+        for instance in self.instances.values():
+            self._guarded(instance, instance.exit_initialization_mode)
+        self.algorithm.read_outputs()
+        self.scenario_manager.restart()
+        for observer in self.observers:
+            observer.simulation_initialized(0, self.time)
+        self._initialized = True
+        self.wall_time = clock.perf_counter() - started
+
+    def _source(self) -> str | None:
+        source = self.system.scenario.source
+        return str(source) if source else None
+
+    def _guarded(self, instance: FmuInstance, call: Callable[[], None]) -> None:
+        try:
+            call()
+        except FmuCallError as error:
+            raise error.located(instance.name, self.time, instance.recent_log()) from error
+
+    def reset(self) -> None:
+        """Back to the start: fmi2Reset every FMU and initialize again (no re-extraction)."""
+        for name, instance in self.instances.items():
+            if name in self._fatal:
+                raise CosimError(f"component '{name}' failed fatally and cannot be reset",
+                                 ErrorCode.MODEL_ERROR)
+            self._guarded(instance, instance.reset)
+        self.initialize()
+
+    def close(self) -> None:
+        """Terminate (unless an FMU failed fatally) and free every FMU."""
+        for name, instance in self.instances.items():
+            if self._initialized and name not in self._fatal:
+                try:
+                    instance.terminate()
+                except FmuCallError as error:
+                    logger.warning("%s: %s", name, error)
+        self._free()
+        self._initialized = False
+        if self._owns_system:
+            self.system.close()
+
+    def _free(self) -> None:
+        for instance in self.instances.values():
+            instance.free()
+
+    def __enter__(self) -> Execution:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    # --- stepping --------------------------------------------------------------------------
+    def step(self, count: int = 1) -> None:
+        """Run ``count`` master steps. An FMU failure raises FmuCallError and is kept in
+        :attr:`failure`; the recorder holds every step completed before it."""
+        if not self._initialized:
+            raise CosimError("initialize() the execution before stepping")
+        if self.failure is not None:
+            raise CosimError(f"the execution failed earlier: {self.failure}",
+                             ErrorCode.MODEL_ERROR)
+        started = clock.perf_counter()
+        manager, algorithm, observers = self.scenario_manager, self.algorithm, self.observers
+        step = self.step_count
+        try:
+            for step in range(self.step_count, self.step_count + count):
+                manager.step_commencing(step)
+                algorithm.do_step(step)
+                self.step_count = step + 1
+                time = algorithm.time(step + 1)
+                for observer in observers:
+                    observer.step_complete(step + 1, time)
+        except FmuCallError as error:
+            self.failure = error
+            if error.status >= FMI_FATAL and error.component:
+                self._fatal.add(error.component)
+            raise
+        finally:
+            self.wall_time += clock.perf_counter() - started
+
+    def run_until(self, time: float) -> None:
+        """Step until ``time`` (on the step grid, or the next step after it)."""
+        target = on_grid(time, self.system.start_time, self.system.step_size)
+        if target is None:
+            target = int((time - self.system.start_time) / self.system.step_size) + 1
+        if target > self.step_count:
+            self.step(target - self.step_count)
+
+    def run_for(self, duration: float) -> None:
+        self.run_until(self.time + duration)
+
+    def run(self) -> None:
+        """Step to the scenario's stop time."""
+        self.run_until(self.stop_time)
+
+    # --- values ----------------------------------------------------------------------------
+    def _apply(self, assignments: Sequence[Assignment]) -> None:
+        for assignment in assignments:
+            instance = self.instances[assignment.component]
+            self._guarded(instance, lambda: instance.set_value(assignment.variable,
+                                                               assignment.value))
+
+    def set_values(self, values: Mapping[str, float | str]) -> None:
+        """Set inputs or tunable parameters now: ``{"cpg.A_1": "12 deg", "cpg.omega": 6.28}``.
+
+        Names, causality, units and declared ranges are checked first; nothing is set if any
+        value is wrong (ConfigError lists them all).
+        """
+        settings, problems = [], []
+        for name, raw in values.items():
+            try:
+                settings.append(Setting(parse_variable_ref(name), parse_quantity(raw)))
+            except (ValueError, UnitError) as error:
+                problems.append(Problem(f"{name}: {error}"))
+        if problems:
+            raise ConfigError(problems)
+        self._apply(self.system.assignments(settings))
+
+    def get(self, name: str) -> float:
+        """The current value of ``component.variable``."""
+        component, variable = self.system.variable(name)
+        index = self.algorithm.index.get((component, variable.name))
+        if index is not None:
+            return float(self.algorithm.signals[index])
+        return self.instances[component].get_value(variable)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second, since the last (re)start."""
+        simulated = self.step_count * self.system.step_size
+        return simulated / self.wall_time if self.wall_time > 0 else float("nan")

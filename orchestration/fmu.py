@@ -1,0 +1,267 @@
+"""FMI 2.0 co-simulation FMUs through fmpy: the only module of the project that imports fmpy.
+
+:class:`FmuModel` reads and extracts an FMU once; :class:`FmuInstance` is one running slave
+made from that extracted folder, so restarting a simulation never unzips again. Every FMI
+status above fmi2Warning becomes :class:`~orchestration.errors.FmuCallError`. The FMU's log
+messages go to Python logging (logger ``orchestration.fmu.<instance>``) and the last few are
+kept, so that an error can quote them.
+
+FMI's camelCase stays inside this module.
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import logging
+import shutil
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
+from fmpy.logging import addLoggerProxy
+
+from orchestration.errors import ConfigError, FmuCallError, Problem
+
+logger = logging.getLogger(__name__)
+
+LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL,
+              logging.INFO)
+"""Python logging level of an FMU log message, indexed by its fmi2Status."""
+STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+LOG_KEPT = 20
+"""How many recent log messages an instance keeps for error reports."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of an FMU's model description."""
+
+    name: str
+    value_reference: int
+    type: str
+    """``Real``, ``Integer``, ``Boolean``, ``String`` or ``Enumeration``."""
+    causality: str
+    variability: str
+    unit: str | None = None
+    """The declared unit (the variable's or its declared type's), if any."""
+    minimum: float | None = None
+    maximum: float | None = None
+    start: str | None = None
+    line: int | None = None
+    """Line of the variable in modelDescription.xml."""
+
+    @property
+    def settable_during_run(self) -> bool:
+        """Inputs and tunable parameters may be set between steps."""
+        return self.causality == "input" or (
+            self.causality == "parameter" and self.variability == "tunable"
+        )
+
+    @property
+    def settable_at_start(self) -> bool:
+        return self.causality in ("input", "parameter") and self.variability != "constant"
+
+
+def _bound(text: str | None) -> float | None:
+    return None if text is None else float(text)
+
+
+def _variable(model_variable) -> Variable:
+    declared = model_variable.declaredType
+    unit = model_variable.unit or (declared.unit if declared is not None else None)
+    minimum = model_variable.min if model_variable.min is not None else getattr(declared, "min", None)
+    maximum = model_variable.max if model_variable.max is not None else getattr(declared, "max", None)
+    return Variable(
+        name=model_variable.name,
+        value_reference=model_variable.valueReference,
+        type=model_variable.type,
+        causality=model_variable.causality,
+        variability=model_variable.variability,
+        unit=unit,
+        minimum=_bound(minimum) if model_variable.type == "Real" else None,
+        maximum=_bound(maximum) if model_variable.type == "Real" else None,
+        start=model_variable.start,
+        line=model_variable.sourceline,
+    )
+
+
+class FmuModel:
+    """An FMU file, read and extracted once; instantiate it as often as needed."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        try:
+            description = read_model_description(str(self.path), validate=False)
+        except Exception as error:  # fmpy raises plain exceptions for unreadable archives
+            raise ConfigError([Problem(f"{self.path}: cannot read the FMU: {error}")]) from error
+        if description.fmiVersion != "2.0" or description.coSimulation is None:
+            raise ConfigError([Problem(
+                f"{self.path}: not an FMI 2.0 co-simulation FMU (fmiVersion "
+                f"{description.fmiVersion}, co-simulation {description.coSimulation is not None})"
+            )])
+        self.model_name: str = description.modelName
+        self.guid: str = description.guid
+        self.model_identifier: str = description.coSimulation.modelIdentifier
+        experiment = description.defaultExperiment
+        self.default_step: float | None = (
+            float(experiment.stepSize) if experiment is not None and experiment.stepSize else None
+        )
+        self.variables: dict[str, Variable] = {
+            v.name: _variable(v) for v in description.modelVariables
+        }
+        self._unzip_dir: Path | None = None
+
+    @property
+    def unzip_dir(self) -> Path:
+        """The extracted FMU, made on first use."""
+        if self._unzip_dir is None:
+            self._unzip_dir = Path(extract(str(self.path), tempfile.mkdtemp(prefix="orch_fmu_")))
+        return self._unzip_dir
+
+    def outputs(self) -> list[Variable]:
+        return [v for v in self.variables.values() if v.causality == "output"]
+
+    def instantiate(self, instance_name: str,
+                    fmi_call_logger: Callable[[str], None] | None = None) -> FmuInstance:
+        return FmuInstance(self, instance_name, fmi_call_logger)
+
+    def close(self) -> None:
+        """Delete the extracted folder; instances must be freed first."""
+        if self._unzip_dir is not None:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            self._unzip_dir = None
+
+
+class RealPort:
+    """A fixed list of Real variables read or written together through a numpy buffer.
+
+    ``values`` may be a view into a larger array, so that the master keeps all signals in one
+    place; it must be contiguous float64.
+    """
+
+    def __init__(self, value_references: Sequence[int], values: np.ndarray) -> None:
+        if values.dtype != np.float64 or not values.flags.c_contiguous or values.ndim != 1:
+            raise ValueError("a port needs a contiguous 1-d float64 buffer")
+        if len(values) != len(value_references):
+            raise ValueError("a port needs one value per value reference")
+        self.size = len(value_references)
+        self.value_references = (fmi2ValueReference * self.size)(*value_references)
+        self.values = values
+        self.pointer = values.ctypes.data_as(ctypes.POINTER(fmi2Real))
+
+
+class FmuInstance:
+    """One instantiated co-simulation slave, with logging on."""
+
+    def __init__(self, model: FmuModel, instance_name: str,
+                 fmi_call_logger: Callable[[str], None] | None = None) -> None:
+        self.model = model
+        self.name = instance_name
+        self.log_messages: collections.deque[str] = collections.deque(maxlen=LOG_KEPT)
+        self._logger = logging.getLogger(f"{__name__}.{instance_name}")
+        self._fmu = FMU2Slave(
+            guid=model.guid,
+            unzipDirectory=str(model.unzip_dir),
+            modelIdentifier=model.model_identifier,
+            instanceName=instance_name,
+            fmiCallLogger=fmi_call_logger,
+        )
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(self._callbacks))
+        try:
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as error:  # fmpy raises a plain Exception when instantiation fails
+            raise FmuCallError("fmi2Instantiate", 3, instance_name,
+                               log=self.recent_log()) from error
+        self._component = self._fmu.component
+        self._freed = False
+
+    # --- logging -------------------------------------------------------------------------
+    def _log_message(self, _environment, _instance: bytes, status: int, category: bytes,
+                     message: bytes) -> None:
+        text = message.decode("utf-8", errors="replace")
+        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
+        self.log_messages.append(f"[{label}] {text}")
+        level = LOG_LEVELS[status] if 0 <= status < len(LOG_LEVELS) else logging.ERROR
+        self._logger.log(level, "%s [%s] %s", self.name,
+                         category.decode("utf-8", errors="replace") if category else "", text)
+
+    def recent_log(self, count: int = 3) -> list[str]:
+        """The last ``count`` log messages, most recent last."""
+        return list(self.log_messages)[-count:]
+
+    # --- calls -----------------------------------------------------------------------------
+    def _call(self, method: Callable, *args, **kwargs):
+        try:
+            return method(*args, **kwargs)
+        except FMICallException as error:
+            raise FmuCallError(error.function, error.status) from error
+
+    def setup_experiment(self, start_time: float, stop_time: float | None = None) -> None:
+        self._call(self._fmu.setupExperiment, startTime=start_time,
+                   stopTime=stop_time)
+
+    def enter_initialization_mode(self) -> None:
+        self._call(self._fmu.enterInitializationMode)
+
+    def exit_initialization_mode(self) -> None:
+        self._call(self._fmu.exitInitializationMode)
+
+    def set_value(self, variable: Variable, value: float | int | bool | str) -> None:
+        """Set one variable of any type (start values and events; not the hot loop)."""
+        setters = {"Real": (self._fmu.setReal, float), "Integer": (self._fmu.setInteger, int),
+                   "Enumeration": (self._fmu.setInteger, int),
+                   "Boolean": (self._fmu.setBoolean, bool), "String": (self._fmu.setString, str)}
+        setter, convert = setters[variable.type]
+        self._call(setter, [variable.value_reference], [convert(value)])
+
+    def get_value(self, variable: Variable) -> float | int | bool | str:
+        getters = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
+                   "Enumeration": self._fmu.getInteger, "Boolean": self._fmu.getBoolean,
+                   "String": self._fmu.getString}
+        return self._call(getters[variable.type], [variable.value_reference])[0]
+
+    def read(self, port: RealPort) -> None:
+        """fmi2GetReal into ``port.values``."""
+        if port.size:
+            self._call(self._fmu.fmi2GetReal, self._component,
+                       port.value_references, port.size, port.pointer)
+
+    def write(self, port: RealPort) -> None:
+        """fmi2SetReal from ``port.values``."""
+        if port.size:
+            self._call(self._fmu.fmi2SetReal, self._component,
+                       port.value_references, port.size, port.pointer)
+
+    def do_step(self, time: float, step_size: float) -> None:
+        self._call(self._fmu.fmi2DoStep, self._component, time, step_size, 1)
+
+    def reset(self) -> None:
+        """fmi2Reset: back to the state just after instantiation."""
+        self._call(self._fmu.reset)
+
+    def terminate(self) -> None:
+        self._call(self._fmu.terminate)
+
+    def free(self) -> None:
+        """fmi2FreeInstance and unload the library; safe to call twice."""
+        if not self._freed:
+            self._freed = True
+            self._fmu.freeInstance()

@@ -1,0 +1,84 @@
+"""Observers: read-only callbacks after initialization and after each step (libcosim's observers).
+
+:class:`TimeSeriesRecorder` copies the recorded signals into a preallocated numpy buffer, one
+row per step; :func:`write_csv` writes it once, at the end. Nothing touches the disk while the
+simulation runs.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+
+class Observer(Protocol):
+    def simulation_initialized(self, step: int, time: float) -> None:
+        """Called once the FMUs are initialized (and again after every reset)."""
+
+    def step_complete(self, step: int, time: float) -> None:
+        """Called after each master step; ``step`` steps are done and it is ``time``."""
+
+
+class TimeSeriesRecorder:
+    """Records ``signals[indices]`` at every step (``decimation`` > 1 keeps every k-th)."""
+
+    def __init__(self, signals: np.ndarray, indices: Sequence[int], names: Sequence[str],
+                 capacity: int, start_time: float, step_size: float,
+                 decimation: int = 1) -> None:
+        self.names = tuple(names)
+        self._signals = signals
+        self._indices = np.asarray(indices, dtype=np.intp)
+        self._decimation = decimation
+        self._data = np.empty((max(capacity, 1), len(self.names)))
+        self._steps = np.empty(max(capacity, 1), dtype=np.int64)
+        self._rows = 0
+        self._start_time = start_time
+        self._step_size = step_size
+
+    def _record(self, step: int) -> None:
+        if self._rows == len(self._steps):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+            self._steps = np.concatenate([self._steps, np.empty_like(self._steps)])
+        np.take(self._signals, self._indices, out=self._data[self._rows])
+        self._steps[self._rows] = step
+        self._rows += 1
+
+    def simulation_initialized(self, step: int, time: float) -> None:
+        self._rows = 0
+        self._record(step)
+
+    def step_complete(self, step: int, time: float) -> None:
+        if step % self._decimation == 0:
+            self._record(step)
+
+    def __len__(self) -> int:
+        return self._rows
+
+    @property
+    def time(self) -> np.ndarray:
+        """Times of the recorded rows, from the integer step numbers."""
+        return self._start_time + self._steps[:self._rows] * self._step_size
+
+    @property
+    def values(self) -> np.ndarray:
+        """A (rows, variables) view of what has been recorded."""
+        return self._data[:self._rows]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """``{"time": ..., "component.variable": ...}``, copies safe to keep."""
+        values = self.values
+        result = {"time": self.time.copy()}
+        result.update({name: values[:, i].copy() for i, name in enumerate(self.names)})
+        return result
+
+
+def write_csv(recorder: TimeSeriesRecorder, path: Path) -> None:
+    """Write time and every recorded column, full precision, in one go."""
+    with open(path, "w", newline="") as handle:
+        csv.writer(handle).writerow(("time", *recorder.names))
+        table = np.column_stack([recorder.time, recorder.values])
+        np.savetxt(handle, table, delimiter=",", fmt="%.17g")

@@ -1,0 +1,361 @@
+"""A scenario resolved against its FMUs: every file, name, causality, unit, range and step checked.
+
+:func:`resolve` reads each FMU's model description (without extracting it) and collects every
+problem before raising one :class:`~orchestration.errors.ConfigError`, each with the line of the
+scenario file it comes from.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
+from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
+from orchestration.errors import ConfigError, Problem
+from orchestration.fmu import FmuModel, Variable
+from orchestration.units import UnitError, dimensions_match
+
+logger = logging.getLogger(__name__)
+
+STEP_TOLERANCE = 1e-9
+"""Relative tolerance when checking that times fall on the step grid."""
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """A checked value for one variable, in the FMU's own unit."""
+
+    component: str
+    variable: Variable
+    value: float
+    line: int | None = None
+    """Where the scenario file sets it, if it does."""
+
+    def __str__(self) -> str:
+        return f"{self.component}.{self.variable.name} = {self.value:g}"
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    name: str
+    model: FmuModel
+    decimation: int
+    start: tuple[Assignment, ...]
+
+
+@dataclass(frozen=True)
+class Connection:
+    source: str
+    source_variable: Variable
+    target: str
+    target_variable: Variable
+
+    def __str__(self) -> str:
+        return (f"{self.source}.{self.source_variable.name} -> "
+                f"{self.target}.{self.target_variable.name}")
+
+
+@dataclass(frozen=True)
+class TimedAssignments:
+    """Values to set before the step numbered ``step`` (time = start + step * step_size)."""
+
+    step: int
+    assignments: tuple[Assignment, ...]
+
+
+@dataclass
+class System:
+    """Everything the master needs, checked."""
+
+    scenario: Scenario
+    components: dict[str, ComponentSpec]
+    connections: tuple[Connection, ...]
+    events: tuple[TimedAssignments, ...]
+    outputs: tuple[tuple[str, Variable], ...]
+    """(component, variable) pairs to record."""
+    steps: int
+    """Master steps from start_time to stop_time."""
+    order: tuple[str, ...]
+    """Components in stepping order (Gauss-Seidel; Jacobi ignores it)."""
+    models: list[FmuModel] = field(default_factory=list, repr=False)
+
+    @property
+    def step_size(self) -> float:
+        return self.scenario.step_size
+
+    @property
+    def start_time(self) -> float:
+        return self.scenario.start_time
+
+    def variable(self, ref: VariableRef | str) -> tuple[str, Variable]:
+        """Look up ``component.variable``; raises ConfigError if it does not exist."""
+        checker = _Checker(self.scenario)
+        checker.components = self.components
+        found = checker.lookup(ref if isinstance(ref, VariableRef) else _ref(ref))
+        if found is None:
+            raise ConfigError(checker.problems)
+        return found
+
+    def assignments(self, settings: Iterable[Setting]) -> list[Assignment]:
+        """Check values to set during a run (inputs and tunable parameters)."""
+        checker = _Checker(self.scenario)
+        checker.components = self.components
+        checker.connected = {(c.target, c.target_variable.name) for c in self.connections}
+        found = [a for s in settings if (a := checker.assignment(s, during_run=True))]
+        if checker.problems:
+            raise ConfigError(checker.problems)
+        return found
+
+    def close(self) -> None:
+        """Delete the FMUs' extracted folders."""
+        for model in self.models:
+            model.close()
+
+
+def _ref(text: str) -> VariableRef:
+    try:
+        return parse_variable_ref(text)
+    except ValueError as error:
+        raise ConfigError([Problem(str(error))]) from error
+
+
+def on_grid(time: float, start: float, step: float) -> int | None:
+    """The step number of ``time``, or None if it is not a whole number of steps."""
+    count = (time - start) / step
+    nearest = round(count)
+    return nearest if abs(count - nearest) <= STEP_TOLERANCE * max(1.0, abs(count)) else None
+
+
+def fmu_path(spec: str, scenario: Scenario, fmu_dir: Path, build_missing: bool) -> Path:
+    """Where a component's FMU is: a built-in name, or a path relative to the scenario file.
+
+    Raises ConfigError (one problem, without a line) if it cannot be found or built.
+    """
+    if spec in COMPONENTS:
+        path = Path(fmu_dir) / f"{spec}.fmu"
+        if not path.exists():
+            if not build_missing:
+                raise ConfigError([Problem(f"built-in component {spec} is not built ({path}); "
+                                           "run `orchestrate build`")])
+            logger.info("%s is not built yet: building it into %s", spec, fmu_dir)
+            try:
+                build_all(Path(fmu_dir), [spec])
+            except (RuntimeError, OSError) as error:
+                raise ConfigError([Problem(
+                    f"built-in component {spec} is not built ({path}) and building it "
+                    f"failed: {str(error).strip().splitlines()[-1]}")]) from error
+        return path
+    path = Path(spec).expanduser()
+    if not path.is_absolute() and scenario.source is not None:
+        path = scenario.source.parent / path
+    if not path.is_file():
+        hint = ("" if spec.endswith(".fmu") or "/" in spec
+                else f"; not a built-in component either (known: {', '.join(COMPONENTS)})")
+        raise ConfigError([Problem(f"FMU file not found: {path}{hint}")])
+    return path
+
+
+class _Checker:
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.problems: list[Problem] = []
+        self.components: dict[str, ComponentSpec] = {}
+        self.connected: set[tuple[str, str]] = set()
+
+    def problem(self, message: str, line: int | None) -> None:
+        self.problems.append(Problem(message, line))
+
+    def lookup(self, ref: VariableRef) -> tuple[str, Variable] | None:
+        component = self.components.get(ref.component)
+        if component is None:
+            known = ", ".join(self.components) or "none loaded"
+            self.problem(f"unknown component '{ref.component}' in '{ref}' (components: {known})",
+                         ref.line)
+            return None
+        variable = component.model.variables.get(ref.variable)
+        if variable is None:
+            self.problem(f"{component.model.model_name} ({ref.component}) has no variable "
+                         f"'{ref.variable}'", ref.line)
+            return None
+        return ref.component, variable
+
+    def assignment(self, setting: Setting, during_run: bool) -> Assignment | None:
+        found = self.lookup(setting.target)
+        if found is None:
+            return None
+        component, variable = found
+        line = setting.line or setting.target.line
+        allowed = variable.settable_during_run if during_run else variable.settable_at_start
+        if not allowed:
+            when = "during the run (only inputs and tunable parameters are)" if during_run \
+                else "(only inputs and parameters are)"
+            self.problem(f"{setting.target} is {variable.variability} {variable.causality} and "
+                         f"cannot be set {when}", line)
+            return None
+        if variable.type not in ("Real", "Integer", "Enumeration", "Boolean"):
+            self.problem(f"{setting.target} is a {variable.type}; only numbers can be set", line)
+            return None
+        if during_run and (component, variable.name) in self.connected:
+            self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
+                         line)
+            return None
+        try:
+            value = setting.value.to(variable.unit)
+        except UnitError as error:
+            self.problem(f"{setting.target} = {setting.value}: {error}", line)
+            return None
+        if variable.type != "Real" and value != int(value):
+            self.problem(f"{setting.target} is an {variable.type}; {setting.value} is not whole",
+                         line)
+            return None
+        unit = f" {variable.unit}" if variable.unit else ""
+        if not math.isfinite(value):
+            self.problem(f"{setting.target} = {setting.value} is not finite", line)
+            return None
+        if variable.minimum is not None and value < variable.minimum:
+            self.problem(f"{setting.target} = {value:g}{unit} is below its declared minimum "
+                         f"{variable.minimum:g}{unit}", line)
+            return None
+        if variable.maximum is not None and value > variable.maximum:
+            self.problem(f"{setting.target} = {value:g}{unit} is above its declared maximum "
+                         f"{variable.maximum:g}{unit}", line)
+            return None
+        return Assignment(component, variable, value, line)
+
+    def load_components(self, fmu_dir: Path, build_missing: bool) -> list[FmuModel]:
+        models: dict[Path, FmuModel] = {}
+        for config in self.scenario.components:
+            try:
+                path = fmu_path(config.fmu, self.scenario, fmu_dir, build_missing).resolve()
+                if path not in models:
+                    models[path] = FmuModel(path)
+            except ConfigError as error:
+                for problem in error.problems:
+                    self.problem(f"component '{config.name}': {problem.message}", config.line)
+                continue
+            model = models[path]
+            step = config.decimation * self.scenario.step_size
+            if model.default_step is not None and on_grid(step, 0.0, model.default_step) is None:
+                self.problem(
+                    f"component '{config.name}': {model.model_name} declares a "
+                    f"{model.default_step:g} s step, which does not divide its communication "
+                    f"step {step:g} s (step_size {self.scenario.step_size:g} s x decimation "
+                    f"{config.decimation})", config.line)
+            self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
+                                                         ())
+        return list(models.values())
+
+    def connections(self) -> list[Connection]:
+        found = []
+        driven: dict[tuple[str, str], int | None] = {}
+        for config in self.scenario.connections:
+            source = self.lookup(config.source)
+            target = self.lookup(config.target)
+            if source is None or target is None:
+                continue
+            (s_comp, s_var), (t_comp, t_var) = source, target
+            ok = True
+            if s_var.causality != "output":
+                self.problem(f"connection from {config.source}, which is an {s_var.causality}, "
+                             "not an output", config.line)
+                ok = False
+            if t_var.causality != "input":
+                self.problem(f"connection to {config.target}, which is an {t_var.causality}, "
+                             "not an input", config.line)
+                ok = False
+            for ref, var in ((config.source, s_var), (config.target, t_var)):
+                if var.type != "Real":
+                    self.problem(f"{ref} is a {var.type}; only Real variables can be connected",
+                                 config.line)
+                    ok = False
+            if not dimensions_match(s_var.unit, t_var.unit):
+                self.problem(f"unit mismatch: {config.source} is in {s_var.unit} but "
+                             f"{config.target} is in {t_var.unit}", config.line)
+                ok = False
+            key = (t_comp, t_var.name)
+            if key in driven:
+                where = f" (line {driven[key]})" if driven[key] else ""
+                self.problem(f"{config.target} is already driven by another connection{where}",
+                             config.line)
+                ok = False
+            driven[key] = config.line
+            if ok:
+                found.append(Connection(s_comp, s_var, t_comp, t_var))
+        self.connected = set(driven)
+        return found
+
+    def events(self, steps: int) -> list[TimedAssignments]:
+        found = []
+        scenario = self.scenario
+        for event in scenario.events:
+            step = on_grid(event.time, scenario.start_time, scenario.step_size)
+            assignments = [a for s in event.settings if (a := self.assignment(s, True))]
+            if step is None:
+                self.problem(f"event at {event.time:g} s is not on the {scenario.step_size:g} s "
+                             "step grid", event.line)
+            elif step < 0:
+                self.problem(f"event at {event.time:g} s is before start_time", event.line)
+            elif step >= steps:
+                logger.warning("event at %g s is at or after the stop time and never applies",
+                               event.time)
+            else:
+                found.append(TimedAssignments(step, tuple(assignments)))
+        return sorted(found, key=lambda e: e.step)
+
+    def outputs(self) -> list[tuple[str, Variable]]:
+        if self.scenario.outputs is None:
+            return [(name, v) for name, spec in self.components.items()
+                    for v in spec.model.outputs() if v.type == "Real"]
+        found: list[tuple[str, Variable]] = []
+        for ref in self.scenario.outputs:
+            item = self.lookup(ref)
+            if item is None:
+                continue
+            if item[1].type != "Real":
+                self.problem(f"{ref} is a {item[1].type}; only Real variables are recorded",
+                             ref.line)
+            elif item not in found:
+                found.append(item)
+        return found
+
+    def order(self) -> tuple[str, ...]:
+        names = tuple(c.name for c in self.scenario.components)
+        order = self.scenario.order
+        if order is None:
+            return names
+        if sorted(order) != sorted(names):
+            self.problem(f"order {list(order)} must name every component exactly once: "
+                         f"{list(names)}", None)
+        return order
+
+
+def resolve(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
+            build_missing: bool = True) -> System:
+    """Check ``scenario`` against its FMUs; raises ConfigError listing every problem."""
+    checker = _Checker(scenario)
+    models = checker.load_components(fmu_dir, build_missing)
+    steps = on_grid(scenario.stop_time, scenario.start_time, scenario.step_size)
+    if steps is None:
+        checker.problem(f"stop_time {scenario.stop_time:g} s is not a whole number of "
+                        f"{scenario.step_size:g} s steps after start_time", None)
+        steps = math.ceil((scenario.stop_time - scenario.start_time) / scenario.step_size)
+    connections = checker.connections()
+    components = {}
+    for config in scenario.components:
+        if config.name in checker.components:
+            start = tuple(a for s in config.start if (a := checker.assignment(s, False)))
+            components[config.name] = ComponentSpec(
+                config.name, checker.components[config.name].model, config.decimation, start)
+    events = checker.events(steps)
+    outputs = checker.outputs()
+    order = checker.order()
+    if checker.problems:
+        for model in models:
+            model.close()
+        raise ConfigError(checker.problems, str(scenario.source) if scenario.source else None)
+    return System(scenario, components, tuple(connections), tuple(events), tuple(outputs),
+                  steps, order, models)

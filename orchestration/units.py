@@ -1,0 +1,93 @@
+"""Values with units in scenario files: ``10 deg``, ``1 Hz``, ``0.3 m/s``; bare numbers pass unchanged.
+
+Each unit maps to a factor and a dimension. ``Hz`` is read as an *angular* frequency
+(1 Hz = 2 pi rad/s), because the project's FMUs take angular frequencies in rad/s. A value is
+converted into the unit its FMU variable declares, and refused if the dimensions differ. A bare
+number is taken to be in the variable's own unit already (SI for every FMU of this project).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+UNITS: dict[str, tuple[float, str]] = {
+    "rad": (1.0, "angle"),
+    "deg": (math.pi / 180.0, "angle"),
+    "rad/s": (1.0, "angular_velocity"),
+    "deg/s": (math.pi / 180.0, "angular_velocity"),
+    "Hz": (2.0 * math.pi, "angular_velocity"),
+    "rpm": (2.0 * math.pi / 60.0, "angular_velocity"),
+    "s": (1.0, "time"),
+    "ms": (1e-3, "time"),
+    "m": (1.0, "length"),
+    "cm": (1e-2, "length"),
+    "mm": (1e-3, "length"),
+    "m/s": (1.0, "velocity"),
+    "kg": (1.0, "mass"),
+    "g": (1e-3, "mass"),
+    "N": (1.0, "force"),
+    "N.m": (1.0, "torque"),
+    "N m": (1.0, "torque"),
+    "W": (1.0, "power"),
+    "1": (1.0, "dimensionless"),
+    "-": (1.0, "dimensionless"),
+}
+"""Known units: factor to the dimension's base unit, and the dimension."""
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:inf|nan)"
+_QUANTITY = re.compile(rf"^\s*(?P<number>{_NUMBER})\s*(?P<unit>\S.*?)?\s*$", re.IGNORECASE)
+
+
+class UnitError(ValueError):
+    """A value that cannot be read, or whose unit does not fit the variable's."""
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A number as written in a scenario, with its unit if one was given."""
+
+    magnitude: float
+    """The number as written."""
+    unit: str | None = None
+    """The unit as written, or None for a bare number."""
+
+    def to(self, declared_unit: str | None) -> float:
+        """The value in ``declared_unit`` (the FMU variable's unit; None if it declares none)."""
+        if self.unit is None:
+            return self.magnitude
+        factor, dimension = UNITS[self.unit]
+        if declared_unit is None:
+            return self.magnitude * factor
+        target_factor, target_dimension = UNITS.get(declared_unit, (1.0, declared_unit))
+        if dimension != target_dimension:
+            raise UnitError(f"unit '{self.unit}' does not fit the variable's unit '{declared_unit}'")
+        return self.magnitude * factor / target_factor
+
+    def __str__(self) -> str:
+        return f"{self.magnitude:g} {self.unit}" if self.unit else f"{self.magnitude:g}"
+
+
+def parse_quantity(raw: object) -> Quantity:
+    """Read a scenario value: a number, or a string ``"<number> [unit]"``."""
+    if isinstance(raw, bool):
+        return Quantity(1.0 if raw else 0.0)
+    if isinstance(raw, int | float):
+        return Quantity(float(raw))
+    if not isinstance(raw, str):
+        raise UnitError(f"expected a number with an optional unit, got {raw!r}")
+    match = _QUANTITY.match(raw)
+    if match is None:
+        raise UnitError(f"cannot read {raw!r} as a number with an optional unit")
+    unit = match.group("unit")
+    if unit is not None and unit not in UNITS:
+        raise UnitError(f"unknown unit '{unit}' in {raw!r}; known units: {', '.join(UNITS)}")
+    return Quantity(float(match.group("number")), unit)
+
+
+def dimensions_match(unit_a: str | None, unit_b: str | None) -> bool:
+    """Whether two declared units may be connected: equal, or either undeclared."""
+    if unit_a is None or unit_b is None:
+        return True
+    return UNITS.get(unit_a, (1.0, unit_a)) == UNITS.get(unit_b, (1.0, unit_b))

@@ -1,0 +1,61 @@
+"""Small pythonfmu FMUs for testing the generic master, built once per source version.
+
+pythonfmu's ``Real`` declares no unit, min or max, so :func:`build_fixture` writes those into
+the model description after the build, as a tool that knows them would.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+from orchestration.build import Component, build_component
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+ANNOTATIONS: dict[str, dict[str, dict[str, str]]] = {
+    "OrchSine": {"amplitude": {"unit": "rad", "min": "0", "max": "10"},
+                 "omega": {"unit": "rad/s"}, "y": {"unit": "rad"}, "t": {"unit": "s"}},
+    "OrchGain": {"u": {"unit": "rad"}, "y": {"unit": "rad"}, "k": {"min": "-5", "max": "5"}},
+    "OrchFail": {"fail_at": {"unit": "s"}},
+    "OrchSlow20": {},
+    "OrchEmpty": {},
+}
+"""Per fixture, the attributes added to each variable's ``<Real>`` element."""
+
+SCRIPTS = {"OrchSine": "orch_sine.py", "OrchGain": "orch_gain.py", "OrchFail": "orch_fail.py",
+           "OrchSlow20": "orch_slow20.py", "OrchEmpty": "orch_empty.py"}
+
+
+def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:
+    """Add unit/min/max attributes to the Real variables of ``fmu``'s model description."""
+    with zipfile.ZipFile(fmu) as archive:
+        entries = {info.filename: archive.read(info.filename) for info in archive.infolist()}
+    root = ET.fromstring(entries["modelDescription.xml"])
+    for variable in root.iter("ScalarVariable"):
+        real = variable.find("Real")
+        for key, value in attributes.get(variable.get("name"), {}).items():
+            real.set(key, value)
+    entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+
+
+def build_fixture(name: str) -> Path:
+    """The fixture FMU ``name``, built into a cache folder keyed by its sources."""
+    script = FIXTURES / SCRIPTS[name]
+    digest = hashlib.sha256()
+    for source in (script, Path(__file__)):
+        digest.update(source.read_bytes())
+    out = Path(tempfile.gettempdir()) / "orch_fixture_fmus" / digest.hexdigest()[:16]
+    fmu = out / f"{name}.fmu"
+    if not fmu.exists():
+        staging = out / "staging"
+        built = build_component(Component(name, script), staging)
+        annotate(built, ANNOTATIONS[name])
+        built.replace(fmu)
+    return fmu
