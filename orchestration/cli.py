@@ -1,13 +1,29 @@
-"""The ``orchestrate`` command line."""
+"""The ``orchestrate`` command line: build, run, validate, export-ssp.
+
+Exit status: 0 done; 1 an FMU failed during the run (results so far are written); 2 the scenario
+or the command line is wrong (every problem is printed, nothing is written); 130 interrupted by
+Ctrl-C (results so far are written).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
+import time as clock
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
+from orchestration.config import Setting, load_scenario, parse_assignment
+from orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+PROGRESS_UPDATES = 200
+"""The progress bar is updated this many times per run."""
+
+logger = logging.getLogger(__name__)
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -15,10 +31,219 @@ def _build(args: argparse.Namespace) -> int:
     if unknown:
         print(f"orchestrate build: unknown component(s) {', '.join(unknown)}; "
               f"known: {', '.join(COMPONENTS)}", file=sys.stderr)
-        return 2
+        return EXIT_INVALID
     for fmu in build_all(Path(args.out), args.component or None):
         print(fmu)
-    return 0
+    return EXIT_OK
+
+
+def _print_problems(error: ConfigError) -> int:
+    count = len(error.problems)
+    print(f"{error.source or 'scenario'}: {count} problem{'s' if count != 1 else ''}:",
+          file=sys.stderr)
+    for problem in sorted(error.problems, key=lambda p: p.line or sys.maxsize):
+        print(f"  {problem.describe(error.source)}", file=sys.stderr)
+    return EXIT_INVALID
+
+
+def _system(args: argparse.Namespace):
+    """The resolved scenario with the command line's overrides.
+
+    Raises ConfigError listing every problem: the command line's, the file's and the FMUs'.
+    """
+    from orchestration.system import resolve
+
+    problems: list[Problem] = []
+    settings: list[Setting] = []
+    for text in args.set or ():
+        try:
+            settings.append(parse_assignment(text))
+        except ValueError as error:
+            problems.append(Problem(f"--set {text}: {error}"))
+    source = str(args.scenario)
+    try:
+        scenario = load_scenario(args.scenario)
+    except ConfigError as error:
+        raise ConfigError(list(error.problems) + problems, source) from None
+    if args.stop_time is not None and args.stop_time <= scenario.start_time:
+        problems.append(Problem(f"--stop-time {args.stop_time:g} must be after start_time "
+                                f"{scenario.start_time:g}"))
+        args.stop_time = None
+    results = getattr(args, "results", None)
+    scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
+                                       settings)
+    try:
+        system = resolve(scenario, Path(args.fmu_dir))
+    except ConfigError as error:
+        raise ConfigError(list(error.problems) + problems, source) from None
+    if problems:
+        system.close()
+        raise ConfigError(problems, source)
+    return system
+
+
+def _fmi_call_logger(args: argparse.Namespace):
+    return (lambda line: print(f"[FMI] {line}", file=sys.stderr)) if args.fmi_logging else None
+
+
+@dataclass
+class RunOutcome:
+    """How a run ended, for summary.json."""
+
+    status: str = "completed"
+    """completed, failed or interrupted."""
+    failure: dict | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def _progress(total: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True,
+                file=sys.stderr)
+
+
+def _simulate(execution, outcome: RunOutcome) -> None:
+    remaining = execution.system.steps - execution.step_count
+    chunk = max(1, remaining // PROGRESS_UPDATES)
+    with _progress(remaining) as bar:
+        try:
+            while execution.step_count < execution.system.steps:
+                count = min(chunk, execution.system.steps - execution.step_count)
+                execution.step(count)
+                bar.update(count)
+        except FmuCallError as error:
+            outcome.status = "failed"
+            outcome.failure = {"component": error.component, "time": error.time,
+                               "function": error.function, "status": error.status_name,
+                               "log": list(error.log), "message": str(error)}
+        except KeyboardInterrupt:
+            outcome.status = "interrupted"
+
+
+def _write_results(execution, folder: Path, outcome: RunOutcome, total_wall: float) -> None:
+    from orchestration.metrics import fish_components, swimming_metrics
+    from orchestration.observers import write_csv
+    from orchestration.plots import write_plots
+
+    system, recorder = execution.system, execution.recorder
+    folder.mkdir(parents=True, exist_ok=True)
+    write_csv(recorder, folder / "timeseries.csv")
+    arrays = recorder.arrays()
+    metrics: dict[str, dict] = {}
+    models = {name: spec.model.model_name for name, spec in system.components.items()}
+    for component in fish_components(models, arrays):
+        metrics[component], notes = swimming_metrics(arrays, component)
+        outcome.notes.extend(f"{component}: {note}" for note in notes)
+    plots = write_plots(arrays, folder) if len(recorder) > 1 else []
+    summary = {
+        "scenario": system.scenario.name,
+        "source": str(system.scenario.source) if system.scenario.source else None,
+        "status": outcome.status,
+        "failure": outcome.failure,
+        "start_time": system.start_time,
+        "stop_time": execution.stop_time,
+        "end_time": execution.time,
+        "step_size": system.step_size,
+        "steps": execution.step_count,
+        "algorithm": system.scenario.algorithm,
+        "components": models,
+        "outputs": list(recorder.names),
+        "wall_time_s": execution.wall_time,
+        "total_wall_time_s": total_wall,
+        "real_time_factor": execution.real_time_factor if execution.step_count else None,
+        "metrics": metrics,
+        "notes": outcome.notes,
+        "files": ["timeseries.csv", *(p.name for p in plots)],
+    }
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from orchestration.execution import Execution
+
+    started = clock.perf_counter()
+    try:
+        system = _system(args)
+    except ConfigError as error:
+        return _print_problems(error)
+    scenario = system.scenario
+    folder = scenario.results or Path("results") / scenario.name
+    outcome = RunOutcome()
+    try:
+        execution = Execution(system, owns_system=True, fmi_call_logger=_fmi_call_logger(args))
+    except CosimError as error:
+        system.close()
+        print(f"orchestrate run: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    try:
+        try:
+            execution.initialize()
+        except ConfigError as error:
+            return _print_problems(error)
+        except FmuCallError as error:
+            print(f"orchestrate run: initialization failed: {error}", file=sys.stderr)
+            return EXIT_FAILED
+        _simulate(execution, outcome)
+        _write_results(execution, folder, outcome, clock.perf_counter() - started)
+    finally:
+        execution.close()
+    if outcome.status == "failed":
+        print(f"orchestrate run: {outcome.failure['message']}", file=sys.stderr)
+        print(f"results up to t = {execution.time:g} s are in {folder}", file=sys.stderr)
+        return EXIT_FAILED
+    if outcome.status == "interrupted":
+        print(f"orchestrate run: interrupted at t = {execution.time:g} s; results so far are "
+              f"in {folder}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"{scenario.name}: {execution.step_count} steps to t = {execution.time:g} s in "
+          f"{execution.wall_time:.2f} s (real-time factor {execution.real_time_factor:.0f}); "
+          f"results in {folder}")
+    return EXIT_OK
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from orchestration.execution import Execution
+
+    try:
+        system = _system(args)
+        with Execution(system, owns_system=True) as execution:
+            execution.initialize()
+    except ConfigError as error:
+        return _print_problems(error)
+    except FmuCallError as error:
+        print(f"orchestrate validate: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"{system.scenario.name}: OK: {len(system.components)} components, "
+          f"{len(system.connections)} connections, {len(system.events)} events, "
+          f"{len(system.outputs)} outputs, {system.steps} steps of {system.step_size:g} s")
+    return EXIT_OK
+
+
+def _export_ssp(args: argparse.Namespace) -> int:
+    from orchestration.ssp import export_ssp
+
+    try:
+        system = _system(args)
+    except ConfigError as error:
+        return _print_problems(error)
+    try:
+        for warning in export_ssp(system, Path(args.out)):
+            print(f"orchestrate export-ssp: warning: {warning}", file=sys.stderr)
+    finally:
+        system.close()
+    print(args.out)
+    return EXIT_OK
+
+
+def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario YAML file")
+    parser.add_argument("--fmu-dir", default=str(DEFAULT_OUT),
+                        help="where built-in components' FMUs are (default: %(default)s)")
+    parser.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
+                        help="start value, with an optional unit (10 deg, 1 Hz); repeatable")
+    parser.add_argument("--stop-time", type=float, metavar="T",
+                        help="stop at T seconds instead of the scenario's stop_time")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -26,6 +251,7 @@ def make_parser() -> argparse.ArgumentParser:
         prog="orchestrate", description="Build and run the NA-CPG / robotic fish co-simulation."
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    parser.add_argument("--fmi-logging", action="store_true", help="trace every FMI call")
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", help="build the project's FMUs")
@@ -33,6 +259,24 @@ def make_parser() -> argparse.ArgumentParser:
     build.add_argument("component", nargs="*",
                        help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
     build.set_defaults(handler=_build)
+
+    run = commands.add_parser("run", help="run a scenario; write timeseries.csv, summary.json "
+                                          "and plots")
+    _add_scenario_arguments(run)
+    run.add_argument("--results", metavar="DIR",
+                     help="results folder (default: the scenario's `results`, else "
+                          "results/<name>)")
+    run.set_defaults(handler=_run)
+
+    validate = commands.add_parser("validate", help="check a scenario without running it")
+    _add_scenario_arguments(validate)
+    validate.set_defaults(handler=_validate)
+
+    export = commands.add_parser("export-ssp", help="write the scenario's system as an SSP "
+                                                    "package")
+    _add_scenario_arguments(export)
+    export.add_argument("out", metavar="OUT.ssp", help="the package to write")
+    export.set_defaults(handler=_export_ssp)
     return parser
 
 

@@ -148,8 +148,9 @@ def _compose(text: str) -> Located:
         node = loader.get_single_node()
         problems: list[Problem] = []
 
-        def convert(node: yaml.Node) -> Located:
-            line = node.start_mark.line + 1
+        def convert(node: yaml.Node, line: int | None = None) -> Located:
+            """A mapping's values carry the line of their key."""
+            line = line or node.start_mark.line + 1
             if isinstance(node, yaml.MappingNode):
                 mapping: dict[Any, Located] = {}
                 for key_node, value_node in node.value:
@@ -157,7 +158,7 @@ def _compose(text: str) -> Located:
                     if key in mapping:
                         problems.append(Problem(f"duplicate key '{key}'",
                                                 key_node.start_mark.line + 1))
-                    mapping[key] = convert(value_node)
+                    mapping[key] = convert(value_node, key_node.start_mark.line + 1)
                 return Located(mapping, line)
             if isinstance(node, yaml.SequenceNode):
                 return Located([convert(item) for item in node.value], line)
@@ -166,7 +167,9 @@ def _compose(text: str) -> Located:
         document = convert(node) if node is not None else Located(None, 1)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
-        raise ConfigError([Problem(f"malformed YAML: {error}".replace("\n", " "),
+        reason = " ".join(str(part) for part in (getattr(error, "context", None),
+                                                 getattr(error, "problem", None)) if part)
+        raise ConfigError([Problem(f"malformed YAML: {reason or error}",
                                    mark.line + 1 if mark else None)]) from error
     finally:
         loader.dispose()

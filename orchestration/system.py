@@ -123,6 +123,10 @@ def _ref(text: str) -> VariableRef:
         raise ConfigError([Problem(str(error))]) from error
 
 
+def _a(noun: str) -> str:
+    return f"{'an' if noun[0] in 'aeiou' else 'a'} {noun}"
+
+
 def on_grid(time: float, start: float, step: float) -> int | None:
     """The step number of ``time``, or None if it is not a whole number of steps."""
     count = (time - start) / step
@@ -260,11 +264,11 @@ class _Checker:
             (s_comp, s_var), (t_comp, t_var) = source, target
             ok = True
             if s_var.causality != "output":
-                self.problem(f"connection from {config.source}, which is an {s_var.causality}, "
+                self.problem(f"connection from {config.source}, which is {_a(s_var.causality)}, "
                              "not an output", config.line)
                 ok = False
             if t_var.causality != "input":
-                self.problem(f"connection to {config.target}, which is an {t_var.causality}, "
+                self.problem(f"connection to {config.target}, which is {_a(t_var.causality)}, "
                              "not an input", config.line)
                 ok = False
             for ref, var in ((config.source, s_var), (config.target, t_var)):

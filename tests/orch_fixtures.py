@@ -7,17 +7,22 @@ the model description after the build, as a tool that knows them would.
 from __future__ import annotations
 
 import hashlib
+import string
 import tempfile
+import textwrap
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+
+import pytest
+from pythonfmu.builder import FmuBuilder
 
 from orchestration.build import Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
 ANNOTATIONS: dict[str, dict[str, dict[str, str]]] = {
-    "OrchSine": {"amplitude": {"unit": "rad", "min": "0", "max": "10"},
+    "OrchSine": {"amplitude": {"unit": "rad", "min": "0", "max": "100"},
                  "omega": {"unit": "rad/s"}, "y": {"unit": "rad"}, "t": {"unit": "s"}},
     "OrchGain": {"u": {"unit": "rad"}, "y": {"unit": "rad"}, "k": {"min": "-5", "max": "5"}},
     "OrchFail": {"fail_at": {"unit": "s"}},
@@ -59,3 +64,18 @@ def build_fixture(name: str) -> Path:
         annotate(built, ANNOTATIONS[name])
         built.replace(fmu)
     return fmu
+
+
+@pytest.fixture(scope="session")
+def fixture_fmus() -> dict[str, Path]:
+    """Every fixture FMU by model name."""
+    if not FmuBuilder.has_binary():
+        pytest.skip("pythonfmu has no binary for this platform")
+    return {name: build_fixture(name) for name in SCRIPTS}
+
+
+def write_scenario(folder: Path, text: str, fmus: dict[str, Path], name: str = "s.yaml") -> Path:
+    """Write a scenario whose ``$OrchSine``-style placeholders become the fixture FMU paths."""
+    path = folder / name
+    path.write_text(string.Template(textwrap.dedent(text)).substitute(fmus))
+    return path

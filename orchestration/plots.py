@@ -1,0 +1,76 @@
+"""PNG plots of a run: joint angles, the fish's path and speeds (matplotlib, Agg backend).
+
+Which plots exist depends on what was recorded: ``theta_*`` variables give joint_angles.png,
+a component's ``x`` and ``y`` give path.png, ``vx``/``vy``/``u``/``v`` give speeds.png. A run
+with none of these gets outputs.png with every recorded column.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+JOINT = re.compile(r"^theta_\d+$")
+SPEEDS = ("vx", "vy", "u", "v")
+
+
+def _split(name: str) -> tuple[str, str]:
+    component, _, variable = name.partition(".")
+    return component, variable
+
+
+def _figure(title: str, xlabel: str, ylabel: str):
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(8, 4.5), layout="constrained")
+    axes = figure.add_subplot()
+    axes.set_title(title)
+    axes.set_xlabel(xlabel)
+    axes.set_ylabel(ylabel)
+    axes.grid(True, alpha=0.3)
+    return figure, axes
+
+
+def _time_plot(path: Path, title: str, ylabel: str, time: np.ndarray,
+               columns: Mapping[str, np.ndarray], scale: float = 1.0) -> Path:
+    figure, axes = _figure(title, "time [s]", ylabel)
+    for name, values in columns.items():
+        axes.plot(time, values * scale, label=name, linewidth=1.0)
+    axes.legend(fontsize="small", ncols=2)
+    figure.savefig(path, dpi=110)
+    return path
+
+
+def write_plots(arrays: Mapping[str, np.ndarray], folder: Path) -> list[Path]:
+    """Write the plots that the recorded arrays allow; return their paths."""
+    time = arrays["time"]
+    columns = {k: v for k, v in arrays.items() if k != "time"}
+    written = []
+    joints = {k: v for k, v in columns.items() if JOINT.match(_split(k)[1])}
+    if joints:
+        written.append(_time_plot(folder / "joint_angles.png", "Joint angles", "angle [deg]",
+                                  time, joints, scale=180.0 / np.pi))
+    components = sorted({_split(k)[0] for k in columns})
+    paths = [c for c in components if f"{c}.x" in columns and f"{c}.y" in columns]
+    if paths:
+        figure, axes = _figure("Path of the head", "x [m]", "y [m]")
+        for component in paths:
+            axes.plot(columns[f"{component}.x"], columns[f"{component}.y"], label=component)
+        axes.set_aspect("equal", adjustable="datalim")
+        axes.legend(fontsize="small")
+        figure.savefig(folder / "path.png", dpi=110)
+        written.append(folder / "path.png")
+    speeds = {k: v for k, v in columns.items() if _split(k)[1] in SPEEDS}
+    for component in components:
+        if f"{component}.vx" in columns and f"{component}.vy" in columns:
+            speeds[f"{component} |v|"] = np.hypot(columns[f"{component}.vx"],
+                                                  columns[f"{component}.vy"])
+    if speeds:
+        written.append(_time_plot(folder / "speeds.png", "Speeds", "speed [m/s]", time, speeds))
+    if not written and columns:
+        written.append(_time_plot(folder / "outputs.png", "Recorded outputs", "value", time,
+                                  columns))
+    return written

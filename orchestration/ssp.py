@@ -1,0 +1,154 @@
+"""Export a resolved system as an SSP 1.0 package (System Structure and Parameterization).
+
+The package holds ``SystemStructure.ssd``, the FMUs under ``resources/`` and the start values
+twice, as the two readers want them:
+
+* inline in each component's ParameterBinding, with the variables' own names: libcosim applies
+  these;
+* in ``resources/start.ssv``, bound to the system, with ``component.variable`` names: fmpy's
+  ``read_ssd`` reads it into ``system.parameterBindings[0].parameterValues[0]``, the
+  ``parameter_set`` that ``fmpy.ssp.simulate_ssp`` takes.
+
+The master step goes into the DefaultExperiment as an OSP ``FixedStepAlgorithm`` annotation and a
+decimated component gets an OSP ``StepSizeHint`` (libcosim reads both). SSP has no timed events:
+they are left out, and :func:`export_ssp` says so.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+from orchestration.system import Assignment, System
+
+NAMESPACES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+OSP_ANNOTATION = "com.opensimulationplatform"
+START_VALUES = "resources/start.ssv"
+
+for _prefix, _uri in NAMESPACES.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def _tag(qualified: str) -> str:
+    prefix, name = qualified.split(":")
+    return f"{{{NAMESPACES[prefix]}}}{name}"
+
+
+def _sub(parent: ET.Element, qualified: str, **attributes: str) -> ET.Element:
+    return ET.SubElement(parent, _tag(qualified), attributes)
+
+
+def _value_element(parent: ET.Element, assignment: Assignment) -> None:
+    kind = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
+            "Boolean": "Boolean"}[assignment.variable.type]
+    value = assignment.value
+    text = repr(float(value)) if kind == "Real" else (
+        str(bool(value)).lower() if kind == "Boolean" else str(int(value)))
+    _sub(parent, f"ssv:{kind}", value=text)
+
+
+def _parameter_set(parent: ET.Element, assignments: list[Assignment], prefixed: bool) -> None:
+    parameters = _sub(parent, "ssv:Parameters")
+    for assignment in assignments:
+        name = assignment.variable.name
+        parameter = _sub(parameters, "ssv:Parameter",
+                         name=f"{assignment.component}.{name}" if prefixed else name)
+        _value_element(parameter, assignment)
+
+
+def _osp_annotation(parent: ET.Element) -> ET.Element:
+    annotations = _sub(parent, "ssd:Annotations")
+    return _sub(annotations, "ssc:Annotation", type=OSP_ANNOTATION)
+
+
+def system_structure(system: System, sources: dict[str, str]) -> ET.Element:
+    """The SSD document; ``sources`` maps each component to its FMU inside the package."""
+    scenario = system.scenario
+    root = ET.Element(_tag("ssd:SystemStructureDescription"), name=scenario.name, version="1.0")
+    top = _sub(root, "ssd:System", name=scenario.name)
+    if any(spec.start for spec in system.components.values()):
+        bindings = _sub(top, "ssd:ParameterBindings")
+        _sub(bindings, "ssd:ParameterBinding", source=START_VALUES)
+    elements = _sub(top, "ssd:Elements")
+    exposed: dict[str, list] = {name: [] for name in system.components}
+    for connection in system.connections:
+        exposed[connection.source].append(connection.source_variable)
+        exposed[connection.target].append(connection.target_variable)
+    for component, variable in system.outputs:
+        exposed[component].append(variable)
+    for name, spec in system.components.items():
+        element = _sub(elements, "ssd:Component", name=name, source=sources[name],
+                       type="application/x-fmu-sharedlibrary")
+        connectors = _sub(element, "ssd:Connectors")
+        for variable in dict.fromkeys(exposed[name]):
+            connector = _sub(connectors, "ssd:Connector", name=variable.name,
+                             kind=variable.causality if variable.causality in (
+                                 "input", "output", "parameter") else "output")
+            _sub(connector, "ssc:Real")
+        if spec.start:
+            binding = _sub(_sub(element, "ssd:ParameterBindings"), "ssd:ParameterBinding")
+            values = _sub(_sub(binding, "ssd:ParameterValues"), "ssv:ParameterSet",
+                          version="1.0", name="start")
+            _parameter_set(values, list(spec.start), prefixed=False)
+        if spec.decimation > 1:
+            _sub(_osp_annotation(element), "osp:StepSizeHint",
+                 value=repr(spec.decimation * system.step_size))
+    if system.connections:
+        connections = _sub(top, "ssd:Connections")
+        for connection in system.connections:
+            _sub(connections, "ssd:Connection", startElement=connection.source,
+                 startConnector=connection.source_variable.name, endElement=connection.target,
+                 endConnector=connection.target_variable.name)
+    experiment = _sub(root, "ssd:DefaultExperiment", startTime=repr(system.start_time),
+                      stopTime=repr(system.start_time + system.steps * system.step_size))
+    algorithm = _sub(_osp_annotation(experiment), "osp:Algorithm")
+    _sub(algorithm, "osp:FixedStepAlgorithm", baseStepSize=repr(system.step_size))
+    return root
+
+
+def start_values(system: System) -> ET.Element:
+    """The system-level parameter set, names prefixed with their component."""
+    root = ET.Element(_tag("ssv:ParameterSet"), version="1.0", name="start")
+    _parameter_set(root, [a for spec in system.components.values() for a in spec.start],
+                   prefixed=True)
+    return root
+
+
+def _xml(element: ET.Element) -> bytes:
+    ET.indent(element)
+    return ET.tostring(element, encoding="UTF-8", xml_declaration=True)
+
+
+def export_ssp(system: System, out: Path) -> list[str]:
+    """Write ``out`` (.ssp) and return warnings about what SSP cannot express."""
+    warnings = []
+    if system.events:
+        warnings.append(f"SSP has no timed events: the {len(system.events)} event(s) of the "
+                        "scenario are not in the package")
+    if system.scenario.algorithm != "jacobi":
+        warnings.append("the package does not carry the Gauss-Seidel order: SSP runners step "
+                        "their own way (fmpy and libcosim: Jacobi)")
+    sources: dict[str, str] = {}
+    files: dict[Path, str] = {}
+    for name, spec in system.components.items():
+        path = spec.model.path.resolve()
+        if path not in files:
+            stem, index = path.stem, 1
+            while f"resources/{stem}.fmu" in files.values():
+                stem, index = f"{path.stem}_{index}", index + 1
+            files[path] = f"resources/{stem}.fmu"
+        sources[name] = files[path]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("SystemStructure.ssd", _xml(system_structure(system, sources)))
+        if any(spec.start for spec in system.components.values()):
+            archive.writestr(START_VALUES, _xml(start_values(system)))
+        for path, member in files.items():
+            archive.write(path, member)
+    return warnings

@@ -1,0 +1,101 @@
+"""Scenario YAML to dataclasses: the issue's example, and every problem with its line."""
+
+import math
+import textwrap
+
+import pytest
+
+from orchestration.config import Scenario, VariableRef, parse_scenario
+from orchestration.errors import ConfigError, ErrorCode
+
+PAPER_EXAMPLE = textwrap.dedent("""\
+    name: paper-initial-gait
+    stop_time: 20.0
+    step_size: 0.01
+    components:
+      cpg:
+        fmu: NACPG                 # a built-in component, or a path to any .fmu
+        start: {omega: 1 Hz, A_1: 10 deg, A_2: 15 deg, A_3: 20 deg, A_4: 25 deg,
+                dphi_1: 30 deg, dphi_2: 15 deg, dphi_3: 15 deg}
+      fish:
+        fmu: RoboticFish
+    connections:
+      - cpg.theta_1 -> fish.theta_cmd_1
+      - cpg.theta_2 -> fish.theta_cmd_2
+      - cpg.theta_3 -> fish.theta_cmd_3
+      - cpg.theta_4 -> fish.theta_cmd_4
+    events:
+      - {at: 10.0, set: {cpg.A_4: 30 deg}}
+    outputs: [cpg.theta_1, cpg.theta_2, cpg.theta_3, cpg.theta_4, fish.x, fish.y, fish.vx, fish.vy, fish.u, fish.v]
+    results: results/paper-initial-gait
+    """)
+
+
+def test_the_issues_example_reads_into_dataclasses():
+    scenario = parse_scenario(PAPER_EXAMPLE)
+    assert isinstance(scenario, Scenario)
+    assert (scenario.name, scenario.stop_time, scenario.step_size) == ("paper-initial-gait", 20.0, 0.01)
+    cpg, fish = scenario.components
+    assert (cpg.name, cpg.fmu, fish.fmu) == ("cpg", "NACPG", "RoboticFish")
+    start = {s.target.variable: s.value.to("rad/s" if s.target.variable == "omega" else "rad")
+             for s in cpg.start}
+    assert start["omega"] == pytest.approx(2 * math.pi)
+    assert start["A_4"] == pytest.approx(math.radians(25))
+    assert start["dphi_1"] == pytest.approx(math.radians(30))
+    assert [str(c.source) for c in scenario.connections] == [f"cpg.theta_{k}" for k in range(1, 5)]
+    assert scenario.connections[2].line == 14
+    (event,) = scenario.events
+    assert event.time == 10.0 and event.line == 17
+    assert event.settings[0].target == VariableRef("cpg", "A_4", 17)
+    assert len(scenario.outputs) == 10 and str(scenario.outputs[-1]) == "fish.v"
+    assert str(scenario.results) == "results/paper-initial-gait"
+
+
+def test_leaving_out_outputs_means_record_everything():
+    text = "stop_time: 1\ncomponents:\n  a: {fmu: x.fmu}\n"
+    assert parse_scenario(text).outputs is None
+
+
+def test_every_problem_is_reported_at_once_with_its_line():
+    text = textwrap.dedent("""\
+        name: broken
+        stop_time: -1
+        step_size: 0
+        algorithm: newton
+        colour: blue
+        components:
+          cpg:
+            start: {A_1: 10 parsecs}
+            decimation: 0
+        connections:
+          - cpg.theta_1 => fish.theta_cmd_1
+          - theta_1 -> fish.theta_cmd_1
+        events:
+          - {set: {cpg.A_1: 1}}
+        """)
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario(text)
+    error = caught.value
+    assert error.code is ErrorCode.INVALID_CONFIG
+    found = {(p.line, p.message.split(":")[0].split(" ")[0]) for p in error.problems}
+    lines = sorted(p.line for p in error.problems)
+    assert lines == [2, 3, 4, 5, 7, 8, 9, 11, 12, 14], error
+    assert (5, "unknown") in found
+    messages = str(error)
+    for fragment in ("must be positive", "'newton' is not one of", "missing required key 'fmu'",
+                     "unknown unit 'parsecs'", "whole number >= 1", "comp.output -> comp.input",
+                     "missing required key 'at'", "stop_time -1 must be after start_time 0"):
+        assert fragment in messages
+
+
+def test_malformed_yaml_names_its_line():
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario("name: x\ncomponents:\n  a: {fmu: a.fmu\nstop_time: 1\n")
+    (problem,) = caught.value.problems
+    assert problem.message.startswith("malformed YAML") and problem.line == 4
+
+
+def test_duplicate_keys_are_problems():
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario("stop_time: 1\nstop_time: 2\ncomponents: {a: {fmu: a.fmu}}\n")
+    assert [(p.line, p.message) for p in caught.value.problems] == [(2, "duplicate key 'stop_time'")]

@@ -1,0 +1,173 @@
+"""The generic master on small pythonfmu FMUs: schemes, decimation, events, reset, faults."""
+
+import textwrap
+
+import numpy as np
+import pytest
+
+from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
+from orchestration.config import load_scenario
+from orchestration.errors import ConfigError, FmuCallError
+from orchestration.execution import Execution
+
+pytestmark = pytest.mark.integration
+
+SINE_GAIN = textwrap.dedent("""\
+    name: sine-gain
+    stop_time: 1.0
+    step_size: 0.01
+    algorithm: $algorithm
+    order: [$order]
+    components:
+      src: {fmu: $OrchSine, start: {amplitude: 2, omega: 1 Hz}}
+      g: {fmu: $OrchGain, start: {k: 3}, decimation: $decimation}
+    connections:
+      - src.y -> g.u
+    """)
+
+
+DEFAULTS = dict(algorithm="jacobi", order="src, g", decimation=1)
+
+
+def run(tmp_path, fmus, algorithm="jacobi", order="src, g", decimation=1, extra=""):
+    settings = dict(algorithm=algorithm, order=order, decimation=decimation)
+    with Execution.from_scenario(write_scenario(tmp_path, SINE_GAIN + extra,
+                                                {**fmus, **settings})) as execution:
+        execution.run()
+        return execution.recorder.arrays()
+
+
+def test_jacobi_feeds_each_fmu_the_outputs_from_before_the_step(tmp_path, fixture_fmus):
+    arrays = run(tmp_path, fixture_fmus)
+    time, source, gained = arrays["time"], arrays["src.y"], arrays["g.y"]
+    assert len(time) == 101 and time[-1] == 1.0 and time[37] == 0.37
+    np.testing.assert_allclose(source, 2 * np.sin(2 * np.pi * time), rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(gained[1:], 3 * source[:-1])
+    assert arrays["g.integral"][-1] == pytest.approx(0.01 * np.sum(3 * source[:-1]), rel=1e-12)
+
+
+def test_gauss_seidel_feeds_later_fmus_this_steps_outputs(tmp_path, fixture_fmus):
+    forward = run(tmp_path, fixture_fmus, algorithm="gauss-seidel", order="src, g")
+    np.testing.assert_array_equal(forward["g.y"][1:], 3 * forward["src.y"][1:])
+    backward = run(tmp_path, fixture_fmus, algorithm="gauss-seidel", order="g, src")
+    np.testing.assert_array_equal(backward["g.y"][1:], 3 * backward["src.y"][:-1])
+
+
+def test_a_decimated_fmu_steps_every_kth_step_and_holds_its_outputs(tmp_path, fixture_fmus):
+    arrays = run(tmp_path, fixture_fmus, decimation=2)
+    source, gained = arrays["src.y"], arrays["g.y"]
+    np.testing.assert_array_equal(gained[1::2], 3 * source[0:-1:2])
+    np.testing.assert_array_equal(gained[2::2], 3 * source[0:-1:2])
+    assert arrays["g.integral"][-1] == pytest.approx(0.02 * np.sum(3 * source[0:-1:2]), rel=1e-12)
+
+
+def test_an_event_applies_before_the_step_at_its_time(tmp_path, fixture_fmus):
+    arrays = run(tmp_path, fixture_fmus, extra="events:\n  - {at: 0.5, set: {g.k: 1}}\n")
+    source, gained = arrays["src.y"], arrays["g.y"]
+    assert gained[50] == 3 * source[49]
+    assert gained[51] == source[50]
+    np.testing.assert_array_equal(gained[51:], source[50:-1])
+
+
+def test_an_fmu_whose_step_does_not_divide_the_masters_is_refused(tmp_path, fixture_fmus):
+    text = """\
+        stop_time: 1.0
+        components:
+          slow: {fmu: $OrchSlow20, decimation: $decimation}
+        """
+    with pytest.raises(ConfigError, match=r"declares a 0.02 s step, which does not divide"):
+        load_and_run(write_scenario(tmp_path, text, {**fixture_fmus, "decimation": 1}))
+    arrays = load_and_run(write_scenario(tmp_path, text, {**fixture_fmus, "decimation": 2}))
+    assert arrays["slow.steps"][-1] == 50.0 and arrays["slow.steps"][3] == 2.0
+
+
+def load_and_run(path):
+    with Execution.from_scenario(path) as execution:
+        execution.run()
+        return execution.recorder.arrays()
+
+
+def test_reset_restarts_fast_from_the_same_extracted_fmus(tmp_path, fixture_fmus):
+    path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
+    with Execution.from_scenario(path) as execution:
+        folders = [spec.model.unzip_dir for spec in execution.system.components.values()]
+        instances = dict(execution.instances)
+        execution.run()
+        first = execution.recorder.arrays()
+        execution.reset()
+        assert execution.time == 0.0 and len(execution.recorder) == 1
+        assert execution.wall_time < 0.05
+        execution.run()
+        second = execution.recorder.arrays()
+        for name in first:
+            np.testing.assert_array_equal(first[name], second[name])
+        assert execution.instances == instances
+        assert [spec.model.unzip_dir for spec in execution.system.components.values()] == folders
+        execution.reset()
+        execution.set_values({"src.omega": "2 Hz", "g.k": 1})
+        assert execution.get("src.omega") == pytest.approx(4 * np.pi)
+        execution.run_for(0.25)
+        assert execution.time == 0.25
+        assert execution.get("g.y") == pytest.approx(2 * np.sin(4 * np.pi * 0.24), rel=1e-12)
+    assert all(not folder.exists() for folder in folders)
+
+
+def test_set_values_checks_names_causality_and_units(tmp_path, fixture_fmus):
+    path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
+    with Execution.from_scenario(path) as execution:
+        with pytest.raises(ConfigError) as caught:
+            execution.set_values({"src.nope": 1, "src.y": 1, "src.omega": "3 deg", "g.u": 1,
+                                  "src.amplitude": 500})
+        messages = [p.message for p in caught.value.problems]
+        assert len(messages) == 5
+        assert "has no variable 'nope'" in messages[0]
+        assert "cannot be set during the run" in messages[1]
+        assert "does not fit" in messages[2]
+        assert "driven by a connection" in messages[3]
+        assert "above its declared maximum 100" in messages[4]
+        assert execution.get("src.omega") == pytest.approx(2 * np.pi)
+
+
+def test_leaving_out_outputs_records_every_output(tmp_path, fixture_fmus):
+    text = "stop_time: 0.05\ncomponents:\n  src: {fmu: $OrchSine}\n  g: {fmu: $OrchGain}\n"
+    arrays = load_and_run(write_scenario(tmp_path, text, fixture_fmus))
+    assert list(arrays) == ["time", "src.y", "src.t", "g.y", "g.integral"]
+    assert load_scenario(tmp_path / "s.yaml").outputs is None
+
+
+def test_a_start_value_the_fmu_refuses_is_a_scenario_problem(tmp_path, fixture_fmus):
+    text = """\
+        stop_time: 1.0
+        components:
+          src:
+            fmu: $OrchSine
+            start: {amplitude: 50}
+        """
+    with pytest.raises(ConfigError) as caught:
+        Execution.from_scenario(write_scenario(tmp_path, text, fixture_fmus))
+    (problem,) = caught.value.problems
+    assert problem.line == 5
+    assert "refused the start value src.amplitude = 50" in problem.message
+    assert "amplitude = 50.0 is outside [0, 10]" in problem.message
+
+
+def test_an_fmu_failing_mid_run_names_component_time_and_log_line(tmp_path, fixture_fmus):
+    text = """\
+        stop_time: 1.0
+        components:
+          src: {fmu: $OrchSine}
+          brittle: {fmu: $OrchFail, start: {fail_at: 0.3}}
+        connections: [src.y -> brittle.u]
+        """
+    with Execution.from_scenario(write_scenario(tmp_path, text, fixture_fmus)) as execution:
+        with pytest.raises(FmuCallError) as caught:
+            execution.run()
+        error = caught.value
+        assert (error.component, error.time, error.function) == ("brittle", 0.3, "fmi2DoStep")
+        assert error.status_name == "fmi2Discard"
+        assert any("simulated breakdown at t = 0.30 s" in line for line in error.log)
+        assert "component 'brittle'" in str(error) and "t = 0.3 s" in str(error)
+        arrays = execution.recorder.arrays()
+        assert len(arrays["time"]) == 31 and arrays["time"][-1] == 0.3
+        np.testing.assert_array_equal(arrays["brittle.y"][1:], arrays["src.y"][:-1])
+        assert execution.failure is error

@@ -1,0 +1,73 @@
+"""Values with units, and --set assignments: parsing user input."""
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from orchestration.config import parse_assignment
+from orchestration.units import UNITS, Quantity, UnitError, dimensions_match, parse_quantity
+
+finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e12, max_value=1e12)
+
+
+def test_degrees_and_hertz_become_radians_and_radians_per_second():
+    assert parse_quantity("30 deg").to("rad") == pytest.approx(math.pi / 6, rel=1e-15)
+    assert parse_quantity("1 Hz").to("rad/s") == pytest.approx(2 * math.pi, rel=1e-15)
+    assert parse_quantity("1 Hz").to(None) == pytest.approx(2 * math.pi, rel=1e-15)
+    assert parse_quantity("10 ms").to("s") == pytest.approx(0.01, rel=1e-15)
+
+
+def test_bare_numbers_pass_unchanged_in_the_variables_unit():
+    assert parse_quantity(0.25).to("rad") == 0.25
+    assert parse_quantity("1e-3").to("s") == 0.001
+    assert parse_quantity(3).to(None) == 3.0
+
+
+def test_a_unit_of_another_dimension_is_refused():
+    with pytest.raises(UnitError, match="does not fit"):
+        parse_quantity("10 deg").to("rad/s")
+    with pytest.raises(UnitError, match="does not fit"):
+        parse_quantity("2 m").to("rad")
+
+
+@pytest.mark.parametrize("text", ["ten deg", "10 furlongs", "", "deg", "1..2 rad"])
+def test_unreadable_values_are_refused(text):
+    with pytest.raises(UnitError):
+        parse_quantity(text)
+
+
+def test_units_connect_when_equal_or_undeclared():
+    assert dimensions_match("N.m", "N m")
+    assert dimensions_match(None, "rad")
+    assert not dimensions_match("rad", "rad/s")
+
+
+@given(finite, st.sampled_from(sorted(UNITS)))
+def test_a_value_written_in_any_unit_reads_back_in_that_unit(number, unit):
+    quantity = parse_quantity(f"{number!r} {unit}")
+    assert quantity == Quantity(number, unit)
+    assert quantity.to(unit) == pytest.approx(number, rel=1e-12, abs=1e-300)
+
+
+@given(finite)
+def test_degrees_scale_by_pi_over_180(number):
+    assert parse_quantity(f"{number!r} deg").to("rad") == pytest.approx(
+        number * math.pi / 180, rel=1e-12, abs=1e-300)
+
+
+names = st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,8}", fullmatch=True)
+
+
+@given(names, names, finite, st.sampled_from(["", " deg", " Hz", " rad"]))
+def test_set_assignments_parse_component_variable_and_value(component, variable, number, unit):
+    setting = parse_assignment(f"{component}.{variable}={number!r}{unit}")
+    assert (setting.target.component, setting.target.variable) == (component, variable)
+    assert setting.value == Quantity(number, unit.strip() or None)
+
+
+@pytest.mark.parametrize("text", ["cpg.A_1", "A_1=3", "cpg.A_1=three", ".x=1", "1cpg.x=2"])
+def test_bad_set_assignments_are_refused(text):
+    with pytest.raises(ValueError):
+        parse_assignment(text)
