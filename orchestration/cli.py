@@ -17,7 +17,7 @@ from pathlib import Path
 
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
 from orchestration.config import Setting, load_scenario, parse_assignment
-from orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
+from orchestration.errors import ConfigError, FmuCallError, Problem
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROGRESS_UPDATES = 200
@@ -172,8 +172,7 @@ def _run(args: argparse.Namespace) -> int:
     outcome = RunOutcome()
     try:
         execution = Execution(system, owns_system=True, fmi_call_logger=_fmi_call_logger(args))
-    except CosimError as error:
-        system.close()
+    except FmuCallError as error:
         print(f"orchestrate run: {error}", file=sys.stderr)
         return EXIT_FAILED
     try:

@@ -52,9 +52,11 @@ class Execution:
         try:
             for name, spec in system.components.items():
                 self.instances[name] = spec.model.instantiate(name, fmi_call_logger)
-        except FmuCallError as error:
+        except FmuCallError:
             self._free()
-            raise error.located(error.component or "?", None, error.log) from error
+            if owns_system:
+                system.close()
+            raise
         self.algorithm = FixedStepAlgorithm(
             self.instances, {n: c.decimation for n, c in system.components.items()},
             system.outputs, system.connections, system.step_size, system.start_time,
@@ -84,12 +86,7 @@ class Execution:
         """Load (if a path), resolve and instantiate a scenario, then initialize it."""
         if not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario)
-        system = resolve(scenario, fmu_dir)
-        try:
-            execution = cls(system, owns_system=True, **kwargs)
-        except CosimError:
-            system.close()
-            raise
+        execution = cls(resolve(scenario, fmu_dir), owns_system=True, **kwargs)
         try:
             execution.initialize()
         except CosimError:

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import itertools
 import logging
 import shutil
 import tempfile
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +46,31 @@ LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, log
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
+
+
+def _level(status: int) -> int:
+    return LOG_LEVELS[status] if 0 <= status < len(LOG_LEVELS) else logging.ERROR
+
+
+_TOKENS = itertools.count(1)
+_SINKS: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
+"""Live instances by the componentEnvironment token their FMU passes back to the logger."""
+
+
+def _dispatch(environment: int | None, instance: bytes, status: int, category: bytes,
+              message: bytes) -> None:
+    """The one logger callback: fmpy's formatting proxy keeps a single global target."""
+    text = message.decode("utf-8", errors="replace")
+    category_text = category.decode("utf-8", errors="replace") if category else ""
+    sink = _SINKS.get(environment or 0)
+    if sink is not None:
+        sink.log_message(status, category_text, text)
+    else:
+        name = instance.decode("utf-8", errors="replace") if instance else "?"
+        logger.log(_level(status), "%s [%s] %s", name, category_text, text)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
 
 
 @dataclass(frozen=True)
@@ -180,10 +207,13 @@ class FmuInstance:
             instanceName=instance_name,
             fmiCallLogger=fmi_call_logger,
         )
+        self._token = next(_TOKENS)
+        _SINKS[self._token] = self
         self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
+        self._callbacks.logger = _LOGGER
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks.componentEnvironment = self._token
         addLoggerProxy(ctypes.byref(self._callbacks))
         try:
             self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
@@ -194,14 +224,11 @@ class FmuInstance:
         self._freed = False
 
     # --- logging -------------------------------------------------------------------------
-    def _log_message(self, _environment, _instance: bytes, status: int, category: bytes,
-                     message: bytes) -> None:
-        text = message.decode("utf-8", errors="replace")
+    def log_message(self, status: int, category: str, text: str) -> None:
+        """Keep one FMU log message and pass it to Python logging."""
         label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
         self.log_messages.append(f"[{label}] {text}")
-        level = LOG_LEVELS[status] if 0 <= status < len(LOG_LEVELS) else logging.ERROR
-        self._logger.log(level, "%s [%s] %s", self.name,
-                         category.decode("utf-8", errors="replace") if category else "", text)
+        self._logger.log(_level(status), "%s [%s] %s", self.name, category, text)
 
     def recent_log(self, count: int = 3) -> list[str]:
         """The last ``count`` log messages, most recent last."""
@@ -265,3 +292,4 @@ class FmuInstance:
         if not self._freed:
             self._freed = True
             self._fmu.freeInstance()
+            _SINKS.pop(self._token, None)

@@ -1,0 +1,201 @@
+"""`orchestrate run / validate / export-ssp` on test FMUs: files written, problems, faults."""
+
+import csv
+import json
+import textwrap
+import zipfile
+
+import numpy as np
+import pytest
+
+from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
+from orchestration import cli
+from orchestration.execution import Execution
+
+pytestmark = pytest.mark.integration
+
+SCENARIO = textwrap.dedent("""\
+    name: sine-gain
+    stop_time: 1.0
+    components:
+      src:
+        fmu: $OrchSine
+        start: {amplitude: 0.5, omega: 1 Hz}
+      g:
+        fmu: $OrchGain
+        start: {k: 3}
+    connections:
+      - src.y -> g.u
+    outputs: [src.y, g.y, g.integral]
+    """)
+
+
+def read_csv(path):
+    with open(path) as handle:
+        rows = list(csv.reader(handle))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_run_writes_timeseries_summary_and_plots(tmp_path, fixture_fmus, capsys):
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    out = tmp_path / "out"
+    status = cli.main(["run", str(scenario), "--results", str(out), "--set", "g.k=2",
+                       "--set", "src.amplitude=90 deg", "--stop-time", "0.5"])
+    assert status == 0
+    header, table = read_csv(out / "timeseries.csv")
+    assert header == ["time", "src.y", "g.y", "g.integral"]
+    assert table.shape == (51, 4) and table[-1, 0] == 0.5
+    np.testing.assert_allclose(table[:, 1], np.pi / 2 * np.sin(2 * np.pi * table[:, 0]),
+                               atol=1e-14)
+    np.testing.assert_array_equal(table[1:, 2], 2 * table[:-1, 1])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["failure"] is None
+    assert summary["steps"] == 50 and summary["end_time"] == 0.5
+    assert summary["real_time_factor"] > 1 and summary["wall_time_s"] > 0
+    assert summary["metrics"] == {}
+    assert (out / "outputs.png").stat().st_size > 10_000
+    assert "sine-gain: 50 steps to t = 0.5 s" in capsys.readouterr().out
+
+
+def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
+        tmp_path, fixture_fmus, capsys):
+    bad = textwrap.dedent("""\
+        name: bad
+        stop_time: 1.0
+        components:
+          src:
+            fmu: $OrchSine
+            start: {amplitude: 200, omega: 10 deg, nope: 1}
+          g: {fmu: $OrchGain}
+          ghost: {fmu: missing/Nothing.fmu}
+          slow: {fmu: $OrchSlow20}
+        connections:
+          - src.y -> g.y
+          - g.u -> src.t
+          - src.t -> g.u
+          - zzz.a -> g.u
+        events:
+          - {at: 0.505, set: {g.k: 1}}
+        outputs: [g.nothing]
+        results: $out
+        """)
+    out = tmp_path / "never"
+    scenario = write_scenario(tmp_path, bad, {**fixture_fmus, "out": out})
+    for command in ("run", "validate"):
+        assert cli.main([command, str(scenario), "--set", "g.k=abc"]) == 2
+        lines = capsys.readouterr().err.splitlines()
+        assert lines[0].endswith("14 problems:")
+        expected = {
+            6: ["above its declared maximum 100", "unit 'deg' does not fit the variable's unit "
+                "'rad/s'", "has no variable 'nope'"],
+            8: ["FMU file not found"],
+            9: ["declares a 0.02 s step"],
+            11: ["connection to g.y, which is an output, not an input"],
+            12: ["connection from g.u, which is an input, not an output",
+                 "connection to src.t, which is an output", "unit mismatch: g.u is in rad but "
+                 "src.t is in s"],
+            13: ["unit mismatch: src.t is in s but g.u is in rad"],
+            14: ["unknown component 'zzz'"],
+            16: ["not on the 0.01 s step grid"],
+            17: ["has no variable 'nothing'"],
+        }
+        for line, fragments in expected.items():
+            reported = [text for text in lines if f"s.yaml:{line}: " in text]
+            assert len(reported) == len(fragments), (line, reported)
+            for fragment in fragments:
+                assert any(fragment in text for text in reported), (line, fragment)
+        assert any("--set g.k=abc: cannot read 'abc'" in text for text in lines)
+    assert not out.exists()
+
+
+def test_malformed_yaml_and_a_missing_file_exit_2(tmp_path, capsys):
+    (tmp_path / "m.yaml").write_text("name: x\nstop_time: [1\n")
+    assert cli.main(["validate", str(tmp_path / "m.yaml")]) == 2
+    assert "m.yaml:3: malformed YAML" in capsys.readouterr().err
+    assert cli.main(["run", str(tmp_path / "absent.yaml")]) == 2
+    assert "cannot read the scenario" in capsys.readouterr().err
+
+
+def test_validate_accepts_a_good_scenario(tmp_path, fixture_fmus, capsys):
+    assert cli.main(["validate", str(write_scenario(tmp_path, SCENARIO, fixture_fmus))]) == 0
+    assert "OK: 2 components, 1 connections, 0 events, 3 outputs, 100 steps" in \
+        capsys.readouterr().out
+    assert not (tmp_path / "results").exists()
+
+
+def test_an_fmu_failing_mid_run_keeps_the_results_so_far(tmp_path, fixture_fmus, capsys):
+    text = SCENARIO.replace("outputs: [src.y, g.y, g.integral]\n", textwrap.dedent("""\
+          - g.y -> brittle.u
+        outputs: [src.y, brittle.y]
+        """)).replace("components:\n", "components:\n  brittle: {fmu: $OrchFail, start: "
+                                       "{fail_at: 0.42}}\n")
+    out = tmp_path / "out"
+    assert cli.main(["run", str(write_scenario(tmp_path, text, fixture_fmus)),
+                     "--results", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "component 'brittle': fmi2DoStep returned fmi2Discard at t = 0.42 s" in err
+    assert "simulated breakdown at t = 0.42 s" in err
+    _, table = read_csv(out / "timeseries.csv")
+    assert table.shape == (43, 3) and table[-1, 0] == 0.42
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["end_time"] == 0.42
+    failure = summary["failure"]
+    assert (failure["component"], failure["time"], failure["status"]) == \
+        ("brittle", 0.42, "fmi2Discard")
+    assert any("simulated breakdown" in line for line in failure["log"])
+
+
+def test_ctrl_c_keeps_the_results_so_far(tmp_path, fixture_fmus, monkeypatch):
+    original = Execution.step
+
+    def interrupted(self, count=1):
+        if self.step_count >= 30:
+            raise KeyboardInterrupt
+        original(self, count)
+
+    monkeypatch.setattr(Execution, "step", interrupted)
+    out = tmp_path / "out"
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)),
+                     "--results", str(out)]) == 130
+    _, table = read_csv(out / "timeseries.csv")
+    assert len(table) == 31 and table[-1, 0] == 0.3
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+
+
+def test_export_ssp_runs_the_same_trajectory_in_fmpy_and_libcosim(tmp_path, fixture_fmus):
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssd
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    package = tmp_path / "sine-gain.ssp"
+    assert cli.main(["export-ssp", str(scenario), str(package)]) == 0
+    assert sorted(zipfile.ZipFile(package).namelist()) == [
+        "SystemStructure.ssd", "resources/OrchGain.fmu", "resources/OrchSine.fmu",
+        "resources/start.ssv"]
+    with Execution.from_scenario(scenario) as execution:
+        execution.run()
+        ours = execution.recorder.arrays()
+
+    start = read_ssd(str(package)).system.parameterBindings[0].parameterValues[0]
+    fmpy_result = simulate_ssp(str(package), stop_time=1.0, step_size=0.01, parameter_set=start)
+    # fmpy labels each row with the time the step started; its values are those after it.
+    for name in ("src.y", "g.y", "g.integral"):
+        np.testing.assert_allclose(fmpy_result[name][:100], ours[name][1:101], rtol=0, atol=1e-12)
+
+    cosim = CosimExecution.from_ssp_file(str(package))
+    observer = CosimObserver.create_last_value()
+    cosim.add_observer(observer)
+    index = {info.name.decode(): info.index for info in cosim.slave_infos()}
+    references = {name: {v.name.decode(): v.reference for v in cosim.slave_variables(i)}
+                  for name, i in index.items()}
+    theirs = {"src.y": [], "g.y": []}
+    for _ in range(100):
+        assert cosim.step(1)
+        for key in theirs:
+            component, variable = key.split(".")
+            theirs[key] += observer.last_real_values(index[component],
+                                                     [references[component][variable]])
+    for key, values in theirs.items():
+        np.testing.assert_allclose(values, ours[key][1:], rtol=0, atol=1e-12)
