@@ -33,7 +33,7 @@ from typing import Any
 import yaml
 
 from orchestration.errors import ConfigError, Problem
-from orchestration.units import Quantity, UnitError, parse_quantity
+from orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 DEFAULT_STEP = 0.01
@@ -59,7 +59,8 @@ class Setting:
     """A value for one variable: a start value, an event's action or a ``--set``."""
 
     target: VariableRef
-    value: Quantity
+    value: Quantity | str
+    """A number with an optional unit, or text that does not read as one (String variables)."""
     line: int | None = None
 
 
@@ -191,13 +192,22 @@ def parse_variable_ref(text: Any, line: int | None = None) -> VariableRef:
 def parse_assignment(text: str) -> Setting:
     """A ``--set`` argument, ``component.variable=VALUE`` with an optional unit."""
     name, sep, value = text.partition("=")
-    if not sep:
+    if not sep or not value.strip():
         raise ValueError(f"expected component.variable=VALUE, got {text!r}")
+    return Setting(parse_variable_ref(name.strip()), parse_value(value.strip()))
+
+
+def parse_value(raw: Any) -> Quantity | str:
+    """A number with an optional unit, or text that does not start like a number.
+
+    ``10 parsecs`` is an error (an unknown unit), ``paper`` is text for a String variable.
+    """
     try:
-        quantity = parse_quantity(value.strip())
-    except UnitError as error:
-        raise ValueError(str(error)) from error
-    return Setting(parse_variable_ref(name.strip()), quantity)
+        return parse_quantity(raw)
+    except UnitError:
+        if isinstance(raw, str) and raw.strip() and not starts_like_number(raw):
+            return raw
+        raise
 
 
 class _Reader:
@@ -252,7 +262,7 @@ class _Reader:
             try:
                 target = (VariableRef(component, str(key), value.line) if component
                           else parse_variable_ref(key, value.line))
-                found.append(Setting(target, parse_quantity(value.value), value.line))
+                found.append(Setting(target, parse_value(value.value), value.line))
             except (ValueError, UnitError) as error:
                 self.problem(f"{what}: {key}: {error}", value.line)
         return tuple(found)

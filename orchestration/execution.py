@@ -22,13 +22,12 @@ from pathlib import Path
 
 from orchestration.algorithm import FixedStepAlgorithm
 from orchestration.build import DEFAULT_OUT
-from orchestration.config import Scenario, Setting, load_scenario, parse_variable_ref
+from orchestration.config import Scenario, Setting, load_scenario, parse_value, parse_variable_ref
 from orchestration.errors import ConfigError, CosimError, ErrorCode, FmuCallError, Problem
 from orchestration.fmu import FmuInstance
 from orchestration.observers import Observer, TimeSeriesRecorder
 from orchestration.scenario import ScenarioManager
 from orchestration.system import Assignment, System, on_grid, resolve
-from orchestration.units import UnitError, parse_quantity
 
 logger = logging.getLogger(__name__)
 
@@ -119,8 +118,8 @@ class Execution:
             for assignment in self.system.components[name].start:
                 try:
                     instance.set_value(assignment.variable, assignment.value)
-                except FmuCallError:
-                    log = "; ".join(instance.recent_log(2)) or "no log message"
+                except FmuCallError as error:
+                    log = "; ".join(error.log or instance.recent_log(1)) or "no log message"
                     problems.append(Problem(f"{name}: the FMU refused the start value "
                                             f"{assignment}: {log}", assignment.line))
         if problems:
@@ -238,8 +237,8 @@ class Execution:
         settings, problems = [], []
         for name, raw in values.items():
             try:
-                settings.append(Setting(parse_variable_ref(name), parse_quantity(raw)))
-            except (ValueError, UnitError) as error:
+                settings.append(Setting(parse_variable_ref(name), parse_value(raw)))
+            except ValueError as error:
                 problems.append(Problem(f"{name}: {error}"))
         if problems:
             raise ConfigError(problems)

@@ -44,6 +44,7 @@ LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, log
               logging.INFO)
 """Python logging level of an FMU log message, indexed by its fmi2Status."""
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+FMI2_ERROR = 3
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
 
@@ -199,6 +200,8 @@ class FmuInstance:
         self.model = model
         self.name = instance_name
         self.log_messages: collections.deque[str] = collections.deque(maxlen=LOG_KEPT)
+        self.errors_logged = 0
+        """How many messages the FMU has logged at fmi2Error or fmi2Fatal."""
         self._logger = logging.getLogger(f"{__name__}.{instance_name}")
         self._fmu = FMU2Slave(
             guid=model.guid,
@@ -218,7 +221,7 @@ class FmuInstance:
         try:
             self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception as error:  # fmpy raises a plain Exception when instantiation fails
-            raise FmuCallError("fmi2Instantiate", 3, instance_name,
+            raise FmuCallError("fmi2Instantiate", FMI2_ERROR, instance_name,
                                log=self.recent_log()) from error
         self._component = self._fmu.component
         self._freed = False
@@ -228,6 +231,8 @@ class FmuInstance:
         """Keep one FMU log message and pass it to Python logging."""
         label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
         self.log_messages.append(f"[{label}] {text}")
+        if status >= FMI2_ERROR:
+            self.errors_logged += 1
         self._logger.log(_level(status), "%s [%s] %s", self.name, category, text)
 
     def recent_log(self, count: int = 3) -> list[str]:
@@ -252,12 +257,21 @@ class FmuInstance:
         self._call(self._fmu.exitInitializationMode)
 
     def set_value(self, variable: Variable, value: float | int | bool | str) -> None:
-        """Set one variable of any type (start values and events; not the hot loop)."""
+        """Set one variable of any type (start values and events; not the hot loop).
+
+        A value the FMU refuses raises FmuCallError, whether it says so by its status or only
+        by logging at fmi2Error during the call (as the project's slaves do: pythonfmu makes
+        raising unsafe, so they log, keep their state and discard the next step).
+        """
+        errors = self.errors_logged
         setters = {"Real": (self._fmu.setReal, float), "Integer": (self._fmu.setInteger, int),
                    "Enumeration": (self._fmu.setInteger, int),
                    "Boolean": (self._fmu.setBoolean, bool), "String": (self._fmu.setString, str)}
         setter, convert = setters[variable.type]
         self._call(setter, [variable.value_reference], [convert(value)])
+        if self.errors_logged > errors:
+            raise FmuCallError(f"fmi2Set{variable.type}", FMI2_ERROR, self.name,
+                               log=self.recent_log(self.errors_logged - errors))
 
     def get_value(self, variable: Variable) -> float | int | bool | str:
         getters = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,

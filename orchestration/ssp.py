@@ -46,10 +46,10 @@ def _sub(parent: ET.Element, qualified: str, **attributes: str) -> ET.Element:
 
 def _value_element(parent: ET.Element, assignment: Assignment) -> None:
     kind = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
-            "Boolean": "Boolean"}[assignment.variable.type]
+            "Boolean": "Boolean", "String": "String"}[assignment.variable.type]
     value = assignment.value
-    text = repr(float(value)) if kind == "Real" else (
-        str(bool(value)).lower() if kind == "Boolean" else str(int(value)))
+    text = {"Real": lambda: repr(float(value)), "Integer": lambda: str(int(value)),
+            "Boolean": lambda: str(bool(value)).lower(), "String": lambda: str(value)}[kind]()
     _sub(parent, f"ssv:{kind}", value=text)
 
 

@@ -17,7 +17,7 @@ from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
 from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
 from orchestration.errors import ConfigError, Problem
 from orchestration.fmu import FmuModel, Variable
-from orchestration.units import UnitError, dimensions_match
+from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity
 
 logger = logging.getLogger(__name__)
 
@@ -31,12 +31,13 @@ class Assignment:
 
     component: str
     variable: Variable
-    value: float
+    value: float | str
     line: int | None = None
     """Where the scenario file sets it, if it does."""
 
     def __str__(self) -> str:
-        return f"{self.component}.{self.variable.name} = {self.value:g}"
+        value = f"{self.value:g}" if isinstance(self.value, float) else repr(self.value)
+        return f"{self.component}.{self.variable.name} = {value}"
 
 
 @dataclass(frozen=True)
@@ -200,15 +201,17 @@ class _Checker:
             self.problem(f"{setting.target} is {variable.variability} {variable.causality} and "
                          f"cannot be set {when}", line)
             return None
-        if variable.type not in ("Real", "Integer", "Enumeration", "Boolean"):
-            self.problem(f"{setting.target} is a {variable.type}; only numbers can be set", line)
-            return None
+        if variable.type == "String":
+            if isinstance(setting.value, Quantity):
+                self.problem(f"{setting.target} is a String; {setting.value} is a number", line)
+                return None
+            return Assignment(component, variable, setting.value, line)
         if during_run and (component, variable.name) in self.connected:
             self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
                          line)
             return None
         try:
-            value = setting.value.to(variable.unit)
+            value = parse_quantity(setting.value).to(variable.unit)
         except UnitError as error:
             self.problem(f"{setting.target} = {setting.value}: {error}", line)
             return None

@@ -71,6 +71,8 @@ class Quantity:
 
 def parse_quantity(raw: object) -> Quantity:
     """Read a scenario value: a number, or a string ``"<number> [unit]"``."""
+    if isinstance(raw, Quantity):
+        return raw
     if isinstance(raw, bool):
         return Quantity(1.0 if raw else 0.0)
     if isinstance(raw, int | float):
@@ -84,6 +86,11 @@ def parse_quantity(raw: object) -> Quantity:
     if unit is not None and unit not in UNITS:
         raise UnitError(f"unknown unit '{unit}' in {raw!r}; known units: {', '.join(UNITS)}")
     return Quantity(float(match.group("number")), unit)
+
+
+def starts_like_number(text: str) -> bool:
+    """Whether ``text`` begins with a number (so it was meant as a quantity)."""
+    return re.match(rf"^\s*(?:{_NUMBER})", text, re.IGNORECASE) is not None
 
 
 def dimensions_match(unit_a: str | None, unit_b: str | None) -> bool:

@@ -104,7 +104,7 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
             assert len(reported) == len(fragments), (line, reported)
             for fragment in fragments:
                 assert any(fragment in text for text in reported), (line, fragment)
-        assert any("--set g.k=abc: cannot read 'abc'" in text for text in lines)
+        assert any("g.k = abc: cannot read 'abc' as a number" in text for text in lines)
     assert not out.exists()
 
 

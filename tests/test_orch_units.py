@@ -67,7 +67,11 @@ def test_set_assignments_parse_component_variable_and_value(component, variable,
     assert setting.value == Quantity(number, unit.strip() or None)
 
 
-@pytest.mark.parametrize("text", ["cpg.A_1", "A_1=3", "cpg.A_1=three", ".x=1", "1cpg.x=2"])
+@pytest.mark.parametrize("text", ["cpg.A_1", "A_1=3", "cpg.A_1=", ".x=1", "1cpg.x=2"])
 def test_bad_set_assignments_are_refused(text):
     with pytest.raises(ValueError):
         parse_assignment(text)
+
+
+def test_text_that_is_not_a_number_is_kept_for_string_variables():
+    assert parse_assignment("cpg.scheme=paper").value == "paper"
