@@ -8,16 +8,15 @@ Ctrl-C (results so far are written).
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import time as clock
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
 from orchestration.config import Setting, load_scenario, parse_assignment
 from orchestration.errors import ConfigError, FmuCallError, Problem
+from orchestration.results import RunOutcome, plan_metrics, write_results
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROGRESS_UPDATES = 200
@@ -86,16 +85,6 @@ def _fmi_call_logger(args: argparse.Namespace):
     return (lambda line: print(f"[FMI] {line}", file=sys.stderr)) if args.fmi_logging else None
 
 
-@dataclass
-class RunOutcome:
-    """How a run ended, for summary.json."""
-
-    status: str = "completed"
-    """completed, failed or interrupted."""
-    failure: dict | None = None
-    notes: list[str] = field(default_factory=list)
-
-
 def _progress(total: int):
     from tqdm import tqdm
 
@@ -121,44 +110,6 @@ def _simulate(execution, outcome: RunOutcome) -> None:
             outcome.status = "interrupted"
 
 
-def _write_results(execution, folder: Path, outcome: RunOutcome, total_wall: float) -> None:
-    from orchestration.metrics import fish_components, swimming_metrics
-    from orchestration.observers import write_csv
-    from orchestration.plots import write_plots
-
-    system, recorder = execution.system, execution.recorder
-    folder.mkdir(parents=True, exist_ok=True)
-    write_csv(recorder, folder / "timeseries.csv")
-    arrays = recorder.arrays()
-    metrics: dict[str, dict] = {}
-    models = {name: spec.model.model_name for name, spec in system.components.items()}
-    for component in fish_components(models, arrays):
-        metrics[component], notes = swimming_metrics(arrays, component)
-        outcome.notes.extend(f"{component}: {note}" for note in notes)
-    plots = write_plots(arrays, folder) if len(recorder) > 1 else []
-    summary = {
-        "scenario": system.scenario.name,
-        "source": str(system.scenario.source) if system.scenario.source else None,
-        "status": outcome.status,
-        "failure": outcome.failure,
-        "start_time": system.start_time,
-        "stop_time": execution.stop_time,
-        "end_time": execution.time,
-        "step_size": system.step_size,
-        "steps": execution.step_count,
-        "algorithm": system.scenario.algorithm,
-        "components": models,
-        "outputs": list(recorder.names),
-        "wall_time_s": execution.wall_time,
-        "total_wall_time_s": total_wall,
-        "real_time_factor": execution.real_time_factor if execution.step_count else None,
-        "metrics": metrics,
-        "notes": outcome.notes,
-        "files": ["timeseries.csv", *(p.name for p in plots)],
-    }
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-
-
 def _run(args: argparse.Namespace) -> int:
     from orchestration.execution import Execution
 
@@ -168,6 +119,8 @@ def _run(args: argparse.Namespace) -> int:
     except ConfigError as error:
         return _print_problems(error)
     scenario = system.scenario
+    columns = [f"{c}.{v.name}" for c, v in system.outputs]
+    system, plans = plan_metrics(system)
     folder = scenario.results or Path("results") / scenario.name
     outcome = RunOutcome()
     try:
@@ -184,7 +137,8 @@ def _run(args: argparse.Namespace) -> int:
             print(f"orchestrate run: initialization failed: {error}", file=sys.stderr)
             return EXIT_FAILED
         _simulate(execution, outcome)
-        _write_results(execution, folder, outcome, clock.perf_counter() - started)
+        write_results(execution, folder, columns, plans, outcome,
+                      clock.perf_counter() - started)
     finally:
         execution.close()
     if outcome.status == "failed":

@@ -1,91 +1,93 @@
-"""Swimming metrics for a run's summary, from the fish package when it is installed.
+"""Swimming metrics for a run's summary, computed by the fish package's own metrics module.
 
-The fish component's metrics module (``fish.metrics``) defines the metrics once, for the
-orchestrator and the RL env alike. It is imported lazily: without it, the summary says why the
-metrics are missing instead of failing. Each public function of that module is called with the
-recorded arrays its parameters name (``time``, and the fish's outputs by variable name, e.g.
-``x``, ``vx``); functions that need something not recorded are listed as skipped.
+``fish.metrics`` defines each metric once, for the orchestrator and the RL env alike; it is
+imported lazily, so that without the fish package the summary says why the metrics are missing
+instead of failing. The run is cut at its event times into windows of constant commands; each
+window skips its first ``settle`` seconds (the transition) and is measured over whole gait
+periods, the period being 2 pi / omega of the component that drives the fish.
 """
 
 from __future__ import annotations
 
 import importlib
-import inspect
 import math
-from collections.abc import Mapping
-from dataclasses import asdict, is_dataclass
-from typing import Any
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 FISH_MODEL = "RoboticFish"
-FISH_SIGNATURE = ("x", "y", "vx", "vy")
-"""Outputs that make a component look like the fish when its model name differs."""
-METRICS_MODULE = "fish.metrics"
+METRIC_INPUTS = ("x", "y", "psi", "vx", "vy", "r", "energy")
+"""Fish outputs the metrics read; the CLI records them alongside the scenario's outputs."""
+SETTLE = 5.0
+"""Seconds skipped at the start of each window, at most half the window [s]."""
 
 
-def fish_components(model_names: Mapping[str, str], arrays: Mapping[str, np.ndarray]) -> list[str]:
-    """Components that are the fish: by model name, or by recording x, y, vx and vy."""
-    found = []
-    for component, model_name in model_names.items():
-        recorded = {key.split(".", 1)[1] for key in arrays if key.startswith(component + ".")}
-        if model_name == FISH_MODEL or set(FISH_SIGNATURE) <= recorded:
-            found.append(component)
+def _window_metrics(metrics, params, time: np.ndarray, fish: Mapping[str, np.ndarray],
+                    period: float, settle: float) -> dict[str, float]:
+    speed = metrics.mean_speed(time, fish["x"], fish["y"], period, settle)
+    found = {
+        "mean_speed": speed,
+        "lateral_velocity_swing": metrics.lateral_velocity_swing(
+            time, fish["x"], fish["y"], fish["psi"], fish["vx"], fish["vy"], fish["r"], period,
+            settle),
+        "yaw_peak_to_peak": metrics.yaw_peak_to_peak(time, fish["psi"], period, settle),
+    }
+    if params is not None:
+        found["body_lengths_per_second"] = metrics.body_lengths_per_second(
+            speed, params.body_length)
+        found["cost_of_transport"] = metrics.cost_of_transport(
+            time, fish["x"], fish["y"], fish["energy"], params.total_mass, period, settle)
     return found
 
 
-def _jsonable(value: Any) -> Any:
-    if is_dataclass(value) and not isinstance(value, type):
-        value = asdict(value)
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, np.ndarray) and value.ndim == 0 or isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, bool | int | str) or value is None:
-        return value
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, list | tuple | np.ndarray) and len(value) <= 16:
-        return [_jsonable(v) for v in value]
-    raise TypeError(f"not a summary value: {type(value).__name__}")
-
-
-def _arguments(function, available: Mapping[str, Any]) -> dict[str, Any] | None:
+def _parameters(fish_parameters: Mapping[str, float], notes: list[str]):
     try:
-        parameters = inspect.signature(function).parameters.values()
-    except (TypeError, ValueError):
+        parameters = importlib.import_module("fish.parameters")
+        params = parameters.FishParameters()
+        for name, value in fish_parameters.items():
+            params = parameters.with_scalar(params, name, value)
+        return params
+    except (ImportError, AttributeError, ValueError) as error:
+        notes.append(f"fish parameters unavailable ({error}): no body lengths or cost of "
+                     "transport")
         return None
-    arguments = {}
-    for parameter in parameters:
-        if parameter.kind in (parameter.VAR_POSITIONAL, parameter.VAR_KEYWORD):
-            continue
-        if parameter.name in available:
-            arguments[parameter.name] = available[parameter.name]
-        elif parameter.default is parameter.empty:
-            return None
-    return arguments
 
 
-def swimming_metrics(arrays: Mapping[str, np.ndarray], component: str) -> tuple[dict, list[str]]:
-    """The fish metrics of ``component``'s recorded trajectory, and notes on what was skipped."""
+def swimming_metrics(arrays: Mapping[str, np.ndarray], component: str, omega: str | None,
+                     event_times: Sequence[float], fish_parameters: Mapping[str, float]
+                     ) -> tuple[list[dict], list[str]]:
+    """Metrics of ``component``'s recorded trajectory per window, and notes on what is missing.
+
+    :param arrays: recorded arrays with ``time`` and ``<component>.<output>`` keys.
+    :param omega: the recorded gait angular frequency (``cpg.omega``) [rad/s], None if nothing
+        drives the fish; each window uses its value at the window's end.
+    :param event_times: where the run is cut into windows [s].
+    :param fish_parameters: the fish's parameter start values (body length and mass).
+    """
     try:
-        module = importlib.import_module(METRICS_MODULE)
+        metrics = importlib.import_module("fish.metrics")
     except ImportError as error:
-        return {}, [f"{METRICS_MODULE} is not available ({error}); swimming metrics skipped"]
-    prefix = component + "."
-    available: dict[str, Any] = {key[len(prefix):]: value for key, value in arrays.items()
-                                 if key.startswith(prefix)}
-    available["time"] = available["t"] = arrays["time"]
-    metrics, notes = {}, []
-    for name, function in inspect.getmembers(module, inspect.isfunction):
-        if name.startswith("_") or function.__module__ != module.__name__:
-            continue
-        arguments = _arguments(function, available)
-        if arguments is None:
-            notes.append(f"{name}: needs values that were not recorded; skipped")
-            continue
+        return [], [f"fish.metrics is not available ({error}); swimming metrics skipped"]
+    if omega is None or omega not in arrays:
+        return [], ["no driving component with an omega: the gait period is unknown"]
+    missing = [name for name in METRIC_INPUTS if f"{component}.{name}" not in arrays]
+    if missing:
+        return [], [f"not recorded: {', '.join(missing)}; swimming metrics skipped"]
+    notes: list[str] = []
+    params = _parameters(fish_parameters, notes)
+    time = arrays["time"]
+    cuts = [time[0], *sorted(t for t in event_times if time[0] < t < time[-1]), time[-1]]
+    windows = []
+    for start, end in zip(cuts[:-1], cuts[1:]):
+        chosen = (time >= start - 1e-9) & (time <= end + 1e-9)
+        fish = {name: arrays[f"{component}.{name}"][chosen] for name in METRIC_INPUTS}
+        settle = min(SETTLE, (end - start) / 2)
+        period = 2 * math.pi / arrays[omega][chosen][-1]
         try:
-            metrics[name] = _jsonable(function(**arguments))
-        except (ArithmeticError, ValueError, TypeError, IndexError) as error:
-            notes.append(f"{name}: {type(error).__name__}: {error}")
-    return metrics, notes
+            values = _window_metrics(metrics, params, time[chosen], fish, period, start + settle)
+        except ValueError as error:
+            notes.append(f"window {start:g}-{end:g} s: {error}")
+            continue
+        windows.append({"from": start + settle, "to": end, "period": period,
+                        **{k: float(v) for k, v in values.items()}})
+    return windows, notes

@@ -76,9 +76,12 @@ class TimeSeriesRecorder:
         return result
 
 
-def write_csv(recorder: TimeSeriesRecorder, path: Path) -> None:
-    """Write time and every recorded column, full precision, in one go."""
+def write_csv(recorder: TimeSeriesRecorder, path: Path,
+              columns: Sequence[str] | None = None) -> None:
+    """Write time and the recorded ``columns`` (default: all), full precision, in one go."""
+    names = list(recorder.names if columns is None else columns)
+    chosen = [recorder.names.index(name) for name in names]
     with open(path, "w", newline="") as handle:
-        csv.writer(handle).writerow(("time", *recorder.names))
-        table = np.column_stack([recorder.time, recorder.values])
+        csv.writer(handle).writerow(("time", *names))
+        table = np.column_stack([recorder.time, recorder.values[:, chosen]])
         np.savetxt(handle, table, delimiter=",", fmt="%.17g")

@@ -1,0 +1,95 @@
+"""What ``orchestrate run`` writes: timeseries.csv, summary.json and the plots, all at the end."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from orchestration.metrics import FISH_MODEL, METRIC_INPUTS, swimming_metrics
+from orchestration.observers import write_csv
+from orchestration.plots import write_plots
+from orchestration.system import System
+
+
+@dataclass
+class RunOutcome:
+    """How a run ended, for summary.json."""
+
+    status: str = "completed"
+    """completed, failed or interrupted."""
+    failure: dict | None = None
+    """The failing FMU call: component, time, function, status, log lines, message."""
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class FishPlan:
+    """What the swimming metrics of one fish component need."""
+
+    component: str
+    omega: str | None
+    """The recorded ``driver.omega`` of the component that drives the fish, if any."""
+    parameters: dict[str, float]
+    """The fish's real parameter start values."""
+
+
+def plan_metrics(system: System) -> tuple[System, list[FishPlan]]:
+    """The system recording, besides its outputs, what each fish's metrics read."""
+    outputs = list(system.outputs)
+    plans = []
+    for name, spec in system.components.items():
+        if spec.model.model_name != FISH_MODEL:
+            continue
+        variables = spec.model.variables
+        outputs += [(name, variables[v]) for v in METRIC_INPUTS if v in variables]
+        omega = None
+        for connection in system.connections:
+            driver = system.components[connection.source].model.variables
+            if connection.target == name and "omega" in driver:
+                outputs.append((connection.source, driver["omega"]))
+                omega = f"{connection.source}.omega"
+                break
+        parameters = {a.variable.name: a.value for a in spec.start
+                      if a.variable.causality == "parameter" and isinstance(a.value, float)}
+        plans.append(FishPlan(name, omega, parameters))
+    return dataclasses.replace(system, outputs=tuple(dict.fromkeys(outputs))), plans
+
+
+def write_results(execution, folder: Path, columns: list[str], plans: list[FishPlan],
+                  outcome: RunOutcome, total_wall: float) -> None:
+    """Write everything recorded so far; called once, after the run ended however it ended."""
+    system, recorder = execution.system, execution.recorder
+    folder.mkdir(parents=True, exist_ok=True)
+    write_csv(recorder, folder / "timeseries.csv", columns)
+    arrays = recorder.arrays()
+    event_times = [system.start_time + e.step * system.step_size for e in system.events]
+    metrics = {}
+    for plan in plans:
+        metrics[plan.component], notes = swimming_metrics(
+            arrays, plan.component, plan.omega, event_times, plan.parameters)
+        outcome.notes.extend(f"{plan.component}: {note}" for note in notes)
+    plots = write_plots({k: arrays[k] for k in ["time", *columns]}, folder) \
+        if len(recorder) > 1 else []
+    summary = {
+        "scenario": system.scenario.name,
+        "source": str(system.scenario.source) if system.scenario.source else None,
+        "status": outcome.status,
+        "failure": outcome.failure,
+        "start_time": system.start_time,
+        "stop_time": execution.stop_time,
+        "end_time": execution.time,
+        "step_size": system.step_size,
+        "steps": execution.step_count,
+        "algorithm": system.scenario.algorithm,
+        "components": {name: spec.model.model_name for name, spec in system.components.items()},
+        "outputs": columns,
+        "wall_time_s": execution.wall_time,
+        "total_wall_time_s": total_wall,
+        "real_time_factor": execution.real_time_factor if execution.step_count else None,
+        "metrics": metrics,
+        "notes": outcome.notes,
+        "files": ["timeseries.csv", *(p.name for p in plots)],
+    }
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
