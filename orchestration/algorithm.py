@@ -13,8 +13,9 @@ slice, connections gather from it and observers copy from it.
 * **Gauss-Seidel**: in the given order, each FMU gets its inputs, steps and publishes its
   outputs before the next one, so later FMUs see this step's outputs of earlier ones.
 
-An FMU with decimation ``k`` steps at master steps 0, k, 2k, ... with a step of ``k * h``; its
-outputs hold in between.
+An FMU with decimation ``k`` steps at master steps 0, k, 2k, ... with a step of ``k * h``. Its
+outputs are published when the master reaches the end of that step (after master step
+``n + k - 1``), as libcosim does, and hold until the next publication.
 """
 
 from __future__ import annotations
@@ -86,8 +87,10 @@ class FixedStepAlgorithm:
             ))
             offset += len(variables)
         cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
-        self._due = [[s for s in self.slots if phase % s.decimation == 0]
+        self._due = [([s for s in self.slots if phase % s.decimation == 0],
+                      [s for s in self.slots if (phase + 1) % s.decimation == 0])
                      for phase in range(cycle)]
+        """Per phase of the cycle: the slots that step, and those whose step ends, in order."""
 
     def time(self, step: int) -> float:
         """The time of master step ``step``: integer steps, so it never drifts."""
@@ -121,21 +124,23 @@ class FixedStepAlgorithm:
 
     def do_step(self, step: int) -> None:
         """Advance every FMU due at master step ``step`` from ``time(step)``."""
-        due = self._due[step % len(self._due)]
+        stepping, publishing = self._due[step % len(self._due)]
         time = self.start_time + step * self.step_size
         slot = None
         try:
             if self.scheme == "jacobi":
-                for slot in due:
+                for slot in stepping:
                     self._feed(slot)
-                for slot in due:
+                for slot in stepping:
                     slot.instance.do_step(time, slot.decimation * self.step_size)
-                for slot in due:
+                for slot in publishing:
                     slot.instance.read(slot.outputs)
             else:
-                for slot in due:
-                    self._feed(slot)
-                    slot.instance.do_step(time, slot.decimation * self.step_size)
-                    slot.instance.read(slot.outputs)
+                for slot in self.slots:
+                    if slot in stepping:
+                        self._feed(slot)
+                        slot.instance.do_step(time, slot.decimation * self.step_size)
+                    if slot in publishing:
+                        slot.instance.read(slot.outputs)
         except FmuCallError as error:
             raise self._located(error, slot, step) from error

@@ -6,6 +6,8 @@ algorithm (Jacobi); events go through an override manipulator at the same step.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from libcosimpy import CosimConstants
 from libcosimpy.CosimExecution import CosimExecution
@@ -33,6 +35,19 @@ def run_with_libcosim(system: System) -> dict[str, np.ndarray]:
         status = execution.connect_real_variables(index[c.source], c.source_variable.value_reference,
                                                   index[c.target], c.target_variable.value_reference)
         assert status == CosimConstants.success
+    return _record(execution, index, system)
+
+
+def run_ssp_with_libcosim(package: Path, system: System) -> dict[str, np.ndarray]:
+    """The same, loading the SSP package exported from ``system`` (no events: SSP has none)."""
+    log_output_level(CosimLogLevel.WARNING)
+    execution = CosimExecution.from_ssp_file(str(package))
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    return _record(execution, index, system)
+
+
+def _record(execution: CosimExecution, index: dict[str, int],
+            system: System) -> dict[str, np.ndarray]:
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     manipulator = CosimManipulator.create_override()

@@ -53,11 +53,13 @@ def test_gauss_seidel_feeds_later_fmus_this_steps_outputs(tmp_path, fixture_fmus
     np.testing.assert_array_equal(backward["g.y"][1:], 3 * backward["src.y"][:-1])
 
 
-def test_a_decimated_fmu_steps_every_kth_step_and_holds_its_outputs(tmp_path, fixture_fmus):
+def test_a_decimated_fmu_steps_every_kth_step_and_publishes_at_its_steps_end(tmp_path,
+                                                                             fixture_fmus):
     arrays = run(tmp_path, fixture_fmus, decimation=2)
     source, gained = arrays["src.y"], arrays["g.y"]
-    np.testing.assert_array_equal(gained[1::2], 3 * source[0:-1:2])
+    assert gained[1] == 0.0
     np.testing.assert_array_equal(gained[2::2], 3 * source[0:-1:2])
+    np.testing.assert_array_equal(gained[3::2], 3 * source[0:97:2])
     assert arrays["g.integral"][-1] == pytest.approx(0.02 * np.sum(3 * source[0:-1:2]), rel=1e-12)
 
 
@@ -78,7 +80,8 @@ def test_an_fmu_whose_step_does_not_divide_the_masters_is_refused(tmp_path, fixt
     with pytest.raises(ConfigError, match=r"declares a 0.02 s step, which does not divide"):
         load_and_run(write_scenario(tmp_path, text, {**fixture_fmus, "decimation": 1}))
     arrays = load_and_run(write_scenario(tmp_path, text, {**fixture_fmus, "decimation": 2}))
-    assert arrays["slow.steps"][-1] == 50.0 and arrays["slow.steps"][3] == 2.0
+    assert arrays["slow.steps"][-1] == 50.0
+    np.testing.assert_array_equal(arrays["slow.steps"][:6], [0, 0, 1, 1, 2, 2])
 
 
 def load_and_run(path):
