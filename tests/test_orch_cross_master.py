@@ -79,3 +79,33 @@ def test_libcosim_agrees_on_the_paper_initial_gait():
         assert largest_difference(system) <= TOLERANCE
     finally:
         system.close()
+
+
+def test_libcosim_agrees_on_the_na_cpg_through_the_fig8_transitions():
+    system = resolve(load_scenario(SCENARIOS / "fig8-transitions.yaml"))
+    try:
+        assert largest_difference(system) <= TOLERANCE
+    finally:
+        system.close()
+
+
+def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_path):
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssd
+
+    system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"))
+    try:
+        with Execution(system) as execution:
+            execution.initialize()
+            execution.run()
+            ours = execution.recorder.arrays()
+        package = tmp_path / "fig7b.ssp"
+        assert export_ssp(system, package) == []
+    finally:
+        system.close()
+    start = read_ssd(str(package)).system.parameterBindings[0].parameterValues[0]
+    assert {p.name for p in start.parameters} >= {"cpg.alpha", "cpg.omega", "cpg.dphi_3"}
+    theirs = simulate_ssp(str(package), stop_time=10.0, step_size=0.01, parameter_set=start)
+    for k in range(1, 5):  # fmpy labels a row with its step's start time, values after it
+        name = f"cpg.theta_{k}"
+        np.testing.assert_allclose(theirs[name][:1000], ours[name][1:1001], rtol=0, atol=TOLERANCE)
