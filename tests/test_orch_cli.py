@@ -2,8 +2,11 @@
 
 import csv
 import json
+import subprocess
+import sys
 import textwrap
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -54,7 +57,24 @@ def test_run_writes_timeseries_summary_and_plots(tmp_path, fixture_fmus, capsys)
     assert summary["real_time_factor"] > 1 and summary["wall_time_s"] > 0
     assert summary["metrics"] == {}
     assert (out / "outputs.png").stat().st_size > 10_000
-    assert "sine-gain: 50 steps to t = 0.5 s" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "sine-gain: 50 steps to t = 0.5 s" in captured.out
+    assert captured.err == ""  # no progress bar when stderr is not a terminal
+
+
+def test_a_terminal_gets_a_progress_bar_with_an_eta(tmp_path, fixture_fmus, capsys, monkeypatch):
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    assert cli.main(["run", str(scenario), "--results", str(tmp_path / "out")]) == 0
+    bar = capsys.readouterr().err
+    assert "100/100" in bar and "<00:00" in bar and "step/s" in bar
+
+
+def test_the_console_script_reports_problems_with_status_2(tmp_path):
+    (tmp_path / "m.yaml").write_text("name: x\nstop_time: [1\n")
+    result = subprocess.run([str(Path(sys.executable).parent / "orchestrate"), "validate",
+                             str(tmp_path / "m.yaml")], capture_output=True, text=True)
+    assert result.returncode == 2 and "m.yaml:3: malformed YAML" in result.stderr
 
 
 def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
