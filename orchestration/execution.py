@@ -103,8 +103,9 @@ class Execution:
         return self.algorithm.time(self.system.steps)
 
     # --- lifecycle -------------------------------------------------------------------------
-    def initialize(self) -> None:
-        """Apply start values, initialize the FMUs and settle the connected inputs.
+    def initialize(self, start: Sequence[Assignment] = ()) -> None:
+        """Apply the start values (the system's, then ``start``), initialize the FMUs and settle
+        the connected inputs.
 
         A start value an FMU refuses is a scenario problem: every refusal is collected, with
         the FMU's log line, into one ConfigError.
@@ -115,7 +116,8 @@ class Execution:
         problems = []
         for name, instance in self.instances.items():
             instance.setup_experiment(self.system.start_time, self.stop_time)
-            for assignment in self.system.components[name].start:
+            extra = [a for a in start if a.component == name]
+            for assignment in (*self.system.components[name].start, *extra):
                 try:
                     instance.set_value(assignment.variable, assignment.value)
                 except FmuCallError as error:
@@ -146,14 +148,19 @@ class Execution:
         except FmuCallError as error:
             raise error.located(instance.name, self.time, instance.recent_log()) from error
 
-    def reset(self) -> None:
-        """Back to the start: fmi2Reset every FMU and initialize again (no re-extraction)."""
+    def reset(self, start: Mapping[str, float | str] | None = None) -> None:
+        """Back to the start: fmi2Reset every FMU and initialize again (no re-extraction).
+
+        ``start`` overrides start values for this run, ``{"cpg.A_1": "12 deg"}``: the FMUs start
+        from them rather than change to them (a CPG starts on its new limit cycle).
+        """
+        assignments = self.system.assignments(self._settings(start or {}), during_run=False)
         for name, instance in self.instances.items():
             if name in self._fatal:
                 raise CosimError(f"component '{name}' failed fatally and cannot be reset",
                                  ErrorCode.MODEL_ERROR)
             self._guarded(instance, instance.reset)
-        self.initialize()
+        self.initialize(assignments)
 
     def close(self) -> None:
         """Terminate (unless an FMU failed fatally) and free every FMU."""
@@ -234,6 +241,10 @@ class Execution:
         Names, causality, units and declared ranges are checked first; nothing is set if any
         value is wrong (ConfigError lists them all).
         """
+        self._apply(self.system.assignments(self._settings(values)))
+
+    @staticmethod
+    def _settings(values: Mapping[str, float | str]) -> list[Setting]:
         settings, problems = [], []
         for name, raw in values.items():
             try:
@@ -242,7 +253,7 @@ class Execution:
                 problems.append(Problem(f"{name}: {error}"))
         if problems:
             raise ConfigError(problems)
-        self._apply(self.system.assignments(settings))
+        return settings
 
     def get(self, name: str) -> float:
         """The current value of ``component.variable``."""

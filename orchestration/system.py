@@ -101,12 +101,13 @@ class System:
             raise ConfigError(checker.problems)
         return found
 
-    def assignments(self, settings: Iterable[Setting]) -> list[Assignment]:
-        """Check values to set during a run (inputs and tunable parameters)."""
+    def assignments(self, settings: Iterable[Setting], during_run: bool = True) -> list[Assignment]:
+        """Check values to set during a run (inputs and tunable parameters), or at the start
+        (inputs and parameters)."""
         checker = _Checker(self.scenario)
         checker.components = self.components
         checker.connected = {(c.target, c.target_variable.name) for c in self.connections}
-        found = [a for s in settings if (a := checker.assignment(s, during_run=True))]
+        found = [a for s in settings if (a := checker.assignment(s, during_run))]
         if checker.problems:
             raise ConfigError(checker.problems)
         return found

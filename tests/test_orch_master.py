@@ -115,6 +115,22 @@ def test_reset_restarts_fast_from_the_same_extracted_fmus(tmp_path, fixture_fmus
     assert all(not folder.exists() for folder in folders)
 
 
+def test_reset_can_start_from_other_values(tmp_path, fixture_fmus):
+    path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
+    with Execution.from_scenario(path) as execution:
+        execution.reset({"src.amplitude": "90 deg", "g.k": -1})
+        execution.run()
+        arrays = execution.recorder.arrays()
+        np.testing.assert_allclose(arrays["src.y"], np.pi / 2 * np.sin(2 * np.pi * arrays["time"]),
+                                   rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(arrays["g.y"][1:], -arrays["src.y"][:-1])
+        with pytest.raises(ConfigError, match="no variable 'nope'"):
+            execution.reset({"src.nope": 1})
+        execution.reset()
+        execution.run_for(0.5)
+        assert execution.get("g.y") == pytest.approx(3 * 2 * np.sin(2 * np.pi * 0.49), rel=1e-13)
+
+
 def test_set_values_checks_names_causality_and_units(tmp_path, fixture_fmus):
     path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
     with Execution.from_scenario(path) as execution:
