@@ -16,6 +16,8 @@ algorithm's step, then every observer's ``step_complete`` (libcosim's ``executio
 from __future__ import annotations
 
 import logging
+import signal
+import threading
 import time as clock
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -32,6 +34,30 @@ from orchestration.system import Assignment, System, on_grid, resolve
 logger = logging.getLogger(__name__)
 
 FMI_FATAL = 4
+
+
+class DeferredInterrupt:
+    """Within the block, a SIGINT only sets :attr:`pending` (in the main thread, and only where
+    Python's default handler is installed); the default handler is back after the first one."""
+
+    def __init__(self) -> None:
+        self.pending = False
+        self._installed = False
+
+    def __enter__(self) -> DeferredInterrupt:
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            signal.signal(signal.SIGINT, self._handle)
+            self._installed = True
+        return self
+
+    def _handle(self, _signum, _frame) -> None:
+        self.pending = True
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    def __exit__(self, *exc_info) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 class Execution:
@@ -188,7 +214,12 @@ class Execution:
     # --- stepping --------------------------------------------------------------------------
     def step(self, count: int = 1) -> None:
         """Run ``count`` master steps. An FMU failure raises FmuCallError and is kept in
-        :attr:`failure`; the recorder holds every step completed before it."""
+        :attr:`failure`; the recorder holds every step completed before it.
+
+        Ctrl-C raises KeyboardInterrupt after the step in progress, never inside an FMU: the
+        FMUs share this interpreter, and pythonfmu turns an exception in a slave into fmi2Fatal.
+        A second Ctrl-C interrupts at once.
+        """
         if not self._initialized:
             raise CosimError("initialize() the execution before stepping")
         if self.failure is not None:
@@ -196,15 +227,17 @@ class Execution:
                              ErrorCode.MODEL_ERROR)
         started = clock.perf_counter()
         manager, algorithm, observers = self.scenario_manager, self.algorithm, self.observers
-        step = self.step_count
         try:
-            for step in range(self.step_count, self.step_count + count):
-                manager.step_commencing(step)
-                algorithm.do_step(step)
-                self.step_count = step + 1
-                time = algorithm.time(step + 1)
-                for observer in observers:
-                    observer.step_complete(step + 1, time)
+            with DeferredInterrupt() as interrupt:
+                for step in range(self.step_count, self.step_count + count):
+                    manager.step_commencing(step)
+                    algorithm.do_step(step)
+                    self.step_count = step + 1
+                    time = algorithm.time(step + 1)
+                    for observer in observers:
+                        observer.step_complete(step + 1, time)
+                    if interrupt.pending:
+                        raise KeyboardInterrupt
         except FmuCallError as error:
             self.failure = error
             if error.status >= FMI_FATAL and error.component:

@@ -1,5 +1,6 @@
 """The generic master on small pythonfmu FMUs: schemes, decimation, events, reset, faults."""
 
+import signal
 import textwrap
 
 import numpy as np
@@ -190,3 +191,30 @@ def test_an_fmu_failing_mid_run_names_component_time_and_log_line(tmp_path, fixt
         assert len(arrays["time"]) == 31 and arrays["time"][-1] == 0.3
         np.testing.assert_array_equal(arrays["brittle.y"][1:], arrays["src.y"][:-1])
         assert execution.failure is error
+
+
+class InterruptAt:
+    """An observer that sends this process a SIGINT after a given step."""
+
+    def __init__(self, step):
+        self.at = step
+
+    def simulation_initialized(self, step, time):
+        pass
+
+    def step_complete(self, step, time):
+        if step == self.at:
+            signal.raise_signal(signal.SIGINT)
+
+
+def test_ctrl_c_stops_after_the_step_in_progress_never_inside_an_fmu(tmp_path, fixture_fmus):
+    path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
+    with Execution.from_scenario(path) as execution:
+        execution.observers.append(InterruptAt(30))
+        with pytest.raises(KeyboardInterrupt):
+            execution.run()
+        assert execution.step_count == 30 and len(execution.recorder) == 31
+        assert execution.failure is None
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        execution.run()
+        assert execution.time == 1.0 and len(execution.recorder) == 101
