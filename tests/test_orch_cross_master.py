@@ -1,0 +1,111 @@
+"""The orchestrator and libcosim's own master give the same trajectories (to 1e-9)."""
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
+from orch_libcosim import run_ssp_with_libcosim, run_with_libcosim
+from orchestration.build import DEFAULT_OUT
+from orchestration.config import load_scenario
+from orchestration.execution import Execution
+from orchestration.ssp import export_ssp
+from orchestration.system import resolve
+
+pytestmark = pytest.mark.integration
+
+SCENARIOS = Path(__file__).parents[1] / "scenarios"
+TOLERANCE = 1e-9
+
+
+def largest_difference(system) -> float:
+    with Execution(system) as execution:
+        execution.initialize()
+        execution.run()
+        ours = execution.recorder.arrays()
+    theirs = run_with_libcosim(system)
+    return max(float(np.max(np.abs(ours[name][1:] - theirs[name]))) for name in theirs)
+
+
+def test_libcosim_agrees_on_the_test_fmus_with_an_event(tmp_path, fixture_fmus):
+    text = textwrap.dedent("""\
+        stop_time: 2.0
+        components:
+          src: {fmu: $OrchSine, start: {amplitude: 2, omega: 1.5 Hz}}
+          g: {fmu: $OrchGain, start: {k: 3}}
+        connections: [src.y -> g.u]
+        events:
+          - {at: 0.73, set: {g.k: -1.5}}
+        """)
+    system = resolve(load_scenario(write_scenario(tmp_path, text, fixture_fmus)))
+    try:
+        assert largest_difference(system) <= TOLERANCE
+    finally:
+        system.close()
+
+
+def test_libcosim_agrees_on_a_decimated_fmu_through_the_ssp_package(tmp_path, fixture_fmus):
+    text = textwrap.dedent("""\
+        stop_time: 1.0
+        components:
+          src: {fmu: $OrchSine, start: {amplitude: 2, omega: 1 Hz}}
+          g: {fmu: $OrchGain, start: {k: 3}, decimation: 3}
+        connections: [src.y -> g.u]
+        """)
+    system = resolve(load_scenario(write_scenario(tmp_path, text, fixture_fmus)))
+    try:
+        with Execution(system) as execution:
+            execution.initialize()
+            execution.run()
+            ours = execution.recorder.arrays()
+        assert export_ssp(system, tmp_path / "decimated.ssp") == []
+        theirs = run_ssp_with_libcosim(tmp_path / "decimated.ssp", system)
+    finally:
+        system.close()
+    for name, values in theirs.items():
+        np.testing.assert_allclose(ours[name][1:], values, rtol=0, atol=TOLERANCE)
+    assert not np.any(ours["g.y"][:6]) and ours["g.y"][6] == 3 * ours["src.y"][3]
+
+
+def test_libcosim_agrees_on_the_paper_initial_gait():
+    missing = [name for name in ("NACPG", "RoboticFish")
+               if not (DEFAULT_OUT / f"{name}.fmu").exists()]
+    if missing:
+        pytest.skip(f"{', '.join(missing)}.fmu not built in {DEFAULT_OUT} (orchestrate build)")
+    system = resolve(load_scenario(SCENARIOS / "paper-initial-gait.yaml"), build_missing=False)
+    try:
+        assert largest_difference(system) <= TOLERANCE
+    finally:
+        system.close()
+
+
+def test_libcosim_agrees_on_the_na_cpg_through_the_fig8_transitions():
+    system = resolve(load_scenario(SCENARIOS / "fig8-transitions.yaml"))
+    try:
+        assert largest_difference(system) <= TOLERANCE
+    finally:
+        system.close()
+
+
+def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_path):
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssd
+
+    system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"))
+    try:
+        with Execution(system) as execution:
+            execution.initialize()
+            execution.run()
+            ours = execution.recorder.arrays()
+        package = tmp_path / "fig7b.ssp"
+        assert export_ssp(system, package) == []
+    finally:
+        system.close()
+    start = read_ssd(str(package)).system.parameterBindings[0].parameterValues[0]
+    assert {p.name for p in start.parameters} >= {"cpg.alpha", "cpg.omega", "cpg.dphi_3"}
+    theirs = simulate_ssp(str(package), stop_time=10.0, step_size=0.01, parameter_set=start)
+    for k in range(1, 5):  # fmpy labels a row with its step's start time, values after it
+        name = f"cpg.theta_{k}"
+        np.testing.assert_allclose(theirs[name][:1000], ours[name][1:1001], rtol=0, atol=TOLERANCE)
