@@ -1,0 +1,277 @@
+"""``nacpg/FishSwim-v0``: tune the NA-CPG gait of the co-simulated robotic fish (paper section 3.2)."""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from orchestration.build import DEFAULT_OUT
+from orchestration.errors import CosimError
+from rl.render import render_pose
+from rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
+
+logger = logging.getLogger(__name__)
+
+AMPLITUDES, LAGS = 4, 3
+NOOP = 2 * (AMPLITUDES + LAGS)
+"""The last action changes nothing."""
+SPEED_BOUND = 5.0
+"""The observed speed is clipped to +/- this [m/s] (the fish swims at about 0.3 m/s)."""
+
+
+def action_meaning(action: int) -> str:
+    """``"+A_1"``, ``"-dphi_3"``, ... or ``"no-op"``."""
+    if action == NOOP:
+        return "no-op"
+    return ("+" if action % 2 == 0 else "-") + GAIT_VARIABLES[action // 2]
+
+
+class NacpgFishEnv(gym.Env):
+    """
+    ## Description
+    The NA-CPG (NACPG.fmu) drives the four tail joints of a planar robotic fish
+    (RoboticFish.fmu) at a fixed 1 Hz, co-simulated by the project's orchestrator. Each action
+    nudges one of the seven CPG parameters; the fish then swims on, and the agent is rewarded for
+    a fast swim with a small lateral head swing, as in section 3.2 of the NA-CPG paper.
+
+    ## Action Space
+    `Discrete(15)`; the step sizes are the `amplitude_step` and `lag_step` arguments.
+
+    | Num | Action | Change |
+    |-----|--------|--------|
+    | 0, 1 | +A_1, -A_1 | amplitude of joint 1 by +/- `amplitude_step` |
+    | 2-7 | +/- A_2, A_3, A_4 | the same for joints 2-4 |
+    | 8, 9 | +dphi_1, -dphi_1 | lag of joint 2 behind joint 1 by +/- `lag_step` |
+    | 10-13 | +/- dphi_2, dphi_3 | the same for the other two lags |
+    | 14 | no-op | nothing |
+
+    Every parameter is clipped to [`parameter_low`, `parameter_high`] (the paper's prior
+    knowledge: [0, 60] deg).
+
+    ## Observation Space
+    `Box(8)`, float32:
+
+    | Num | Observation | Min | Max | Type (Unit) |
+    |-----|-------------|-----|-----|-------------|
+    | 0-3 | amplitudes A_1..A_4 | 0 | 60 | angle (deg) |
+    | 4-6 | lags dphi_1..dphi_3 | 0 | 60 | angle (deg) |
+    | 7 | mean speed Vx along the mean path, over whole periods | -5 | 5 | velocity (m/s) |
+
+    Each step applies the new parameters, swims `settle_time` seconds, then measures over
+    `measure_periods` whole gait periods. A backwards swim has a negative speed.
+
+    ## Rewards
+    `reward = speed_weight * Vx^2 - swing_weight * V_range` (paper eq. 18, a = 200, b = 100),
+    with V_range the peak-to-peak head velocity perpendicular to the mean path over the same
+    periods (`fish.metrics.lateral_velocity_swing`). `info["reward_speed"]` and
+    `info["reward_swing"]` hold the two terms. A speed below `min_speed` instead gives
+    `-negative_speed_penalty`. The paper's initial gait earns about 5.
+
+    ## Starting State
+    The fish starts from rest on the best parameters recorded so far by this env (the paper's
+    reset; `reset_to="best"`; a reset with a `seed` forgets them and starts a new run), or on `initial_parameters` (`reset_to="initial"`), or on
+    `options["parameters"]` (rad) when `reset` is given them. It swims `warmup_time` seconds, then
+    the first speed is measured like a step's. The co-simulation restarts by fmi2Reset: the FMUs
+    are neither extracted nor instantiated again.
+
+    ## Episode End
+    ### Termination
+    The measured speed is below `min_speed` (0: the fish swims backwards).
+    ### Truncation
+    `max_actions` actions were taken (30), or the co-simulation failed: then
+    `info["cosim_error"]` holds the error, and :attr:`cosim_failures` counts it.
+
+    ## Info
+    `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
+    `reward_speed`, `reward_swing`, `cosim_wall_time` (s of this step, see `report_wall_time`), `simulated_time` (s of
+    this step), `action` (its meaning).
+
+    ## Arguments
+    | Parameter | Type | Default | Description |
+    |-----------|------|---------|-------------|
+    | `amplitude_step` | float | 5 deg | change of an amplitude per action (rad) |
+    | `lag_step` | float | 5 deg | change of a phase lag per action (rad) |
+    | `parameter_low`, `parameter_high` | float | 0, 60 deg | the clip range of every parameter (rad) |
+    | `initial_parameters` | 7 floats | A [10,15,20,25], dphi [30,15,15] deg | the paper's initial gait (rad) |
+    | `reset_to` | str | `"best"` | `"best"` or `"initial"` |
+    | `settle_time` | float | 2.0 | swim after each change before measuring (s) |
+    | `measure_periods` | int | 2 | whole gait periods measured per step |
+    | `warmup_time` | float | 5.0 | swim from rest after a reset before measuring (s) |
+    | `speed_weight` | float | 200 | a (s^2/m^2) |
+    | `swing_weight` | float | 100 | b (s/m) |
+    | `min_speed` | float | 0.0 | a speed below this terminates (m/s) |
+    | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
+    | `max_actions` | int | 30 | actions per episode |
+    | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
+    | `fmu_dir` | path | build/fmus | where the FMUs are |
+    | `report_wall_time` | bool | True | put `cosim_wall_time` in the info (off: two identical steps give identical infos, as gymnasium's check_env demands) |
+    | `render_mode` | str | None | `"rgb_array"` |
+
+    The defaults of the times: from rest the fish reaches 95 % of its speed in 3 s and 99.5 %
+    in 5 s (hence `warmup_time`); after a change of a few degrees the speed relaxes with a time
+    constant of about 1.2 s, so 2 s of settling leave a fifth of the (small) change, and two
+    periods average out the in-period wiggle. A step costs 4 simulated seconds, about 12 ms.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, amplitude_step: float = math.radians(5.0), lag_step: float = math.radians(5.0),
+                 parameter_low: float = 0.0, parameter_high: float = math.radians(60.0),
+                 initial_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT, reset_to: str = "best",
+                 settle_time: float = 2.0, measure_periods: int = 2, warmup_time: float = 5.0,
+                 speed_weight: float = 200.0, swing_weight: float = 100.0, min_speed: float = 0.0,
+                 negative_speed_penalty: float = 100.0, max_actions: int = 30,
+                 scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: str | Path = DEFAULT_OUT,
+                 report_wall_time: bool = True, render_mode: str | None = None) -> None:
+        if reset_to not in ("best", "initial"):
+            raise ValueError(f"reset_to = {reset_to!r}: expected 'best' or 'initial'")
+        if not 0 <= parameter_low < parameter_high:
+            raise ValueError(f"need 0 <= parameter_low < parameter_high, got {parameter_low!r}, "
+                             f"{parameter_high!r}")
+        if len(initial_parameters) != len(GAIT_VARIABLES):
+            raise ValueError(f"initial_parameters needs {len(GAIT_VARIABLES)} values")
+        for name, value in (("settle_time", settle_time), ("warmup_time", warmup_time),
+                            ("measure_periods", measure_periods), ("max_actions", max_actions),
+                            ("amplitude_step", amplitude_step), ("lag_step", lag_step)):
+            if not value > 0:
+                raise ValueError(f"{name} = {value!r} must be > 0")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r}: expected one of "
+                             f"{self.metadata['render_modes']}")
+        self._steps = np.array([amplitude_step] * AMPLITUDES + [lag_step] * LAGS)
+        self._low, self._high = parameter_low, parameter_high
+        self._initial = self._clip(np.asarray(initial_parameters, dtype=float))
+        self._reset_to = reset_to
+        self._settle_time, self._measure_periods = settle_time, measure_periods
+        self._warmup_time = warmup_time
+        self._speed_weight, self._swing_weight = speed_weight, swing_weight
+        self._min_speed, self._negative_speed_penalty = min_speed, negative_speed_penalty
+        self._max_actions = max_actions
+        self._report_wall_time = report_wall_time
+        self.render_mode = render_mode
+
+        self.action_space = spaces.Discrete(NOOP + 1)
+        low_deg, high_deg = math.degrees(parameter_low), math.degrees(parameter_high)
+        self.observation_space = spaces.Box(
+            low=np.array([low_deg] * len(GAIT_VARIABLES) + [-SPEED_BOUND], dtype=np.float32),
+            high=np.array([high_deg] * len(GAIT_VARIABLES) + [SPEED_BOUND], dtype=np.float32),
+            dtype=np.float32)
+
+        self.swim = FishSwim(scenario, Path(fmu_dir))
+        self.best_parameters: np.ndarray | None = None
+        """The parameters of the highest reward measured so far [rad]."""
+        self.best_reward = -math.inf
+        self.cosim_failures = 0
+        """Episodes ended by a co-simulation failure."""
+        self._parameters = self._initial.copy()
+        self._measurement = GaitMeasurement(0.0, 0.0)
+        self._actions = 0
+
+    # --- the MDP -----------------------------------------------------------------------------
+    def _clip(self, parameters: np.ndarray) -> np.ndarray:
+        return np.clip(parameters, self._low, self._high)
+
+    def _observation(self) -> np.ndarray:
+        speed = np.clip(self._measurement.speed, -SPEED_BOUND, SPEED_BOUND)
+        return np.append(np.degrees(self._parameters), speed).astype(np.float32)
+
+    def _get_rew(self, measurement: GaitMeasurement) -> tuple[float, dict[str, float]]:
+        reward_speed = self._speed_weight * measurement.speed ** 2
+        reward_swing = -self._swing_weight * measurement.lateral_swing
+        return reward_speed + reward_swing, {"reward_speed": reward_speed,
+                                             "reward_swing": reward_swing}
+
+    def _record(self, reward: float) -> None:
+        if reward > self.best_reward:
+            self.best_reward, self.best_parameters = reward, self._parameters.copy()
+
+    def forget_best(self) -> None:
+        self.best_parameters, self.best_reward = None, -math.inf
+
+    def remember_best(self, parameters: np.ndarray, reward: float) -> None:
+        """Take ``parameters`` [rad] with ``reward`` as the best so far (resuming a run)."""
+        self.best_parameters, self.best_reward = self._clip(np.asarray(parameters, float)), reward
+
+    def _info(self, reward_info: dict[str, float], wall: float, simulated: float) -> dict:
+        info = {"speed": self._measurement.speed, "lateral_swing": self._measurement.lateral_swing,
+                "parameters": self._parameters.copy(),
+                "parameters_deg": np.degrees(self._parameters), **reward_info,
+                "simulated_time": simulated}
+        if self._report_wall_time:
+            info["cosim_wall_time"] = wall
+        return info
+
+    def _measure(self, settle: float) -> tuple[float, bool, dict]:
+        """Settle, measure, reward and record the best: (reward, too slow, info)."""
+        wall, simulated = self.swim.wall_time, self.swim.simulated_time
+        self._measurement = self.swim.settle_and_measure(settle, self._measure_periods)
+        reward, reward_info = self._get_rew(self._measurement)
+        too_slow = self._measurement.speed < self._min_speed
+        if too_slow:
+            reward = -self._negative_speed_penalty
+        else:
+            self._record(reward)
+        return reward, too_slow, self._info(reward_info, self.swim.wall_time - wall,
+                                            self.swim.simulated_time - simulated)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:  # a seeded reset starts a new run: same seed, same episodes
+            self.forget_best()
+        if options and "parameters" in options:
+            start = np.asarray(options["parameters"], dtype=float)
+        elif self._reset_to == "best" and self.best_parameters is not None:
+            start = self.best_parameters
+        else:
+            start = self._initial
+        self._parameters = self._clip(start.copy())
+        self._actions = 0
+        self.swim.restart(self._parameters)
+        reward, _, info = self._measure(self._warmup_time)
+        info["reward"] = reward
+        return self._observation(), info
+
+    def step(self, action):
+        action = int(action)
+        if not self.action_space.contains(action):
+            raise ValueError(f"action {action!r} is not in {self.action_space}")
+        if action != NOOP:
+            sign = 1.0 if action % 2 == 0 else -1.0
+            self._parameters[action // 2] += sign * self._steps[action // 2]
+            self._parameters = self._clip(self._parameters)
+        self._actions += 1
+        truncated = self._actions >= self._max_actions
+        wall, simulated = self.swim.wall_time, self.swim.simulated_time
+        try:
+            self.swim.set_gait(self._parameters)
+            reward, terminated, info = self._measure(self._settle_time)
+        except CosimError as error:
+            self.cosim_failures += 1
+            logger.warning("co-simulation failure %d ends the episode: %s",
+                           self.cosim_failures, error)
+            info = self._info({"reward_speed": 0.0, "reward_swing": 0.0},
+                              self.swim.wall_time - wall, self.swim.simulated_time - simulated)
+            info.update(cosim_error=str(error), action=action_meaning(action))
+            return self._observation(), 0.0, False, True, info
+        info["action"] = action_meaning(action)
+        return self._observation(), float(reward), terminated, truncated, info
+
+    # --- rendering and lifetime --------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("You are calling render method without specifying any render mode. "
+                            'You can specify the render_mode at initialization, e.g. '
+                            'gym.make("nacpg/FishSwim-v0", render_mode="rgb_array")')
+            return None
+        return render_pose(self.swim, self._parameters, self._measurement)
+
+    def close(self) -> None:
+        self.swim.close()

@@ -1,0 +1,159 @@
+"""The co-simulated fish as gaits in, measurements out: the part of the env that knows the FMUs.
+
+A *gait* is the 7 NA-CPG parameters the optimisers tune, in rad, in :data:`GAIT_VARIABLES`
+order: the amplitudes A_1..A_4 of the tail joints and the phase lags dphi_1..dphi_3 between
+them. :class:`FishSwim` runs one co-simulation (NACPG.fmu driving RoboticFish.fmu through the
+orchestrator), restarts it cheaply with ``Execution.reset`` and measures a gait over whole
+periods with the fish package's metrics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fish import metrics
+
+from orchestration.build import DEFAULT_OUT
+from orchestration.config import load_scenario, parse_variable_ref
+from orchestration.errors import CosimError
+from orchestration.execution import Execution
+from orchestration.observers import TimeSeriesRecorder
+
+GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
+"""The CPG inputs a gait sets, in order."""
+PAPER_INITIAL_GAIT = tuple(math.radians(d) for d in (10, 15, 20, 25, 30, 15, 15))
+"""The paper's initial gait (section 4.2) [rad]."""
+DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fish-initial-gait.yaml"
+"""NACPG.fmu driving RoboticFish.fmu at 1 Hz; any scenario with a ``cpg`` and a ``fish`` works."""
+CPG, FISH = "cpg", "fish"
+MEASURED = ("x", "y", "psi", "vx", "vy", "r", "u", "theta_1", "theta_2", "theta_3", "theta_4")
+"""Fish outputs recorded during a swim."""
+SWIM_LENGTH = 1e6
+"""Stop time given to the FMUs [s]: a swim may go on for as long as its caller steps it."""
+
+
+@dataclass(frozen=True)
+class GaitMeasurement:
+    """What one gait gave over whole periods."""
+
+    speed: float
+    """Mean speed along the mean path, negative when the head moves backwards [m/s]."""
+    lateral_swing: float
+    """V_range: peak-to-peak head velocity perpendicular to the mean path [m/s]."""
+
+
+def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float) -> GaitMeasurement:
+    """Measure the recorded window (from its first sample, over whole periods).
+
+    The sign of the speed is that of the mean path against the mean heading. A head that did
+    not move measures 0 for both.
+    """
+    start = float(time[0])
+    x, y, psi = fish["x"], fish["y"], fish["psi"]
+    try:
+        direction = metrics.mean_path_direction(time, x, y, period, start)
+    except ValueError as error:
+        if "did not move" not in str(error):
+            raise
+        return GaitMeasurement(0.0, 0.0)
+    window = metrics.whole_periods(time, period, start)
+    heading = np.array([np.mean(np.cos(psi[window])), np.mean(np.sin(psi[window]))])
+    sign = 1.0 if direction @ heading >= 0.0 else -1.0
+    speed = metrics.mean_speed(time, x, y, period, start)
+    swing = metrics.lateral_velocity_swing(time, x, y, psi, fish["vx"], fish["vy"], fish["r"],
+                                           period, start)
+    return GaitMeasurement(sign * speed, swing)
+
+
+class FishSwim:
+    """One co-simulation of the CPG and the fish, restarted per gait without re-extraction."""
+
+    def __init__(self, scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: Path = DEFAULT_OUT) -> None:
+        """
+        :param scenario: a scenario file whose ``cpg`` component (NACPG or HopfCPG) drives
+            ``fish`` (RoboticFish); its outputs are replaced by what the metrics read.
+        :param fmu_dir: where the built-in FMUs are (built there if missing).
+        """
+        loaded = load_scenario(scenario)
+        self._scenario = dataclasses.replace(
+            loaded, stop_time=SWIM_LENGTH,
+            outputs=tuple(parse_variable_ref(f"{FISH}.{name}") for name in MEASURED))
+        self._fmu_dir = Path(fmu_dir)
+        self.simulated_time = 0.0
+        """Seconds simulated over every swim of this object [s]."""
+        self.wall_time = 0.0
+        """Wall-clock seconds spent in the co-simulation over every swim [s]."""
+        self._execution = self._start()
+
+    def _start(self) -> Execution:
+        execution = Execution.from_scenario(self._scenario, self._fmu_dir, record=False)
+        self._recorder = TimeSeriesRecorder(
+            execution.algorithm.signals,
+            [execution.algorithm.index[(FISH, name)] for name in MEASURED],
+            [f"{FISH}.{name}" for name in MEASURED], capacity=4096,
+            start_time=execution.system.start_time, step_size=execution.system.step_size)
+        execution.observers.append(self._recorder)
+        self._recorder.simulation_initialized(0, execution.time)
+        return execution
+
+    @property
+    def period(self) -> float:
+        """The gait period 2 pi / omega [s]."""
+        return 2 * math.pi / self._execution.get(f"{CPG}.omega")
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last restart [s]."""
+        return self._execution.time
+
+    def _gait_values(self, gait: np.ndarray) -> dict[str, float]:
+        return {f"{CPG}.{name}": float(value) for name, value in zip(GAIT_VARIABLES, gait)}
+
+    def restart(self, gait: np.ndarray) -> None:
+        """Start again from rest on ``gait`` [rad]; after a fatal FMU failure, reload the FMUs."""
+        try:
+            self._execution.reset(self._gait_values(gait))
+        except CosimError:
+            self._execution.close()
+            self._execution = self._start()
+            self._execution.reset(self._gait_values(gait))
+
+    def set_gait(self, gait: np.ndarray) -> None:
+        """Change the gait now, mid-swim (the NA-CPG transitions smoothly) [rad]."""
+        self._execution.set_values(self._gait_values(gait))
+
+    def swim(self, duration: float) -> None:
+        """Swim on for ``duration`` seconds; an FMU failure raises FmuCallError."""
+        steps_before, wall_before = self._execution.step_count, self._execution.wall_time
+        try:
+            self._execution.run_for(duration)
+        finally:
+            self.simulated_time += ((self._execution.step_count - steps_before)
+                                    * self._execution.system.step_size)
+            self.wall_time += self._execution.wall_time - wall_before
+
+    def settle_and_measure(self, settle: float, periods: int) -> GaitMeasurement:
+        """Swim ``settle`` seconds, then measure over ``periods`` whole gait periods."""
+        self.swim(settle)
+        first = len(self._recorder) - 1
+        self.swim(periods * self.period)
+        recorded = self.recorded(first)
+        return measure_gait(recorded.pop("time"), recorded, self.period)
+
+    def recorded(self, first_row: int = 0) -> dict[str, np.ndarray]:
+        """``{"time": ..., "x": ..., ...}`` since the last restart, from ``first_row`` on."""
+        values = self._recorder.values[first_row:]
+        arrays = {"time": self._recorder.time[first_row:]}
+        arrays.update({name: values[:, i] for i, name in enumerate(MEASURED)})
+        return arrays
+
+    def value(self, name: str) -> float:
+        """The current value of a fish variable: ``x``, ``theta_1``, ``link_1.length``, ..."""
+        return self._execution.get(f"{FISH}.{name}")
+
+    def close(self) -> None:
+        self._execution.close()
