@@ -20,8 +20,10 @@ logger = logging.getLogger(__name__)
 AMPLITUDES, LAGS = 4, 3
 NOOP = 2 * (AMPLITUDES + LAGS)
 """The last action changes nothing."""
-SPEED_BOUND = 5.0
-"""The observed speed is clipped to +/- this [m/s] (the fish swims at about 0.3 m/s)."""
+SWING_POINT_OFFSET = -0.05
+"""V_range is taken 5 cm behind the head's centre of mass [m] (see the class docstring)."""
+SPEED_BOUND = 1.0
+"""The observed speed is clipped to +/- this [m/s] (the fish swims at 0.3-0.4 m/s at 1 Hz)."""
 
 
 def action_meaning(action: int) -> str:
@@ -60,7 +62,7 @@ class NacpgFishEnv(gym.Env):
     |-----|-------------|-----|-----|-------------|
     | 0-3 | amplitudes A_1..A_4 | 0 | 60 | angle (deg) |
     | 4-6 | lags dphi_1..dphi_3 | 0 | 60 | angle (deg) |
-    | 7 | mean speed Vx along the mean path, over whole periods | -5 | 5 | velocity (m/s) |
+    | 7 | mean speed Vx along the mean path, over whole periods | -1 | 1 | velocity (m/s) |
 
     Each step applies the new parameters, swims `settle_time` seconds, then measures over
     `measure_periods` whole gait periods. A backwards swim has a negative speed.
@@ -70,7 +72,15 @@ class NacpgFishEnv(gym.Env):
     with V_range the peak-to-peak head velocity perpendicular to the mean path over the same
     periods (`fish.metrics.lateral_velocity_swing`). `info["reward_speed"]` and
     `info["reward_swing"]` hold the two terms. A speed below `min_speed` instead gives
-    `-negative_speed_penalty`. The paper's initial gait earns about 5.
+    `-negative_speed_penalty`.
+
+    The paper does not say where on the head V_range is measured, and on this fish model the
+    point decides what the reward prefers. At the head's centre of mass (0.12 m/s for the
+    initial gait) the reward's best gaits are the fastest ones and swing *more* (about
+    0.49 m/s, 0.22 m/s); at joint 1 (0.39 m/s) they are slow ones. 5 cm behind the centre of
+    mass (`swing_point_offset = -0.05`, 0.16 m/s for the initial gait; the paper's is 0.24
+    m/s) the best gaits found are both faster and steadier than the initial one, as in the
+    paper. The initial gait earns about 0.7 there.
 
     ## Starting State
     The fish starts from rest on the best parameters recorded so far by this env (the paper's
@@ -104,6 +114,7 @@ class NacpgFishEnv(gym.Env):
     | `warmup_time` | float | 5.0 | swim from rest after a reset before measuring (s) |
     | `speed_weight` | float | 200 | a (s^2/m^2) |
     | `swing_weight` | float | 100 | b (s/m) |
+    | `swing_point_offset` | float | -0.05 | where on the head's axis V_range is taken, ahead of its centre of mass (m) |
     | `min_speed` | float | 0.0 | a speed below this terminates (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
     | `max_actions` | int | 30 | actions per episode |
@@ -127,7 +138,8 @@ class NacpgFishEnv(gym.Env):
                  parameter_low: float = 0.0, parameter_high: float = math.radians(60.0),
                  initial_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT, reset_to: str = "best",
                  settle_time: float = 2.0, measure_periods: int = 2, warmup_time: float = 5.0,
-                 speed_weight: float = 200.0, swing_weight: float = 100.0, min_speed: float = 0.0,
+                 speed_weight: float = 200.0, swing_weight: float = 100.0,
+                 swing_point_offset: float = SWING_POINT_OFFSET, min_speed: float = 0.0,
                  negative_speed_penalty: float = 100.0, max_actions: int = 30,
                  scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: str | Path = DEFAULT_OUT,
                  report_wall_time: bool = True, render_mode: str | None = None) -> None:
@@ -153,6 +165,7 @@ class NacpgFishEnv(gym.Env):
         self._settle_time, self._measure_periods = settle_time, measure_periods
         self._warmup_time = warmup_time
         self._speed_weight, self._swing_weight = speed_weight, swing_weight
+        self._swing_point_offset = swing_point_offset
         self._min_speed, self._negative_speed_penalty = min_speed, negative_speed_penalty
         self._max_actions = max_actions
         self._report_wall_time = report_wall_time
@@ -169,11 +182,17 @@ class NacpgFishEnv(gym.Env):
         self.best_parameters: np.ndarray | None = None
         """The parameters of the highest reward measured so far [rad]."""
         self.best_reward = -math.inf
+        self.best_measurement: GaitMeasurement | None = None
         self.cosim_failures = 0
         """Episodes ended by a co-simulation failure."""
         self._parameters = self._initial.copy()
         self._measurement = GaitMeasurement(0.0, 0.0)
         self._actions = 0
+
+    @property
+    def max_actions(self) -> int:
+        """Actions per episode."""
+        return self._max_actions
 
     # --- the MDP -----------------------------------------------------------------------------
     def _clip(self, parameters: np.ndarray) -> np.ndarray:
@@ -191,14 +210,16 @@ class NacpgFishEnv(gym.Env):
 
     def _record(self, reward: float) -> None:
         if reward > self.best_reward:
-            self.best_reward, self.best_parameters = reward, self._parameters.copy()
+            self.remember_best(self._parameters, reward, self._measurement)
 
     def forget_best(self) -> None:
-        self.best_parameters, self.best_reward = None, -math.inf
+        self.best_parameters, self.best_reward, self.best_measurement = None, -math.inf, None
 
-    def remember_best(self, parameters: np.ndarray, reward: float) -> None:
-        """Take ``parameters`` [rad] with ``reward`` as the best so far (resuming a run)."""
-        self.best_parameters, self.best_reward = self._clip(np.asarray(parameters, float)), reward
+    def remember_best(self, parameters: np.ndarray, reward: float,
+                      measurement: GaitMeasurement) -> None:
+        """Take ``parameters`` [rad] as the best so far (also to resume a run or share a best)."""
+        self.best_parameters = self._clip(np.asarray(parameters, dtype=float))
+        self.best_reward, self.best_measurement = reward, measurement
 
     def _info(self, reward_info: dict[str, float], wall: float, simulated: float) -> dict:
         info = {"speed": self._measurement.speed, "lateral_swing": self._measurement.lateral_swing,
@@ -212,7 +233,8 @@ class NacpgFishEnv(gym.Env):
     def _measure(self, settle: float) -> tuple[float, bool, dict]:
         """Settle, measure, reward and record the best: (reward, too slow, info)."""
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
-        self._measurement = self.swim.settle_and_measure(settle, self._measure_periods)
+        self._measurement = self.swim.settle_and_measure(settle, self._measure_periods,
+                                                         self._swing_point_offset)
         reward, reward_info = self._get_rew(self._measurement)
         too_slow = self._measurement.speed < self._min_speed
         if too_slow:

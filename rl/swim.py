@@ -46,11 +46,13 @@ class GaitMeasurement:
     """V_range: peak-to-peak head velocity perpendicular to the mean path [m/s]."""
 
 
-def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float) -> GaitMeasurement:
+def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float,
+                 swing_point_offset: float = 0.0) -> GaitMeasurement:
     """Measure the recorded window (from its first sample, over whole periods).
 
-    The sign of the speed is that of the mean path against the mean heading. A head that did
-    not move measures 0 for both.
+    The sign of the speed is that of the mean path against the mean heading; the swing is
+    taken at the head point ``swing_point_offset`` metres ahead of the head's centre of mass.
+    A head that did not move measures 0 for both.
     """
     start = float(time[0])
     x, y, psi = fish["x"], fish["y"], fish["psi"]
@@ -65,7 +67,7 @@ def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float) -
     sign = 1.0 if direction @ heading >= 0.0 else -1.0
     speed = metrics.mean_speed(time, x, y, period, start)
     swing = metrics.lateral_velocity_swing(time, x, y, psi, fish["vx"], fish["vy"], fish["r"],
-                                           period, start)
+                                           period, start, swing_point_offset)
     return GaitMeasurement(sign * speed, swing)
 
 
@@ -136,13 +138,14 @@ class FishSwim:
                                     * self._execution.system.step_size)
             self.wall_time += self._execution.wall_time - wall_before
 
-    def settle_and_measure(self, settle: float, periods: int) -> GaitMeasurement:
+    def settle_and_measure(self, settle: float, periods: int,
+                           swing_point_offset: float = 0.0) -> GaitMeasurement:
         """Swim ``settle`` seconds, then measure over ``periods`` whole gait periods."""
         self.swim(settle)
         first = len(self._recorder) - 1
         self.swim(periods * self.period)
         recorded = self.recorded(first)
-        return measure_gait(recorded.pop("time"), recorded, self.period)
+        return measure_gait(recorded.pop("time"), recorded, self.period, swing_point_offset)
 
     def recorded(self, first_row: int = 0) -> dict[str, np.ndarray]:
         """``{"time": ..., "x": ..., ...}`` since the last restart, from ``first_row`` on."""
