@@ -194,6 +194,26 @@ class NacpgFishEnv(gym.Env):
         """Actions per episode."""
         return self._max_actions
 
+    @property
+    def initial_parameters(self) -> np.ndarray:
+        """[rad]"""
+        return self._initial.copy()
+
+    @property
+    def parameter_bounds(self) -> tuple[float, float]:
+        """The clip range of every parameter [rad]."""
+        return self._low, self._high
+
+    @property
+    def step_duration(self) -> float:
+        """Simulated seconds per step: settling, then the measured periods [s]."""
+        return self._settle_time + self._measure_periods * self.swim.period
+
+    @property
+    def reset_duration(self) -> float:
+        """Simulated seconds per reset: the warm-up, then the measured periods [s]."""
+        return self._warmup_time + self._measure_periods * self.swim.period
+
     # --- the MDP -----------------------------------------------------------------------------
     def _clip(self, parameters: np.ndarray) -> np.ndarray:
         return np.clip(parameters, self._low, self._high)

@@ -30,6 +30,7 @@ from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
+from orchestration.errors import ConfigError
 from rl.env import NacpgFishEnv
 from rl.swim import GAIT_VARIABLES, GaitMeasurement
 
@@ -111,6 +112,14 @@ def make_env(env_kwargs: dict, **overrides) -> gym.Env:
     """The env as the agent sees it: observations rescaled to [-1, 1]."""
     env = gym.make(ENV_ID, **{**env_kwargs, **overrides})
     return RescaleObservation(env, np.float32(-1.0), np.float32(1.0))
+
+
+def check_env_kwargs(env_kwargs: dict) -> None:
+    """Raise RunError if the env refuses these arguments (it is built once, then closed)."""
+    try:
+        make_env(env_kwargs).close()
+    except (ValueError, TypeError, ConfigError) as error:
+        raise RunError(f"env arguments {env_kwargs}: {error}") from error
 
 
 def make_vec_env(config: TrainConfig) -> VecEnv:
@@ -270,6 +279,11 @@ def _latest_checkpoint(run_dir: Path) -> Path:
     raise RunError(f"{run_dir}: no checkpoint to resume from")
 
 
+def load_state(run_dir: Path) -> RunState:
+    """The run state of the run's latest checkpoint."""
+    return RunState(**json.loads((_latest_checkpoint(run_dir) / "state.json").read_text()))
+
+
 def _truncate_episodes_csv(path: Path, episodes: int) -> None:
     """Keep the header and the first ``episodes`` rows (those the checkpoint knows)."""
     with open(path, newline="") as handle:
@@ -287,13 +301,15 @@ class TrainResult:
 def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResult:
     """Train (or resume) a run in ``run_dir``; returns where it ended."""
     config.validate()
+    check_env_kwargs(config.env_kwargs)
     torch.set_num_threads(1)
+    if resume:
+        checkpoint = _latest_checkpoint(run_dir)
+        state = load_state(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     env = make_vec_env(config)
     try:
         if resume:
-            checkpoint = _latest_checkpoint(run_dir)
-            state = RunState(**json.loads((checkpoint / "state.json").read_text()))
             model = DQN.load(checkpoint / "model.zip", env=env, device="cpu")
             model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
             _truncate_episodes_csv(run_dir / "episodes.csv", state.episodes)

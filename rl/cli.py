@@ -1,0 +1,198 @@
+"""``cpg-rl``: train the paper's DQN, evaluate it, tune online with it, and run the baselines.
+
+Exit status: 0 done; 1 the co-simulation failed outside an episode; 2 invalid arguments,
+configuration or run folder (the message says which); 130 Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import sys
+from pathlib import Path
+
+from orchestration.errors import ConfigError, CosimError
+
+EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+
+
+def _env_argument(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` with VALUE as JSON (numbers, lists, strings in quotes) or a bare string."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE, e.g. settle_time=1.5")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{value} must be > 0")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cpg-rl", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="store_true", help="INFO logging")
+    commands = parser.add_subparsers(dest="command", required=True)
+    env_help = "an argument of the env, KEY=VALUE (repeatable), e.g. settle_time=1.5"
+
+    train = commands.add_parser("train", help="train the DQN (Fig. 9(a))")
+    train.add_argument("--episodes", type=_positive_int, help="episodes in all (default 60)")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--out", type=Path, help="run folder (default runs/dqn-seed<S>)")
+    train.add_argument("--resume", type=Path, metavar="DIR",
+                       help="continue the run in DIR from its last checkpoint")
+    train.add_argument("--checkpoint-every", type=_positive_int, help="episodes (default 5)")
+    train.add_argument("--hidden-width", type=_positive_int, help="units per hidden layer (64)")
+    train.add_argument("--n-envs", type=_positive_int, help="parallel envs (SubprocVecEnv)")
+    train.add_argument("--env", type=_env_argument, action="append", default=[], help=env_help)
+
+    evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
+    evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+
+    optimize = commands.add_parser("optimize", help="greedy agent tunes during one long swim")
+    optimize.add_argument("--agent", type=Path, required=True, metavar="RUN_DIR")
+    optimize.add_argument("--actions", type=_positive_int, default=60,
+                          help="actions in the swim (default 60)")
+
+    baseline = commands.add_parser("baseline", help="random search and Powell, same reward")
+    baseline.add_argument("--method", choices=("random", "powell", "all"), default="all")
+    baseline.add_argument("--budget", type=_positive_float,
+                          help="simulated seconds per method (default: --budget-factor x the "
+                               "simulated seconds of --run, else of a default training run)")
+    baseline.add_argument("--budget-factor", type=_positive_float, default=5.0)
+    baseline.add_argument("--run", type=Path, metavar="RUN_DIR",
+                          help="a training run: its env, its simulated seconds, its best gait")
+    baseline.add_argument("--seed", type=int, default=0)
+    baseline.add_argument("--out", type=Path, default=Path("results") / "baseline")
+    baseline.add_argument("--env", type=_env_argument, action="append", default=[], help=env_help)
+    return parser
+
+
+def _train(args: argparse.Namespace) -> int:
+    from rl.train import TrainConfig, train
+
+    if args.resume is not None:
+        config = TrainConfig.load(args.resume / "config.json")
+        if args.episodes is not None:
+            config.episodes = args.episodes
+        result = train(config, args.resume, resume=True)
+    else:
+        overrides = {"episodes": args.episodes, "checkpoint_every": args.checkpoint_every,
+                     "hidden_width": args.hidden_width, "n_envs": args.n_envs}
+        config = TrainConfig(seed=args.seed, env_kwargs=dict(args.env),
+                             **{k: v for k, v in overrides.items() if v is not None})
+        config.validate()
+        result = train(config, args.out or Path("runs") / f"dqn-seed{args.seed}")
+    state = result.state
+    print(f"{state.episodes} episodes, {state.timesteps} steps, {state.wall_time:.1f} s, "
+          f"{state.simulated_time:.0f} s simulated, {state.cosim_failures} co-sim failures; "
+          f"best reward {state.best_reward:.3f} at {state.best_parameters_deg} deg "
+          f"({state.best_speed:.4f} m/s, V_range {state.best_lateral_swing:.4f} m/s) -> "
+          f"{result.run_dir}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from rl.evaluate import evaluate_run
+
+    _, table = evaluate_run(args.run_dir)
+    print(table)
+    print(f"-> {args.run_dir / 'speed_curves.png'}")
+    return 0
+
+
+def _optimize(args: argparse.Namespace) -> int:
+    from rl.evaluate import optimize_online, summarise_rows
+
+    rows = optimize_online(args.agent, args.actions)
+    print(summarise_rows(rows))
+    print(f"-> {args.agent / 'optimize.csv'}")
+    return 0
+
+
+def _baseline(args: argparse.Namespace) -> int:
+    from rl.baseline import METHODS, nominal_training_budget, run_baseline
+    from rl.evaluate import evaluate_gaits, format_table, load_run
+    from rl.swim import PAPER_INITIAL_GAIT
+    from rl.train import RunError, TrainConfig, check_env_kwargs, gait_from_names, load_state
+
+    gaits = {}
+    if args.run is not None:
+        if args.env:
+            raise RunError("--env and --run exclude each other: the run fixes the env")
+        config, best = load_run(args.run)
+        run_budget = load_state(args.run).simulated_time
+        gaits["DQN"] = gait_from_names(best["parameters_deg"])
+    else:
+        config = TrainConfig(env_kwargs=dict(args.env))
+        config.validate()
+        check_env_kwargs(config.env_kwargs)
+        run_budget = nominal_training_budget(config)
+    budget = args.budget or args.budget_factor * run_budget
+    results = []
+    for method in (METHODS if args.method == "all" else (args.method,)):
+        result = run_baseline(method, budget, args.seed, config)
+        results.append(result)
+        print(f"{method}: {result.evaluations} gaits, {result.simulated_time:.0f} s simulated, "
+              f"{result.wall_time:.1f} s wall; best reward {result.best_reward:.3f}")
+        gaits[method] = result.best_parameters
+    initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
+    evaluations = evaluate_gaits({"initial": initial, **gaits}, config.env_kwargs)
+    print(format_table(evaluations))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "baseline.json").write_text(json.dumps({
+        "budget_simulated_s": budget, "seed": args.seed,
+        "searches": [{**dataclasses.asdict(r), "best_parameters": list(r.best_parameters)}
+                     for r in results],
+        "evaluations": [{"name": e.name, "parameters_deg": e.parameters_deg, "speed": e.speed,
+                         "lateral_swing": e.lateral_swing, "reward": e.reward}
+                        for e in evaluations]}, indent=1))
+    print(f"-> {args.out / 'baseline.json'}")
+    return 0
+
+
+COMMANDS = {"train": _train, "evaluate": _evaluate, "optimize": _optimize, "baseline": _baseline}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    from rl.train import RunError
+
+    try:
+        return COMMANDS[args.command](args)
+    except (RunError, ConfigError) as error:
+        parser.error(str(error))
+    except CosimError as error:
+        print(f"cpg-rl: co-simulation failed: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("cpg-rl: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

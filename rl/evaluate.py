@@ -1,0 +1,155 @@
+"""After training: compare the initial and optimised gaits (Fig. 9(b)), and tune online greedily."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from stable_baselines3 import DQN
+
+from rl.swim import PAPER_INITIAL_GAIT
+from rl.train import CHECKPOINT, RunError, TrainConfig, gait_from_names, make_env, parameters_by_name
+
+EVALUATION_WARMUP = 10.0
+"""A gait is evaluated from rest after this many seconds of swimming [s] ..."""
+EVALUATION_PERIODS = 10
+"""... over this many whole periods (FISH_MODEL.md averages over 5-10 s)."""
+
+
+@dataclass(frozen=True)
+class GaitEvaluation:
+    name: str
+    parameters_deg: dict[str, float]
+    speed: float
+    """[m/s]"""
+    lateral_swing: float
+    """V_range [m/s]"""
+    reward: float
+    time: np.ndarray
+    """Of the speed curve [s]."""
+    surge_speed: np.ndarray
+    """The head's forward speed u over the swim [m/s]."""
+
+
+def evaluate_gaits(gaits: dict[str, np.ndarray], env_kwargs: dict) -> list[GaitEvaluation]:
+    """Swim each gait [rad] from rest and measure it long after the start, with the run's reward."""
+    env = make_env(env_kwargs, warmup_time=EVALUATION_WARMUP, measure_periods=EVALUATION_PERIODS)
+    try:
+        evaluations = []
+        for name, gait in gaits.items():
+            _, info = env.reset(options={"parameters": gait})
+            recorded = env.unwrapped.swim.recorded()
+            evaluations.append(GaitEvaluation(
+                name, parameters_by_name(info["parameters"]), info["speed"],
+                info["lateral_swing"], info["reward"], recorded["time"].copy(),
+                recorded["u"].copy()))
+        return evaluations
+    finally:
+        env.close()
+
+
+def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
+    """The run's configuration and its best_parameters.json."""
+    best_path = run_dir / "best_parameters.json"
+    config = TrainConfig.load(run_dir / "config.json")
+    try:
+        best = json.loads(best_path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise RunError(f"{best_path}: cannot be read ({error})") from error
+    if not best.get("parameters_deg"):
+        raise RunError(f"{best_path}: the run recorded no best gait")
+    return config, best
+
+
+def format_table(evaluations: list[GaitEvaluation]) -> str:
+    """A Markdown table: the gaits and their speed, V_range and reward, with changes."""
+    first = evaluations[0]
+    lines = ["| gait | A_1..A_4 [deg] | dphi_1..dphi_3 [deg] | speed [m/s] | V_range [m/s] | reward |",
+             "|---|---|---|---|---|---|"]
+    for e in evaluations:
+        degrees = [round(v, 1) for v in e.parameters_deg.values()]
+        change = "" if e is first else (f" ({100 * (e.speed / first.speed - 1):+.1f} %)",
+                                        f" ({100 * (e.lateral_swing / first.lateral_swing - 1):+.1f} %)")
+        speed_change, swing_change = change or ("", "")
+        lines.append(f"| {e.name} | {degrees[:4]} | {degrees[4:]} | {e.speed:.4f}{speed_change} "
+                     f"| {e.lateral_swing:.4f}{swing_change} | {e.reward:.3f} |")
+    return "\n".join(lines)
+
+
+def plot_speed_curves(evaluations: list[GaitEvaluation], path: Path) -> Path:
+    """Fig. 9(b): the forward speed of each gait from rest."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(6, 3.5))
+    axes = figure.subplots()
+    for e, colour in zip(evaluations, ("tab:blue", "tab:red", "tab:green", "tab:purple")):
+        axes.plot(e.time, e.surge_speed, color=colour, lw=1,
+                  label=f"{e.name}: {e.speed:.3f} m/s, V_range {e.lateral_swing:.3f} m/s")
+    axes.set_xlabel("time [s]")
+    axes.set_ylabel("forward speed u [m/s]")
+    axes.set_title("Initial and optimised gaits (Fig. 9(b))")
+    axes.legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    return path
+
+
+def evaluate_run(run_dir: Path) -> tuple[list[GaitEvaluation], str]:
+    """Write evaluation.json and speed_curves.png into the run; return the table too."""
+    config, best = load_run(run_dir)
+    initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
+    evaluations = evaluate_gaits({"initial": np.asarray(initial),
+                                  "DQN": gait_from_names(best["parameters_deg"])},
+                                 config.env_kwargs)
+    table = format_table(evaluations)
+    (run_dir / "evaluation.json").write_text(json.dumps(
+        [{"name": e.name, "parameters_deg": e.parameters_deg, "speed": e.speed,
+          "lateral_swing": e.lateral_swing, "reward": e.reward} for e in evaluations], indent=1))
+    plot_speed_curves(evaluations, run_dir / "speed_curves.png")
+    return evaluations, table
+
+
+def optimize_online(run_dir: Path, actions: int) -> list[dict]:
+    """The trained agent, greedy (epsilon = 0), tunes the gait during one swim of ``actions``
+    actions that starts on the run's best gait; rows go to optimize.csv."""
+    config, best = load_run(run_dir)
+    model_path = run_dir / CHECKPOINT / "model.zip"
+    if not model_path.exists():
+        raise RunError(f"{model_path}: no trained agent")
+    torch.set_num_threads(1)
+    model = DQN.load(model_path, device="cpu")
+    env = make_env(config.env_kwargs, max_actions=actions, reset_to="initial",
+                   initial_parameters=tuple(gait_from_names(best["parameters_deg"])))
+    rows = []
+    try:
+        observation, info = env.reset(seed=config.seed)
+        rows.append({"action": "start", "reward": info["reward"], "speed": info["speed"],
+                     "lateral_swing": info["lateral_swing"], **parameters_by_name(info["parameters"])})
+        done = False
+        while not done:
+            action, _ = model.predict(observation, deterministic=True)
+            observation, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            rows.append({"action": info["action"], "reward": reward, "speed": info["speed"],
+                         "lateral_swing": info["lateral_swing"],
+                         **parameters_by_name(info["parameters"])})
+    finally:
+        env.close()
+    with open(run_dir / "optimize.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return rows
+
+
+def summarise_rows(rows: list[dict]) -> str:
+    best = max(rows, key=lambda row: row["reward"])
+    degrees = [round(v, 1) for k, v in best.items() if k.startswith(("A_", "dphi_"))]
+    return (f"start reward {rows[0]['reward']:.3f}, last {rows[-1]['reward']:.3f}, best "
+            f"{best['reward']:.3f} at {degrees} deg ({best['speed']:.4f} m/s, V_range "
+            f"{best['lateral_swing']:.4f} m/s); {len(rows) - 1} actions, "
+            f"{sum(1 for r in rows if r['action'] == 'no-op')} of them no-ops")
