@@ -20,8 +20,8 @@ logger = logging.getLogger(__name__)
 AMPLITUDES, LAGS = 4, 3
 NOOP = 2 * (AMPLITUDES + LAGS)
 """The last action changes nothing."""
-SWING_POINT_OFFSET = -0.05
-"""V_range is taken 5 cm behind the head's centre of mass [m] (see the class docstring)."""
+SWING_POINT_OFFSET = 0.0
+"""V_range is taken at the head's centre of mass, as the fish metrics do [m]."""
 SPEED_BOUND = 1.0
 """The observed speed is clipped to +/- this [m/s] (the fish swims at 0.3-0.4 m/s at 1 Hz)."""
 
@@ -75,12 +75,11 @@ class NacpgFishEnv(gym.Env):
     `-negative_speed_penalty`.
 
     The paper does not say where on the head V_range is measured, and on this fish model the
-    point decides what the reward prefers. At the head's centre of mass (0.12 m/s for the
-    initial gait) the reward's best gaits are the fastest ones and swing *more* (about
-    0.49 m/s, 0.22 m/s); at joint 1 (0.39 m/s) they are slow ones. 5 cm behind the centre of
-    mass (`swing_point_offset = -0.05`, 0.16 m/s for the initial gait; the paper's is 0.24
-    m/s) the best gaits found are both faster and steadier than the initial one, as in the
-    paper. The initial gait earns about 0.7 there.
+    point decides what the reward prefers. At the head's centre of mass (the default, as in
+    `fish.metrics` and the orchestrator's summaries: 0.12 m/s for the initial gait, which
+    earns about 4.2) the best gaits are the fastest ones, and they swing *more*; 8 cm behind
+    it (`swing_point_offset=-0.08`, where the initial gait's V_range is the paper's 0.24 m/s)
+    they are slower ones that swing much less (rl/README.md has the figures).
 
     ## Starting State
     The fish starts from rest on the best parameters recorded so far by this env (the paper's
@@ -94,7 +93,9 @@ class NacpgFishEnv(gym.Env):
     The measured speed is below `min_speed` (0: the fish swims backwards).
     ### Truncation
     `max_actions` actions were taken (30), or the co-simulation failed: then
-    `info["cosim_error"]` holds the error, and :attr:`cosim_failures` counts it.
+    `info["cosim_error"]` holds the error, and :attr:`cosim_failures` counts it. The next reset
+    restarts the co-simulation (reloading the FMUs if one failed fatally); a failure during a
+    reset's warm-up raises the orchestrator's CosimError.
 
     ## Info
     `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
@@ -114,7 +115,7 @@ class NacpgFishEnv(gym.Env):
     | `warmup_time` | float | 5.0 | swim from rest after a reset before measuring (s) |
     | `speed_weight` | float | 200 | a (s^2/m^2) |
     | `swing_weight` | float | 100 | b (s/m) |
-    | `swing_point_offset` | float | -0.05 | where on the head's axis V_range is taken, ahead of its centre of mass (m) |
+    | `swing_point_offset` | float | 0.0 | where on the head's axis V_range is taken, ahead of its centre of mass (m) |
     | `min_speed` | float | 0.0 | a speed below this terminates (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
     | `max_actions` | int | 30 | actions per episode |
@@ -203,6 +204,11 @@ class NacpgFishEnv(gym.Env):
     def parameter_bounds(self) -> tuple[float, float]:
         """The clip range of every parameter [rad]."""
         return self._low, self._high
+
+    @property
+    def simulated_time(self) -> float:
+        """Seconds simulated by this env, resets included [s]."""
+        return self.swim.simulated_time
 
     @property
     def step_duration(self) -> float:

@@ -163,7 +163,7 @@ class RunState:
     wall_time: float = 0.0
     """Seconds of training, over every resumption."""
     simulated_time: float = 0.0
-    """Seconds simulated, over every resumption."""
+    """Seconds simulated, resets included, over every resumption."""
 
 
 class TrainingLog(BaseCallback):
@@ -176,7 +176,7 @@ class TrainingLog(BaseCallback):
         self._returns: np.ndarray | None = None
         self._lengths: np.ndarray | None = None
         self._started = time.perf_counter()
-        self._wall_before = state.wall_time
+        self._wall_before, self._simulated_before = state.wall_time, state.simulated_time
         self._csv = open(run_dir / "episodes.csv", "a", newline="")
         self._writer = csv.writer(self._csv)
         if self._csv.tell() == 0:
@@ -194,7 +194,6 @@ class TrainingLog(BaseCallback):
         rewards, dones, infos = self.locals["rewards"], self.locals["dones"], self.locals["infos"]
         self._returns += rewards
         self._lengths += 1
-        self.state.simulated_time += sum(info.get("simulated_time", 0.0) for info in infos)
         for index in np.flatnonzero(dones):
             self._episode_done(index, infos[index])
             if self.state.episodes >= self._config.episodes:
@@ -221,6 +220,8 @@ class TrainingLog(BaseCallback):
         state.episodes += 1
         state.timesteps = self.num_timesteps
         state.wall_time = self._wall_before + time.perf_counter() - self._started
+        state.simulated_time = self._simulated_before + sum(
+            self.training_env.get_attr("simulated_time"))
         if "cosim_error" in info:
             state.cosim_failures += 1
             logger.warning("episode %d: co-simulation failure (%d so far): %s", state.episodes,
