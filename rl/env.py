@@ -211,6 +211,11 @@ class NacpgFishEnv(gym.Env):
         return self.swim.simulated_time
 
     @property
+    def cosim_wall_time(self) -> float:
+        """Wall-clock seconds this env spent in the co-simulation [s]."""
+        return self.swim.wall_time
+
+    @property
     def step_duration(self) -> float:
         """Simulated seconds per step: settling, then the measured periods [s]."""
         return self._settle_time + self._measure_periods * self.swim.period

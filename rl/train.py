@@ -164,6 +164,8 @@ class RunState:
     """Seconds of training, over every resumption."""
     simulated_time: float = 0.0
     """Seconds simulated, resets included, over every resumption."""
+    cosim_wall_time: float = 0.0
+    """Wall-clock seconds spent in the co-simulation, over every resumption."""
 
 
 class TrainingLog(BaseCallback):
@@ -176,7 +178,7 @@ class TrainingLog(BaseCallback):
         self._returns: np.ndarray | None = None
         self._lengths: np.ndarray | None = None
         self._started = time.perf_counter()
-        self._wall_before, self._simulated_before = state.wall_time, state.simulated_time
+        self._before = dataclasses.replace(state)
         self._csv = open(run_dir / "episodes.csv", "a", newline="")
         self._writer = csv.writer(self._csv)
         if self._csv.tell() == 0:
@@ -219,9 +221,10 @@ class TrainingLog(BaseCallback):
         state = self.state
         state.episodes += 1
         state.timesteps = self.num_timesteps
-        state.wall_time = self._wall_before + time.perf_counter() - self._started
-        state.simulated_time = self._simulated_before + sum(
-            self.training_env.get_attr("simulated_time"))
+        state.wall_time = self._before.wall_time + time.perf_counter() - self._started
+        for name in ("simulated_time", "cosim_wall_time"):
+            setattr(state, name, getattr(self._before, name)
+                    + sum(self.training_env.get_attr(name)))
         if "cosim_error" in info:
             state.cosim_failures += 1
             logger.warning("episode %d: co-simulation failure (%d so far): %s", state.episodes,
