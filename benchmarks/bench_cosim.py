@@ -67,21 +67,18 @@ def timed_runs(execution: Execution, repeats: int) -> list[float]:
     return times
 
 
-def bare_calls(execution: Execution, repeats: int) -> float:
-    """Median us per step of the same FMI calls made straight, without the master's loop."""
+def bare_calls(execution: Execution) -> float:
+    """Seconds for the same FMI calls made straight, without the master's loop."""
     slots = execution.algorithm.slots
     step = execution.system.step_size
     execution.reset()
-    runs = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        for n in range(execution.system.steps):
-            for slot in slots:
-                slot.instance.write(slot.inputs)
-                slot.instance.do_step(n * step, step)
-                slot.instance.read(slot.outputs)
-        runs.append((time.perf_counter() - started) / execution.system.steps * 1e6)
-    return statistics.median(runs)
+    started = time.perf_counter()
+    for n in range(execution.system.steps):
+        for slot in slots:
+            slot.instance.write(slot.inputs)
+            slot.instance.do_step(n * step, step)
+            slot.instance.read(slot.outputs)
+    return time.perf_counter() - started
 
 
 def main() -> None:
@@ -105,9 +102,12 @@ def main() -> None:
         for execution in executions.values():
             execution.initialize()
         samples: dict[tuple[str, bool], list[float]] = {key: [] for key in executions}
+        bare: dict[str, list[float]] = {label: [] for label in texts}
         for _ in range(args.repeats):
             for key, execution in executions.items():
                 samples[key] += timed_runs(execution, 1)
+            for label in texts:
+                bare[label].append(bare_calls(executions[(label, False)]))
         steps = next(iter(systems.values())).steps
         per_step = {key: statistics.median(values) / steps * 1e6 for key, values in samples.items()}
         print(f"{steps} steps of 10 ms ({STOP_TIME:g} s simulated), median of {args.repeats} runs")
@@ -117,11 +117,10 @@ def main() -> None:
         cosim, floor = per_step[("NACPG + RoboticFish", True)], per_step[("2 x empty pythonfmu", True)]
         print(f"real-time factor NACPG + RoboticFish: {1e4 / cosim:.0f} (goal >= 100)")
         print(f"cost vs two empty pythonfmu FMUs: {cosim / floor:.2f} x (goal <= 2)")
-        for label in texts:
-            bare = bare_calls(executions[(label, False)], args.repeats)
-            master = per_step[(label, False)] - bare
-            print(f"{label}: the FMI calls alone {bare:.1f} us/step; the master's own loop "
-                  f"{master:.1f} us/step")
+        for label, values in bare.items():
+            calls = statistics.median(values) / steps * 1e6
+            print(f"{label}: the FMI calls alone {calls:.1f} us/step; the master's own loop "
+                  f"{per_step[(label, False)] - calls:.1f} us/step")
         overhead = cosim - per_step[("NACPG + RoboticFish", False)]
         recorder = executions[("NACPG + RoboticFish", True)].recorder
         started = time.perf_counter()
