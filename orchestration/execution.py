@@ -100,7 +100,9 @@ class Execution:
         self.step_count = 0
         """Master steps completed since the start."""
         self.wall_time = 0.0
-        """Seconds spent initializing and stepping since the last (re)start."""
+        """Seconds spent stepping since the last (re)start."""
+        self.initialization_time = 0.0
+        """Seconds the last (re)initialization took."""
         self.failure: FmuCallError | None = None
         self._fatal: set[str] = set()
         self._initialized = False
@@ -162,7 +164,8 @@ class Execution:
         for observer in self.observers:
             observer.simulation_initialized(0, self.time)
         self._initialized = True
-        self.wall_time = clock.perf_counter() - started
+        self.wall_time = 0.0
+        self.initialization_time = clock.perf_counter() - started
 
     def _source(self) -> str | None:
         source = self.system.scenario.source
@@ -298,6 +301,6 @@ class Execution:
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second, since the last (re)start."""
+        """Simulated seconds per wall-clock second of stepping, since the last (re)start."""
         simulated = self.step_count * self.system.step_size
         return simulated / self.wall_time if self.wall_time > 0 else float("nan")

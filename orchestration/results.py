@@ -85,6 +85,7 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
         "algorithm": system.scenario.algorithm,
         "components": {name: spec.model.model_name for name, spec in system.components.items()},
         "outputs": columns,
+        "initialization_s": execution.initialization_time,
         "wall_time_s": execution.wall_time,
         "total_wall_time_s": total_wall,
         "real_time_factor": execution.real_time_factor if execution.step_count else None,

@@ -100,7 +100,7 @@ def test_reset_restarts_fast_from_the_same_extracted_fmus(tmp_path, fixture_fmus
         first = execution.recorder.arrays()
         execution.reset()
         assert execution.time == 0.0 and len(execution.recorder) == 1
-        assert execution.wall_time < 0.05
+        assert execution.initialization_time < 0.05 and execution.wall_time == 0.0
         execution.run()
         second = execution.recorder.arrays()
         for name in first:
