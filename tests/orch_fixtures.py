@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
-from orchestration.build import Component, build_component
+from orchestration.build import COMPONENTS, Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
@@ -79,3 +79,9 @@ def write_scenario(folder: Path, text: str, fmus: dict[str, Path], name: str = "
     path = folder / name
     path.write_text(string.Template(textwrap.dedent(text)).substitute(fmus))
     return path
+
+
+def require_fish() -> None:
+    """Skip unless RoboticFish is a built-in component (it is built on demand)."""
+    if "RoboticFish" not in COMPONENTS:
+        pytest.skip("RoboticFish is not a built-in component yet (the fish branch is not merged)")

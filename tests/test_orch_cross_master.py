@@ -6,9 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
+from orch_fixtures import fixture_fmus, require_fish, write_scenario  # noqa: F401 (fixture)
 from orch_libcosim import run_ssp_with_libcosim, run_with_libcosim
-from orchestration.build import DEFAULT_OUT
 from orchestration.config import load_scenario
 from orchestration.execution import Execution
 from orchestration.ssp import export_ssp
@@ -70,11 +69,8 @@ def test_libcosim_agrees_on_a_decimated_fmu_through_the_ssp_package(tmp_path, fi
 
 
 def test_libcosim_agrees_on_the_paper_initial_gait():
-    missing = [name for name in ("NACPG", "RoboticFish")
-               if not (DEFAULT_OUT / f"{name}.fmu").exists()]
-    if missing:
-        pytest.skip(f"{', '.join(missing)}.fmu not built in {DEFAULT_OUT} (orchestrate build)")
-    system = resolve(load_scenario(SCENARIOS / "paper-initial-gait.yaml"), build_missing=False)
+    require_fish()
+    system = resolve(load_scenario(SCENARIOS / "paper-initial-gait.yaml"))
     try:
         assert largest_difference(system) <= TOLERANCE
     finally:

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from orch_fixtures import require_fish
 from orchestration import cli
-from orchestration.build import COMPONENTS, DEFAULT_OUT
 from orchestration.config import load_scenario, parse_assignment
 from orchestration.errors import FmuCallError
 from orchestration.execution import Execution
@@ -32,11 +32,6 @@ def run(name, *settings):
     with Execution.from_scenario(scenario) as execution:
         execution.run()
         return execution.recorder.arrays(), [event.time for event in scenario.events]
-
-
-def needs_fish():
-    if "RoboticFish" not in COMPONENTS and not (DEFAULT_OUT / "RoboticFish.fmu").exists():
-        pytest.skip("RoboticFish is not a built-in component yet (the fish branch is not merged)")
 
 
 def largest_step(theta, time, start, end):
@@ -154,7 +149,7 @@ def test_fig2d_the_hopf_cpg_diverges_where_the_na_cpg_stays_bounded(tmp_path, ca
 
 
 def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):
-    needs_fish()
+    require_fish()
     out = tmp_path / "fish"
     assert cli.main(["run", str(SCENARIOS / "fish-initial-gait.yaml"), "--results", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
@@ -165,7 +160,7 @@ def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):
 
 
 def test_the_issues_example_runs_unchanged(tmp_path):
-    needs_fish()
+    require_fish()
     out = tmp_path / "paper"
     assert cli.main(["run", str(SCENARIOS / "paper-initial-gait.yaml"), "--results", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
