@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi1 import FMICallException
+from fmpy.fmi1 import FMICallException, printLogMessage
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -60,15 +60,17 @@ _SINKS: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDiction
 
 def _dispatch(environment: int | None, instance: bytes, status: int, category: bytes,
               message: bytes) -> None:
-    """The one logger callback: fmpy's formatting proxy keeps a single global target."""
-    text = message.decode("utf-8", errors="replace")
-    category_text = category.decode("utf-8", errors="replace") if category else ""
+    """The one logger callback: fmpy's formatting proxy keeps a single global target.
+
+    Messages of FMUs instantiated elsewhere in the process (with fmpy's default callbacks) go
+    where fmpy would send them.
+    """
     sink = _SINKS.get(environment or 0)
-    if sink is not None:
-        sink.log_message(status, category_text, text)
-    else:
-        name = instance.decode("utf-8", errors="replace") if instance else "?"
-        logger.log(_level(status), "%s [%s] %s", name, category_text, text)
+    if sink is None:
+        printLogMessage(environment, instance, status, category, message)
+        return
+    sink.log_message(status, category.decode("utf-8", errors="replace") if category else "",
+                     message.decode("utf-8", errors="replace"))
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)

@@ -40,10 +40,18 @@ def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: archive.read(info.filename) for info in archive.infolist()}
     root = ET.fromstring(entries["modelDescription.xml"])
+    units = set()
     for variable in root.iter("ScalarVariable"):
         real = variable.find("Real")
         for key, value in attributes.get(variable.get("name"), {}).items():
             real.set(key, value)
+            if key == "unit":
+                units.add(value)
+    if units:  # declared after CoSimulation, as the schema orders them
+        definitions = ET.Element("UnitDefinitions")
+        for unit in sorted(units):
+            ET.SubElement(definitions, "Unit", name=unit)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
     entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
         for name, data in entries.items():

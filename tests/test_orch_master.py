@@ -218,3 +218,19 @@ def test_ctrl_c_stops_after_the_step_in_progress_never_inside_an_fmu(tmp_path, f
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
         execution.run()
         assert execution.time == 1.0 and len(execution.recorder) == 101
+
+
+def test_fmus_instantiated_elsewhere_keep_fmpys_default_log_output(tmp_path, fixture_fmus,
+                                                                     capsys):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
+    with Execution.from_scenario(path):  # retargets fmpy's one global logger proxy
+        description = read_model_description(str(fixture_fmus["OrchSine"]))
+        other = FMU2Slave(guid=description.guid, modelIdentifier="OrchSine", instanceName="other",
+                          unzipDirectory=extract(str(fixture_fmus["OrchSine"])))
+        other.instantiate(loggingOn=True)
+        other.setReal([0], [50.0])
+        other.freeInstance()
+    assert "[ERROR] amplitude = 50.0 is outside [0, 10]; refused" in capsys.readouterr().out
