@@ -50,7 +50,8 @@ def _system(args: argparse.Namespace):
 
     Raises ConfigError listing every problem: the command line's, the file's and the FMUs'.
     """
-    from orchestration.system import resolve
+    from orchestration.execution import Execution
+    from orchestration.system import check
 
     problems: list[Problem] = []
     settings: list[Setting] = []
@@ -71,10 +72,14 @@ def _system(args: argparse.Namespace):
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
                                        settings)
-    try:
-        system = resolve(scenario, Path(args.fmu_dir))
-    except ConfigError as error:
-        raise ConfigError(list(error.problems) + problems, source) from None
+    system, found = check(scenario, Path(args.fmu_dir))
+    if found and system.components:  # also ask the FMUs which start values they refuse
+        try:
+            with Execution(system) as probe:
+                found += probe.apply_start_values()
+        except FmuCallError as error:
+            found.append(Problem(str(error)))
+    problems = found + problems
     if problems:
         system.close()
         raise ConfigError(problems, source)

@@ -141,17 +141,7 @@ class Execution:
         started = clock.perf_counter()
         self.step_count = 0
         self.failure = None
-        problems = []
-        for name, instance in self.instances.items():
-            instance.setup_experiment(self.system.start_time, self.stop_time)
-            extra = [a for a in start if a.component == name]
-            for assignment in (*self.system.components[name].start, *extra):
-                try:
-                    instance.set_value(assignment.variable, assignment.value)
-                except FmuCallError as error:
-                    log = "; ".join(error.log or instance.recent_log(1)) or "no log message"
-                    problems.append(Problem(f"{name}: the FMU refused the start value "
-                                            f"{assignment}: {log}", assignment.line))
+        problems = self.apply_start_values(start)
         if problems:
             raise ConfigError(problems, self._source())
         for instance in self.instances.values():
@@ -166,6 +156,21 @@ class Execution:
         self._initialized = True
         self.wall_time = 0.0
         self.initialization_time = clock.perf_counter() - started
+
+    def apply_start_values(self, start: Sequence[Assignment] = ()) -> list[Problem]:
+        """Set up the experiment and set the start values; return those the FMUs refuse."""
+        problems = []
+        for name, instance in self.instances.items():
+            instance.setup_experiment(self.system.start_time, self.stop_time)
+            extra = [a for a in start if a.component == name]
+            for assignment in (*self.system.components[name].start, *extra):
+                try:
+                    instance.set_value(assignment.variable, assignment.value)
+                except FmuCallError as error:
+                    log = "; ".join(error.log or instance.recent_log(1)) or "no log message"
+                    problems.append(Problem(f"{name}: the FMU refused the start value "
+                                            f"{assignment}: {log}", assignment.line))
+        return problems
 
     def _source(self) -> str | None:
         source = self.system.scenario.source

@@ -344,6 +344,16 @@ class _Checker:
 def resolve(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
             build_missing: bool = True) -> System:
     """Check ``scenario`` against its FMUs; raises ConfigError listing every problem."""
+    system, problems = check(scenario, fmu_dir, build_missing)
+    if problems:
+        system.close()
+        raise ConfigError(problems, str(scenario.source) if scenario.source else None)
+    return system
+
+
+def check(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
+          build_missing: bool = True) -> tuple[System, list[Problem]]:
+    """Every problem of ``scenario``, and the system made of its valid parts (close it)."""
     checker = _Checker(scenario)
     models = checker.load_components(fmu_dir, build_missing)
     steps = on_grid(scenario.stop_time, scenario.start_time, scenario.step_size)
@@ -361,9 +371,6 @@ def resolve(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
     events = checker.events(steps)
     outputs = checker.outputs()
     order = checker.order()
-    if checker.problems:
-        for model in models:
-            model.close()
-        raise ConfigError(checker.problems, str(scenario.source) if scenario.source else None)
-    return System(scenario, components, tuple(connections), tuple(events), tuple(outputs),
-                  steps, order, models)
+    system = System(scenario, components, tuple(connections), tuple(events), tuple(outputs),
+                    steps, tuple(name for name in order if name in components), models)
+    return system, checker.problems

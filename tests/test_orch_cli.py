@@ -89,6 +89,7 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
           g: {fmu: $OrchGain}
           ghost: {fmu: missing/Nothing.fmu}
           slow: {fmu: $OrchSlow20}
+          src2: {fmu: $OrchSine, start: {amplitude: 50}}
         connections:
           - src.y -> g.y
           - g.u -> src.t
@@ -104,20 +105,22 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
     for command in ("run", "validate"):
         assert cli.main([command, str(scenario), "--set", "g.k=abc"]) == 2
         lines = capsys.readouterr().err.splitlines()
-        assert lines[0].endswith("14 problems:")
+        assert lines[0].endswith("15 problems:")
         expected = {
             6: ["above its declared maximum 100", "unit 'deg' does not fit the variable's unit "
                 "'rad/s'", "has no variable 'nope'"],
             8: ["FMU file not found"],
             9: ["declares a 0.02 s step"],
-            11: ["connection to g.y, which is an output, not an input"],
-            12: ["connection from g.u, which is an input, not an output",
+            10: ["the FMU refused the start value src2.amplitude = 50: [Error] amplitude = 50.0 "
+                 "is outside [0, 10]; refused"],
+            12: ["connection to g.y, which is an output, not an input"],
+            13: ["connection from g.u, which is an input, not an output",
                  "connection to src.t, which is an output", "unit mismatch: g.u is in rad but "
                  "src.t is in s"],
-            13: ["unit mismatch: src.t is in s but g.u is in rad"],
-            14: ["unknown component 'zzz'"],
-            16: ["not on the 0.01 s step grid"],
-            17: ["has no variable 'nothing'"],
+            14: ["unit mismatch: src.t is in s but g.u is in rad"],
+            15: ["unknown component 'zzz'"],
+            17: ["not on the 0.01 s step grid"],
+            18: ["has no variable 'nothing'"],
         }
         for line, fragments in expected.items():
             reported = [text for text in lines if f"s.yaml:{line}: " in text]
