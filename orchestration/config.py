@@ -144,8 +144,9 @@ class Located:
 
 
 def _compose(text: str) -> Located:
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)
         node = loader.get_single_node()
         problems: list[Problem] = []
 
@@ -173,7 +174,8 @@ def _compose(text: str) -> Located:
         raise ConfigError([Problem(f"malformed YAML: {reason or error}",
                                    mark.line + 1 if mark else None)]) from error
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if problems:
         raise ConfigError(problems)
     return document

@@ -4,6 +4,9 @@ import math
 import textwrap
 
 import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from orchestration.config import Scenario, VariableRef, parse_scenario
 from orchestration.errors import ConfigError, ErrorCode
@@ -99,3 +102,31 @@ def test_duplicate_keys_are_problems():
     with pytest.raises(ConfigError) as caught:
         parse_scenario("stop_time: 1\nstop_time: 2\ncomponents: {a: {fmu: a.fmu}}\n")
     assert [(p.line, p.message) for p in caught.value.problems] == [(2, "duplicate key 'stop_time'")]
+
+
+scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 5), st.floats(allow_nan=False),
+                    st.text(max_size=12), st.sampled_from(["10 deg", "1 Hz", "a.b -> c.d", "x.y"]))
+trees = st.recursive(scalars, lambda inner: st.one_of(
+    st.lists(inner, max_size=4),
+    st.dictionaries(st.sampled_from(["name", "stop_time", "components", "fmu", "start", "at",
+                                     "set", "events", "connections", "outputs", "cpg", "order",
+                                     "decimation", "step_size", "algorithm", "x"]),
+                    inner, max_size=5)), max_leaves=20)
+
+
+@settings(max_examples=200, deadline=None)
+@given(trees)
+def test_any_yaml_document_gives_a_scenario_or_a_config_error(tree):
+    try:
+        parse_scenario(yaml.safe_dump(tree))
+    except ConfigError as error:
+        assert error.problems and all(p.message for p in error.problems)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=200))
+def test_any_text_gives_a_scenario_or_a_config_error(text):
+    try:
+        parse_scenario(text)
+    except ConfigError as error:
+        assert error.problems

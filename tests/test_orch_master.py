@@ -5,11 +5,15 @@ import textwrap
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
-from orchestration.config import load_scenario
+from orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from orchestration.errors import ConfigError, FmuCallError
 from orchestration.execution import Execution
+from orchestration.system import resolve
+from orchestration.units import UNITS, UnitError
 
 pytestmark = pytest.mark.integration
 
@@ -234,3 +238,26 @@ def test_fmus_instantiated_elsewhere_keep_fmpys_default_log_output(tmp_path, fix
         other.setReal([0], [50.0])
         other.freeInstance()
     assert "[ERROR] amplitude = 50.0 is outside [0, 10]; refused" in capsys.readouterr().out
+
+
+values = st.one_of(st.floats(), st.integers(-10**6, 10**6), st.text(max_size=8),
+                   st.builds(lambda x, unit: f"{x!r} {unit}", st.floats(allow_nan=False),
+                             st.sampled_from(sorted(UNITS))))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.dictionaries(st.sampled_from(["src.amplitude", "src.omega", "src.y", "g.k", "g.u",
+                                        "g.nothing", "zz.k"]), values, max_size=4))
+def test_any_start_values_resolve_or_give_config_problems(fixture_fmus, tmp_path_factory, start):
+    folder = tmp_path_factory.mktemp("fuzz")
+    scenario = load_scenario(write_scenario(folder, SINE_GAIN, {**fixture_fmus, **DEFAULTS}))
+    settings_ = []
+    for name, value in start.items():
+        try:
+            settings_.append(Setting(parse_variable_ref(name), parse_value(value)))
+        except UnitError:
+            continue  # unreadable values are refused when parsed (test_orch_units)
+    try:
+        resolve(scenario.with_overrides(settings=settings_)).close()
+    except ConfigError as error:
+        assert error.problems
