@@ -102,7 +102,7 @@ def test_zero_command_glides_to_rest_and_rest_stays_rest():
     glide = simulate(lambda t: [0.0] * 4, 60.0, FishParameters(initial_surge_speed=0.3))
     speed = np.hypot(glide["vx"], glide["vy"])
     assert np.all(np.diff(speed) <= 0.0)
-    assert 0.003 < speed[-1] < 0.01  # the model page: 0.007 m/s after 60 s
+    assert speed[-1] == pytest.approx(0.007, rel=0.1)  # the model page: 0.007 m/s after 60 s
     assert np.abs(glide["y"]).max() < 1e-12 and np.abs(glide["psi"]).max() < 1e-12
     rest = simulate(lambda t: [0.0] * 4, 5.0, DEFAULT)
     assert np.abs(rest.outputs).max() == 0.0
@@ -139,7 +139,7 @@ def test_paper_initial_gait_swims_at_0_30_m_s():
     summary = summarize(swim(), DEFAULT, frequency=1.0)
     assert summary.speed == pytest.approx(0.30, rel=0.05)
     assert summary.body_lengths_per_second == pytest.approx(0.56, rel=0.05)
-    assert summary.lateral_swing == pytest.approx(0.127, rel=0.08)
+    assert summary.lateral_swing == pytest.approx(0.127, rel=0.03)
     assert summary.cost_of_transport > 0.0
 
 
@@ -147,22 +147,23 @@ def test_swing_depends_on_the_head_point_as_on_the_model_page():
     trajectory = swim()
     swings = [summarize(trajectory, DEFAULT, 1.0, head_point=point).lateral_swing
               for point in ("centre_of_mass", "joint_1", "nose")]
-    assert swings == pytest.approx([0.13, 0.41, 0.54], rel=0.08)
+    assert swings == pytest.approx([0.13, 0.41, 0.54], rel=0.05)
 
 
 def test_optimised_gaits_beat_the_initial_one_on_speed_and_swing():
     initial = summarize(swim(), DEFAULT, 1.0)
-    for amplitudes, lags, page_speed in (((15, 29, 34, 57), (55, 59, 60), 0.307),
-                                         ((16, 28, 38, 52), (59, 60, 60), 0.318)):
+    for amplitudes, lags, page_speed, page_swing in (((15, 29, 34, 57), (55, 59, 60), 0.307, 0.082),
+                                                     ((16, 28, 38, 52), (59, 60, 60), 0.318, 0.088)):
         summary = summarize(swim(amplitudes, lags), DEFAULT, 1.0)
-        assert summary.speed == pytest.approx(page_speed, rel=0.05)
+        assert summary.speed == pytest.approx(page_speed, rel=0.03)
+        assert summary.lateral_swing == pytest.approx(page_swing, rel=0.03)
         assert summary.speed > initial.speed and summary.lateral_swing < initial.lateral_swing
 
 
 def test_speed_rises_with_frequency_from_0_5_to_2_hz():
     speeds = [summarize(swim(frequency=f), DEFAULT, f).speed for f in (0.5, 1.0, 1.5, 2.0)]
     assert np.all(np.diff(speeds) > 0.05), speeds
-    assert speeds[0] == pytest.approx(0.14, rel=0.1)
+    assert speeds[0] == pytest.approx(0.14, rel=0.05)
 
 
 def test_larger_uniform_phase_lags_slow_the_fish():

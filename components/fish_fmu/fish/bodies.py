@@ -1,8 +1,11 @@
 """Derived per-body quantities of the fish and their packed form for the compiled kernel.
 
 The head is the ellipsoid that its default numbers describe (mass = rho pi/6 L W H, inertia
-m (L^2 + W^2)/20), so its strips carry the ellipsoid's local height and perimeter; links are
-elliptic cylinders (mass rho pi/4 l w h, inertia m (l^2/12 + w^2/16)); the fin is a thin plate.
+m (L^2 + W^2)/20), so its strips carry the ellipsoid's local height; their skin friction is left
+out because the head's surge drag coefficient C_Dx already holds it (with it counted twice the
+fish swims 4 % slower than FISH_MODEL.md's prototype on all three of its gaits; without, within
+1 %). Links are elliptic cylinders (mass rho pi/4 l w h, inertia m (l^2/12 + w^2/16)) with
+cross-flow drag and skin friction; the fin is a thin plate.
 
 Bodies b = 0..5 are the head, tail links 1-4 and the caudal fin. Body b hangs from its joint
 origin O_b (the head's is its centre of mass) and extends backwards along -e_b; every point
@@ -86,7 +89,8 @@ def _ellipse_perimeter(width: float, height: float) -> float:
 
 
 def _strip_rows(params: FishParameters, body: int, start: float, end: float, points: int,
-                height: float, width: float, ellipsoid: bool = False) -> list[list[float]]:
+                height: float, width: float, ellipsoid: bool = False,
+                skin_friction: bool = True) -> list[list[float]]:
     """Gauss-Legendre points on [start, end] (distances behind O_body) with their drag factors.
 
     With ``ellipsoid`` the section shrinks towards both ends as that of an ellipsoid spanning
@@ -96,7 +100,8 @@ def _strip_rows(params: FishParameters, body: int, start: float, end: float, poi
     half = (end - start) / 2
     rho = params.fluid_density
     normal = 0.5 * rho * params.drag_normal_coefficient * height
-    friction = 0.5 * rho * params.drag_friction_coefficient * _ellipse_perimeter(width, height)
+    friction = 0.0 if not skin_friction else (
+        0.5 * rho * params.drag_friction_coefficient * _ellipse_perimeter(width, height))
     rows = []
     for node, weight in zip(nodes, weights):
         section = math.sqrt(1.0 - node**2) if ellipsoid else 1.0
@@ -121,7 +126,7 @@ def build_layout(params: FishParameters) -> Layout:
     head_section = rho * math.pi * H**2 / 4
 
     strips = _strip_rows(params, 0, params.head_joint_offset - L, params.head_joint_offset,
-                         HEAD_STRIP_POINTS, H, W, ellipsoid=True)
+                         HEAD_STRIP_POINTS, H, W, ellipsoid=True, skin_friction=False)
     for k in range(JOINT_COUNT):
         strips += _strip_rows(params, k + 1, 0.0, link_l[k], LINK_STRIP_POINTS, link_h[k], link_w[k])
 

@@ -79,7 +79,7 @@ class FishParameters:
     drag_normal_coefficient: float = 1.0
     """C_Dn of the resistive strips' cross-flow drag on the local height [1]."""
     drag_friction_coefficient: float = 0.01
-    """C_f of the resistive strips' skin friction on the wetted perimeter [1]."""
+    """C_f of the tail links' skin friction on their wetted perimeter (the head's is in C_Dx) [1]."""
     drag_linear_damping: float = 0.02
     """b_lin, linear damping per unit body length of head and links [N s/m2]."""
 
