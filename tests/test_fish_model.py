@@ -54,10 +54,9 @@ def test_every_field_is_flattened_with_a_unit_and_round_trips():
         assert get_scalar(changed, spec.name) == pytest.approx(value * 0.9 if value else 0.01)
 
 
-PHYSICAL = [s.name for s in scalar_parameters() if s.name.split(".")[0].split("_")[0]
-            in ("fluid", "head", "link", "fin") and "coefficient" not in s.name
-            and "ratio" not in s.name and s.name.split(".")[1] not in
-            ("lift_slope", "drag_minimum", "drag_crossflow")]
+PHYSICAL = [s.name for s in scalar_parameters()
+            if s.unit in ("m", "m2", "kg", "kg/m3") and not s.name.startswith("initial.")]
+"""Lengths, areas, masses and the density: each must be > 0."""
 
 
 @settings(max_examples=60, deadline=None)

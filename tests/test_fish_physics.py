@@ -10,6 +10,8 @@ from functools import cache
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fish import metrics, model
 from fish.bodies import build_layout
@@ -185,3 +187,20 @@ def test_metrics_windows_use_whole_periods_only():
     shorter = dataclasses.replace(trajectory, time=trajectory.time[:-30],
                                   outputs=trajectory.outputs[:-30])
     assert metrics.whole_periods(shorter.time, 1.0, settle=5.0) == slice(500, 901)
+
+
+@settings(max_examples=15, deadline=None)
+@given(scales=st.lists(st.floats(0.6, 1.6), min_size=6, max_size=6),
+       amplitude=st.floats(0.05, 0.6), lag=st.floats(0.0, 1.2), frequency=st.floats(0.5, 2.0))
+def test_any_valid_fish_conserves_energy_and_stays_finite(scales, amplitude, lag, frequency):
+    params = FishParameters(
+        head_mass=1.41 * scales[0], head_length=0.25 * scales[1], fin_area=0.0065 * scales[2],
+        link_length=tuple(l * scales[3] for l in DEFAULT.link_length),
+        drag_surge_coefficient=0.99 * scales[4], fin_lift_slope=1.2 * scales[5],
+        head_joint_offset=0.125 * scales[1])
+    gait = sinusoidal_gait([amplitude] * 4, [lag] * 3, frequency)
+    trajectory = simulate(gait, 1.0, swimmer=make_swimmer(params, substeps=16))
+    assert np.all(np.isfinite(trajectory.outputs))
+    kinetic = trajectory["kinetic_energy"]
+    residual = trajectory["shaft_energy"] - trajectory["dissipated_energy"] - (kinetic - kinetic[0])
+    assert np.abs(residual).max() < 1e-4 * max(1.0, trajectory["dissipated_energy"][-1])
