@@ -42,7 +42,7 @@ def record_states(params, command, steps, substeps):
     swimmer = make_swimmer(params, substeps=substeps)
     states, commands = [swimmer.state], [np.zeros(4)]
     for n in range(steps):
-        swimmer.command[:] = command(n * swimmer.step)
+        swimmer.set_command(command(n * swimmer.step))
         swimmer.advance()
         states.append(swimmer.state)
         commands.append(np.array(swimmer.command[:]))
@@ -127,7 +127,7 @@ def test_refining_the_rk4_substeps_converges_at_fourth_order():
     def final_state(substeps):
         swimmer = make_swimmer(DEFAULT, substeps=substeps)
         for n in range(100):
-            swimmer.command[:] = gait(n * swimmer.step)
+            swimmer.set_command(gait(n * swimmer.step))
             swimmer.advance()
         return swimmer.state
 

@@ -9,7 +9,6 @@ from pythonfmu.enums import Fmi2Status
 from fish.model import OUTPUT_NAMES
 from fish.parameters import (FishParameters, ParameterError, get_scalar, scalar_parameters,
                              with_scalar)
-from fish.servo import limit_command
 from fish.swimmer import CompiledSwimmer, make_swimmer
 
 SUBSTEPS = 4
@@ -99,16 +98,11 @@ class RoboticFish(CheckedSlave):
         self._swimmer.refresh()
 
     def _apply_commands(self) -> None:
-        """Hand the limited commands to the swimmer, logging the first clamping."""
-        params = self._params
-        limited, clamped = limit_command(self._commands, params.servo_angle_limit,
-                                         params.servo_summed_angle_limit)
-        if clamped and not self._clamping_logged:
+        """Hand the commands to the swimmer, which limits them; log the first clamping."""
+        if self._swimmer.set_command(self._commands) and not self._clamping_logged:
             self._clamping_logged = True
             self.log(f"theta_cmd = {self._commands!r} rad exceeds the servo limits; clamped to "
-                     f"{limited!r} (logged once)", status=Fmi2Status.warning)
-        command = self._swimmer.command
-        command[0], command[1], command[2], command[3] = limited
+                     f"{self._swimmer.command[:]!r} (logged once)", status=Fmi2Status.warning)
 
     def advance(self, count: int) -> bool:
         self._apply_commands()

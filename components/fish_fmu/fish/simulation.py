@@ -16,7 +16,6 @@ from . import metrics
 from .bodies import build_layout
 from .model import OUTPUT_NAMES, trailing_edge
 from .parameters import FishParameters
-from .servo import limit_command
 from .swimmer import Swimmer, make_swimmer
 
 Command = Callable[[float], Sequence[float]]
@@ -50,17 +49,14 @@ def simulate(command: Command, duration: float, params: FishParameters | None = 
     """Swim for ``duration`` seconds from the parameters' initial state (or ``swimmer``'s state)."""
     if swimmer is None:
         swimmer = make_swimmer(params, step, substeps)
-    params = swimmer.params
     count = round(duration / swimmer.step)
     time = np.arange(count + 1) * swimmer.step
     outputs = np.empty((count + 1, len(OUTPUT_NAMES)))
     commands = np.empty((count + 1, 4))
     outputs[0] = swimmer.output[:]
     for i in range(count):
-        limited, _ = limit_command(command(time[i]), params.servo_angle_limit,
-                                   params.servo_summed_angle_limit)
-        swimmer.command[:] = limited
-        commands[i] = limited
+        swimmer.set_command(command(time[i]))
+        commands[i] = swimmer.command[:]
         swimmer.advance()
         outputs[i + 1] = swimmer.output[:]
     commands[-1] = commands[-2] if count else 0.0

@@ -3,7 +3,8 @@
 A swimmer owns its state, the command held over a step and the outputs at the last
 communication point (named by :data:`fish.model.OUTPUT_NAMES`). Both implementations expose
 ``command`` and ``output`` as indexable sequences of floats that stay the same objects for the
-swimmer's life, so a caller in a hot loop can write and read them without allocating.
+swimmer's life, so a caller in a hot loop can read them without allocating. Set commands with
+:meth:`Swimmer.set_command`, which applies the servo limits; writing ``command`` bypasses them.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from . import model
 from .bodies import JOINT_COUNT, STATE_SIZE, build_layout, initial_state
 from .kernel import Kernel, load_kernel
 from .parameters import FishParameters
+from .servo import limit_command
 
 logger = logging.getLogger(__name__)
 
@@ -53,6 +55,15 @@ class Swimmer:
     def refresh(self) -> None:
         """Recompute the outputs at the current state under the current command."""
         raise NotImplementedError
+
+    def set_command(self, angles: Sequence[float]) -> bool:
+        """Hold the four joint angles ``angles`` [rad] from now on, limited as the servos limit
+        commands (:func:`fish.servo.limit_command`); True if they had to be clamped."""
+        limited, clamped = limit_command(angles, self.params.servo_angle_limit,
+                                         self.params.servo_summed_angle_limit)
+        command = self.command
+        command[0], command[1], command[2], command[3] = limited
+        return clamped
 
     def advance(self, steps: int = 1) -> None:
         """Integrate ``steps`` communication steps with the command held, then update outputs."""
