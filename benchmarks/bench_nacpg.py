@@ -22,8 +22,8 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
-
 from nacpg import NACPG, NacpgSettings, chain, fully_connected
+
 from orchestration.build import build_all
 
 EMPTY_SLAVE = textwrap.dedent('''

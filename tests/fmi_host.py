@@ -6,6 +6,7 @@ from ctypes import byref
 from pathlib import Path
 
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -13,7 +14,6 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
-from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.logging import addLoggerProxy
 
 __all__ = ["FMICallException", "Instance"]

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from fmi_host import FMICallException, Instance
 from fmpy.validation import validate_fmu
-
 from nacpg import NACPG, HopfCPG, NacpgSettings, chain, phases_from_lags
 
 pytestmark = pytest.mark.integration

@@ -9,7 +9,6 @@ import pytest
 from cpg_measures import DT, amplitude_error, downward_crossings, record, upward_crossings
 from hypothesis import given
 from hypothesis import strategies as st
-
 from nacpg import (
     NACPG,
     OMEGA_MAX,
@@ -293,7 +292,8 @@ def test_system_matrix_gives_the_paper_derivative_on_any_graph():
 
 @given(st.floats(-10, 10), st.floats(-0.99, 0.99))
 def test_phase_and_angle_maps_are_inverse(angle, h_a):
-    assert math.remainder(angle_from_phase(phase_from_angle(angle, h_a), h_a) - angle, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    back = angle_from_phase(phase_from_angle(angle, h_a), h_a)
+    assert math.remainder(back - angle, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_graphs():

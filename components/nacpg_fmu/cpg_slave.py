@@ -84,6 +84,14 @@ class CpgSlave(CheckedSlave):
         self.register_variable(String(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                       setter=setter, description=description))
 
+    def add_rhythm_inputs(self) -> None:
+        """omega and A_1..A_4, which both rhythm generators take."""
+        self.add_input("omega", "omega", 2 * math.pi, lambda v: self.model.set_omega(v),
+                       "angular frequency")
+        for k in range(JOINTS):
+            self.add_input(f"A_{k + 1}", "amplitude", math.radians(10.0),
+                           lambda v, k=k: self.model.set_amplitude(k, v), f"amplitude of joint {k + 1}")
+
     def add_outputs(self) -> None:
         """theta_k, x_k and y_k for every joint."""
         for k in range(JOINTS):

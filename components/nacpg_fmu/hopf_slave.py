@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
-from pythonfmu.enums import Fmi2Status
 from nacpg.graph import phases_from_lags
 from nacpg.hopf import HopfCPG as HopfModel
+from pythonfmu.enums import Fmi2Status
 
 
 class HopfCPG(CpgSlave):
@@ -30,11 +28,7 @@ class HopfCPG(CpgSlave):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        self.add_input("omega", "omega", 2 * math.pi, lambda v: self.model.set_omega(v),
-                       "angular frequency")
-        for k in range(JOINTS):
-            self.add_input(f"A_{k + 1}", "amplitude", math.radians(10.0),
-                           lambda v, k=k: self.model.set_amplitude(k, v), f"amplitude of joint {k + 1}")
+        self.add_rhythm_inputs()
         self.add_lag_inputs()
         self.add_parameter("alpha", 30.0, "learning rate", "1/s")
         self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
 from nacpg.graph import phases_from_lags
 from nacpg.model import NACPG as NacpgModel
@@ -37,11 +35,7 @@ class NACPG(CpgSlave):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        self.add_input("omega", "omega", 2 * math.pi, lambda v: self.model.set_omega(v),
-                       "angular frequency")
-        for k in range(JOINTS):
-            self.add_input(f"A_{k + 1}", "amplitude", math.radians(10.0),
-                           lambda v, k=k: self.model.set_amplitude(k, v), f"amplitude of joint {k + 1}")
+        self.add_rhythm_inputs()
         for k in range(JOINTS):
             self.add_input(f"b_{k + 1}", "offset", 0.0,
                            lambda v, k=k: self.model.set_offset(k, v), f"offset ratio of joint {k + 1}")

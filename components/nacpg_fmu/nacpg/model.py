@@ -15,14 +15,16 @@ integration schemes share the inputs, the coupling graph and the constraint func
 
 ``"precise"`` (default)
     The same limit cycle in phase-amplitude form, stepped exactly. The radius follows the exact
-    solution of r' = alpha r (1 - r^2); the uniform phase psi advances at omega and is coupled as
-    psi_i' = omega_i + phase_i' + sum_j h_ij sin(psi_j - psi_i + dphi_ij), so the coupling moves
-    phases only and never the amplitude, and a moving set phase carries its oscillator along; the cycle angle is psi mapped piecewise so that the half with x' > 0
-    runs at omega/(1 - h_a) and the other at omega/(1 + h_a) (eq. 3) with the switch placed
-    exactly. A, b and the set phases follow their inputs along bounded-speed C1 transitions
-    (:mod:`nacpg.shaping`), so theta is continuous with a bounded rate whatever the inputs do.
-    The amplitude error is that of sampling a sinusoid, below 0.1 %. The same constraint
-    function bounds what is left: off-cycle transients.
+    solution of r' = alpha r (1 - r^2). The uniform phase psi advances as
+    psi_i' = omega_i + phase_i' + sum_j h_ij sin(psi_j - psi_i + dphi_ij): the coupling moves
+    phases only, never the amplitude, and a moving set phase carries its oscillator along. The
+    cycle angle is psi mapped piecewise, so that the half with x' > 0 runs at omega/(1 - h_a)
+    and the other at omega/(1 + h_a) (eq. 3), the switch placed exactly; coupled oscillators
+    with any h_a keep constant time lags. A, b and the set phases follow their inputs along
+    bounded-speed transitions (:mod:`nacpg.shaping`), so theta is continuous with a bounded rate
+    whatever the inputs do. The amplitude error is that of sampling a sinusoid, below 0.1 %.
+    The same constraint function bounds what is left: off-cycle transients (a start off the
+    cycle, a clamp after a drastic change).
 
 The constraint function of eqs. (4)/(12) is :func:`constraint`.
 """
