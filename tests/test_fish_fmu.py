@@ -10,14 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2Discard
+from fmi_host import FMICallException, Instance
+from fmpy import read_model_description
+from fmpy.fmi2 import fmi2Discard, fmi2Error
 from fmpy.validation import validate_fmu
 
 from fish.parameters import FishParameters, scalar_parameters
 from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
-from orchestration.build import COMPONENTS, build_component
+from orchestration.build import COMPONENTS
 
 pytestmark = pytest.mark.integration
 
@@ -29,8 +29,8 @@ DRIVER = Path(__file__).with_name("fish_libcosim_driver.py")
 
 
 @pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory):
-    return build_component(COMPONENTS["RoboticFish"], tmp_path_factory.mktemp("fmus"))
+def fmu_path(fmu_dir):
+    return fmu_dir / "RoboticFish.fmu"
 
 
 @pytest.fixture(scope="session")
@@ -38,51 +38,38 @@ def description(fmu_path):
     return read_model_description(fmu_path)
 
 
-class Fish:
-    """One instance of the FMU through fmpy, looked up by variable name."""
-
-    def __init__(self, fmu_path, description, tmp_path, initialize=True):
-        self.refs = {v.name: v.valueReference for v in description.modelVariables}
-        self.fmu = FMU2Slave(guid=description.guid, modelIdentifier=description.coSimulation.modelIdentifier,
-                             unzipDirectory=extract(fmu_path, unzipdir=tmp_path / "unzipped"),
-                             instanceName="fish")
-        self.fmu.instantiate(loggingOn=True)
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        if initialize:
-            self.initialize()
-
-    def initialize(self):
-        self.fmu.exitInitializationMode()
-
-    def set(self, **values):
-        self.fmu.setReal([self.refs[n] for n in values], list(values.values()))
-
-    def get(self, *names):
-        return self.fmu.getReal([self.refs[n] for n in names])
-
-    def command(self, values):
-        self.set(**{f"theta_cmd_{k}": v for k, v in enumerate(values, start=1)})
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-
-
 @pytest.fixture
-def fish(fmu_path, description, tmp_path):
-    instance = Fish(fmu_path, description, tmp_path)
+def fish(fmu_path):
+    instance = Instance(fmu_path)
     yield instance
     instance.close()
 
 
-def run_fmpy(fish):
+def command(instance, angles):
+    for k, angle in enumerate(angles, start=1):
+        instance.set(f"theta_cmd_{k}", angle)
+
+
+def run_fmpy(instance, steps=STEPS):
     rows = []
-    for n in range(STEPS):
-        fish.command(GAIT(n * 0.01))
-        fish.fmu.doStep(n * 0.01, 0.01)
-        rows.append(fish.get(*OUTPUTS))
+    for n in range(steps):
+        command(instance, GAIT(n * 0.01))
+        instance.step()
+        rows.append(instance.get(*OUTPUTS))
     return np.array(rows)
+
+
+def errors(instance):
+    """The texts the instance logged at fmi2Error, then forgotten."""
+    texts = [text for status, text in instance.messages if status == fmi2Error]
+    instance.messages.clear()
+    return "\n".join(texts)
+
+
+def assert_step_discarded(instance):
+    with pytest.raises(FMICallException) as caught:
+        instance.slave.doStep(instance.time, 0.01)
+    assert caught.value.status == fmi2Discard
 
 
 def test_fmpy_validate_finds_no_problem(fmu_path, description):
@@ -136,12 +123,6 @@ def test_libcosim_gives_identical_outputs_and_loads_the_shipped_kernel(fish, fmu
     assert "fish kernel: shipped" in result.stdout + result.stderr
 
 
-def assert_step_discarded(fish, time):
-    with pytest.raises(FMICallException) as caught:
-        fish.fmu.doStep(time, 0.01)
-    assert caught.value.status == fmi2Discard
-
-
 def test_a_host_runs_the_fmu_again_after_the_first_extraction_is_gone(fmu_path):
     # fmpy extracts to a new folder per run and deletes it; the host keeps the first run's
     # modules, so a second run must not need that folder's files.
@@ -158,85 +139,82 @@ print(runs[0]["u"][-1])
     assert 0.15 < float(result.stdout.split()[-1]) < 0.3
 
 
-def test_nan_and_infinite_commands_are_refused_and_change_nothing(fish, capsys):
-    fish.command([0.1, 0.1, 0.1, 0.1])
-    fish.fmu.doStep(0.0, 0.01)
-    for n, bad in enumerate((math.nan, math.inf, -math.inf, math.nan, math.nan), start=1):
+def test_nan_and_infinite_commands_are_refused_and_change_nothing(fish):
+    command(fish, [0.1, 0.1, 0.1, 0.1])
+    fish.step()
+    for bad in (math.nan, math.inf, -math.inf, math.nan, math.nan):
         before = fish.get(*OUTPUTS, "theta_cmd_2")
-        fish.set(theta_cmd_2=bad)
+        fish.set("theta_cmd_2", bad)
         assert fish.get(*OUTPUTS, "theta_cmd_2") == before
-        assert_step_discarded(fish, n * 0.01)  # the host hears of it, and survives
+        assert_step_discarded(fish)  # the host hears of it, and survives
         assert fish.get(*OUTPUTS) == before[:-1]
-    log = capsys.readouterr().out
+    log = errors(fish)
     assert "theta_cmd_2 = nan refused, nothing changed" in log
     assert "theta_cmd_2 = inf refused" in log and "theta_cmd_2 = -inf refused" in log
-    fish.fmu.doStep(0.06, 0.01)  # a good command steps again
+    fish.step()  # a good command steps again
     assert fish.get("x") != before[:1]
 
 
-def test_invalid_parameters_are_refused_by_name_and_value(fmu_path, description, tmp_path, capsys):
-    fish = Fish(fmu_path, description, tmp_path, initialize=False)
-    for name, value, reason in (("head.mass", -1.0, "must be a finite number > 0"),
-                                ("link_3.length", 0.0, "must be a finite number > 0"),
-                                ("fluid.density", math.nan, "not finite"),
-                                ("head.joint_offset", 0.3, "must be shorter than head.length")):
-        before = fish.get(name)
-        fish.set(**{name: value})
-        assert fish.get(name) == before
-        log = capsys.readouterr().out
-        assert f"{name} = {value!r} refused, nothing changed" in log and reason in log
-    fish.set(**{"initial.surge_speed": 0.3, "head.mass": 1.5})
-    fish.initialize()
-    assert fish.get("u", "head.mass") == [0.3, 1.5]
-    fish.set(**{"head.mass": 1.6})
-    assert fish.get("head.mass") == [1.5]
-    assert "cannot change after initialisation" in capsys.readouterr().out
-    assert_step_discarded(fish, 0.0)
+def test_invalid_parameters_are_refused_by_name_and_value(fmu_path):
+    bad = {"head.mass": (-1.0, "must be a finite number > 0"),
+           "link_3.length": (0.0, "must be a finite number > 0"),
+           "fluid.density": (math.nan, "not finite"),
+           "head.joint_offset": (0.3, "must be shorter than head.length")}
+    fish = Instance(fmu_path, start={**{name: value for name, (value, _) in bad.items()},
+                                     "initial.surge_speed": 0.3, "head.length": 0.26})
+    log = errors(fish)
+    for name, (value, reason) in bad.items():
+        assert f"{name} = {value!r} refused, nothing changed: {reason}" in log
+    defaults = FishParameters()
+    assert fish.get("head.mass", "link_3.length", "fluid.density", "head.joint_offset") == [
+        defaults.head_mass, defaults.link_length[2], defaults.fluid_density,
+        defaults.head_joint_offset]
+    assert fish.get("u", "head.length") == [0.3, 0.26]  # the good values did apply
+    fish.set("head.mass", 1.6)
+    assert fish.get("head.mass") == [defaults.head_mass]
+    assert "cannot change after initialisation" in errors(fish)
+    assert_step_discarded(fish)
     fish.close()
 
 
-def test_a_step_that_is_not_a_multiple_of_10_ms_is_discarded(fish, capsys):
-    fish.command(GAIT(0.0))
+def test_a_step_that_is_not_a_multiple_of_10_ms_is_discarded(fish):
+    command(fish, GAIT(0.0))
     before = fish.get(*OUTPUTS)
     with pytest.raises(FMICallException) as caught:
-        fish.fmu.doStep(0.0, 0.015)
+        fish.slave.doStep(0.0, 0.015)
     assert caught.value.status == fmi2Discard
     assert fish.get(*OUTPUTS) == before
-    assert "communication step 0.015 s" in capsys.readouterr().out
-    fish.fmu.doStep(0.0, 0.02)  # two base steps in one call
+    assert "communication step 0.015 s" in errors(fish)
+    fish.step(0.02)  # two base steps in one call
     assert fish.get("x") != before[:1]
 
 
-def test_commands_beyond_the_servo_limits_are_clamped_and_logged_once(fish, capsys):
-    for n in range(20):
-        fish.command([2.0, -2.0, 2.0, 2.0])
-        fish.fmu.doStep(n * 0.01, 0.01)
+def test_commands_beyond_the_servo_limits_are_clamped_and_logged_once(fish):
+    for _ in range(20):
+        command(fish, [2.0, -2.0, 2.0, 2.0])
+        fish.step()
     assert max(fish.get("theta_1", "theta_3")) <= FishParameters().servo_angle_limit
-    assert capsys.readouterr().out.count("exceeds the servo limits") == 1
+    warnings = [text for _, text in fish.messages if "exceeds the servo limits" in text]
+    assert len(warnings) == 1 and "clamped to" in warnings[0]
 
 
 def test_reset_starts_the_same_swim_again(fish):
-    first = run_fmpy(fish)[:100]
-    fish.fmu.reset()
-    fish.fmu.setupExperiment(startTime=0.0)
-    fish.fmu.enterInitializationMode()
-    fish.initialize()
+    first = run_fmpy(fish, 100)
+    fish.slave.reset()
+    fish.slave.setupExperiment(startTime=0.0)
+    fish.slave.enterInitializationMode()
+    fish.slave.exitInitializationMode()
+    fish.time = 0.0
     assert fish.get("x", "u", "theta_1") == [0.0, 0.0, 0.0]
-    again = []
-    for n in range(100):
-        fish.command(GAIT(n * 0.01))
-        fish.fmu.doStep(n * 0.01, 0.01)
-        again.append(fish.get(*OUTPUTS))
-    assert np.array_equal(np.array(again), first)
+    assert np.array_equal(run_fmpy(fish, 100), first)
 
 
-def test_two_instances_in_one_process_are_independent(fmu_path, description, tmp_path):
-    swimming = Fish(fmu_path, description, tmp_path / "a")
-    resting = Fish(fmu_path, description, tmp_path / "b")
+def test_two_instances_in_one_process_are_independent(fmu_path):
+    swimming, resting = Instance(fmu_path), Instance(fmu_path)
     for n in range(100):
-        swimming.command(GAIT(n * 0.01))
-        swimming.fmu.doStep(n * 0.01, 0.01)
-        resting.fmu.doStep(n * 0.01, 0.01)
+        command(swimming, GAIT(n * 0.01))
+        swimming.step()
+        resting.step()
     assert swimming.get("x")[0] > 0.01
     assert resting.get(*OUTPUTS) == [0.0] * len(OUTPUTS)
     swimming.close()
