@@ -1,0 +1,221 @@
+"""RoboticFish.fmu: valid FMI 2.0, same outputs as the pure model and under libcosim, bad input refused."""
+
+import math
+import os
+import re
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmi_host import FMICallException, Instance
+from fmpy import read_model_description
+from fmpy.fmi2 import fmi2Discard, fmi2Error
+from fmpy.validation import validate_fmu
+
+from fish.parameters import FishParameters, scalar_parameters
+from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
+from orchestration.build import COMPONENTS
+
+pytestmark = pytest.mark.integration
+
+OUTPUTS = ("x", "y", "psi", "vx", "vy", "r", "u", "v", "theta_1", "theta_2", "theta_3", "theta_4",
+           "tau_1", "tau_2", "tau_3", "tau_4", "power", "energy")
+GAIT = sinusoidal_gait(PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, 1.0)
+STEPS = 300
+DRIVER = Path(__file__).with_name("fish_libcosim_driver.py")
+
+
+@pytest.fixture(scope="session")
+def fmu_path(fmu_dir):
+    return fmu_dir / "RoboticFish.fmu"
+
+
+@pytest.fixture(scope="session")
+def description(fmu_path):
+    return read_model_description(fmu_path)
+
+
+@pytest.fixture
+def fish(fmu_path):
+    instance = Instance(fmu_path)
+    yield instance
+    instance.close()
+
+
+def command(instance, angles):
+    for k, angle in enumerate(angles, start=1):
+        instance.set(f"theta_cmd_{k}", angle)
+
+
+def run_fmpy(instance, steps=STEPS):
+    rows = []
+    for n in range(steps):
+        command(instance, GAIT(n * 0.01))
+        instance.step()
+        rows.append(instance.get(*OUTPUTS))
+    return np.array(rows)
+
+
+def errors(instance):
+    """The texts the instance logged at fmi2Error, then forgotten."""
+    texts = [text for status, text in instance.messages if status == fmi2Error]
+    instance.messages.clear()
+    return "\n".join(texts)
+
+
+def assert_step_discarded(instance):
+    with pytest.raises(FMICallException) as caught:
+        instance.slave.doStep(instance.time, 0.01)
+    assert caught.value.status == fmi2Discard
+
+
+def test_fmpy_validate_finds_no_problem(fmu_path, description):
+    assert validate_fmu(str(fmu_path)) == []
+    assert description.defaultExperiment.stepSize == "0.01"
+    assert description.fmiVersion == "2.0" and description.coSimulation is not None
+
+
+def test_variables_are_those_of_the_issue_and_of_the_docstring(description):
+    by_causality = {}
+    for variable in description.modelVariables:
+        by_causality.setdefault(variable.causality, []).append(variable.name)
+    assert by_causality["input"] == [f"theta_cmd_{k}" for k in range(1, 5)]
+    assert by_causality["output"] == list(OUTPUTS)
+    assert by_causality["parameter"] == [spec.name for spec in scalar_parameters()]
+    start = {v.name: float(v.start) for v in description.modelVariables if v.causality == "parameter"}
+    assert start["head.mass"] == 1.41 and start["link_2.height"] == 0.085
+    script = Path(COMPONENTS["RoboticFish"].script)
+    doc = subprocess.run(  # a child process: the host must never import an FMU's script
+        [sys.executable, "-c", f"import {script.stem}; print({script.stem}.RoboticFish.__doc__)"],
+        cwd=script.parent, capture_output=True, text=True, check=True).stdout
+    rows = re.findall(r"^    \| ([\w.]+) \| (input|output|parameter) \| (\w+) \| ([^|]*) \|", doc,
+                      re.MULTILINE)
+    assert [name for name, *_ in rows] == [v.name for v in description.modelVariables]
+    units = {v.name: v.unit for v in description.modelVariables}
+    assert all(units[name] == unit.strip() for name, _, _, unit in rows)
+
+
+def test_outputs_equal_the_pure_model(fish):
+    fmu_rows = run_fmpy(fish)
+    pure = simulate(GAIT, STEPS * 0.01, FishParameters())
+    names = [("shaft_energy" if n == "energy" else n) for n in OUTPUTS]
+    expected = np.column_stack([pure[n][1:] for n in names])
+    assert np.abs(fmu_rows - expected).max() <= 1e-12
+    assert fmu_rows[-1, 0] > 0.2  # it swam
+
+
+def test_libcosim_gives_identical_outputs_and_loads_the_shipped_kernel(fish, fmu_path, tmp_path):
+    fmu_rows = run_fmpy(fish)
+    out = tmp_path / "libcosim.npy"
+    environment = dict(os.environ)
+    environment["LD_PRELOAD"] = str(Path(sysconfig.get_config_var("LIBDIR"))
+                                    / sysconfig.get_config_var("LDLIBRARY"))
+    environment["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{environment.get('PATH', '')}"
+    environment.pop("PYTHONPATH", None)
+    result = subprocess.run([sys.executable, str(DRIVER), str(fmu_path), str(out), str(STEPS)],
+                            capture_output=True, text=True, env=environment, timeout=120)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert np.array_equal(np.load(out), fmu_rows)
+    # A fresh host that never imported fish runs the FMU's own copy and its shipped library.
+    assert "fish kernel: shipped" in result.stdout + result.stderr
+
+
+def test_a_host_runs_the_fmu_again_after_the_first_extraction_is_gone(fmu_path):
+    # fmpy extracts to a new folder per run and deletes it; the host keeps the first run's
+    # modules, so a second run must not need that folder's files.
+    script = f"""
+import fmpy
+runs = [fmpy.simulate_fmu({str(fmu_path)!r}, stop_time=0.5,
+                          start_values={{"initial.surge_speed": 0.3}}) for _ in range(3)]
+assert all((run["u"] == runs[0]["u"]).all() for run in runs), "runs differ"
+print(runs[0]["u"][-1])
+"""
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert 0.15 < float(result.stdout.split()[-1]) < 0.3
+
+
+def test_nan_and_infinite_commands_are_refused_and_change_nothing(fish):
+    command(fish, [0.1, 0.1, 0.1, 0.1])
+    fish.step()
+    for bad in (math.nan, math.inf, -math.inf, math.nan, math.nan):
+        before = fish.get(*OUTPUTS, "theta_cmd_2")
+        fish.set("theta_cmd_2", bad)
+        assert fish.get(*OUTPUTS, "theta_cmd_2") == before
+        assert_step_discarded(fish)  # the host hears of it, and survives
+        assert fish.get(*OUTPUTS) == before[:-1]
+    log = errors(fish)
+    assert "theta_cmd_2 = nan refused, nothing changed" in log
+    assert "theta_cmd_2 = inf refused" in log and "theta_cmd_2 = -inf refused" in log
+    fish.step()  # a good command steps again
+    assert fish.get("x") != before[:1]
+
+
+def test_invalid_parameters_are_refused_by_name_and_value(fmu_path):
+    bad = {"head.mass": (-1.0, "must be a finite number > 0"),
+           "link_3.length": (0.0, "must be a finite number > 0"),
+           "fluid.density": (math.nan, "not finite"),
+           "head.joint_offset": (0.3, "must be shorter than head.length")}
+    fish = Instance(fmu_path, start={**{name: value for name, (value, _) in bad.items()},
+                                     "initial.surge_speed": 0.3, "head.length": 0.26})
+    log = errors(fish)
+    for name, (value, reason) in bad.items():
+        assert f"{name} = {value!r} refused, nothing changed: {reason}" in log
+    defaults = FishParameters()
+    assert fish.get("head.mass", "link_3.length", "fluid.density", "head.joint_offset") == [
+        defaults.head_mass, defaults.link_length[2], defaults.fluid_density,
+        defaults.head_joint_offset]
+    assert fish.get("u", "head.length") == [0.3, 0.26]  # the good values did apply
+    fish.set("head.mass", 1.6)
+    assert fish.get("head.mass") == [defaults.head_mass]
+    assert "cannot change after initialisation" in errors(fish)
+    assert_step_discarded(fish)
+    fish.close()
+
+
+def test_a_step_that_is_not_a_multiple_of_10_ms_is_discarded(fish):
+    command(fish, GAIT(0.0))
+    before = fish.get(*OUTPUTS)
+    with pytest.raises(FMICallException) as caught:
+        fish.slave.doStep(0.0, 0.015)
+    assert caught.value.status == fmi2Discard
+    assert fish.get(*OUTPUTS) == before
+    assert "communication step 0.015 s" in errors(fish)
+    fish.step(0.02)  # two base steps in one call
+    assert fish.get("x") != before[:1]
+
+
+def test_commands_beyond_the_servo_limits_are_clamped_and_logged_once(fish):
+    for _ in range(20):
+        command(fish, [2.0, -2.0, 2.0, 2.0])
+        fish.step()
+    assert max(fish.get("theta_1", "theta_3")) <= FishParameters().servo_angle_limit
+    warnings = [text for _, text in fish.messages if "exceeds the servo limits" in text]
+    assert len(warnings) == 1 and "clamped to" in warnings[0]
+
+
+def test_reset_starts_the_same_swim_again(fish):
+    first = run_fmpy(fish, 100)
+    fish.slave.reset()
+    fish.slave.setupExperiment(startTime=0.0)
+    fish.slave.enterInitializationMode()
+    fish.slave.exitInitializationMode()
+    fish.time = 0.0
+    assert fish.get("x", "u", "theta_1") == [0.0, 0.0, 0.0]
+    assert np.array_equal(run_fmpy(fish, 100), first)
+
+
+def test_two_instances_in_one_process_are_independent(fmu_path):
+    swimming, resting = Instance(fmu_path), Instance(fmu_path)
+    for n in range(100):
+        command(swimming, GAIT(n * 0.01))
+        swimming.step()
+        resting.step()
+    assert swimming.get("x")[0] > 0.01
+    assert resting.get(*OUTPUTS) == [0.0] * len(OUTPUTS)
+    swimming.close()
+    resting.close()
