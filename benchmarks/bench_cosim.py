@@ -20,6 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
@@ -68,13 +70,15 @@ def timed_runs(execution: Execution, repeats: int) -> list[float]:
 
 
 def bare_calls(execution: Execution) -> float:
-    """Seconds for the same FMI calls made straight, without the master's loop."""
-    slots = execution.algorithm.slots
+    """Seconds for the same FMI calls made straight (Gauss-Seidel order, inputs refreshed),
+    without the master's loop, events and observers."""
+    slots, signals = execution.algorithm.slots, execution.algorithm.signals
     step = execution.system.step_size
     execution.reset()
     started = time.perf_counter()
     for n in range(execution.system.steps):
         for slot in slots:
+            np.take(signals, slot.sources, out=slot.inputs.values)
             slot.instance.write(slot.inputs)
             slot.instance.do_step(n * step, step)
             slot.instance.read(slot.outputs)
@@ -119,8 +123,8 @@ def main() -> None:
         print(f"cost vs two empty pythonfmu FMUs: {cosim / floor:.2f} x (goal <= 2)")
         for label, values in bare.items():
             calls = statistics.median(values) / steps * 1e6
-            print(f"{label}: the FMI calls alone {calls:.1f} us/step; the master's own loop "
-                  f"{per_step[(label, False)] - calls:.1f} us/step")
+            print(f"{label}: the FMI calls and input copies alone {calls:.1f} us/step; the "
+                  f"master's loop, events and observers {per_step[(label, False)] - calls:+.1f}")
         overhead = cosim - per_step[("NACPG + RoboticFish", False)]
         recorder = executions[("NACPG + RoboticFish", True)].recorder
         started = time.perf_counter()

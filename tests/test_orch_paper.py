@@ -156,7 +156,7 @@ def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):
     (window,) = summary["metrics"]["fish"]
     assert window["from"] == 5.0 and window["to"] == 20.0
     assert window["mean_speed"] == pytest.approx(0.30, rel=0.05)
-    assert window["lateral_velocity_swing"] == pytest.approx(0.127, rel=0.15)
+    assert window["lateral_velocity_swing"] == pytest.approx(0.127, rel=0.10)
 
 
 def test_the_issues_example_runs_unchanged(tmp_path):
