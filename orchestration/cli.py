@@ -16,7 +16,7 @@ from pathlib import Path
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
 from orchestration.config import Setting, load_scenario, parse_assignment
 from orchestration.errors import ConfigError, FmuCallError, Problem
-from orchestration.results import RunOutcome, plan_metrics, write_results
+from orchestration.results import RunOutcome, metric_lines, plan_metrics, write_results
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROGRESS_UPDATES = 200
@@ -142,8 +142,8 @@ def _run(args: argparse.Namespace) -> int:
             print(f"orchestrate run: initialization failed: {error}", file=sys.stderr)
             return EXIT_FAILED
         _simulate(execution, outcome)
-        write_results(execution, folder, columns, plans, outcome,
-                      clock.perf_counter() - started)
+        summary = write_results(execution, folder, columns, plans, outcome,
+                                clock.perf_counter() - started)
     finally:
         execution.close()
     if outcome.status == "failed":
@@ -157,6 +157,8 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {execution.step_count} steps to t = {execution.time:g} s in "
           f"{execution.wall_time:.2f} s (real-time factor {execution.real_time_factor:.0f}); "
           f"results in {folder}")
+    for line in metric_lines(summary):
+        print(f"  {line}")
     return EXIT_OK
 
 

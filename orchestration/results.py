@@ -58,8 +58,9 @@ def plan_metrics(system: System) -> tuple[System, list[FishPlan]]:
 
 
 def write_results(execution, folder: Path, columns: list[str], plans: list[FishPlan],
-                  outcome: RunOutcome, total_wall: float) -> None:
-    """Write everything recorded so far; called once, after the run ended however it ended."""
+                  outcome: RunOutcome, total_wall: float) -> dict:
+    """Write everything recorded so far and return the summary; called once, after the run
+    ended however it ended."""
     system, recorder = execution.system, execution.recorder
     folder.mkdir(parents=True, exist_ok=True)
     write_csv(recorder, folder / "timeseries.csv", columns)
@@ -94,3 +95,11 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
         "files": ["timeseries.csv", *(p.name for p in plots)],
     }
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def metric_lines(summary: dict) -> list[str]:
+    """One line per measured window: ``fish 5-10 s: 0.297 m/s, V_range 0.125 m/s``."""
+    return [f"{component} {w['from']:g}-{w['to']:g} s: {w['mean_speed']:.3f} m/s, "
+            f"V_range {w['lateral_velocity_swing']:.3f} m/s"
+            for component, windows in summary["metrics"].items() for w in windows]

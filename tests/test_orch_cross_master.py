@@ -1,5 +1,6 @@
 """The orchestrator and libcosim's own master give the same trajectories (to 1e-9)."""
 
+import dataclasses
 import textwrap
 from pathlib import Path
 
@@ -105,3 +106,20 @@ def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_pa
     for k in range(1, 5):  # fmpy labels a row with its step's start time, values after it
         name = f"cpg.theta_{k}"
         np.testing.assert_allclose(theirs[name][:1000], ours[name][1:1001], rtol=0, atol=TOLERANCE)
+
+
+def test_the_exported_paper_system_runs_the_same_in_libcosim(tmp_path):
+    require_fish()
+    scenario = load_scenario(SCENARIOS / "fish-initial-gait.yaml")
+    system = resolve(dataclasses.replace(scenario, stop_time=5.0))
+    try:
+        with Execution(system) as execution:
+            execution.initialize()
+            execution.run()
+            ours = execution.recorder.arrays()
+        assert export_ssp(system, tmp_path / "fish.ssp") == []
+        theirs = run_ssp_with_libcosim(tmp_path / "fish.ssp", system)
+    finally:
+        system.close()
+    assert max(float(np.max(np.abs(ours[name][1:] - values)))
+               for name, values in theirs.items()) <= TOLERANCE

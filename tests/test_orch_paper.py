@@ -159,10 +159,11 @@ def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):
     assert window["lateral_velocity_swing"] == pytest.approx(0.127, rel=0.10)
 
 
-def test_the_issues_example_runs_unchanged(tmp_path):
+def test_the_issues_example_runs_unchanged(tmp_path, capsys):
     require_fish()
     out = tmp_path / "paper"
     assert cli.main(["run", str(SCENARIOS / "paper-initial-gait.yaml"), "--results", str(out)]) == 0
+    assert "  fish 15-20 s: 0.3" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     assert [(w["from"], w["to"]) for w in summary["metrics"]["fish"]] == [(5.0, 10.0), (15.0, 20.0)]
     assert summary["real_time_factor"] > 20
