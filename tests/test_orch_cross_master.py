@@ -20,13 +20,26 @@ SCENARIOS = Path(__file__).parents[1] / "scenarios"
 TOLERANCE = 1e-9
 
 
-def largest_difference(system) -> float:
+def run_ours(system) -> dict[str, np.ndarray]:
     with Execution(system) as execution:
         execution.initialize()
         execution.run()
-        ours = execution.recorder.arrays()
-    theirs = run_with_libcosim(system)
+        return execution.recorder.arrays()
+
+
+def difference(ours, theirs) -> float:
+    """Largest difference over every output; libcosim's rows start after the first step."""
     return max(float(np.max(np.abs(ours[name][1:] - theirs[name]))) for name in theirs)
+
+
+def largest_difference(system) -> float:
+    return difference(run_ours(system), run_with_libcosim(system))
+
+
+def ssp_difference(system, package) -> float:
+    """Export ``system``, run the package in libcosim and compare with our run."""
+    assert export_ssp(system, package) == []
+    return difference(run_ours(system), run_ssp_with_libcosim(package, system))
 
 
 def test_libcosim_agrees_on_the_test_fmus_with_an_event(tmp_path, fixture_fmus):
@@ -56,16 +69,10 @@ def test_libcosim_agrees_on_a_decimated_fmu_through_the_ssp_package(tmp_path, fi
         """)
     system = resolve(load_scenario(write_scenario(tmp_path, text, fixture_fmus)))
     try:
-        with Execution(system) as execution:
-            execution.initialize()
-            execution.run()
-            ours = execution.recorder.arrays()
-        assert export_ssp(system, tmp_path / "decimated.ssp") == []
-        theirs = run_ssp_with_libcosim(tmp_path / "decimated.ssp", system)
+        assert ssp_difference(system, tmp_path / "decimated.ssp") <= TOLERANCE
+        ours = run_ours(system)
     finally:
         system.close()
-    for name, values in theirs.items():
-        np.testing.assert_allclose(ours[name][1:], values, rtol=0, atol=TOLERANCE)
     assert not np.any(ours["g.y"][:6]) and ours["g.y"][6] == 3 * ours["src.y"][3]
 
 
@@ -92,10 +99,7 @@ def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_pa
 
     system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"))
     try:
-        with Execution(system) as execution:
-            execution.initialize()
-            execution.run()
-            ours = execution.recorder.arrays()
+        ours = run_ours(system)
         package = tmp_path / "fig7b.ssp"
         assert export_ssp(system, package) == []
     finally:
@@ -113,13 +117,6 @@ def test_the_exported_paper_system_runs_the_same_in_libcosim(tmp_path):
     scenario = load_scenario(SCENARIOS / "fish-initial-gait.yaml")
     system = resolve(dataclasses.replace(scenario, stop_time=5.0))
     try:
-        with Execution(system) as execution:
-            execution.initialize()
-            execution.run()
-            ours = execution.recorder.arrays()
-        assert export_ssp(system, tmp_path / "fish.ssp") == []
-        theirs = run_ssp_with_libcosim(tmp_path / "fish.ssp", system)
+        assert ssp_difference(system, tmp_path / "fish.ssp") <= TOLERANCE
     finally:
         system.close()
-    assert max(float(np.max(np.abs(ours[name][1:] - values)))
-               for name, values in theirs.items()) <= TOLERANCE
