@@ -13,11 +13,15 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import functools
+import hashlib
 import itertools
 import logging
 import shutil
+import sys
 import tempfile
 import weakref
+import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +49,8 @@ LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, log
 """Python logging level of an FMU log message, indexed by its fmi2Status."""
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_ERROR = 3
+PYTHONFMU_MARKER = "resources/slavemodule.txt"
+"""The file that makes an FMU a pythonfmu one."""
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
 
@@ -53,6 +59,8 @@ def _level(status: int) -> int:
     return LOG_LEVELS[status] if 0 <= status < len(LOG_LEVELS) else logging.ERROR
 
 
+_EXTRACTED: set[Path] = set()
+"""Every folder an FMU was extracted to in this process (modules loaded from them are FMUs')."""
 _TOKENS = itertools.count(1)
 _SINKS: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
 """Live instances by the componentEnvironment token their FMU passes back to the logger."""
@@ -160,14 +168,51 @@ class FmuModel:
         """The extracted FMU, made on first use."""
         if self._unzip_dir is None:
             self._unzip_dir = Path(extract(str(self.path), tempfile.mkdtemp(prefix="orch_fmu_")))
+            _EXTRACTED.add(self._unzip_dir)
         return self._unzip_dir
+
+    @functools.cached_property
+    def python_modules(self) -> dict[str, str]:
+        """For a pythonfmu FMU, each top-level Python module it bundles in resources/ (its
+        slave script, its project packages) with a digest of its files; empty otherwise.
+
+        pythonfmu runs every FMU in the host's interpreter, so modules are shared by name.
+        pythonfmu's own runtime, bundled in every such FMU, is left out.
+        """
+        with zipfile.ZipFile(self.path) as archive:
+            names = archive.namelist()
+            if PYTHONFMU_MARKER not in names:
+                return {}
+            digests: dict[str, hashlib._Hash] = {}
+            for name in sorted(names):
+                parts = name.split("/")
+                if parts[0] != "resources" or len(parts) < 2 or "__pycache__" in parts:
+                    continue
+                top = parts[1].removesuffix(".py") if len(parts) == 2 else parts[1]
+                if top in ("pythonfmu", "binaries") or (len(parts) == 2 and
+                                                        not parts[1].endswith(".py")):
+                    continue
+                digest = digests.setdefault(top, hashlib.sha256())
+                digest.update(name.encode() + b"\0" + archive.read(name))
+        return {top: digest.hexdigest() for top, digest in digests.items()}
 
     def outputs(self) -> list[Variable]:
         return [v for v in self.variables.values() if v.causality == "output"]
 
     def instantiate(self, instance_name: str,
                     fmi_call_logger: Callable[[str], None] | None = None) -> FmuInstance:
+        self._warn_shadowed()
         return FmuInstance(self, instance_name, fmi_call_logger)
+
+    def _warn_shadowed(self) -> None:
+        """Warn when the host already imported, from outside any FMU, a module this FMU bundles:
+        pythonfmu shares the interpreter, so the FMU will run the host's copy, not its own."""
+        for module in self.python_modules:
+            loaded = sys.modules.get(module)
+            origin = getattr(loaded, "__file__", None) if loaded is not None else None
+            if origin and not any(Path(origin).is_relative_to(d) for d in _EXTRACTED):
+                logger.warning("%s: the host has already imported '%s' from %s; the FMU will run "
+                               "that copy instead of its own", self.path.name, module, origin)
 
     def close(self) -> None:
         """Delete the extracted folder; instances must be freed first."""

@@ -255,7 +255,24 @@ class _Checker:
                     f"{config.decimation})", config.line)
             self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
                                                          ())
+        self.shared_modules()
         return list(models.values())
+
+    def shared_modules(self) -> None:
+        """pythonfmu FMUs share one interpreter: a module two of them bundle must be the same."""
+        seen: dict[str, tuple[str, str]] = {}
+        for config in self.scenario.components:
+            spec = self.components.get(config.name)
+            if spec is None:
+                continue
+            for module, digest in spec.model.python_modules.items():
+                first, first_digest = seen.setdefault(module, (config.name, digest))
+                if first_digest != digest:
+                    self.problem(
+                        f"components '{first}' and '{config.name}' bundle different versions of "
+                        f"the Python module '{module}'; pythonfmu runs both in one interpreter, "
+                        "so both would use whichever loads first: rebuild them from the same "
+                        "sources", config.line)
 
     def connections(self) -> list[Connection]:
         found = []

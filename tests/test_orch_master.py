@@ -1,6 +1,8 @@
 """The generic master on small pythonfmu FMUs: schemes, decimation, events, reset, faults."""
 
+import importlib
 import signal
+import sys
 import textwrap
 
 import numpy as np
@@ -8,7 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
+from orch_fixtures import FIXTURES, fixture_fmus, write_scenario  # noqa: F401 (fixture)
+from orchestration.build import Component, build_component
 from orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from orchestration.errors import ConfigError, FmuCallError
 from orchestration.execution import Execution
@@ -261,3 +264,42 @@ def test_any_start_values_resolve_or_give_config_problems(fixture_fmus, tmp_path
         resolve(scenario.with_overrides(settings=settings_)).close()
     except ConfigError as error:
         assert error.problems
+
+
+def test_fmus_bundling_different_versions_of_a_module_are_refused(tmp_path):
+    versions = {}
+    for version in ("a", "b"):
+        folder = tmp_path / version
+        folder.mkdir()
+        (folder / "orch_shared.py").write_text(f"VERSION = {version!r}\n")
+        versions[version] = folder / "orch_shared.py"
+    fmus = {"src": build_component(Component("OrchSine", FIXTURES / "orch_sine.py",
+                                             (versions["a"],)), tmp_path / "src"),
+            "g": build_component(Component("OrchGain", FIXTURES / "orch_gain.py",
+                                           (versions["b"],)), tmp_path / "g"),
+            "g2": build_component(Component("OrchGain", FIXTURES / "orch_gain.py",
+                                            (versions["a"],)), tmp_path / "g2")}
+    text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n  g: {fmu: $GAIN}\n"
+    with pytest.raises(ConfigError) as caught:
+        resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g"]})))
+    (problem,) = caught.value.problems
+    assert problem.line == 4
+    assert "'src' and 'g' bundle different versions of the Python module 'orch_shared'" in \
+        problem.message
+    resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g2"]}))).close()
+
+
+def test_a_module_the_host_imported_first_is_reported(tmp_path, monkeypatch, caplog):
+    (tmp_path / "orch_shadow.py").write_text("VERSION = 'host'\n")
+    fmu = build_component(Component("OrchSine", FIXTURES / "orch_sine.py",
+                                    (tmp_path / "orch_shadow.py",)), tmp_path / "fmu")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("orch_shadow")
+    text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n"
+    try:
+        with Execution.from_scenario(write_scenario(tmp_path, text, {"src": fmu})) as execution:
+            execution.run()
+    finally:
+        del sys.modules["orch_shadow"]
+    assert any("has already imported 'orch_shadow'" in r.message and r.levelname == "WARNING"
+               for r in caplog.records)
