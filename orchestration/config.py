@@ -18,6 +18,7 @@ This is the CLI boundary of STYLE.md: nothing past it sees YAML. The format::
     events:
       - {at: 10.0, set: {cpg.A_4: 30 deg}}
     outputs: [cpg.theta_1, fish.x]   # leave out to record every output
+    output_interval: 0.01    # s, a multiple of step_size (default: every step)
     results: results/paper-initial-gait   # relative to the working directory
 """
 
@@ -109,6 +110,8 @@ class Scenario:
     events: tuple[EventConfig, ...] = ()
     outputs: tuple[VariableRef, ...] | None = None
     """What to record; None records every output of every component."""
+    output_interval: float | None = None
+    """Record every this many seconds (a multiple of step_size); None records every step."""
     results: Path | None = None
     """Where ``orchestrate run`` writes, unless --results says otherwise."""
     algorithm: str = "jacobi"
@@ -290,7 +293,7 @@ def _decimation(value: Any) -> int:
 
 
 TOP_KEYS = ("name", "stop_time", "step_size", "start_time", "algorithm", "order", "components",
-            "connections", "events", "outputs", "results")
+            "connections", "events", "outputs", "output_interval", "results")
 COMPONENT_KEYS = ("fmu", "start", "decimation")
 EVENT_KEYS = ("at", "set")
 
@@ -378,12 +381,14 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     if "order" in top:
         order = tuple(str(item.value) for item in reader.sequence(top["order"], "order"))
     results = reader.get(top, "results", Path, "a folder", 1)
+    output_interval = reader.get(top, "output_interval", _positive, "seconds", 1)
 
     if reader.problems:
         raise ConfigError(reader.problems, label)
     return Scenario(name=name, stop_time=stop_time, components=tuple(components),
                     step_size=step_size, start_time=start_time, connections=tuple(connections),
-                    events=tuple(events), outputs=outputs, results=results, algorithm=algorithm,
+                    events=tuple(events), outputs=outputs, output_interval=output_interval,
+                    results=results, algorithm=algorithm,
                     order=order, source=source)
 
 

@@ -94,8 +94,9 @@ class Execution:
                 self.algorithm.signals,
                 [self.algorithm.index[(c, v.name)] for c, v in system.outputs],
                 [f"{c}.{v.name}" for c, v in system.outputs],
-                capacity=system.steps + 1, start_time=system.start_time,
-                step_size=system.step_size)
+                capacity=system.steps // system.record_every + 1,
+                start_time=system.start_time, step_size=system.step_size,
+                decimation=system.record_every)
             self.observers.append(self.recorder)
         self.step_count = 0
         """Master steps completed since the start."""

@@ -80,6 +80,8 @@ class System:
     """(component, variable) pairs to record."""
     steps: int
     """Master steps from start_time to stop_time."""
+    record_every: int
+    """Master steps between recorded rows."""
     order: tuple[str, ...]
     """Components in stepping order (Gauss-Seidel; Jacobi ignores it)."""
     models: list[FmuModel] = field(default_factory=list, repr=False)
@@ -388,6 +390,14 @@ def check(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
     events = checker.events(steps)
     outputs = checker.outputs()
     order = checker.order()
+    record_every = 1
+    if scenario.output_interval is not None:
+        record_every = on_grid(scenario.output_interval, 0.0, scenario.step_size) or 0
+        if record_every < 1:
+            checker.problem(f"output_interval {scenario.output_interval:g} s is not a whole "
+                            f"number of {scenario.step_size:g} s steps", None)
+            record_every = 1
     system = System(scenario, components, tuple(connections), tuple(events), tuple(outputs),
-                    steps, tuple(name for name in order if name in components), models)
+                    steps, record_every, tuple(name for name in order if name in components),
+                    models)
     return system, checker.problems

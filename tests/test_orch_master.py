@@ -303,3 +303,13 @@ def test_a_module_the_host_imported_first_is_reported(tmp_path, monkeypatch, cap
         del sys.modules["orch_shadow"]
     assert any("has already imported 'orch_shadow'" in r.message and r.levelname == "WARNING"
                for r in caplog.records)
+
+
+def test_output_interval_records_every_kth_step(tmp_path, fixture_fmus):
+    every_step = run(tmp_path, fixture_fmus)
+    sparse = run(tmp_path, fixture_fmus, extra="output_interval: 0.05\n")
+    assert len(sparse["time"]) == 21 and sparse["time"][-1] == 1.0
+    for name, values in every_step.items():
+        np.testing.assert_array_equal(sparse[name], values[::5])
+    with pytest.raises(ConfigError, match="output_interval 0.015 s is not a whole number"):
+        run(tmp_path, fixture_fmus, extra="output_interval: 0.015\n")
