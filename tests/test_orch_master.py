@@ -4,6 +4,7 @@ import importlib
 import signal
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
@@ -105,9 +106,11 @@ def test_reset_restarts_fast_from_the_same_extracted_fmus(tmp_path, fixture_fmus
         instances = dict(execution.instances)
         execution.run()
         first = execution.recorder.arrays()
+        started = time.perf_counter()
         execution.reset()
+        assert time.perf_counter() - started < 0.05  # extracting and loading take ~100 ms
         assert execution.time == 0.0 and len(execution.recorder) == 1
-        assert execution.initialization_time < 0.05 and execution.wall_time == 0.0
+        assert execution.initialization_time > 0.0 and execution.wall_time == 0.0
         execution.run()
         second = execution.recorder.arrays()
         for name in first:
