@@ -122,7 +122,6 @@ def time_kernel(scratch: Path) -> None:
     import ctypes
 
     import numpy as np
-
     from fish import kernel, model
     from fish.bodies import STATE_SIZE, build_layout, initial_state
     from fish.parameters import FishParameters

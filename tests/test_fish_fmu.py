@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fish.parameters import FishParameters, scalar_parameters
+from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 from fmi_host import FMICallException, Instance
 from fmpy import read_model_description
 from fmpy.fmi2 import fmi2Discard, fmi2Error
 from fmpy.validation import validate_fmu
 
-from fish.parameters import FishParameters, scalar_parameters
-from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 from orchestration.build import COMPONENTS
 
 pytestmark = pytest.mark.integration

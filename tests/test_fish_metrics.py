@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from fish import metrics
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from fish import metrics
 
 STEP = 0.01
 

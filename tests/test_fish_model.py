@@ -7,15 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from fish import kernel, model
 from fish.bodies import STATE_SIZE, build_layout, initial_state
-from fish.parameters import (FishParameters, ParameterError, get_scalar, scalar_parameters,
-                             with_scalar)
+from fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
 from fish.servo import limit_command
 from fish.swimmer import CompiledSwimmer, ReferenceSwimmer, make_swimmer
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 DEFAULT = FishParameters()
 LAYOUT = build_layout(DEFAULT)

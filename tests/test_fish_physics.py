@@ -10,15 +10,20 @@ from functools import cache
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from fish import metrics, model
 from fish.bodies import build_layout
 from fish.parameters import FishParameters
-from fish.simulation import (PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, degrees,
-                             simulate, sinusoidal_gait, summarize)
+from fish.simulation import (
+    PAPER_INITIAL_AMPLITUDES,
+    PAPER_INITIAL_PHASE_LAGS,
+    degrees,
+    simulate,
+    sinusoidal_gait,
+    summarize,
+)
 from fish.swimmer import make_swimmer
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 DEFAULT = FishParameters()
 IDEAL_FLUID = FishParameters(drag_surge_coefficient=0.0, drag_normal_coefficient=0.0,
@@ -195,7 +200,7 @@ def test_metrics_windows_use_whole_periods_only():
 def test_any_valid_fish_conserves_energy_and_stays_finite(scales, amplitude, lag, frequency):
     params = FishParameters(
         head_mass=1.41 * scales[0], head_length=0.25 * scales[1], fin_area=0.0065 * scales[2],
-        link_length=tuple(l * scales[3] for l in DEFAULT.link_length),
+        link_length=tuple(length * scales[3] for length in DEFAULT.link_length),
         drag_surge_coefficient=0.99 * scales[4], fin_lift_slope=1.2 * scales[5],
         head_joint_offset=0.125 * scales[1])
     gait = sinusoidal_gait([amplitude] * 4, [lag] * 3, frequency)

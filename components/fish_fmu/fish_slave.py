@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
+from fish.model import OUTPUT_NAMES
+from fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
+from fish.swimmer import CompiledSwimmer, make_swimmer
 from fmu_support import CheckedSlave
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
-
-from fish.model import OUTPUT_NAMES
-from fish.parameters import (FishParameters, ParameterError, get_scalar, scalar_parameters,
-                             with_scalar)
-from fish.swimmer import CompiledSwimmer, make_swimmer
 
 SUBSTEPS = 4
 """RK4 sub-steps per 10 ms base step."""

@@ -127,8 +127,8 @@ class FishParameters:
     @property
     def total_mass(self) -> float:
         """Head, links and fin [kg]."""
-        links = sum(self.fluid_density * math.pi / 4 * l * w * h
-                    for l, w, h in zip(self.link_length, self.link_width, self.link_height))
+        links = sum(self.fluid_density * math.pi / 4 * length * w * h
+                    for length, w, h in zip(self.link_length, self.link_width, self.link_height))
         return self.head_mass + links + self.fin_mass
 
 
