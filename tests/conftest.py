@@ -21,3 +21,11 @@ def fmu_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("fmus")
     build_all(out)
     return out
+
+
+@pytest.fixture(scope="session")
+def fixture_fmus() -> dict[str, Path]:
+    """The orchestrator's small test FMUs (tests/fixtures), by model name."""
+    from orch_fixtures import all_fixtures
+
+    return all_fixtures()

@@ -74,9 +74,8 @@ def build_fixture(name: str) -> Path:
     return fmu
 
 
-@pytest.fixture(scope="session")
-def fixture_fmus() -> dict[str, Path]:
-    """Every fixture FMU by model name."""
+def all_fixtures() -> dict[str, Path]:
+    """Every fixture FMU by model name (conftest's ``fixture_fmus``)."""
     if not FmuBuilder.has_binary():
         pytest.skip("pythonfmu has no binary for this platform")
     return {name: build_fixture(name) for name in SCRIPTS}

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from orch_fixtures import write_scenario
 
-from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
 from orchestration import cli
 from orchestration.execution import Execution
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from orch_fixtures import fixture_fmus, require_fish, write_scenario  # noqa: F401 (fixture)
+from orch_fixtures import require_fish, write_scenario
 from orch_libcosim import run_ssp_with_libcosim, run_with_libcosim
+
 from orchestration.config import load_scenario
 from orchestration.execution import Execution
 from orchestration.ssp import export_ssp

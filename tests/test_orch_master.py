@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from orch_fixtures import FIXTURES, write_scenario
 
-from orch_fixtures import FIXTURES, fixture_fmus, write_scenario  # noqa: F401 (fixture)
 from orchestration.build import Component, build_component
 from orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from orchestration.errors import ConfigError, FmuCallError

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from orch_fixtures import require_fish
+
 from orchestration import cli
 from orchestration.config import load_scenario, parse_assignment
 from orchestration.errors import FmuCallError
