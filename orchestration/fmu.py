@@ -25,6 +25,7 @@ import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
@@ -62,7 +63,7 @@ def _level(status: int) -> int:
 _EXTRACTED: set[Path] = set()
 """Every folder an FMU was extracted to in this process (modules loaded from them are FMUs')."""
 _TOKENS = itertools.count(1)
-_SINKS: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
+_SINKS: weakref.WeakValueDictionary[int, LogSink] = weakref.WeakValueDictionary()
 """Live instances by the componentEnvironment token their FMU passes back to the logger."""
 
 
@@ -82,6 +83,28 @@ def _dispatch(environment: int | None, instance: bytes, status: int, category: b
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+class LogSink(Protocol):
+    def log_message(self, status: int, category: str, text: str) -> None: ...
+
+
+def logging_callbacks(sink: LogSink) -> fmi2CallbackFunctions:
+    """fmi2 callbacks whose log messages reach ``sink.log_message(status, category, text)``.
+
+    For any fmpy host in this process: fmpy's formatting proxy has one global target, so
+    every instance shares :func:`_dispatch`, which routes by componentEnvironment. The sink is
+    held weakly; keep the callbacks alive as long as the instance.
+    """
+    token = next(_TOKENS)
+    _SINKS[token] = sink
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = _LOGGER
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    callbacks.componentEnvironment = token
+    addLoggerProxy(ctypes.byref(callbacks))
+    return callbacks
 
 
 @dataclass(frozen=True)
@@ -257,14 +280,7 @@ class FmuInstance:
             instanceName=instance_name,
             fmiCallLogger=fmi_call_logger,
         )
-        self._token = next(_TOKENS)
-        _SINKS[self._token] = self
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = _LOGGER
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks.componentEnvironment = self._token
-        addLoggerProxy(ctypes.byref(self._callbacks))
+        self._callbacks = logging_callbacks(self)
         try:
             self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception as error:  # fmpy raises a plain Exception when instantiation fails
@@ -353,4 +369,4 @@ class FmuInstance:
         if not self._freed:
             self._freed = True
             self._fmu.freeInstance()
-            _SINKS.pop(self._token, None)
+            _SINKS.pop(self._callbacks.componentEnvironment, None)
