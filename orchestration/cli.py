@@ -16,7 +16,7 @@ from pathlib import Path
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
 from orchestration.config import Setting, load_scenario, parse_assignment
 from orchestration.errors import ConfigError, FmuCallError, Problem
-from orchestration.results import RunOutcome, plan_metrics, write_results
+from orchestration.results import RunOutcome, metric_lines, plan_metrics, write_results
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROGRESS_UPDATES = 200
@@ -50,7 +50,8 @@ def _system(args: argparse.Namespace):
 
     Raises ConfigError listing every problem: the command line's, the file's and the FMUs'.
     """
-    from orchestration.system import resolve
+    from orchestration.execution import Execution
+    from orchestration.system import check
 
     problems: list[Problem] = []
     settings: list[Setting] = []
@@ -71,10 +72,14 @@ def _system(args: argparse.Namespace):
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
                                        settings)
-    try:
-        system = resolve(scenario, Path(args.fmu_dir))
-    except ConfigError as error:
-        raise ConfigError(list(error.problems) + problems, source) from None
+    system, found = check(scenario, Path(args.fmu_dir))
+    if found and system.components:  # also ask the FMUs which start values they refuse
+        try:
+            with Execution(system) as probe:
+                found += probe.apply_start_values()
+        except FmuCallError as error:
+            found.append(Problem(str(error)))
+    problems = found + problems
     if problems:
         system.close()
         raise ConfigError(problems, source)
@@ -137,8 +142,8 @@ def _run(args: argparse.Namespace) -> int:
             print(f"orchestrate run: initialization failed: {error}", file=sys.stderr)
             return EXIT_FAILED
         _simulate(execution, outcome)
-        write_results(execution, folder, columns, plans, outcome,
-                      clock.perf_counter() - started)
+        summary = write_results(execution, folder, columns, plans, outcome,
+                                clock.perf_counter() - started)
     finally:
         execution.close()
     if outcome.status == "failed":
@@ -152,6 +157,8 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {execution.step_count} steps to t = {execution.time:g} s in "
           f"{execution.wall_time:.2f} s (real-time factor {execution.real_time_factor:.0f}); "
           f"results in {folder}")
+    for line in metric_lines(summary):
+        print(f"  {line}")
     return EXIT_OK
 
 

@@ -94,13 +94,16 @@ class Execution:
                 self.algorithm.signals,
                 [self.algorithm.index[(c, v.name)] for c, v in system.outputs],
                 [f"{c}.{v.name}" for c, v in system.outputs],
-                capacity=system.steps + 1, start_time=system.start_time,
-                step_size=system.step_size)
+                capacity=system.steps // system.record_every + 1,
+                start_time=system.start_time, step_size=system.step_size,
+                decimation=system.record_every)
             self.observers.append(self.recorder)
         self.step_count = 0
         """Master steps completed since the start."""
         self.wall_time = 0.0
-        """Seconds spent initializing and stepping since the last (re)start."""
+        """Seconds spent stepping since the last (re)start."""
+        self.initialization_time = 0.0
+        """Seconds the last (re)initialization took."""
         self.failure: FmuCallError | None = None
         self._fatal: set[str] = set()
         self._initialized = False
@@ -139,17 +142,7 @@ class Execution:
         started = clock.perf_counter()
         self.step_count = 0
         self.failure = None
-        problems = []
-        for name, instance in self.instances.items():
-            instance.setup_experiment(self.system.start_time, self.stop_time)
-            extra = [a for a in start if a.component == name]
-            for assignment in (*self.system.components[name].start, *extra):
-                try:
-                    instance.set_value(assignment.variable, assignment.value)
-                except FmuCallError as error:
-                    log = "; ".join(error.log or instance.recent_log(1)) or "no log message"
-                    problems.append(Problem(f"{name}: the FMU refused the start value "
-                                            f"{assignment}: {log}", assignment.line))
+        problems = self.apply_start_values(start)
         if problems:
             raise ConfigError(problems, self._source())
         for instance in self.instances.values():
@@ -162,7 +155,23 @@ class Execution:
         for observer in self.observers:
             observer.simulation_initialized(0, self.time)
         self._initialized = True
-        self.wall_time = clock.perf_counter() - started
+        self.wall_time = 0.0
+        self.initialization_time = clock.perf_counter() - started
+
+    def apply_start_values(self, start: Sequence[Assignment] = ()) -> list[Problem]:
+        """Set up the experiment and set the start values; return those the FMUs refuse."""
+        problems = []
+        for name, instance in self.instances.items():
+            instance.setup_experiment(self.system.start_time, self.stop_time)
+            extra = [a for a in start if a.component == name]
+            for assignment in (*self.system.components[name].start, *extra):
+                try:
+                    instance.set_value(assignment.variable, assignment.value)
+                except FmuCallError as error:
+                    log = "; ".join(error.log or instance.recent_log(1)) or "no log message"
+                    problems.append(Problem(f"{name}: the FMU refused the start value "
+                                            f"{assignment}: {log}", assignment.line))
+        return problems
 
     def _source(self) -> str | None:
         source = self.system.scenario.source
@@ -298,6 +307,6 @@ class Execution:
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second, since the last (re)start."""
+        """Simulated seconds per wall-clock second of stepping, since the last (re)start."""
         simulated = self.step_count * self.system.step_size
         return simulated / self.wall_time if self.wall_time > 0 else float("nan")

@@ -13,18 +13,23 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import functools
+import hashlib
 import itertools
 import logging
 import shutil
+import sys
 import tempfile
 import weakref
+import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi1 import FMICallException
+from fmpy.fmi1 import FMICallException, printLogMessage
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -45,6 +50,8 @@ LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, log
 """Python logging level of an FMU log message, indexed by its fmi2Status."""
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_ERROR = 3
+PYTHONFMU_MARKER = "resources/slavemodule.txt"
+"""The file that makes an FMU a pythonfmu one."""
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
 
@@ -53,25 +60,51 @@ def _level(status: int) -> int:
     return LOG_LEVELS[status] if 0 <= status < len(LOG_LEVELS) else logging.ERROR
 
 
+_EXTRACTED: set[Path] = set()
+"""Every folder an FMU was extracted to in this process (modules loaded from them are FMUs')."""
 _TOKENS = itertools.count(1)
-_SINKS: weakref.WeakValueDictionary[int, FmuInstance] = weakref.WeakValueDictionary()
+_SINKS: weakref.WeakValueDictionary[int, LogSink] = weakref.WeakValueDictionary()
 """Live instances by the componentEnvironment token their FMU passes back to the logger."""
 
 
 def _dispatch(environment: int | None, instance: bytes, status: int, category: bytes,
               message: bytes) -> None:
-    """The one logger callback: fmpy's formatting proxy keeps a single global target."""
-    text = message.decode("utf-8", errors="replace")
-    category_text = category.decode("utf-8", errors="replace") if category else ""
+    """The one logger callback: fmpy's formatting proxy keeps a single global target.
+
+    Messages of FMUs instantiated elsewhere in the process (with fmpy's default callbacks) go
+    where fmpy would send them.
+    """
     sink = _SINKS.get(environment or 0)
-    if sink is not None:
-        sink.log_message(status, category_text, text)
-    else:
-        name = instance.decode("utf-8", errors="replace") if instance else "?"
-        logger.log(_level(status), "%s [%s] %s", name, category_text, text)
+    if sink is None:
+        printLogMessage(environment, instance, status, category, message)
+        return
+    sink.log_message(status, category.decode("utf-8", errors="replace") if category else "",
+                     message.decode("utf-8", errors="replace"))
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+class LogSink(Protocol):
+    def log_message(self, status: int, category: str, text: str) -> None: ...
+
+
+def logging_callbacks(sink: LogSink) -> fmi2CallbackFunctions:
+    """fmi2 callbacks whose log messages reach ``sink.log_message(status, category, text)``.
+
+    For any fmpy host in this process: fmpy's formatting proxy has one global target, so
+    every instance shares :func:`_dispatch`, which routes by componentEnvironment. The sink is
+    held weakly; keep the callbacks alive as long as the instance.
+    """
+    token = next(_TOKENS)
+    _SINKS[token] = sink
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = _LOGGER
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    callbacks.componentEnvironment = token
+    addLoggerProxy(ctypes.byref(callbacks))
+    return callbacks
 
 
 @dataclass(frozen=True)
@@ -158,14 +191,51 @@ class FmuModel:
         """The extracted FMU, made on first use."""
         if self._unzip_dir is None:
             self._unzip_dir = Path(extract(str(self.path), tempfile.mkdtemp(prefix="orch_fmu_")))
+            _EXTRACTED.add(self._unzip_dir)
         return self._unzip_dir
+
+    @functools.cached_property
+    def python_modules(self) -> dict[str, str]:
+        """For a pythonfmu FMU, each top-level Python module it bundles in resources/ (its
+        slave script, its project packages) with a digest of its files; empty otherwise.
+
+        pythonfmu runs every FMU in the host's interpreter, so modules are shared by name.
+        pythonfmu's own runtime, bundled in every such FMU, is left out.
+        """
+        with zipfile.ZipFile(self.path) as archive:
+            names = archive.namelist()
+            if PYTHONFMU_MARKER not in names:
+                return {}
+            digests: dict[str, hashlib._Hash] = {}
+            for name in sorted(names):
+                parts = name.split("/")
+                if parts[0] != "resources" or len(parts) < 2 or "__pycache__" in parts:
+                    continue
+                top = parts[1].removesuffix(".py") if len(parts) == 2 else parts[1]
+                if top in ("pythonfmu", "binaries") or (len(parts) == 2 and
+                                                        not parts[1].endswith(".py")):
+                    continue
+                digest = digests.setdefault(top, hashlib.sha256())
+                digest.update(name.encode() + b"\0" + archive.read(name))
+        return {top: digest.hexdigest() for top, digest in digests.items()}
 
     def outputs(self) -> list[Variable]:
         return [v for v in self.variables.values() if v.causality == "output"]
 
     def instantiate(self, instance_name: str,
                     fmi_call_logger: Callable[[str], None] | None = None) -> FmuInstance:
+        self._warn_shadowed()
         return FmuInstance(self, instance_name, fmi_call_logger)
+
+    def _warn_shadowed(self) -> None:
+        """Warn when the host already imported, from outside any FMU, a module this FMU bundles:
+        pythonfmu shares the interpreter, so the FMU will run the host's copy, not its own."""
+        for module in self.python_modules:
+            loaded = sys.modules.get(module)
+            origin = getattr(loaded, "__file__", None) if loaded is not None else None
+            if origin and not any(Path(origin).is_relative_to(d) for d in _EXTRACTED):
+                logger.warning("%s: the host has already imported '%s' from %s; the FMU will run "
+                               "that copy instead of its own", self.path.name, module, origin)
 
     def close(self) -> None:
         """Delete the extracted folder; instances must be freed first."""
@@ -210,14 +280,7 @@ class FmuInstance:
             instanceName=instance_name,
             fmiCallLogger=fmi_call_logger,
         )
-        self._token = next(_TOKENS)
-        _SINKS[self._token] = self
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = _LOGGER
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks.componentEnvironment = self._token
-        addLoggerProxy(ctypes.byref(self._callbacks))
+        self._callbacks = logging_callbacks(self)
         try:
             self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception as error:  # fmpy raises a plain Exception when instantiation fails
@@ -306,4 +369,4 @@ class FmuInstance:
         if not self._freed:
             self._freed = True
             self._fmu.freeInstance()
-            _SINKS.pop(self._token, None)
+            _SINKS.pop(self._callbacks.componentEnvironment, None)

@@ -80,6 +80,8 @@ class System:
     """(component, variable) pairs to record."""
     steps: int
     """Master steps from start_time to stop_time."""
+    record_every: int
+    """Master steps between recorded rows."""
     order: tuple[str, ...]
     """Components in stepping order (Gauss-Seidel; Jacobi ignores it)."""
     models: list[FmuModel] = field(default_factory=list, repr=False)
@@ -255,7 +257,24 @@ class _Checker:
                     f"{config.decimation})", config.line)
             self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
                                                          ())
+        self.shared_modules()
         return list(models.values())
+
+    def shared_modules(self) -> None:
+        """pythonfmu FMUs share one interpreter: a module two of them bundle must be the same."""
+        seen: dict[str, tuple[str, str]] = {}
+        for config in self.scenario.components:
+            spec = self.components.get(config.name)
+            if spec is None:
+                continue
+            for module, digest in spec.model.python_modules.items():
+                first, first_digest = seen.setdefault(module, (config.name, digest))
+                if first_digest != digest:
+                    self.problem(
+                        f"components '{first}' and '{config.name}' bundle different versions of "
+                        f"the Python module '{module}'; pythonfmu runs both in one interpreter, "
+                        "so both would use whichever loads first: rebuild them from the same "
+                        "sources", config.line)
 
     def connections(self) -> list[Connection]:
         found = []
@@ -344,6 +363,16 @@ class _Checker:
 def resolve(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
             build_missing: bool = True) -> System:
     """Check ``scenario`` against its FMUs; raises ConfigError listing every problem."""
+    system, problems = check(scenario, fmu_dir, build_missing)
+    if problems:
+        system.close()
+        raise ConfigError(problems, str(scenario.source) if scenario.source else None)
+    return system
+
+
+def check(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
+          build_missing: bool = True) -> tuple[System, list[Problem]]:
+    """Every problem of ``scenario``, and the system made of its valid parts (close it)."""
     checker = _Checker(scenario)
     models = checker.load_components(fmu_dir, build_missing)
     steps = on_grid(scenario.stop_time, scenario.start_time, scenario.step_size)
@@ -361,9 +390,14 @@ def resolve(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
     events = checker.events(steps)
     outputs = checker.outputs()
     order = checker.order()
-    if checker.problems:
-        for model in models:
-            model.close()
-        raise ConfigError(checker.problems, str(scenario.source) if scenario.source else None)
-    return System(scenario, components, tuple(connections), tuple(events), tuple(outputs),
-                  steps, order, models)
+    record_every = 1
+    if scenario.output_interval is not None:
+        record_every = on_grid(scenario.output_interval, 0.0, scenario.step_size) or 0
+        if record_every < 1:
+            checker.problem(f"output_interval {scenario.output_interval:g} s is not a whole "
+                            f"number of {scenario.step_size:g} s steps", None)
+            record_every = 1
+    system = System(scenario, components, tuple(connections), tuple(events), tuple(outputs),
+                    steps, record_every, tuple(name for name in order if name in components),
+                    models)
+    return system, checker.problems

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
-from orchestration.build import Component, build_component
+from orchestration.build import COMPONENTS, Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
@@ -40,10 +40,18 @@ def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: archive.read(info.filename) for info in archive.infolist()}
     root = ET.fromstring(entries["modelDescription.xml"])
+    units = set()
     for variable in root.iter("ScalarVariable"):
         real = variable.find("Real")
         for key, value in attributes.get(variable.get("name"), {}).items():
             real.set(key, value)
+            if key == "unit":
+                units.add(value)
+    if units:  # declared after CoSimulation, as the schema orders them
+        definitions = ET.Element("UnitDefinitions")
+        for unit in sorted(units):
+            ET.SubElement(definitions, "Unit", name=unit)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
     entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
         for name, data in entries.items():
@@ -66,9 +74,8 @@ def build_fixture(name: str) -> Path:
     return fmu
 
 
-@pytest.fixture(scope="session")
-def fixture_fmus() -> dict[str, Path]:
-    """Every fixture FMU by model name."""
+def all_fixtures() -> dict[str, Path]:
+    """Every fixture FMU by model name (conftest's ``fixture_fmus``)."""
     if not FmuBuilder.has_binary():
         pytest.skip("pythonfmu has no binary for this platform")
     return {name: build_fixture(name) for name in SCRIPTS}
@@ -79,3 +86,9 @@ def write_scenario(folder: Path, text: str, fmus: dict[str, Path], name: str = "
     path = folder / name
     path.write_text(string.Template(textwrap.dedent(text)).substitute(fmus))
     return path
+
+
+def require_fish() -> None:
+    """Skip unless RoboticFish is a built-in component (it is built on demand)."""
+    if "RoboticFish" not in COMPONENTS:
+        pytest.skip("RoboticFish is not a built-in component yet (the fish branch is not merged)")

@@ -10,13 +10,20 @@ from functools import cache
 
 import numpy as np
 import pytest
-
 from fish import metrics, model
 from fish.bodies import build_layout
 from fish.parameters import FishParameters
-from fish.simulation import (PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, degrees,
-                             simulate, sinusoidal_gait, summarize)
+from fish.simulation import (
+    PAPER_INITIAL_AMPLITUDES,
+    PAPER_INITIAL_PHASE_LAGS,
+    degrees,
+    simulate,
+    sinusoidal_gait,
+    summarize,
+)
 from fish.swimmer import make_swimmer
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 DEFAULT = FishParameters()
 IDEAL_FLUID = FishParameters(drag_surge_coefficient=0.0, drag_normal_coefficient=0.0,
@@ -40,7 +47,7 @@ def record_states(params, command, steps, substeps):
     swimmer = make_swimmer(params, substeps=substeps)
     states, commands = [swimmer.state], [np.zeros(4)]
     for n in range(steps):
-        swimmer.command[:] = command(n * swimmer.step)
+        swimmer.set_command(command(n * swimmer.step))
         swimmer.advance()
         states.append(swimmer.state)
         commands.append(np.array(swimmer.command[:]))
@@ -102,7 +109,7 @@ def test_zero_command_glides_to_rest_and_rest_stays_rest():
     glide = simulate(lambda t: [0.0] * 4, 60.0, FishParameters(initial_surge_speed=0.3))
     speed = np.hypot(glide["vx"], glide["vy"])
     assert np.all(np.diff(speed) <= 0.0)
-    assert 0.003 < speed[-1] < 0.01  # the model page: 0.007 m/s after 60 s
+    assert speed[-1] == pytest.approx(0.007, rel=0.1)  # the model page: 0.007 m/s after 60 s
     assert np.abs(glide["y"]).max() < 1e-12 and np.abs(glide["psi"]).max() < 1e-12
     rest = simulate(lambda t: [0.0] * 4, 5.0, DEFAULT)
     assert np.abs(rest.outputs).max() == 0.0
@@ -125,7 +132,7 @@ def test_refining_the_rk4_substeps_converges_at_fourth_order():
     def final_state(substeps):
         swimmer = make_swimmer(DEFAULT, substeps=substeps)
         for n in range(100):
-            swimmer.command[:] = gait(n * swimmer.step)
+            swimmer.set_command(gait(n * swimmer.step))
             swimmer.advance()
         return swimmer.state
 
@@ -139,7 +146,7 @@ def test_paper_initial_gait_swims_at_0_30_m_s():
     summary = summarize(swim(), DEFAULT, frequency=1.0)
     assert summary.speed == pytest.approx(0.30, rel=0.05)
     assert summary.body_lengths_per_second == pytest.approx(0.56, rel=0.05)
-    assert summary.lateral_swing == pytest.approx(0.127, rel=0.08)
+    assert summary.lateral_swing == pytest.approx(0.127, rel=0.03)
     assert summary.cost_of_transport > 0.0
 
 
@@ -147,22 +154,23 @@ def test_swing_depends_on_the_head_point_as_on_the_model_page():
     trajectory = swim()
     swings = [summarize(trajectory, DEFAULT, 1.0, head_point=point).lateral_swing
               for point in ("centre_of_mass", "joint_1", "nose")]
-    assert swings == pytest.approx([0.13, 0.41, 0.54], rel=0.08)
+    assert swings == pytest.approx([0.13, 0.41, 0.54], rel=0.05)
 
 
 def test_optimised_gaits_beat_the_initial_one_on_speed_and_swing():
     initial = summarize(swim(), DEFAULT, 1.0)
-    for amplitudes, lags, page_speed in (((15, 29, 34, 57), (55, 59, 60), 0.307),
-                                         ((16, 28, 38, 52), (59, 60, 60), 0.318)):
+    for amplitudes, lags, page_speed, page_swing in (((15, 29, 34, 57), (55, 59, 60), 0.307, 0.082),
+                                                     ((16, 28, 38, 52), (59, 60, 60), 0.318, 0.088)):
         summary = summarize(swim(amplitudes, lags), DEFAULT, 1.0)
-        assert summary.speed == pytest.approx(page_speed, rel=0.05)
+        assert summary.speed == pytest.approx(page_speed, rel=0.03)
+        assert summary.lateral_swing == pytest.approx(page_swing, rel=0.03)
         assert summary.speed > initial.speed and summary.lateral_swing < initial.lateral_swing
 
 
 def test_speed_rises_with_frequency_from_0_5_to_2_hz():
     speeds = [summarize(swim(frequency=f), DEFAULT, f).speed for f in (0.5, 1.0, 1.5, 2.0)]
     assert np.all(np.diff(speeds) > 0.05), speeds
-    assert speeds[0] == pytest.approx(0.14, rel=0.1)
+    assert speeds[0] == pytest.approx(0.14, rel=0.05)
 
 
 def test_larger_uniform_phase_lags_slow_the_fish():
@@ -184,3 +192,20 @@ def test_metrics_windows_use_whole_periods_only():
     shorter = dataclasses.replace(trajectory, time=trajectory.time[:-30],
                                   outputs=trajectory.outputs[:-30])
     assert metrics.whole_periods(shorter.time, 1.0, settle=5.0) == slice(500, 901)
+
+
+@settings(max_examples=15, deadline=None)
+@given(scales=st.lists(st.floats(0.6, 1.6), min_size=6, max_size=6),
+       amplitude=st.floats(0.05, 0.6), lag=st.floats(0.0, 1.2), frequency=st.floats(0.5, 2.0))
+def test_any_valid_fish_conserves_energy_and_stays_finite(scales, amplitude, lag, frequency):
+    params = FishParameters(
+        head_mass=1.41 * scales[0], head_length=0.25 * scales[1], fin_area=0.0065 * scales[2],
+        link_length=tuple(length * scales[3] for length in DEFAULT.link_length),
+        drag_surge_coefficient=0.99 * scales[4], fin_lift_slope=1.2 * scales[5],
+        head_joint_offset=0.125 * scales[1])
+    gait = sinusoidal_gait([amplitude] * 4, [lag] * 3, frequency)
+    trajectory = simulate(gait, 1.0, swimmer=make_swimmer(params, substeps=16))
+    assert np.all(np.isfinite(trajectory.outputs))
+    kinetic = trajectory["kinetic_energy"]
+    residual = trajectory["shaft_energy"] - trajectory["dissipated_energy"] - (kinetic - kinetic[0])
+    assert np.abs(residual).max() < 1e-4 * max(1.0, trajectory["dissipated_energy"][-1])

@@ -1,14 +1,14 @@
 """The orchestrator and libcosim's own master give the same trajectories (to 1e-9)."""
 
+import dataclasses
 import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
+from orch_fixtures import require_fish, write_scenario
 from orch_libcosim import run_ssp_with_libcosim, run_with_libcosim
-from orchestration.build import DEFAULT_OUT
+
 from orchestration.config import load_scenario
 from orchestration.execution import Execution
 from orchestration.ssp import export_ssp
@@ -20,13 +20,26 @@ SCENARIOS = Path(__file__).parents[1] / "scenarios"
 TOLERANCE = 1e-9
 
 
-def largest_difference(system) -> float:
+def run_ours(system) -> dict[str, np.ndarray]:
     with Execution(system) as execution:
         execution.initialize()
         execution.run()
-        ours = execution.recorder.arrays()
-    theirs = run_with_libcosim(system)
+        return execution.recorder.arrays()
+
+
+def difference(ours, theirs) -> float:
+    """Largest difference over every output; libcosim's rows start after the first step."""
     return max(float(np.max(np.abs(ours[name][1:] - theirs[name]))) for name in theirs)
+
+
+def largest_difference(system) -> float:
+    return difference(run_ours(system), run_with_libcosim(system))
+
+
+def ssp_difference(system, package) -> float:
+    """Export ``system``, run the package in libcosim and compare with our run."""
+    assert export_ssp(system, package) == []
+    return difference(run_ours(system), run_ssp_with_libcosim(package, system))
 
 
 def test_libcosim_agrees_on_the_test_fmus_with_an_event(tmp_path, fixture_fmus):
@@ -56,25 +69,16 @@ def test_libcosim_agrees_on_a_decimated_fmu_through_the_ssp_package(tmp_path, fi
         """)
     system = resolve(load_scenario(write_scenario(tmp_path, text, fixture_fmus)))
     try:
-        with Execution(system) as execution:
-            execution.initialize()
-            execution.run()
-            ours = execution.recorder.arrays()
-        assert export_ssp(system, tmp_path / "decimated.ssp") == []
-        theirs = run_ssp_with_libcosim(tmp_path / "decimated.ssp", system)
+        assert ssp_difference(system, tmp_path / "decimated.ssp") <= TOLERANCE
+        ours = run_ours(system)
     finally:
         system.close()
-    for name, values in theirs.items():
-        np.testing.assert_allclose(ours[name][1:], values, rtol=0, atol=TOLERANCE)
     assert not np.any(ours["g.y"][:6]) and ours["g.y"][6] == 3 * ours["src.y"][3]
 
 
 def test_libcosim_agrees_on_the_paper_initial_gait():
-    missing = [name for name in ("NACPG", "RoboticFish")
-               if not (DEFAULT_OUT / f"{name}.fmu").exists()]
-    if missing:
-        pytest.skip(f"{', '.join(missing)}.fmu not built in {DEFAULT_OUT} (orchestrate build)")
-    system = resolve(load_scenario(SCENARIOS / "paper-initial-gait.yaml"), build_missing=False)
+    require_fish()
+    system = resolve(load_scenario(SCENARIOS / "paper-initial-gait.yaml"))
     try:
         assert largest_difference(system) <= TOLERANCE
     finally:
@@ -95,10 +99,7 @@ def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_pa
 
     system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"))
     try:
-        with Execution(system) as execution:
-            execution.initialize()
-            execution.run()
-            ours = execution.recorder.arrays()
+        ours = run_ours(system)
         package = tmp_path / "fig7b.ssp"
         assert export_ssp(system, package) == []
     finally:
@@ -109,3 +110,13 @@ def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_pa
     for k in range(1, 5):  # fmpy labels a row with its step's start time, values after it
         name = f"cpg.theta_{k}"
         np.testing.assert_allclose(theirs[name][:1000], ours[name][1:1001], rtol=0, atol=TOLERANCE)
+
+
+def test_the_exported_paper_system_runs_the_same_in_libcosim(tmp_path):
+    require_fish()
+    scenario = load_scenario(SCENARIOS / "fish-initial-gait.yaml")
+    system = resolve(dataclasses.replace(scenario, stop_time=5.0))
+    try:
+        assert ssp_difference(system, tmp_path / "fish.ssp") <= TOLERANCE
+    finally:
+        system.close()

@@ -1,15 +1,23 @@
 """The generic master on small pythonfmu FMUs: schemes, decimation, events, reset, faults."""
 
+import importlib
 import signal
+import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from orch_fixtures import FIXTURES, write_scenario
 
-from orch_fixtures import fixture_fmus, write_scenario  # noqa: F401  (pytest fixture)
-from orchestration.config import load_scenario
+from orchestration.build import Component, build_component
+from orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from orchestration.errors import ConfigError, FmuCallError
 from orchestration.execution import Execution
+from orchestration.system import resolve
+from orchestration.units import UNITS, UnitError
 
 pytestmark = pytest.mark.integration
 
@@ -98,9 +106,11 @@ def test_reset_restarts_fast_from_the_same_extracted_fmus(tmp_path, fixture_fmus
         instances = dict(execution.instances)
         execution.run()
         first = execution.recorder.arrays()
+        started = time.perf_counter()
         execution.reset()
+        assert time.perf_counter() - started < 0.05  # extracting and loading take ~100 ms
         assert execution.time == 0.0 and len(execution.recorder) == 1
-        assert execution.wall_time < 0.05
+        assert execution.initialization_time > 0.0 and execution.wall_time == 0.0
         execution.run()
         second = execution.recorder.arrays()
         for name in first:
@@ -218,3 +228,91 @@ def test_ctrl_c_stops_after_the_step_in_progress_never_inside_an_fmu(tmp_path, f
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
         execution.run()
         assert execution.time == 1.0 and len(execution.recorder) == 101
+
+
+def test_fmus_instantiated_elsewhere_keep_fmpys_default_log_output(tmp_path, fixture_fmus,
+                                                                     capsys):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
+    with Execution.from_scenario(path):  # retargets fmpy's one global logger proxy
+        description = read_model_description(str(fixture_fmus["OrchSine"]))
+        other = FMU2Slave(guid=description.guid, modelIdentifier="OrchSine", instanceName="other",
+                          unzipDirectory=extract(str(fixture_fmus["OrchSine"])))
+        other.instantiate(loggingOn=True)
+        other.setReal([0], [50.0])
+        other.freeInstance()
+    assert "[ERROR] amplitude = 50.0 is outside [0, 10]; refused" in capsys.readouterr().out
+
+
+values = st.one_of(st.floats(), st.integers(-10**6, 10**6), st.text(max_size=8),
+                   st.builds(lambda x, unit: f"{x!r} {unit}", st.floats(allow_nan=False),
+                             st.sampled_from(sorted(UNITS))))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.dictionaries(st.sampled_from(["src.amplitude", "src.omega", "src.y", "g.k", "g.u",
+                                        "g.nothing", "zz.k"]), values, max_size=4))
+def test_any_start_values_resolve_or_give_config_problems(fixture_fmus, tmp_path_factory, start):
+    folder = tmp_path_factory.mktemp("fuzz")
+    scenario = load_scenario(write_scenario(folder, SINE_GAIN, {**fixture_fmus, **DEFAULTS}))
+    settings_ = []
+    for name, value in start.items():
+        try:
+            settings_.append(Setting(parse_variable_ref(name), parse_value(value)))
+        except UnitError:
+            continue  # unreadable values are refused when parsed (test_orch_units)
+    try:
+        resolve(scenario.with_overrides(settings=settings_)).close()
+    except ConfigError as error:
+        assert error.problems
+
+
+def test_fmus_bundling_different_versions_of_a_module_are_refused(tmp_path):
+    versions = {}
+    for version in ("a", "b"):
+        folder = tmp_path / version
+        folder.mkdir()
+        (folder / "orch_shared.py").write_text(f"VERSION = {version!r}\n")
+        versions[version] = folder / "orch_shared.py"
+    fmus = {"src": build_component(Component("OrchSine", FIXTURES / "orch_sine.py",
+                                             (versions["a"],)), tmp_path / "src"),
+            "g": build_component(Component("OrchGain", FIXTURES / "orch_gain.py",
+                                           (versions["b"],)), tmp_path / "g"),
+            "g2": build_component(Component("OrchGain", FIXTURES / "orch_gain.py",
+                                            (versions["a"],)), tmp_path / "g2")}
+    text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n  g: {fmu: $GAIN}\n"
+    with pytest.raises(ConfigError) as caught:
+        resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g"]})))
+    (problem,) = caught.value.problems
+    assert problem.line == 4
+    assert "'src' and 'g' bundle different versions of the Python module 'orch_shared'" in \
+        problem.message
+    resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g2"]}))).close()
+
+
+def test_a_module_the_host_imported_first_is_reported(tmp_path, monkeypatch, caplog):
+    (tmp_path / "orch_shadow.py").write_text("VERSION = 'host'\n")
+    fmu = build_component(Component("OrchSine", FIXTURES / "orch_sine.py",
+                                    (tmp_path / "orch_shadow.py",)), tmp_path / "fmu")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("orch_shadow")
+    text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n"
+    try:
+        with Execution.from_scenario(write_scenario(tmp_path, text, {"src": fmu})) as execution:
+            execution.run()
+    finally:
+        del sys.modules["orch_shadow"]
+    assert any("has already imported 'orch_shadow'" in r.message and r.levelname == "WARNING"
+               for r in caplog.records)
+
+
+def test_output_interval_records_every_kth_step(tmp_path, fixture_fmus):
+    every_step = run(tmp_path, fixture_fmus)
+    sparse = run(tmp_path, fixture_fmus, extra="output_interval: 0.05\n")
+    assert len(sparse["time"]) == 21 and sparse["time"][-1] == 1.0
+    for name, values in every_step.items():
+        np.testing.assert_array_equal(sparse[name], values[::5])
+    with pytest.raises(ConfigError, match="output_interval 0.015 s is not a whole number"):
+        run(tmp_path, fixture_fmus, extra="output_interval: 0.015\n")

@@ -79,7 +79,7 @@ class FishParameters:
     drag_normal_coefficient: float = 1.0
     """C_Dn of the resistive strips' cross-flow drag on the local height [1]."""
     drag_friction_coefficient: float = 0.01
-    """C_f of the resistive strips' skin friction on the wetted perimeter [1]."""
+    """C_f of the tail links' skin friction on their wetted perimeter (the head's is in C_Dx) [1]."""
     drag_linear_damping: float = 0.02
     """b_lin, linear damping per unit body length of head and links [N s/m2]."""
 
@@ -127,8 +127,8 @@ class FishParameters:
     @property
     def total_mass(self) -> float:
         """Head, links and fin [kg]."""
-        links = sum(self.fluid_density * math.pi / 4 * l * w * h
-                    for l, w, h in zip(self.link_length, self.link_width, self.link_height))
+        links = sum(self.fluid_density * math.pi / 4 * length * w * h
+                    for length, w, h in zip(self.link_length, self.link_width, self.link_height))
         return self.head_mass + links + self.fin_mass
 
 
