@@ -83,8 +83,9 @@ class NacpgFishEnv(gym.Env):
 
     ## Starting State
     The fish starts from rest on the best parameters recorded so far by this env (the paper's
-    reset; `reset_to="best"`; a reset with a `seed` forgets them and starts a new run), or on `initial_parameters` (`reset_to="initial"`), or on
-    `options["parameters"]` (rad) when `reset` is given them. It swims `warmup_time` seconds, then
+    reset; `reset_to="best"`; a reset with a `seed` forgets them and starts a new run), or on
+    `initial_parameters` (`reset_to="initial"`), or on `options["parameters"]` (rad) when
+    `reset` is given them. It swims `warmup_time` seconds, then
     the first speed is measured like a step's. The co-simulation restarts by fmi2Reset: the FMUs
     are neither extracted nor instantiated again.
 
@@ -121,8 +122,11 @@ class NacpgFishEnv(gym.Env):
     | `max_actions` | int | 30 | actions per episode |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
     | `fmu_dir` | path | build/fmus | where the FMUs are |
-    | `report_wall_time` | bool | True | put `cosim_wall_time` in the info (off: two identical steps give identical infos, as gymnasium's check_env demands) |
+    | `report_wall_time` | bool | True | put `cosim_wall_time` in the info (see below) |
     | `render_mode` | str | None | `"rgb_array"` |
+
+    Wall time differs between two runs of the same steps: gymnasium's check_env, which
+    compares their infos, needs `report_wall_time=False`.
 
     The defaults of the times: from rest the fish reaches 95 % of its speed in 3 s and 99.5 %
     in 5 s (hence `warmup_time`); after a change of a few degrees the speed relaxes with a time

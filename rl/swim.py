@@ -10,12 +10,12 @@ periods with the fish package's metrics.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fish import metrics
 
 from orchestration.build import DEFAULT_OUT
 from orchestration.config import load_scenario, parse_variable_ref
@@ -36,6 +36,12 @@ SWIM_LENGTH = 1e6
 """Stop time given to the FMUs [s]: a swim may go on for as long as its caller steps it."""
 
 
+def fish_metrics():
+    """The fish package's metrics module, imported only once the FMUs are loaded: pythonfmu
+    shares the interpreter, and an FMU whose ``fish`` the host imported first runs the host's."""
+    return importlib.import_module("fish.metrics")
+
+
 @dataclass(frozen=True)
 class GaitMeasurement:
     """What one gait gave over whole periods."""
@@ -54,6 +60,7 @@ def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float,
     taken at the head point ``swing_point_offset`` metres ahead of the head's centre of mass.
     A head that did not move measures 0 for both.
     """
+    metrics = fish_metrics()
     start = float(time[0])
     x, y, psi = fish["x"], fish["y"], fish["psi"]
     try:

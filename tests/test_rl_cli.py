@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 
 import pytest
+from rl_fixtures import TINY_ENV, scratch_tmpdir  # noqa: F401
 
 from rl import cli
-from rl_fixtures import TINY_ENV, scratch_tmpdir  # noqa: F401
 
 pytestmark = pytest.mark.integration
 
@@ -60,7 +60,7 @@ def test_evaluate_writes_the_table_and_fig_9b(trained_run, capsys):
     assert "| initial |" in table and "| DQN |" in table
     evaluation = json.loads((trained_run / "evaluation.json").read_text())
     initial = evaluation[0]
-    assert initial["speed"] == pytest.approx(0.2875, rel=0.02)  # 10 s from rest, 10 periods
+    assert initial["speed"] == pytest.approx(0.300, rel=0.02)  # 10 s from rest, 10 periods
     assert (trained_run / "speed_curves.png").stat().st_size > 0
 
 

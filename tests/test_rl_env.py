@@ -10,12 +10,12 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gymnasium_check_env
+from rl_fixtures import TINY_ENV, deg, scratch_tmpdir  # noqa: F401
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import rl  # noqa: F401  (registers the env)
 from rl.env import NOOP, NacpgFishEnv, action_meaning
 from rl.swim import DEFAULT_SCENARIO
-from rl_fixtures import TINY_ENV, deg, scratch_tmpdir  # noqa: F401
 
 pytestmark = pytest.mark.integration
 
@@ -75,11 +75,11 @@ def test_actions_step_one_parameter_and_clip_to_the_box(make):
 
 
 def test_initial_gait_speed_swing_and_reward_terms(make):
-    """From rest, measured late: the fish model's 0.29 m/s and 0.12 m/s swing, and eq. 18."""
+    """From rest, measured late: FISH_MODEL.md's 0.300 m/s and 0.127 m/s swing, and eq. 18."""
     env = make(warmup_time=8.0, measure_periods=2, speed_weight=200.0, swing_weight=100.0)
     observation, info = env.reset()
-    assert info["speed"] == pytest.approx(0.2875, rel=0.02)
-    assert info["lateral_swing"] == pytest.approx(0.122, rel=0.05)
+    assert info["speed"] == pytest.approx(0.300, rel=0.02)
+    assert info["lateral_swing"] == pytest.approx(0.127, rel=0.05)
     assert observation[7] == pytest.approx(info["speed"], rel=1e-6)
     assert info["reward_speed"] == pytest.approx(200.0 * info["speed"] ** 2)
     assert info["reward_swing"] == pytest.approx(-100.0 * info["lateral_swing"])

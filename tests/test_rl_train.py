@@ -12,9 +12,9 @@ import time
 
 import pytest
 import torch
+from rl_fixtures import TINY_ENV, scratch_tmpdir  # noqa: F401
 
 from rl.train import TrainConfig, make_agent, make_vec_env, train
-from rl_fixtures import TINY_ENV, scratch_tmpdir  # noqa: F401
 
 pytestmark = pytest.mark.integration
 
