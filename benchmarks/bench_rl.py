@@ -53,10 +53,11 @@ def bench_env(env_kwargs: dict, steps: int) -> None:
             if terminated or truncated:
                 env.reset()
         wall = time.perf_counter() - started
+        step_duration = env.unwrapped.step_duration
     finally:
         env.close()
     print(f"env alone: {steps} random steps in {wall:.2f} s ({steps / wall:.0f} steps/s, "
-          f"{env.unwrapped.step_duration:g} simulated s each)")
+          f"{step_duration:g} simulated s each)")
 
 
 def main() -> None:

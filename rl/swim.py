@@ -166,4 +166,7 @@ class FishSwim:
         return self._execution.get(f"{FISH}.{name}")
 
     def close(self) -> None:
-        self._execution.close()
+        """Free the FMUs; the swim cannot be used afterwards (a second close does nothing)."""
+        if self._execution is not None:
+            self._execution.close()
+            self._execution = None
