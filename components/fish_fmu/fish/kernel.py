@@ -33,7 +33,7 @@ from pathlib import Path
 logger = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).with_name("kernel.c")
-FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
+FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared")
 """No -ffast-math and no -march: the kernel must match the reference to rounding and run anywhere."""
 
 

@@ -28,6 +28,8 @@ def limit_command(command: Sequence[float], angle_limit: float,
     Scaling keeps the shape of the commanded tail curve. Returns the limited command and
     whether anything was changed. Plain floats: this runs once per step in the FMU.
     """
+    if -angle_limit <= min(command) and max(command) <= angle_limit and abs(sum(command)) <= summed_angle_limit:
+        return list(command), False  # the usual case, checked first: this runs every step
     limited = [min(max(angle, -angle_limit), angle_limit) for angle in command]
     total = abs(sum(limited))
     if total > summed_angle_limit:

@@ -91,15 +91,22 @@ class CompiledSwimmer(Swimmer):
         self._packed = (ctypes.c_double * len(packed))(*packed)
         self._state[:] = list(initial_state(self.params) if state is None else state)
         self.command[:] = [0.0] * JOINT_COUNT
-        address = ctypes.addressof
-        self._call_arguments = (address(self._packed), address(self._state), address(self.command))
-        self._output_address = address(self.output)
+        pointer = ctypes.c_void_p
+        self._call_arguments = (pointer(ctypes.addressof(self._packed)), pointer(ctypes.addressof(self._state)),
+                                pointer(ctypes.addressof(self.command)))
+        self._output_address = pointer(ctypes.addressof(self.output))
+        # ctypes objects made once: converting Python numbers costs a third of a microsecond a call
+        self._one_step = (*self._call_arguments, ctypes.c_double(self.step / self.substeps), ctypes.c_int(1),
+                          ctypes.c_int(self.substeps), self._output_address)
         self.refresh()
 
     def refresh(self) -> None:
         self._check(self.kernel.library.fish_outputs(*self._call_arguments, self._output_address))
 
     def advance(self, steps: int = 1) -> None:
+        if steps == 1:
+            self._check(self.kernel.library.fish_advance(*self._one_step))
+            return
         self._check(self.kernel.library.fish_advance(
             *self._call_arguments, self.step / self.substeps, steps, self.substeps,
             self._output_address))
