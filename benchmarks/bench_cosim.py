@@ -25,13 +25,14 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestration.build import DEFAULT_OUT, Component, build_component  # noqa: E402
+from empty_fmu import build_empty_fmu  # noqa: E402
+
+from orchestration.build import DEFAULT_OUT  # noqa: E402
 from orchestration.config import parse_scenario  # noqa: E402
 from orchestration.execution import Execution  # noqa: E402
 from orchestration.observers import write_csv  # noqa: E402
 from orchestration.system import resolve  # noqa: E402
 
-EMPTY_SCRIPT = REPO / "tests" / "fixtures" / "orch_empty.py"
 STOP_TIME = 20.0
 
 PAPER = """\
@@ -96,7 +97,8 @@ def main() -> None:
             sys.exit(f"{path} is missing: run `orchestrate build` first")
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as scratch:
         started = time.perf_counter()
-        empty = build_component(Component("OrchEmpty", EMPTY_SCRIPT), Path(scratch))
+        empty = build_empty_fmu(Path(scratch), [f"u_{k}" for k in range(1, 5)],
+                                [f"y_{k}" for k in range(1, 11)])
         print(f"empty FMU built in {time.perf_counter() - started:.2f} s")
         texts = {"NACPG + RoboticFish": PAPER.format(stop=STOP_TIME, nacpg=nacpg, fish=fish),
                  "2 x empty pythonfmu": EMPTY.format(stop=STOP_TIME, empty=empty)}

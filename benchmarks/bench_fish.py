@@ -19,38 +19,17 @@ import os
 import statistics
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
+from empty_fmu import build_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from orchestration.build import COMPONENTS, Component, build_component
+from orchestration.build import COMPONENTS, build_component
 
 OUTPUTS = ("x", "y", "psi", "vx", "vy", "r", "u", "v", "theta_1", "theta_2", "theta_3", "theta_4",
            "tau_1", "tau_2", "tau_3", "tau_4", "power", "energy")
-EMPTY_SLAVE = textwrap.dedent(f'''
-    from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Real
-
-
-    class EmptySlave(Fmi2Slave):
-        """Four inputs, eighteen outputs, a do_step that does nothing."""
-
-        default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.01)
-
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            for k in range(1, 5):
-                setattr(self, f"theta_cmd_{{k}}", 0.0)
-                self.register_variable(Real(f"theta_cmd_{{k}}", causality=Fmi2Causality.input))
-            for name in {OUTPUTS!r}:
-                setattr(self, name, 0.0)
-                self.register_variable(Real(name, causality=Fmi2Causality.output))
-
-        def do_step(self, current_time, step_size):
-            return True
-''')
 
 
 class Timed:
@@ -95,9 +74,7 @@ class Timed:
 
 
 def time_fmus(cycles: int, scratch: Path) -> None:
-    script = scratch / "EmptySlave.py"
-    script.write_text(EMPTY_SLAVE)
-    empty_fmu = build_component(Component("EmptySlave", script), scratch / "fmus")
+    empty_fmu = build_empty_fmu(scratch / "fmus", [f"theta_cmd_{k}" for k in range(1, 5)], list(OUTPUTS))
     fish_fmu = build_component(COMPONENTS["RoboticFish"], scratch / "fmus")
     fish, empty = Timed(fish_fmu, scratch), Timed(empty_fmu, scratch)
     for timed in (fish, empty):  # warm up, then forget

@@ -13,39 +13,16 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
-import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
+from empty_fmu import build_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from nacpg import NACPG, NacpgSettings, chain, fully_connected
 
 from orchestration.build import build_all
-
-EMPTY_SLAVE = textwrap.dedent('''
-    from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Real
-
-    class Empty(Fmi2Slave):
-        """4 inputs, 4 outputs, a do_step that does nothing: the floor of a pythonfmu cycle."""
-
-        default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.01)
-
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            for k in range(1, 5):
-                setattr(self, f"u_{k}", 0.0)
-                setattr(self, f"y_{k}", 0.0)
-                self.register_variable(Real(f"u_{k}", causality=Fmi2Causality.input))
-            for k in range(1, 5):
-                self.register_variable(Real(f"y_{k}", causality=Fmi2Causality.output))
-
-        def do_step(self, current_time, step_size):
-            return True
-''')
 
 
 def model_rates(sizes: list[int], seconds: float) -> None:
@@ -94,11 +71,9 @@ def cycle_block(slave: FMU2Slave, inputs: list[int], outputs: list[int], cycles:
 def fmu_cycles(blocks: int, cycles: int) -> None:
     with tempfile.TemporaryDirectory(prefix="bench_nacpg_") as scratch:
         scratch = Path(scratch)
-        (scratch / "empty_slave.py").write_text(EMPTY_SLAVE)
-        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(scratch / "empty_slave.py"),
-                        "-d", str(scratch)], check=True, capture_output=True)
-        build_all(scratch, ["NACPG"])
         four = range(1, 5)
+        build_empty_fmu(scratch, [f"u_{k}" for k in four], [f"y_{k}" for k in four])
+        build_all(scratch, ["NACPG"])
         empty = open_fmu(scratch / "Empty.fmu", [f"u_{k}" for k in four], [f"y_{k}" for k in four])
         nacpg = open_fmu(scratch / "NACPG.fmu", [f"A_{k}" for k in four], [f"theta_{k}" for k in four])
         empty_step, nacpg_step = [0], [0]

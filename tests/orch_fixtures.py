@@ -27,12 +27,11 @@ ANNOTATIONS: dict[str, dict[str, dict[str, str]]] = {
     "OrchGain": {"u": {"unit": "rad"}, "y": {"unit": "rad"}, "k": {"min": "-5", "max": "5"}},
     "OrchFail": {"fail_at": {"unit": "s"}},
     "OrchSlow20": {},
-    "OrchEmpty": {},
 }
 """Per fixture, the attributes added to each variable's ``<Real>`` element."""
 
 SCRIPTS = {"OrchSine": "orch_sine.py", "OrchGain": "orch_gain.py", "OrchFail": "orch_fail.py",
-           "OrchSlow20": "orch_slow20.py", "OrchEmpty": "orch_empty.py"}
+           "OrchSlow20": "orch_slow20.py"}
 
 
 def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:

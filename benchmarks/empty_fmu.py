@@ -1,0 +1,40 @@
+"""The FMI floor the benchmarks compare against: a pythonfmu FMU whose do_step does nothing.
+
+``build_empty_fmu`` writes and builds one with the given input and output names (all Real, all
+0), so each benchmark measures its FMU beside an empty one with the same interface, built and
+timed in the same run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from orchestration.build import Component, build_component
+
+TEMPLATE = '''"""An empty slave: {inputs} inputs, {outputs} outputs, a do_step that does nothing."""
+
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Real
+
+
+class {name}(Fmi2Slave):
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.01)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for causality, names in ((Fmi2Causality.input, {input_names!r}), (Fmi2Causality.output, {output_names!r})):
+            for variable in names:
+                setattr(self, variable, 0.0)
+                self.register_variable(Real(variable, causality=causality))
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def build_empty_fmu(out_dir: Path, inputs: list[str], outputs: list[str], name: str = "Empty") -> Path:
+    """Build ``out_dir/<name>.fmu`` with these Real inputs and outputs and return its path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    script = out_dir / f"{name.lower()}_slave.py"
+    script.write_text(TEMPLATE.format(name=name, inputs=len(inputs), outputs=len(outputs),
+                                      input_names=tuple(inputs), output_names=tuple(outputs)))
+    return build_component(Component(name, script), out_dir)
