@@ -1,10 +1,12 @@
-"""Swimming metrics for a run's summary, computed by the fish package's own metrics module.
+"""Swimming metrics for a run's summary, computed by the fish package itself.
 
-``fish.metrics`` defines each metric once, for the orchestrator and the RL env alike; it is
-imported lazily, so that without the fish package the summary says why the metrics are missing
-instead of failing. The run is cut at its event times into windows of constant commands; each
-window skips its first ``settle`` seconds (the transition) and is measured over whole gait
-periods, the period being 2 pi / omega of the component that drives the fish.
+``fish.metrics`` defines each metric once and ``fish.simulation.summarize_arrays`` computes them
+all from recorded arrays, for the orchestrator and the RL env alike. It is imported lazily, so
+that without the fish package the summary says why the metrics are missing instead of failing.
+The run is cut at its event times into windows of constant commands; each window skips its first
+``settle`` seconds (the transition) and is measured over whole gait periods, the period being
+2 pi / omega of the component that drives the fish. The Strouhal number places the fin's
+trailing edge from the recorded head pose and joint angles.
 """
 
 from __future__ import annotations
@@ -16,28 +18,20 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 FISH_MODEL = "RoboticFish"
-METRIC_INPUTS = ("x", "y", "psi", "vx", "vy", "r", "energy")
+METRIC_INPUTS = ("x", "y", "psi", "vx", "vy", "r", "energy", "theta_1", "theta_2", "theta_3", "theta_4")
 """Fish outputs the metrics read; the CLI records them alongside the scenario's outputs."""
 SETTLE = 5.0
 """Seconds skipped at the start of each window, at most half the window [s]."""
 
 
-def _window_metrics(metrics, params, time: np.ndarray, fish: Mapping[str, np.ndarray],
+def _window_metrics(simulation, params, time: np.ndarray, fish: Mapping[str, np.ndarray],
                     period: float, settle: float) -> dict[str, float]:
-    speed = metrics.mean_speed(time, fish["x"], fish["y"], period, settle)
-    found = {
-        "mean_speed": speed,
-        "lateral_velocity_swing": metrics.lateral_velocity_swing(
-            time, fish["x"], fish["y"], fish["psi"], fish["vx"], fish["vy"], fish["r"], period,
-            settle),
-        "yaw_peak_to_peak": metrics.yaw_peak_to_peak(time, fish["psi"], period, settle),
-    }
-    if params is not None:
-        found["body_lengths_per_second"] = metrics.body_lengths_per_second(
-            speed, params.body_length)
-        found["cost_of_transport"] = metrics.cost_of_transport(
-            time, fish["x"], fish["y"], fish["energy"], params.total_mass, period, settle)
-    return found
+    arrays = {**fish, "theta": np.column_stack([fish[f"theta_{k}"] for k in range(1, 5)])}
+    summary = simulation.summarize_arrays(time, arrays, params, 1.0 / period, settle)
+    return {"mean_speed": summary.speed, "lateral_velocity_swing": summary.lateral_swing,
+            "yaw_peak_to_peak": summary.yaw_peak_to_peak, "strouhal_number": summary.strouhal,
+            "body_lengths_per_second": summary.body_lengths_per_second,
+            "cost_of_transport": summary.cost_of_transport}
 
 
 def _parameters(fish_parameters: Mapping[str, float], notes: list[str]):
@@ -48,8 +42,7 @@ def _parameters(fish_parameters: Mapping[str, float], notes: list[str]):
             params = parameters.with_scalar(params, name, value)
         return params
     except (ImportError, AttributeError, ValueError) as error:
-        notes.append(f"fish parameters unavailable ({error}): no body lengths or cost of "
-                     "transport")
+        notes.append(f"fish parameters unavailable ({error}); swimming metrics skipped")
         return None
 
 
@@ -65,9 +58,9 @@ def swimming_metrics(arrays: Mapping[str, np.ndarray], component: str, omega: st
     :param fish_parameters: the fish's parameter start values (body length and mass).
     """
     try:
-        metrics = importlib.import_module("fish.metrics")
+        simulation = importlib.import_module("fish.simulation")
     except ImportError as error:
-        return [], [f"fish.metrics is not available ({error}); swimming metrics skipped"]
+        return [], [f"the fish package is not available ({error}); swimming metrics skipped"]
     if omega is None or omega not in arrays:
         return [], ["no driving component with an omega: the gait period is unknown"]
     missing = [name for name in METRIC_INPUTS if f"{component}.{name}" not in arrays]
@@ -75,6 +68,8 @@ def swimming_metrics(arrays: Mapping[str, np.ndarray], component: str, omega: st
         return [], [f"not recorded: {', '.join(missing)}; swimming metrics skipped"]
     notes: list[str] = []
     params = _parameters(fish_parameters, notes)
+    if params is None:
+        return [], notes
     time = arrays["time"]
     cuts = [time[0], *sorted(t for t in event_times if time[0] < t < time[-1]), time[-1]]
     windows = []
@@ -84,7 +79,7 @@ def swimming_metrics(arrays: Mapping[str, np.ndarray], component: str, omega: st
         settle = min(SETTLE, (end - start) / 2)
         period = 2 * math.pi / arrays[omega][chosen][-1]
         try:
-            values = _window_metrics(metrics, params, time[chosen], fish, period, start + settle)
+            values = _window_metrics(simulation, params, time[chosen], fish, period, start + settle)
         except ValueError as error:
             notes.append(f"window {start:g}-{end:g} s: {error}")
             continue

@@ -157,6 +157,13 @@ def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):
     assert window["from"] == 5.0 and window["to"] == 20.0
     assert window["mean_speed"] == pytest.approx(0.30, rel=0.05)
     assert window["lateral_velocity_swing"] == pytest.approx(0.127, rel=0.10)
+    from fish.parameters import FishParameters
+    from fish.simulation import simulate, sinusoidal_gait, summarize
+
+    gait = sinusoidal_gait(np.radians([10, 15, 20, 25]), np.radians([30, 15, 15]), 1.0)
+    alone = summarize(simulate(gait, 20.0), FishParameters(), 1.0)  # the same fish, no FMI
+    assert window["strouhal_number"] == pytest.approx(alone.strouhal, rel=0.02)
+    assert window["cost_of_transport"] == pytest.approx(alone.cost_of_transport, rel=0.02)
 
 
 def test_the_issues_example_runs_unchanged(tmp_path, capsys):

@@ -7,7 +7,7 @@ communication point, limited exactly as the FMU limits it, and held over the ste
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,20 +111,28 @@ class SwimSummary:
 def summarize(trajectory: Trajectory, params: FishParameters, frequency: float,
               settle: float = 5.0, head_point: str = "centre_of_mass") -> SwimSummary:
     """All swimming metrics over whole gait periods after ``settle`` seconds."""
-    t, x, y, psi = trajectory.time, trajectory["x"], trajectory["y"], trajectory["psi"]
+    return summarize_arrays(trajectory.time, {**{name: trajectory[name] for name in ("x", "y", "psi", "vx", "vy", "r")},
+                                              "theta": trajectory.theta, "energy": trajectory["shaft_energy"]},
+                            params, frequency, settle, head_point)
+
+
+def summarize_arrays(time: np.ndarray, arrays: Mapping[str, np.ndarray], params: FishParameters,
+                     frequency: float, settle: float = 5.0, head_point: str = "centre_of_mass") -> SwimSummary:
+    """:func:`summarize` from recorded arrays: ``x``, ``y``, ``psi``, ``vx``, ``vy``, ``r``,
+    ``theta`` (n x 4 joint angles) and ``energy`` (shaft work), as the FMU outputs them."""
+    x, y, psi = arrays["x"], arrays["y"], arrays["psi"]
     period = 1.0 / frequency
-    speed = metrics.mean_speed(t, x, y, period, settle)
+    speed = metrics.mean_speed(time, x, y, period, settle)
     offset = metrics.head_point_offset(head_point, params.head_length, params.head_joint_offset)
-    tip = trailing_edge(build_layout(params), x, y, psi, trajectory.theta)
+    tip = trailing_edge(build_layout(params), x, y, psi, arrays["theta"])
     return SwimSummary(
         speed=speed,
         lateral_swing=metrics.lateral_velocity_swing(
-            t, x, y, psi, trajectory["vx"], trajectory["vy"], trajectory["r"], period, settle,
-            offset),
-        yaw_peak_to_peak=metrics.yaw_peak_to_peak(t, psi, period, settle),
+            time, x, y, psi, arrays["vx"], arrays["vy"], arrays["r"], period, settle, offset),
+        yaw_peak_to_peak=metrics.yaw_peak_to_peak(time, psi, period, settle),
         strouhal=metrics.strouhal_number(
-            frequency, metrics.lateral_excursion(t, x, y, *tip, period, settle), speed),
+            frequency, metrics.lateral_excursion(time, x, y, *tip, period, settle), speed),
         body_lengths_per_second=metrics.body_lengths_per_second(speed, params.body_length),
-        cost_of_transport=metrics.cost_of_transport(t, x, y, trajectory["shaft_energy"],
-                                                    params.total_mass, period, settle),
+        cost_of_transport=metrics.cost_of_transport(time, x, y, arrays["energy"], params.total_mass,
+                                                    period, settle),
     )
