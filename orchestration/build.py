@@ -1,16 +1,21 @@
 """Build the project's FMUs with pythonfmu.
 
 The slaves complete their own model descriptions (units, ranges, InitialUnknowns; see
-``fmu_support``), so a build is pythonfmu's, run in a child interpreter.
+``fmu_support``), so a build is pythonfmu's, run in a child interpreter. Each FMU carries a
+digest of the sources it was built from (``resources/sources.sha256``): :func:`is_current` tells
+a stale build, which matters more than usual because pythonfmu runs every FMU in the host's
+interpreter, where an FMU built from other sources than its neighbours' shares their modules.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import shutil
 import subprocess
 import sys
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +23,7 @@ logger = logging.getLogger(__name__)
 
 COMPONENTS_DIR = Path(__file__).resolve().parents[1] / "components"
 DEFAULT_OUT = Path("build") / "fmus"
+DIGEST_ENTRY = "resources/sources.sha256"
 
 
 @dataclass(frozen=True)
@@ -57,6 +63,27 @@ COMPONENTS: dict[str, Component] = {
 """The built-in components by name; scenario files refer to them by these names."""
 
 
+def source_digest(component: Component) -> str:
+    """SHA-256 of the script, every project file and the prepare step, in a stable order."""
+    digest = hashlib.sha256(" ".join(component.prepare).encode())
+    for root in (component.script, *component.project_files):
+        files = sorted(root.rglob("*")) if root.is_dir() else [root]
+        for path in files:
+            if path.is_file() and "__pycache__" not in path.parts and path.suffix not in (".pyc", ".so"):
+                digest.update(str(path.relative_to(root.parent)).encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def is_current(component: Component, fmu: Path) -> bool:
+    """True if ``fmu`` was built from the sources ``component`` has now."""
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            return archive.read(DIGEST_ENTRY).decode().strip() == source_digest(component)
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return False
+
+
 def build_component(component: Component, out_dir: Path) -> Path:
     """Build one FMU into ``out_dir`` and return its path.
 
@@ -80,6 +107,8 @@ def build_component(component: Component, out_dir: Path) -> Path:
                    "-d", str(out_dir), *staged]
         _run_checked(command, component, "building")
     fmu = out_dir / f"{component.name}.fmu"
+    with zipfile.ZipFile(fmu, "a") as archive:
+        archive.writestr(DIGEST_ENTRY, source_digest(component) + "\n")
     logger.info("built %s", fmu)
     return fmu
 

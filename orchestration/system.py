@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
+from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
 from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
 from orchestration.errors import ConfigError, Problem
 from orchestration.fmu import FmuModel, Variable
@@ -145,16 +145,17 @@ def fmu_path(spec: str, scenario: Scenario, fmu_dir: Path, build_missing: bool) 
     """
     if spec in COMPONENTS:
         path = Path(fmu_dir) / f"{spec}.fmu"
-        if not path.exists():
+        if not is_current(COMPONENTS[spec], path):
+            state = "built from other sources" if path.exists() else "not built"
             if not build_missing:
-                raise ConfigError([Problem(f"built-in component {spec} is not built ({path}); "
+                raise ConfigError([Problem(f"built-in component {spec} is {state} ({path}); "
                                            "run `orchestrate build`")])
-            logger.info("%s is not built yet: building it into %s", spec, fmu_dir)
+            logger.info("%s is %s: building it into %s", spec, state, fmu_dir)
             try:
                 build_all(Path(fmu_dir), [spec])
             except (RuntimeError, OSError) as error:
                 raise ConfigError([Problem(
-                    f"built-in component {spec} is not built ({path}) and building it "
+                    f"built-in component {spec} is {state} ({path}) and building it "
                     f"failed: {str(error).strip().splitlines()[-1]}")]) from error
         return path
     path = Path(spec).expanduser()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmi_host import FMICallException, Instance
 from fmpy.validation import validate_fmu
-from nacpg import NACPG, HopfCPG, NacpgSettings, chain, phases_from_lags
+from nacpg import NACPG, HopfCPG, NacpgSettings, chain, fully_connected, phases_from_lags
 
 pytestmark = pytest.mark.integration
 
@@ -22,9 +22,9 @@ SCHEDULE = [(40, "omega", 4.0), (70, "A_2", 0.6), (90, "h_a_1", -0.4), (120, "b_
 STEP_SIZES = [0.01, 0.03, 0.01, 0.02]  # a doStep of k x 10 ms runs k updates
 
 
-def model_like(start: dict, scheme: str = "precise") -> NACPG:
+def model_like(start: dict, scheme: str = "precise", graph=chain(4, 2.0)) -> NACPG:
     lags = [start.get(f"dphi_{k}", 0.0) for k in (1, 2, 3)]
-    return NACPG(chain(4, 2.0), NacpgSettings(scheme=scheme), omega=start["omega"],
+    return NACPG(graph, NacpgSettings(scheme=scheme), omega=start["omega"],
                  amplitude=[start.get(f"A_{k}", math.radians(10)) for k in JOINTS],
                  offset=[start.get(f"b_{k}", 0.0) for k in JOINTS],
                  asymmetry=[start.get(f"h_a_{k}", 0.0) for k in JOINTS], phase=phases_from_lags(lags))
@@ -86,9 +86,10 @@ def test_model_description_declares_units_ranges_and_the_10ms_step(fmu_dir):
 
 
 @pytest.mark.parametrize("scheme", ["precise", "paper"])
-def test_fmu_gives_the_pure_models_outputs_through_fmpy(fmu_dir, scheme):
-    instance = Instance(fmu_dir / "NACPG.fmu", {**START, "scheme": scheme})
-    assert run_both(instance, model_like(START, scheme)) <= 1e-12
+@pytest.mark.parametrize("topology, graph", [("chain", chain(4, 2.0)), ("fully_connected", fully_connected(4, 2.0))])
+def test_fmu_gives_the_pure_models_outputs_through_fmpy(fmu_dir, scheme, topology, graph):
+    instance = Instance(fmu_dir / "NACPG.fmu", {**START, "scheme": scheme, "topology": topology})
+    assert run_both(instance, model_like(START, scheme, graph)) <= 1e-12
     instance.close()
 
 
@@ -204,7 +205,8 @@ def test_parameters_are_fixed_after_initialization(fmu_dir):
     assert "alpha = 50.0 refused" in errors[0] and "fixed after initialization" in errors[1]
 
 
-def test_unknown_scheme_is_refused_at_initialization(fmu_dir):
-    instance = Instance(fmu_dir / "NACPG.fmu", {"scheme": "rk4"})
-    assert instance.slave.getString([instance.refs["scheme"]]) == [b"precise"]
+def test_unknown_scheme_and_topology_are_refused_at_initialization(fmu_dir):
+    instance = Instance(fmu_dir / "NACPG.fmu", {"scheme": "rk4", "topology": "ring"})
+    assert instance.slave.getString([instance.refs["scheme"], instance.refs["topology"]]) == [b"precise", b"chain"]
     assert "scheme = 'rk4' refused" in instance.messages[0][1]
+    assert "topology = 'ring' refused" in instance.messages[1][1] and "fully_connected" in instance.messages[1][1]

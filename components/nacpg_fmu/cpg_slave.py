@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable
 
 from fmu_support import CheckedSlave
-from nacpg.graph import chain
+from nacpg.graph import Graph, chain
 from nacpg.limits import RANGES, Range
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, String
 
@@ -119,7 +119,8 @@ class CpgSlave(CheckedSlave):
 
             self.add_input(f"dphi_{k}", "lag", 0.0, apply, f"phase lag of joint {k + 1} behind joint {k}")
 
-    def graph(self):
+    def graph(self) -> Graph:
+        """The coupling graph: neighbours in a chain (Fig. 3), unless a subclass offers others."""
         return chain(JOINTS, self.values["h"])
 
     def make_model(self):

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
-from nacpg.graph import phases_from_lags
+from nacpg.graph import Graph, chain, fully_connected, phases_from_lags
 from nacpg.model import NACPG as NacpgModel
 from nacpg.model import SCHEMES, NacpgSettings
+
+TOPOLOGIES = {"chain": chain, "fully_connected": fully_connected}
 
 
 class NACPG(CpgSlave):
@@ -29,6 +31,7 @@ class NACPG(CpgSlave):
     | offset_rate | parameter | fixed | - | 0.2 | peak b' of a transition per omega (precise) |
     | phase_rate | parameter | fixed | - | 0.2 | peak set-phase speed per omega (precise) |
     | scheme | parameter | fixed | - | "precise" | "precise" or "paper" (eqs. 2-5 as printed) |
+    | topology | parameter | fixed | - | "chain" | "chain" (Fig. 3) or "fully_connected" (Fig. 4) |
     | theta_1..theta_4 | output | continuous | rad | calculated | joint angle A y |
     | x_1..x_4, y_1..y_4 | output | continuous | - | calculated | normalised oscillator state |
     """
@@ -51,8 +54,13 @@ class NACPG(CpgSlave):
         self.add_parameter("offset_rate", defaults.offset_rate, "peak b' of a transition per omega")
         self.add_parameter("phase_rate", defaults.phase_rate, "peak set-phase speed per omega")
         self.add_string_parameter("scheme", defaults.scheme, SCHEMES, '"precise" or "paper"')
+        self.add_string_parameter("topology", "chain", tuple(TOPOLOGIES),
+                                  '"chain" (Fig. 3) or "fully_connected" (Fig. 4), every edge weighing h')
         self.rebuild()
         self.add_outputs()
+
+    def graph(self) -> Graph:
+        return TOPOLOGIES[self.topology](JOINTS, self.values["h"])
 
     def make_model(self) -> NacpgModel:
         v = self.values
