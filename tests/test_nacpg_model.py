@@ -47,7 +47,8 @@ def generator(scheme="precise", h=2.0, lags=(0.0, 0.0, 0.0), **inputs) -> NACPG:
 
 def steady_max_step(**inputs) -> np.ndarray:
     """Largest per-step |delta theta| of each joint on the steady cycle at these inputs."""
-    theta = record(generator(**inputs), 400)
+    period = 2 * math.pi / inputs.get("omega", 2 * math.pi)
+    theta = record(generator(**inputs), int(1.2 * period / DT) + 1)
     return np.abs(np.diff(theta, axis=0)).max(axis=0)
 
 
@@ -415,3 +416,37 @@ def test_transitions_stay_between_start_and_target_and_arrive(retargets):
             assert peak <= max(rate, 1.5 * (high - low) / MIN_DURATION) * (1 + 1e-9)
     value.advance(1e9)
     assert value.value == retargets[-1][1] and value.speed == 0.0 and not value.active
+
+
+# -- any single abrupt change: theta continuous, its step bounded --------------------------------
+def single_change(kind: str, joint: int, u: float, start: dict):
+    """The input set after the change, and the change itself, for a position u in [0, 1]."""
+    if kind == "omega":
+        value = 1.0 + 14.0 * u
+        return dict(omega=value), lambda m: m.set_omega(value)
+    if kind == "amplitude":
+        value = math.pi / 2 * u
+        amplitude = list(start["amplitude"])
+        amplitude[joint] = value
+        return dict(amplitude=amplitude), lambda m: m.set_amplitude(joint, value)
+    per_joint = [0.0] * 4
+    if kind == "offset":
+        per_joint[joint] = value = 2 * u - 1
+        return dict(offset=per_joint), lambda m: m.set_offset(joint, value)
+    if kind == "asymmetry":
+        per_joint[joint] = value = 1.6 * u - 0.8
+        return dict(asymmetry=per_joint), lambda m: m.set_asymmetry(joint, value)
+    lags = list(start["lags"])
+    lags[min(joint, 2)] = 2 * u
+    return dict(lags=lags), lambda m: m.set_lags(lags)
+
+
+@given(st.lists(st.floats(0.05, 1.0), min_size=4, max_size=4), st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3),
+       st.floats(1.0, 15.0), st.sampled_from(["omega", "amplitude", "offset", "asymmetry", "lag"]),
+       st.integers(0, 3), st.floats(0.0, 1.0))
+def test_any_abrupt_change_keeps_theta_continuous_with_a_bounded_step(amplitude, lags, omega, kind, joint, u):
+    start = dict(amplitude=amplitude, lags=lags, omega=omega)
+    after, change = single_change(kind, joint, u, start)
+    steps = np.abs(np.diff(record(generator(**start), 700, {200: change}), axis=0))[199:]
+    bound = np.maximum(steady_max_step(**start), steady_max_step(**{**start, **after}))
+    assert np.all(steps <= STEP_BOUND * bound)

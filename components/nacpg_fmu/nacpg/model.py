@@ -259,9 +259,17 @@ class NACPG(CoupledOscillators):
         value = check("asymmetry", value, f"asymmetry[{i}]")
         i = self._index(i)
         before = self._turn_rate(i)
-        if self.settings.scheme == "precise":  # keep the cycle angle, hence theta, continuous
+        if self.settings.scheme == "precise":
+            # Keep the cycle angle, hence theta, continuous: the uniform phase moves, and so does
+            # the set phase, so the coupling sees no error; the set phase then returns to its
+            # target along a bounded-speed transition, carrying the oscillator with it.
             angle = angle_from_phase(self._psi[i], self._asymmetry[i])
-            self._psi[i] = phase_from_angle(angle, value)
+            moved = math.remainder(phase_from_angle(angle, value) - self._psi[i], TWO_PI)
+            self._psi[i] += moved
+            transition = self._pha[i]
+            transition.displace(moved, self.settings.phase_rate * self._omega[i])
+            self._moving.add(transition)
+            self._sync()
         self._asymmetry[i] = value
         self._zeta[i] = 1.0 - value * math.copysign(1.0, self._rate_x[i])
         self._rebase(i, before)

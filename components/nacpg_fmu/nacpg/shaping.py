@@ -66,6 +66,11 @@ class Transition:
         self._duration = duration
         self._elapsed = 0.0
 
+    def displace(self, offset: float, rate: float) -> None:
+        """Move the value by ``offset`` at once, then head back for the same target."""
+        self.value += offset
+        self.retarget(self.target, rate)
+
     def advance(self, dt: float) -> None:
         """Move on by ``dt`` seconds."""
         self._elapsed += dt
