@@ -15,7 +15,7 @@ from pathlib import Path
 
 from orchestration.errors import ConfigError, CosimError
 
-EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
 
 def _env_argument(text: str) -> tuple[str, object]:

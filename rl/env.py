@@ -101,7 +101,7 @@ class NacpgFishEnv(gym.Env):
     ## Info
     `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
     `reward_speed`, `reward_swing`, `cosim_wall_time` (s of this step, see `report_wall_time`), `simulated_time` (s of
-    this step), `action` (its meaning).
+    this step), `action` (its meaning); after a reset, `reward` too (of the first measurement).
 
     ## Arguments
     | Parameter | Type | Default | Description |

@@ -141,7 +141,7 @@ def make_agent(config: TrainConfig, env: VecEnv) -> DQN:
 
 def parameters_by_name(parameters: np.ndarray) -> dict[str, float]:
     """``{"A_1": deg, ...}`` of a gait in rad."""
-    return {name: float(math.degrees(v)) for name, v in zip(GAIT_VARIABLES, parameters)}
+    return {name: round(math.degrees(v), 9) for name, v in zip(GAIT_VARIABLES, parameters)}
 
 
 def gait_from_names(by_name: dict[str, float]) -> np.ndarray:

@@ -4,18 +4,16 @@ faults and both env checkers."""
 from __future__ import annotations
 
 import math
-import textwrap
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gymnasium_check_env
-from rl_fixtures import TINY_ENV, deg, scratch_tmpdir  # noqa: F401
+from rl_fixtures import TINY_ENV, deg, diverging_scenario, scratch_tmpdir  # noqa: F401
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import rl  # noqa: F401  (registers the env)
 from rl.env import NOOP, NacpgFishEnv, action_meaning
-from rl.swim import DEFAULT_SCENARIO
 
 pytestmark = pytest.mark.integration
 
@@ -36,10 +34,14 @@ def make(fmu_dir):
         env.close()
 
 
-def test_both_env_checkers_pass(make):
-    env = make(report_wall_time=False, render_mode="rgb_array")
-    gymnasium_check_env(env)
-    sb3_check_env(env)
+def test_both_env_checkers_pass(fmu_dir):
+    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, report_wall_time=False,
+                   render_mode="rgb_array", **TINY_ENV)
+    try:
+        gymnasium_check_env(env.unwrapped)
+        sb3_check_env(env.unwrapped)
+    finally:
+        env.close()
 
 
 def test_registered_id_builds_the_env(fmu_dir):
@@ -141,15 +143,7 @@ def test_bad_arguments_are_refused(make):
 
 
 def test_a_failing_cosimulation_ends_the_episode_with_the_error_in_info(make, tmp_path):
-    """The Hopf CPG diverges after a drastic change (Fig. 2(d)) and its FMU refuses the step."""
-    scenario = tmp_path / "hopf-fish.yaml"
-    scenario.write_text(DEFAULT_SCENARIO.read_text().replace("fmu: NACPG", "fmu: HopfCPG")
-                        + textwrap.dedent("""
-                        events:
-                          - {at: 3.0, set: {cpg.A_1: 150 deg, cpg.A_2: 150 deg, cpg.A_3: 150 deg,
-                                            cpg.A_4: 150 deg, cpg.omega: 3 Hz}}
-                        """))
-    env = make(scenario=scenario, max_actions=30)
+    env = make(scenario=diverging_scenario(tmp_path), max_actions=30)
     for episode in (1, 2):
         env.reset()
         for _ in range(30):

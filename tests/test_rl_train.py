@@ -12,7 +12,7 @@ import time
 
 import pytest
 import torch
-from rl_fixtures import TINY_ENV, scratch_tmpdir  # noqa: F401
+from rl_fixtures import TINY_ENV, diverging_scenario, scratch_tmpdir  # noqa: F401
 
 from rl.train import TrainConfig, make_agent, make_vec_env, train
 
@@ -61,6 +61,14 @@ def test_same_seed_same_curve_and_the_run_folder(fmu_dir, tmp_path):
         "model.zip", "replay_buffer.pkl", "state.json"}
     # 4 episodes of 3 steps, and 5 resets: the vec env resets after the last episode too
     assert runs[0].state.simulated_time == pytest.approx(4 * 3 * 1.5 + 5 * 2.0)
+
+
+def test_training_goes_on_through_cosimulation_failures(fmu_dir, tmp_path):
+    config = tiny_config(fmu_dir, episodes=3)
+    config.env_kwargs.update(scenario=str(diverging_scenario(tmp_path)), max_actions=30)
+    result = train(config, tmp_path / "run")
+    assert result.state.episodes == 3 and result.state.cosim_failures == 3
+    assert [row["cosim_failures"] for row in episode_rows(result.run_dir)] == ["1", "2", "3"]
 
 
 def _checkpointed_episodes(run_dir) -> int:
