@@ -34,15 +34,20 @@ class BudgetSpent(Exception):
 
 @dataclass
 class SearchResult:
+    """What one search found, and what it cost."""
+
     method: str
+    """``"random"`` or ``"powell"``."""
     best_parameters: np.ndarray
-    """[rad]"""
+    """The best gait evaluated [rad]."""
     best_reward: float
+    """Its reward, as measured during the search."""
     evaluations: int
+    """Gaits evaluated."""
     simulated_time: float
-    """[s]"""
+    """Seconds simulated [s]."""
     wall_time: float
-    """[s]"""
+    """Wall-clock seconds of the search [s]."""
 
 
 class GaitObjective:

@@ -164,9 +164,7 @@ def _baseline(args: argparse.Namespace) -> int:
         "budget_simulated_s": budget, "seed": args.seed,
         "searches": [{**dataclasses.asdict(r), "best_parameters": list(r.best_parameters)}
                      for r in results],
-        "evaluations": [{"name": e.name, "parameters_deg": e.parameters_deg, "speed": e.speed,
-                         "lateral_swing": e.lateral_swing, "reward": e.reward}
-                        for e in evaluations]}, indent=1))
+        "evaluations": [e.summary() for e in evaluations]}, indent=1))
     print(f"-> {args.out / 'baseline.json'}")
     return 0
 

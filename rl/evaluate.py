@@ -34,6 +34,11 @@ class GaitEvaluation:
     surge_speed: np.ndarray
     """The head's forward speed u over the swim [m/s]."""
 
+    def summary(self) -> dict:
+        """The figures, without the curve (for JSON)."""
+        return {"name": self.name, "parameters_deg": self.parameters_deg, "speed": self.speed,
+                "lateral_swing": self.lateral_swing, "reward": self.reward}
+
 
 def evaluate_gaits(gaits: dict[str, np.ndarray], env_kwargs: dict) -> list[GaitEvaluation]:
     """Swim each gait [rad] from rest and measure it long after the start, with the run's reward."""
@@ -106,9 +111,8 @@ def evaluate_run(run_dir: Path) -> tuple[list[GaitEvaluation], str]:
                                   "DQN": gait_from_names(best["parameters_deg"])},
                                  config.env_kwargs)
     table = format_table(evaluations)
-    (run_dir / "evaluation.json").write_text(json.dumps(
-        [{"name": e.name, "parameters_deg": e.parameters_deg, "speed": e.speed,
-          "lateral_swing": e.lateral_swing, "reward": e.reward} for e in evaluations], indent=1))
+    (run_dir / "evaluation.json").write_text(json.dumps([e.summary() for e in evaluations],
+                                                        indent=1))
     plot_speed_curves(evaluations, run_dir / "speed_curves.png")
     return evaluations, table
 

@@ -154,12 +154,19 @@ class RunState:
     """Where a run is, saved with each checkpoint."""
 
     episodes: int = 0
+    """Episodes completed."""
     timesteps: int = 0
+    """Env steps taken, over all envs."""
     best_reward: float = -math.inf
+    """The highest reward measured, over all envs."""
     best_parameters_deg: dict | None = None
+    """Its gait, ``{"A_1": deg, ...}``."""
     best_speed: float = math.nan
+    """Its speed [m/s]."""
     best_lateral_swing: float = math.nan
+    """Its V_range [m/s]."""
     cosim_failures: int = 0
+    """Episodes ended by a co-simulation failure."""
     wall_time: float = 0.0
     """Seconds of training, over every resumption."""
     simulated_time: float = 0.0
