@@ -71,6 +71,14 @@ def test_training_goes_on_through_cosimulation_failures(fmu_dir, tmp_path):
     assert [row["cosim_failures"] for row in episode_rows(result.run_dir)] == ["1", "2", "3"]
 
 
+def test_training_over_two_subprocess_envs_counts_episodes_of_both(fmu_dir, tmp_path):
+    result = train(tiny_config(fmu_dir, n_envs=2), tmp_path / "run")
+    rows = episode_rows(result.run_dir)
+    assert len(rows) == 4 and result.state.episodes == 4
+    best = [float(row["best_reward"]) for row in rows]
+    assert best == sorted(best) and best[-1] == pytest.approx(result.state.best_reward)
+
+
 def _checkpointed_episodes(run_dir) -> int:
     try:
         return json.loads((run_dir / "checkpoint" / "state.json").read_text())["episodes"]
