@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     train = commands.add_parser("train", help="train the DQN (Fig. 9(a))")
     train.add_argument("--episodes", type=_positive_int, help="episodes in all (default 60)")
     train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--out", type=Path, help="run folder (default runs/dqn-seed<S>)")
+    train.add_argument("--out", type=Path, help="run folder (default results/dqn-seed<S>)")
     train.add_argument("--resume", type=Path, metavar="DIR",
                        help="continue the run in DIR from its last checkpoint")
     train.add_argument("--checkpoint-every", type=_positive_int, help="episodes (default 5)")
@@ -102,7 +102,7 @@ def _train(args: argparse.Namespace) -> int:
         config = TrainConfig(seed=args.seed, env_kwargs=dict(args.env),
                              **{k: v for k, v in overrides.items() if v is not None})
         config.validate()
-        result = train(config, args.out or Path("runs") / f"dqn-seed{args.seed}")
+        result = train(config, args.out or Path("results") / f"dqn-seed{args.seed}")
     state = result.state
     print(f"{state.episodes} episodes, {state.timesteps} steps, {state.wall_time:.1f} s, "
           f"{state.simulated_time:.0f} s simulated, {state.cosim_failures} co-sim failures; "
