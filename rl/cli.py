@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = commands.add_parser("train", help="train the DQN (Fig. 9(a))")
     train.add_argument("--episodes", type=_positive_int, help="episodes in all (default 60)")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--seed", type=int, help="default 0")
     train.add_argument("--out", type=Path, help="run folder (default results/dqn-seed<S>)")
     train.add_argument("--resume", type=Path, metavar="DIR",
                        help="continue the run in DIR from its last checkpoint")
@@ -89,20 +89,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from rl.train import TrainConfig, train
+    from rl.train import RunError, TrainConfig, train
 
+    overrides = {"seed": args.seed, "episodes": args.episodes,
+                 "checkpoint_every": args.checkpoint_every, "hidden_width": args.hidden_width,
+                 "n_envs": args.n_envs}
     if args.resume is not None:
+        fixed = [f"--{k.replace('_', '-')}" for k, v in overrides.items()
+                 if v is not None and k != "episodes"]
+        fixed += [flag for flag, given in (("--env", args.env), ("--out", args.out)) if given]
+        if fixed:
+            raise RunError(f"--resume continues the run as it was configured: {', '.join(fixed)} "
+                           "cannot change (only --episodes can)")
         config = TrainConfig.load(args.resume / "config.json")
         if args.episodes is not None:
             config.episodes = args.episodes
         result = train(config, args.resume, resume=True)
     else:
-        overrides = {"episodes": args.episodes, "checkpoint_every": args.checkpoint_every,
-                     "hidden_width": args.hidden_width, "n_envs": args.n_envs}
-        config = TrainConfig(seed=args.seed, env_kwargs=dict(args.env),
+        config = TrainConfig(env_kwargs=dict(args.env),
                              **{k: v for k, v in overrides.items() if v is not None})
-        config.validate()
-        result = train(config, args.out or Path("results") / f"dqn-seed{args.seed}")
+        result = train(config, args.out or Path("results") / f"dqn-seed{config.seed}")
     state = result.state
     print(f"{state.episodes} episodes, {state.timesteps} steps, {state.wall_time:.1f} s, "
           f"{state.simulated_time:.0f} s simulated, {state.cosim_failures} co-sim failures; "

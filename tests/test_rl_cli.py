@@ -32,6 +32,8 @@ def trained_run(fmu_dir, tmp_path_factory):
     (["train", "--env", "settle_time"], "expected KEY=VALUE"),
     (["train", "--env", "scenario=missing.yaml"], "missing.yaml"),
     (["train", "--resume", "no-such-run"], "not a training configuration"),
+    (["train", "--resume", "run", "--seed", "3"], "--seed cannot change"),
+    (["train", "--resume", "run", "--env", "settle_time=1"], "--env cannot change"),
     (["evaluate", "no-such-run"], "not a training configuration"),
     (["optimize"], "--agent"),
     (["baseline", "--method", "cma"], "invalid choice"),
