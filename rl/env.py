@@ -95,8 +95,9 @@ class NacpgFishEnv(gym.Env):
     ### Truncation
     `max_actions` actions were taken (30), or the co-simulation failed: then
     `info["cosim_error"]` holds the error, and :attr:`cosim_failures` counts it. The next reset
-    restarts the co-simulation (reloading the FMUs if one failed fatally); a failure during a
-    reset's warm-up raises the orchestrator's CosimError.
+    restarts the co-simulation (reloading the FMUs if one failed fatally). A failure during a
+    reset's warm-up puts `cosim_error` in the reset's info, and the first step ends the episode
+    with it.
 
     ## Info
     `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
@@ -193,6 +194,7 @@ class NacpgFishEnv(gym.Env):
         self._parameters = self._initial.copy()
         self._measurement = GaitMeasurement(0.0, 0.0)
         self._actions = 0
+        self._reset_failure: CosimError | None = None
 
     @property
     def max_actions(self) -> int:
@@ -291,10 +293,24 @@ class NacpgFishEnv(gym.Env):
             start = self._initial
         self._parameters = self._clip(start.copy())
         self._actions = 0
-        self.swim.restart(self._parameters)
-        reward, _, info = self._measure(self._warmup_time)
+        self._reset_failure = None
+        wall, simulated = self.swim.wall_time, self.swim.simulated_time
+        try:
+            self.swim.restart(self._parameters)
+            reward, _, info = self._measure(self._warmup_time)
+        except CosimError as error:  # the first step will end the episode with it
+            logger.warning("co-simulation failure during a reset: %s", error)
+            self._reset_failure = error
+            self._measurement = GaitMeasurement(0.0, 0.0)
+            reward, info = 0.0, self._failure_info(error, wall, simulated)
         info["reward"] = reward
         return self._observation(), info
+
+    def _failure_info(self, error: CosimError, wall: float, simulated: float) -> dict:
+        info = self._info({"reward_speed": 0.0, "reward_swing": 0.0},
+                          self.swim.wall_time - wall, self.swim.simulated_time - simulated)
+        info["cosim_error"] = str(error)
+        return info
 
     def step(self, action):
         action = int(action)
@@ -308,15 +324,16 @@ class NacpgFishEnv(gym.Env):
         truncated = self._actions >= self._max_actions
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         try:
+            if self._reset_failure is not None:
+                raise self._reset_failure
             self.swim.set_gait(self._parameters)
             reward, terminated, info = self._measure(self._settle_time)
         except CosimError as error:
             self.cosim_failures += 1
             logger.warning("co-simulation failure %d ends the episode: %s",
                            self.cosim_failures, error)
-            info = self._info({"reward_speed": 0.0, "reward_swing": 0.0},
-                              self.swim.wall_time - wall, self.swim.simulated_time - simulated)
-            info.update(cosim_error=str(error), action=action_meaning(action))
+            info = self._failure_info(error, wall, simulated)
+            info["action"] = action_meaning(action)
             return self._observation(), 0.0, False, True, info
         info["action"] = action_meaning(action)
         return self._observation(), float(reward), terminated, truncated, info

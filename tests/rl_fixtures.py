@@ -26,14 +26,14 @@ def deg(*values: float) -> tuple[float, ...]:
     return tuple(math.radians(v) for v in values)
 
 
-def diverging_scenario(folder: Path) -> Path:
-    """The fish driven by the Hopf CPG, which diverges after a drastic change at t = 3 s (Fig.
-    2(d)): its FMU refuses the step at about 3.1 s, inside the first step of a tiny episode."""
+def diverging_scenario(folder: Path, change_at: float = 3.0) -> Path:
+    """The fish driven by the Hopf CPG, which diverges after a drastic change (Fig. 2(d)): its
+    FMU refuses the step about 0.1 s later; at 3 s that is inside a tiny episode's first step."""
     scenario = folder / "hopf-fish.yaml"
     scenario.write_text(DEFAULT_SCENARIO.read_text().replace("fmu: NACPG", "fmu: HopfCPG")
                         + textwrap.dedent("""
                         events:
-                          - {at: 3.0, set: {cpg.A_1: 150 deg, cpg.A_2: 150 deg, cpg.A_3: 150 deg,
+                          - {at: CHANGE_AT, set: {cpg.A_1: 150 deg, cpg.A_2: 150 deg, cpg.A_3: 150 deg,
                                             cpg.A_4: 150 deg, cpg.omega: 3 Hz}}
-                        """))
+                        """).replace("CHANGE_AT", str(change_at)))
     return scenario
