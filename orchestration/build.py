@@ -36,6 +36,8 @@ class Component:
     """The pythonfmu slave script."""
     project_files: tuple[Path, ...] = field(default=())
     """Packages copied into the FMU's resources, importable by the script."""
+    handles_state: bool = False
+    """The slave implements snapshot/restore: declare canGetAndSetFMUstate."""
     prepare: tuple[str, ...] = field(default=())
     """Arguments to the Python interpreter, run in the staging folder after the project files
     are copied there and before the FMU is packed (e.g. to compile a kernel into a package)."""
@@ -47,7 +49,8 @@ def _support() -> Path:
 
 def _cpg(name: str, script: str) -> Component:
     folder = COMPONENTS_DIR / "nacpg_fmu"
-    return Component(name, folder / script, (folder / "nacpg", folder / "cpg_slave.py", _support()))
+    return Component(name, folder / script, (folder / "nacpg", folder / "cpg_slave.py", _support()),
+                     handles_state=True)
 
 
 COMPONENTS: dict[str, Component] = {
@@ -57,6 +60,7 @@ COMPONENTS: dict[str, Component] = {
         "RoboticFish",
         COMPONENTS_DIR / "fish_fmu" / "fish_slave.py",
         (COMPONENTS_DIR / "fish_fmu" / "fish", _support()),
+        handles_state=True,
         prepare=("-m", "fish.kernel", "fish"),
     ),
 }
@@ -65,7 +69,7 @@ COMPONENTS: dict[str, Component] = {
 
 def source_digest(component: Component) -> str:
     """SHA-256 of the script, every project file and the prepare step, in a stable order."""
-    digest = hashlib.sha256(" ".join(component.prepare).encode())
+    digest = hashlib.sha256(" ".join([*component.prepare, str(component.handles_state)]).encode())
     for root in (component.script, *component.project_files):
         files = sorted(root.rglob("*")) if root.is_dir() else [root]
         for path in files:
@@ -104,7 +108,7 @@ def build_component(component: Component, out_dir: Path) -> Path:
         if component.prepare:
             _run_checked([sys.executable, *component.prepare], component, "preparing", cwd=scratch)
         command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(component.script),
-                   "-d", str(out_dir), *staged]
+                   "-d", str(out_dir), *(["--handle-state"] if component.handles_state else []), *staged]
         _run_checked(command, component, "building")
     fmu = out_dir / f"{component.name}.fmu"
     with zipfile.ZipFile(fmu, "a") as archive:

@@ -210,3 +210,33 @@ def test_unknown_scheme_and_topology_are_refused_at_initialization(fmu_dir):
     assert instance.slave.getString([instance.refs["scheme"], instance.refs["topology"]]) == [b"precise", b"chain"]
     assert "scheme = 'rk4' refused" in instance.messages[0][1]
     assert "topology = 'ring' refused" in instance.messages[1][1] and "fully_connected" in instance.messages[1][1]
+
+
+@pytest.mark.parametrize("name, start, changes", [
+    ("NACPG", START, [("A_2", 0.6), ("h_a_1", 0.3), ("dphi_1", 1.0)]),
+    ("HopfCPG", {"A_1": 0.3, "dphi_1": 0.4}, [("A_2", 0.5), ("omega", 9.0)]),
+    ("RoboticFish", {}, [("theta_cmd_1", 0.3), ("theta_cmd_4", -0.5), ("theta_cmd_2", 0.2)]),
+])
+def test_a_saved_fmu_state_replays_the_same_run(fmu_dir, name, start, changes):
+    """fmi2GetFMUstate / fmi2SetFMUstate: a master can roll back and run again, bit for bit."""
+    instance = Instance(fmu_dir / f"{name}.fmu", start)
+    outputs = [v.name for v in instance.description.modelVariables if v.causality == "output"]
+    for _ in range(30):
+        instance.step()
+    saved = instance.slave.getFMUstate()
+
+    def run() -> list[list[float]]:
+        rows = []
+        for k in range(60):
+            if k % 20 == 0:
+                instance.set(*changes[k // 20 % len(changes)])
+            instance.step()
+            rows.append(instance.get(*outputs))
+        return rows
+
+    first = run()
+    for _ in range(2):  # a state restores as often as needed
+        instance.slave.setFMUstate(saved)
+        assert run() == first
+    instance.slave.freeFMUstate(saved)
+    instance.close()

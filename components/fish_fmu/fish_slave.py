@@ -107,6 +107,23 @@ class RoboticFish(CheckedSlave):
         self._swimmer.advance(count)
         return True
 
+    def snapshot(self) -> dict:
+        swimmer = self._swimmer
+        return {"params": self._params, "state": swimmer.state.tolist(), "held": list(swimmer.command),
+                "commands": list(self._commands), "initialized": self._initialized,
+                "clamping_logged": self._clamping_logged, "refusals": list(self.refusals)}
+
+    def restore(self, snapshot: dict) -> None:
+        if snapshot["params"] != self._params:
+            self._params = snapshot["params"]
+            self._swimmer.set_parameters(self._params)
+        self._swimmer.reset(snapshot["state"])
+        self._swimmer.command[:] = snapshot["held"]
+        self._swimmer.refresh()
+        self._commands[:] = snapshot["commands"]
+        self._initialized, self._clamping_logged = snapshot["initialized"], snapshot["clamping_logged"]
+        self.refusals[:] = snapshot["refusals"]
+
 
 def _variable_table() -> str:
     """The class docstring's table of every variable, from what the class registers."""

@@ -158,3 +158,19 @@ class CheckedSlave(Fmi2Slave):
     def advance(self, count: int) -> bool:
         """Run ``count`` base steps; return False (fmi2Discard) to refuse."""
         raise NotImplementedError
+
+    def snapshot(self) -> Any:
+        """Everything a later :meth:`restore` needs, sharing nothing mutable with the slave."""
+        raise NotImplementedError
+
+    def restore(self, snapshot: Any) -> None:
+        """Go back to a :meth:`snapshot`, which stays usable for further restores."""
+        raise NotImplementedError
+
+    # fmi2GetFMUstate / fmi2SetFMUstate (the FMUs are built with canGetAndSetFMUstate): pythonfmu
+    # keeps what _get_fmu_state returns as the state and hands it back to _set_fmu_state.
+    def _get_fmu_state(self) -> Any:
+        return self.snapshot()
+
+    def _set_fmu_state(self, state: Any) -> None:
+        self.restore(state)

@@ -8,6 +8,7 @@ changes nothing when it refuses. Parameters are fixed once initialization is ove
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable
 
@@ -138,6 +139,16 @@ class CpgSlave(CheckedSlave):
         self.model.step(count)
         self.theta = self.model.theta
         return True
+
+    def snapshot(self) -> dict:
+        return copy.deepcopy({"values": self.values, "running": self.running, "model": self.model,
+                              "theta": self.theta, "refusals": self.refusals})
+
+    def restore(self, snapshot: dict) -> None:
+        state = copy.deepcopy(snapshot)
+        self.values, self.running, self.model, self.theta = (
+            state["values"], state["running"], state["model"], state["theta"])
+        self.refusals[:] = state["refusals"]
 
 
 def _finite_or_none(bound: float) -> float | None:
