@@ -138,6 +138,15 @@ def on_grid(time: float, start: float, step: float) -> int | None:
     return nearest if abs(count - nearest) <= STEP_TOLERANCE * max(1.0, abs(count)) else None
 
 
+def _boolean(value: Quantity | str) -> bool | None:
+    """A Boolean from YAML's true/false (read as 1/0), the text true/false, or 1/0; else None."""
+    if isinstance(value, str):
+        return {"true": True, "false": False}.get(value.strip().lower())
+    if value.unit is None and value.magnitude in (0.0, 1.0):
+        return value.magnitude == 1.0
+    return None
+
+
 def fmu_path(spec: str, scenario: Scenario, fmu_dir: Path, build_missing: bool) -> Path:
     """Where a component's FMU is: a built-in name, or a path relative to the scenario file.
 
@@ -205,6 +214,12 @@ class _Checker:
             self.problem(f"{setting.target} is {variable.variability} {variable.causality} and "
                          f"cannot be set {when}", line)
             return None
+        if variable.type == "Boolean":
+            value = _boolean(setting.value)
+            if value is None:
+                self.problem(f"{setting.target} is a Boolean; {setting.value} is not true, false, 1 or 0", line)
+                return None
+            return Assignment(component, variable, value, line)
         if variable.type == "String":
             if isinstance(setting.value, Quantity):
                 self.problem(f"{setting.target} is a String; {setting.value} is a number", line)

@@ -41,9 +41,11 @@ class Instance:
     def log_message(self, status: int, _category: str, text: str) -> None:
         self.messages.append((status, text))
 
-    def set(self, name: str, value: float | str) -> None:
+    def set(self, name: str, value: float | str | bool) -> None:
         if isinstance(value, str):
             self.slave.setString([self.refs[name]], [value])
+        elif isinstance(value, bool):
+            self.slave.setBoolean([self.refs[name]], [value])
         else:
             self.slave.setReal([self.refs[name]], [value])
 

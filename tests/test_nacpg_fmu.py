@@ -23,11 +23,15 @@ STEP_SIZES = [0.01, 0.03, 0.01, 0.02]  # a doStep of k x 10 ms runs k updates
 
 
 def model_like(start: dict, scheme: str = "precise", graph=chain(4, 2.0)) -> NACPG:
+    """The pure model the FMU should be, started as the FMU starts (from rest, by default)."""
     lags = [start.get(f"dphi_{k}", 0.0) for k in (1, 2, 3)]
-    return NACPG(graph, NacpgSettings(scheme=scheme), omega=start["omega"],
-                 amplitude=[start.get(f"A_{k}", math.radians(10)) for k in JOINTS],
-                 offset=[start.get(f"b_{k}", 0.0) for k in JOINTS],
-                 asymmetry=[start.get(f"h_a_{k}", 0.0) for k in JOINTS], phase=phases_from_lags(lags))
+    model = NACPG(graph, NacpgSettings(scheme=scheme), omega=start["omega"],
+                  amplitude=[start.get(f"A_{k}", math.radians(10)) for k in JOINTS],
+                  offset=[start.get(f"b_{k}", 0.0) for k in JOINTS],
+                  asymmetry=[start.get(f"h_a_{k}", 0.0) for k in JOINTS], phase=phases_from_lags(lags))
+    if scheme == "precise" and start.get("start_from_rest", True):
+        model.reset(from_rest=True)
+    return model
 
 
 def apply_to_model(model: NACPG, lags: list[float], name: str, value: float) -> None:
@@ -239,4 +243,14 @@ def test_a_saved_fmu_state_replays_the_same_run(fmu_dir, name, start, changes):
         instance.slave.setFMUstate(saved)
         assert run() == first
     instance.slave.freeFMUstate(saved)
+    instance.close()
+
+
+@pytest.mark.parametrize("from_rest", [True, False])
+def test_nacpg_starts_from_rest_unless_told_otherwise(fmu_dir, from_rest):
+    instance = Instance(fmu_dir / "NACPG.fmu", {**START, "start_from_rest": from_rest})
+    theta = instance.get(*(f"theta_{k}" for k in JOINTS))
+    on_cycle = model_like({**START, "start_from_rest": False}).theta  # where the model starts
+    assert min(map(abs, on_cycle[1:])) > 0.01  # joint 1 starts at phase 0
+    assert theta == ([0.0] * 4 if from_rest else on_cycle)
     instance.close()

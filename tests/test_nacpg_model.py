@@ -45,11 +45,22 @@ def generator(scheme="precise", h=2.0, lags=(0.0, 0.0, 0.0), **inputs) -> NACPG:
     return model
 
 
-def steady_max_step(**inputs) -> np.ndarray:
-    """Largest per-step |delta theta| of each joint on the steady cycle at these inputs."""
-    period = 2 * math.pi / inputs.get("omega", 2 * math.pi)
-    theta = record(generator(**inputs), int(1.2 * period / DT) + 1)
-    return np.abs(np.diff(theta, axis=0)).max(axis=0)
+def steady_max_step(amplitude, omega: float = 2 * math.pi, asymmetry=0.0, **_) -> np.ndarray:
+    """Largest per-step |delta theta| of each joint on the steady cycle at these inputs.
+
+    The supremum over where the 10 ms samples fall on the cycle (with a fast half-cycle it
+    depends on that), from the cycle itself: theta = A (b + sin(angle(psi))), psi advancing at
+    omega.
+    """
+    phase = np.linspace(0.0, 2 * math.pi, 20001)
+    steps = []
+    for a, h in zip(np.broadcast_to(amplitude, 4), np.broadcast_to(asymmetry, 4)):
+        def angle(p, h=h):
+            p = np.remainder(p, 2 * math.pi)
+            upper = math.pi * (1 + h)
+            return np.where(p < upper, p / (1 + h), math.pi + (p - upper) / (1 - h))
+        steps.append(a * np.max(np.abs(np.sin(angle(phase + omega * DT)) - np.sin(angle(phase)))))
+    return np.array(steps)
 
 
 # -- Fig. 7(a): asymmetry ---------------------------------------------------------------------
@@ -450,3 +461,17 @@ def test_any_abrupt_change_keeps_theta_continuous_with_a_bounded_step(amplitude,
     steps = np.abs(np.diff(record(generator(**start), 700, {200: change}), axis=0))[199:]
     bound = np.maximum(steady_max_step(**start), steady_max_step(**{**start, **after}))
     assert np.all(steps <= STEP_BOUND * bound)
+
+
+def test_starting_from_rest_rises_to_the_set_amplitudes_smoothly():
+    start = dict(amplitude=[0.2, 0.3, 0.4, 0.5], lags=(0.5, 0.3, 0.3))
+    model = generator(**start)
+    model.reset(from_rest=True)
+    theta = record(model, 400)
+    assert np.all(theta[0] == 0.0)  # a straight tail: no host sees a jump at t = 0
+    assert np.all(np.abs(np.diff(theta, axis=0)) <= STEP_BOUND * steady_max_step(**start))
+    assert np.all(np.abs(theta).max(axis=0) <= np.array(start["amplitude"]) * (1 + 1e-12))
+    assert [amplitude_error(theta[-100:, k], a) for k, a in enumerate(start["amplitude"])] == \
+        pytest.approx([0.0] * 4, abs=0.002)
+    with pytest.raises(ValueError, match="precise scheme"):
+        generator("paper").reset(from_rest=True)

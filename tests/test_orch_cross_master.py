@@ -120,3 +120,27 @@ def test_the_exported_paper_system_runs_the_same_in_libcosim(tmp_path):
         assert ssp_difference(system, tmp_path / "fish.ssp") <= TOLERANCE
     finally:
         system.close()
+
+
+def test_fmpys_ssp_runner_reproduces_the_paper_system_started_from_rest(tmp_path):
+    """fmpy's runner feeds 0 to every input on its first step; NACPG.fmu starts from rest
+    (theta = 0) by default, so the CPG-driven fish comes out the same as in our run."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssd
+
+    require_fish()
+    scenario = load_scenario(SCENARIOS / "fish-initial-gait.yaml")
+    system = resolve(dataclasses.replace(scenario, stop_time=3.0))
+    try:
+        ours = run_ours(system)
+        package = tmp_path / "fish.ssp"
+        assert export_ssp(system, package) == []
+    finally:
+        system.close()
+    assert all(ours[f"cpg.theta_{k}"][0] == 0.0 for k in range(1, 5))
+    start = read_ssd(str(package)).system.parameterBindings[0].parameterValues[0]
+    theirs = simulate_ssp(str(package), stop_time=3.0, step_size=0.01, parameter_set=start)
+    compared = [name for name in ours if name != "time" and name in theirs.dtype.names]
+    assert {"cpg.theta_4", "fish.x", "fish.y", "fish.vy"} <= set(compared)
+    for name in compared:  # fmpy labels a row with its step's start time, values after it
+        np.testing.assert_allclose(theirs[name][:300], ours[name][1:301], rtol=0, atol=TOLERANCE, err_msg=name)

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from fmu_support import CheckedSlave
 from nacpg.graph import Graph, chain
 from nacpg.limits import RANGES, Range
-from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, String
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Variability, String
 
 JOINTS = 4
 POSITIVE = Range(0.0, math.inf, low_open=True)
@@ -84,6 +84,19 @@ class CpgSlave(CheckedSlave):
 
         self.register_variable(String(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                       setter=setter, description=description))
+
+    def add_boolean_parameter(self, name: str, start: bool, description: str) -> None:
+        """A fixed boolean parameter."""
+        setattr(self, name, start)
+
+        def setter(value: bool) -> None:
+            if self.running:
+                self.refuse(f"{name} = {value!r} refused, nothing changed: it is fixed after initialization")
+            else:
+                setattr(self, name, bool(value))
+
+        self.register_variable(Boolean(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                       setter=setter, description=description))
 
     def add_rhythm_inputs(self) -> None:
         """omega and A_1..A_4, which both rhythm generators take."""

@@ -32,6 +32,8 @@ class NACPG(CpgSlave):
     | phase_rate | parameter | fixed | - | 0.2 | peak set-phase speed per omega (precise) |
     | scheme | parameter | fixed | - | "precise" | "precise" or "paper" (eqs. 2-5 as printed) |
     | topology | parameter | fixed | - | "chain" | "chain" (Fig. 3) or "fully_connected" (Fig. 4) |
+    | start_from_rest | parameter (Boolean) | fixed | - | true | precise scheme: the amplitudes rise from 0, |
+    | | | | | | so every theta starts at 0; the paper scheme starts on its cycle |
     | theta_1..theta_4 | output | continuous | rad | calculated | joint angle A y |
     | x_1..x_4, y_1..y_4 | output | continuous | - | calculated | normalised oscillator state |
     """
@@ -54,6 +56,9 @@ class NACPG(CpgSlave):
         self.add_parameter("offset_rate", defaults.offset_rate, "peak b' of a transition per omega")
         self.add_parameter("phase_rate", defaults.phase_rate, "peak set-phase speed per omega")
         self.add_string_parameter("scheme", defaults.scheme, SCHEMES, '"precise" or "paper"')
+        self.add_boolean_parameter("start_from_rest", True,
+                                   "precise scheme: the amplitudes rise from 0, so every theta starts at 0 "
+                                   "(the paper scheme starts on its cycle)")
         self.add_string_parameter("topology", "chain", tuple(TOPOLOGIES),
                                   '"chain" (Fig. 3) or "fully_connected" (Fig. 4), every edge weighing h')
         self.rebuild()
@@ -68,10 +73,13 @@ class NACPG(CpgSlave):
             alpha=v["alpha"], dt=self.base_step, scheme=self.scheme, cf_gain=v["cf_gain"],
             amplitude_rate=v["amplitude_rate"], offset_rate=v["offset_rate"], phase_rate=v["phase_rate"],
         )
-        return NacpgModel(
+        model = NacpgModel(
             self.graph(), settings, omega=v["omega"],
             amplitude=[v[f"A_{k + 1}"] for k in range(JOINTS)],
             offset=[v[f"b_{k + 1}"] for k in range(JOINTS)],
             asymmetry=[v[f"h_a_{k + 1}"] for k in range(JOINTS)],
             phase=phases_from_lags(self.lags()),
         )
+        if self.start_from_rest and settings.scheme == "precise":
+            model.reset(from_rest=True)
+        return model

@@ -352,8 +352,16 @@ class NACPG(CoupledOscillators):
         """Set phases in effect now [rad]."""
         return list(self._set_phase)
 
-    def reset(self, start_radius: float = 1.0) -> None:
-        """Start phase-locked with all transitions done, at ``start_radius`` (1: on the cycle)."""
+    def reset(self, start_radius: float = 1.0, from_rest: bool = False) -> None:
+        """Start phase-locked with all transitions done, at ``start_radius`` (1: on the cycle).
+
+        ``from_rest``: the amplitudes start at 0 and rise to theirs along the usual transitions,
+        so every joint angle starts at 0 (a straight tail) and no host sees a jump at t = 0.
+        The precise scheme only: the paper scheme applies amplitude changes at once.
+        """
+        if from_rest and self.settings.scheme != "precise":
+            raise ValueError("starting from rest needs the precise scheme; the paper scheme applies "
+                             "amplitude changes at once")
         for transition in (*self._amp, *self._off, *self._pha):
             transition.jump(transition.target)
         self._moving.clear()
@@ -372,6 +380,12 @@ class NACPG(CoupledOscillators):
             self._rate_x[i], self._rate_y[i] = -rate * u.imag, rate * u.real
             self._zeta[i] = 1.0 - h * math.copysign(1.0, self._rate_x[i])
             self._rebase(i, rate)
+        if from_rest:
+            for i, transition in enumerate(self._amp):
+                amplitude = transition.target
+                transition.jump(0.0)
+                self._retarget(transition, amplitude, self.settings.amplitude_rate * self._omega[i] * amplitude)
+            self._sync()
 
     def _advance_transitions(self) -> None:
         for transition in list(self._moving):
