@@ -32,8 +32,7 @@ class NACPG(CpgSlave):
     | phase_rate | parameter | fixed | - | 0.2 | peak set-phase speed per omega (precise) |
     | scheme | parameter | fixed | - | "precise" | "precise" or "paper" (eqs. 2-5 as printed) |
     | topology | parameter | fixed | - | "chain" | "chain" (Fig. 3) or "fully_connected" (Fig. 4) |
-    | start_from_rest | parameter (Boolean) | fixed | - | true | precise scheme: the amplitudes rise from 0, |
-    | | | | | | so every theta starts at 0; the paper scheme starts on its cycle |
+    | start_from_rest | parameter (Boolean) | fixed | - | true | every theta starts at 0, A rising (precise) |
     | theta_1..theta_4 | output | continuous | rad | calculated | joint angle A y |
     | x_1..x_4, y_1..y_4 | output | continuous | - | calculated | normalised oscillator state |
     """
