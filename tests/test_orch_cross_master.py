@@ -93,20 +93,25 @@ def test_libcosim_agrees_on_the_na_cpg_through_the_fig8_transitions():
         system.close()
 
 
-def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_path):
+def ours_and_fmpys_runner(system, package: Path, stop_time: float):
+    """Our run of ``system``, and fmpy's SSP runner on its export; with the exported start values."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssd
 
-    system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"))
     try:
         ours = run_ours(system)
-        package = tmp_path / "fig7b.ssp"
         assert export_ssp(system, package) == []
     finally:
         system.close()
     start = read_ssd(str(package)).system.parameterBindings[0].parameterValues[0]
+    theirs = simulate_ssp(str(package), stop_time=stop_time, step_size=0.01, parameter_set=start)
+    return ours, theirs, start
+
+
+def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_path):
+    system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"))
+    ours, theirs, start = ours_and_fmpys_runner(system, tmp_path / "fig7b.ssp", 10.0)
     assert {p.name for p in start.parameters} >= {"cpg.alpha", "cpg.omega", "cpg.dphi_3"}
-    theirs = simulate_ssp(str(package), stop_time=10.0, step_size=0.01, parameter_set=start)
     for k in range(1, 5):  # fmpy labels a row with its step's start time, values after it
         name = f"cpg.theta_{k}"
         np.testing.assert_allclose(theirs[name][:1000], ours[name][1:1001], rtol=0, atol=TOLERANCE)
@@ -125,21 +130,11 @@ def test_the_exported_paper_system_runs_the_same_in_libcosim(tmp_path):
 def test_fmpys_ssp_runner_reproduces_the_paper_system_started_from_rest(tmp_path):
     """fmpy's runner feeds 0 to every input on its first step; NACPG.fmu starts from rest
     (theta = 0) by default, so the CPG-driven fish comes out the same as in our run."""
-    from fmpy.ssp.simulation import simulate_ssp
-    from fmpy.ssp.ssd import read_ssd
-
     require_fish()
     scenario = load_scenario(SCENARIOS / "fish-initial-gait.yaml")
     system = resolve(dataclasses.replace(scenario, stop_time=3.0))
-    try:
-        ours = run_ours(system)
-        package = tmp_path / "fish.ssp"
-        assert export_ssp(system, package) == []
-    finally:
-        system.close()
+    ours, theirs, _ = ours_and_fmpys_runner(system, tmp_path / "fish.ssp", 3.0)
     assert all(ours[f"cpg.theta_{k}"][0] == 0.0 for k in range(1, 5))
-    start = read_ssd(str(package)).system.parameterBindings[0].parameterValues[0]
-    theirs = simulate_ssp(str(package), stop_time=3.0, step_size=0.01, parameter_set=start)
     compared = [name for name in ours if name != "time" and name in theirs.dtype.names]
     assert {"cpg.theta_4", "fish.x", "fish.y", "fish.vy"} <= set(compared)
     for name in compared:  # fmpy labels a row with its step's start time, values after it
