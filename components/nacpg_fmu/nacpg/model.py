@@ -135,8 +135,7 @@ class CoupledOscillators:
     @property
     def theta(self) -> list[float]:
         """Joint angles theta_i [rad]."""
-        amplitude = self.amplitude
-        return [a * y for a, y in zip(amplitude, self.y)]
+        raise NotImplementedError
 
     @property
     def amplitude(self) -> list[float]:
