@@ -247,5 +247,12 @@ def main(argv: list[str] | None = None) -> int:
     return args.handler(args)
 
 
+def console() -> None:
+    """The console script: ``main``, then an exit that FMUs loaded on the way cannot crash."""
+    from orchestration.fmu import console_entry
+
+    console_entry(main)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -17,6 +17,7 @@ import functools
 import hashlib
 import itertools
 import logging
+import os
 import shutil
 import sys
 import tempfile
@@ -25,7 +26,7 @@ import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import NoReturn, Protocol
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
@@ -83,6 +84,32 @@ def _dispatch(environment: int | None, instance: bytes, status: int, category: b
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+def exit_without_teardown(status: int) -> NoReturn:
+    """End the process with ``status`` now, skipping the interpreter's teardown.
+
+    pythonfmu 0.7.0's FMUs read freed memory when a process that loaded them exits (valgrind
+    shows it; seen here as "corrupted double-linked list" and an abort after every test had
+    passed), which can turn a finished run's exit status into a crash. What was written is
+    flushed first.
+    """
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
+def console_entry(main: Callable[[], int]) -> NoReturn:
+    """Run a command-line ``main`` and end the process with its status (see above)."""
+    try:
+        status = main()
+    except SystemExit as exit_request:  # argparse's errors and --help
+        code = exit_request.code
+        if isinstance(code, str):
+            print(code, file=sys.stderr)
+        status = code if isinstance(code, int) else (0 if code is None else 1)
+    exit_without_teardown(status)
 
 
 class LogSink(Protocol):

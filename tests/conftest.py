@@ -29,3 +29,19 @@ def fixture_fmus() -> dict[str, Path]:
     from orch_fixtures import all_fixtures
 
     return all_fixtures()
+
+
+_SESSION: dict[str, int] = {}
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    _SESSION["status"] = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config) -> None:
+    """Leave without interpreter teardown, where pythonfmu's FMUs can crash a finished session."""
+    if "status" in _SESSION:
+        from orchestration.fmu import exit_without_teardown
+
+        exit_without_teardown(_SESSION["status"])
