@@ -1,12 +1,18 @@
-"""Benchmark of the co-simulation master: NACPG + RoboticFish against the FMI floor.
+"""Benchmark of the co-simulation master: NACPG + RoboticFish, in both flavours, against the FMI floor.
 
-Prints, from one run of this script (interleaved repeats, medians):
+Prints, from one run of this script (the systems' runs interleaved, medians of the repeats), at
+10 ms steps with the paper scenario's ten outputs recorded:
 
-* the real-time factor of NACPG.fmu + RoboticFish.fmu at 10 ms, recording the paper scenario's
-  ten outputs (goal: at least 100);
-* the same system's cost per step beside two empty pythonfmu FMUs wired the same way (four
-  connections, ten recorded outputs): the FMI floor (goal: at most 2x);
-* the recording overhead: the same runs without a recorder, and the one-off CSV write.
+* us per step and real-time factor of four systems wired the same way (four connections, ten
+  recorded outputs): the native NACPG.fmu + RoboticFish.fmu, their pythonfmu flavour
+  (python/NACPG.fmu + python/RoboticFish.fmu), and two empty FMUs of each flavour (the FMI floor
+  of that flavour; benchmarks/empty_fmu.py), each also without a recorder;
+* the native pair's real-time factor (goal: at least 1,000) and its cost beside two empty native
+  FMUs (goal: at most 2.5x); the pythonfmu pair's cost beside two empty pythonfmu FMUs (the old
+  goal: at most 2x); the native pair's speed-up over the pythonfmu one;
+* for the native pair and its floor, the FMI calls and input copies alone against the master's
+  loop, events and observers; for the native pair, the recording overhead and the one-off CSV
+  write.
 
 Not a timed test: ``python benchmarks/bench_cosim.py [--fmu-dir build/fmus] [--repeats 5]``.
 """
@@ -25,15 +31,18 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from empty_fmu import build_empty_fmu  # noqa: E402
+from empty_fmu import build_native_empty_fmu  # noqa: E402
 
 from orchestration.build import DEFAULT_OUT  # noqa: E402
 from orchestration.config import parse_scenario  # noqa: E402
 from orchestration.execution import Execution  # noqa: E402
+from orchestration.fmu import exit_without_teardown  # noqa: E402
 from orchestration.observers import write_csv  # noqa: E402
 from orchestration.system import resolve  # noqa: E402
 
 STOP_TIME = 20.0
+NATIVE, PYTHON = "NACPG + RoboticFish", "python/NACPG + python/RoboticFish"
+EMPTY_NATIVE, EMPTY_PYTHON = "2 x empty native", "2 x empty pythonfmu"
 
 PAPER = """\
 name: bench-paper
@@ -91,49 +100,56 @@ def main() -> None:
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    nacpg, fish = args.fmu_dir / "NACPG.fmu", args.fmu_dir / "RoboticFish.fmu"
-    for path in (nacpg, fish):
-        if not path.exists():
-            sys.exit(f"{path} is missing: run `orchestrate build` first")
+    pairs = {NATIVE: args.fmu_dir, PYTHON: args.fmu_dir / "python"}
+    for folder in pairs.values():
+        for path in (folder / "NACPG.fmu", folder / "RoboticFish.fmu"):
+            if not path.exists():
+                sys.exit(f"{path} is missing: run `orchestrate build` first")
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as scratch:
         started = time.perf_counter()
-        empty = build_empty_fmu(Path(scratch), [f"u_{k}" for k in range(1, 5)],
-                                [f"y_{k}" for k in range(1, 11)])
-        print(f"empty FMU built in {time.perf_counter() - started:.2f} s")
-        texts = {"NACPG + RoboticFish": PAPER.format(stop=STOP_TIME, nacpg=nacpg, fish=fish),
-                 "2 x empty pythonfmu": EMPTY.format(stop=STOP_TIME, empty=empty)}
+        empty = build_native_empty_fmu(Path(scratch), [f"u_{k}" for k in range(1, 5)],
+                                       [f"y_{k}" for k in range(1, 11)])
+        print(f"empty FMUs (pythonfmu, then native) built in {time.perf_counter() - started:.2f} s")
+        texts = {label: PAPER.format(stop=STOP_TIME, nacpg=folder / "NACPG.fmu", fish=folder / "RoboticFish.fmu")
+                 for label, folder in pairs.items()}
+        texts[EMPTY_NATIVE] = EMPTY.format(stop=STOP_TIME, empty=empty)
+        texts[EMPTY_PYTHON] = EMPTY.format(stop=STOP_TIME, empty=empty.parent / "python" / empty.name)
         systems = {label: resolve(parse_scenario(text)) for label, text in texts.items()}
         executions = {(label, record): Execution(system, record=record)
                       for label, system in systems.items() for record in (True, False)}
         for execution in executions.values():
             execution.initialize()
         samples: dict[tuple[str, bool], list[float]] = {key: [] for key in executions}
-        bare: dict[str, list[float]] = {label: [] for label in texts}
-        for _ in range(args.repeats):
+        bare: dict[str, list[float]] = {label: [] for label in (NATIVE, EMPTY_NATIVE)}
+        for _ in range(args.repeats):  # interleaved: every system sees the same machine load
             for key, execution in executions.items():
                 samples[key] += timed_runs(execution, 1)
-            for label in texts:
+            for label in bare:
                 bare[label].append(bare_calls(executions[(label, False)]))
         steps = next(iter(systems.values())).steps
         per_step = {key: statistics.median(values) / steps * 1e6 for key, values in samples.items()}
         print(f"{steps} steps of 10 ms ({STOP_TIME:g} s simulated), median of {args.repeats} runs")
-        print(f"{'system':<22}{'recording':>10}{'us/step':>10}{'RTF':>9}")
+        print(f"{'system':<36}{'recording':>10}{'us/step':>10}{'RTF':>9}")
         for (label, record), micros in per_step.items():
-            print(f"{label:<22}{'on' if record else 'off':>10}{micros:>10.1f}{1e4 / micros:>9.0f}")
-        cosim, floor = per_step[("NACPG + RoboticFish", True)], per_step[("2 x empty pythonfmu", True)]
-        print(f"real-time factor NACPG + RoboticFish: {1e4 / cosim:.0f} (goal >= 100)")
-        print(f"cost vs two empty pythonfmu FMUs: {cosim / floor:.2f} x (goal <= 2)")
+            print(f"{label:<36}{'on' if record else 'off':>10}{micros:>10.2f}{1e4 / micros:>9.0f}")
+        native, python = per_step[(NATIVE, True)], per_step[(PYTHON, True)]
+        native_floor, python_floor = per_step[(EMPTY_NATIVE, True)], per_step[(EMPTY_PYTHON, True)]
+        print(f"real-time factor {NATIVE}: {1e4 / native:.0f} (goal >= 1000)")
+        print(f"{NATIVE} vs two empty native FMUs: {native / native_floor:.2f} x (goal <= 2.5)")
+        print(f"{PYTHON} vs two empty pythonfmu FMUs: {python / python_floor:.2f} x (old goal <= 2)")
+        print(f"native vs pythonfmu: {NATIVE} {python / native:.1f} x faster than {PYTHON}; "
+              f"the empty native pair {python_floor / native_floor:.1f} x faster than the pythonfmu one")
         for label, values in bare.items():
             calls = statistics.median(values) / steps * 1e6
-            print(f"{label}: the FMI calls and input copies alone {calls:.1f} us/step; the "
-                  f"master's loop, events and observers {per_step[(label, False)] - calls:+.1f}")
-        overhead = cosim - per_step[("NACPG + RoboticFish", False)]
-        recorder = executions[("NACPG + RoboticFish", True)].recorder
+            print(f"{label}: the FMI calls and input copies alone {calls:.2f} us/step; the "
+                  f"master's loop, events and observers {per_step[(label, False)] - calls:+.2f}")
+        overhead = native - per_step[(NATIVE, False)]
+        recorder = executions[(NATIVE, True)].recorder
         started = time.perf_counter()
         write_csv(recorder, Path(scratch) / "timeseries.csv")
         written = time.perf_counter() - started
-        print(f"recording: {overhead:.2f} us/step ({100 * overhead / cosim:.1f} % of the step); "
-              f"CSV of {len(recorder)} rows written once in {written * 1e3:.0f} ms")
+        print(f"recording ({NATIVE}): {overhead:.2f} us/step ({100 * overhead / native:.1f} % of the "
+              f"step); CSV of {len(recorder)} rows written once in {written * 1e3:.0f} ms")
         for execution in executions.values():
             execution.close()
         for system in systems.values():
@@ -142,3 +158,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter

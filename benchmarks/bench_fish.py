@@ -1,48 +1,60 @@
-"""Benchmark RoboticFish.fmu against an empty pythonfmu FMU, and the C kernel against numpy.
+"""Benchmark RoboticFish.fmu in both flavours against empty FMUs and its kernel's arithmetic, and
+the C kernel against numpy.
 
-Prints, for RoboticFish.fmu and for an empty pythonfmu FMU with the same four inputs and
-eighteen outputs, both built and run in this process through fmpy:
+Prints, for the native RoboticFish.fmu, its pythonfmu flavour python/RoboticFish.fmu, and an
+empty FMU of each flavour (benchmarks/empty_fmu.py) with the same four inputs and eighteen
+outputs, all built and run in this process through fmpy, blocks of the four interleaved:
 
 * the median of doStep (10 ms) alone, and of the cycle setReal(4) + doStep + getReal(18);
-* the ratio fish doStep / empty cycle (the issue's goal: at most 3, and at most 60 us);
+* for each flavour, the ratios fish doStep / empty cycle (the issue's goal: at most 3, and at
+  most 60 us) and fish cycle / empty cycle; the native speed-up over pythonfmu;
 
-then the kernel's first-call compile time (into a fresh folder) and the cost of one right-hand
-side in the numpy reference and in the kernel. A benchmark, not a test:
-``python benchmarks/bench_fish.py [--cycles N]``. FMUs are timed before this process imports
-the fish package, so the FMU runs its own shipped copy.
+then the native doStep against its floor, the kernel's arithmetic for one 10 ms step
+(fish_advance of 4 RK4 sub-steps of 2.5 ms, components/fish_fmu/fish/kernel.c), both timed in C
+without Python by benchmarks/kernel_floor.c, compiled here (cc -O2 -ffp-contract=off, as the
+FMU): the median ns of each call and the ratio doStep / floor (goal: close to 1); then the
+kernel's first-call compile time (into a fresh folder) and the cost of one right-hand side in the
+numpy reference and in the kernel. A benchmark, not a test:
+``python benchmarks/bench_fish.py [--cycles N] [--floor-calls N]``. FMUs are timed before this
+process imports the fish package, so the pythonfmu FMU runs its own shipped copy.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from empty_fmu import build_empty_fmu
+from empty_fmu import build_native_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from orchestration.build import COMPONENTS, build_component
+from orchestration.build import COMPONENTS, COMPONENTS_DIR, build_component
+from orchestration.fmu import exit_without_teardown
+from orchestration.native import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
 
 OUTPUTS = ("x", "y", "psi", "vx", "vy", "r", "u", "v", "theta_1", "theta_2", "theta_3", "theta_4",
            "tau_1", "tau_2", "tau_3", "tau_4", "power", "energy")
+KERNEL_DIR = COMPONENTS_DIR / "fish_fmu" / "fish"
+KERNEL_FLOOR = Path(__file__).resolve().parent / "kernel_floor.c"
 
 
 class Timed:
     """One FMU instance through fmpy with its input and output value references."""
 
-    def __init__(self, fmu: Path, scratch: Path):
-        description = read_model_description(fmu)
-        refs = {v.name: v.valueReference for v in description.modelVariables}
+    def __init__(self, fmu: Path, unzip_dir: Path):
+        self.description = read_model_description(fmu)
+        refs = {v.name: v.valueReference for v in self.description.modelVariables}
         self.inputs = [refs[f"theta_cmd_{k}"] for k in range(1, 5)]
         self.outputs = [refs[name] for name in OUTPUTS]
-        self.fmu = FMU2Slave(guid=description.guid, instanceName="bench",
-                             modelIdentifier=description.coSimulation.modelIdentifier,
-                             unzipDirectory=extract(fmu, unzipdir=scratch / fmu.stem))
+        self.folder = Path(extract(fmu, unzipdir=unzip_dir))
+        self.fmu = FMU2Slave(guid=self.description.guid, instanceName="bench",
+                             modelIdentifier=self.description.coSimulation.modelIdentifier,
+                             unzipDirectory=self.folder)
         self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
@@ -73,26 +85,62 @@ class Timed:
         self.fmu.freeInstance()
 
 
-def time_fmus(cycles: int, scratch: Path) -> None:
-    empty_fmu = build_empty_fmu(scratch / "fmus", [f"theta_cmd_{k}" for k in range(1, 5)], list(OUTPUTS))
-    fish_fmu = build_component(COMPONENTS["RoboticFish"], scratch / "fmus")
-    fish, empty = Timed(fish_fmu, scratch), Timed(empty_fmu, scratch)
-    for timed in (fish, empty):  # warm up, then forget
-        timed.run(200)
-        timed.do_step.clear()
-        timed.cycle.clear()
-    for _ in range(10):  # interleaved blocks: both see the same machine load
-        fish.run(cycles // 10)
-        empty.run(cycles // 10)
+def time_fmus(cycles: int, scratch: Path) -> Timed:
+    """Print the four FMUs' figures; return the native fish (closed), whose binary the floor runs."""
+    empty = build_native_empty_fmu(scratch / "empty", [f"theta_cmd_{k}" for k in range(1, 5)], list(OUTPUTS))
+    fish = build_component(COMPONENTS["RoboticFish"], scratch / "fmus")  # its python twin too
+    fmus = {"RoboticFish.fmu (native)": fish, "python/RoboticFish.fmu": fish.parent / "python" / fish.name,
+            "empty native": empty, "empty pythonfmu": empty.parent / "python" / empty.name}
+    timed = {label: Timed(path, scratch / "extracted" / str(n)) for n, (label, path) in enumerate(fmus.items())}
+    for one in timed.values():  # warm up, then forget
+        one.run(200)
+        one.do_step.clear()
+        one.cycle.clear()
+    for _ in range(10):  # interleaved blocks: all see the same machine load
+        for one in timed.values():
+            one.run(cycles // 10)
     us = 1e6
-    fish_step, fish_cycle = statistics.median(fish.do_step) * us, statistics.median(fish.cycle) * us
-    empty_step, empty_cycle = statistics.median(empty.do_step) * us, statistics.median(empty.cycle) * us
-    print(f"RoboticFish.fmu  doStep median {fish_step:7.1f} us   set(4)+doStep+get(18) {fish_cycle:7.1f} us")
-    print(f"empty pythonfmu  doStep median {empty_step:7.1f} us   set(4)+doStep+get(18) {empty_cycle:7.1f} us")
-    print(f"fish doStep / empty cycle  {fish_step / empty_cycle:5.2f}   (goal <= 3, and <= 60 us)")
-    print(f"fish cycle / empty cycle   {fish_cycle / empty_cycle:5.2f}")
-    fish.close()
-    empty.close()
+    step = {label: statistics.median(one.do_step) * us for label, one in timed.items()}
+    cycle = {label: statistics.median(one.cycle) * us for label, one in timed.items()}
+    for label in timed:
+        print(f"{label:<26} doStep median {step[label]:7.2f} us   set(4)+doStep+get(18) {cycle[label]:7.2f} us")
+    for flavour, fish_label, empty_label in (("native", "RoboticFish.fmu (native)", "empty native"),
+                                             ("pythonfmu", "python/RoboticFish.fmu", "empty pythonfmu")):
+        print(f"{flavour:<9} fish doStep / empty cycle  {step[fish_label] / cycle[empty_label]:5.2f}   "
+              f"(goal <= 3, and <= 60 us)")
+        print(f"{flavour:<9} fish cycle / empty cycle   {cycle[fish_label] / cycle[empty_label]:5.2f}")
+    native, python = "RoboticFish.fmu (native)", "python/RoboticFish.fmu"
+    print(f"native vs pythonfmu fish: doStep {step[python] / step[native]:.1f} x faster, cycle "
+          f"{cycle[python] / cycle[native]:.1f} x faster")
+    for one in timed.values():
+        one.close()
+    return timed[native]
+
+
+def time_floor(fish: Timed, calls: int, scratch: Path) -> None:
+    """The native doStep and the kernel's fish_advance for one 10 ms step, both timed in C."""
+    from fish.bodies import build_layout
+    from fish.parameters import FishParameters
+
+    packed = scratch / "packed.txt"
+    packed.write_text("".join(f"{float(value)!r}\n" for value in build_layout(FishParameters()).packed()))
+    driver = scratch / "kernel_floor"
+    subprocess.run([find_compiler(), "-O2", "-ffp-contract=off", f"-I{fmi_include_dir()}", f"-I{KERNEL_DIR}",
+                    "-o", str(driver), str(KERNEL_FLOOR), str(KERNEL_DIR / "kernel.c"), "-ldl", "-lm"], check=True)
+    identifier = fish.description.coSimulation.modelIdentifier
+    library = fish.folder / "binaries" / platform_folder() / f"{identifier}{shared_library_suffix()}"
+    x = next(v.valueReference for v in fish.description.modelVariables if v.name == "x")
+    result = subprocess.run([str(driver), str(library), fish.description.guid, (fish.folder / "resources").as_uri(),
+                             *map(str, fish.inputs), str(x), str(packed), str(calls)],
+                            capture_output=True, text=True, check=True)
+    measured = dict(line.split(" ", 1) for line in result.stdout.splitlines())
+    do_step, floor = float(measured["fmi2DoStep"]), float(measured["fish_advance"])
+    fmu_x, kernel_x = measured["final_x"].split()
+    print(f"native doStep in C (fmi2SetReal(4) untimed, then fmi2DoStep(t, 0.01)), {calls} calls: "
+          f"median {do_step:7.0f} ns")
+    print(f"its floor, fish_advance(p, state, cmd, 0.0025, 1, 4, out), {calls} calls: median {floor:7.0f} ns")
+    print(f"native doStep / kernel floor  {do_step / floor:5.3f}   (goal: close to 1); both end at x = "
+          f"{fmu_x} m" + ("" if fmu_x == kernel_x else f" and {kernel_x} m: NOT the same arithmetic"))
 
 
 def time_kernel(scratch: Path) -> None:
@@ -137,16 +185,15 @@ def time_kernel(scratch: Path) -> None:
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=5000, help="timed cycles per FMU")
+    parser.add_argument("--floor-calls", type=int, default=20000,
+                        help="timed calls of the native doStep and of its kernel floor, in C")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench_fish_") as scratch:
-        time_fmus(args.cycles, Path(scratch))
+        native_fish = time_fmus(args.cycles, Path(scratch))
+        time_floor(native_fish, args.floor_calls, Path(scratch))
         time_kernel(Path(scratch))
 
 
 if __name__ == "__main__":
     main(sys.argv[1:])
-    # pythonfmu 0.7.0's library destructor (finalizePythonInterpreter) reads C++ statics that
-    # the exit handlers already freed (valgrind: invalid read), which can abort this process at
-    # exit with "corrupted double-linked list". Everything is printed; skip the exit handlers.
-    sys.stdout.flush()
-    os._exit(0)
+    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter

@@ -1,15 +1,21 @@
 """Benchmark of the RL layer: the default DQN training, the env alone, and parallel envs.
 
-Prints, from one run of this script:
+Prints, from one run of this script, for each flavour of the FMUs (``--flavour``: the native C
+FMUs of the default scenario, the pythonfmu ones, or both, pythonfmu first):
 
 * the wall time of the default training (60 episodes of 30 actions; goal: at most 5 minutes
   on this 2-core machine), its env steps per second, and the co-simulation's real-time factor
   and share of the wall time;
 * the env alone under random actions: steps per second;
 * with ``--n-envs N`` (N > 1), the same training over N SB3 SubprocVecEnv workers, and its
-  speed-up over one env.
+  speed-up over one env;
 
-Not a timed test: ``python benchmarks/bench_rl.py [--episodes 60] [--n-envs 2]``.
+and with both flavours the speed-up of the native training over the pythonfmu one (the issue's
+before and after). The pythonfmu flavour runs the env on a copy of its default scenario
+(``rl.swim.DEFAULT_SCENARIO``) whose components name ``python/NACPG`` and ``python/RoboticFish``.
+
+Not a timed test: ``python benchmarks/bench_rl.py [--flavour native|python|both] [--episodes 60]
+[--n-envs 2]``.
 """
 
 from __future__ import annotations
@@ -20,11 +26,29 @@ import tempfile
 import time
 from pathlib import Path
 
+import yaml
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from orchestration.build import DEFAULT_OUT  # noqa: E402
+from orchestration.fmu import exit_without_teardown  # noqa: E402
+from rl.swim import DEFAULT_SCENARIO  # noqa: E402
 from rl.train import TrainConfig, make_env, train  # noqa: E402
+
+FLAVOURS = ("python", "native")
+"""In the order they run: pythonfmu's FMUs import their own shipped ``fish`` package only if
+the host has not imported one first."""
+
+
+def python_scenario(folder: Path) -> Path:
+    """A copy of the env's default scenario on the pythonfmu flavour of its built-in FMUs."""
+    scenario = yaml.safe_load(DEFAULT_SCENARIO.read_text())
+    for component in scenario["components"].values():
+        component["fmu"] = f"python/{component['fmu']}"
+    path = folder / f"python-{DEFAULT_SCENARIO.name}"
+    path.write_text(yaml.safe_dump(scenario, sort_keys=False))
+    return path
 
 
 def bench_training(config: TrainConfig, label: str) -> float:
@@ -34,14 +58,14 @@ def bench_training(config: TrainConfig, label: str) -> float:
         state = train(config, Path(folder) / "run").state
         wall = time.perf_counter() - started
     print(f"{label}: {state.episodes} episodes, {state.timesteps} env steps in {wall:.1f} s "
-          f"({state.timesteps / wall:.0f} steps/s); co-simulation {state.simulated_time:.0f} s "
-          f"simulated in {state.cosim_wall_time:.1f} s of wall time (real-time factor "
-          f"{state.simulated_time / state.cosim_wall_time:.0f}, "
+          f"({state.timesteps / wall:.0f} steps/s; goal <= 300 s); co-simulation "
+          f"{state.simulated_time:.0f} s simulated in {state.cosim_wall_time:.1f} s of wall time "
+          f"(real-time factor {state.simulated_time / state.cosim_wall_time:.0f}, "
           f"{100 * state.cosim_wall_time / wall:.0f} % of the wall time, summed over envs)")
     return wall
 
 
-def bench_env(env_kwargs: dict, steps: int) -> None:
+def bench_env(env_kwargs: dict, steps: int, label: str) -> None:
     """Random actions on the env alone (auto-reset at the episode end)."""
     env = make_env(env_kwargs)
     try:
@@ -56,28 +80,43 @@ def bench_env(env_kwargs: dict, steps: int) -> None:
         step_duration = env.unwrapped.step_duration
     finally:
         env.close()
-    print(f"env alone: {steps} random steps in {wall:.2f} s ({steps / wall:.0f} steps/s, "
+    print(f"{label}: {steps} random steps in {wall:.2f} s ({steps / wall:.0f} steps/s, "
           f"{step_duration:g} simulated s each)")
+
+
+def bench_flavour(flavour: str, args: argparse.Namespace, scratch: Path) -> float:
+    """Every measurement of one flavour; returns the wall time of the 1-env training [s]."""
+    env_kwargs = {"fmu_dir": str(args.fmu_dir)}
+    if flavour == "python":
+        env_kwargs["scenario"] = str(python_scenario(scratch))
+    single = bench_training(TrainConfig(episodes=args.episodes, env_kwargs=env_kwargs),
+                            f"{flavour}: DQN training, 1 env")
+    bench_env(env_kwargs, args.env_steps, f"{flavour}: env alone")
+    if args.n_envs > 1:
+        parallel = bench_training(
+            TrainConfig(episodes=args.episodes, n_envs=args.n_envs, env_kwargs=env_kwargs),
+            f"{flavour}: DQN training, {args.n_envs} SubprocVecEnv workers")
+        print(f"{flavour}: speed-up of {args.n_envs} workers: {single / parallel:.2f}x")
+    return single
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--flavour", choices=("native", "python", "both"), default="both")
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--n-envs", type=int, default=1,
                         help="also train over this many SubprocVecEnv workers (> 1)")
     parser.add_argument("--env-steps", type=int, default=300)
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args()
-    env_kwargs = {"fmu_dir": str(args.fmu_dir)}
-    single = bench_training(TrainConfig(episodes=args.episodes, env_kwargs=env_kwargs),
-                            "DQN training, 1 env")
-    bench_env(env_kwargs, args.env_steps)
-    if args.n_envs > 1:
-        parallel = bench_training(
-            TrainConfig(episodes=args.episodes, n_envs=args.n_envs, env_kwargs=env_kwargs),
-            f"DQN training, {args.n_envs} SubprocVecEnv workers")
-        print(f"speed-up of {args.n_envs} workers: {single / parallel:.2f}x")
+    flavours = FLAVOURS if args.flavour == "both" else (args.flavour,)
+    with tempfile.TemporaryDirectory(prefix="bench_rl_") as scratch:
+        walls = {flavour: bench_flavour(flavour, args, Path(scratch)) for flavour in flavours}
+    if len(walls) == 2:
+        print(f"default training wall time: pythonfmu {walls['python']:.1f} s, native "
+              f"{walls['native']:.1f} s: native {walls['python'] / walls['native']:.2f}x faster")
 
 
 if __name__ == "__main__":  # SubprocVecEnv starts its workers by importing this module
     main()
+    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter

@@ -1,15 +1,21 @@
-"""The FMI floor the benchmarks compare against: a pythonfmu FMU whose do_step does nothing.
+"""The FMI floor the benchmarks compare against: FMUs whose doStep does nothing, in both flavours.
 
-``build_empty_fmu`` writes and builds one with the given input and output names (all Real, all
-0), so each benchmark measures its FMU beside an empty one with the same interface, built and
-timed in the same run.
+``build_empty_fmu`` writes and builds a pythonfmu one with the given input and output names (all
+Real, all 0), so each benchmark measures its FMU beside an empty one with the same interface,
+built and timed in the same run. ``build_native_empty_fmu`` builds that one and then its native
+twin, as ``orchestrate build`` makes the project's native FMUs: the pythonfmu model description
+behind the FMI wrapper of ``components/fmu_native``, over the C model ``empty_model.c``.
 """
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
-from orchestration.build import Component, build_component
+from orchestration.build import DIGEST_ENTRY, Component, build_component
+from orchestration.native import build_native
+
+EMPTY_MODEL = Path(__file__).resolve().parent / "empty_model.c"
 
 TEMPLATE = '''"""An empty slave: {inputs} inputs, {outputs} outputs, a do_step that does nothing."""
 
@@ -32,9 +38,18 @@ class {name}(Fmi2Slave):
 
 
 def build_empty_fmu(out_dir: Path, inputs: list[str], outputs: list[str], name: str = "Empty") -> Path:
-    """Build ``out_dir/<name>.fmu`` with these Real inputs and outputs and return its path."""
+    """Build the pythonfmu ``out_dir/<name>.fmu`` with these Real inputs and outputs and return its path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     script = out_dir / f"{name.lower()}_slave.py"
     script.write_text(TEMPLATE.format(name=name, inputs=len(inputs), outputs=len(outputs),
                                       input_names=tuple(inputs), output_names=tuple(outputs)))
     return build_component(Component(name, script), out_dir)
+
+
+def build_native_empty_fmu(out_dir: Path, inputs: list[str], outputs: list[str], name: str = "Empty") -> Path:
+    """Build the native ``out_dir/<name>.fmu`` with these Real inputs and outputs and return its
+    path; the pythonfmu FMU it takes its model description from stays at ``out_dir/python/``."""
+    python_fmu = build_empty_fmu(out_dir / "python", inputs, outputs, name)
+    digest = hashlib.sha256(EMPTY_MODEL.read_bytes() + Path(__file__).read_bytes())
+    digest.update(repr((name, inputs, outputs)).encode())
+    return build_native(python_fmu, (EMPTY_MODEL,), digest.hexdigest(), out_dir / f"{name}.fmu", DIGEST_ENTRY)

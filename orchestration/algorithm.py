@@ -101,7 +101,7 @@ class FixedStepAlgorithm:
 
     def _feed(self, slot: Slot) -> None:
         if slot.inputs.size:
-            np.take(self.signals, slot.sources, out=slot.inputs.values)
+            self.signals.take(slot.sources, out=slot.inputs.values)
             slot.instance.write(slot.inputs)
 
     def read_outputs(self) -> None:

@@ -1,14 +1,24 @@
-"""Build the project's FMUs with pythonfmu.
+"""Build the project's FMUs, in two flavours of each component.
 
-The slaves complete their own model descriptions (units, ranges, InitialUnknowns; see
-``fmu_support``), so a build is pythonfmu's, run in a child interpreter. Each FMU carries a
-digest of the sources it was built from (``resources/sources.sha256``): :func:`is_current` tells
-a stale build, which matters more than usual because pythonfmu runs every FMU in the host's
-interpreter, where an FMU built from other sources than its neighbours' shares their modules.
+- **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``): the component's C model behind
+  the FMI 2.0 wrapper of ``components/fmu_native``, compiled here, with its sources inside
+  (:mod:`orchestration.native`). No Python in the FMU or needed by the host: the FMUs to drop
+  into other tools, and the default of every scenario.
+- **python** (``python/NACPG.fmu``, ...): the pythonfmu slave over the pure Python model, the
+  readable reference. The slaves complete their own model descriptions (units, ranges,
+  InitialUnknowns; see ``fmu_support``), so a build is pythonfmu's, run in a child interpreter.
+  The native flavour takes its model description from this one, so the two are interchangeable.
+
+A built-in component's name is its FMU's path under the output folder without ``.fmu``; scenarios
+refer to them by it (``fmu: NACPG``, ``fmu: python/NACPG``). Each FMU carries a digest of the
+sources it was built from (``resources/sources.sha256``): :func:`is_current` tells a stale build,
+which matters more than usual because pythonfmu runs every FMU in the host's interpreter, where
+an FMU built from other sources than its neighbours' shares their modules.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import logging
 import shutil
@@ -18,6 +28,8 @@ import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from orchestration import native
 
 logger = logging.getLogger(__name__)
 
@@ -41,34 +53,54 @@ class Component:
     prepare: tuple[str, ...] = field(default=())
     """Arguments to the Python interpreter, run in the staging folder after the project files
     are copied there and before the FMU is packed (e.g. to compile a kernel into a package)."""
+    native_sources: tuple[Path, ...] = field(default=())
+    """The C model (model.h's functions) of the native flavour; empty for a pythonfmu FMU."""
+    folder: str = ""
+    """Where under the output folder the FMU goes."""
+
+    @property
+    def key(self) -> str:
+        """The built-in name: the FMU's path under the output folder, without ``.fmu``."""
+        return f"{self.folder}/{self.name}" if self.folder else self.name
+
+    def python_twin(self) -> Component:
+        """The pythonfmu flavour of a native component, whose model description it takes."""
+        return dataclasses.replace(self, native_sources=(), folder="python")
 
 
 def _support() -> Path:
     return COMPONENTS_DIR / "fmu_support"
 
 
-def _cpg(name: str, script: str) -> Component:
+def _cpg(name: str, script: str, model: str) -> Component:
     folder = COMPONENTS_DIR / "nacpg_fmu"
+    sources = tuple(folder / "native" / file for file in (model, "cpg_common.c", "cpg_common.h"))
     return Component(name, folder / script, (folder / "nacpg", folder / "cpg_slave.py", _support()),
-                     handles_state=True)
+                     handles_state=True, native_sources=sources)
 
 
-COMPONENTS: dict[str, Component] = {
-    "NACPG": _cpg("NACPG", "nacpg_slave.py"),
-    "HopfCPG": _cpg("HopfCPG", "hopf_slave.py"),
-    "RoboticFish": Component(
+_FISH = COMPONENTS_DIR / "fish_fmu"
+_NATIVE = (
+    _cpg("NACPG", "nacpg_slave.py", "nacpg.c"),
+    _cpg("HopfCPG", "hopf_slave.py", "hopf.c"),
+    Component(
         "RoboticFish",
-        COMPONENTS_DIR / "fish_fmu" / "fish_slave.py",
-        (COMPONENTS_DIR / "fish_fmu" / "fish", _support()),
+        _FISH / "fish_slave.py",
+        (_FISH / "fish", _support()),
         handles_state=True,
         prepare=("-m", "fish.kernel", "fish"),
+        native_sources=(_FISH / "native" / "fish.c", _FISH / "fish" / "kernel.c", _FISH / "fish" / "kernel.h"),
     ),
+)
+COMPONENTS: dict[str, Component] = {
+    component.key: component for native_one in _NATIVE for component in (native_one, native_one.python_twin())
 }
-"""The built-in components by name; scenario files refer to them by these names."""
+"""The built-in components by name (``NACPG``, ``python/NACPG``, ...); scenarios use these names."""
 
 
 def source_digest(component: Component) -> str:
-    """SHA-256 of the script, every project file and the prepare step, in a stable order."""
+    """SHA-256 of the script, every project file and the prepare step, in a stable order; for a
+    native component also of its C sources, the wrapper's and the compiler flags."""
     digest = hashlib.sha256(" ".join([*component.prepare, str(component.handles_state)]).encode())
     for root in (component.script, *component.project_files):
         files = sorted(root.rglob("*")) if root.is_dir() else [root]
@@ -76,6 +108,11 @@ def source_digest(component: Component) -> str:
             if path.is_file() and "__pycache__" not in path.parts and path.suffix not in (".pyc", ".so"):
                 digest.update(str(path.relative_to(root.parent)).encode())
                 digest.update(path.read_bytes())
+    if component.native_sources:
+        digest.update(" ".join(native.CFLAGS).encode())
+        for path in (*native.WRAPPER_SOURCES, *component.native_sources):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
     return digest.hexdigest()
 
 
@@ -89,7 +126,25 @@ def is_current(component: Component, fmu: Path) -> bool:
 
 
 def build_component(component: Component, out_dir: Path) -> Path:
-    """Build one FMU into ``out_dir`` and return its path.
+    """Build one FMU into ``out_dir`` (under its folder) and return its path.
+
+    A native component needs its python twin's model description: that FMU is built too,
+    unless it is current.
+    """
+    if component.native_sources:
+        twin = component.python_twin()
+        python_fmu = Path(out_dir) / f"{twin.key}.fmu"
+        if not is_current(twin, python_fmu):
+            build_component(twin, out_dir)
+        fmu = Path(out_dir) / f"{component.key}.fmu"
+        native.build_native(python_fmu, component.native_sources, source_digest(component), fmu, DIGEST_ENTRY)
+        logger.info("built %s", fmu)
+        return fmu
+    return _build_python(component, Path(out_dir) / component.folder)
+
+
+def _build_python(component: Component, out_dir: Path) -> Path:
+    """The pythonfmu build.
 
     The pythonfmu builder imports the slave script to read its variables, so the build runs in
     a child interpreter: the caller's ``sys.modules`` never holds a slave module, which would
@@ -134,4 +189,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None) -> li
     unknown = [name for name in selected if name not in COMPONENTS]
     if unknown:
         raise KeyError(f"unknown component(s) {unknown}; known: {sorted(COMPONENTS)}")
-    return [build_component(COMPONENTS[name], Path(out_dir)) for name in selected]
+    # python twins first: a native build then finds its twin current instead of building it again
+    ordered = sorted(selected, key=lambda name: not name.startswith("python/"))
+    built = {name: build_component(COMPONENTS[name], Path(out_dir)) for name in ordered}
+    return [built[name] for name in selected]

@@ -31,7 +31,12 @@ def _build(args: argparse.Namespace) -> int:
         print(f"orchestrate build: unknown component(s) {', '.join(unknown)}; "
               f"known: {', '.join(COMPONENTS)}", file=sys.stderr)
         return EXIT_INVALID
-    for fmu in build_all(Path(args.out), args.component or None):
+    try:
+        built = build_all(Path(args.out), args.component or None)
+    except RuntimeError as error:  # a compiler or pythonfmu failed; its output says why
+        print(f"orchestrate build: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    for fmu in built:
         print(fmu)
     return EXIT_OK
 

@@ -50,7 +50,7 @@ LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, log
               logging.INFO)
 """Python logging level of an FMU log message, indexed by its fmi2Status."""
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-FMI2_ERROR = 3
+FMI2_WARNING, FMI2_ERROR = 1, 3
 PYTHONFMU_MARKER = "resources/slavemodule.txt"
 """The file that makes an FMU a pythonfmu one."""
 LOG_KEPT = 20
@@ -271,6 +271,38 @@ class FmuModel:
             self._unzip_dir = None
 
 
+HotCalls = tuple[Callable[[float, float], int], Callable[["RealPort"], int], Callable[["RealPort"], int]]
+"""doStep(time, step size), getReal(port) and setReal(port), each returning the fmi2Status."""
+
+
+def _direct_calls(library: ctypes.CDLL, component: int) -> HotCalls:
+    """The hot loop's calls, straight into the library with ready ctypes arguments.
+
+    ``library[name]`` is a fresh function object without argtypes, so ctypes converts nothing:
+    0.4 us a call here, against 0.9 us through the function fmpy declares and 2.4 us through its
+    wrapper.
+    """
+    do_step, get_real, set_real = (library[name] for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
+    handle, no_set_state = ctypes.c_void_p(component), ctypes.c_int(1)
+    return (lambda time, size: do_step(handle, ctypes.c_double(time), ctypes.c_double(size), no_set_state),
+            lambda port: get_real(handle, port.value_references, port.count, port.pointer),
+            lambda port: set_real(handle, port.value_references, port.count, port.pointer))
+
+
+def _traced_calls(fmu: FMU2Slave, component: int) -> HotCalls:
+    """The same through fmpy's wrappers, which trace every call (``--fmi-logging``)."""
+
+    def status_of(call: Callable, *args) -> int:
+        try:
+            return call(*args)
+        except FMICallException as error:
+            return error.status
+
+    return (lambda time, size: status_of(fmu.fmi2DoStep, component, time, size, 1),
+            lambda port: status_of(fmu.fmi2GetReal, component, port.value_references, port.size, port.pointer),
+            lambda port: status_of(fmu.fmi2SetReal, component, port.value_references, port.size, port.pointer))
+
+
 class RealPort:
     """A fixed list of Real variables read or written together through a numpy buffer.
 
@@ -284,6 +316,7 @@ class RealPort:
         if len(values) != len(value_references):
             raise ValueError("a port needs one value per value reference")
         self.size = len(value_references)
+        self.count = ctypes.c_size_t(self.size)
         self.value_references = (fmi2ValueReference * self.size)(*value_references)
         self.values = values
         self.pointer = values.ctypes.data_as(ctypes.POINTER(fmi2Real))
@@ -315,6 +348,9 @@ class FmuInstance:
                                log=self.recent_log()) from error
         self._component = self._fmu.component
         self._freed = False
+        self._do_step, self._get_real, self._set_real = (
+            _traced_calls(self._fmu, self._component) if fmi_call_logger is not None
+            else _direct_calls(self._fmu.dll, self._component))
 
     # --- logging -------------------------------------------------------------------------
     def log_message(self, status: int, category: str, text: str) -> None:
@@ -369,20 +405,25 @@ class FmuInstance:
                    "String": self._fmu.getString}
         return self._call(getters[variable.type], [variable.value_reference])[0]
 
+    # the hot loop: a status above fmi2Warning raises FmuCallError
     def read(self, port: RealPort) -> None:
         """fmi2GetReal into ``port.values``."""
         if port.size:
-            self._call(self._fmu.fmi2GetReal, self._component,
-                       port.value_references, port.size, port.pointer)
+            status = self._get_real(port)
+            if status > FMI2_WARNING:
+                raise FmuCallError("fmi2GetReal", status)
 
     def write(self, port: RealPort) -> None:
         """fmi2SetReal from ``port.values``."""
         if port.size:
-            self._call(self._fmu.fmi2SetReal, self._component,
-                       port.value_references, port.size, port.pointer)
+            status = self._set_real(port)
+            if status > FMI2_WARNING:
+                raise FmuCallError("fmi2SetReal", status)
 
     def do_step(self, time: float, step_size: float) -> None:
-        self._call(self._fmu.fmi2DoStep, self._component, time, step_size, 1)
+        status = self._do_step(time, step_size)
+        if status > FMI2_WARNING:
+            raise FmuCallError("fmi2DoStep", status)
 
     def reset(self) -> None:
         """fmi2Reset: back to the state just after instantiation."""

@@ -43,7 +43,7 @@ class TimeSeriesRecorder:
         if self._rows == len(self._steps):
             self._data = np.concatenate([self._data, np.empty_like(self._data)])
             self._steps = np.concatenate([self._steps, np.empty_like(self._steps)])
-        np.take(self._signals, self._indices, out=self._data[self._rows])
+        self._signals.take(self._indices, out=self._data[self._rows])
         self._steps[self._rows] = step
         self._rows += 1
 

@@ -15,12 +15,20 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
-    """A folder with every built-in FMU, built by ``orchestration.build`` for this session."""
+    """A folder with every built-in FMU, built by ``orchestration.build`` for this session: the
+    native ones at the top (``NACPG.fmu``, ...), the pythonfmu ones under ``python/``."""
     from orchestration.build import build_all
 
     out = tmp_path_factory.mktemp("fmus")
     build_all(out)
     return out
+
+
+@pytest.fixture(params=["native", "python"])
+def flavour_dir(request, fmu_dir) -> Path:
+    """The folder of one flavour's NACPG.fmu, HopfCPG.fmu and RoboticFish.fmu: a test that takes
+    it runs on both."""
+    return fmu_dir if request.param == "native" else fmu_dir / "python"
 
 
 @pytest.fixture(scope="session")

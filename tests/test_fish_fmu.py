@@ -1,4 +1,4 @@
-"""RoboticFish.fmu: valid FMI 2.0, same outputs as the pure model and under libcosim, bad input refused."""
+"""RoboticFish.fmu, both flavours: valid FMI 2.0, the pure model's outputs, bad input refused."""
 
 import math
 import os
@@ -28,12 +28,12 @@ STEPS = 300
 DRIVER = Path(__file__).with_name("fish_libcosim_driver.py")
 
 
-@pytest.fixture(scope="session")
-def fmu_path(fmu_dir):
-    return fmu_dir / "RoboticFish.fmu"
+@pytest.fixture
+def fmu_path(flavour_dir):
+    return flavour_dir / "RoboticFish.fmu"
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture
 def description(fmu_path):
     return read_model_description(fmu_path)
 
@@ -64,12 +64,6 @@ def errors(instance):
     texts = [text for status, text in instance.messages if status == fmi2Error]
     instance.messages.clear()
     return "\n".join(texts)
-
-
-def assert_step_discarded(instance):
-    with pytest.raises(FMICallException) as caught:
-        instance.slave.doStep(instance.time, 0.01)
-    assert caught.value.status == fmi2Discard
 
 
 def test_fmpy_validate_finds_no_problem(fmu_path, description):
@@ -107,8 +101,11 @@ def test_outputs_equal_the_pure_model(fish):
     assert fmu_rows[-1, 0] > 0.2  # it swam
 
 
-def test_libcosim_gives_identical_outputs_and_loads_the_shipped_kernel(fish, fmu_path, tmp_path):
-    fmu_rows = run_fmpy(fish)
+def test_libcosim_runs_the_pythonfmu_flavour_with_libpython_preloaded(fmu_dir, tmp_path):
+    """What a non-Python host needs for the pythonfmu flavour (the native one needs nothing:
+    tests/test_native_hosts.py)."""
+    fmu_path = fmu_dir / "python" / "RoboticFish.fmu"
+    fmu_rows = run_fmpy(Instance(fmu_path))
     out = tmp_path / "libcosim.npy"
     environment = dict(os.environ)
     environment["LD_PRELOAD"] = str(Path(sysconfig.get_config_var("LIBDIR"))
@@ -142,15 +139,13 @@ print(runs[0]["u"][-1])
 def test_nan_and_infinite_commands_are_refused_and_change_nothing(fish):
     command(fish, [0.1, 0.1, 0.1, 0.1])
     fish.step()
+    log = []
     for bad in (math.nan, math.inf, -math.inf, math.nan, math.nan):
         before = fish.get(*OUTPUTS, "theta_cmd_2")
-        fish.set("theta_cmd_2", bad)
+        log.append(fish.refuse("theta_cmd_2", bad))  # the host hears of it, and survives
         assert fish.get(*OUTPUTS, "theta_cmd_2") == before
-        assert_step_discarded(fish)  # the host hears of it, and survives
-        assert fish.get(*OUTPUTS) == before[:-1]
-    log = errors(fish)
-    assert "theta_cmd_2 = nan refused, nothing changed" in log
-    assert "theta_cmd_2 = inf refused" in log and "theta_cmd_2 = -inf refused" in log
+    assert "theta_cmd_2 = nan refused, nothing changed" in log[0]
+    assert "theta_cmd_2 = inf refused" in log[1] and "theta_cmd_2 = -inf refused" in log[2]
     fish.step()  # a good command steps again
     assert fish.get("x") != before[:1]
 
@@ -160,29 +155,28 @@ def test_invalid_parameters_are_refused_by_name_and_value(fmu_path):
            "link_3.length": (0.0, "must be a finite number > 0"),
            "fluid.density": (math.nan, "not finite"),
            "head.joint_offset": (0.3, "must be shorter than head.length")}
-    fish = Instance(fmu_path, start={**{name: value for name, (value, _) in bad.items()},
-                                     "initial.surge_speed": 0.3, "head.length": 0.26})
-    log = errors(fish)
+    fish = Instance(fmu_path, initialize=False)
     for name, (value, reason) in bad.items():
-        assert f"{name} = {value!r} refused, nothing changed: {reason}" in log
+        assert f"{name} = {value!r} refused, nothing changed: {reason}" in fish.refuse(name, value)
+    fish.set("initial.surge_speed", 0.3)
+    fish.set("head.length", 0.26)
+    fish.initialize()
     defaults = FishParameters()
     assert fish.get("head.mass", "link_3.length", "fluid.density", "head.joint_offset") == [
         defaults.head_mass, defaults.link_length[2], defaults.fluid_density,
         defaults.head_joint_offset]
     assert fish.get("u", "head.length") == [0.3, 0.26]  # the good values did apply
-    fish.set("head.mass", 1.6)
+    assert "after initiali" in fish.refuse("head.mass", 1.6)
     assert fish.get("head.mass") == [defaults.head_mass]
-    assert "cannot change after initialisation" in errors(fish)
-    assert_step_discarded(fish)
     fish.close()
 
 
-def test_a_step_that_is_not_a_multiple_of_10_ms_is_discarded(fish):
+def test_a_step_that_is_not_a_multiple_of_10_ms_is_refused(fish):
     command(fish, GAIT(0.0))
     before = fish.get(*OUTPUTS)
     with pytest.raises(FMICallException) as caught:
         fish.slave.doStep(0.0, 0.015)
-    assert caught.value.status == fmi2Discard
+    assert caught.value.status == (fmi2Error if fish.native else fmi2Discard)
     assert fish.get(*OUTPUTS) == before
     assert "communication step 0.015 s" in errors(fish)
     fish.step(0.02)  # two base steps in one call

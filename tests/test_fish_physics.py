@@ -22,6 +22,7 @@ from fish.simulation import (
     summarize,
 )
 from fish.swimmer import make_swimmer
+from fish_physics_checks import assert_momentum_conserved, assert_work_balances_energy, momenta, record_states
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -42,29 +43,9 @@ def swim(amplitudes_deg=(10, 15, 20, 25), lags_deg=(30, 15, 15), frequency=1.0, 
     return simulate(gait, duration, DEFAULT)
 
 
-def record_states(params, command, steps, substeps):
-    """Full states after each 10 ms step (kernel), for checks with the reference model."""
-    swimmer = make_swimmer(params, substeps=substeps)
-    states, commands = [swimmer.state], [np.zeros(4)]
-    for n in range(steps):
-        swimmer.set_command(command(n * swimmer.step))
-        swimmer.advance()
-        states.append(swimmer.state)
-        commands.append(np.array(swimmer.command[:]))
-    return np.array(states), np.array(commands)
-
-
-def momenta(params, states, commands):
-    layout = build_layout(params)
-    return np.array([model.evaluate(layout, s, c).momentum for s, c in zip(states, commands)])
-
-
 def test_momentum_of_body_plus_fluid_is_conserved_without_drag_and_lift():
     states, commands = record_states(IDEAL_FLUID, paper_gait(), steps=300, substeps=32)
-    drift = np.abs(momenta(IDEAL_FLUID, states, commands)).max(axis=0)
-    assert drift.max() < 1e-8  # linear (x, y) [kg m/s] and angular [kg m2/s], from rest
-    # The head itself does move: the conservation is not that of a fish at rest.
-    assert np.ptp(states[:, 1]) > 1e-3 and np.ptp(states[:, 2]) > 0.05
+    assert_momentum_conserved(IDEAL_FLUID, states, commands, tolerance=1e-8)  # from rest
     # With the water's resistance on, momentum is no longer conserved.
     with_drag, _ = record_states(DEFAULT, paper_gait(), steps=300, substeps=4)
     assert np.abs(momenta(DEFAULT, with_drag, commands)).max() > 1e-2
@@ -84,12 +65,8 @@ def test_shaft_power_equals_kinetic_energy_rate_plus_dissipation_at_every_state(
 
 
 def test_shaft_work_balances_kinetic_energy_and_losses_over_a_swim():
-    swimmer = make_swimmer(DEFAULT, substeps=32)
-    trajectory = simulate(paper_gait(), 3.0, swimmer=swimmer)
-    kinetic = trajectory["kinetic_energy"]
-    residual = trajectory["shaft_energy"] - trajectory["dissipated_energy"] - (kinetic - kinetic[0])
-    assert np.abs(residual).max() / 3.0 < 1e-4  # mean power error [W]
-    assert trajectory["dissipated_energy"][-1] > 0.5  # the fish does lose energy to the water
+    states, commands = record_states(DEFAULT, paper_gait(), steps=300, substeps=32)
+    assert_work_balances_energy(DEFAULT, states, commands, duration=3.0, tolerance=1e-4)
 
 
 def test_symmetric_gait_has_no_mean_yaw_drift_over_20_s():

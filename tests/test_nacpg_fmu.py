@@ -1,4 +1,4 @@
-"""NACPG.fmu and HopfCPG.fmu: valid FMI 2.0, the pure model's outputs, bad input refused."""
+"""NACPG.fmu and HopfCPG.fmu, both flavours: valid FMI 2.0, the pure model's outputs, bad input refused."""
 
 from __future__ import annotations
 
@@ -72,12 +72,12 @@ def run_both(instance: Instance, model: NACPG, steps: int = 260) -> float:
 
 
 @pytest.mark.parametrize("name", ["NACPG", "HopfCPG"])
-def test_fmpy_validate_finds_no_problem(fmu_dir, name):
-    assert validate_fmu(str(fmu_dir / f"{name}.fmu")) == []
+def test_fmpy_validate_finds_no_problem(flavour_dir, name):
+    assert validate_fmu(str(flavour_dir / f"{name}.fmu")) == []
 
 
-def test_model_description_declares_units_ranges_and_the_10ms_step(fmu_dir):
-    instance = Instance(fmu_dir / "NACPG.fmu")
+def test_model_description_declares_units_ranges_and_the_10ms_step(flavour_dir):
+    instance = Instance(flavour_dir / "NACPG.fmu")
     variables = {v.name: v for v in instance.description.modelVariables}
     assert instance.description.defaultExperiment.stepSize == "0.01" or \
         float(instance.description.defaultExperiment.stepSize) == 0.01
@@ -91,13 +91,13 @@ def test_model_description_declares_units_ranges_and_the_10ms_step(fmu_dir):
 
 @pytest.mark.parametrize("scheme", ["precise", "paper"])
 @pytest.mark.parametrize("topology, graph", [("chain", chain(4, 2.0)), ("fully_connected", fully_connected(4, 2.0))])
-def test_fmu_gives_the_pure_models_outputs_through_fmpy(fmu_dir, scheme, topology, graph):
-    instance = Instance(fmu_dir / "NACPG.fmu", {**START, "scheme": scheme, "topology": topology})
+def test_fmu_gives_the_pure_models_outputs_through_fmpy(flavour_dir, scheme, topology, graph):
+    instance = Instance(flavour_dir / "NACPG.fmu", {**START, "scheme": scheme, "topology": topology})
     assert run_both(instance, model_like(START, scheme, graph)) <= 1e-12
     instance.close()
 
 
-def test_fmu_gives_the_pure_models_outputs_through_libcosim(fmu_dir):
+def test_fmu_gives_the_pure_models_outputs_through_libcosim(flavour_dir):
     """libcosim: an independent C++ master loading the FMU in this process."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimManipulator import CosimManipulator
@@ -105,7 +105,7 @@ def test_fmu_gives_the_pure_models_outputs_through_libcosim(fmu_dir):
     from libcosimpy.CosimSlave import CosimLocalSlave
 
     execution = CosimExecution.from_step_size(step_size=10_000_000)  # nanoseconds
-    slave = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu_dir / "NACPG.fmu"), instance_name="cpg"))
+    slave = execution.add_local_slave(CosimLocalSlave(fmu_path=str(flavour_dir / "NACPG.fmu"), instance_name="cpg"))
     refs = {v.name.decode(): v.reference for v in execution.slave_variables(slave)}
     for name, value in START.items():
         execution.real_initial_value(slave, refs[name], value)
@@ -126,9 +126,9 @@ def test_fmu_gives_the_pure_models_outputs_through_libcosim(fmu_dir):
     assert worst <= 1e-12
 
 
-def test_hopf_fmu_gives_the_pure_models_outputs_and_refuses_to_step_once_diverged(fmu_dir):
+def test_hopf_fmu_gives_the_pure_models_outputs_and_refuses_the_step_it_diverges_in(flavour_dir):
     start = {"A_1": 0.2, "A_2": 0.2, "A_3": 0.2, "A_4": 0.2, "dphi_1": 0.3}
-    instance = Instance(fmu_dir / "HopfCPG.fmu", start)
+    instance = Instance(flavour_dir / "HopfCPG.fmu", start)
     model = HopfCPG(chain(4, 2.0), amplitude=0.2, phase=phases_from_lags([0.3, 0.0, 0.0]))
     for k in range(100):
         instance.step()
@@ -139,7 +139,8 @@ def test_hopf_fmu_gives_the_pure_models_outputs_and_refuses_to_step_once_diverge
     with pytest.raises(FMICallException, match="discard"):
         for _ in range(300):
             instance.step()
-    assert any("diverged" in text for _, text in instance.messages)
+    assert any("diverges" in text for _, text in instance.messages)
+    assert all(map(math.isfinite, instance.get(*OUTPUTS)))  # no inf reaches a connected FMU
     instance.close()
 
 
@@ -149,17 +150,13 @@ BAD_VALUES = [("A_2", -0.1, "must be >= 0"), ("h_a_1", 1.0, "must be < 1"), ("h_
 
 
 @pytest.mark.parametrize("name, value, reason", BAD_VALUES)
-def test_bad_value_is_refused_by_name_logged_and_changes_nothing(fmu_dir, name, value, reason):
-    instance, twin = Instance(fmu_dir / "NACPG.fmu", START), Instance(fmu_dir / "NACPG.fmu", START)
+def test_bad_value_is_refused_by_name_logged_and_changes_nothing(flavour_dir, name, value, reason):
+    instance, twin = Instance(flavour_dir / "NACPG.fmu", START), Instance(flavour_dir / "NACPG.fmu", START)
     for fmu in (instance, twin):
         for _ in range(25):
             fmu.step()
-    instance.set(name, value)  # refused: logged now, reported by the next step
-    logged = [text for status, text in instance.messages if status == 3]
-    assert logged and logged[0].startswith(f"{name} = {value!r} refused") and reason in logged[0]
-    with pytest.raises(FMICallException, match="discard"):
-        instance.step()
-    instance.time -= 0.01  # that step did not happen
+    message = instance.refuse(name, value)
+    assert f"{name} = {value!r} refused, nothing changed" in message and reason in message
     assert instance.get(name) == twin.get(name)
     for _ in range(40):  # and the instance goes on exactly as if nothing had been sent
         instance.step()
@@ -170,14 +167,14 @@ def test_bad_value_is_refused_by_name_logged_and_changes_nothing(fmu_dir, name, 
 
 
 @pytest.mark.parametrize("logging_on", [True, False])
-def test_step_that_is_not_a_multiple_of_10ms_is_refused(fmu_dir, logging_on):
-    instance = Instance(fmu_dir / "NACPG.fmu", START, logging_on=logging_on)
+def test_step_that_is_not_a_multiple_of_10ms_is_refused(flavour_dir, logging_on):
+    instance = Instance(flavour_dir / "NACPG.fmu", START, logging_on=logging_on)
     instance.step()
     before = instance.get(*OUTPUTS)
-    with pytest.raises(FMICallException, match="discard"):
+    with pytest.raises(FMICallException, match="status 3" if instance.native else "discard"):
         instance.slave.doStep(0.01, 0.015)
     assert instance.get(*OUTPUTS) == before
-    if logging_on:
+    if logging_on or instance.native:  # a native FMU logs its errors even with logging off
         assert any("0.015 s" in text and "not a whole multiple" in text for _, text in instance.messages)
     else:
         assert instance.messages == []
@@ -185,35 +182,39 @@ def test_step_that_is_not_a_multiple_of_10ms_is_refused(fmu_dir, logging_on):
     instance.close()
 
 
-def test_many_refusals_in_a_row_leave_the_host_alive(fmu_dir):
+def test_many_refusals_in_a_row_leave_the_host_alive(flavour_dir):
     """pythonfmu's exception path crashes the host after a few fmi2Fatal; refusals never use it."""
-    instance = Instance(fmu_dir / "NACPG.fmu", START)
+    instance = Instance(flavour_dir / "NACPG.fmu", START)
     for k in range(20):
-        instance.set("A_1", -1.0)
-        with pytest.raises(FMICallException, match="discard"):
-            instance.step()
-        instance.time -= 0.01
+        instance.refuse("A_1", -1.0)
         instance.step()
-    assert len([m for m in instance.messages if m[0] == 3]) == 40
+    errors_per_refusal = 1 if instance.native else 2  # pythonfmu's: at the set, and at the step
+    assert len([m for m in instance.messages if m[0] == 3]) == 20 * errors_per_refusal
     instance.close()
 
 
-def test_parameters_are_fixed_after_initialization(fmu_dir):
-    instance = Instance(fmu_dir / "NACPG.fmu", {"alpha": 20.0, "h": 1.0, "scheme": "paper"})
+def test_parameters_are_fixed_after_initialization(flavour_dir):
+    instance = Instance(flavour_dir / "NACPG.fmu", {"alpha": 20.0, "h": 1.0, "scheme": "paper"})
     assert instance.get("alpha", "h") == [20.0, 1.0]
-    instance.set("alpha", 50.0)
-    instance.set("scheme", "precise")
+    assert "alpha" in instance.refuse("alpha", 50.0)
+    assert "fixed after initialization" in instance.refuse("scheme", "precise")
     assert instance.get("alpha") == [20.0]
     assert instance.slave.getString([instance.refs["scheme"]]) == [b"paper"]
-    errors = [text for status, text in instance.messages if status == 3]
-    assert "alpha = 50.0 refused" in errors[0] and "fixed after initialization" in errors[1]
 
 
-def test_unknown_scheme_and_topology_are_refused_at_initialization(fmu_dir):
-    instance = Instance(fmu_dir / "NACPG.fmu", {"scheme": "rk4", "topology": "ring"})
+def test_unknown_scheme_and_topology_are_refused(flavour_dir):
+    instance = Instance(flavour_dir / "NACPG.fmu", initialize=False)
+    for name, value in (("scheme", "rk4"), ("topology", "ring")):
+        if instance.native:
+            with pytest.raises(FMICallException, match="status 3"):
+                instance.set(name, value)
+        else:
+            instance.set(name, value)
+    instance.slave.exitInitializationMode()
     assert instance.slave.getString([instance.refs["scheme"], instance.refs["topology"]]) == [b"precise", b"chain"]
-    assert "scheme = 'rk4' refused" in instance.messages[0][1]
-    assert "topology = 'ring' refused" in instance.messages[1][1] and "fully_connected" in instance.messages[1][1]
+    errors = [text for status, text in instance.messages if status == 3]
+    assert "scheme = 'rk4' refused" in errors[0]
+    assert "topology = 'ring' refused" in errors[1] and "fully_connected" in errors[1]
 
 
 @pytest.mark.parametrize("name, start, changes", [
@@ -221,13 +222,13 @@ def test_unknown_scheme_and_topology_are_refused_at_initialization(fmu_dir):
     ("HopfCPG", {"A_1": 0.3, "dphi_1": 0.4}, [("A_2", 0.5), ("omega", 9.0)]),
     ("RoboticFish", {}, [("theta_cmd_1", 0.3), ("theta_cmd_4", -0.5), ("theta_cmd_2", 0.2)]),
 ])
-def test_a_saved_fmu_state_replays_the_same_run(fmu_dir, name, start, changes):
+def test_a_saved_fmu_state_replays_the_same_run(flavour_dir, name, start, changes):
     """fmi2GetFMUstate / fmi2SetFMUstate: a master can roll back and run again, bit for bit."""
-    instance = Instance(fmu_dir / f"{name}.fmu", start)
+    instance = Instance(flavour_dir / f"{name}.fmu", start)
     outputs = [v.name for v in instance.description.modelVariables if v.causality == "output"]
     for _ in range(30):
         instance.step()
-    saved = instance.slave.getFMUstate()
+    saved, saved_at = instance.slave.getFMUstate(), instance.time
 
     def run() -> list[list[float]]:
         rows = []
@@ -241,14 +242,15 @@ def test_a_saved_fmu_state_replays_the_same_run(fmu_dir, name, start, changes):
     first = run()
     for _ in range(2):  # a state restores as often as needed
         instance.slave.setFMUstate(saved)
+        instance.time = saved_at
         assert run() == first
     instance.slave.freeFMUstate(saved)
     instance.close()
 
 
 @pytest.mark.parametrize("from_rest", [True, False])
-def test_nacpg_starts_from_rest_unless_told_otherwise(fmu_dir, from_rest):
-    instance = Instance(fmu_dir / "NACPG.fmu", {**START, "start_from_rest": from_rest})
+def test_nacpg_starts_from_rest_unless_told_otherwise(flavour_dir, from_rest):
+    instance = Instance(flavour_dir / "NACPG.fmu", {**START, "start_from_rest": from_rest})
     theta = instance.get(*(f"theta_{k}" for k in JOINTS))
     on_cycle = model_like({**START, "start_from_rest": False}).theta  # where the model starts
     assert min(map(abs, on_cycle[1:])) > 0.01  # joint 1 starts at phase 0

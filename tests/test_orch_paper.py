@@ -136,7 +136,7 @@ def test_fig2d_the_hopf_cpg_diverges_where_the_na_cpg_stays_bounded(tmp_path, ca
         with pytest.raises(FmuCallError) as caught:
             execution.run()
     assert caught.value.component == "cpg" and 3.0 < caught.value.time < 4.0
-    assert any("diverged" in line for line in caught.value.log)
+    assert any("diverges" in line for line in caught.value.log)
     nacpg, events = run("fig2d-nacpg")
     assert np.all(np.isfinite(nacpg["cpg.theta_1"]))
     assert np.max(np.abs(nacpg["cpg.theta_1"])) <= 1.05 * math.radians(150)
@@ -145,7 +145,7 @@ def test_fig2d_the_hopf_cpg_diverges_where_the_na_cpg_stays_bounded(tmp_path, ca
     assert cli.main(["run", str(SCENARIOS / "fig2d-hopf.yaml"), "--results", str(out)]) == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed" and summary["failure"]["component"] == "cpg"
-    assert "diverged" in capsys.readouterr().err
+    assert "diverges" in capsys.readouterr().err
 
 
 def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):

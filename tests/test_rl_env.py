@@ -151,7 +151,7 @@ def test_a_failing_cosimulation_ends_the_episode_with_the_error_in_info(make, tm
             if terminated or truncated:
                 break
         assert truncated and not terminated
-        assert "fmi2DoStep" in info["cosim_error"] and "diverged" in info["cosim_error"]
+        assert "fmi2DoStep" in info["cosim_error"] and "diverges" in info["cosim_error"]
         assert reward == 0.0
         assert env.cosim_failures == episode
 
@@ -160,8 +160,8 @@ def test_a_failure_during_the_warm_up_ends_the_next_step(make, tmp_path):
     env = make(scenario=diverging_scenario(tmp_path, change_at=0.5))  # warm-up: 1 s
     for episode in (1, 2):
         _, info = env.reset()
-        assert "diverged" in info["cosim_error"] and info["reward"] == 0.0
+        assert "diverges" in info["cosim_error"] and info["reward"] == 0.0
         _, reward, terminated, truncated, info = env.step(A_1_UP)
         assert truncated and not terminated and reward == 0.0
-        assert "diverged" in info["cosim_error"]
+        assert "diverges" in info["cosim_error"]
         assert env.cosim_failures == episode

@@ -12,8 +12,9 @@ class HopfCPG(CpgSlave):
     """Original Hopf CPG over a chain of 4 oscillators, explicit Euler every 10 ms.
 
     It is not normalised: theta_k = y_k, and it oscillates, converges slowly or diverges where
-    the paper's Fig. 2 says. Once its state is no longer finite, do_step refuses (fmi2Discard)
-    with a logged message. Bad values and steps are refused as in NACPG.fmu.
+    the paper's Fig. 2 says. A step in which its state would stop being finite is refused
+    (fmi2Discard) with a logged message, and the state and outputs stay at the last finite ones:
+    no inf or NaN ever reaches a connected FMU. Bad values and steps are refused as in NACPG.fmu.
 
     | Name | Causality | Variability | Unit | Start | Description |
     |---|---|---|---|---|---|
@@ -43,8 +44,10 @@ class HopfCPG(CpgSlave):
         )
 
     def advance(self, count: int) -> bool:
-        if self.model.diverged:
-            self.log(f"the Hopf CPG has diverged (state not finite) at t = {self.model.time:g} s; "
-                     "the step is refused", status=Fmi2Status.error)
-            return False
-        return super().advance(count)
+        if self.model.step_while_finite(count):
+            self.theta = self.model.theta
+            return True
+        self.log(f"the Hopf CPG diverges (its state would not be finite) in the step from t = "
+                 f"{self.model.time:g} s; it stays at its last finite state and the step is refused",
+                 status=Fmi2Status.error)
+        return False

@@ -88,6 +88,25 @@ def _ellipse_perimeter(width: float, height: float) -> float:
     return math.pi * (3 * (a + b) - math.sqrt((3 * a + b) * (a + 3 * b)))
 
 
+def gauss_legendre(points: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Gauss-Legendre nodes on [-1, 1] (ascending, as numpy's leggauss) and weights, in closed form.
+
+    numpy's leggauss refines its nodes iteratively, which C cannot repeat bit for bit; these
+    expressions are written the same way in the native model (components/fish_fmu/native/fish.c,
+    gauss_legendre), so both build the same strips to the last bit.
+    """
+    if points == 3:
+        outer = math.sqrt(3.0 / 5.0)
+        return (-outer, 0.0, outer), (5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0)
+    if points == 4:
+        inner = math.sqrt(3.0 / 7.0 - 2.0 / 7.0 * math.sqrt(6.0 / 5.0))
+        outer = math.sqrt(3.0 / 7.0 + 2.0 / 7.0 * math.sqrt(6.0 / 5.0))
+        inner_weight = (18.0 + math.sqrt(30.0)) / 36.0
+        outer_weight = (18.0 - math.sqrt(30.0)) / 36.0
+        return (-outer, -inner, inner, outer), (outer_weight, inner_weight, inner_weight, outer_weight)
+    raise ValueError(f"points = {points!r}: only 3 and 4 Gauss points are available")
+
+
 def _strip_rows(params: FishParameters, body: int, start: float, end: float, points: int,
                 height: float, width: float, ellipsoid: bool = False,
                 skin_friction: bool = True) -> list[list[float]]:
@@ -96,7 +115,7 @@ def _strip_rows(params: FishParameters, body: int, start: float, end: float, poi
     With ``ellipsoid`` the section shrinks towards both ends as that of an ellipsoid spanning
     [start, end]; otherwise it is constant (an elliptic cylinder).
     """
-    nodes, weights = np.polynomial.legendre.leggauss(points)
+    nodes, weights = gauss_legendre(points)
     half = (end - start) / 2
     rho = params.fluid_density
     normal = 0.5 * rho * params.drag_normal_coefficient * height
@@ -104,7 +123,7 @@ def _strip_rows(params: FishParameters, body: int, start: float, end: float, poi
         0.5 * rho * params.drag_friction_coefficient * _ellipse_perimeter(width, height))
     rows = []
     for node, weight in zip(nodes, weights):
-        section = math.sqrt(1.0 - node**2) if ellipsoid else 1.0
+        section = math.sqrt(1.0 - node * node) if ellipsoid else 1.0
         rows.append([body, start + half * (node + 1), normal * section * half * weight,
                      friction * section * half * weight,
                      params.drag_linear_damping * half * weight])
@@ -112,7 +131,12 @@ def _strip_rows(params: FishParameters, body: int, start: float, end: float, poi
 
 
 def build_layout(params: FishParameters) -> Layout:
-    """Masses, inertias, added masses, strip points and coefficients of FISH_MODEL.md."""
+    """Masses, inertias, added masses, strip points and coefficients of FISH_MODEL.md.
+
+    The native FMU (components/fish_fmu/native/fish.c, build_layout) repeats every expression
+    here in the same order, so the packed arrays are equal bit for bit: keep the two in step.
+    Powers are written as products, which C computes the same way (no libm pow).
+    """
     rho = params.fluid_density
     L, W, H = params.head_length, params.head_width, params.head_height
     m_head = params.head_mass
@@ -121,9 +145,9 @@ def build_layout(params: FishParameters) -> Layout:
     link_h = np.array(params.link_height)
     link_w = np.array(params.link_width)
     link_mass = rho * math.pi / 4 * link_l * link_w * link_h
-    link_m22 = rho * math.pi * (link_h / 2) ** 2 * link_l
-    fin_m22 = params.fin_added_mass_coefficient * rho * math.pi * chord**2 / 4 * span
-    head_section = rho * math.pi * H**2 / 4
+    link_m22 = rho * math.pi * ((link_h / 2) * (link_h / 2)) * link_l
+    fin_m22 = params.fin_added_mass_coefficient * rho * math.pi * (chord * chord) / 4 * span
+    head_section = rho * math.pi * (H * H) / 4
 
     strips = _strip_rows(params, 0, params.head_joint_offset - L, params.head_joint_offset,
                          HEAD_STRIP_POINTS, H, W, ellipsoid=True, skin_friction=False)
@@ -134,14 +158,14 @@ def build_layout(params: FishParameters) -> Layout:
         joint_distance=np.array([params.head_joint_offset, *link_l, chord]),
         centroid_offset=np.array([0.0, *(link_l / 2), chord / 2]),
         mass=np.array([m_head, *link_mass, params.fin_mass]),
-        inertia=np.array([m_head * (L**2 + W**2) / 20,
-                          *(link_mass * (link_l**2 / 12 + link_w**2 / 16)),
-                          params.fin_mass * chord**2 / 12]),
+        inertia=np.array([m_head * (L * L + W * W) / 20,
+                          *(link_mass * (link_l * link_l / 12 + link_w * link_w / 16)),
+                          params.fin_mass * (chord * chord) / 12]),
         m11=np.array([params.head_surge_added_mass_ratio * m_head, 0, 0, 0, 0, 0]),
         m22=np.array([params.head_sway_added_mass_coefficient * head_section * 2 * L / 3,
                       *link_m22, fin_m22]),
-        m66=np.array([params.head_yaw_added_mass_coefficient * head_section * L**3 / 30,
-                      *(link_m22 * link_l**2 / 12), fin_m22 * chord**2 / 32]),
+        m66=np.array([params.head_yaw_added_mass_coefficient * head_section * (L * L * L) / 30,
+                      *(link_m22 * (link_l * link_l) / 12), fin_m22 * (chord * chord) / 32]),
         strips=np.array(strips, dtype=float),
         surge_drag=0.5 * rho * params.drag_surge_coefficient * math.pi / 4 * W * H,
         fin_pressure=0.5 * rho * params.fin_area,

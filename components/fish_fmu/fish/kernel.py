@@ -33,6 +33,7 @@ from pathlib import Path
 logger = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).with_name("kernel.c")
+HEADER = SOURCE.with_name("kernel.h")
 FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared")
 """No -ffast-math and no -march: the kernel must match the reference to rounding and run anywhere."""
 
@@ -54,8 +55,8 @@ class Kernel:
 
 
 def library_name() -> str:
-    """File name of the library for the current source and flags."""
-    digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS).encode()).hexdigest()[:16]
+    """File name of the library for the current source, header and flags."""
+    digest = hashlib.sha256(SOURCE.read_bytes() + HEADER.read_bytes() + " ".join(FLAGS).encode()).hexdigest()[:16]
     return f"fish_kernel_{digest}.so"
 
 

@@ -28,11 +28,19 @@ def limit_command(command: Sequence[float], angle_limit: float,
     Scaling keeps the shape of the commanded tail curve. Returns the limited command and
     whether anything was changed. Plain floats: this runs once per step in the FMU.
     """
-    if -angle_limit <= min(command) and max(command) <= angle_limit and abs(sum(command)) <= summed_angle_limit:
+    if -angle_limit <= min(command) and max(command) <= angle_limit and abs(_total(command)) <= summed_angle_limit:
         return list(command), False  # the usual case, checked first: this runs every step
     limited = [min(max(angle, -angle_limit), angle_limit) for angle in command]
-    total = abs(sum(limited))
+    total = abs(_total(limited))
     if total > summed_angle_limit:
         scale = summed_angle_limit / total
         limited = [angle * scale for angle in limited]
     return limited, limited != list(command)
+
+
+def _total(angles: Sequence[float]) -> float:
+    """The plain left-to-right sum, as the native model adds (Python 3.12's sum() compensates)."""
+    total = 0.0
+    for angle in angles:
+        total += angle
+    return total

@@ -56,6 +56,17 @@ class HopfCPG(CoupledOscillators):
         """True once any state is no longer finite."""
         return not all(math.isfinite(v) for v in (*self.x, *self.y))
 
+    def step_while_finite(self, count: int = 1) -> bool:
+        """Advance ``count`` control periods, or none if the state would stop being finite in them
+        (the divergence of Fig. 2(d)): then it stays as it was and the answer is False."""
+        x, y, steps = list(self.x), list(self.y), self._steps
+        self.step(count)
+        if not self.diverged:
+            return True
+        self.x[:], self.y[:] = x, y
+        self._steps, self.time = steps, steps * self.dt
+        return False
+
     def set_omega(self, value: float, i: int | None = None) -> None:
         """Angular frequency [rad/s] of oscillator ``i``, or of all when ``i`` is None."""
         value = check("omega", value)

@@ -1,0 +1,63 @@
+/* The interface between one C model and the FMI wrapper that exports it (fmi2_wrapper.c).
+ *
+ * Each component's C model defines `struct model`: plain data, no pointers, so that a byte copy
+ * of it is a complete FMU state (fmi2GetFMUstate, fmi2SerializeFMUstate). The wrapper owns the
+ * instance, the call order, the time grid and the log; it checks value references, types,
+ * causality, variability, NaN/inf and the declared min/max of every value against the
+ * generated variable table (variables.h) before it calls a setter here. A model setter adds the
+ * checks only the model knows (open intervals, rules between parameters) and must change nothing
+ * when it refuses.
+ *
+ * Every function that can refuse writes a sentence into `why` (at most `size` bytes, including
+ * the terminating 0), naming no variable: the wrapper prefixes the name and the value.
+ */
+#ifndef NACPG_COSIM_MODEL_H
+#define NACPG_COSIM_MODEL_H
+
+#include <stddef.h>
+
+#include "variables.h" /* generated per FMU: VR_<name>, the variable table, MODEL_GUID */
+
+/* The models reproduce their Python references bit for bit: no fused multiply-add, whatever the
+ * compiler's default (GCC ignores the standard pragma, hence its own). */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
+typedef struct model model;
+
+typedef enum { MODEL_OK = 0, MODEL_WARNING = 1, MODEL_DISCARD = 2, MODEL_ERROR = 3 } model_status;
+
+/* The model's fixed update period [s]; every communication step is a whole multiple of it. */
+extern const double MODEL_BASE_STEP;
+
+/* sizeof(struct model). */
+size_t model_size(void);
+
+/* Fill `m` (zeroed memory) with every start value, its outputs valid for those values. */
+void model_defaults(model *m);
+
+/* Set one variable. `running` is 0 before fmi2ExitInitializationMode, 1 after it (only inputs
+ * and tunable parameters reach a setter then). MODEL_OK, or MODEL_ERROR with `why` and `m`
+ * unchanged. */
+model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size);
+model_status model_set_boolean(model *m, unsigned int vr, int value, int running, char *why, size_t size);
+model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why,
+                              size_t size);
+
+/* Read one variable. Strings point to storage that lives as long as the model or longer. */
+double model_get_real(const model *m, unsigned int vr);
+int model_get_boolean(const model *m, unsigned int vr);
+const char *model_get_string(const model *m, unsigned int vr);
+
+/* Leave initialization: build the running model from the values set so far. MODEL_WARNING
+ * (with `why`) is logged and goes on; MODEL_ERROR refuses and leaves `m` as it was. */
+model_status model_initialize(model *m, char *why, size_t size);
+
+/* Advance `count` base steps. MODEL_WARNING is logged and goes on; MODEL_DISCARD refuses the
+ * step (nothing advanced, `why` says why). */
+model_status model_step(model *m, int count, char *why, size_t size);
+
+#endif

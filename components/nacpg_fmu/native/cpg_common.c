@@ -1,0 +1,253 @@
+/* What NACPG.fmu and HopfCPG.fmu share; see cpg_common.h. */
+#include "cpg_common.h"
+
+#include <math.h>
+#include <stdio.h>
+
+#include "model.h"
+
+const double MODEL_BASE_STEP = 0.01; /* CheckedSlave.base_step */
+
+/* -- complex ------------------------------------------------------------------------------------- */
+cpg_complex cpg_complex_of(double re, double im) {
+    cpg_complex z;
+    z.re = re;
+    z.im = im;
+    return z;
+}
+
+cpg_complex cpg_real(double x) { return cpg_complex_of(x, 0.0); }
+
+cpg_complex cpg_add(cpg_complex a, cpg_complex b) { return cpg_complex_of(a.re + b.re, a.im + b.im); }
+
+cpg_complex cpg_sub(cpg_complex a, cpg_complex b) { return cpg_complex_of(a.re - b.re, a.im - b.im); }
+
+cpg_complex cpg_mul(cpg_complex a, cpg_complex b) {
+    return cpg_complex_of(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re);
+}
+
+cpg_complex cpg_div(cpg_complex a, cpg_complex b) {
+    const double abs_re = b.re < 0 ? -b.re : b.re;
+    const double abs_im = b.im < 0 ? -b.im : b.im;
+    if (abs_re >= abs_im) {
+        if (abs_re == 0.0) { /* Python raises ZeroDivisionError; only ever called with dt > 0 */
+            return cpg_complex_of(0.0, 0.0);
+        }
+        const double ratio = b.im / b.re;
+        const double denom = b.re + b.im * ratio;
+        return cpg_complex_of((a.re + a.im * ratio) / denom, (a.im - a.re * ratio) / denom);
+    }
+    if (abs_im >= abs_re) {
+        const double ratio = b.re / b.im;
+        const double denom = b.re * ratio + b.im;
+        return cpg_complex_of((a.re * ratio + a.im) / denom, (a.im * ratio - a.re) / denom);
+    }
+    return cpg_complex_of(NAN, NAN); /* b has a NaN part */
+}
+
+cpg_complex cpg_j_times(double x) { return cpg_mul(cpg_complex_of(0.0, 1.0), cpg_real(x)); }
+
+cpg_complex cpg_minus_j_times(double x) { return cpg_mul(cpg_complex_of(-0.0, -1.0), cpg_real(x)); }
+
+cpg_complex cpg_exp(cpg_complex z) {
+    const double l = exp(z.re);
+    return cpg_complex_of(l * cos(z.im), l * sin(z.im));
+}
+
+double cpg_abs(cpg_complex z) { return hypot(z.re, z.im); }
+
+double cpg_phase(cpg_complex z) { return atan2(z.im, z.re); }
+
+/* -- float --------------------------------------------------------------------------------------- */
+double cpg_mod(double a, double b) {
+    double mod = fmod(a, b);
+    if (mod != 0.0) {
+        if ((b < 0) != (mod < 0)) {
+            mod += b;
+        }
+    } else {
+        mod = copysign(0.0, b);
+    }
+    return mod;
+}
+
+double cpg_max(double a, double b) { return b > a ? b : a; }
+
+double cpg_min(double a, double b) { return b < a ? b : a; }
+
+/* -- ranges -------------------------------------------------------------------------------------- */
+typedef struct {
+    double low, high;
+    int low_open, high_open;
+    const char *unit_suffix; /* Range._unit_suffix */
+} range_info;
+
+static const range_info RANGES[] = {
+    [CPG_RANGE_OMEGA] = {0.0, 50.0, 1, 0, " rad/s"},
+    [CPG_RANGE_AMPLITUDE] = {0.0, CPG_PI, 0, 0, " rad"},
+    [CPG_RANGE_OFFSET] = {-1.0, 1.0, 0, 0, ""},
+    [CPG_RANGE_ASYMMETRY] = {-1.0, 1.0, 1, 1, ""},
+    [CPG_RANGE_PHASE] = {-INFINITY, INFINITY, 0, 0, " rad"},
+    [CPG_RANGE_LAG] = {-2 * CPG_PI, 2 * CPG_PI, 0, 0, " rad"},
+    [CPG_RANGE_POSITIVE] = {0.0, INFINITY, 1, 0, ""},
+    [CPG_RANGE_NON_NEGATIVE] = {0.0, INFINITY, 0, 0, ""},
+};
+
+int cpg_problem(cpg_range range, double value, char *why, size_t size) {
+    const range_info *r = &RANGES[range];
+    if (!isfinite(value)) {
+        snprintf(why, size, "is not finite");
+    } else if (value < r->low || (r->low_open && value == r->low)) {
+        snprintf(why, size, "must be %s %g%s", r->low_open ? ">" : ">=", r->low, r->unit_suffix);
+    } else if (value > r->high || (r->high_open && value == r->high)) {
+        snprintf(why, size, "must be %s %g%s", r->high_open ? "<" : "<=", r->high, r->unit_suffix);
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+/* -- graphs -------------------------------------------------------------------------------------- */
+void cpg_graph_build(cpg_graph *graph, int fully_connected, double weight) {
+    double w[CPG_JOINTS][CPG_JOINTS] = {{0.0}}; /* h_ij; 0: no edge */
+    for (int i = 0; i < CPG_JOINTS; i++) {
+        graph->neighbours[i].count = 0;
+        for (int j = 0; j < CPG_JOINTS; j++) {
+            /* graph.chain: each neighbour; graph.fully_connected: every other; none when h = 0 */
+            const int edge = weight != 0.0 && j != i && (fully_connected || j == i - 1 || j == i + 1);
+            if (edge) {
+                cpg_neighbours *n = &graph->neighbours[i];
+                n->j[n->count] = j;
+                n->weight[n->count] = weight;
+                n->count++;
+                w[i][j] = weight;
+            }
+        }
+    }
+    graph->pair_count = 0; /* model._pairs: each coupled pair once, sorted */
+    for (int i = 0; i < CPG_JOINTS; i++) {
+        for (int j = i + 1; j < CPG_JOINTS; j++) {
+            if (w[i][j] > 0.0 || w[j][i] > 0.0) {
+                cpg_pair *p = &graph->pairs[graph->pair_count++];
+                p->i = i;
+                p->j = j;
+                p->w_ij = w[i][j];
+                p->w_ji = w[j][i];
+            }
+        }
+    }
+}
+
+void cpg_phases_from_lags(const double lags[CPG_LAGS], double phases[CPG_JOINTS]) {
+    phases[0] = 0.0;
+    for (int k = 0; k < CPG_LAGS; k++) {
+        phases[k + 1] = phases[k] - lags[k];
+    }
+}
+
+void cpg_rotate(const double phase[CPG_JOINTS], const cpg_complex state[CPG_JOINTS],
+                cpg_complex rotated[CPG_JOINTS]) {
+    for (int k = 0; k < CPG_JOINTS; k++) {
+        rotated[k] = cpg_mul(cpg_exp(cpg_minus_j_times(phase[k])), state[k]);
+    }
+}
+
+cpg_complex cpg_coupling(const cpg_graph *graph, int i, double phase_i, const cpg_complex rotated[CPG_JOINTS]) {
+    const cpg_neighbours *n = &graph->neighbours[i];
+    cpg_complex sum = cpg_real(0.0); /* sum() starts from int 0, taken as complex(0.0, 0.0) */
+    for (int k = 0; k < n->count; k++) {
+        sum = cpg_add(sum, cpg_mul(cpg_real(n->weight[k]), rotated[n->j[k]]));
+    }
+    return cpg_mul(cpg_exp(cpg_j_times(phase_i)), sum);
+}
+
+/* -- oscillators ----------------------------------------------------------------------------------- */
+void cpg_clock(cpg_oscillators *osc, int count) {
+    osc->steps += count;
+    osc->time = (double)osc->steps * MODEL_BASE_STEP;
+}
+
+static const unsigned int THETA_VR[CPG_JOINTS] = {VR_theta_1, VR_theta_2, VR_theta_3, VR_theta_4};
+static const unsigned int X_VR[CPG_JOINTS] = {VR_x_1, VR_x_2, VR_x_3, VR_x_4};
+static const unsigned int Y_VR[CPG_JOINTS] = {VR_y_1, VR_y_2, VR_y_3, VR_y_4};
+static const unsigned int A_VR[CPG_JOINTS] = {VR_A_1, VR_A_2, VR_A_3, VR_A_4};
+static const unsigned int DPHI_VR[CPG_LAGS] = {VR_dphi_1, VR_dphi_2, VR_dphi_3};
+
+int cpg_output(const cpg_oscillators *osc, unsigned int vr, double *value) {
+    int k;
+    if ((k = cpg_find(THETA_VR, CPG_JOINTS, vr)) >= 0) {
+        *value = osc->theta[k];
+    } else if ((k = cpg_find(X_VR, CPG_JOINTS, vr)) >= 0) {
+        *value = osc->x[k];
+    } else if ((k = cpg_find(Y_VR, CPG_JOINTS, vr)) >= 0) {
+        *value = osc->y[k];
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+/* -- slave values ---------------------------------------------------------------------------------- */
+int cpg_find(const unsigned int *vrs, int count, unsigned int vr) {
+    for (int k = 0; k < count; k++) {
+        if (vrs[k] == vr) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+static int slot(cpg_slot *s, int index, cpg_input input, int joint, cpg_range range) {
+    s->index = index;
+    s->input = input;
+    s->joint = joint;
+    s->range = range;
+    return 1;
+}
+
+int cpg_shared_slot(unsigned int vr, cpg_slot *s) {
+    int k;
+    if (vr == VR_omega) {
+        return slot(s, CPG_V_OMEGA, CPG_OMEGA, 0, CPG_RANGE_OMEGA);
+    }
+    if ((k = cpg_find(A_VR, CPG_JOINTS, vr)) >= 0) {
+        return slot(s, CPG_V_A + k, CPG_AMPLITUDE, k, CPG_RANGE_AMPLITUDE);
+    }
+    if ((k = cpg_find(DPHI_VR, CPG_LAGS, vr)) >= 0) {
+        return slot(s, CPG_V_DPHI + k, CPG_LAG, k, CPG_RANGE_LAG);
+    }
+    if (vr == VR_alpha) {
+        return slot(s, CPG_V_ALPHA, CPG_PARAMETER, 0, CPG_RANGE_POSITIVE);
+    }
+    if (vr == VR_h) {
+        return slot(s, CPG_V_H, CPG_PARAMETER, 0, CPG_RANGE_NON_NEGATIVE);
+    }
+    return 0;
+}
+
+void cpg_shared_defaults(double value[]) {
+    value[CPG_V_OMEGA] = 2 * CPG_PI;
+    for (int k = 0; k < CPG_JOINTS; k++) {
+        value[CPG_V_A + k] = 10.0 * (CPG_PI / 180.0); /* math.radians(10.0) */
+    }
+    for (int k = 0; k < CPG_LAGS; k++) {
+        value[CPG_V_DPHI + k] = 0.0;
+    }
+    value[CPG_V_ALPHA] = 30.0;
+    value[CPG_V_H] = 2.0;
+}
+
+cpg_stored cpg_store(double value[], const cpg_slot *s, double v, char *why, size_t size) {
+    if (v == value[s->index]) { /* hosts re-send unchanged inputs every step */
+        return CPG_UNCHANGED;
+    }
+    if (cpg_problem(s->range, v, why, size)) {
+        return CPG_REFUSED;
+    }
+    value[s->index] = v;
+    return CPG_CHANGED;
+}
+
+void cpg_lag_phases(const double value[], double phases[CPG_JOINTS]) {
+    cpg_phases_from_lags(&value[CPG_V_DPHI], phases);
+}

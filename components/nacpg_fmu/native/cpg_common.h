@@ -1,0 +1,135 @@
+/* What NACPG.fmu and HopfCPG.fmu share: CPython 3.11's complex and float arithmetic, the input
+ * ranges of nacpg.limits, the graphs of nacpg.graph, the coupled oscillators' common state and
+ * the values CpgSlave (cpg_slave.py) stores. Every function mirrors the Python one it names, in
+ * the same operation order, so that both models reproduce their Python references bit for bit.
+ */
+#ifndef NACPG_COSIM_CPG_COMMON_H
+#define NACPG_COSIM_CPG_COMMON_H
+
+#include <stddef.h>
+
+#define CPG_JOINTS 4 /* cpg_slave.JOINTS */
+#define CPG_LAGS (CPG_JOINTS - 1)
+#define CPG_PI 3.141592653589793
+#define CPG_TWO_PI (2.0 * CPG_PI) /* nacpg.model.TWO_PI */
+
+/* -- CPython 3.11 complex arithmetic (Objects/complexobject.c, Modules/cmathmodule.c) -------- */
+typedef struct {
+    double re, im;
+} cpg_complex;
+
+cpg_complex cpg_complex_of(double re, double im); /* complex(re, im) */
+cpg_complex cpg_real(double x);                    /* a float operand of complex arithmetic: complex(x, 0.0) */
+cpg_complex cpg_add(cpg_complex a, cpg_complex b); /* _Py_c_sum */
+cpg_complex cpg_sub(cpg_complex a, cpg_complex b); /* _Py_c_diff */
+cpg_complex cpg_mul(cpg_complex a, cpg_complex b); /* _Py_c_prod */
+cpg_complex cpg_div(cpg_complex a, cpg_complex b); /* _Py_c_quot (Smith's algorithm) */
+cpg_complex cpg_j_times(double x);                 /* 1j * x */
+cpg_complex cpg_minus_j_times(double x);           /* -1j * x, -1j being complex(-0.0, -1.0) */
+cpg_complex cpg_exp(cpg_complex z);                /* cmath.exp, finite z of small real part */
+double cpg_abs(cpg_complex z);                     /* abs(z): hypot */
+double cpg_phase(cpg_complex z);                   /* cmath.phase, finite z: atan2 */
+
+/* -- CPython float semantics --------------------------------------------------------------------- */
+double cpg_mod(double a, double b); /* a % b (float_rem) */
+double cpg_max(double a, double b); /* max(a, b): b only if b > a */
+double cpg_min(double a, double b); /* min(a, b): b only if b < a */
+
+/* -- nacpg.limits.RANGES, and cpg_slave's POSITIVE and NON_NEGATIVE ------------------------------ */
+typedef enum {
+    CPG_RANGE_OMEGA,
+    CPG_RANGE_AMPLITUDE,
+    CPG_RANGE_OFFSET,
+    CPG_RANGE_ASYMMETRY,
+    CPG_RANGE_PHASE,
+    CPG_RANGE_LAG,
+    CPG_RANGE_POSITIVE,
+    CPG_RANGE_NON_NEGATIVE
+} cpg_range;
+
+/* Range.problem: 0 for a valid value, else 1 with the reason in `why`. */
+int cpg_problem(cpg_range range, double value, char *why, size_t size);
+
+/* -- nacpg.graph and the graph-derived lists of CoupledOscillators and NACPG --------------------- */
+typedef struct {
+    int count;
+    int j[CPG_JOINTS - 1];
+    double weight[CPG_JOINTS - 1];
+} cpg_neighbours;
+
+typedef struct {
+    int i, j;
+    double w_ij, w_ji;
+} cpg_pair;
+
+#define CPG_MAX_PAIRS (CPG_JOINTS * (CPG_JOINTS - 1) / 2)
+
+typedef struct {
+    cpg_neighbours neighbours[CPG_JOINTS]; /* CoupledOscillators._neighbours, in edge order */
+    int pair_count;
+    cpg_pair pairs[CPG_MAX_PAIRS]; /* nacpg.model._pairs: sorted by (i, j) */
+} cpg_graph;
+
+/* chain(4, weight) or fully_connected(4, weight), then its neighbours and pairs. */
+void cpg_graph_build(cpg_graph *graph, int fully_connected, double weight);
+
+/* graph.phases_from_lags */
+void cpg_phases_from_lags(const double lags[CPG_LAGS], double phases[CPG_JOINTS]);
+
+/* The coupling of eqs. (1)/(2): rotated[k] = cmath.exp(-1j * phase[k]) * state[k] ... */
+void cpg_rotate(const double phase[CPG_JOINTS], const cpg_complex state[CPG_JOINTS],
+                cpg_complex rotated[CPG_JOINTS]);
+/* ... and cmath.exp(1j * phase_i) * sum(w * rotated[j] for j, w in neighbours[i]). */
+cpg_complex cpg_coupling(const cpg_graph *graph, int i, double phase_i, const cpg_complex rotated[CPG_JOINTS]);
+
+/* -- CoupledOscillators: graph, state, clock; and the theta the slave last read ------------------ */
+typedef struct {
+    cpg_graph graph;
+    double x[CPG_JOINTS], y[CPG_JOINTS];
+    long steps;
+    double time;
+    double theta[CPG_JOINTS]; /* CpgSlave.theta: read at rebuild and after each step */
+} cpg_oscillators;
+
+/* The tail of CoupledOscillators.step, after `count` updates. */
+void cpg_clock(cpg_oscillators *osc, int count);
+
+/* theta_k, x_k or y_k: 1 and *value when vr is one of them. */
+int cpg_output(const cpg_oscillators *osc, unsigned int vr, double *value);
+
+/* -- CpgSlave.values: where each real input and parameter is stored ------------------------------ */
+enum {
+    CPG_V_OMEGA,
+    CPG_V_A,                         /* A_1..A_4 */
+    CPG_V_DPHI = CPG_V_A + CPG_JOINTS, /* dphi_1..dphi_3 */
+    CPG_V_ALPHA = CPG_V_DPHI + CPG_LAGS,
+    CPG_V_H,
+    CPG_SHARED_VALUES /* a model's own values follow */
+};
+
+typedef enum { CPG_OMEGA, CPG_AMPLITUDE, CPG_OFFSET, CPG_ASYMMETRY, CPG_LAG, CPG_PARAMETER } cpg_input;
+
+typedef struct {
+    int index;       /* in the model's value array */
+    cpg_input input; /* which model setter it reaches while running */
+    int joint;       /* 0-based joint (or lag) of a per-joint input */
+    cpg_range range;
+} cpg_slot;
+
+/* The index of vr in vrs[0..count-1], or -1. */
+int cpg_find(const unsigned int *vrs, int count, unsigned int vr);
+
+/* omega, A_k, dphi_k, alpha or h: 1 and *slot when vr is one of them. */
+int cpg_shared_slot(unsigned int vr, cpg_slot *slot);
+
+/* Their start values (CpgSlave.add_rhythm_inputs, add_lag_inputs; alpha 30, h 2). */
+void cpg_shared_defaults(double value[]);
+
+/* CheckedSlave.register_real's setter with CpgSlave's checks, up to storing the value. */
+typedef enum { CPG_UNCHANGED, CPG_REFUSED, CPG_CHANGED } cpg_stored;
+cpg_stored cpg_store(double value[], const cpg_slot *slot, double v, char *why, size_t size);
+
+/* The lags dphi_1..dphi_3 as set phases (CoupledOscillators.set_lags; the lags stored are valid). */
+void cpg_lag_phases(const double value[], double phases[CPG_JOINTS]);
+
+#endif

@@ -1,0 +1,115 @@
+"""The native FMUs in a host with no Python inside: a C program on libcosim's C API (libcosimc).
+
+tests/native_host/cosim_host.c runs two instances of each FMU, compiled here against the
+libcosimc that the libcosimpy wheel ships; it must run with nothing but PATH and HOME in its
+environment, agree exactly with the orchestrator (fmpy) on the same system, exit 0 every time,
+and be clean under valgrind's memcheck.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from orch_fixtures import write_scenario
+
+from orchestration.config import load_scenario
+from orchestration.execution import Execution
+from orchestration.system import resolve
+
+pytestmark = pytest.mark.integration
+
+HOST_SOURCE = Path(__file__).with_name("native_host") / "cosim_host.c"
+DEG = math.pi / 180.0  # as the host computes it, so that both start from the same doubles
+STEPS = 200
+
+
+@pytest.fixture(scope="session")
+def host(tmp_path_factory) -> Path:
+    """The compiled host, linked to the wheel's libcosimc with an rpath (no LD_LIBRARY_PATH)."""
+    import libcosimpy
+
+    if shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    library = Path(libcosimpy.__file__).parent / "libcosimc"
+    binary = tmp_path_factory.mktemp("host") / "cosim_host"
+    subprocess.run(["gcc", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(binary), str(HOST_SOURCE),
+                    f"-L{library}", "-lcosimc", f"-Wl,-rpath,{library}"], check=True)
+    return binary
+
+
+def run_host(host: Path, fmu_dir: Path, steps: int, wrapper: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
+    plain = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")}
+    fmus = (str(fmu_dir / f"{name}.fmu") for name in ("NACPG", "HopfCPG", "RoboticFish"))
+    command = [*wrapper, str(host), str(steps), *fmus]
+    return subprocess.run(command, capture_output=True, text=True, env=plain, timeout=600)
+
+
+def table(csv: str) -> dict[str, np.ndarray]:
+    lines = csv.strip().splitlines()
+    names = lines[0].split(",")
+    values = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    return {name: values[:, i] for i, name in enumerate(names)}
+
+
+def orchestrator_run(fmu_dir: Path, tmp_path: Path, steps: int) -> dict[str, np.ndarray]:
+    """The host's system (see cosim_host.c), run by the orchestrator through fmpy."""
+    gait = ", ".join(f"A_{k}: {a * DEG!r}" for k, a in enumerate((10, 15, 20, 25), start=1))
+    lags = ", ".join(f"dphi_{k}: {lag * DEG!r}" for k, lag in enumerate((30, 15, 15), start=1))
+    wires = "\n".join(f"  - {cpg}.theta_{k} -> {fish}.theta_cmd_{k}"
+                       for cpg, fish in (("cpg", "fish"), ("hopf", "fish2")) for k in range(1, 5))
+    text = textwrap.dedent(f"""\
+        stop_time: {steps * 0.01!r}
+        components:
+          cpg: {{fmu: {fmu_dir}/NACPG.fmu, start: {{{gait}, {lags}}}}}
+          fish: {{fmu: {fmu_dir}/RoboticFish.fmu}}
+          hopf: {{fmu: {fmu_dir}/HopfCPG.fmu, start: {{{lags}, omega: {3.0 * math.pi!r}}}}}
+          fish2: {{fmu: {fmu_dir}/RoboticFish.fmu}}
+          cpg2: {{fmu: {fmu_dir}/NACPG.fmu, start: {{{gait}, h_a_2: 0.3, scheme: paper, topology: fully_connected,
+                  start_from_rest: false}}}}
+          hopf2: {{fmu: {fmu_dir}/HopfCPG.fmu, start: {{alpha: 5.0}}}}
+        connections:
+        """) + wires + "\n"
+    system = resolve(load_scenario(write_scenario(tmp_path, text, {})))
+    with Execution(system) as execution:
+        execution.initialize()
+        execution.run()
+        return execution.recorder.arrays()
+
+
+def test_a_host_without_python_matches_fmpy_exactly(host, fmu_dir, tmp_path):
+    result = run_host(host, fmu_dir, STEPS)
+    assert result.returncode == 0, result.stderr[-2000:]
+    theirs = table(result.stdout)
+    ours = orchestrator_run(fmu_dir, tmp_path, STEPS)
+    columns = [name for name in theirs if name != "step"]
+    assert len(columns) == 2 * (12 + 12 + 18)  # every output of two instances of each FMU
+    worst = max(float(np.max(np.abs(ours[name][1:] - theirs[name]))) for name in columns)
+    print(f"\nlibcosimc host vs orchestrator over {STEPS} steps, {len(columns)} outputs: {worst}")
+    assert worst == 0.0
+    assert theirs["fish.x"][-1] > 0.1 and np.ptp(theirs["cpg2.theta_2"]) > 0.1  # they did run
+
+
+def test_the_host_exits_0_in_20_of_20_runs(host, fmu_dir):
+    outputs = set()
+    for _ in range(20):
+        result = run_host(host, fmu_dir, 50)
+        assert result.returncode == 0, result.stderr[-2000:]
+        outputs.add(result.stdout)
+    assert len(outputs) == 1
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_memcheck_finds_no_error_and_no_definite_leak(host, fmu_dir):
+    result = run_host(host, fmu_dir, 100, ("valgrind", "--leak-check=full", "--errors-for-leak-kinds=definite",
+                                          "--error-exitcode=99", "--track-origins=yes"))
+    summary = [line for line in result.stderr.splitlines() if "ERROR SUMMARY" in line or "definitely lost" in line]
+    print("\n" + "\n".join(summary))
+    assert result.returncode == 0, result.stderr[-4000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr
