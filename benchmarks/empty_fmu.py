@@ -13,7 +13,7 @@ import hashlib
 from pathlib import Path
 
 from orchestration.build import DIGEST_ENTRY, Component, build_component
-from orchestration.native import build_native
+from orchestration.native import REALS_ONLY, build_native
 
 EMPTY_MODEL = Path(__file__).resolve().parent / "empty_model.c"
 
@@ -52,4 +52,5 @@ def build_native_empty_fmu(out_dir: Path, inputs: list[str], outputs: list[str],
     python_fmu = build_empty_fmu(out_dir / "python", inputs, outputs, name)
     digest = hashlib.sha256(EMPTY_MODEL.read_bytes() + Path(__file__).read_bytes())
     digest.update(repr((name, inputs, outputs)).encode())
-    return build_native(python_fmu, (EMPTY_MODEL,), digest.hexdigest(), out_dir / f"{name}.fmu", DIGEST_ENTRY)
+    return build_native(python_fmu, (EMPTY_MODEL, REALS_ONLY), digest.hexdigest(), out_dir / f"{name}.fmu",
+                        DIGEST_ENTRY)

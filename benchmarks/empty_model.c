@@ -28,29 +28,7 @@ model_status model_set_real(model *m, unsigned int vr, double value, int running
     return MODEL_OK;
 }
 
-model_status model_set_boolean(model *m, unsigned int vr, int value, int running, char *why, size_t size) {
-    (void)m, (void)vr, (void)value, (void)running;
-    snprintf(why, size, "the empty model has no Boolean variables");
-    return MODEL_ERROR;
-}
-
-model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why, size_t size) {
-    (void)m, (void)vr, (void)value, (void)running;
-    snprintf(why, size, "the empty model has no String variables");
-    return MODEL_ERROR;
-}
-
 double model_get_real(const model *m, unsigned int vr) { return vr < VARIABLE_COUNT ? m->value[vr] : 0.0; }
-
-int model_get_boolean(const model *m, unsigned int vr) {
-    (void)m, (void)vr;
-    return 0;
-}
-
-const char *model_get_string(const model *m, unsigned int vr) {
-    (void)m, (void)vr;
-    return "";
-}
 
 model_status model_initialize(model *m, char *why, size_t size) {
     (void)m, (void)why, (void)size;

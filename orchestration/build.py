@@ -72,9 +72,9 @@ def _support() -> Path:
     return COMPONENTS_DIR / "fmu_support"
 
 
-def _cpg(name: str, script: str, model: str) -> Component:
+def _cpg(name: str, script: str, model: str, *shared: Path) -> Component:
     folder = COMPONENTS_DIR / "nacpg_fmu"
-    sources = tuple(folder / "native" / file for file in (model, "cpg_common.c", "cpg_common.h"))
+    sources = (*(folder / "native" / file for file in (model, "cpg_common.c", "cpg_common.h")), *shared)
     return Component(name, folder / script, (folder / "nacpg", folder / "cpg_slave.py", _support()),
                      handles_state=True, native_sources=sources)
 
@@ -82,14 +82,15 @@ def _cpg(name: str, script: str, model: str) -> Component:
 _FISH = COMPONENTS_DIR / "fish_fmu"
 _NATIVE = (
     _cpg("NACPG", "nacpg_slave.py", "nacpg.c"),
-    _cpg("HopfCPG", "hopf_slave.py", "hopf.c"),
+    _cpg("HopfCPG", "hopf_slave.py", "hopf.c", native.REALS_ONLY),
     Component(
         "RoboticFish",
         _FISH / "fish_slave.py",
         (_FISH / "fish", _support()),
         handles_state=True,
         prepare=("-m", "fish.kernel", "fish"),
-        native_sources=(_FISH / "native" / "fish.c", _FISH / "fish" / "kernel.c", _FISH / "fish" / "kernel.h"),
+        native_sources=(_FISH / "native" / "fish.c", _FISH / "fish" / "kernel.c", _FISH / "fish" / "kernel.h",
+                        native.REALS_ONLY),
     ),
 )
 COMPONENTS: dict[str, Component] = {

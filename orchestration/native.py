@@ -26,6 +26,8 @@ from xml.etree import ElementTree
 NATIVE_DIR = Path(__file__).resolve().parents[1] / "components" / "fmu_native"
 WRAPPER_SOURCES = (NATIVE_DIR / "fmi2_wrapper.c", NATIVE_DIR / "model.h", NATIVE_DIR / "variable_table.h")
 """The FMI 2.0 wrapper every native FMU shares."""
+REALS_ONLY = NATIVE_DIR / "reals_only.c"
+"""The Boolean and String functions of model.h for a model with Real variables only."""
 CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
           "-Wall", "-Wextra", "-Werror")
 """No -ffast-math, no fused multiply-add, no -march: the binary matches the Python reference

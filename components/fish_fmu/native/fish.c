@@ -419,18 +419,6 @@ model_status model_set_real(model *m, unsigned int vr, double value, int running
     return MODEL_ERROR;
 }
 
-model_status model_set_boolean(model *m, unsigned int vr, int value, int running, char *why, size_t size) {
-    (void)m, (void)vr, (void)value, (void)running;
-    snprintf(why, size, "the fish has no Boolean variables");
-    return MODEL_ERROR;
-}
-
-model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why, size_t size) {
-    (void)m, (void)vr, (void)value, (void)running;
-    snprintf(why, size, "the fish has no String variables");
-    return MODEL_ERROR;
-}
-
 /* The getters that RoboticFish registers: commands, swimmer outputs, get_scalar(params). */
 double model_get_real(const model *m, unsigned int vr) {
     int k = input_index(vr);
@@ -441,14 +429,17 @@ double model_get_real(const model *m, unsigned int vr) {
     return index >= 0 ? m->parameter[index] : 0.0;
 }
 
-int model_get_boolean(const model *m, unsigned int vr) {
-    (void)m, (void)vr;
-    return 0;
-}
-
-const char *model_get_string(const model *m, unsigned int vr) {
-    (void)m, (void)vr;
-    return "";
+/* RoboticFish._apply_commands' end: keep the held command and the new outputs; the first clamping
+ * is a warning (logged once). */
+static model_status hold(model *m, const double *held, const double *output, int clamped, char *why, size_t size) {
+    memcpy(m->held, held, sizeof m->held);
+    memcpy(m->output, output, sizeof m->output);
+    if (clamped && !m->clamping_logged) {
+        m->clamping_logged = 1;
+        clamping_message(m->command, m->held, why, size);
+        return MODEL_WARNING;
+    }
+    return MODEL_OK;
 }
 
 /* RoboticFish.exit_initialization_mode: hold the limited commands, refresh the outputs; the
@@ -461,14 +452,7 @@ model_status model_initialize(model *m, char *why, size_t size) {
         snprintf(why, size, "%s", KERNEL_FAILED);
         return MODEL_ERROR;
     }
-    memcpy(m->held, held, sizeof held);
-    memcpy(m->output, output, sizeof output);
-    if (clamped && !m->clamping_logged) {
-        m->clamping_logged = 1;
-        clamping_message(m->command, m->held, why, size);
-        return MODEL_WARNING;
-    }
-    return MODEL_OK;
+    return hold(m, held, output, clamped, why, size);
 }
 
 /* RoboticFish.advance: hold the limited commands, then CompiledSwimmer.advance(count), i.e. one
@@ -483,13 +467,6 @@ model_status model_step(model *m, int count, char *why, size_t size) {
         snprintf(why, size, "%s; the step is refused", KERNEL_FAILED);
         return MODEL_DISCARD;
     }
-    memcpy(m->held, held, sizeof held);
     memcpy(m->state, state, sizeof state);
-    memcpy(m->output, output, sizeof output);
-    if (clamped && !m->clamping_logged) {
-        m->clamping_logged = 1;
-        clamping_message(m->command, m->held, why, size);
-        return MODEL_WARNING;
-    }
-    return MODEL_OK;
+    return hold(m, held, output, clamped, why, size);
 }

@@ -237,7 +237,12 @@ void cpg_shared_defaults(double value[]) {
     value[CPG_V_H] = 2.0;
 }
 
-cpg_stored cpg_store(double value[], const cpg_slot *s, double v, char *why, size_t size) {
+cpg_stored cpg_store(double value[], int (*find)(unsigned int vr, cpg_slot *slot), unsigned int vr, double v,
+                     int running, cpg_slot *s, char *why, size_t size) {
+    if (!find(vr, s)) {
+        snprintf(why, size, "is not a real input or parameter");
+        return CPG_REFUSED;
+    }
     if (v == value[s->index]) { /* hosts re-send unchanged inputs every step */
         return CPG_UNCHANGED;
     }
@@ -245,7 +250,7 @@ cpg_stored cpg_store(double value[], const cpg_slot *s, double v, char *why, siz
         return CPG_REFUSED;
     }
     value[s->index] = v;
-    return CPG_CHANGED;
+    return running ? CPG_APPLY : CPG_REBUILD;
 }
 
 void cpg_lag_phases(const double value[], double phases[CPG_JOINTS]) {

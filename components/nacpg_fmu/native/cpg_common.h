@@ -125,9 +125,13 @@ int cpg_shared_slot(unsigned int vr, cpg_slot *slot);
 /* Their start values (CpgSlave.add_rhythm_inputs, add_lag_inputs; alpha 30, h 2). */
 void cpg_shared_defaults(double value[]);
 
-/* CheckedSlave.register_real's setter with CpgSlave's checks, up to storing the value. */
-typedef enum { CPG_UNCHANGED, CPG_REFUSED, CPG_CHANGED } cpg_stored;
-cpg_stored cpg_store(double value[], const cpg_slot *slot, double v, char *why, size_t size);
+/* CheckedSlave.register_real's setter with CpgSlave's checks: find vr's slot with `find` (0 if
+ * vr is not a real input or parameter), check v and store it. What the model does next: nothing
+ * (unchanged), refuse (why written), rebuild from the stored values (before initialization), or
+ * apply v to the running model through the slot's setter. */
+typedef enum { CPG_UNCHANGED, CPG_REFUSED, CPG_REBUILD, CPG_APPLY } cpg_stored;
+cpg_stored cpg_store(double value[], int (*find)(unsigned int vr, cpg_slot *slot), unsigned int vr, double v,
+                     int running, cpg_slot *slot, char *why, size_t size);
 
 /* The lags dphi_1..dphi_3 as set phases (CoupledOscillators.set_lags; the lags stored are valid). */
 void cpg_lag_phases(const double value[], double phases[CPG_JOINTS]);

@@ -83,53 +83,17 @@ void model_defaults(model *m) {
 
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size) {
     cpg_slot s;
-    if (!cpg_shared_slot(vr, &s)) {
-        snprintf(why, size, "is not a real input or parameter");
-        return MODEL_ERROR;
-    }
-    const cpg_stored stored = cpg_store(m->value, &s, value, why, size);
-    if (stored == CPG_REFUSED) {
-        return MODEL_ERROR;
-    }
-    if (stored == CPG_CHANGED && !running) {
+    const cpg_stored stored = cpg_store(m->value, cpg_shared_slot, vr, value, running, &s, why, size);
+    if (stored == CPG_REBUILD) {
         rebuild(m);
-    } else if (stored == CPG_CHANGED) { /* HopfCPG's setters, which accept what the range did */
-        switch (s.input) {
-        case CPG_OMEGA: /* set_omega: every oscillator */
-            for (int k = 0; k < CPG_JOINTS; k++) {
-                m->omega[k] = value;
-            }
-            break;
-        case CPG_AMPLITUDE: /* set_amplitude: applied at once */
-            m->amplitude[s.joint] = value;
-            break;
-        case CPG_LAG: /* set_lags: the set phases of the chain */
-            cpg_lag_phases(m->value, m->phase);
-            break;
-        default: /* fixed parameters: the wrapper refuses them while running */
-            break;
-        }
-    }
-    return MODEL_OK;
-}
-
-model_status model_set_boolean(model *m, unsigned int vr, int value, int running, char *why, size_t size) {
-    (void)m;
-    (void)vr;
-    (void)value;
-    (void)running;
-    snprintf(why, size, "is not a Boolean parameter"); /* HopfCPG.fmu has none */
-    return MODEL_ERROR;
-}
-
-model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why,
-                              size_t size) {
-    (void)m;
-    (void)vr;
-    (void)value;
-    (void)running;
-    snprintf(why, size, "is not a String parameter"); /* HopfCPG.fmu has none */
-    return MODEL_ERROR;
+    } else if (stored == CPG_APPLY && s.input == CPG_OMEGA) { /* set_omega: every oscillator */
+        for (int k = 0; k < CPG_JOINTS; k++) m->omega[k] = value;
+    } else if (stored == CPG_APPLY && s.input == CPG_AMPLITUDE) { /* set_amplitude: applied at once */
+        m->amplitude[s.joint] = value;
+    } else if (stored == CPG_APPLY && s.input == CPG_LAG) { /* set_lags: the set phases of the chain */
+        cpg_lag_phases(m->value, m->phase);
+    } /* alpha and h are fixed: the wrapper refuses them while running */
+    return stored == CPG_REFUSED ? MODEL_ERROR : MODEL_OK;
 }
 
 double model_get_real(const model *m, unsigned int vr) {
@@ -139,18 +103,6 @@ double model_get_real(const model *m, unsigned int vr) {
         value = m->value[s.index];
     }
     return value;
-}
-
-int model_get_boolean(const model *m, unsigned int vr) {
-    (void)m;
-    (void)vr;
-    return 0;
-}
-
-const char *model_get_string(const model *m, unsigned int vr) {
-    (void)m;
-    (void)vr;
-    return "";
 }
 
 /* CpgSlave.exit_initialization_mode */

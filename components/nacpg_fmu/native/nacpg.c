@@ -459,36 +459,21 @@ static int real_slot(unsigned int vr, cpg_slot *s) {
 
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size) {
     cpg_slot s;
-    if (!real_slot(vr, &s)) {
-        snprintf(why, size, "is not a real input or parameter");
+    switch (cpg_store(m->value, real_slot, vr, value, running, &s, why, size)) {
+    case CPG_REFUSED:
         return MODEL_ERROR;
-    }
-    const cpg_stored stored = cpg_store(m->value, &s, value, why, size);
-    if (stored == CPG_REFUSED) {
-        return MODEL_ERROR;
-    }
-    if (stored == CPG_CHANGED && !running) {
+    case CPG_REBUILD:
         rebuild(m);
-    } else if (stored == CPG_CHANGED) { /* the model setters, which accept what the range did */
-        switch (s.input) {
-        case CPG_OMEGA:
-            set_omega(m, value);
-            break;
-        case CPG_AMPLITUDE:
-            set_amplitude(m, s.joint, value);
-            break;
-        case CPG_OFFSET:
-            set_offset(m, s.joint, value);
-            break;
-        case CPG_ASYMMETRY:
-            set_asymmetry(m, s.joint, value);
-            break;
-        case CPG_LAG:
-            set_lags(m);
-            break;
-        case CPG_PARAMETER: /* fixed: the wrapper refuses it while running */
-            break;
-        }
+        break;
+    case CPG_APPLY: /* the model setters, which accept what the range did */
+        if (s.input == CPG_OMEGA) set_omega(m, value);
+        else if (s.input == CPG_AMPLITUDE) set_amplitude(m, s.joint, value);
+        else if (s.input == CPG_OFFSET) set_offset(m, s.joint, value);
+        else if (s.input == CPG_ASYMMETRY) set_asymmetry(m, s.joint, value);
+        else if (s.input == CPG_LAG) set_lags(m);
+        break; /* CPG_PARAMETER is fixed: the wrapper refuses it while running */
+    case CPG_UNCHANGED:
+        break;
     }
     return MODEL_OK;
 }
