@@ -1,12 +1,13 @@
-"""NA-CPG speed: the pure model over graph sizes, and NACPG.fmu against an empty pythonfmu FMU.
+"""NA-CPG speed: the pure model over graph sizes, and NACPG.fmu against an empty FMU.
 
     python benchmarks/bench_nacpg.py [--quick]
 
 Prints steps per second of the pure model (both schemes) for n = 4, 16, 64, 256 oscillators in
-the chain and fully connected graphs, and the median set(4) + doStep + get(4) cycle of NACPG.fmu
-beside that of an empty pythonfmu FMU with the same 4 inputs and 4 outputs, built and measured in
-the same run, blocks of the two interleaved. Goals: the FMU within 1.5 x the empty cycle at
-n = 4; the chain O(n). Figures, not a timed test: machines here are shared and noisy.
+the chain and fully connected graphs, and the median set(4) + doStep + get(4) cycle of the
+native NACPG.fmu and of the pythonfmu python/NACPG.fmu, each beside an empty FMU of its flavour
+with the same 4 inputs and 4 outputs, all built and measured in the same run, blocks
+interleaved. Goals: the pythonfmu FMU within 1.5 x its empty cycle at n = 4; the chain O(n).
+Figures, not a timed test: machines here are shared and noisy.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from empty_fmu import build_empty_fmu
+from empty_fmu import build_native_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from nacpg import NACPG, NacpgSettings, chain, fully_connected
@@ -72,21 +73,27 @@ def fmu_cycles(blocks: int, cycles: int) -> None:
     with tempfile.TemporaryDirectory(prefix="bench_nacpg_") as scratch:
         scratch = Path(scratch)
         four = range(1, 5)
-        build_empty_fmu(scratch, [f"u_{k}" for k in four], [f"y_{k}" for k in four])
-        build_all(scratch, ["NACPG"])
-        empty = open_fmu(scratch / "Empty.fmu", [f"u_{k}" for k in four], [f"y_{k}" for k in four])
-        nacpg = open_fmu(scratch / "NACPG.fmu", [f"A_{k}" for k in four], [f"theta_{k}" for k in four])
-        empty_step, nacpg_step = [0], [0]
-        empty_times, nacpg_times = [], []
-        for _ in range(blocks):  # interleave, so drifting load hits both alike
-            empty_times.append(cycle_block(*empty, cycles, empty_step))
-            nacpg_times.append(cycle_block(*nacpg, cycles, nacpg_step))
-        empty_us, nacpg_us = statistics.median(empty_times), statistics.median(nacpg_times)
+        empty_ports, nacpg_ports = ([f"u_{k}" for k in four], [f"y_{k}" for k in four]), (
+            [f"A_{k}" for k in four], [f"theta_{k}" for k in four])
+        build_native_empty_fmu(scratch, *empty_ports)
+        build_all(scratch, ["NACPG", "python/NACPG"])
+        fmus = {"empty native FMU": open_fmu(scratch / "Empty.fmu", *empty_ports),
+                "NACPG.fmu (native)": open_fmu(scratch / "NACPG.fmu", *nacpg_ports),
+                "empty pythonfmu FMU": open_fmu(scratch / "python" / "Empty.fmu", *empty_ports),
+                "python/NACPG.fmu": open_fmu(scratch / "python" / "NACPG.fmu", *nacpg_ports)}
+        steps = {label: [0] for label in fmus}
+        times: dict[str, list[float]] = {label: [] for label in fmus}
+        for _ in range(blocks):  # interleave, so drifting load hits all alike
+            for label, fmu in fmus.items():
+                times[label].append(cycle_block(*fmu, cycles, steps[label]))
+        median = {label: statistics.median(values) for label, values in times.items()}
         print("\nset(4) + doStep + get(4) through fmpy, median of block medians")
-        print(f"  empty pythonfmu FMU  {empty_us:7.1f} us")
-        print(f"  NACPG.fmu            {nacpg_us:7.1f} us")
-        print(f"  ratio                {nacpg_us / empty_us:7.2f}   (goal <= 1.5)")
-        print(f"  NACPG.fmu real-time factor at 10 ms: {10_000 / nacpg_us:.0f}")
+        for label, micros in median.items():
+            print(f"  {label:<22}{micros:7.1f} us   real-time factor at 10 ms {10_000 / micros:6.0f}")
+        print(f"  native / its empty FMU     {median['NACPG.fmu (native)'] / median['empty native FMU']:5.2f}")
+        print(f"  pythonfmu / its empty FMU  {median['python/NACPG.fmu'] / median['empty pythonfmu FMU']:5.2f}"
+              "   (goal <= 1.5)")
+        print(f"  native vs pythonfmu NACPG: {median['python/NACPG.fmu'] / median['NACPG.fmu (native)']:.1f} x faster")
 
 
 def main() -> None:

@@ -46,6 +46,8 @@ class Slot:
     """For each connected input, the index of its source in the signals."""
     outputs: RealPort
     """This FMU's slice of the signals."""
+    step_size: float = 0.0
+    """Its communication step: decimation x the master step."""
 
 
 class FixedStepAlgorithm:
@@ -84,13 +86,16 @@ class FixedStepAlgorithm:
                                   for c in incoming], dtype=np.intp),
                 outputs=RealPort([v.value_reference for v in variables],
                                  self.signals[offset:offset + len(variables)]),
+                step_size=decimations[component] * step_size,
             ))
             offset += len(variables)
         cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
         self._due = [([s for s in self.slots if phase % s.decimation == 0],
+                      [s for s in self.slots if phase % s.decimation == 0 and s.inputs.size],
                       [s for s in self.slots if (phase + 1) % s.decimation == 0])
                      for phase in range(cycle)]
-        """Per phase of the cycle: the slots that step, and those whose step ends, in order."""
+        """Per phase of the cycle: the slots that step, those of them with connected inputs, and
+        those whose step ends, in order."""
 
     def time(self, step: int) -> float:
         """The time of master step ``step``: integer steps, so it never drifts."""
@@ -124,22 +129,22 @@ class FixedStepAlgorithm:
 
     def do_step(self, step: int) -> None:
         """Advance every FMU due at master step ``step`` from ``time(step)``."""
-        stepping, publishing = self._due[step % len(self._due)]
+        stepping, fed, publishing = self._due[step % len(self._due)]
         time = self.start_time + step * self.step_size
         slot = None
         try:
             if self.scheme == "jacobi":
-                for slot in stepping:
+                for slot in fed:
                     self._feed(slot)
                 for slot in stepping:
-                    slot.instance.do_step(time, slot.decimation * self.step_size)
+                    slot.instance.do_step(time, slot.step_size)
                 for slot in publishing:
                     slot.instance.read(slot.outputs)
             else:
                 for slot in self.slots:
                     if slot in stepping:
                         self._feed(slot)
-                        slot.instance.do_step(time, slot.decimation * self.step_size)
+                        slot.instance.do_step(time, slot.step_size)
                     if slot in publishing:
                         slot.instance.read(slot.outputs)
         except FmuCallError as error:

@@ -238,11 +238,12 @@ class Execution:
         manager, algorithm, observers = self.scenario_manager, self.algorithm, self.observers
         try:
             with DeferredInterrupt() as interrupt:
+                start_time, step_size = algorithm.start_time, algorithm.step_size
                 for step in range(self.step_count, self.step_count + count):
                     manager.step_commencing(step)
                     algorithm.do_step(step)
                     self.step_count = step + 1
-                    time = algorithm.time(step + 1)
+                    time = start_time + (step + 1) * step_size  # algorithm.time, inlined: every step
                     for observer in observers:
                         observer.step_complete(step + 1, time)
                     if interrupt.pending:

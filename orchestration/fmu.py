@@ -271,8 +271,9 @@ class FmuModel:
             self._unzip_dir = None
 
 
-HotCalls = tuple[Callable[[float, float], int], Callable[["RealPort"], int], Callable[["RealPort"], int]]
-"""doStep(time, step size), getReal(port) and setReal(port), each returning the fmi2Status."""
+HotCalls = tuple[Callable[[float, float], None], Callable[["RealPort"], None], Callable[["RealPort"], None]]
+"""doStep(time, step size), getReal(port) and setReal(port); a status above fmi2Warning raises
+FmuCallError."""
 
 
 def _direct_calls(library: ctypes.CDLL, component: int) -> HotCalls:
@@ -280,27 +281,46 @@ def _direct_calls(library: ctypes.CDLL, component: int) -> HotCalls:
 
     ``library[name]`` is a fresh function object without argtypes, so ctypes converts nothing:
     0.4 us a call here, against 0.9 us through the function fmpy declares and 2.4 us through its
-    wrapper.
+    wrapper. Each is one Python frame around the C call: it runs every step.
     """
-    do_step, get_real, set_real = (library[name] for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
-    handle, no_set_state = ctypes.c_void_p(component), ctypes.c_int(1)
-    return (lambda time, size: do_step(handle, ctypes.c_double(time), ctypes.c_double(size), no_set_state),
-            lambda port: get_real(handle, port.value_references, port.count, port.pointer),
-            lambda port: set_real(handle, port.value_references, port.count, port.pointer))
+    do_step_c, get_real_c, set_real_c = (library[name] for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
+    handle, no_set_state, double = ctypes.c_void_p(component), ctypes.c_int(1), ctypes.c_double
+
+    def do_step(time: float, size: float) -> None:
+        status = do_step_c(handle, double(time), double(size), no_set_state)
+        if status > FMI2_WARNING:
+            raise FmuCallError("fmi2DoStep", status)
+
+    def get_real(port: RealPort) -> None:
+        if port.size:
+            status = get_real_c(handle, port.value_references, port.count, port.pointer)
+            if status > FMI2_WARNING:
+                raise FmuCallError("fmi2GetReal", status)
+
+    def set_real(port: RealPort) -> None:
+        if port.size:
+            status = set_real_c(handle, port.value_references, port.count, port.pointer)
+            if status > FMI2_WARNING:
+                raise FmuCallError("fmi2SetReal", status)
+
+    return do_step, get_real, set_real
 
 
 def _traced_calls(fmu: FMU2Slave, component: int) -> HotCalls:
     """The same through fmpy's wrappers, which trace every call (``--fmi-logging``)."""
 
-    def status_of(call: Callable, *args) -> int:
+    def checked(function: str, *args) -> None:
         try:
-            return call(*args)
+            getattr(fmu, function)(*args)
         except FMICallException as error:
-            return error.status
+            raise FmuCallError(function, error.status) from error
 
-    return (lambda time, size: status_of(fmu.fmi2DoStep, component, time, size, 1),
-            lambda port: status_of(fmu.fmi2GetReal, component, port.value_references, port.size, port.pointer),
-            lambda port: status_of(fmu.fmi2SetReal, component, port.value_references, port.size, port.pointer))
+    def port_call(function: str) -> Callable[[RealPort], None]:
+        return lambda port: port.size and checked(function, component, port.value_references, port.size,
+                                                  port.pointer)
+
+    return (lambda time, size: checked("fmi2DoStep", component, time, size, 1),
+            port_call("fmi2GetReal"), port_call("fmi2SetReal"))
 
 
 class RealPort:
@@ -348,7 +368,7 @@ class FmuInstance:
                                log=self.recent_log()) from error
         self._component = self._fmu.component
         self._freed = False
-        self._do_step, self._get_real, self._set_real = (
+        self.do_step, self.read, self.write = (
             _traced_calls(self._fmu, self._component) if fmi_call_logger is not None
             else _direct_calls(self._fmu.dll, self._component))
 
@@ -405,25 +425,12 @@ class FmuInstance:
                    "String": self._fmu.getString}
         return self._call(getters[variable.type], [variable.value_reference])[0]
 
-    # the hot loop: a status above fmi2Warning raises FmuCallError
-    def read(self, port: RealPort) -> None:
-        """fmi2GetReal into ``port.values``."""
-        if port.size:
-            status = self._get_real(port)
-            if status > FMI2_WARNING:
-                raise FmuCallError("fmi2GetReal", status)
-
-    def write(self, port: RealPort) -> None:
-        """fmi2SetReal from ``port.values``."""
-        if port.size:
-            status = self._set_real(port)
-            if status > FMI2_WARNING:
-                raise FmuCallError("fmi2SetReal", status)
-
-    def do_step(self, time: float, step_size: float) -> None:
-        status = self._do_step(time, step_size)
-        if status > FMI2_WARNING:
-            raise FmuCallError("fmi2DoStep", status)
+    do_step: Callable[[float, float], None]
+    """fmi2DoStep(time, step size); a status above fmi2Warning raises FmuCallError."""
+    read: Callable[[RealPort], None]
+    """fmi2GetReal into ``port.values``."""
+    write: Callable[[RealPort], None]
+    """fmi2SetReal from ``port.values``."""
 
     def reset(self) -> None:
         """fmi2Reset: back to the state just after instantiation."""

@@ -32,6 +32,10 @@ class TimeSeriesRecorder:
         self.names = tuple(names)
         self._signals = signals
         self._indices = np.asarray(indices, dtype=np.intp)
+        first, count = (int(self._indices[0]), len(self._indices)) if len(self._indices) else (0, 0)
+        contiguous = np.array_equal(self._indices, np.arange(first, first + count))
+        self._slice = slice(first, first + count) if contiguous else None
+        """The indices as a slice when they are one run (copying a slice costs half a take)."""
         self._decimation = decimation
         self._data = np.empty((max(capacity, 1), len(self.names)))
         self._steps = np.empty(max(capacity, 1), dtype=np.int64)
@@ -43,7 +47,10 @@ class TimeSeriesRecorder:
         if self._rows == len(self._steps):
             self._data = np.concatenate([self._data, np.empty_like(self._data)])
             self._steps = np.concatenate([self._steps, np.empty_like(self._steps)])
-        self._signals.take(self._indices, out=self._data[self._rows])
+        if self._slice is not None:
+            self._data[self._rows] = self._signals[self._slice]
+        else:
+            self._signals.take(self._indices, out=self._data[self._rows])
         self._steps[self._rows] = step
         self._rows += 1
 

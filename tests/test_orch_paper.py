@@ -5,6 +5,7 @@ the recorded trajectories. The CPG tests need NACPG.fmu and HopfCPG.fmu (built o
 fish tests need RoboticFish.fmu and skip until that component is part of the build.
 """
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -176,3 +177,25 @@ def test_the_issues_example_runs_unchanged(tmp_path, capsys):
     assert summary["real_time_factor"] > 20
     assert sorted(p.name for p in out.glob("*.png")) == ["joint_angles.png", "path.png",
                                                           "speeds.png"]
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda path: path.stem)
+def test_both_flavours_give_the_same_results(path, fmu_dir):
+    """Every scenario of scenarios/ on the native FMUs and on the pythonfmu ones (python/NAME):
+    the same trajectories bit for bit, and the same failure where one fails (Fig. 2(d))."""
+    native = load_scenario(path).with_overrides(stop_time=10.0)
+    python = dataclasses.replace(native, components=tuple(
+        dataclasses.replace(component, fmu=f"python/{component.fmu}") for component in native.components))
+    outcomes = []
+    for scenario in (native, python):
+        with Execution.from_scenario(scenario, fmu_dir) as execution:
+            try:
+                execution.run()
+                failure = None
+            except FmuCallError as error:
+                failure = (error.component, error.function, error.time)
+            outcomes.append((execution.recorder.arrays(), failure))
+    (ours, our_failure), (theirs, their_failure) = outcomes
+    assert our_failure == their_failure
+    assert ours.keys() == theirs.keys() and len(ours["time"]) > 100
+    assert all(np.array_equal(ours[name], theirs[name]) for name in ours)

@@ -9,6 +9,7 @@
  *   dissipation, kinetic_energy, shaft_energy, dissipated_energy.
  */
 #include <math.h>
+#include <stddef.h>
 
 #include "kernel.h"
 
@@ -41,7 +42,7 @@ typedef struct {
     double munk, rotary, omega, alpha_bias;
 } body_state;
 
-typedef struct { int body; vec at, velocity, force; } point_force;
+typedef struct { vec at, velocity, force; } point_force;
 
 /* d(acceleration of a point at arm r from the head)/d(q_ddot) applied to q_ddot. */
 static vec jacobian_times(vec arm, const double *qdd) {
@@ -73,10 +74,11 @@ static vec fin_force(const double *p, vec flow, vec e, vec n) {
     return scale(SCALAR(p, FIN_PRESSURE), force);
 }
 
-/* Derivative of the state, and in extra torques[4], power, dissipation, kinetic energy,
- * momentum[3]. Returns 0, or -1 for a layout with too many strip points or a singular matrix. */
+/* Derivative of the state, and in extra torques[4], power, dissipation and, unless extra is NULL
+ * (the RK4 stages need none of them), kinetic energy and momentum[3]. Returns 0, or -1 for a layout with too many strip points, strips not listed body
+ * by body (as fish.bodies.build_layout lists them), or a singular matrix. */
 static int dynamics(const double *p, const double *s, const double *cmd, double *deriv, double *extra) {
-    int strips = (int)p[0];
+    int strips = (int)p[0], next_strip = 0;
     if (strips + 2 > MAX_POINTS) return -1;
     double thdd[JOINTS];
     servo_acceleration(p, s, cmd, thdd);
@@ -84,16 +86,18 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
     body_state bodies[BODIES];
     vec origins[BODIES];
     point_force points[MAX_POINTS];
-    int count = 0;
+    int count = 0, first_point[BODIES]; /* points are listed body by body: body b's start here */
     vec head = {s[0], s[1]}, origin = head, origin_velocity = {s[3], s[4]}, origin_bias = {0.0, 0.0};
     double phi = s[2], omega = s[5], alpha = 0.0;
+    vec e = {0.0, 0.0};
     for (int b = 0; b < BODIES; ++b) {
         if (b >= 1 && b <= JOINTS) {
             phi += s[5 + b];
             omega += s[5 + JOINTS + b];
             alpha += thdd[b - 1];
         }
-        vec e = {cos(phi), sin(phi)}, n = perp(e);
+        if (b <= JOINTS) e = (vec){cos(phi), sin(phi)}; /* the fin turns with link 4: same direction */
+        vec n = perp(e);
         body_state *body = &bodies[b];
         origins[b] = origin;
         vec arm = scale(-BODY(p, b, CENTROID_OFFSET), e);
@@ -111,26 +115,27 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
         body->omega = omega;
         body->alpha_bias = alpha;
 
-        for (int i = 0; i < strips; ++i) {
-            if ((int)STRIP(p, i, STRIP_BODY) != b) continue;
+        first_point[b] = count;
+        for (; next_strip < strips && (int)STRIP(p, next_strip, STRIP_BODY) == b; ++next_strip) {
+            const int i = next_strip; /* build_layout lists the strips body by body */
             vec r = scale(-STRIP(p, i, STRIP_OFFSET), e);
             vec vp = add(origin_velocity, scale(omega, perp(r)));
             double vn = dot(vp, n), vt = dot(vp, e);
             vec force = add(scale(-STRIP(p, i, STRIP_NORMAL) * fabs(vn) * vn, n),
                             scale(-STRIP(p, i, STRIP_FRICTION) * fabs(vt) * vt, e));
             force = add(force, scale(-STRIP(p, i, STRIP_DAMPING), vp));
-            points[count++] = (point_force){b, add(origin, r), vp, force};
+            points[count++] = (point_force){add(origin, r), vp, force};
         }
         if (b == 0) {
             vec force = scale(-SCALAR(p, SURGE_DRAG) * fabs(u) * u, e);
-            points[count++] = (point_force){b, body->centroid, body->velocity, force};
+            points[count++] = (point_force){body->centroid, body->velocity, force};
         }
         if (b == BODIES - 1) {
             vec flow_arm = scale(-SCALAR(p, FIN_FLOW_OFFSET), e);
             vec flow = scale(-1.0, add(origin_velocity, scale(omega, perp(flow_arm))));
             vec force_arm = scale(-SCALAR(p, FIN_FORCE_OFFSET), e);
             vec vp = add(origin_velocity, scale(omega, perp(force_arm)));
-            points[count++] = (point_force){b, add(origin, force_arm), vp, fin_force(p, flow, e, n)};
+            points[count++] = (point_force){add(origin, force_arm), vp, fin_force(p, flow, e, n)};
         }
 
         vec step = scale(-BODY(p, b, JOINT_DISTANCE), e);
@@ -138,6 +143,7 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
         origin_velocity = add(origin_velocity, scale(omega, perp(step)));
         origin = add(origin, step);
     }
+    if (next_strip != strips) return -1; /* strips not listed body by body */
 
     /* Mass matrix A (symmetric 3x3) and forcing f of the head's equation of motion. */
     double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, f[3] = {0, 0, 0};
@@ -171,24 +177,30 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
         deriv[6 + JOINTS + k] = thdd[k];
     }
 
-    double power = 0.0, dissipation = 0.0, kinetic = 0.0, momentum[3] = {0, 0, 0};
+    double power = 0.0, dissipation = 0.0, kinetic = 0.0, momentum[3] = {0, 0, 0}, torques[JOINTS];
+    vec inertial[BODIES]; /* each tail body's inertial force and yaw moment, once for every joint */
+    double spin[BODIES];
+    for (int b = 1; b < BODIES; ++b) {
+        const body_state *body = &bodies[b];
+        vec arm = add(body->centroid, scale(-1.0, head));
+        vec acceleration = add(body->bias, jacobian_times(arm, qdd));
+        inertial[b] = add(matrix_times(body, acceleration), scale(-1.0, body->gamma));
+        spin[b] = body->rotary * (qdd[2] + body->alpha_bias);
+    }
     for (int k = 1; k <= JOINTS; ++k) {
         double tau = 0.0;
-        for (int b = k; b < BODIES; ++b) {
-            const body_state *body = &bodies[b];
-            vec arm = add(body->centroid, scale(-1.0, head));
-            vec acceleration = add(body->bias, jacobian_times(arm, qdd));
-            vec inertial = add(matrix_times(body, acceleration), scale(-1.0, body->gamma));
-            tau += cross(add(body->centroid, scale(-1.0, origins[k])), inertial)
-                 + body->rotary * (qdd[2] + body->alpha_bias) + body->munk;
-        }
-        for (int i = 0; i < count; ++i)
-            if (points[i].body >= k)
-                tau -= cross(add(points[i].at, scale(-1.0, origins[k])), points[i].force);
-        extra[k - 1] = tau;
+        for (int b = k; b < BODIES; ++b)
+            tau += cross(add(bodies[b].centroid, scale(-1.0, origins[k])), inertial[b]) + spin[b] + bodies[b].munk;
+        for (int i = first_point[k]; i < count; ++i) /* the points of bodies k and behind */
+            tau -= cross(add(points[i].at, scale(-1.0, origins[k])), points[i].force);
+        torques[k - 1] = tau;
         power += tau * s[5 + JOINTS + k];
     }
     for (int i = 0; i < count; ++i) dissipation -= dot(points[i].force, points[i].velocity);
+    deriv[6 + 2 * JOINTS] = power;
+    deriv[7 + 2 * JOINTS] = dissipation;
+    if (!extra) return 0;
+    for (int k = 0; k < JOINTS; ++k) extra[k] = torques[k];
     for (int b = 0; b < BODIES; ++b) {
         const body_state *body = &bodies[b];
         vec impulse = matrix_times(body, body->velocity);
@@ -198,15 +210,12 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
     }
     extra[4] = power; extra[5] = dissipation; extra[6] = kinetic;
     extra[7] = momentum[0]; extra[8] = momentum[1]; extra[9] = momentum[2];
-    deriv[6 + 2 * JOINTS] = power;
-    deriv[7 + 2 * JOINTS] = dissipation;
     return 0;
 }
 
 /* d(state)/dt, as fish.model.rhs. */
 int fish_rhs(const double *p, const double *state, const double *cmd, double *deriv) {
-    double extra[EXTRA_SIZE];
-    return dynamics(p, state, cmd, deriv, extra);
+    return dynamics(p, state, cmd, deriv, NULL);
 }
 
 /* Derivative plus torques[4], power, dissipation, kinetic energy, momentum[3] (10 values). */
@@ -235,16 +244,15 @@ int fish_outputs(const double *p, const double *state, const double *cmd, double
 int fish_advance(const double *p, double *state, const double *cmd, double h, int steps,
                  int substeps, double *out) {
     double k1[STATE_SIZE], k2[STATE_SIZE], k3[STATE_SIZE], k4[STATE_SIZE], trial[STATE_SIZE];
-    double extra[EXTRA_SIZE];
     int status = 0;
     for (int n = 0; n < steps * substeps; ++n) {
-        status |= dynamics(p, state, cmd, k1, extra);
+        status |= dynamics(p, state, cmd, k1, NULL);
         for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k1[i];
-        status |= dynamics(p, trial, cmd, k2, extra);
+        status |= dynamics(p, trial, cmd, k2, NULL);
         for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k2[i];
-        status |= dynamics(p, trial, cmd, k3, extra);
+        status |= dynamics(p, trial, cmd, k3, NULL);
         for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + h * k3[i];
-        status |= dynamics(p, trial, cmd, k4, extra);
+        status |= dynamics(p, trial, cmd, k4, NULL);
         for (int i = 0; i < STATE_SIZE; ++i)
             state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
