@@ -213,3 +213,22 @@ def test_two_instances_in_one_process_are_independent(fmu_path):
     assert resting.get(*OUTPUTS) == [0.0] * len(OUTPUTS)
     swimming.close()
     resting.close()
+
+
+def test_what_the_kernel_cannot_evaluate_is_refused_and_changes_nothing(fmu_path):
+    fish = Instance(fmu_path, initialize=False)
+    names = [*OUTPUTS, "fluid.density"]
+    before = fish.get(*names)
+    assert "the fish kernel failed" in fish.refuse("fluid.density", 1e308)  # valid, but the masses overflow
+    assert fish.get(*names) == before
+    fish.initialize()
+    fish.close()
+    # A servo far too stiff for the 2.5 ms RK4 sub-step overflows within the first step.
+    stiff = Instance(fmu_path, start={"servo.natural_frequency": 1e5, "servo.rate_limit": 1e6, "theta_cmd_1": 0.5})
+    before = stiff.get(*OUTPUTS)
+    with pytest.raises(FMICallException) as caught:
+        stiff.step()
+    assert caught.value.status == fmi2Discard
+    assert stiff.get(*OUTPUTS) == before
+    assert any("the fish kernel failed" in text for _, text in stiff.messages)
+    stiff.close()

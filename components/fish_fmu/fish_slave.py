@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fish.model import OUTPUT_NAMES
 from fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
-from fish.swimmer import CompiledSwimmer, make_swimmer
+from fish.swimmer import CompiledSwimmer, KernelError, make_swimmer
 from fmu_support import CheckedSlave
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
@@ -87,8 +87,12 @@ class RoboticFish(CheckedSlave):
             params = with_scalar(self._params, name, value)
         except ParameterError as error:
             raise ValueError(error.reason if error.name == name else str(error)) from None
+        try:
+            self._swimmer.set_parameters(params)
+        except KernelError as error:  # the model cannot run with it: back to the parameters in force
+            self._swimmer.set_parameters(self._params)
+            raise ValueError(str(error)) from None
         self._params = params
-        self._swimmer.set_parameters(params)
 
     def exit_initialization_mode(self):
         self._initialized = True

@@ -84,6 +84,8 @@ class CompiledSwimmer(Swimmer):
         self.command = (ctypes.c_double * JOINT_COUNT)()
         self.output = (ctypes.c_double * OUTPUT_SIZE)()
         self._state = (ctypes.c_double * STATE_SIZE)()
+        self._saved_state = (ctypes.c_double * STATE_SIZE)()
+        """The state before the step in progress: a failing step puts it back."""
         super().__init__(params, step, substeps)
 
     def reset(self, state: Sequence[float] | None = None) -> None:
@@ -104,12 +106,16 @@ class CompiledSwimmer(Swimmer):
         self._check(self.kernel.library.fish_outputs(*self._call_arguments, self._output_address))
 
     def advance(self, steps: int = 1) -> None:
+        ctypes.memmove(self._saved_state, self._state, ctypes.sizeof(self._state))
         if steps == 1:
-            self._check(self.kernel.library.fish_advance(*self._one_step))
-            return
-        self._check(self.kernel.library.fish_advance(
-            *self._call_arguments, self.step / self.substeps, steps, self.substeps,
-            self._output_address))
+            status = self.kernel.library.fish_advance(*self._one_step)
+        else:
+            status = self.kernel.library.fish_advance(
+                *self._call_arguments, self.step / self.substeps, steps, self.substeps, self._output_address)
+        if status != 0:  # the step did not happen: the state is as it was
+            ctypes.memmove(self._state, self._saved_state, ctypes.sizeof(self._state))
+            self.refresh()
+        self._check(status)
 
     @staticmethod
     def _check(status: int) -> None:
