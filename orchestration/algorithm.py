@@ -4,9 +4,10 @@ Call order, as libcosim's ``algorithm``: construct, :meth:`FixedStepAlgorithm.in
 the FMUs are in initialization mode), then :meth:`FixedStepAlgorithm.do_step` once per master
 step, numbered from 0.
 
-Every Real value the master reads (connected outputs and recorded variables) lives in one
-array, :attr:`FixedStepAlgorithm.signals`: each FMU's fmi2GetReal writes straight into its
-slice, connections gather from it and observers copy from it.
+Every Real (FMI 2) or Float64 (FMI 3) value the master reads (connected outputs and recorded
+variables) lives in one array, :attr:`FixedStepAlgorithm.signals`: each FMU's fmi2GetReal or
+fmi3GetFloat64 writes straight into its slice, connections gather from it and observers copy
+from it. FMUs of either version connect to each other through it.
 
 * **Jacobi** (default): the FMUs due at a step all get their inputs from the signals as they
   were before the step, then all step, then all outputs are read.
@@ -76,16 +77,17 @@ class FixedStepAlgorithm:
         for component in order:
             variables = needed[component]
             incoming = [c for c in connections if c.target == component]
+            instance = instances[component]
             self.slots.append(Slot(
                 name=component,
-                instance=instances[component],
+                instance=instance,
                 decimation=decimations[component],
-                inputs=RealPort([c.target_variable.value_reference for c in incoming],
-                                np.zeros(len(incoming))),
+                inputs=instance.port([c.target_variable.value_reference for c in incoming],
+                                     np.zeros(len(incoming))),
                 sources=np.array([self.index[(c.source, c.source_variable.name)]
                                   for c in incoming], dtype=np.intp),
-                outputs=RealPort([v.value_reference for v in variables],
-                                 self.signals[offset:offset + len(variables)]),
+                outputs=instance.port([v.value_reference for v in variables],
+                                      self.signals[offset:offset + len(variables)]),
                 step_size=decimations[component] * step_size,
             ))
             offset += len(variables)

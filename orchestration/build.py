@@ -1,16 +1,19 @@
-"""Build the project's FMUs, in two flavours of each component.
+"""Build the project's FMUs: of each component a native FMI 2.0, a native FMI 3.0 and a python flavour.
 
 - **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``): the component's C model behind
   the FMI 2.0 wrapper of ``components/fmu_native``, compiled here, with its sources inside
   (:mod:`orchestration.native`). No Python in the FMU or needed by the host: the FMUs to drop
   into other tools, and the default of every scenario.
+- **native FMI 3.0** (``fmi3/NACPG.fmu``, ...): the same C model and the same core behind the
+  FMI 3.0 co-simulation wrapper, with the same variables (and value references) and the same
+  outputs bit for bit; ``sources/buildDescription.xml`` says how to compile it again.
 - **python** (``python/NACPG.fmu``, ...): the pythonfmu slave over the pure Python model, the
   readable reference. The slaves complete their own model descriptions (units, ranges,
   InitialUnknowns; see ``fmu_support``), so a build is pythonfmu's, run in a child interpreter.
-  The native flavour takes its model description from this one, so the two are interchangeable.
+  The native flavours take their model descriptions from this one, so they are interchangeable.
 
 A built-in component's name is its FMU's path under the output folder without ``.fmu``; scenarios
-refer to them by it (``fmu: NACPG``, ``fmu: python/NACPG``). Each FMU carries a digest of the
+refer to them by it (``fmu: NACPG``, ``fmu: python/NACPG``, ``fmu: fmi3/NACPG``). Each FMU carries a digest of the
 sources it was built from (``resources/sources.sha256``): :func:`is_current` tells a stale build,
 which matters more than usual because pythonfmu runs every FMU in the host's interpreter, where
 an FMU built from other sources than its neighbours' shares their modules.
@@ -57,6 +60,8 @@ class Component:
     """The C model (model.h's functions) of the native flavour; empty for a pythonfmu FMU."""
     folder: str = ""
     """Where under the output folder the FMU goes."""
+    fmi_version: str = "2.0"
+    """The FMI version of a native FMU ("2.0" or "3.0"); a pythonfmu FMU is FMI 2.0."""
 
     @property
     def key(self) -> str:
@@ -65,7 +70,11 @@ class Component:
 
     def python_twin(self) -> Component:
         """The pythonfmu flavour of a native component, whose model description it takes."""
-        return dataclasses.replace(self, native_sources=(), folder="python")
+        return dataclasses.replace(self, native_sources=(), folder="python", fmi_version="2.0")
+
+    def fmi3(self) -> Component:
+        """The FMI 3.0 flavour of a native component: the same C model behind the FMI 3.0 wrapper."""
+        return dataclasses.replace(self, folder="fmi3", fmi_version="3.0")
 
 
 def _support() -> Path:
@@ -94,14 +103,17 @@ _NATIVE = (
     ),
 )
 COMPONENTS: dict[str, Component] = {
-    component.key: component for native_one in _NATIVE for component in (native_one, native_one.python_twin())
+    component.key: component for native_one in _NATIVE
+    for component in (native_one, native_one.python_twin(), native_one.fmi3())
 }
-"""The built-in components by name (``NACPG``, ``python/NACPG``, ...); scenarios use these names."""
+"""The built-in components by name (``NACPG``, ``python/NACPG``, ``fmi3/NACPG``, ...); scenarios use
+these names."""
 
 
 def source_digest(component: Component) -> str:
     """SHA-256 of the script, every project file and the prepare step, in a stable order; for a
-    native component also of its C sources, the wrapper's and the compiler flags."""
+    native component also of its FMI version, its C sources, the wrapper's and the core's and the
+    compiler flags."""
     digest = hashlib.sha256(" ".join([*component.prepare, str(component.handles_state)]).encode())
     for root in (component.script, *component.project_files):
         files = sorted(root.rglob("*")) if root.is_dir() else [root]
@@ -110,8 +122,8 @@ def source_digest(component: Component) -> str:
                 digest.update(str(path.relative_to(root.parent)).encode())
                 digest.update(path.read_bytes())
     if component.native_sources:
-        digest.update(" ".join(native.CFLAGS).encode())
-        for path in (*native.WRAPPER_SOURCES, *component.native_sources):
+        digest.update(" ".join((f"FMI {component.fmi_version}", *native.CFLAGS)).encode())
+        for path in (*native.wrapper_sources(component.fmi_version), *component.native_sources):
             digest.update(path.name.encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()
@@ -138,7 +150,8 @@ def build_component(component: Component, out_dir: Path) -> Path:
         if not is_current(twin, python_fmu):
             build_component(twin, out_dir)
         fmu = Path(out_dir) / f"{component.key}.fmu"
-        native.build_native(python_fmu, component.native_sources, source_digest(component), fmu, DIGEST_ENTRY)
+        native.build_native(python_fmu, component.native_sources, source_digest(component), fmu, DIGEST_ENTRY,
+                            component.fmi_version)
         logger.info("built %s", fmu)
         return fmu
     return _build_python(component, Path(out_dir) / component.folder)

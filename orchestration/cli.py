@@ -1,6 +1,7 @@
 """The ``orchestrate`` command line: build, run, validate, export-ssp.
 
-Exit status: 0 done; 1 an FMU failed during the run (results so far are written); 2 the scenario
+Exit status: 0 done (also when an FMI 3.0 FMU ended the simulation early: summary.json's notes
+say which and when); 1 an FMU failed during the run (results so far are written); 2 the scenario
 or the command line is wrong (every problem is printed, nothing is written); 130 interrupted by
 Ctrl-C (results so far are written).
 """
@@ -107,10 +108,13 @@ def _simulate(execution, outcome: RunOutcome) -> None:
     chunk = max(1, remaining // PROGRESS_UPDATES)
     with _progress(remaining) as bar:
         try:
-            while execution.step_count < execution.system.steps:
-                count = min(chunk, execution.system.steps - execution.step_count)
-                execution.step(count)
-                bar.update(count)
+            while execution.step_count < execution.system.steps and execution.ended_by is None:
+                done = execution.step_count
+                execution.step(min(chunk, execution.system.steps - done))
+                bar.update(execution.step_count - done)
+            if execution.ended_by is not None:
+                outcome.notes.append("component '{}' ended the simulation at t = {:g} s "
+                                     "(terminateSimulation)".format(*execution.ended_by))
         except FmuCallError as error:
             outcome.status = "failed"
             outcome.failure = {"component": error.component, "time": error.time,

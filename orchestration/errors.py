@@ -55,7 +55,7 @@ class ConfigError(CosimError):
 
 
 class FmuCallError(CosimError):
-    """An FMI function returned fmi2Error, fmi2Fatal or fmi2Discard (FMPy's ``FMICallException``).
+    """An FMI function returned Error, Fatal or Discard (FMPy's ``FMICallException``).
 
     ``component``, ``time`` and ``log`` are filled in by the master, which knows them.
     """
@@ -80,8 +80,10 @@ class FmuCallError(CosimError):
 
     @property
     def status_name(self) -> str:
+        """``fmi2Error``, ``fmi3Discard``, ...: the version is the function's."""
         names = self.STATUS_NAMES
-        return f"fmi2{names[self.status]}" if 0 <= self.status < len(names) else str(self.status)
+        prefix = "fmi3" if self.function.startswith("fmi3") else "fmi2"
+        return f"{prefix}{names[self.status]}" if 0 <= self.status < len(names) else str(self.status)
 
     def _message(self) -> str:
         who = f"component '{self.component}'" if self.component else "an FMU"

@@ -11,6 +11,11 @@ This is the Python API (the RL env uses it)::
 
 Each master step runs, in this order, the scenario manager (events due at this step), the
 algorithm's step, then every observer's ``step_complete`` (libcosim's ``execution``).
+
+An FMI 3.0 FMU may ask to end the simulation (doStep's terminateSimulation). That is not a
+failure: the execution stops at the end of the step in which that FMU reached the time it asked
+for, as if it were the stop time; :attr:`Execution.ended_by` names it, the run is complete there
+and stepping further raises CosimError until :meth:`Execution.reset`.
 """
 
 from __future__ import annotations
@@ -74,9 +79,12 @@ class Execution:
         self.system = system
         self._owns_system = owns_system
         self.instances: dict[str, FmuInstance] = {}
+        self._end_requests: list[tuple[str, float]] = []
+        """(component, time) of each FMU that asked to end the simulation."""
         try:
             for name, spec in system.components.items():
-                self.instances[name] = spec.model.instantiate(name, fmi_call_logger)
+                self.instances[name] = spec.model.instantiate(name, fmi_call_logger,
+                                                              self._end_requests)
         except FmuCallError:
             self._free()
             if owns_system:
@@ -105,6 +113,8 @@ class Execution:
         self.initialization_time = 0.0
         """Seconds the last (re)initialization took."""
         self.failure: FmuCallError | None = None
+        self.ended_by: tuple[str, float] | None = None
+        """(component, time) of the FMU that ended the simulation, if one did."""
         self._fatal: set[str] = set()
         self._initialized = False
 
@@ -142,6 +152,8 @@ class Execution:
         started = clock.perf_counter()
         self.step_count = 0
         self.failure = None
+        self.ended_by = None
+        self._end_requests.clear()
         problems = self.apply_start_values(start)
         if problems:
             raise ConfigError(problems, self._source())
@@ -234,8 +246,12 @@ class Execution:
         if self.failure is not None:
             raise CosimError(f"the execution failed earlier: {self.failure}",
                              ErrorCode.MODEL_ERROR)
+        if self.ended_by is not None:
+            raise CosimError(f"component '{self.ended_by[0]}' ended the simulation at "
+                             f"t = {self.ended_by[1]:g} s; reset() to run again")
         started = clock.perf_counter()
         manager, algorithm, observers = self.scenario_manager, self.algorithm, self.observers
+        end_requests = self._end_requests
         try:
             with DeferredInterrupt() as interrupt:
                 start_time, step_size = algorithm.start_time, algorithm.step_size
@@ -246,6 +262,8 @@ class Execution:
                     time = start_time + (step + 1) * step_size  # algorithm.time, inlined: every step
                     for observer in observers:
                         observer.step_complete(step + 1, time)
+                    if end_requests and self._end_reached():
+                        break
                     if interrupt.pending:
                         raise KeyboardInterrupt
         except FmuCallError as error:
@@ -255,6 +273,17 @@ class Execution:
             raise
         finally:
             self.wall_time += clock.perf_counter() - started
+
+    def _end_reached(self) -> bool:
+        """Whether the master has reached the earliest time an FMU asked to end at (the end of
+        that FMU's step: later than the master step's for a decimated FMU); logs the end."""
+        component, time = min(self._end_requests, key=lambda request: request[1])
+        if self.step_count < round((time - self.system.start_time) / self.system.step_size):
+            return False
+        self.ended_by = (component, time)
+        logger.warning("component '%s' ended the simulation at t = %g s (terminateSimulation); "
+                       "the run stops there", component, time)
+        return True
 
     def run_until(self, time: float) -> None:
         """Step until ``time`` (on the step grid, or the next step after it)."""

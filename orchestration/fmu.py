@@ -1,10 +1,14 @@
-"""FMI 2.0 co-simulation FMUs through fmpy: the only module of the project that imports fmpy.
+"""FMI 2.0 and 3.0 co-simulation FMUs through fmpy: the only module of the project that imports fmpy.
 
 :class:`FmuModel` reads and extracts an FMU once; :class:`FmuInstance` is one running slave
 made from that extracted folder, so restarting a simulation never unzips again. Every FMI
-status above fmi2Warning becomes :class:`~orchestration.errors.FmuCallError`. The FMU's log
+status above Warning becomes :class:`~orchestration.errors.FmuCallError`. The FMU's log
 messages go to Python logging (logger ``orchestration.fmu.<instance>``) and the last few are
 kept, so that an error can quote them.
+
+An FMI 3.0 FMU runs as an FMI 2.0 one does: instantiated without event mode, early return or
+intermediate update, which every co-simulation FMU must accept; what needs more (clocks,
+arrays) is refused when the model description is read (:func:`unsupported_features`).
 
 FMI's camelCase stays inside this module.
 """
@@ -40,6 +44,15 @@ from fmpy.fmi2 import (
     fmi2Real,
     fmi2ValueReference,
 )
+from fmpy.fmi3 import (
+    FMU3Slave,
+    fmi3Boolean,
+    fmi3Float64,
+    fmi3InstanceEnvironment,
+    fmi3IntermediateUpdateCallback,
+    fmi3LogMessageCallback,
+)
+from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
 
 from orchestration.errors import ConfigError, FmuCallError, Problem
@@ -48,11 +61,24 @@ logger = logging.getLogger(__name__)
 
 LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL,
               logging.INFO)
-"""Python logging level of an FMU log message, indexed by its fmi2Status."""
+"""Python logging level of an FMU log message, indexed by its status (the same in FMI 2 and 3)."""
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_WARNING, FMI2_ERROR = 1, 3
+"""fmi2Warning and fmi2Error; fmi3Status has the same values."""
+FMI_VERSIONS = ("2.0", "3.0")
 PYTHONFMU_MARKER = "resources/slavemodule.txt"
-"""The file that makes an FMU a pythonfmu one."""
+"""The file that makes an FMU a pythonfmu (or pythonfmu3) one."""
+PYTHONFMU_RUNTIMES = ("pythonfmu", "pythonfmu3")
+"""The runtime packages pythonfmu and pythonfmu3 bundle in every FMU they build."""
+INTEGER_RANGES = {f"{sign}Int{bits}": ((0, 2**bits - 1) if sign else (-2**(bits - 1), 2**(bits - 1) - 1))
+                  for sign in ("", "U") for bits in (8, 16, 32, 64)}
+"""FMI 3's sized integer types and the values each can hold."""
+KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer",
+         "Enumeration": "Integer", **dict.fromkeys(INTEGER_RANGES, "Integer"), "Boolean": "Boolean",
+         "String": "String", "Binary": "Binary", "Clock": "Clock"}
+"""The kind of value of each FMI 2 and FMI 3 variable type."""
+SIGNAL_TYPES = ("Real", "Float64")
+"""The types the master connects and records: its signals are float64."""
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
 
@@ -68,9 +94,14 @@ _SINKS: weakref.WeakValueDictionary[int, LogSink] = weakref.WeakValueDictionary(
 """Live instances by the componentEnvironment token their FMU passes back to the logger."""
 
 
+def _deliver(sink: LogSink, status: int, category: bytes | None, message: bytes) -> None:
+    sink.log_message(status, category.decode("utf-8", errors="replace") if category else "",
+                     message.decode("utf-8", errors="replace"))
+
+
 def _dispatch(environment: int | None, instance: bytes, status: int, category: bytes,
               message: bytes) -> None:
-    """The one logger callback: fmpy's formatting proxy keeps a single global target.
+    """The one FMI 2 logger callback: fmpy's formatting proxy keeps a single global target.
 
     Messages of FMUs instantiated elsewhere in the process (with fmpy's default callbacks) go
     where fmpy would send them.
@@ -79,11 +110,24 @@ def _dispatch(environment: int | None, instance: bytes, status: int, category: b
     if sink is None:
         printLogMessage(environment, instance, status, category, message)
         return
-    sink.log_message(status, category.decode("utf-8", errors="replace") if category else "",
-                     message.decode("utf-8", errors="replace"))
+    _deliver(sink, status, category, message)
+
+
+def _dispatch_fmi3(environment: int | None, status: int, category: bytes, message: bytes) -> None:
+    """The one FMI 3 logMessage callback, routed by instanceEnvironment as :func:`_dispatch`
+    routes by componentEnvironment (FMI 3's messages come formatted and without the instance
+    name)."""
+    sink = _SINKS.get(environment or 0)
+    if sink is None:
+        print_fmi3_log_message(environment, status, category, message)
+        return
+    _deliver(sink, status, category, message)
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+_LOGGER_FMI3 = fmi3LogMessageCallback(_dispatch_fmi3)
+_NO_INTERMEDIATE_UPDATE = fmi3IntermediateUpdateCallback()
+"""A NULL intermediateUpdate: the FMU must not call it."""
 
 
 def exit_without_teardown(status: int) -> NoReturn:
@@ -123,15 +167,20 @@ def logging_callbacks(sink: LogSink) -> fmi2CallbackFunctions:
     every instance shares :func:`_dispatch`, which routes by componentEnvironment. The sink is
     held weakly; keep the callbacks alive as long as the instance.
     """
-    token = next(_TOKENS)
-    _SINKS[token] = sink
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = _LOGGER
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    callbacks.componentEnvironment = token
+    callbacks.componentEnvironment = _register(sink)
     addLoggerProxy(ctypes.byref(callbacks))
     return callbacks
+
+
+def _register(sink: LogSink) -> int:
+    """A new environment token whose log messages reach ``sink`` (held weakly)."""
+    token = next(_TOKENS)
+    _SINKS[token] = sink
+    return token
 
 
 @dataclass(frozen=True)
@@ -141,7 +190,9 @@ class Variable:
     name: str
     value_reference: int
     type: str
-    """``Real``, ``Integer``, ``Boolean``, ``String`` or ``Enumeration``."""
+    """As the model description says: FMI 2's ``Real``, ``Integer``, ``Boolean``, ``String``,
+    ``Enumeration``; FMI 3's ``Float64``, ``Float32``, ``Int8`` ... ``UInt64``, ``Boolean``,
+    ``String``, ``Enumeration``, ``Binary``."""
     causality: str
     variability: str
     unit: str | None = None
@@ -151,6 +202,17 @@ class Variable:
     start: str | None = None
     line: int | None = None
     """Line of the variable in modelDescription.xml."""
+
+    @property
+    def kind(self) -> str:
+        """``Real``, ``Integer`` (Enumeration included), ``Boolean``, ``String`` or ``Binary``,
+        whichever the FMI version."""
+        return KINDS[self.type]
+
+    @property
+    def is_signal(self) -> bool:
+        """The master connects and records it (Real, Float64)."""
+        return self.type in SIGNAL_TYPES
 
     @property
     def settable_during_run(self) -> bool:
@@ -173,6 +235,8 @@ def _variable(model_variable) -> Variable:
     unit = model_variable.unit or (declared.unit if declared is not None else None)
     minimum = model_variable.min if model_variable.min is not None else getattr(declared, "min", None)
     maximum = model_variable.max if model_variable.max is not None else getattr(declared, "max", None)
+    bounded = KINDS.get(model_variable.type) == "Real" or model_variable.type in INTEGER_RANGES
+    lowest, highest = INTEGER_RANGES.get(model_variable.type, (None, None))
     return Variable(
         name=model_variable.name,
         value_reference=model_variable.valueReference,
@@ -180,11 +244,30 @@ def _variable(model_variable) -> Variable:
         causality=model_variable.causality,
         variability=model_variable.variability,
         unit=unit,
-        minimum=_bound(minimum) if model_variable.type == "Real" else None,
-        maximum=_bound(maximum) if model_variable.type == "Real" else None,
+        minimum=_bound(minimum) if bounded and minimum is not None else lowest,
+        maximum=_bound(maximum) if bounded and maximum is not None else highest,
         start=model_variable.start,
         line=model_variable.sourceline,
     )
+
+
+def unsupported_features(description) -> list[str]:
+    """What of an FMI 3.0 model description the master cannot run, one line per variable.
+
+    Clocks (and clocked variables) need event mode; arrays cannot be set, read, connected or
+    recorded by a scalar master, and it does not tell internal ones from the rest.
+    """
+    found = []
+    for variable in description.modelVariables:
+        where = f"variable '{variable.name}' (modelDescription.xml line {variable.sourceline})"
+        if variable.type == "Clock":
+            found.append(f"{where} is a Clock: clocks need event mode, which the master does not use")
+        elif variable.clocks:
+            found.append(f"{where} is clocked: clocks need event mode, which the master does not use")
+        if variable.dimensions:
+            found.append(f"{where} is an array ({len(variable.dimensions)} Dimension element(s)): "
+                         "the master handles scalar variables only")
+    return found
 
 
 class FmuModel:
@@ -196,11 +279,17 @@ class FmuModel:
             description = read_model_description(str(self.path), validate=False)
         except Exception as error:  # fmpy raises plain exceptions for unreadable archives
             raise ConfigError([Problem(f"{self.path}: cannot read the FMU: {error}")]) from error
-        if description.fmiVersion != "2.0" or description.coSimulation is None:
+        if description.fmiVersion not in FMI_VERSIONS or description.coSimulation is None:
             raise ConfigError([Problem(
-                f"{self.path}: not an FMI 2.0 co-simulation FMU (fmiVersion "
+                f"{self.path}: not an FMI 2.0 or 3.0 co-simulation FMU (fmiVersion "
                 f"{description.fmiVersion}, co-simulation {description.coSimulation is not None})"
             )])
+        if description.fmiVersion == "3.0":
+            unsupported = unsupported_features(description)
+            if unsupported:
+                raise ConfigError([Problem(f"{self.path}: {text}") for text in unsupported])
+        self.fmi_version: str = description.fmiVersion
+        """``2.0`` or ``3.0``."""
         self.model_name: str = description.modelName
         self.guid: str = description.guid
         self.model_identifier: str = description.coSimulation.modelIdentifier
@@ -239,7 +328,7 @@ class FmuModel:
                 if parts[0] != "resources" or len(parts) < 2 or "__pycache__" in parts:
                     continue
                 top = parts[1].removesuffix(".py") if len(parts) == 2 else parts[1]
-                if top in ("pythonfmu", "binaries") or (len(parts) == 2 and
+                if top in (*PYTHONFMU_RUNTIMES, "binaries") or (len(parts) == 2 and
                                                         not parts[1].endswith(".py")):
                     continue
                 digest = digests.setdefault(top, hashlib.sha256())
@@ -249,10 +338,11 @@ class FmuModel:
     def outputs(self) -> list[Variable]:
         return [v for v in self.variables.values() if v.causality == "output"]
 
-    def instantiate(self, instance_name: str,
-                    fmi_call_logger: Callable[[str], None] | None = None) -> FmuInstance:
+    def instantiate(self, instance_name: str, fmi_call_logger: Callable[[str], None] | None = None,
+                    end_requests: list[tuple[str, float]] | None = None) -> FmuInstance:
+        """A new instance; see :class:`FmuInstance` for ``end_requests``."""
         self._warn_shadowed()
-        return FmuInstance(self, instance_name, fmi_call_logger)
+        return FmuInstance(self, instance_name, fmi_call_logger, end_requests)
 
     def _warn_shadowed(self) -> None:
         """Warn when the host already imported, from outside any FMU, a module this FMU bundles:
@@ -272,41 +362,82 @@ class FmuModel:
 
 
 HotCalls = tuple[Callable[[float, float], None], Callable[["RealPort"], None], Callable[["RealPort"], None]]
-"""doStep(time, step size), getReal(port) and setReal(port); a status above fmi2Warning raises
-FmuCallError."""
+"""doStep(time, step size), the get and the set of Real/Float64 ports; a status above Warning
+raises FmuCallError."""
 
 
-def _direct_calls(library: ctypes.CDLL, component: int) -> HotCalls:
+@dataclass(frozen=True)
+class FmiInterface:
+    """What differs between FMI 2.0 and 3.0 for this master: names and argument lists."""
+
+    version: str
+    prefix: str
+    get_real: str
+    set_real: str
+    values_counted: bool
+    """FMI 3's get and set take the number of values after the values."""
+    enumeration_accessor: str
+    """The get/set function suffix for Enumeration variables."""
+
+    @property
+    def do_step(self) -> str:
+        return f"{self.prefix}DoStep"
+
+    def accessor(self, variable_type: str) -> str:
+        """``Real``, ``Float64``, ... : the suffix of the get/set functions of a type."""
+        return self.enumeration_accessor if variable_type == "Enumeration" else variable_type
+
+
+FMI2 = FmiInterface("2.0", "fmi2", "fmi2GetReal", "fmi2SetReal", False, "Integer")
+FMI3 = FmiInterface("3.0", "fmi3", "fmi3GetFloat64", "fmi3SetFloat64", True, "Int64")
+INTERFACES = {interface.version: interface for interface in (FMI2, FMI3)}
+
+
+def _step_flags(interface: FmiInterface) -> tuple[tuple, ctypes.c_bool | None]:
+    """doStep's arguments after the step size, and the flag an FMI 3 FMU sets to ask the master
+    to end the simulation (None for FMI 2).
+
+    Both say noSetFMUStatePriorToCurrentPoint; FMI 3 adds eventHandlingNeeded,
+    terminateSimulation, earlyReturn and lastSuccessfulTime, which it writes.
+    """
+    if interface is FMI2:
+        return (ctypes.c_int(1),), None
+    event, terminate, early = fmi3Boolean(), fmi3Boolean(), fmi3Boolean()
+    last_successful = fmi3Float64()
+    return ((fmi3Boolean(True), ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early),
+             ctypes.byref(last_successful)), terminate)
+
+
+def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
+                  step_flags: tuple) -> HotCalls:
     """The hot loop's calls, straight into the library with ready ctypes arguments.
 
     ``library[name]`` is a fresh function object without argtypes, so ctypes converts nothing:
     0.4 us a call here, against 0.9 us through the function fmpy declares and 2.4 us through its
     wrapper. Each is one Python frame around the C call: it runs every step.
     """
-    do_step_c, get_real_c, set_real_c = (library[name] for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
-    handle, no_set_state, double = ctypes.c_void_p(component), ctypes.c_int(1), ctypes.c_double
+    do_step_c, get_c, set_c = (library[name] for name in (interface.do_step, interface.get_real,
+                                                          interface.set_real))
+    handle, double = ctypes.c_void_p(component), ctypes.c_double
 
     def do_step(time: float, size: float) -> None:
-        status = do_step_c(handle, double(time), double(size), no_set_state)
+        status = do_step_c(handle, double(time), double(size), *step_flags)
         if status > FMI2_WARNING:
-            raise FmuCallError("fmi2DoStep", status)
+            raise FmuCallError(interface.do_step, status)
 
-    def get_real(port: RealPort) -> None:
-        if port.size:
-            status = get_real_c(handle, port.value_references, port.count, port.pointer)
-            if status > FMI2_WARNING:
-                raise FmuCallError("fmi2GetReal", status)
+    def port_call(function_c, function: str) -> Callable[[RealPort], None]:
+        def call(port: RealPort) -> None:
+            if port.size:
+                status = function_c(handle, *port.arguments)
+                if status > FMI2_WARNING:
+                    raise FmuCallError(function, status)
+        return call
 
-    def set_real(port: RealPort) -> None:
-        if port.size:
-            status = set_real_c(handle, port.value_references, port.count, port.pointer)
-            if status > FMI2_WARNING:
-                raise FmuCallError("fmi2SetReal", status)
-
-    return do_step, get_real, set_real
+    return do_step, port_call(get_c, interface.get_real), port_call(set_c, interface.set_real)
 
 
-def _traced_calls(fmu: FMU2Slave, component: int) -> HotCalls:
+def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInterface,
+                  step_flags: tuple) -> HotCalls:
     """The same through fmpy's wrappers, which trace every call (``--fmi-logging``)."""
 
     def checked(function: str, *args) -> None:
@@ -316,21 +447,22 @@ def _traced_calls(fmu: FMU2Slave, component: int) -> HotCalls:
             raise FmuCallError(function, error.status) from error
 
     def port_call(function: str) -> Callable[[RealPort], None]:
-        return lambda port: port.size and checked(function, component, port.value_references, port.size,
-                                                  port.pointer)
+        return lambda port: port.size and checked(function, component, *port.traced_arguments)
 
-    return (lambda time, size: checked("fmi2DoStep", component, time, size, 1),
-            port_call("fmi2GetReal"), port_call("fmi2SetReal"))
+    return (lambda time, size: checked(interface.do_step, component, time, size, *step_flags),
+            port_call(interface.get_real), port_call(interface.set_real))
 
 
 class RealPort:
-    """A fixed list of Real variables read or written together through a numpy buffer.
+    """A fixed list of Real (FMI 2) or Float64 (FMI 3) variables read or written together
+    through a numpy buffer; make it with :meth:`FmuInstance.port`.
 
     ``values`` may be a view into a larger array, so that the master keeps all signals in one
     place; it must be contiguous float64.
     """
 
-    def __init__(self, value_references: Sequence[int], values: np.ndarray) -> None:
+    def __init__(self, value_references: Sequence[int], values: np.ndarray,
+                 interface: FmiInterface = FMI2) -> None:
         if values.dtype != np.float64 or not values.flags.c_contiguous or values.ndim != 1:
             raise ValueError("a port needs a contiguous 1-d float64 buffer")
         if len(values) != len(value_references):
@@ -340,37 +472,88 @@ class RealPort:
         self.value_references = (fmi2ValueReference * self.size)(*value_references)
         self.values = values
         self.pointer = values.ctypes.data_as(ctypes.POINTER(fmi2Real))
+        self.arguments = (self.value_references, self.count, self.pointer,
+                          *((self.count,) if interface.values_counted else ()))
+        """The get/set function's arguments after the instance."""
+        self.traced_arguments = (self.value_references, self.size, self.pointer,
+                                 *((self.size,) if interface.values_counted else ()))
+        """The same with the counts as ints, which fmpy's call tracing needs."""
 
 
 class FmuInstance:
-    """One instantiated co-simulation slave, with logging on."""
+    """One instantiated co-simulation slave (FMI 2.0 or 3.0), with logging on.
+
+    An FMI 3 FMU may end the simulation from doStep (terminateSimulation): that is no error;
+    the instance appends ``(its name, the time it reached)`` to ``end_requests`` (a list the
+    master shares between its instances, to look at after each step) and carries on.
+    """
 
     def __init__(self, model: FmuModel, instance_name: str,
-                 fmi_call_logger: Callable[[str], None] | None = None) -> None:
+                 fmi_call_logger: Callable[[str], None] | None = None,
+                 end_requests: list[tuple[str, float]] | None = None) -> None:
         self.model = model
         self.name = instance_name
+        self.interface = INTERFACES[model.fmi_version]
+        self.end_requests = [] if end_requests is None else end_requests
         self.log_messages: collections.deque[str] = collections.deque(maxlen=LOG_KEPT)
         self.errors_logged = 0
-        """How many messages the FMU has logged at fmi2Error or fmi2Fatal."""
+        """How many messages the FMU has logged at Error or Fatal."""
         self._logger = logging.getLogger(f"{__name__}.{instance_name}")
-        self._fmu = FMU2Slave(
-            guid=model.guid,
-            unzipDirectory=str(model.unzip_dir),
-            modelIdentifier=model.model_identifier,
-            instanceName=instance_name,
-            fmiCallLogger=fmi_call_logger,
-        )
-        self._callbacks = logging_callbacks(self)
+        self._start_time, self._stop_time = 0.0, None
+        instantiate = self._instantiate_fmi3 if self.interface is FMI3 else self._instantiate_fmi2
         try:
-            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            instantiate(fmi_call_logger)
         except Exception as error:  # fmpy raises a plain Exception when instantiation fails
-            raise FmuCallError("fmi2Instantiate", FMI2_ERROR, instance_name,
-                               log=self.recent_log()) from error
+            function = "fmi3InstantiateCoSimulation" if self.interface is FMI3 else "fmi2Instantiate"
+            raise FmuCallError(function, FMI2_ERROR, instance_name,
+                               log=[*self.recent_log(), str(error)]) from error
         self._component = self._fmu.component
         self._freed = False
+        step_flags, terminate = _step_flags(self.interface)
         self.do_step, self.read, self.write = (
-            _traced_calls(self._fmu, self._component) if fmi_call_logger is not None
-            else _direct_calls(self._fmu.dll, self._component))
+            _traced_calls(self._fmu, self._component, self.interface, step_flags)
+            if fmi_call_logger is not None
+            else _direct_calls(self._fmu.dll, self._component, self.interface, step_flags))
+        if terminate is not None:
+            self.do_step = self._reporting_end_requests(self.do_step, terminate)
+
+    def _instantiate_fmi2(self, fmi_call_logger: Callable[[str], None] | None) -> None:
+        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(self.model.unzip_dir),
+                              modelIdentifier=self.model.model_identifier, instanceName=self.name,
+                              fmiCallLogger=fmi_call_logger)
+        self._callbacks = logging_callbacks(self)
+        self._environment = self._callbacks.componentEnvironment
+        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+
+    def _instantiate_fmi3(self, fmi_call_logger: Callable[[str], None] | None) -> None:
+        """fmi3InstantiateCoSimulation without event mode, early return or intermediate
+        update, with the log routed by instanceEnvironment (fmpy's instantiate passes none)."""
+        fmu = FMU3Slave(guid=self.model.guid, unzipDirectory=str(self.model.unzip_dir),
+                        modelIdentifier=self.model.model_identifier, instanceName=self.name,
+                        fmiCallLogger=fmi_call_logger)
+        self._fmu = fmu
+        self._environment = _register(self)
+        resources = os.path.join(fmu.unzipDirectory, "resources") + os.path.sep
+        fmu.component = fmu.fmi3InstantiateCoSimulation(
+            self.name.encode(), self.model.guid.encode(), resources.encode(), fmi3Boolean(False),
+            fmi3Boolean(True), fmi3Boolean(False), fmi3Boolean(False), None, 0,
+            fmi3InstanceEnvironment(self._environment), _LOGGER_FMI3, _NO_INTERMEDIATE_UPDATE)
+        if not fmu.component:
+            raise RuntimeError("fmi3InstantiateCoSimulation returned NULL")
+
+    def _reporting_end_requests(self, do_step: Callable[[float, float], None],
+                                terminate: ctypes.c_bool) -> Callable[[float, float], None]:
+        requests, name = self.end_requests, self.name
+
+        def do_step_reporting(time: float, size: float) -> None:
+            do_step(time, size)
+            if terminate.value:
+                requests.append((name, time + size))
+        return do_step_reporting
+
+    def port(self, value_references: Sequence[int], values: np.ndarray) -> RealPort:
+        """A :class:`RealPort` over ``values`` for this instance's FMI version."""
+        return RealPort(value_references, values, self.interface)
 
     # --- logging -------------------------------------------------------------------------
     def log_message(self, status: int, category: str, text: str) -> None:
@@ -393,10 +576,17 @@ class FmuInstance:
             raise FmuCallError(error.function, error.status) from error
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None) -> None:
-        self._call(self._fmu.setupExperiment, startTime=start_time,
-                   stopTime=stop_time)
+        """fmi2SetupExperiment; FMI 3 takes the times in fmi3EnterInitializationMode."""
+        if self.interface is FMI3:
+            self._start_time, self._stop_time = start_time, stop_time
+            return
+        self._call(self._fmu.setupExperiment, startTime=start_time, stopTime=stop_time)
 
     def enter_initialization_mode(self) -> None:
+        if self.interface is FMI3:
+            self._call(self._fmu.enterInitializationMode, startTime=self._start_time,
+                       stopTime=self._stop_time)
+            return
         self._call(self._fmu.enterInitializationMode)
 
     def exit_initialization_mode(self) -> None:
@@ -406,42 +596,39 @@ class FmuInstance:
         """Set one variable of any type (start values and events; not the hot loop).
 
         A value the FMU refuses raises FmuCallError, whether it says so by its status or only
-        by logging at fmi2Error during the call (as the project's slaves do: pythonfmu makes
+        by logging at Error during the call (as the project's slaves do: pythonfmu makes
         raising unsafe, so they log, keep their state and discard the next step).
         """
         errors = self.errors_logged
-        setters = {"Real": (self._fmu.setReal, float), "Integer": (self._fmu.setInteger, int),
-                   "Enumeration": (self._fmu.setInteger, int),
-                   "Boolean": (self._fmu.setBoolean, bool), "String": (self._fmu.setString, str)}
-        setter, convert = setters[variable.type]
-        self._call(setter, [variable.value_reference], [convert(value)])
+        accessor = self.interface.accessor(variable.type)
+        convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str,
+                   "Binary": bytes}[variable.kind]
+        self._call(getattr(self._fmu, f"set{accessor}"), [variable.value_reference], [convert(value)])
         if self.errors_logged > errors:
-            raise FmuCallError(f"fmi2Set{variable.type}", FMI2_ERROR, self.name,
+            raise FmuCallError(f"{self.interface.prefix}Set{accessor}", FMI2_ERROR, self.name,
                                log=self.recent_log(self.errors_logged - errors))
 
-    def get_value(self, variable: Variable) -> float | int | bool | str:
-        getters = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
-                   "Enumeration": self._fmu.getInteger, "Boolean": self._fmu.getBoolean,
-                   "String": self._fmu.getString}
-        return self._call(getters[variable.type], [variable.value_reference])[0]
+    def get_value(self, variable: Variable) -> float | int | bool | str | bytes:
+        accessor = self.interface.accessor(variable.type)
+        return self._call(getattr(self._fmu, f"get{accessor}"), [variable.value_reference])[0]
 
     do_step: Callable[[float, float], None]
-    """fmi2DoStep(time, step size); a status above fmi2Warning raises FmuCallError."""
+    """doStep(time, step size); a status above Warning raises FmuCallError."""
     read: Callable[[RealPort], None]
-    """fmi2GetReal into ``port.values``."""
+    """fmi2GetReal / fmi3GetFloat64 into ``port.values``."""
     write: Callable[[RealPort], None]
-    """fmi2SetReal from ``port.values``."""
+    """fmi2SetReal / fmi3SetFloat64 from ``port.values``."""
 
     def reset(self) -> None:
-        """fmi2Reset: back to the state just after instantiation."""
+        """Reset: back to the state just after instantiation."""
         self._call(self._fmu.reset)
 
     def terminate(self) -> None:
         self._call(self._fmu.terminate)
 
     def free(self) -> None:
-        """fmi2FreeInstance and unload the library; safe to call twice."""
+        """Free the instance and unload the library; safe to call twice."""
         if not self._freed:
             self._freed = True
             self._fmu.freeInstance()
-            _SINKS.pop(self._callbacks.componentEnvironment, None)
+            _SINKS.pop(self._environment, None)

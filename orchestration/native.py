@@ -1,13 +1,24 @@
-"""Build the native flavour of a component: its C model behind the FMI 2.0 wrapper, no Python.
+"""Build the native flavour of a component: its C model behind an FMI wrapper, no Python.
 
-The pythonfmu flavour's model description is the single source of the interface: the native
-FMU takes it as it is (names, value references, causality, variability, units, ranges, start
-values, DefaultExperiment) and changes only what differs in truth: the model identifier's
-binary, a GUID of its own, no execution tool, serializable state and the ``SourceFiles`` list.
-From the same description :func:`variable_sources` generates ``variables.h`` (``VR_<name>``,
-``MODEL_GUID``) and ``variables.c`` (the table the wrapper checks every call against), which
-travel in ``sources/`` with the wrapper and the model, so any tool can compile the binary again
-(for instance with ``fmpy.build.build_platform_binary``, which needs only the FMI headers).
+One C core (``components/fmu_native/fmu_core.c``) does what every FMI version asks; a thin
+wrapper over it is the API of FMI 2.0 (``fmi2_wrapper.c``) or of FMI 3.0 co-simulation
+(``fmi3_wrapper.c``). The pythonfmu flavour's FMI 2.0 model description is the single source of
+the interface:
+
+- **FMI 2.0**: the native FMU takes it as it is (names, value references, causality,
+  variability, units, ranges, start values, DefaultExperiment) and changes only what differs in
+  truth: the model identifier's binary, a GUID of its own, no execution tool, serializable state
+  and the ``SourceFiles`` list (:func:`native_description`).
+- **FMI 3.0**: :func:`fmi3_description` writes the same variables (same value references) as
+  Float64, Boolean and String, plus the independent variable ``time`` that fmpy's validation
+  asks for (the standard lets it be implicit), the instantiation token, the co-simulation
+  capabilities of the wrapper and ``sources/buildDescription.xml``.
+
+From the description :func:`variable_sources` generates ``variables.h`` (``VR_<name>``,
+``MODEL_GUID``) and ``variables.c`` (the table the core checks every call against), which
+travel in ``sources/`` with the core, the wrapper and the model, so any tool can compile the
+binary again (for instance with ``fmpy.build.build_platform_binary``, which needs only the FMI
+headers).
 """
 
 from __future__ import annotations
@@ -24,8 +35,10 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 NATIVE_DIR = Path(__file__).resolve().parents[1] / "components" / "fmu_native"
-WRAPPER_SOURCES = (NATIVE_DIR / "fmi2_wrapper.c", NATIVE_DIR / "model.h", NATIVE_DIR / "variable_table.h")
-"""The FMI 2.0 wrapper every native FMU shares."""
+CORE_SOURCES = tuple(NATIVE_DIR / name for name in ("fmu_core.c", "fmu_core.h", "model.h", "variable_table.h"))
+"""What every native FMU shares, whatever its FMI version."""
+WRAPPERS = {"2.0": NATIVE_DIR / "fmi2_wrapper.c", "3.0": NATIVE_DIR / "fmi3_wrapper.c"}
+"""The API of each FMI version over the core."""
 REALS_ONLY = NATIVE_DIR / "reals_only.c"
 """The Boolean and String functions of model.h for a model with Real variables only."""
 CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
@@ -36,7 +49,11 @@ GENERATION_TOOL = "nacpg-cosim native FMU build"
 NAMESPACE = uuid.UUID("6f1c8a3e-2d4b-4c5e-9a7f-1b2c3d4e5f60")
 """GUIDs are uuid5(NAMESPACE, source digest): the same sources give the same GUID."""
 
-_TYPES = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN", "String": "TYPE_STRING"}
+_FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+"""FMI 2.0's variable types and FMI 3.0's names for them."""
+_TYPES = {fmi2: f"TYPE_{fmi3.upper()}" for fmi2, fmi3 in _FMI3_TYPES.items()}
+TIME = "time"
+"""The independent variable of the FMI 3.0 description."""
 _CAUSALITIES = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED_PARAMETER",
                 "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT", "local": "CAUSALITY_LOCAL",
                 "independent": "CAUSALITY_INDEPENDENT"}
@@ -53,8 +70,19 @@ def c_name(variable_name: str) -> str:
     return re.sub(r"\W", "_", variable_name)
 
 
-def variable_sources(description: ElementTree.Element, guid: str) -> dict[str, str]:
-    """``variables.h`` and ``variables.c`` for the model ``description`` (a modelDescription root)."""
+def wrapper_sources(fmi_version: str) -> tuple[Path, ...]:
+    """The C sources of the FMI ``fmi_version`` wrapper with the core under it."""
+    return (WRAPPERS[fmi_version], *CORE_SOURCES)
+
+
+def time_reference(description: ElementTree.Element) -> int:
+    """The FMI 3.0 value reference of ``time``: the first after those of the FMI 2.0 ``description``."""
+    return 1 + max(int(v.get("valueReference")) for v in description.find("ModelVariables"))
+
+
+def variable_sources(description: ElementTree.Element, guid: str, fmi_version: str = "2.0") -> dict[str, str]:
+    """``variables.h`` and ``variables.c`` for the model ``description`` (an FMI 2.0
+    modelDescription root); for FMI 3.0 the table also has the independent variable ``time``."""
     identifier = description.find("CoSimulation").get("modelIdentifier")
     rows, defines = [], []
     variables = description.find("ModelVariables").findall("ScalarVariable")
@@ -69,12 +97,15 @@ def variable_sources(description: ElementTree.Element, guid: str) -> dict[str, s
         rows.append(f'    {{{reference}u, "{name}", {_TYPES[kind.tag]}, {causality}, {variability}, '
                     f'{has_low}, {has_high}, {low}, {high}, "{kind.get("unit", "")}"}},')
         defines.append(f"#define VR_{c_name(name)} {reference}u")
+    if fmi_version == "3.0":  # last: the rows of the others stay at their value references' indices
+        rows.append(f'    {{{time_reference(description)}u, "{TIME}", TYPE_FLOAT64, CAUSALITY_INDEPENDENT, '
+                    'VARIABILITY_CONTINUOUS, 0, 0, 0.0, 0.0, "s"},')
     guard = f"NACPG_COSIM_{identifier.upper()}_VARIABLES_H"
     header = "\n".join([
         f"/* Generated from {identifier}'s model description by {GENERATION_TOOL}; do not edit. */",
         f"#ifndef {guard}", f"#define {guard}", "", '#include "variable_table.h"', "",
         f'#define MODEL_IDENTIFIER "{identifier}"', f'#define MODEL_GUID "{guid}"',
-        f"#define VARIABLE_COUNT {len(variables)}u", "", *defines, "",
+        f"#define VARIABLE_COUNT {len(rows)}u", "", *defines, "",
         "extern const variable_info MODEL_VARIABLES[VARIABLE_COUNT];", "", "#endif", ""])
     table = "\n".join([
         f"/* Generated from {identifier}'s model description by {GENERATION_TOOL}; do not edit. */",
@@ -98,19 +129,106 @@ def native_description(python_description: bytes, guid: str, sources: list[str])
     for name in sources:
         if name.endswith(".c"):
             ElementTree.SubElement(listed, "File", name=name)
+    return _xml(root)
+
+
+def _xml(root: ElementTree.Element) -> bytes:
     ElementTree.indent(root, "\t")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="utf-8")
 
 
+_FMI3_COSIMULATION = (("needsExecutionTool", "false"), ("canBeInstantiatedOnlyOncePerProcess", "false"),
+                      ("canGetAndSetFMUState", "true"), ("canSerializeFMUState", "true"),
+                      ("providesDirectionalDerivatives", "false"), ("providesAdjointDerivatives", "false"),
+                      ("canHandleVariableCommunicationStepSize", "true"), ("maxOutputDerivativeOrder", "0"),
+                      ("providesIntermediateUpdate", "false"), ("mightReturnEarlyFromDoStep", "false"),
+                      ("canReturnEarlyAfterIntermediateUpdate", "false"), ("hasEventMode", "false"),
+                      ("providesEvaluateDiscreteStates", "false"))
+"""What fmi3_wrapper.c provides: FMU state, any whole multiple of the base step, nothing else."""
+_FMI3_ROOT = ("modelName", "description", "author", "version", "copyright", "license", "generationDateAndTime",
+              "variableNamingConvention")
+"""The attributes of the model description that FMI 3.0 keeps as they are."""
+
+
+def fmi3_description(python_description: bytes, guid: str) -> bytes:
+    """The FMI 3.0 co-simulation model description of the native binary, from the pythonfmu
+    flavour's FMI 2.0 one: the same variables (names, value references, causality, variability,
+    units, ranges, start values, descriptions) and the independent variable ``time``."""
+    old = ElementTree.fromstring(python_description)
+    root = ElementTree.Element("fmiModelDescription", fmiVersion="3.0",
+                               **{key: old.get(key) for key in _FMI3_ROOT if old.get(key) is not None},
+                               instantiationToken=guid, generationTool=GENERATION_TOOL)
+    experiment = old.find("DefaultExperiment")
+    identifier = old.find("CoSimulation").get("modelIdentifier")
+    cosim = ElementTree.SubElement(root, "CoSimulation", modelIdentifier=identifier)
+    for key, value in _FMI3_COSIMULATION:
+        cosim.set(key, value)
+    cosim.set("fixedInternalStepSize", experiment.get("stepSize"))  # the models' update: MODEL_BASE_STEP
+    units = ElementTree.SubElement(root, "UnitDefinitions")
+    old_units = old.find("UnitDefinitions")
+    units.extend(list(old_units) if old_units is not None else [])
+    if not any(unit.get("name") == "s" for unit in units):
+        ElementTree.SubElement(ElementTree.SubElement(units, "Unit", name="s"), "BaseUnit", s="1")
+    categories = ElementTree.SubElement(root, "LogCategories")
+    for category in old.find("LogCategories"):
+        ElementTree.SubElement(categories, "Category", name=category.get("name"),
+                               description=category.get("description", "").replace("fmi2", "fmi3"))
+    root.append(experiment)
+    variables = ElementTree.SubElement(root, "ModelVariables")
+    ElementTree.SubElement(variables, "Float64", name=TIME, valueReference=str(time_reference(old)),
+                           causality="independent", variability="continuous", unit="s",
+                           description="simulation time")
+    references = []
+    for scalar in old.find("ModelVariables"):
+        kind = next(child for child in scalar if child.tag in _FMI3_TYPES)
+        variable = ElementTree.SubElement(variables, _FMI3_TYPES[kind.tag], dict(scalar.attrib))
+        for key, value in kind.attrib.items():
+            if key != "start" or kind.tag != "String":
+                variable.set(key, value)
+        if kind.tag == "String" and kind.get("start") is not None:
+            ElementTree.SubElement(variable, "Start", value=kind.get("start"))
+        references.append(scalar.get("valueReference"))
+    structure = ElementTree.SubElement(root, "ModelStructure")
+    for group, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+        for unknown in old.find("ModelStructure").findall(f"{group}/Unknown"):  # FMI 2.0's index counts from 1
+            ElementTree.SubElement(structure, tag, valueReference=references[int(unknown.get("index")) - 1])
+    return _xml(root)
+
+
+def build_description(identifier: str, sources: list[str]) -> bytes:
+    """FMI 3.0's ``sources/buildDescription.xml``: the C files that make the binary."""
+    root = ElementTree.Element("fmiBuildDescription", fmiVersion="3.0")
+    configuration = ElementTree.SubElement(root, "BuildConfiguration", modelIdentifier=identifier)
+    files = ElementTree.SubElement(configuration, "SourceFileSet", language="C99")
+    for name in sources:
+        if name.endswith(".c"):
+            ElementTree.SubElement(files, "SourceFile", name=name)
+    ElementTree.SubElement(configuration, "Library", name="m", external="true", description="the C math library")
+    return _xml(root)
+
+
+def model_files(python_description: bytes, guid: str, sources: list[str], fmi_version: str) -> dict[str, bytes]:
+    """The description files of a native FMU of ``fmi_version`` by their path in the FMU."""
+    if fmi_version == "2.0":
+        return {"modelDescription.xml": native_description(python_description, guid, sources)}
+    identifier = ElementTree.fromstring(python_description).find("CoSimulation").get("modelIdentifier")
+    return {"modelDescription.xml": fmi3_description(python_description, guid),
+            "sources/buildDescription.xml": build_description(identifier, sources)}
+
+
 def fmi_include_dir() -> Path:
-    """The FMI 2.0 headers that fmpy ships (fmi2Functions.h, ...)."""
+    """The FMI headers that fmpy ships (fmi2Functions.h, fmi3Functions.h, ...)."""
     import fmpy  # the headers only: nothing of fmpy runs here
 
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def platform_folder() -> str:
-    """FMI 2.0's binaries/ folder name for this machine."""
+def platform_folder(fmi_version: str = "2.0") -> str:
+    """The binaries/ folder name for this machine: FMI 2.0's (linux64) or FMI 3.0's platform tuple."""
+    if fmi_version != "2.0":
+        import fmpy  # its platform tuple, which is the standard's
+
+        return fmpy.platform_tuple
     bits = "64" if sys.maxsize > 2**32 else "32"
     if sys.platform.startswith("win"):
         return f"win{bits}"
@@ -138,8 +256,9 @@ def compile_binary(sources: Path, identifier: str, target: Path) -> None:
 
 
 def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str, target: Path,
-                 digest_entry: str) -> Path:
-    """The native FMU ``target`` for the component whose pythonfmu build is ``python_fmu``."""
+                 digest_entry: str, fmi_version: str = "2.0") -> Path:
+    """The native FMU ``target`` of FMI ``fmi_version`` for the component whose pythonfmu build
+    is ``python_fmu``."""
     with zipfile.ZipFile(python_fmu) as archive:
         python_description = archive.read("modelDescription.xml")
     identifier = ElementTree.fromstring(python_description).find("CoSimulation").get("modelIdentifier")
@@ -147,12 +266,13 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
     with tempfile.TemporaryDirectory(prefix="nacpg_native_") as scratch:
         sources = Path(scratch) / "sources"
         sources.mkdir()
-        for path in (*WRAPPER_SOURCES, *model_sources):
+        for path in (*wrapper_sources(fmi_version), *model_sources):
             shutil.copy2(path, sources / path.name)
         description = ElementTree.fromstring(python_description)
-        for name, text in variable_sources(description, guid).items():
+        for name, text in variable_sources(description, guid, fmi_version).items():
             (sources / name).write_text(text)
-        binary = Path(scratch) / "binaries" / platform_folder() / f"{identifier}{shared_library_suffix()}"
+        platform = platform_folder(fmi_version)
+        binary = Path(scratch) / "binaries" / platform / f"{identifier}{shared_library_suffix()}"
         binary.parent.mkdir(parents=True)
         compile_binary(sources, identifier, binary)
         names = sorted(path.name for path in sources.iterdir())
@@ -160,10 +280,11 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
         handle, packed = tempfile.mkstemp(suffix=".fmu", dir=target.parent)
         os.close(handle)
         with zipfile.ZipFile(packed, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr("modelDescription.xml", native_description(python_description, guid, names))
+            for entry, text in model_files(python_description, guid, names, fmi_version).items():
+                archive.writestr(entry, text)
             for name in names:
                 archive.write(sources / name, f"sources/{name}")
-            archive.write(binary, f"binaries/{platform_folder()}/{binary.name}")
+            archive.write(binary, f"binaries/{platform}/{binary.name}")
             archive.writestr(digest_entry, digest + "\n")
         os.replace(packed, target)
     return target

@@ -9,6 +9,11 @@ twice, as the two readers want them:
   ``read_ssd`` reads it into ``system.parameterBindings[0].parameterValues[0]``, the
   ``parameter_set`` that ``fmpy.ssp.simulate_ssp`` takes.
 
+SSP 1.0 names no FMI version: an FMI 3.0 FMU is a component of the same type,
+``application/x-fmu-sharedlibrary``, its Float64 connectors ``ssc:Real`` and its integer
+start values ``ssv:Integer`` (SSP 1.0 has no sized types). libcosim reads FMI 2.0 FMUs only:
+:func:`export_ssp` warns when the package holds an FMI 3.0 one.
+
 The master step goes into the DefaultExperiment as an OSP ``FixedStepAlgorithm`` annotation and a
 decimated component gets an OSP ``StepSizeHint`` (libcosim reads both). SSP has no timed events:
 they are left out, and :func:`export_ssp` says so.
@@ -45,8 +50,7 @@ def _sub(parent: ET.Element, qualified: str, **attributes: str) -> ET.Element:
 
 
 def _value_element(parent: ET.Element, assignment: Assignment) -> None:
-    kind = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
-            "Boolean": "Boolean", "String": "String"}[assignment.variable.type]
+    kind = assignment.variable.kind
     value = assignment.value
     text = {"Real": lambda: repr(float(value)), "Integer": lambda: str(int(value)),
             "Boolean": lambda: str(bool(value)).lower(), "String": lambda: str(value)}[kind]()
@@ -134,6 +138,10 @@ def export_ssp(system: System, out: Path) -> list[str]:
     if system.scenario.algorithm != "jacobi":
         warnings.append("the package does not carry the Gauss-Seidel order: SSP runners step "
                         "their own way (fmpy and libcosim: Jacobi)")
+    fmi3 = [name for name, spec in system.components.items() if spec.model.fmi_version == "3.0"]
+    if fmi3:
+        warnings.append(f"{', '.join(fmi3)}: FMI 3.0 FMU(s), which libcosim (FMI 2.0 only) cannot "
+                        "load from the package")
     sources: dict[str, str] = {}
     files: dict[Path, str] = {}
     for name, spec in system.components.items():

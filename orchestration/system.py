@@ -128,7 +128,14 @@ def _ref(text: str) -> VariableRef:
 
 
 def _a(noun: str) -> str:
-    return f"{'an' if noun[0] in 'aeiou' else 'a'} {noun}"
+    return f"{'an' if noun[0].lower() in 'aeiou' else 'a'} {noun}"
+
+
+def _not_a_signal(variable: Variable) -> str:
+    """Why the master does not carry ``variable`` in its float64 signals, if more can be said."""
+    if variable.type == "Float32":
+        return " (the master's signals are float64 and it does not round them to Float32)"
+    return ""
 
 
 def on_grid(time: float, start: float, step: float) -> int | None:
@@ -171,7 +178,7 @@ def fmu_path(spec: str, scenario: Scenario, fmu_dir: Path, build_missing: bool) 
     if not path.is_absolute() and scenario.source is not None:
         path = scenario.source.parent / path
     if not path.is_file():
-        hint = ("" if spec.endswith(".fmu") or "/" in spec
+        hint = ("" if spec.endswith(".fmu")
                 else f"; not a built-in component either (known: {', '.join(COMPONENTS)})")
         raise ConfigError([Problem(f"FMU file not found: {path}{hint}")])
     return path
@@ -214,13 +221,17 @@ class _Checker:
             self.problem(f"{setting.target} is {variable.variability} {variable.causality} and "
                          f"cannot be set {when}", line)
             return None
-        if variable.type == "Boolean":
+        if variable.kind == "Binary":
+            self.problem(f"{setting.target} is a Binary; the master does not set Binary variables",
+                         line)
+            return None
+        if variable.kind == "Boolean":
             value = _boolean(setting.value)
             if value is None:
                 self.problem(f"{setting.target} is a Boolean; {setting.value} is not true, false, 1 or 0", line)
                 return None
             return Assignment(component, variable, value, line)
-        if variable.type == "String":
+        if variable.kind == "String":
             if isinstance(setting.value, Quantity):
                 self.problem(f"{setting.target} is a String; {setting.value} is a number", line)
                 return None
@@ -234,8 +245,8 @@ class _Checker:
         except UnitError as error:
             self.problem(f"{setting.target} = {setting.value}: {error}", line)
             return None
-        if variable.type != "Real" and value != int(value):
-            self.problem(f"{setting.target} is an {variable.type}; {setting.value} is not whole",
+        if variable.kind != "Real" and value != int(value):
+            self.problem(f"{setting.target} is {_a(variable.type)}; {setting.value} is not whole",
                          line)
             return None
         unit = f" {variable.unit}" if variable.unit else ""
@@ -311,8 +322,9 @@ class _Checker:
                              "not an input", config.line)
                 ok = False
             for ref, var in ((config.source, s_var), (config.target, t_var)):
-                if var.type != "Real":
-                    self.problem(f"{ref} is a {var.type}; only Real variables can be connected",
+                if not var.is_signal:
+                    self.problem(f"{ref} is {_a(var.type)}; only Real (FMI 2.0) and Float64 "
+                                 f"(FMI 3.0) variables can be connected{_not_a_signal(var)}",
                                  config.line)
                     ok = False
             if not dimensions_match(s_var.unit, t_var.unit):
@@ -352,15 +364,15 @@ class _Checker:
     def outputs(self) -> list[tuple[str, Variable]]:
         if self.scenario.outputs is None:
             return [(name, v) for name, spec in self.components.items()
-                    for v in spec.model.outputs() if v.type == "Real"]
+                    for v in spec.model.outputs() if v.is_signal]
         found: list[tuple[str, Variable]] = []
         for ref in self.scenario.outputs:
             item = self.lookup(ref)
             if item is None:
                 continue
-            if item[1].type != "Real":
-                self.problem(f"{ref} is a {item[1].type}; only Real variables are recorded",
-                             ref.line)
+            if not item[1].is_signal:
+                self.problem(f"{ref} is {_a(item[1].type)}; only Real (FMI 2.0) and Float64 "
+                             f"(FMI 3.0) variables are recorded{_not_a_signal(item[1])}", ref.line)
             elif item not in found:
                 found.append(item)
         return found

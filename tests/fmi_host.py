@@ -1,4 +1,5 @@
-"""A minimal fmpy host for the FMU tests: one instance, its log captured, values by name."""
+"""A minimal fmpy host for the FMU tests: one instance, its log captured, values by name; over
+FMI 2.0 (:class:`Instance`) or FMI 3.0 co-simulation (:class:`Instance3`)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,11 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
 from orchestration.fmu import PYTHONFMU_MARKER, logging_callbacks
 
-__all__ = ["FMICallException", "Instance"]
+__all__ = ["FMICallException", "Instance", "Instance3"]
 
 
 class Instance:
@@ -27,13 +29,7 @@ class Instance:
         self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
         self.unzipped = unzipped or extract(str(fmu))
         self.messages: list[tuple[int, str]] = []
-        self._callbacks = logging_callbacks(self)
-        self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzipped,
-                               modelIdentifier=self.description.coSimulation.modelIdentifier,
-                               instanceName="instance")
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
-        self.slave.setupExperiment(startTime=0.0)
-        self.slave.enterInitializationMode()
+        self.slave = self._open(logging_on)
         self.time = 0.0
         self.native = not (Path(self.unzipped) / PYTHONFMU_MARKER).exists()
         """A native FMU refuses a bad value in the set call (fmi2Error); pythonfmu's refuse the next
@@ -44,6 +40,16 @@ class Instance:
         if initialize:  # else the instance waits in initialization mode for initialize()
             self.initialize()
 
+    def _open(self, logging_on: bool):
+        """The instance, in initialization mode from t = 0."""
+        self._callbacks = logging_callbacks(self)
+        slave = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzipped,
+                          modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName="instance")
+        slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        return slave
+
     def initialize(self) -> None:
         """Leave initialization mode."""
         self.slave.exitInitializationMode()
@@ -52,16 +58,17 @@ class Instance:
     def log_message(self, status: int, _category: str, text: str) -> None:
         self.messages.append((status, text))
 
+    SETTERS = {str: "setString", bool: "setBoolean", float: "setReal"}
+    GET_FLOAT = "getReal"
+    STATE_CALLS = ("getFMUstate", "serializeFMUstate", "deSerializeFMUstate", "setFMUstate", "freeFMUstate")
+    """The slave's functions by value type and for FMU states: FMI 2.0's here."""
+
     def set(self, name: str, value: float | str | bool) -> None:
-        if isinstance(value, str):
-            self.slave.setString([self.refs[name]], [value])
-        elif isinstance(value, bool):
-            self.slave.setBoolean([self.refs[name]], [value])
-        else:
-            self.slave.setReal([self.refs[name]], [value])
+        kind = type(value) if isinstance(value, (str, bool)) else float
+        getattr(self.slave, self.SETTERS[kind])([self.refs[name]], [value])
 
     def get(self, *names: str) -> list[float]:
-        return self.slave.getReal([self.refs[name] for name in names])
+        return getattr(self.slave, self.GET_FLOAT)([self.refs[name] for name in names])
 
     def refuse(self, name: str, value: float | str | bool) -> str:
         """Set a value the FMU must refuse, check that it does as its flavour does, and return
@@ -88,3 +95,22 @@ class Instance:
     def close(self) -> None:
         self.slave.terminate()
         self.slave.freeInstance()
+
+
+class Instance3(Instance):
+    """The same host over FMI 3.0 co-simulation: a raw fmpy FMU3Slave, whose logger (no format
+    string, no instance name) fills ``messages`` directly."""
+
+    SETTERS = {str: "setString", bool: "setBoolean", float: "setFloat64"}
+    GET_FLOAT = "getFloat64"
+    STATE_CALLS = ("getFMUState", "serializeFMUState", "deserializeFMUState", "setFMUState", "freeFMUState")
+
+    def _open(self, logging_on: bool) -> FMU3Slave:
+        slave = FMU3Slave(guid=self.description.guid, unzipDirectory=self.unzipped,
+                          modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName="instance")
+        slave.instantiate(loggingOn=logging_on, logMessage=self.log_message3)
+        slave.enterInitializationMode(startTime=0.0)
+        return slave
+
+    def log_message3(self, _environment, status: int, category: bytes, message: bytes) -> None:
+        self.log_message(status, category.decode(), message.decode())

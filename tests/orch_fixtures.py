@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import hashlib
 import string
+import subprocess
+import sys
 import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
@@ -91,3 +93,39 @@ def require_fish() -> None:
     """Skip unless RoboticFish is a built-in component (it is built on demand)."""
     if "RoboticFish" not in COMPONENTS:
         pytest.skip("RoboticFish is not a built-in component yet (the fish branch is not merged)")
+
+
+FMI3_SCRIPTS = {"OrchTypes3": "orch_types3.py"}
+"""The FMI 3.0 fixtures, built with pythonfmu3."""
+
+
+def build_fmi3_fixture(name: str) -> Path:
+    """The FMI 3.0 fixture FMU ``name`` (pythonfmu3), built into a cache folder keyed by its
+    source; skips the test if pythonfmu3 is missing or has no binary for this platform."""
+    builder = pytest.importorskip("pythonfmu3.builder", reason="pythonfmu3 is not installed")
+    if not builder.FmuBuilder.has_binary():
+        pytest.skip("pythonfmu3 has no binary for this platform")
+    script = FIXTURES / FMI3_SCRIPTS[name]
+    out = Path(tempfile.gettempdir()) / "orch_fixture_fmus" / hashlib.sha256(script.read_bytes()).hexdigest()[:16]
+    fmu = out / f"{name}.fmu"
+    if not fmu.exists():
+        staging = out / "staging"
+        staging.mkdir(parents=True, exist_ok=True)
+        subprocess.run([sys.executable, "-m", "pythonfmu3", "build", "-f", str(script), "-d", str(staging)],
+                       check=True, capture_output=True)
+        (staging / fmu.name).replace(fmu)
+    return fmu
+
+
+def description_only_fmu(folder: Path, name: str, variables: str, extra: str = "") -> Path:
+    """An FMI 3.0 co-simulation FMU that is only a model description (no binary): enough for
+    what ``validate`` checks before instantiating. ``variables`` is the ModelVariables' XML."""
+    text = (f'<?xml version="1.0" encoding="UTF-8"?>\n'
+            f'<fmiModelDescription fmiVersion="3.0" modelName="{name}" instantiationToken="{{{name}}}">\n'
+            f'<CoSimulation modelIdentifier="{name}"/>\n{extra}\n'
+            f'<ModelVariables>\n{textwrap.dedent(variables)}\n</ModelVariables>\n'
+            '<ModelStructure/>\n</fmiModelDescription>\n')
+    path = folder / f"{name}.fmu"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("modelDescription.xml", text)
+    return path

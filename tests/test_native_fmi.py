@@ -94,19 +94,27 @@ def test_the_binary_needs_no_python(fmu_dir, name):
         symbol for symbol in exported[2::3] if not symbol.startswith(("_", "__"))}
 
 
-def test_a_refused_value_is_an_error_of_the_set_call_and_changes_nothing(fmu_dir):
-    instance, twin = (Instance(fmu_dir / "NACPG.fmu", START["NACPG"]) for _ in range(2))
+REFUSED = [("omega", 60.0, "must be <= 50.0 rad/s"), ("omega", 0.0, "must be > 0 rad/s"), ("h_a_1", 1.0, "must be < 1"),
+           ("A_2", float("nan"), "not finite"), ("dphi_3", float("-inf"), "not finite"),
+           ("A_4", -0.5, "must be >= 0.0 rad")]
+"""Values NACPG refuses, and why."""
+
+
+def check_refusals(instance: Instance, twin: Instance, function: str) -> None:
+    """Every value of REFUSED is refused by the set call ``function`` with its reason logged; the
+    values of one call are all set or none; and the instance then runs on as its twin."""
     run(instance, 10, "A_3")
     run(twin, 10, "A_3")
-    for name, value, reason in [("omega", 60.0, "must be <= 50.0 rad/s"), ("omega", 0.0, "must be > 0 rad/s"),
-                                ("h_a_1", 1.0, "must be < 1"), ("A_2", float("nan"), "not finite"),
-                                ("dphi_3", float("-inf"), "not finite"), ("A_4", -0.5, "must be >= 0.0 rad")]:
-        message = instance.refuse(name, value)
-        assert f"{name} = {value!r} refused, nothing changed: {reason}" in message
-    with pytest.raises(FMICallException, match="status 3"):  # all values of a call, or none
-        instance.slave.setReal([instance.refs["A_1"], instance.refs["omega"]], [0.4, -1.0])
+    for name, value, reason in REFUSED:
+        assert instance.refuse(name, value) == f"{function}: {name} = {value!r} refused, nothing changed: {reason}"
+    with pytest.raises(FMICallException, match="status 3"):
+        getattr(instance.slave, instance.SETTERS[float])([instance.refs["A_1"], instance.refs["omega"]], [0.4, -1.0])
     assert instance.get("A_1", "omega") == twin.get("A_1", "omega")
     assert run(instance, 60, "A_3") == run(twin, 60, "A_3")
+
+
+def test_a_refused_value_is_an_error_of_the_set_call_and_changes_nothing(fmu_dir):
+    check_refusals(*(Instance(fmu_dir / "NACPG.fmu", START["NACPG"]) for _ in range(2)), "fmi2SetReal")
 
 
 @pytest.mark.parametrize("misuse, expected", [
@@ -124,7 +132,12 @@ def test_a_refused_value_is_an_error_of_the_set_call_and_changes_nothing(fmu_dir
     (lambda i: i.slave.getDirectionalDerivative([i.refs["theta_1"]], [i.refs["A_1"]], [1.0]), "not supported"),
 ])
 def test_an_illegal_call_is_an_error_with_a_log_line_and_the_instance_goes_on(fmu_dir, misuse, expected):
-    instance, twin = (Instance(fmu_dir / "NACPG.fmu", START["NACPG"]) for _ in range(2))
+    check_misuse(*(Instance(fmu_dir / "NACPG.fmu", START["NACPG"]) for _ in range(2)), misuse, expected)
+
+
+def check_misuse(instance: Instance, twin: Instance, misuse, expected: str) -> None:
+    """After 10 steps of both, ``misuse(instance)`` fails with fmi?Error and a log line saying
+    ``expected``, again and again, and the instance then runs on as its twin."""
     for fmu in (instance, twin):
         for _ in range(10):
             fmu.step()
@@ -187,19 +200,29 @@ def test_a_wrong_guid_is_refused_at_instantiation(fmu_dir):
     assert "the GUID is not this FMU's" in messages[0]
 
 
-def test_a_saved_state_serializes_and_runs_on_in_another_instance(fmu_dir, name, instance):
+def check_replay(instance: Instance, other: Instance, driven: str) -> bytes:
+    """A state of ``instance`` after 20 steps, serialized, restored into ``other`` (started from any
+    values) runs on there as it did in ``instance``; the serialized state."""
+    get, serialize, deserialize, restore, free = (getattr(instance.slave, call) for call in instance.STATE_CALLS)
     for _ in range(20):
         instance.step()
-    saved, saved_at = instance.slave.getFMUstate(), instance.time
-    data = instance.slave.serializeFMUstate(saved)
-    expected = run(instance, 50, DRIVEN[name])
-    other = Instance(fmu_dir / f"{name}.fmu")  # other start values: the state carries everything
-    state = other.slave.deSerializeFMUstate(data)
-    other.slave.setFMUstate(state)
+    saved, saved_at = get(), instance.time
+    data = serialize(saved)
+    expected = run(instance, 50, driven)
+    state = getattr(other.slave, other.STATE_CALLS[2])(data)
+    getattr(other.slave, other.STATE_CALLS[3])(state)
     other.time = saved_at
-    assert run(other, 50, DRIVEN[name]) == expected
-    other.slave.freeFMUstate(state)
-    instance.slave.freeFMUstate(saved)
+    assert run(other, 50, driven) == expected
+    getattr(other.slave, other.STATE_CALLS[4])(state)
+    restore(saved)  # and the same instance, back in time
+    instance.time = saved_at
+    assert run(instance, 50, driven) == expected
+    free(saved)
+    return data
+
+
+def test_a_saved_state_serializes_and_runs_on_in_another_instance(fmu_dir, name, instance):
+    data = check_replay(instance, Instance(fmu_dir / f"{name}.fmu"), DRIVEN[name])
     foreign = "RoboticFish" if name != "RoboticFish" else "NACPG"
     stranger = Instance(fmu_dir / f"{foreign}.fmu")
     with pytest.raises(FMICallException, match="status 3"):

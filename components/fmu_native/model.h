@@ -1,7 +1,8 @@
-/* The interface between one C model and the FMI wrapper that exports it (fmi2_wrapper.c).
+/* The interface between one C model and the FMI wrappers that export it (fmu_core.c under
+ * fmi2_wrapper.c and fmi3_wrapper.c).
  *
  * Each component's C model defines `struct model`: plain data, no pointers, so that a byte copy
- * of it is a complete FMU state (fmi2GetFMUstate, fmi2SerializeFMUstate). The wrapper owns the
+ * of it is a complete FMU state (get, set, serialize). The wrapper (the core) owns the
  * instance, the call order, the time grid and the log; it checks value references, types,
  * causality, variability, NaN/inf and the declared min/max of every value against the
  * generated variable table (variables.h) before it calls a setter here. A model setter adds the
@@ -39,7 +40,7 @@ size_t model_size(void);
 /* Fill `m` (zeroed memory) with every start value, its outputs valid for those values. */
 void model_defaults(model *m);
 
-/* Set one variable. `running` is 0 before fmi2ExitInitializationMode, 1 after it (only inputs
+/* Set one variable. `running` is 0 before initialization mode is left, 1 after it (only inputs
  * and tunable parameters reach a setter then). MODEL_OK, or MODEL_ERROR with `why` and `m`
  * unchanged. */
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size);

@@ -2,7 +2,11 @@
 #ifndef NACPG_COSIM_VARIABLE_TABLE_H
 #define NACPG_COSIM_VARIABLE_TABLE_H
 
-typedef enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN, TYPE_STRING } variable_type;
+/* FMI 3.0's variable types; FMI 2.0's Real is TYPE_FLOAT64 and its Integer TYPE_INT32, so one
+ * table (the same value references) serves both wrappers. */
+typedef enum { TYPE_FLOAT64, TYPE_FLOAT32, TYPE_INT8, TYPE_UINT8, TYPE_INT16, TYPE_UINT16, TYPE_INT32,
+               TYPE_UINT32, TYPE_INT64, TYPE_UINT64, TYPE_BOOLEAN, TYPE_STRING, TYPE_BINARY, TYPE_CLOCK,
+               TYPE_COUNT } variable_type;
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_CALCULATED_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT,
                CAUSALITY_LOCAL, CAUSALITY_INDEPENDENT } variable_causality;
 typedef enum { VARIABILITY_CONSTANT, VARIABILITY_FIXED, VARIABILITY_TUNABLE, VARIABILITY_DISCRETE,
@@ -15,8 +19,8 @@ typedef struct {
     variable_causality causality;
     variable_variability variability;
     int has_min, has_max;
-    double min, max; /* declared range of a Real, checked by the wrapper */
-    const char *unit; /* of a Real, "" if none */
+    double min, max; /* declared range of a Float64, checked by the wrapper */
+    const char *unit; /* of a Float64, "" if none */
 } variable_info;
 
 #endif

@@ -1,0 +1,63 @@
+"""Benchmark of the master on FMI 3.0: fmi3/NACPG + fmi3/RoboticFish beside NACPG + RoboticFish (FMI 2.0).
+
+Prints, from one run of this script (the pairs' runs interleaved, medians of the repeats), at
+10 ms steps with the paper scenario's ten outputs recorded (bench_cosim.py's PAPER system), the
+us per step and real-time factor of the native FMI 2.0 pair, the native FMI 3.0 pair and the two
+mixed pairs, and each one's cost beside the FMI 2.0 pair.
+
+Not a timed test: ``python benchmarks/bench_fmi3.py [--fmu-dir build/fmus] [--repeats 5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from pathlib import Path
+
+from bench_cosim import PAPER, STOP_TIME, timed_runs
+
+from orchestration.build import DEFAULT_OUT
+from orchestration.config import parse_scenario
+from orchestration.execution import Execution
+from orchestration.fmu import exit_without_teardown
+from orchestration.system import resolve
+
+PAIRS = {"NACPG + RoboticFish (FMI 2.0)": ("NACPG", "RoboticFish"),
+         "fmi3/NACPG + fmi3/RoboticFish (FMI 3.0)": ("fmi3/NACPG", "fmi3/RoboticFish"),
+         "fmi3/NACPG + RoboticFish (mixed)": ("fmi3/NACPG", "RoboticFish"),
+         "NACPG + fmi3/RoboticFish (mixed)": ("NACPG", "fmi3/RoboticFish")}
+REFERENCE = next(iter(PAIRS))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    for name in {name for pair in PAIRS.values() for name in pair}:
+        if not (args.fmu_dir / f"{name}.fmu").exists():
+            sys.exit(f"{args.fmu_dir / name}.fmu is missing: run `orchestrate build` first")
+    executions = {}
+    for label, (cpg, fish) in PAIRS.items():
+        text = PAPER.format(stop=STOP_TIME, nacpg=args.fmu_dir / f"{cpg}.fmu", fish=args.fmu_dir / f"{fish}.fmu")
+        executions[label] = Execution(resolve(parse_scenario(text)), owns_system=True)
+        executions[label].initialize()
+    samples: dict[str, list[float]] = {label: [] for label in executions}
+    for _ in range(args.repeats):  # interleaved: every pair sees the same machine load
+        for label, execution in executions.items():
+            samples[label] += timed_runs(execution, 1)
+    steps = executions[REFERENCE].system.steps
+    per_step = {label: statistics.median(values) / steps * 1e6 for label, values in samples.items()}
+    print(f"{steps} steps of 10 ms ({STOP_TIME:g} s simulated), 10 outputs recorded, median of "
+          f"{args.repeats} runs")
+    print(f"{'system':<42}{'us/step':>10}{'RTF':>9}{'vs FMI 2.0':>12}")
+    for label, micros in per_step.items():
+        print(f"{label:<42}{micros:>10.2f}{1e4 / micros:>9.0f}{micros / per_step[REFERENCE]:>11.2f}x")
+    for execution in executions.values():
+        execution.close()
+
+
+if __name__ == "__main__":
+    main()
+    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter

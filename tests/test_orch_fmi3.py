@@ -1,0 +1,265 @@
+"""FMI 3.0 co-simulation FMUs in the orchestrator, alone and beside FMI 2.0 ones."""
+
+import json
+import textwrap
+import xml.etree.ElementTree as ET
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from orch_fixtures import build_fmi3_fixture, description_only_fmu, write_scenario
+
+from orchestration.cli import main
+from orchestration.config import load_scenario, parse_scenario
+from orchestration.execution import Execution
+from orchestration.ssp import export_ssp
+from orchestration.system import resolve
+
+pytestmark = pytest.mark.integration
+
+PAPER = """\
+stop_time: 2.0
+step_size: 0.01
+components:
+  cpg:
+    fmu: {cpg}
+    start: {{omega: 1 Hz, A_1: 10 deg, A_2: 15 deg, A_3: 20 deg, A_4: 25 deg,
+            dphi_1: 30 deg, dphi_2: 15 deg, dphi_3: 15 deg}}
+  fish: {{fmu: {fish}}}
+connections: [cpg.theta_1 -> fish.theta_cmd_1, cpg.theta_2 -> fish.theta_cmd_2,
+              cpg.theta_3 -> fish.theta_cmd_3, cpg.theta_4 -> fish.theta_cmd_4]
+events:
+  - {{at: 1.0, set: {{cpg.A_4: 30 deg}}}}
+outputs: [cpg.theta_1, cpg.theta_2, cpg.theta_3, cpg.theta_4, fish.x, fish.y, fish.vx, fish.vy,
+          fish.u, fish.v]
+"""
+
+
+@pytest.fixture(scope="module")
+def types3():
+    return build_fmi3_fixture("OrchTypes3")
+
+
+@pytest.fixture
+def fmi3_dir(fmu_dir):
+    """The folder of the native FMI 3.0 FMUs; skips while the build does not make them."""
+    folder = fmu_dir / "fmi3"
+    if not all((folder / f"{name}.fmu").exists() for name in ("NACPG", "RoboticFish")):
+        pytest.skip("the build makes no FMI 3.0 FMUs yet (fmi3/NACPG.fmu, fmi3/RoboticFish.fmu)")
+    return fmu_dir
+
+
+def run(text: str, fmu_dir=None, **kwargs) -> dict[str, np.ndarray]:
+    system = resolve(parse_scenario(text), **({"fmu_dir": fmu_dir} if fmu_dir else {}))
+    with Execution(system, owns_system=True, **kwargs) as execution:
+        execution.initialize()
+        execution.run()
+        return execution.recorder.arrays()
+
+
+# --- the pythonfmu3 fixture: every scalar type ------------------------------------------------
+def test_an_fmi3_fmu_driven_by_an_fmi2_one_computes_from_its_inputs(tmp_path, fixture_fmus, types3):
+    text = """\
+        stop_time: 1.0
+        step_size: 0.05
+        components:
+          src: {fmu: $OrchSine, start: {amplitude: 2, omega: 1.5 Hz}}
+          t3: {fmu: $OrchTypes3, start: {gain: 3, mode: 2, enabled: true, offset_value: 0.25}}
+          g: {fmu: $OrchGain, start: {k: -2}}
+        connections: [src.y -> t3.u, t3.y -> g.u]
+        outputs: [src.y, t3.y, g.y]
+        """
+    scenario = write_scenario(tmp_path, text, {**fixture_fmus, "OrchTypes3": types3})
+    with Execution.from_scenario(scenario) as execution:
+        execution.run()
+        arrays = execution.recorder.arrays()
+    # Jacobi: each step, t3 computes y from the u it was given, src's y before the step
+    np.testing.assert_array_equal(arrays["t3.y"][1:], -(3 * arrays["src.y"][:-1]) + 0.25)
+    np.testing.assert_array_equal(arrays["g.y"][2:], -2 * arrays["t3.y"][1:-1])
+
+
+def test_every_scalar_fmi3_type_is_set_and_read(tmp_path, types3):
+    text = f"""\
+        stop_time: 0.5
+        step_size: 0.1
+        components:
+          t3: {{fmu: {types3}, start: {{u: 1.5, count_start: 40, label: eel, mode: 1}}}}
+        """
+    with Execution.from_scenario(write_scenario(tmp_path, text, {})) as execution:
+        execution.run()
+        assert execution.get("t3.count") == 45
+        assert execution.get("t3.echo") == "eel"
+        assert execution.get("t3.positive") is True
+        assert execution.get("t3.mode") == 1
+        execution.reset({"t3.mode": 2, "t3.enabled": True, "t3.label": "carp", "t3.count_start": -3})
+        execution.run()
+        assert execution.get("t3.y") == -3.0 + 0.5
+        assert (execution.get("t3.count"), execution.get("t3.echo")) == (2, "carp")
+        assert execution.get("t3.positive") is False
+
+
+def test_fmi3_integer_ranges_and_types_are_checked(tmp_path, capsys, types3):
+    err = refused(tmp_path, capsys, {"T": types3}, """\
+        components:
+          t3: {fmu: $T, start: {count_start: 3000000000, mode: 1.5, label: 3}}
+        outputs: [t3.count]
+        """)
+    assert "t3.count_start = 3e+09 is above its declared maximum 2.14748e+09" in err
+    assert "t3.mode is an Enumeration; 1.5 is not whole" in err
+    assert "t3.label is a String; 3 is a number" in err
+    assert "t3.count is an Int32; only Real (FMI 2.0) and Float64 (FMI 3.0) variables are recorded" in err
+
+
+def test_the_orchestrator_equals_fmpy_on_an_fmi3_fmu(tmp_path, types3):
+    text = f"""\
+        stop_time: 1.0
+        step_size: 0.1
+        components:
+          t3: {{fmu: {types3}, start: {{u: 0.75, gain: 4, enabled: true}}}}
+        outputs: [t3.y]
+        """
+    ours = run(text)
+    theirs = fmpy.simulate_fmu(str(types3), stop_time=1.0, step_size=0.1, output_interval=0.1,
+                               start_values={"u": 0.75, "gain": 4.0, "enabled": True}, output=["y"])
+    np.testing.assert_array_equal(ours["time"], theirs["time"])
+    np.testing.assert_array_equal(ours["t3.y"], theirs["y"])
+
+
+def test_an_fmi3_fmu_that_asks_to_end_stops_the_run_as_completed(tmp_path, types3):
+    text = f"""\
+        stop_time: 1.0
+        step_size: 0.1
+        components:
+          t3: {{fmu: {types3}, start: {{u: 1, stop_at: 0.3}}}}
+        outputs: [t3.y]
+        """
+    scenario = write_scenario(tmp_path, text, {})
+    with Execution.from_scenario(scenario) as execution:
+        execution.run()
+        assert execution.ended_by == ("t3", pytest.approx(0.3))
+        assert execution.step_count == 3
+        assert len(execution.recorder.arrays()["time"]) == 4
+        with pytest.raises(Exception, match="ended the simulation"):
+            execution.step()
+        execution.reset()
+        assert execution.ended_by is None
+        execution.run_for(0.2)
+        assert execution.step_count == 2
+    assert main(["run", str(scenario), "--results", str(tmp_path / "out")]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["end_time"] == pytest.approx(0.3)
+    assert any("ended the simulation" in note for note in summary["notes"])
+
+
+def test_fmi3_calls_are_traced_and_logged(tmp_path, types3):
+    lines = []
+    text = f"""\
+        stop_time: 0.2
+        step_size: 0.1
+        components:
+          t3: {{fmu: {types3}, start: {{u: 2}}}}
+        """
+    traced = run(textwrap.dedent(text), fmi_call_logger=lines.append)
+    assert traced["t3.y"][-1] == 4.0
+    assert any(line.startswith("fmi3DoStep") for line in lines)
+    assert any(line.startswith("fmi3GetFloat64") for line in lines)
+
+
+# --- what the master refuses ------------------------------------------------------------------
+def refused(tmp_path, capsys, fmus: dict, body: str) -> str:
+    scenario = write_scenario(tmp_path, "stop_time: 1.0\n" + textwrap.dedent(body), fmus)
+    assert main(["validate", str(scenario)]) == 2
+    return capsys.readouterr().err
+
+
+def test_validate_refuses_an_fmi3_array_variable(tmp_path, capsys):
+    fmu = description_only_fmu(tmp_path, "Arrays3", """\
+        <Float64 name="gains" valueReference="1" causality="parameter" variability="fixed" start="1 2 3">
+          <Dimension start="3"/>
+        </Float64>
+        <Float64 name="y" valueReference="2" causality="output"/>""")
+    err = refused(tmp_path, capsys, {"A": fmu}, "components: {a: {fmu: $A}}\n")
+    assert "component 'a'" in err and "variable 'gains'" in err and "is an array" in err
+
+
+def test_validate_refuses_fmi3_clocks(tmp_path, capsys):
+    fmu = description_only_fmu(tmp_path, "Clocks3", """\
+        <Clock name="tick" valueReference="1" causality="input" intervalVariability="triggered"/>
+        <Float64 name="y" valueReference="2" causality="output" variability="discrete" clocks="1"/>""")
+    err = refused(tmp_path, capsys, {"C": fmu}, "components: {c: {fmu: $C}}\n")
+    assert "variable 'tick'" in err and "is a Clock" in err
+    assert "variable 'y'" in err and "is clocked" in err
+
+
+def test_validate_refuses_float32_and_binary_connections(tmp_path, capsys, types3):
+    fmu = description_only_fmu(tmp_path, "Narrow3", """\
+        <Float32 name="f" valueReference="1" causality="output"/>
+        <Binary name="b" valueReference="2" causality="output"/>""")
+    err = refused(tmp_path, capsys, {"N": fmu, "T": types3}, """\
+        components: {n: {fmu: $N}, t: {fmu: $T}}
+        connections: [n.f -> t.u, n.b -> t.u]
+        """)
+    assert "n.f is a Float32; only Real (FMI 2.0) and Float64 (FMI 3.0)" in err
+    assert "does not round them to Float32" in err
+    assert "n.b is a Binary" in err
+
+
+def test_an_unknown_built_in_lists_the_known_ones(tmp_path, capsys):
+    err = refused(tmp_path, capsys, {}, "components: {c: {fmu: fmi3/NoSuchCPG}}\n")
+    assert "not a built-in component either (known: NACPG" in err
+
+
+# --- SSP --------------------------------------------------------------------------------------
+def test_export_ssp_writes_an_fmi3_component_and_warns_about_libcosim(tmp_path, fixture_fmus, types3):
+    text = """\
+        stop_time: 1.0
+        components:
+          src: {fmu: $OrchSine}
+          t3: {fmu: $OrchTypes3, start: {count_start: 4, mode: 2, label: eel}}
+        connections: [src.y -> t3.u]
+        """
+    system = resolve(load_scenario(write_scenario(tmp_path, text, {**fixture_fmus, "OrchTypes3": types3})))
+    try:
+        warnings = export_ssp(system, tmp_path / "s.ssp")
+    finally:
+        system.close()
+    assert any("t3: FMI 3.0" in warning and "libcosim" in warning for warning in warnings)
+    with zipfile.ZipFile(tmp_path / "s.ssp") as package:
+        root = ET.fromstring(package.read("SystemStructure.ssd"))
+        assert "resources/OrchTypes3.fmu" in package.namelist()
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+    component = root.find(".//ssd:Component[@name='t3']", ns)
+    assert component.get("type") == "application/x-fmu-sharedlibrary"
+    values = {p.get("name"): (p[0].tag.split("}")[1], p[0].get("value"))
+              for p in component.iterfind(".//ssv:Parameter", ns)}
+    assert values == {"count_start": ("Integer", "4"), "mode": ("Integer", "2"), "label": ("String", "eel")}
+
+
+# --- the project's native FMI 3.0 FMUs ----------------------------------------------------------
+def test_the_native_fmi3_cpg_equals_fmpy(fmi3_dir):
+    text = """\
+        stop_time: 2.0
+        step_size: 0.01
+        components:
+          cpg: {fmu: fmi3/NACPG, start: {A_1: 0.2, omega: 5.0}}
+        outputs: [cpg.theta_1, cpg.theta_4]
+        """
+    ours = run(textwrap.dedent(text), fmi3_dir)
+    theirs = fmpy.simulate_fmu(str(fmi3_dir / "fmi3" / "NACPG.fmu"), stop_time=2.0, step_size=0.01,
+                               output_interval=0.01, start_values={"A_1": 0.2, "omega": 5.0},
+                               output=["theta_1", "theta_4"])
+    for name in ("theta_1", "theta_4"):
+        np.testing.assert_array_equal(ours[f"cpg.{name}"], theirs[name])
+
+
+@pytest.mark.parametrize(("cpg", "fish"), [("fmi3/NACPG", "RoboticFish"), ("NACPG", "fmi3/RoboticFish"),
+                                           ("fmi3/NACPG", "fmi3/RoboticFish")])
+def test_mixed_fmi_versions_equal_the_fmi2_run_bit_for_bit(fmi3_dir, cpg, fish):
+    reference = run(PAPER.format(cpg="NACPG", fish="RoboticFish"), fmi3_dir)
+    mixed = run(PAPER.format(cpg=cpg, fish=fish), fmi3_dir)
+    assert reference.keys() == mixed.keys()
+    for name in reference:
+        np.testing.assert_array_equal(mixed[name], reference[name], err_msg=name)
