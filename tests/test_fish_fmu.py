@@ -14,7 +14,7 @@ from fish.parameters import FishParameters, scalar_parameters
 from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 from fmi_host import FMICallException, Instance
 from fmpy import read_model_description
-from fmpy.fmi2 import fmi2Discard, fmi2Error
+from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
 from fmpy.validation import validate_fmu
 
 from orchestration.build import COMPONENTS
@@ -186,7 +186,9 @@ def test_a_step_that_is_not_a_multiple_of_10_ms_is_refused(fish):
 def test_commands_beyond_the_servo_limits_are_clamped_and_logged_once(fish):
     for _ in range(20):
         command(fish, [2.0, -2.0, 2.0, 2.0])
-        fish.step()
+        # the warning is in the log; the step is OK, so that hosts which stop at fmi2Warning go on
+        assert fish.slave.fmi2DoStep(fish.slave.component, fish.time, 0.01, 1) == fmi2OK
+        fish.time += 0.01
     assert max(fish.get("theta_1", "theta_3")) <= FishParameters().servo_angle_limit
     warnings = [text for _, text in fish.messages if "exceeds the servo limits" in text]
     assert len(warnings) == 1 and "clamped to" in warnings[0]

@@ -204,9 +204,9 @@ fmu_status fmu_exit_initialization(fmu_instance *self, const char *function) {
     if (!in_phase(self, function, PHASE_INITIALIZATION)) return FMU_ERROR;
     model_status status = model_initialize(self->model, why, sizeof why);
     if (status == MODEL_ERROR || status == MODEL_DISCARD) return fmu_refuse(self, function, "%s", why);
-    if (status == MODEL_WARNING) fmu_log(self, FMU_WARNING, "%s", why);
+    if (status == MODEL_WARNING) fmu_log(self, FMU_WARNING, "%s", why); /* see model.h: the call is OK */
     self->phase = PHASE_STEP_COMPLETE;
-    return status == MODEL_WARNING ? FMU_WARNING : FMU_OK;
+    return FMU_OK;
 }
 
 fmu_status fmu_terminate(fmu_instance *self, const char *function) {
@@ -416,7 +416,6 @@ fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, d
         return fmu_refuse(self, function, "currentCommunicationPoint = %s s, but the instance is at t = %s s; the "
                           "step is refused", at, time);
     }
-    fmu_status result = FMU_OK;
     while (count > 0) { /* a model counts its steps in an int */
         int chunk = count > 1000000 ? 1000000 : (int)count;
         model_status status = model_step(self->model, chunk, why, sizeof why);
@@ -424,14 +423,11 @@ fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, d
             fmu_log(self, FMU_DISCARD, "%s", why);
             return FMU_DISCARD;
         }
-        if (status == MODEL_WARNING) {
-            fmu_log(self, FMU_WARNING, "%s", why);
-            result = FMU_WARNING;
-        }
+        if (status == MODEL_WARNING) fmu_log(self, FMU_WARNING, "%s", why); /* see model.h: the call is OK */
         self->steps += chunk;
         count -= chunk;
     }
-    return result;
+    return FMU_OK;
 }
 
 /* -- FMU state ------------------------------------------------------------------------------------------ */

@@ -54,11 +54,13 @@ int model_get_boolean(const model *m, unsigned int vr);
 const char *model_get_string(const model *m, unsigned int vr);
 
 /* Leave initialization: build the running model from the values set so far. MODEL_WARNING
- * (with `why`) is logged and goes on; MODEL_ERROR refuses and leaves `m` as it was. */
+ * (with `why`) is logged at warning level and the call returns OK: it tells the user something
+ * (the fish clamped a command), and hosts such as fmusim stop at a Warning status. MODEL_ERROR
+ * refuses and leaves `m` as it was. */
 model_status model_initialize(model *m, char *why, size_t size);
 
-/* Advance `count` base steps. MODEL_WARNING is logged and goes on; MODEL_DISCARD refuses the
- * step (nothing advanced, `why` says why). */
+/* Advance `count` base steps. MODEL_WARNING is logged at warning level and the step is OK, as
+ * above; MODEL_DISCARD refuses the step (nothing advanced, `why` says why). */
 model_status model_step(model *m, int count, char *why, size_t size);
 
 #endif
