@@ -179,21 +179,23 @@ def test_the_issues_example_runs_unchanged(tmp_path, capsys):
                                                           "speeds.png"]
 
 
+@pytest.mark.parametrize("build", ["python", "fmi3"])
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda path: path.stem)
-def test_both_flavours_give_the_same_results(path, fmu_dir):
-    """Every scenario of scenarios/ on the native FMUs and on the pythonfmu ones (python/NAME):
-    the same trajectories bit for bit, and the same failure where one fails (Fig. 2(d))."""
+def test_every_build_gives_the_same_results(path, build, fmu_dir):
+    """Every scenario of scenarios/ on the native FMI 2.0 FMUs and on another build of them (the
+    pythonfmu ones, python/NAME, or the FMI 3.0 ones, fmi3/NAME): the same trajectories bit for
+    bit, and the same failure where one fails (Fig. 2(d))."""
     native = load_scenario(path).with_overrides(stop_time=10.0)
-    python = dataclasses.replace(native, components=tuple(
-        dataclasses.replace(component, fmu=f"python/{component.fmu}") for component in native.components))
+    other = dataclasses.replace(native, components=tuple(
+        dataclasses.replace(component, fmu=f"{build}/{component.fmu}") for component in native.components))
     outcomes = []
-    for scenario in (native, python):
+    for scenario in (native, other):
         with Execution.from_scenario(scenario, fmu_dir) as execution:
             try:
                 execution.run()
                 failure = None
             except FmuCallError as error:
-                failure = (error.component, error.function, error.time)
+                failure = (error.component, error.function.replace("fmi3", "fmi2"), error.time)
             outcomes.append((execution.recorder.arrays(), failure))
     (ours, our_failure), (theirs, their_failure) = outcomes
     assert our_failure == their_failure
