@@ -1,0 +1,86 @@
+"""Where studies run: a Dask distributed cluster, a local one of processes by default.
+
+Sweeps, the black-box baselines and multi-seed training hand their independent tasks to an
+:class:`Engine` and get results back as they complete. The engine owns nothing of the
+simulation: a task is a picklable function and its argument, run in a worker process; what a
+worker keeps between tasks (the loaded FMUs, reset between points instead of re-extracted) is
+the task's business, through :func:`worker_cache`.
+
+``Engine()`` starts a ``distributed.LocalCluster`` with one single-threaded worker process per
+core; ``Engine(workers=N)`` with N; ``Engine(scheduler="tcp://host:8786")`` connects to a running
+cluster instead, with no other change. Dask resubmits the tasks of a worker that dies, so every
+task completes exactly once as long as some worker lives.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, TypeVar
+
+Item = TypeVar("Item")
+Result = TypeVar("Result")
+
+_CACHE: dict[Any, Any] = {}
+
+
+def worker_cache(key: Any, make: Callable[[], Result]) -> Result:
+    """What this worker process made for ``key`` earlier, made by ``make()`` on first use.
+
+    A worker runs many tasks; a task keeps here what is costly to make again (an execution
+    with its FMUs loaded and initialized), keyed by everything it depends on.
+    """
+    if key not in _CACHE:
+        _CACHE[key] = make()
+    return _CACHE[key]
+
+
+class Engine:
+    """A Dask client on a local cluster of processes, or on an existing cluster.
+
+    :param workers: worker processes of the local cluster (default: the number of cores).
+    :param scheduler: address of an existing Dask scheduler; ``workers`` is then ignored.
+    """
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+        from distributed import Client, LocalCluster
+
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers = {workers!r}: at least one worker is needed")
+        self._cluster = None
+        if scheduler is None:
+            self._cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                         processes=True, dashboard_address=None)
+            self._client = Client(self._cluster)
+        else:
+            self._client = Client(scheduler)
+
+    @property
+    def workers(self) -> int:
+        """Worker processes connected now."""
+        return len(self._client.scheduler_info()["workers"])
+
+    def map(self, function: Callable[[Item], Result], items: Iterable[Item]) -> Iterator[tuple[int, Result]]:
+        """Run ``function(item)`` for every item on the workers; yield ``(index, result)`` as each
+        completes (in any order). An exception inside a task propagates here and cancels the
+        rest: tasks that can fail for one item should return their failure instead (a sweep's
+        ``failed`` row)."""
+        from distributed import as_completed
+
+        futures = {self._client.submit(function, item, pure=False): index for index, item in enumerate(items)}
+        try:
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        finally:  # a failure, or a caller that stops early: the rest need not run
+            self._client.cancel(list(futures))
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def __enter__(self) -> Engine:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
