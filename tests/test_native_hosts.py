@@ -1,9 +1,11 @@
-"""The native FMUs in a host with no Python inside: a C program on libcosim's C API (libcosimc).
+"""The native FMUs in hosts with no Python inside.
 
-tests/native_host/cosim_host.c runs two instances of each FMU, compiled here against the
-libcosimc that the libcosimpy wheel ships; it must run with nothing but PATH and HOME in its
+tests/native_host/cosim_host.c, on libcosim's C API (libcosimc, shipped in the libcosimpy
+wheel), runs two instances of each FMI 2.0 FMU; it must run with nothing but PATH and HOME in its
 environment, agree exactly with the orchestrator (fmpy) on the same system, exit 0 every time,
-and be clean under valgrind's memcheck.
+and be clean under valgrind's memcheck. libcosim loads FMI 2.0 only, so
+tests/native_host/fmi3_host.c, a plain C host on the FMI 3.0 headers, does the same for the FMI
+3.0 builds against fmpy's FMI 3.0 host.
 """
 
 from __future__ import annotations
@@ -15,8 +17,11 @@ import subprocess
 import textwrap
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
+from fmi_host import Instance3
+from fmpy import extract, read_model_description
 from orch_fixtures import write_scenario
 
 from orchestration.config import load_scenario
@@ -26,6 +31,9 @@ from orchestration.system import resolve
 pytestmark = pytest.mark.integration
 
 HOST_SOURCE = Path(__file__).with_name("native_host") / "cosim_host.c"
+FMI3_HOST_SOURCE = HOST_SOURCE.with_name("fmi3_host.c")
+MEMCHECK = ("valgrind", "--leak-check=full", "--errors-for-leak-kinds=definite", "--error-exitcode=99",
+            "--track-origins=yes")
 DEG = math.pi / 180.0  # as the host computes it, so that both start from the same doubles
 STEPS = 200
 
@@ -107,9 +115,48 @@ def test_the_host_exits_0_in_20_of_20_runs(host, fmu_dir):
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 def test_memcheck_finds_no_error_and_no_definite_leak(host, fmu_dir):
-    result = run_host(host, fmu_dir, 100, ("valgrind", "--leak-check=full", "--errors-for-leak-kinds=definite",
-                                          "--error-exitcode=99", "--track-origins=yes"))
+    result = run_host(host, fmu_dir, 100, MEMCHECK)
     summary = [line for line in result.stderr.splitlines() if "ERROR SUMMARY" in line or "definitely lost" in line]
     print("\n" + "\n".join(summary))
     assert result.returncode == 0, result.stderr[-4000:]
     assert "ERROR SUMMARY: 0 errors" in result.stderr
+
+
+@pytest.fixture(scope="session")
+def fmi3_host(tmp_path_factory) -> Path:
+    """The FMI 3.0 host, compiled against the FMI 3.0 headers fmpy ships."""
+    if shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    binary = tmp_path_factory.mktemp("fmi3_host") / "fmi3_host"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["gcc", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{headers}", "-o", str(binary),
+                    str(FMI3_HOST_SOURCE), "-ldl"], check=True)
+    return binary
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+@pytest.mark.parametrize("name, driven, value", [("NACPG", "A_2", 0.5), ("HopfCPG", "A_1", 0.3),
+                                                 ("RoboticFish", "theta_cmd_1", 0.3)])
+def test_fmi3_builds_in_a_c_host_match_fmpy_and_pass_memcheck(fmi3_host, fmu_dir, name, driven, value):
+    fmu = fmu_dir / "fmi3" / f"{name}.fmu"
+    description = read_model_description(str(fmu))
+    refs = {v.name: v.valueReference for v in description.modelVariables}
+    outputs = [v.name for v in description.modelVariables if v.causality == "output"]
+    folder = Path(extract(str(fmu)))
+    library = folder / "binaries" / fmpy.platform_tuple / f"{name}.so"
+    steps = 50
+    plain = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")}
+    command = [*MEMCHECK, str(fmi3_host), str(library), description.guid, (folder / "resources").as_uri(),
+               str(steps), str(refs[driven]), repr(value), *(str(refs[output]) for output in outputs)]
+    result = subprocess.run(command, capture_output=True, text=True, env=plain, timeout=600)
+    assert result.returncode == 0, result.stderr[-4000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr
+    theirs = np.array([[float(v) for v in line.split(",")[1:]] for line in result.stdout.strip().splitlines()])
+    first, second = Instance3(fmu), Instance3(fmu, {driven: value})
+    ours = []
+    for _ in range(steps):
+        first.step()
+        second.step()
+        ours.append([*first.get(*outputs), *second.get(*outputs)])
+    assert theirs.shape == (steps, 2 * len(outputs)) and np.array_equal(theirs, np.array(ours))
+    assert not np.array_equal(theirs[:, :len(outputs)], theirs[:, len(outputs):])  # the input took effect
