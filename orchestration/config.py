@@ -63,6 +63,9 @@ class Setting:
     value: Quantity | str
     """A number with an optional unit, or text that does not read as one (String variables)."""
     line: int | None = None
+    text: str | None = None
+    """The value as written, when it was text: a String variable takes it as it is (a quoted
+    ``'12'`` or an empty ``''`` in a scenario, any ``--set`` value)."""
 
 
 @dataclass(frozen=True)
@@ -199,18 +202,19 @@ def parse_assignment(text: str) -> Setting:
     name, sep, value = text.partition("=")
     if not sep or not value.strip():
         raise ValueError(f"expected component.variable=VALUE, got {text!r}")
-    return Setting(parse_variable_ref(name.strip()), parse_value(value.strip()))
+    return Setting(parse_variable_ref(name.strip()), parse_value(value.strip()), text=value.strip())
 
 
 def parse_value(raw: Any) -> Quantity | str:
     """A number with an optional unit, or text that does not start like a number.
 
-    ``10 parsecs`` is an error (an unknown unit), ``paper`` is text for a String variable.
+    ``10 parsecs`` is an error (an unknown unit), ``paper`` and ``''`` are text for a String
+    variable.
     """
     try:
         return parse_quantity(raw)
     except UnitError:
-        if isinstance(raw, str) and raw.strip() and not starts_like_number(raw):
+        if isinstance(raw, str) and not (raw.strip() and starts_like_number(raw)):
             return raw
         raise
 
@@ -267,7 +271,8 @@ class _Reader:
             try:
                 target = (VariableRef(component, str(key), value.line) if component
                           else parse_variable_ref(key, value.line))
-                found.append(Setting(target, parse_value(value.value), value.line))
+                found.append(Setting(target, parse_value(value.value), value.line,
+                                     value.value if isinstance(value.value, str) else None))
             except (ValueError, UnitError) as error:
                 self.problem(f"{what}: {key}: {error}", value.line)
         return tuple(found)

@@ -38,7 +38,7 @@ from orchestration.system import Assignment, System, on_grid, resolve
 
 logger = logging.getLogger(__name__)
 
-FMI_FATAL = 4
+FMI_ERROR, FMI_FATAL = 3, 4
 
 
 class DeferredInterrupt:
@@ -116,6 +116,8 @@ class Execution:
         self.ended_by: tuple[str, float] | None = None
         """(component, time) of the FMU that ended the simulation, if one did."""
         self._fatal: set[str] = set()
+        self._errored: set[str] = set()
+        """Components that answered fmi2Error or fmi2Fatal: FMI allows them no fmi2Terminate."""
         self._initialized = False
 
     @classmethod
@@ -207,12 +209,13 @@ class Execution:
                 raise CosimError(f"component '{name}' failed fatally and cannot be reset",
                                  ErrorCode.MODEL_ERROR)
             self._guarded(instance, instance.reset)
+        self._errored.clear()
         self.initialize(assignments)
 
     def close(self) -> None:
-        """Terminate (unless an FMU failed fatally) and free every FMU."""
+        """Terminate (unless an FMU failed with an error) and free every FMU."""
         for name, instance in self.instances.items():
-            if self._initialized and name not in self._fatal:
+            if self._initialized and name not in self._errored:
                 try:
                     instance.terminate()
                 except FmuCallError as error:
@@ -258,31 +261,38 @@ class Execution:
                 for step in range(self.step_count, self.step_count + count):
                     manager.step_commencing(step)
                     algorithm.do_step(step)
+                    if end_requests and self._end_reached(step):
+                        break  # an FMU ended at this step's start (FMI 2: it discarded it): not counted
                     self.step_count = step + 1
                     time = start_time + (step + 1) * step_size  # algorithm.time, inlined: every step
                     for observer in observers:
                         observer.step_complete(step + 1, time)
-                    if end_requests and self._end_reached():
+                    if end_requests and self._end_reached(step + 1):
                         break
                     if interrupt.pending:
                         raise KeyboardInterrupt
         except FmuCallError as error:
             self.failure = error
+            if error.status >= FMI_ERROR and error.component:
+                self._errored.add(error.component)
             if error.status >= FMI_FATAL and error.component:
                 self._fatal.add(error.component)
             raise
         finally:
             self.wall_time += clock.perf_counter() - started
 
-    def _end_reached(self) -> bool:
-        """Whether the master has reached the earliest time an FMU asked to end at (the end of
-        that FMU's step: later than the master step's for a decimated FMU); logs the end."""
+    def _end_reached(self, step: int) -> bool:
+        """Whether the earliest time an FMU asked to end at is at or before master step ``step``
+        (for an FMI 3 FMU the end of its step, later than the master step's if it is decimated;
+        for an FMI 2 FMU that discarded a step, the time it reached); logs the end. Checked right
+        after stepping, with the step's start (a step an FMU discarded does not count), and
+        after recording, with its end."""
         component, time = min(self._end_requests, key=lambda request: request[1])
-        if self.step_count < round((time - self.system.start_time) / self.system.step_size):
+        if round((time - self.system.start_time) / self.system.step_size) > step:
             return False
         self.ended_by = (component, time)
-        logger.warning("component '%s' ended the simulation at t = %g s (terminateSimulation); "
-                       "the run stops there", component, time)
+        logger.warning("component '%s' ended the simulation at t = %g s; the run stops there",
+                       component, time)
         return True
 
     def run_until(self, time: float) -> None:
@@ -320,7 +330,8 @@ class Execution:
         settings, problems = [], []
         for name, raw in values.items():
             try:
-                settings.append(Setting(parse_variable_ref(name), parse_value(raw)))
+                settings.append(Setting(parse_variable_ref(name), parse_value(raw),
+                                        text=raw if isinstance(raw, str) else None))
             except ValueError as error:
                 problems.append(Problem(f"{name}: {error}"))
         if problems:

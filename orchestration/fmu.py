@@ -41,7 +41,9 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2LastSuccessfulTime,
     fmi2Real,
+    fmi2Terminated,
     fmi2ValueReference,
 )
 from fmpy.fmi3 import (
@@ -63,7 +65,7 @@ LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, log
               logging.INFO)
 """Python logging level of an FMU log message, indexed by its status (the same in FMI 2 and 3)."""
 STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-FMI2_WARNING, FMI2_ERROR = 1, 3
+FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR = 1, 2, 3
 """fmi2Warning and fmi2Error; fmi3Status has the same values."""
 FMI_VERSIONS = ("2.0", "3.0")
 PYTHONFMU_MARKER = "resources/slavemodule.txt"
@@ -72,7 +74,8 @@ PYTHONFMU_RUNTIMES = ("pythonfmu", "pythonfmu3")
 """The runtime packages pythonfmu and pythonfmu3 bundle in every FMU they build."""
 INTEGER_RANGES = {f"{sign}Int{bits}": ((0, 2**bits - 1) if sign else (-2**(bits - 1), 2**(bits - 1) - 1))
                   for sign in ("", "U") for bits in (8, 16, 32, 64)}
-"""FMI 3's sized integer types and the values each can hold."""
+INTEGER_RANGES["Integer"] = INTEGER_RANGES["Int32"]
+"""The integer types (FMI 3's sized ones, FMI 2's 32-bit Integer) and the values each can hold."""
 KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer",
          "Enumeration": "Integer", **dict.fromkeys(INTEGER_RANGES, "Integer"), "Boolean": "Boolean",
          "String": "String", "Binary": "Binary", "Clock": "Clock"}
@@ -226,8 +229,11 @@ class Variable:
         return self.causality in ("input", "parameter") and self.variability != "constant"
 
 
-def _bound(text: str | None) -> float | None:
-    return None if text is None else float(text)
+def _bound(text: str | None, integer: bool) -> float | int | None:
+    """A declared min or max: exactly, for an integer type."""
+    if text is None:
+        return None
+    return int(text) if integer else float(text)
 
 
 def _variable(model_variable) -> Variable:
@@ -235,7 +241,8 @@ def _variable(model_variable) -> Variable:
     unit = model_variable.unit or (declared.unit if declared is not None else None)
     minimum = model_variable.min if model_variable.min is not None else getattr(declared, "min", None)
     maximum = model_variable.max if model_variable.max is not None else getattr(declared, "max", None)
-    bounded = KINDS.get(model_variable.type) == "Real" or model_variable.type in INTEGER_RANGES
+    integer = model_variable.type in INTEGER_RANGES
+    bounded = KINDS.get(model_variable.type) == "Real" or integer
     lowest, highest = INTEGER_RANGES.get(model_variable.type, (None, None))
     return Variable(
         name=model_variable.name,
@@ -244,8 +251,8 @@ def _variable(model_variable) -> Variable:
         causality=model_variable.causality,
         variability=model_variable.variability,
         unit=unit,
-        minimum=_bound(minimum) if bounded and minimum is not None else lowest,
-        maximum=_bound(maximum) if bounded and maximum is not None else highest,
+        minimum=_bound(minimum, integer) if bounded and minimum is not None else lowest,
+        maximum=_bound(maximum, integer) if bounded and maximum is not None else highest,
         start=model_variable.start,
         line=model_variable.sourceline,
     )
@@ -409,7 +416,7 @@ def _step_flags(interface: FmiInterface) -> tuple[tuple, ctypes.c_bool | None]:
 
 
 def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
-                  step_flags: tuple) -> HotCalls:
+                  step_flags: tuple, ended: Callable[[float, float], bool]) -> HotCalls:
     """The hot loop's calls, straight into the library with ready ctypes arguments.
 
     ``library[name]`` is a fresh function object without argtypes, so ctypes converts nothing:
@@ -422,7 +429,7 @@ def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
 
     def do_step(time: float, size: float) -> None:
         status = do_step_c(handle, double(time), double(size), *step_flags)
-        if status > FMI2_WARNING:
+        if status > FMI2_WARNING and not (status == FMI2_DISCARD and ended(time, size)):
             raise FmuCallError(interface.do_step, status)
 
     def port_call(function_c, function: str) -> Callable[[RealPort], None]:
@@ -437,14 +444,15 @@ def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
 
 
 def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInterface,
-                  step_flags: tuple) -> HotCalls:
+                  step_flags: tuple, ended: Callable[[float, float], bool]) -> HotCalls:
     """The same through fmpy's wrappers, which trace every call (``--fmi-logging``)."""
 
     def checked(function: str, *args) -> None:
         try:
             getattr(fmu, function)(*args)
         except FMICallException as error:
-            raise FmuCallError(function, error.status) from error
+            if not (function == interface.do_step and error.status == FMI2_DISCARD and ended(*args[1:3])):
+                raise FmuCallError(function, error.status) from error
 
     def port_call(function: str) -> Callable[[RealPort], None]:
         return lambda port: port.size and checked(function, component, *port.traced_arguments)
@@ -483,9 +491,10 @@ class RealPort:
 class FmuInstance:
     """One instantiated co-simulation slave (FMI 2.0 or 3.0), with logging on.
 
-    An FMI 3 FMU may end the simulation from doStep (terminateSimulation): that is no error;
-    the instance appends ``(its name, the time it reached)`` to ``end_requests`` (a list the
-    master shares between its instances, to look at after each step) and carries on.
+    An FMU may end the simulation, FMI 3 from doStep (terminateSimulation), FMI 2 by discarding
+    a step and saying fmi2Terminated: that is no error; the instance appends ``(its name, the
+    time it reached)`` to ``end_requests`` (a list the master shares between its instances, to
+    look at after each step) and carries on.
     """
 
     def __init__(self, model: FmuModel, instance_name: str,
@@ -498,6 +507,7 @@ class FmuInstance:
         self.log_messages: collections.deque[str] = collections.deque(maxlen=LOG_KEPT)
         self.errors_logged = 0
         """How many messages the FMU has logged at Error or Fatal."""
+        self._last_log_status = 0
         self._logger = logging.getLogger(f"{__name__}.{instance_name}")
         self._start_time, self._stop_time = 0.0, None
         instantiate = self._instantiate_fmi3 if self.interface is FMI3 else self._instantiate_fmi2
@@ -511,9 +521,9 @@ class FmuInstance:
         self._freed = False
         step_flags, terminate = _step_flags(self.interface)
         self.do_step, self.read, self.write = (
-            _traced_calls(self._fmu, self._component, self.interface, step_flags)
+            _traced_calls(self._fmu, self._component, self.interface, step_flags, self._ended_by_discard)
             if fmi_call_logger is not None
-            else _direct_calls(self._fmu.dll, self._component, self.interface, step_flags))
+            else _direct_calls(self._fmu.dll, self._component, self.interface, step_flags, self._ended_by_discard))
         if terminate is not None:
             self.do_step = self._reporting_end_requests(self.do_step, terminate)
 
@@ -541,6 +551,24 @@ class FmuInstance:
         if not fmu.component:
             raise RuntimeError("fmi3InstantiateCoSimulation returned NULL")
 
+    def _ended_by_discard(self, time: float, size: float) -> bool:
+        """After a discarded FMI 2 doStep: whether the FMU asks to end the simulation
+        (fmi2Terminated), as fmpy and fmusim ask; if so its request joins ``end_requests``, at
+        fmi2LastSuccessfulTime. An FMU that cannot say is taken as failed, and so is one whose
+        last log message is an error: pythonfmu says fmi2Terminated after every discarded step,
+        also the steps its slaves refuse (they log why at fmi2Error)."""
+        if self.interface is not FMI2 or self._last_log_status >= FMI2_ERROR:
+            return False
+        try:
+            if not self._fmu.getBooleanStatus(fmi2Terminated):
+                return False
+            reached = self._fmu.getRealStatus(fmi2LastSuccessfulTime)
+        except FMICallException:
+            return False
+        end = time + size
+        self.end_requests.append((self.name, end if abs(reached - end) <= 1e-9 * max(1.0, abs(end)) else reached))
+        return True
+
     def _reporting_end_requests(self, do_step: Callable[[float, float], None],
                                 terminate: ctypes.c_bool) -> Callable[[float, float], None]:
         requests, name = self.end_requests, self.name
@@ -560,6 +588,7 @@ class FmuInstance:
         """Keep one FMU log message and pass it to Python logging."""
         label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
         self.log_messages.append(f"[{label}] {text}")
+        self._last_log_status = status
         if status >= FMI2_ERROR:
             self.errors_logged += 1
         self._logger.log(_level(status), "%s [%s] %s", self.name, category, text)

@@ -17,7 +17,7 @@ from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
 from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
 from orchestration.errors import ConfigError, Problem
 from orchestration.fmu import FmuModel, Variable
-from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity
+from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
 
@@ -232,10 +232,11 @@ class _Checker:
                 return None
             return Assignment(component, variable, value, line)
         if variable.kind == "String":
-            if isinstance(setting.value, Quantity):
-                self.problem(f"{setting.target} is a String; {setting.value} is a number", line)
+            if setting.text is None:
+                self.problem(f"{setting.target} is a String; {setting.value} is a number (quote it "
+                             "to give it as text)", line)
                 return None
-            return Assignment(component, variable, setting.value, line)
+            return Assignment(component, variable, setting.text, line)
         if during_run and (component, variable.name) in self.connected:
             self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
                          line)
@@ -245,21 +246,25 @@ class _Checker:
         except UnitError as error:
             self.problem(f"{setting.target} = {setting.value}: {error}", line)
             return None
+        if variable.kind == "Real":
+            value = float(value)
+        if isinstance(value, float) and not math.isfinite(value):
+            self.problem(f"{setting.target} = {setting.value} is not finite", line)
+            return None
         if variable.kind != "Real" and value != int(value):
             self.problem(f"{setting.target} is {_a(variable.type)}; {setting.value} is not whole",
                          line)
             return None
+        if variable.kind != "Real":
+            value = int(value)  # exactly: 64-bit integers do not fit a float
         unit = f" {variable.unit}" if variable.unit else ""
-        if not math.isfinite(value):
-            self.problem(f"{setting.target} = {setting.value} is not finite", line)
-            return None
         if variable.minimum is not None and value < variable.minimum:
-            self.problem(f"{setting.target} = {value:g}{unit} is below its declared minimum "
-                         f"{variable.minimum:g}{unit}", line)
+            self.problem(f"{setting.target} = {shown(value)}{unit} is below its declared minimum "
+                         f"{shown(variable.minimum)}{unit}", line)
             return None
         if variable.maximum is not None and value > variable.maximum:
-            self.problem(f"{setting.target} = {value:g}{unit} is above its declared maximum "
-                         f"{variable.maximum:g}{unit}", line)
+            self.problem(f"{setting.target} = {shown(value)}{unit} is above its declared maximum "
+                         f"{shown(variable.maximum)}{unit}", line)
             return None
         return Assignment(component, variable, value, line)
 

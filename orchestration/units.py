@@ -48,8 +48,9 @@ class UnitError(ValueError):
 class Quantity:
     """A number as written in a scenario, with its unit if one was given."""
 
-    magnitude: float
-    """The number as written."""
+    magnitude: float | int
+    """The number as written: an int when written as a whole number without exponent, so that
+    64-bit integer variables get their values exactly."""
     unit: str | None = None
     """The unit as written, or None for a bare number."""
 
@@ -66,7 +67,7 @@ class Quantity:
         return self.magnitude * factor / target_factor
 
     def __str__(self) -> str:
-        return f"{self.magnitude:g} {self.unit}" if self.unit else f"{self.magnitude:g}"
+        return f"{shown(self.magnitude)} {self.unit}" if self.unit else shown(self.magnitude)
 
 
 def parse_quantity(raw: object) -> Quantity:
@@ -76,7 +77,7 @@ def parse_quantity(raw: object) -> Quantity:
     if isinstance(raw, bool):
         return Quantity(1.0 if raw else 0.0)
     if isinstance(raw, int | float):
-        return Quantity(float(raw))
+        return Quantity(raw)
     if not isinstance(raw, str):
         raise UnitError(f"expected a number with an optional unit, got {raw!r}")
     match = _QUANTITY.match(raw)
@@ -85,7 +86,13 @@ def parse_quantity(raw: object) -> Quantity:
     unit = match.group("unit")
     if unit is not None and unit not in UNITS:
         raise UnitError(f"unknown unit '{unit}' in {raw!r}; known units: {', '.join(UNITS)}")
-    return Quantity(float(match.group("number")), unit)
+    number = match.group("number")
+    return Quantity(int(number) if re.fullmatch(r"[-+]?\d+", number) else float(number), unit)
+
+
+def shown(value: float | int) -> str:
+    """A value for a message: a whole number exactly, any other number in short form."""
+    return str(value) if isinstance(value, int) else f"{value:g}"
 
 
 def starts_like_number(text: str) -> bool:

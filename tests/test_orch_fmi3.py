@@ -105,7 +105,7 @@ def test_fmi3_integer_ranges_and_types_are_checked(tmp_path, capsys, types3):
           t3: {fmu: $T, start: {count_start: 3000000000, mode: 1.5, label: 3}}
         outputs: [t3.count]
         """)
-    assert "t3.count_start = 3e+09 is above its declared maximum 2.14748e+09" in err
+    assert "t3.count_start = 3000000000 is above its declared maximum 2147483647" in err  # exact
     assert "t3.mode is an Enumeration; 1.5 is not whole" in err
     assert "t3.label is a String; 3 is a number" in err
     assert "t3.count is an Int32; only Real (FMI 2.0) and Float64 (FMI 3.0) variables are recorded" in err

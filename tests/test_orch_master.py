@@ -181,15 +181,20 @@ def test_a_start_value_the_fmu_refuses_is_a_scenario_problem(tmp_path, fixture_f
     assert "amplitude = 50.0 is outside [0, 10]" in problem.message
 
 
-def test_an_fmu_failing_mid_run_names_component_time_and_log_line(tmp_path, fixture_fmus):
-    text = """\
+def brittle_pair(tmp_path, fixture_fmus, start: str):
+    """A sine driving the OrchFail fixture, with ``start`` its start values (YAML flow)."""
+    text = f"""\
         stop_time: 1.0
         components:
-          src: {fmu: $OrchSine}
-          brittle: {fmu: $OrchFail, start: {fail_at: 0.3}}
+          src: {{fmu: $OrchSine}}
+          brittle: {{fmu: $OrchFail, start: {start}}}
         connections: [src.y -> brittle.u]
         """
-    with Execution.from_scenario(write_scenario(tmp_path, text, fixture_fmus)) as execution:
+    return write_scenario(tmp_path, text, fixture_fmus)
+
+
+def test_an_fmu_failing_mid_run_names_component_time_and_log_line(tmp_path, fixture_fmus):
+    with Execution.from_scenario(brittle_pair(tmp_path, fixture_fmus, "{fail_at: 0.3}")) as execution:
         with pytest.raises(FmuCallError) as caught:
             execution.run()
         error = caught.value
@@ -201,6 +206,18 @@ def test_an_fmu_failing_mid_run_names_component_time_and_log_line(tmp_path, fixt
         assert len(arrays["time"]) == 31 and arrays["time"][-1] == 0.3
         np.testing.assert_array_equal(arrays["brittle.y"][1:], arrays["src.y"][:-1])
         assert execution.failure is error
+
+
+def test_an_fmi2_fmu_that_ends_the_simulation_ends_the_run_complete(tmp_path, fixture_fmus):
+    """A discarded step with fmi2Terminated and no error logged: the FMU's own end, as fmpy and
+    fmusim take it; the rows up to its end are kept and a rerun after reset() ends there again."""
+    with Execution.from_scenario(brittle_pair(tmp_path, fixture_fmus, "{end_at: 0.3}")) as execution:
+        for _ in range(2):
+            execution.run()
+            assert execution.failure is None and execution.ended_by == ("brittle", 0.3)
+            arrays = execution.recorder.arrays()
+            assert len(arrays["time"]) == 31 and arrays["time"][-1] == 0.3
+            execution.reset()
 
 
 class InterruptAt:
