@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from orchestration.config import parse_assignment
+from orchestration.config import parse_assignment, parse_value
 from orchestration.units import UNITS, Quantity, UnitError, dimensions_match, parse_quantity
 
 finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e12, max_value=1e12)
@@ -75,3 +75,18 @@ def test_bad_set_assignments_are_refused(text):
 
 def test_text_that_is_not_a_number_is_kept_for_string_variables():
     assert parse_assignment("cpg.scheme=paper").value == "paper"
+
+
+@given(st.integers(-2**64, 2**64))
+def test_whole_numbers_stay_exact_for_64_bit_integer_variables(number):
+    for written in (number, str(number), f"{number:+d}"):
+        value = parse_quantity(written).to(None)
+        assert value == number and isinstance(value, int)
+    assert isinstance(parse_quantity(f"{number}.0").magnitude, float)  # a decimal point: a float
+
+
+def test_text_for_string_variables_is_kept_as_written():
+    number, word = parse_assignment("s.label=12"), parse_assignment("s.label=paper")
+    assert (number.text, word.text) == ("12", "paper")
+    assert isinstance(number.value, Quantity) and word.value == "paper"
+    assert parse_value("") == ""  # empty text, for a String variable
