@@ -1,4 +1,4 @@
-"""Benchmark of the RL layer: the default DQN training, the env alone, and parallel envs.
+"""Benchmark of the RL layer: the default DQN training, the env alone, parallel envs, the engine.
 
 Prints, from one run of this script, for each flavour of the FMUs (``--flavour``: the native C
 FMUs of the default scenario, the pythonfmu ones, or both, pythonfmu first):
@@ -11,11 +11,14 @@ FMUs of the default scenario, the pythonfmu ones, or both, pythonfmu first):
   speed-up over one env;
 
 and with both flavours the speed-up of the native training over the pythonfmu one (the issue's
-before and after). The pythonfmu flavour runs the env on a copy of its default scenario
+before and after). With ``--engine-workers N`` (native FMUs), random search and CMA-ES at
+``--baseline-budget`` simulated seconds on the engine with 1 and with N workers (after a warm-up
+in which every worker loads its env), their speed-up, and that the results are equal. The
+pythonfmu flavour runs the env on a copy of its default scenario
 (``rl.swim.DEFAULT_SCENARIO``) whose components name ``python/NACPG`` and ``python/RoboticFish``.
 
 Not a timed test: ``python benchmarks/bench_rl.py [--flavour native|python|both] [--episodes 60]
-[--n-envs 2]``.
+[--n-envs 2] [--engine-workers 2 [--baseline-budget 7627]]``.
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from orchestration.build import DEFAULT_OUT  # noqa: E402
+from orchestration.engine import Engine  # noqa: E402
 from orchestration.fmu import exit_without_teardown  # noqa: E402
+from rl.baseline import PARALLEL_METHODS, run_baseline  # noqa: E402
 from rl.swim import DEFAULT_SCENARIO  # noqa: E402
 from rl.train import TrainConfig, make_env, train  # noqa: E402
 
@@ -100,6 +105,26 @@ def bench_flavour(flavour: str, args: argparse.Namespace, scratch: Path) -> floa
     return single
 
 
+def bench_baselines(env_kwargs: dict, budget: float, workers: int) -> None:
+    """Random search and CMA-ES on 1 and ``workers`` engine workers: wall times, speed-ups."""
+    config = TrainConfig(env_kwargs=env_kwargs)
+    results = {}
+    for count in (1, workers):
+        with Engine(workers=count) as engine:
+            run_baseline("random", 70.0, 0, config, engine)  # 10 gaits: each worker loads its env
+            for method in PARALLEL_METHODS:
+                result = results[method, count] = run_baseline(method, budget, 0, config, engine)
+                print(f"{method} on {count} engine workers: {result.evaluations} gaits, "
+                      f"{result.simulated_time:.0f} s simulated in {result.wall_time:.1f} s "
+                      f"({result.evaluations / result.wall_time:.0f} gaits/s); best reward "
+                      f"{result.best_reward:.3f}")
+    for method in PARALLEL_METHODS:
+        one, many = results[method, 1], results[method, workers]
+        print(f"{method}: speed-up of {workers} engine workers: "
+              f"{one.wall_time / many.wall_time:.2f}x; same result: "
+              f"{one.best_reward == many.best_reward and one.evaluations == many.evaluations}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--flavour", choices=("native", "python", "both"), default="both")
@@ -107,6 +132,10 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=1,
                         help="also train over this many SubprocVecEnv workers (> 1)")
     parser.add_argument("--env-steps", type=int, default=300)
+    parser.add_argument("--engine-workers", type=int, default=0,
+                        help="also run the baselines on 1 and this many engine workers (> 1)")
+    parser.add_argument("--baseline-budget", type=float, default=7627.0,
+                        help="simulated seconds per baseline (default: one DQN run's)")
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args()
     flavours = FLAVOURS if args.flavour == "both" else (args.flavour,)
@@ -115,6 +144,8 @@ def main() -> None:
     if len(walls) == 2:
         print(f"default training wall time: pythonfmu {walls['python']:.1f} s, native "
               f"{walls['native']:.1f} s: native {walls['python'] / walls['native']:.2f}x faster")
+    if args.engine_workers > 1:
+        bench_baselines({"fmu_dir": str(args.fmu_dir)}, args.baseline_budget, args.engine_workers)
 
 
 if __name__ == "__main__":  # SubprocVecEnv starts its workers by importing this module

@@ -1,22 +1,44 @@
-"""Black-box baselines over the same 7 parameters and reward: random search and scipy's Powell.
+"""Black-box baselines over the same 7 parameters and reward: random search, CMA-ES and Powell.
 
 Each evaluation swims a gait from rest, exactly as the env's reset does (``warmup_time``, then
 ``measure_periods`` periods), and scores it with the env's reward; the budget is simulated
-seconds, counted by the co-simulation itself.
+seconds, counted by the co-simulation itself in the order the gaits were asked: a search stops
+after the evaluation that spends it, as a sequential one would.
+
+Random search and CMA-ES (pycma's ask/tell) evaluate batches of gaits in parallel on an
+:class:`orchestration.engine.Engine`: each worker keeps an env with its FMUs loaded
+(:func:`orchestration.engine.worker_cache`) and resets it per gait, and the scores are taken
+in the order of the batch, so the same seed gives the same search on any number of workers.
+Powell is sequential by nature and runs in this process.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
+import cma
+import gymnasium as gym
 import numpy as np
 from scipy.optimize import minimize
 
+from orchestration.engine import Engine, worker_cache
 from rl.train import TrainConfig, make_env
 
-METHODS = ("random", "powell")
+METHODS = ("random", "cma", "powell")
+PARALLEL_METHODS = ("random", "cma")
+"""The methods that evaluate on the engine."""
+RANDOM_BATCH = 256
+"""Gaits per batch of random search (the last batch is cut to what the budget pays for)."""
+CMA_SIGMA = 0.3
+"""CMA-ES's initial step size, as a fraction of the parameter range."""
+CMA_OPTIONS = {"tolfun": 1e-4, "tolx": 1e-3, "verbose": -9}
+"""A run converges, and restarts, when the rewards of a generation agree to 1e-4 or the gaits
+to 1e-3 rad (as Powell's ``ftol`` and ``xtol``)."""
 
 
 def nominal_training_budget(config: TrainConfig) -> float:
@@ -32,64 +54,115 @@ class BudgetSpent(Exception):
     """The simulation budget ran out during a search."""
 
 
-@dataclass
-class SearchResult:
-    """What one search found, and what it cost."""
+@dataclass(frozen=True)
+class GaitScore:
+    """One gait swum from rest."""
 
-    method: str
-    """``"random"`` or ``"powell"``."""
-    best_parameters: np.ndarray
-    """The best gait evaluated [rad]."""
-    best_reward: float
-    """Its reward, as measured during the search."""
-    evaluations: int
-    """Gaits evaluated."""
+    parameters: np.ndarray
+    """The gait as swum, clipped to the bounds [rad]."""
+    reward: float
+    """The env's reward of its first measurement."""
     simulated_time: float
-    """Seconds simulated [s]."""
-    wall_time: float
-    """Wall-clock seconds of the search [s]."""
+    """Seconds the evaluation simulated [s]."""
+
+
+def score_gaits(env: gym.Env, gaits: Sequence[np.ndarray]) -> list[GaitScore]:
+    """Swim each gait from rest on ``env`` (reset between gaits)."""
+    scores = []
+    for gait in gaits:
+        _, info = env.reset(options={"parameters": gait})
+        scores.append(GaitScore(info["parameters"], info["reward"], info["simulated_time"]))
+    return scores
+
+
+def score_gaits_on_worker(env_key: str, gaits: Sequence[np.ndarray]) -> list[GaitScore]:
+    """An engine task: :func:`score_gaits` on this worker's env of ``env_key`` (its arguments as
+    JSON), made on the worker's first task and kept."""
+    env = worker_cache((__name__, env_key), lambda: make_env(json.loads(env_key)))
+    return score_gaits(env, gaits)
+
+
+class EngineGaits:
+    """Scores batches of gaits on the engine, a chunk of the batch per worker (one round trip
+    each); returns them in the order of the batch."""
+
+    def __init__(self, engine: Engine, env_kwargs: dict) -> None:
+        self._engine = engine
+        self._task = partial(score_gaits_on_worker, json.dumps(env_kwargs, sort_keys=True))
+        self._chunks = engine.workers
+
+    def __call__(self, gaits: Sequence[np.ndarray]) -> list[GaitScore]:
+        edges = np.linspace(0, len(gaits), min(self._chunks, len(gaits)) + 1).astype(int)
+        chunks = [gaits[start:end] for start, end in zip(edges[:-1], edges[1:])]
+        by_index = dict(self._engine.map(self._task, chunks))
+        return [score for index in range(len(chunks)) for score in by_index[index]]
 
 
 class GaitObjective:
-    """The env's reward of a gait swum from rest, with the best seen and the budget kept."""
+    """The rewards of gaits swum from rest, with the best seen and the budget kept.
 
-    def __init__(self, env_kwargs: dict, budget: float) -> None:
-        self._env = make_env(env_kwargs)
-        self._budget = budget
+    :param evaluate: scores a batch of gaits, in order (here, or on the engine).
+    :param budget: simulated seconds the search may spend [s].
+    :param cost: simulated seconds of one evaluation, to size the last batch [s].
+    :param bounds: of every parameter [rad].
+    """
+
+    def __init__(self, evaluate: Callable[[Sequence[np.ndarray]], list[GaitScore]],
+                 budget: float, cost: float, bounds: tuple[float, float]) -> None:
+        self._evaluate, self._budget, self._cost = evaluate, budget, cost
+        self.bounds = bounds
         self.evaluations = 0
+        self.simulated_time = 0.0
         self.best_reward, self.best_parameters = -math.inf, None
 
-    @property
-    def simulated_time(self) -> float:
-        return self._env.unwrapped.swim.simulated_time
+    def affordable(self) -> int:
+        """Evaluations the rest of the budget pays for."""
+        return max(0, math.ceil((self._budget - self.simulated_time) / self._cost))
 
-    @property
-    def bounds(self) -> tuple[float, float]:
-        return self._env.unwrapped.parameter_bounds
-
-    @property
-    def initial_parameters(self) -> np.ndarray:
-        return self._env.unwrapped.initial_parameters
+    def rewards(self, gaits: Sequence[np.ndarray]) -> list[float]:
+        """The rewards of ``gaits``, evaluated together; BudgetSpent if the budget ends before
+        the last of them (those it paid for are counted)."""
+        affordable = self.affordable()
+        scores = self._evaluate(gaits[:affordable]) if affordable else []
+        rewards = []
+        for score in scores:
+            if self.simulated_time >= self._budget:
+                break
+            self.evaluations += 1
+            self.simulated_time += score.simulated_time
+            if score.reward > self.best_reward:
+                self.best_reward, self.best_parameters = score.reward, score.parameters
+            rewards.append(score.reward)
+        if len(rewards) < len(gaits):
+            raise BudgetSpent
+        return rewards
 
     def __call__(self, parameters: np.ndarray) -> float:
-        if self.simulated_time >= self._budget:
-            raise BudgetSpent
-        _, info = self._env.reset(options={"parameters": parameters})
-        self.evaluations += 1
-        if info["reward"] > self.best_reward:
-            self.best_reward, self.best_parameters = info["reward"], info["parameters"]
-        return info["reward"]
-
-    def close(self) -> None:
-        self._env.close()
+        return self.rewards([parameters])[0]
 
 
 def random_search(objective: GaitObjective, rng: np.random.Generator, initial: np.ndarray) -> None:
-    """Uniform gaits in the parameter box, until the budget is spent."""
+    """Uniform gaits in the parameter box, in batches, until the budget is spent."""
     low, high = objective.bounds
     objective(initial)
     while True:
-        objective(rng.uniform(low, high, size=len(initial)))
+        count = min(RANDOM_BATCH, max(objective.affordable(), 1))
+        objective.rewards([rng.uniform(low, high, size=len(initial)) for _ in range(count)])
+
+
+def cma_search(objective: GaitObjective, rng: np.random.Generator, initial: np.ndarray) -> None:
+    """pycma's CMA-ES from the initial gait, a generation per batch; when a run converges it
+    restarts from a uniform gait with twice the population (IPOP), until the budget is spent."""
+    low, high = objective.bounds
+    start, popsize = initial, 4 + int(3 * math.log(len(initial)))  # pycma's default population
+    while True:
+        strategy = cma.CMAEvolutionStrategy(start, CMA_SIGMA * (high - low), {
+            **CMA_OPTIONS, "bounds": [low, high], "popsize": popsize,
+            "seed": int(rng.integers(1, 2**31))})  # pycma takes seed 0 for "from the clock"
+        while not strategy.stop():
+            gaits = strategy.ask()
+            strategy.tell(gaits, [-reward for reward in objective.rewards(gaits)])
+        start, popsize = rng.uniform(low, high, size=len(initial)), 2 * popsize
 
 
 def powell_search(objective: GaitObjective, rng: np.random.Generator, initial: np.ndarray) -> None:
@@ -103,20 +176,47 @@ def powell_search(objective: GaitObjective, rng: np.random.Generator, initial: n
         start = rng.uniform(low, high, size=len(initial))
 
 
-SEARCHES = {"random": random_search, "powell": powell_search}
+SEARCHES = {"random": random_search, "cma": cma_search, "powell": powell_search}
 
 
-def run_baseline(method: str, budget: float, seed: int, config: TrainConfig) -> SearchResult:
-    """Search with ``method`` for ``budget`` simulated seconds."""
-    objective = GaitObjective(config.env_kwargs, budget)
-    initial = objective.initial_parameters
-    started = time.perf_counter()
+@dataclass
+class SearchResult:
+    """What one search found, and what it cost."""
+
+    method: str
+    """``"random"``, ``"cma"`` or ``"powell"``."""
+    best_parameters: np.ndarray
+    """The best gait evaluated [rad]."""
+    best_reward: float
+    """Its reward, as measured during the search."""
+    evaluations: int
+    """Gaits evaluated."""
+    simulated_time: float
+    """Seconds simulated [s]."""
+    wall_time: float
+    """Wall-clock seconds of the search [s]."""
+    workers: int
+    """Processes that evaluated gaits."""
+
+
+def run_baseline(method: str, budget: float, seed: int, config: TrainConfig,
+                 engine: Engine | None = None) -> SearchResult:
+    """Search with ``method`` for ``budget`` simulated seconds: random search and CMA-ES on
+    ``engine`` if given, Powell (and everything without an engine) in this process."""
+    env = make_env(config.env_kwargs)
     try:
-        SEARCHES[method](objective, np.random.default_rng(seed), initial)
-    except BudgetSpent:
-        pass
+        on_engine = engine is not None and method in PARALLEL_METHODS
+        evaluate = EngineGaits(engine, config.env_kwargs) if on_engine else partial(score_gaits, env)
+        fish = env.unwrapped
+        objective = GaitObjective(evaluate, budget, fish.reset_duration, fish.parameter_bounds)
+        started = time.perf_counter()
+        try:
+            SEARCHES[method](objective, np.random.default_rng(seed), fish.initial_parameters)
+        except BudgetSpent:
+            pass
+        wall_time = time.perf_counter() - started
     finally:
-        objective.close()
+        env.close()
     return SearchResult(method, objective.best_parameters, objective.best_reward,
-                        objective.evaluations, objective.simulated_time,
-                        time.perf_counter() - started)
+                        objective.evaluations, objective.simulated_time, wall_time,
+                        engine.workers if on_engine else 1)

@@ -7,6 +7,7 @@ configuration or run folder (the message says which); 130 Ctrl-C.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import logging
@@ -49,6 +50,32 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _seed_list(text: str) -> list[int]:
+    """``0-4`` (a range, both ends in), ``0,2,5``, or both: ``0-2,7``."""
+    seeds = []
+    try:
+        for part in text.split(","):
+            first, sep, last = part.partition("-")
+            span = range(int(first), int(last) + 1) if sep else [int(first)]
+            if not span:
+                raise ValueError
+            seeds += span
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected seeds as 0-4, 0,2,5 or 0-2,7 "
+                                         "(non-negative, ranges ascending)") from None
+    if len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"{text!r}: a seed is given twice")
+    return seeds
+
+
+def _add_engine_options(parser: argparse.ArgumentParser) -> None:
+    engine = parser.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=_positive_int,
+                        help="worker processes of the local Dask cluster (default: the cores)")
+    engine.add_argument("--scheduler", metavar="ADDRESS",
+                        help="an existing Dask scheduler, e.g. tcp://host:8786, instead")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cpg-rl", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="INFO logging")
@@ -58,13 +85,20 @@ def build_parser() -> argparse.ArgumentParser:
     train = commands.add_parser("train", help="train the DQN (Fig. 9(a))")
     train.add_argument("--episodes", type=_positive_int, help="episodes in all (default 60)")
     train.add_argument("--seed", type=int, help="default 0")
-    train.add_argument("--out", type=Path, help="run folder (default results/dqn-seed<S>)")
+    train.add_argument("--seeds", type=_seed_list, metavar="LIST",
+                       help="one training per seed on the engine, e.g. 0-4 or 0,2,5: run folders "
+                            "OUT/seed-S, OUT/seeds.csv, seeds.json, training_curves.png")
+    train.add_argument("--out", type=Path, help="run folder (default results/dqn-seed<S>; with "
+                                                "--seeds, results/dqn-seeds)")
+    train.add_argument("--baseline", type=Path, metavar="JSON",
+                       help="with --seeds: a baseline.json, for the ratio to its best search")
     train.add_argument("--resume", type=Path, metavar="DIR",
                        help="continue the run in DIR from its last checkpoint")
     train.add_argument("--checkpoint-every", type=_positive_int, help="episodes (default 5)")
     train.add_argument("--hidden-width", type=_positive_int, help="units per hidden layer (64)")
     train.add_argument("--n-envs", type=_positive_int, help="parallel envs (SubprocVecEnv)")
     train.add_argument("--env", type=_env_argument, action="append", default=[], help=env_help)
+    _add_engine_options(train)
 
     evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
     evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR")
@@ -74,8 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     optimize.add_argument("--actions", type=_positive_int, default=60,
                           help="actions in the swim (default 60)")
 
-    baseline = commands.add_parser("baseline", help="random search and Powell, same reward")
-    baseline.add_argument("--method", choices=("random", "powell", "all"), default="all")
+    baseline = commands.add_parser("baseline", help="random search, CMA-ES and Powell, same reward")
+    baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all")
     baseline.add_argument("--budget", type=_positive_float,
                           help="simulated seconds per method (default: --budget-factor x the "
                                "simulated seconds of --run, else of a default training run)")
@@ -85,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     baseline.add_argument("--seed", type=int, default=0)
     baseline.add_argument("--out", type=Path, default=Path("results") / "baseline")
     baseline.add_argument("--env", type=_env_argument, action="append", default=[], help=env_help)
+    _add_engine_options(baseline)
     return parser
 
 
@@ -94,6 +129,12 @@ def _train(args: argparse.Namespace) -> int:
     overrides = {"seed": args.seed, "episodes": args.episodes,
                  "checkpoint_every": args.checkpoint_every, "hidden_width": args.hidden_width,
                  "n_envs": args.n_envs}
+    if args.seeds is not None:
+        return _train_seeds(args, overrides)
+    alone = [flag for flag, given in (("--baseline", args.baseline), ("--workers", args.workers),
+                                      ("--scheduler", args.scheduler)) if given is not None]
+    if alone:
+        raise RunError(f"{', '.join(alone)}: only with --seeds")
     if args.resume is not None:
         fixed = [f"--{k.replace('_', '-')}" for k, v in overrides.items()
                  if v is not None and k != "episodes"]
@@ -118,6 +159,24 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_seeds(args: argparse.Namespace, overrides: dict) -> int:
+    from rl.seeds import format_seed_table, train_seeds
+    from rl.train import RunError, TrainConfig
+
+    excluded = [flag for flag, given in (("--seed", args.seed), ("--resume", args.resume))
+                if given is not None]
+    if excluded:
+        raise RunError(f"--seeds excludes {', '.join(excluded)}")
+    config = TrainConfig(env_kwargs=dict(args.env),
+                         **{k: v for k, v in overrides.items() if v is not None})
+    out = args.out or Path("results") / "dqn-seeds"
+    result = train_seeds(config, args.seeds, out, args.workers, args.scheduler, args.baseline)
+    print(format_seed_table(result.results, result.summary))
+    print(f"{len(args.seeds)} trainings on {result.workers} workers in {result.wall_time:.1f} s "
+          f"-> {out / 'seeds.csv'}, {out / 'training_curves.png'}")
+    return 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from rl.evaluate import evaluate_run
 
@@ -137,7 +196,8 @@ def _optimize(args: argparse.Namespace) -> int:
 
 
 def _baseline(args: argparse.Namespace) -> int:
-    from rl.baseline import METHODS, nominal_training_budget, run_baseline
+    from orchestration.engine import Engine
+    from rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
     from rl.evaluate import evaluate_gaits, format_table, load_run
     from rl.swim import PAPER_INITIAL_GAIT
     from rl.train import RunError, TrainConfig, check_env_kwargs, gait_from_names, load_state
@@ -155,13 +215,18 @@ def _baseline(args: argparse.Namespace) -> int:
         check_env_kwargs(config.env_kwargs)
         run_budget = nominal_training_budget(config)
     budget = args.budget or args.budget_factor * run_budget
+    methods = METHODS if args.method == "all" else (args.method,)
     results = []
-    for method in (METHODS if args.method == "all" else (args.method,)):
-        result = run_baseline(method, budget, args.seed, config)
-        results.append(result)
-        print(f"{method}: {result.evaluations} gaits, {result.simulated_time:.0f} s simulated, "
-              f"{result.wall_time:.1f} s wall; best reward {result.best_reward:.3f}")
-        gaits[method] = result.best_parameters
+    with contextlib.ExitStack() as stack:
+        engine = (stack.enter_context(Engine(workers=args.workers, scheduler=args.scheduler))
+                  if any(m in PARALLEL_METHODS for m in methods) else None)
+        for method in methods:
+            result = run_baseline(method, budget, args.seed, config, engine)
+            results.append(result)
+            print(f"{method}: {result.evaluations} gaits, {result.simulated_time:.0f} s "
+                  f"simulated, {result.wall_time:.1f} s wall on {result.workers} workers; best "
+                  f"reward {result.best_reward:.3f}")
+            gaits[method] = result.best_parameters
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
     evaluations = evaluate_gaits({"initial": initial, **gaits}, config.env_kwargs)
     print(format_table(evaluations))
@@ -183,6 +248,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    if not args.verbose:  # Dask logs its cluster's every start and stop at INFO
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     from rl.train import RunError
 
     try:

@@ -355,20 +355,31 @@ def read_episodes(run_dir: Path) -> dict[str, np.ndarray]:
     return {name: np.array([float(row[name]) for row in rows]) for name in EPISODE_COLUMNS}
 
 
-def plot_training_curve(run_dir: Path) -> Path:
-    """Fig. 9(a): the mean reward per action of each episode, and the best reward so far."""
+def plot_training_curves(runs: dict[str, Path], path: Path, reference: tuple[str, float] | None = None,
+                         title: str = "DQN training on nacpg/FishSwim-v0 (Fig. 9(a))") -> Path:
+    """Fig. 9(a) of each run, labelled by its key: the mean reward per action of each episode
+    (solid), the best reward so far (dashed), and a ``(label, reward)`` reference line."""
     from matplotlib.figure import Figure
 
-    episodes = read_episodes(run_dir)
     figure = Figure(figsize=(6, 3.5))
     axes = figure.subplots()
-    axes.plot(episodes["episode"], episodes["mean_reward"], label="mean reward per action")
-    axes.plot(episodes["episode"], episodes["best_reward"], label="best reward so far")
+    for (label, run_dir), colour in zip(runs.items(), (f"C{i}" for i in range(len(runs)))):
+        episodes = read_episodes(run_dir)
+        axes.plot(episodes["episode"], episodes["mean_reward"], color=colour, lw=1,
+                  label=f"{label}mean reward per action")
+        axes.plot(episodes["episode"], episodes["best_reward"], color=colour, ls="--",
+                  label=f"{label}best reward so far")
+    if reference is not None:
+        axes.axhline(reference[1], color="black", lw=0.8, ls=":", label=reference[0])
     axes.set_xlabel("episode")
     axes.set_ylabel("reward")
-    axes.set_title("DQN training on nacpg/FishSwim-v0 (Fig. 9(a))")
-    axes.legend()
+    axes.set_title(title)
+    axes.legend(fontsize=7 if len(runs) > 1 else None)
     figure.tight_layout()
-    path = run_dir / "training_curve.png"
     figure.savefig(path, dpi=120)
     return path
+
+
+def plot_training_curve(run_dir: Path) -> Path:
+    """Fig. 9(a) of one run: ``training_curve.png`` in its folder."""
+    return plot_training_curves({"": run_dir}, run_dir / "training_curve.png")

@@ -14,6 +14,12 @@ TINY_ENV = {"warmup_time": 1.0, "settle_time": 0.5, "measure_periods": 1, "max_a
 """An episode of 6.5 simulated seconds (a few tens of ms): enough to exercise everything."""
 
 
+def env_args(fmu_dir) -> list[str]:
+    """``--env KEY=VALUE`` of the tiny env on the session's FMUs."""
+    pairs = {**TINY_ENV, "fmu_dir": str(fmu_dir)}
+    return [arg for k, v in pairs.items() for arg in ("--env", f"{k}={v}")]
+
+
 @pytest.fixture(autouse=True)
 def scratch_tmpdir(tmp_path, monkeypatch):
     """SB3 and torch leave folders in TMPDIR: keep them in the test's own folder."""

@@ -5,16 +5,11 @@ from __future__ import annotations
 import json
 
 import pytest
-from rl_fixtures import TINY_ENV, scratch_tmpdir  # noqa: F401
+from rl_fixtures import env_args, scratch_tmpdir  # noqa: F401
 
 from rl import cli
 
 pytestmark = pytest.mark.integration
-
-
-def env_args(fmu_dir) -> list[str]:
-    pairs = {**TINY_ENV, "fmu_dir": str(fmu_dir)}
-    return [arg for k, v in pairs.items() for arg in ("--env", f"{k}={v}")]
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +31,17 @@ def trained_run(fmu_dir, tmp_path_factory):
     (["train", "--resume", "run", "--env", "settle_time=1"], "--env cannot change"),
     (["evaluate", "no-such-run"], "not a training configuration"),
     (["optimize"], "--agent"),
-    (["baseline", "--method", "cma"], "invalid choice"),
+    (["baseline", "--method", "bogus"], "invalid choice"),
+    (["baseline", "--workers", "0"], "must be >= 1"),
+    (["baseline", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),
+    (["train", "--seeds", "4-0"], "expected seeds as 0-4, 0,2,5"),
+    (["train", "--seeds", "a"], "expected seeds as 0-4, 0,2,5"),
+    (["train", "--seeds", "-1"], "expected seeds as 0-4, 0,2,5"),
+    (["train", "--seeds", "0,1,1"], "a seed is given twice"),
+    (["train", "--seeds", "0-1", "--seed", "3"], "--seeds excludes --seed"),
+    (["train", "--seeds", "0-1", "--n-envs", "2"], "n_envs must be 1"),
+    (["train", "--seeds", "0-1", "--baseline", "missing.json"], "not a baseline report"),
+    (["train", "--workers", "2"], "--workers: only with --seeds"),
     (["baseline", "--budget", "-5"], "must be > 0"),
     (["frobnicate"], "invalid choice"),
 ])
@@ -78,9 +83,10 @@ def test_baseline_spends_its_budget_and_compares_with_the_run(trained_run, tmp_p
     assert cli.main(["baseline", "--run", str(trained_run), "--budget", "20",
                      "--out", str(out)]) == 0
     report = json.loads((out / "baseline.json").read_text())
-    assert [s["method"] for s in report["searches"]] == ["random", "powell"]
+    assert [s["method"] for s in report["searches"]] == ["random", "cma", "powell"]
     for search in report["searches"]:
         assert 20 <= search["simulated_time"] < 20 + 2.0  # one evaluation costs 2 s
         assert search["evaluations"] == 10
-    assert [e["name"] for e in report["evaluations"]] == ["initial", "DQN", "random", "powell"]
+    assert [e["name"] for e in report["evaluations"]] == ["initial", "DQN", "random", "cma",
+                                                          "powell"]
     assert "| powell |" in capsys.readouterr().out
