@@ -72,7 +72,9 @@ class Engine:
             for future in as_completed(futures):
                 yield futures[future], future.result()
         finally:  # a failure, or a caller that stops early: the rest need not run
-            self._client.cancel(list(futures))
+            unfinished = [future for future in futures if not future.done()]
+            if unfinished:  # (a round trip to the scheduler: only when there is something to stop)
+                self._client.cancel(unfinished)
 
     def close(self) -> None:
         self._client.close()
