@@ -1,4 +1,4 @@
-"""The ``orchestrate`` command line: build, run, validate, export-ssp.
+"""The ``orchestrate`` command line: build, run, sweep, validate, export-ssp.
 
 Exit status: 0 done (also when an FMI 3.0 FMU ended the simulation early: summary.json's notes
 say which and when); 1 an FMU failed during the run (results so far are written); 2 the scenario
@@ -12,6 +12,7 @@ import argparse
 import logging
 import sys
 import time as clock
+import warnings
 from pathlib import Path
 
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
@@ -22,6 +23,8 @@ from orchestration.results import RunOutcome, metric_lines, plan_metrics, write_
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROGRESS_UPDATES = 200
 """The progress bar is updated this many times per run."""
+PARETO_LINES = 10
+"""Non-dominated points a sweep prints (pareto.csv has them all)."""
 
 logger = logging.getLogger(__name__)
 
@@ -96,10 +99,10 @@ def _fmi_call_logger(args: argparse.Namespace):
     return (lambda line: print(f"[FMI] {line}", file=sys.stderr)) if args.fmi_logging else None
 
 
-def _progress(total: int):
+def _progress(total: int, unit: str = "step"):
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True,
+    return tqdm(total=total, unit=unit, disable=not sys.stderr.isatty(), dynamic_ncols=True,
                 file=sys.stderr)
 
 
@@ -171,6 +174,79 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _define_sweep(args: argparse.Namespace):
+    """The checked sweep and its folder; raises ConfigError listing every problem: the command
+    line's, the scenario's and the sweep's."""
+    from orchestration.sweep import NOTHING_VARIED, define_sweep, parse_constraint, parse_vary
+
+    problems: list[Problem] = []
+    varies, constraints = [], []
+    for option, texts, parse, found in (("--vary", args.vary, parse_vary, varies),
+                                        ("--constraint", args.constraint, parse_constraint, constraints)):
+        for text in texts or ():
+            try:
+                found.append(parse(text))
+            except ValueError as error:
+                problems.append(Problem(f"{option} {text}: {error}"))
+    if not args.vary:
+        problems.append(Problem(NOTHING_VARIED))
+    try:
+        system = _system(args)
+    except ConfigError as error:
+        raise ConfigError(list(error.problems) + problems, error.source) from None
+    method = "random" if args.random else "lhs" if args.lhs else "grid"
+    try:
+        sweep = define_sweep(system, Path(args.fmu_dir), varies, method, args.random or args.lhs, args.seed,
+                             constraints, args.set or ())
+        folder = Path(args.out) if args.out else Path("results") / f"{system.scenario.name}-sweep"
+        problems += sweep.check_folder(folder)
+    except ConfigError as error:
+        problems += error.problems
+    finally:
+        system.close()
+    if problems:
+        raise ConfigError(list(dict.fromkeys(problems)), str(args.scenario))
+    return sweep, folder
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from orchestration.engine import Engine
+    from orchestration.sweep import run_sweep, write_figures
+
+    try:
+        sweep, folder = _define_sweep(args)
+    except ConfigError as error:
+        return _print_problems(error)
+    import distributed  # its import sets its loggers' levels: quieter after it, unless -v
+
+    logging.getLogger(distributed.__name__).setLevel(logging.INFO if args.verbose else logging.WARNING)
+    warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)  # the dashboard's: unused
+    try:
+        engine = Engine(args.workers, args.scheduler)
+    except (OSError, TimeoutError) as error:
+        print(f"orchestrate sweep: cannot start or reach the Dask cluster: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    with engine, _progress(0, "point") as bar:
+        workers = engine.workers
+        try:
+            report = run_sweep(sweep, folder, engine, bar)
+        except KeyboardInterrupt:
+            print(f"orchestrate sweep: interrupted; the points done are in {folder / 'sweep.csv'}: run the "
+                  f"same command again to complete it", file=sys.stderr)
+            return EXIT_INTERRUPTED
+    figures = write_figures(sweep, folder)
+    print(f"{sweep.definition['points']} points ({report.ran} run now, {report.points - report.ran} done before; "
+          f"{report.failed} failed) in {report.wall_time:.2f} s on {workers} workers; results in {folder}")
+    print(f"  files: {', '.join(['sweep.json', 'sweep.csv', *(f.name for f in figures.files)])}")
+    if figures.front:
+        print(f"  non-dominated (faster with less swing): {len(figures.front)} points, least swing first:")
+        for row in figures.front[:PARETO_LINES]:
+            values = ", ".join(f"{name} = {float(row[name]):.4g}" for name in sweep.job.names)
+            speed, swing = (float(row[column]) for column in figures.objectives)
+            print(f"    #{row['index']} {values}: {speed:.3f} m/s, V_range {swing:.3f} m/s")
+    return EXIT_OK
+
+
 def _validate(args: argparse.Namespace) -> int:
     from orchestration.execution import Execution
 
@@ -215,6 +291,13 @@ def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stop at T seconds instead of the scenario's stop_time")
 
 
+def _count(text: str) -> int:
+    count = int(text)
+    if count < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return count
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="orchestrate", description="Build and run the NA-CPG / robotic fish co-simulation."
@@ -236,6 +319,29 @@ def make_parser() -> argparse.ArgumentParser:
                      help="results folder (default: the scenario's `results`, else "
                           "results/<name>)")
     run.set_defaults(handler=_run)
+
+    sweep = commands.add_parser("sweep", help="run a scenario at many points of a parameter space, on a "
+                                              "Dask cluster; write sweep.csv and plots")
+    _add_scenario_arguments(sweep)
+    sweep.add_argument("--vary", action="append", metavar="COMP.VAR=SPEC",
+                       help="LOW..HIGH[:COUNT] with an optional unit (5..60 deg:12), or V1,V2,... (a grid's "
+                            "values); repeatable")
+    methods = sweep.add_mutually_exclusive_group()
+    methods.add_argument("--grid", action="store_true", help="every combination of the grid values (default)")
+    methods.add_argument("--random", type=_count, metavar="N", help="N uniform random points")
+    methods.add_argument("--lhs", type=_count, metavar="N", help="a Latin hypercube of N points")
+    sweep.add_argument("--seed", type=int, default=0, help="of --random and --lhs (default: %(default)s)")
+    sweep.add_argument("--constraint", action="append", metavar="EXPR",
+                       help="comparisons of varied variables and numbers with units, 'cpg.A_1 <= cpg.A_2 "
+                            "<= 40 deg'; grid points that violate one are left out, samples drawn again; "
+                            "repeatable")
+    sweep.add_argument("--out", metavar="DIR", help="the sweep's folder (default: results/<name>-sweep); "
+                                                    "a rerun into it runs only the missing points")
+    engines = sweep.add_mutually_exclusive_group()
+    engines.add_argument("--workers", type=_count, metavar="N",
+                         help="worker processes of a local Dask cluster (default: one per core)")
+    engines.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:8786")
+    sweep.set_defaults(handler=_sweep)
 
     validate = commands.add_parser("validate", help="check a scenario without running it")
     _add_scenario_arguments(validate)

@@ -24,6 +24,11 @@ SETTLE = 5.0
 """Seconds skipped at the start of each window, at most half the window [s]."""
 
 
+WINDOW_METRICS = ("period", "mean_speed", "lateral_velocity_swing", "yaw_peak_to_peak", "strouhal_number",
+                  "body_lengths_per_second", "cost_of_transport")
+"""What :func:`swimming_metrics` gives for each window besides its bounds ``from`` and ``to``."""
+
+
 def _window_metrics(simulation, params, time: np.ndarray, fish: Mapping[str, np.ndarray],
                     period: float, settle: float) -> dict[str, float]:
     arrays = {**fish, "theta": np.column_stack([fish[f"theta_{k}"] for k in range(1, 5)])}

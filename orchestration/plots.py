@@ -74,3 +74,53 @@ def write_plots(arrays: Mapping[str, np.ndarray], folder: Path) -> list[Path]:
         written.append(_time_plot(folder / "outputs.png", "Recorded outputs", "value", time,
                                   columns))
     return written
+
+
+def sweep_plot(path: Path, names: list[str], points: np.ndarray, metrics: Mapping[str, np.ndarray],
+               grid: bool) -> Path:
+    """sweep.png: for one varied variable, each metric against it (a line); for two, a heat map
+    of the first metric (a scatter coloured by it for random samples); for more, the first
+    metric against each variable. Failed points are NaN: gaps."""
+    label, values = next(iter(metrics.items()))
+    if len(names) == 1:
+        figure, axes = _figure(f"Sweep of {names[0]}", names[0], ", ".join(metrics))
+        order = np.argsort(points[:, 0])
+        for name, column in metrics.items():
+            axes.plot(points[order, 0], column[order], marker="o", markersize=3, label=name)
+        axes.legend(fontsize="small")
+    elif len(names) == 2:
+        figure, axes = _figure(f"{label} over {names[0]} and {names[1]}", names[0], names[1])
+        if grid:
+            xs, ys = np.unique(points[:, 0]), np.unique(points[:, 1])
+            image = np.full((len(ys), len(xs)), np.nan)
+            image[np.searchsorted(ys, points[:, 1]), np.searchsorted(xs, points[:, 0])] = values
+            shown = axes.pcolormesh(xs, ys, image, shading="nearest", cmap="viridis")
+        else:
+            shown = axes.scatter(points[:, 0], points[:, 1], c=values, s=12, cmap="viridis")
+        figure.colorbar(shown, ax=axes, label=label)
+    else:
+        from matplotlib.figure import Figure
+
+        columns = min(len(names), 4)
+        rows = -(-len(names) // columns)
+        figure = Figure(figsize=(3.2 * columns, 2.8 * rows), layout="constrained")
+        for k, name in enumerate(names):
+            axes = figure.add_subplot(rows, columns, k + 1)
+            axes.scatter(points[:, k], values, s=4, alpha=0.6)
+            axes.set_xlabel(name)
+            axes.set_ylabel(label)
+            axes.grid(True, alpha=0.3)
+    figure.savefig(path, dpi=110)
+    return path
+
+
+def pareto_plot(path: Path, speed: np.ndarray, swing: np.ndarray, front: np.ndarray) -> Path:
+    """pareto.png: mean speed against V_range, the non-dominated points marked and joined."""
+    figure, axes = _figure("Speed against lateral swing", "V_range [m/s]", "mean speed [m/s]")
+    axes.scatter(swing[~front], speed[~front], s=8, alpha=0.5, label="gaits")
+    order = np.argsort(swing[front])
+    axes.plot(swing[front][order], speed[front][order], color="tab:red", marker="o", markersize=4,
+              drawstyle="steps-post", label=f"non-dominated ({int(front.sum())})")
+    axes.legend(fontsize="small")
+    figure.savefig(path, dpi=110)
+    return path

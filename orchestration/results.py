@@ -57,6 +57,19 @@ def plan_metrics(system: System) -> tuple[System, list[FishPlan]]:
     return dataclasses.replace(system, outputs=tuple(dict.fromkeys(outputs))), plans
 
 
+def run_metrics(execution, plans: list[FishPlan], arrays: dict, notes: list[str]) -> dict:
+    """The swimming metrics of every fish, ``{component: [window, ...]}``, from the recorded
+    ``arrays``; what is missing is added to ``notes``."""
+    system = execution.system
+    event_times = [system.start_time + e.step * system.step_size for e in system.events]
+    metrics = {}
+    for plan in plans:
+        metrics[plan.component], found = swimming_metrics(
+            arrays, plan.component, plan.omega, event_times, plan.parameters)
+        notes.extend(f"{plan.component}: {note}" for note in found)
+    return metrics
+
+
 def write_results(execution, folder: Path, columns: list[str], plans: list[FishPlan],
                   outcome: RunOutcome, total_wall: float) -> dict:
     """Write everything recorded so far and return the summary; called once, after the run
@@ -65,12 +78,7 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
     folder.mkdir(parents=True, exist_ok=True)
     write_csv(recorder, folder / "timeseries.csv", columns)
     arrays = recorder.arrays()
-    event_times = [system.start_time + e.step * system.step_size for e in system.events]
-    metrics = {}
-    for plan in plans:
-        metrics[plan.component], notes = swimming_metrics(
-            arrays, plan.component, plan.omega, event_times, plan.parameters)
-        outcome.notes.extend(f"{plan.component}: {note}" for note in notes)
+    metrics = run_metrics(execution, plans, arrays, outcome.notes)
     plots = write_plots({k: arrays[k] for k in ["time", *columns]}, folder) \
         if len(recorder) > 1 else []
     summary = {
