@@ -50,7 +50,7 @@ class Engine:
         self._cluster = None
         if scheduler is None:
             self._cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                         processes=True, dashboard_address=None)
+                                         processes=True, dashboard_address=":0")  # any free port
             self._client = Client(self._cluster)
         else:
             self._client = Client(scheduler)

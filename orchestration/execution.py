@@ -152,6 +152,7 @@ class Execution:
         the FMU's log line, into one ConfigError.
         """
         started = clock.perf_counter()
+        self._initialized = False  # until this one succeeds: a failed one leaves nothing to terminate
         self.step_count = 0
         self.failure = None
         self.ended_by = None
