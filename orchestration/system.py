@@ -367,9 +367,13 @@ class _Checker:
         return sorted(found, key=lambda e: e.step)
 
     def outputs(self) -> list[tuple[str, Variable]]:
-        if self.scenario.outputs is None:
-            return [(name, v) for name, spec in self.components.items()
-                    for v in spec.model.outputs() if v.is_signal]
+        if self.scenario.outputs is None:  # every output the master can record, and say which not
+            every = [(name, v) for name, spec in self.components.items() for v in spec.model.outputs()]
+            skipped = [f"{name}.{v.name} ({v.type})" for name, v in every if not v.is_signal]
+            if skipped:
+                logger.warning("%d outputs are not recorded (only Real and Float64 ones are): %s",
+                               len(skipped), ", ".join(skipped))
+            return [(name, v) for name, v in every if v.is_signal]
         found: list[tuple[str, Variable]] = []
         for ref in self.scenario.outputs:
             item = self.lookup(ref)

@@ -263,3 +263,15 @@ def test_mixed_fmi_versions_equal_the_fmi2_run_bit_for_bit(fmi3_dir, cpg, fish):
     assert reference.keys() == mixed.keys()
     for name in reference:
         np.testing.assert_array_equal(mixed[name], reference[name], err_msg=name)
+
+
+def test_outputs_the_master_cannot_record_are_named_when_every_output_is_recorded(types3, caplog):
+    arrays = run(f"""\
+        stop_time: 0.2
+        step_size: 0.1
+        components:
+          t3: {{fmu: {types3}}}
+        """)
+    assert "t3.y" in arrays and "t3.count" not in arrays
+    warned = [r.getMessage() for r in caplog.records if "not recorded" in r.getMessage()]
+    assert len(warned) == 1 and "t3.count (Int32)" in warned[0] and "t3.echo (String)" in warned[0]
