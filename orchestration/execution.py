@@ -119,6 +119,7 @@ class Execution:
         self._errored: set[str] = set()
         """Components that answered fmi2Error or fmi2Fatal: FMI allows them no fmi2Terminate."""
         self._initialized = False
+        self._closed = False
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | str | Path, fmu_dir: Path = DEFAULT_OUT,
@@ -151,6 +152,7 @@ class Execution:
         A start value an FMU refuses is a scenario problem: every refusal is collected, with
         the FMU's log line, into one ConfigError.
         """
+        self._require_open()
         started = clock.perf_counter()
         self._initialized = False  # until this one succeeds: a failed one leaves nothing to terminate
         self.step_count = 0
@@ -204,6 +206,7 @@ class Execution:
         ``start`` overrides start values for this run, ``{"cpg.A_1": "12 deg"}``: the FMUs start
         from them rather than change to them (a CPG starts on its new limit cycle).
         """
+        self._require_open()
         assignments = self.system.assignments(self._settings(start or {}), during_run=False)
         for name, instance in self.instances.items():
             if name in self._fatal:
@@ -213,8 +216,13 @@ class Execution:
         self._errored.clear()
         self.initialize(assignments)
 
+    def _require_open(self) -> None:
+        if self._closed:
+            raise CosimError("the execution is closed: its FMUs are freed; make a new one")
+
     def close(self) -> None:
-        """Terminate (unless an FMU failed with an error) and free every FMU."""
+        """Terminate (unless an FMU failed with an error) and free every FMU; safe to call twice."""
+        self._closed = True
         for name, instance in self.instances.items():
             if self._initialized and name not in self._errored:
                 try:
@@ -245,6 +253,7 @@ class Execution:
         FMUs share this interpreter, and pythonfmu turns an exception in a slave into fmi2Fatal.
         A second Ctrl-C interrupts at once.
         """
+        self._require_open()
         if not self._initialized:
             raise CosimError("initialize() the execution before stepping")
         if self.failure is not None:
@@ -324,6 +333,7 @@ class Execution:
         Names, causality, units and declared ranges are checked first; nothing is set if any
         value is wrong (ConfigError lists them all).
         """
+        self._require_open()
         self._apply(self.system.assignments(self._settings(values)))
 
     @staticmethod
@@ -341,6 +351,7 @@ class Execution:
 
     def get(self, name: str) -> float:
         """The current value of ``component.variable``."""
+        self._require_open()
         component, variable = self.system.variable(name)
         index = self.algorithm.index.get((component, variable.name))
         if index is not None:

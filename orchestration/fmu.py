@@ -57,7 +57,7 @@ from fmpy.fmi3 import (
 from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
 
-from orchestration.errors import ConfigError, FmuCallError, Problem
+from orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
 
 logger = logging.getLogger(__name__)
 
@@ -599,6 +599,8 @@ class FmuInstance:
 
     # --- calls -----------------------------------------------------------------------------
     def _call(self, method: Callable, *args, **kwargs):
+        if self._freed:  # the library may be unloaded: a call would crash the process
+            raise CosimError(f"component '{self.name}': its FMU instance is freed")
         try:
             return method(*args, **kwargs)
         except FMICallException as error:

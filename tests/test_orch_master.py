@@ -14,7 +14,7 @@ from orch_fixtures import FIXTURES, write_scenario
 
 from orchestration.build import Component, build_component
 from orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
-from orchestration.errors import ConfigError, FmuCallError
+from orchestration.errors import ConfigError, CosimError, FmuCallError
 from orchestration.execution import Execution
 from orchestration.system import resolve
 from orchestration.units import UNITS, UnitError
@@ -333,3 +333,15 @@ def test_output_interval_records_every_kth_step(tmp_path, fixture_fmus):
         np.testing.assert_array_equal(sparse[name], values[::5])
     with pytest.raises(ConfigError, match="output_interval 0.015 s is not a whole number"):
         run(tmp_path, fixture_fmus, extra="output_interval: 0.015\n")
+
+
+def test_an_execution_used_after_close_raises_instead_of_crashing(tmp_path, fixture_fmus):
+    execution = Execution.from_scenario(brittle_pair(tmp_path, fixture_fmus, "{fail_at: 9}"))
+    execution.initialize()
+    execution.step(3)
+    execution.close()
+    execution.close()  # twice is fine
+    for use in (execution.reset, execution.initialize, lambda: execution.set_values({"src.amplitude": 1.0}),
+                lambda: execution.get("brittle.y"), lambda: execution.step(1)):
+        with pytest.raises(CosimError, match="closed"):
+            use()
