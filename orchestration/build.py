@@ -30,13 +30,15 @@ import sys
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 from orchestration import native
 
 logger = logging.getLogger(__name__)
 
-COMPONENTS_DIR = Path(__file__).resolve().parents[1] / "components"
+COMPONENTS_DIR = Path(resources.files("orchestration.components"))
+"""The repository's ``components/``, installed as ``orchestration.components``."""
 DEFAULT_OUT = Path("build") / "fmus"
 DIGEST_ENTRY = "resources/sources.sha256"
 

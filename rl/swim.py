@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestration import examples
 from orchestration.build import DEFAULT_OUT
 from orchestration.config import load_scenario, parse_variable_ref
 from orchestration.errors import CosimError
@@ -27,7 +28,7 @@ GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
 """The CPG inputs a gait sets, in order."""
 PAPER_INITIAL_GAIT = tuple(math.radians(d) for d in (10, 15, 20, 25, 30, 15, 15))
 """The paper's initial gait (section 4.2) [rad]."""
-DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fish-initial-gait.yaml"
+DEFAULT_SCENARIO = examples.example("fish-initial-gait")
 """NACPG.fmu driving RoboticFish.fmu at 1 Hz; any scenario with a ``cpg`` and a ``fish`` works."""
 CPG, FISH = "cpg", "fish"
 MEASURED = ("x", "y", "psi", "vx", "vy", "r", "u", "theta_1", "theta_2", "theta_3", "theta_4")
