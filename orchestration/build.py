@@ -12,7 +12,8 @@
   InitialUnknowns; see ``fmu_support``), so a build is pythonfmu's, run in a child interpreter.
   The native flavours take their model descriptions from this one, so they are interchangeable.
 
-A built-in component's name is its FMU's path under the output folder without ``.fmu``; scenarios
+A built-in component's name is its FMU's path under the output folder (by default the per-user
+cache, :data:`DEFAULT_OUT`) without ``.fmu``; scenarios
 refer to them by it (``fmu: NACPG``, ``fmu: python/NACPG``, ``fmu: fmi3/NACPG``). Each FMU carries a digest of the
 sources it was built from (``resources/sources.sha256``): :func:`is_current` tells a stale build,
 which matters more than usual because pythonfmu runs every FMU in the host's interpreter, where
@@ -33,13 +34,14 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import platformdirs
+
 from orchestration import native
 
 logger = logging.getLogger(__name__)
 
 COMPONENTS_DIR = Path(resources.files("orchestration.components"))
 """The repository's ``components/``, installed as ``orchestration.components``."""
-DEFAULT_OUT = Path("build") / "fmus"
 DIGEST_ENTRY = "resources/sources.sha256"
 
 
@@ -129,6 +131,18 @@ def source_digest(component: Component) -> str:
             digest.update(path.name.encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+def cache_dir() -> Path:
+    """The per-user cache of the built-in FMUs (``~/.cache/nacpg-cosim/fmus/<key>`` on Linux): one
+    folder for each state of the sources, keyed by their digests, so neither the working directory
+    nor another version of the package matters."""
+    key = hashlib.sha256(" ".join(source_digest(component) for component in COMPONENTS.values()).encode())
+    return Path(platformdirs.user_cache_dir("nacpg-cosim")) / "fmus" / key.hexdigest()[:16]
+
+
+DEFAULT_OUT = cache_dir()
+"""Where ``orchestrate`` builds the built-in FMUs and looks for them when no folder is given."""
 
 
 def is_current(component: Component, fmu: Path) -> bool:

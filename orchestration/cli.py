@@ -284,7 +284,8 @@ def _export_ssp(args: argparse.Namespace) -> int:
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario YAML file")
     parser.add_argument("--fmu-dir", default=str(DEFAULT_OUT),
-                        help="where built-in components' FMUs are (default: %(default)s)")
+                        help="where built-in components' FMUs are, built there when missing or stale "
+                             "(default: the per-user cache %(default)s)")
     parser.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
                         help="start value, with an optional unit (10 deg, 1 Hz); repeatable")
     parser.add_argument("--stop-time", type=float, metavar="T",
@@ -307,7 +308,8 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", help="build the project's FMUs")
-    build.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default: %(default)s)")
+    build.add_argument("--out", default=str(DEFAULT_OUT),
+                       help="output folder (default: the per-user cache, where run looks: %(default)s)")
     build.add_argument("component", nargs="*",
                        help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
     build.set_defaults(handler=_build)

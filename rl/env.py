@@ -122,7 +122,7 @@ class NacpgFishEnv(gym.Env):
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
     | `max_actions` | int | 30 | actions per episode |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
-    | `fmu_dir` | path | build/fmus | where the FMUs are |
+    | `fmu_dir` | path | the per-user cache | where the FMUs are (`orchestration.build.DEFAULT_OUT`) |
     | `report_wall_time` | bool | True | put `cosim_wall_time` in the info (see below) |
     | `render_mode` | str | None | `"rgb_array"` |
 

@@ -3,7 +3,8 @@
 :func:`locate_kernel` looks, in this order, for
 
 1. the library shipped beside this file (``orchestrate build`` compiles it into the FMU);
-2. the per-user cache ``~/.cache/nacpg-cosim/`` (``$XDG_CACHE_HOME`` honoured), compiling it
+2. the per-user cache (platformdirs': ``~/.cache/nacpg-cosim/`` on Linux, ``$XDG_CACHE_HOME``
+   honoured), compiling it
    there on first use;
 
 and returns None with a logged warning when neither works (no compiler), so callers fall back
@@ -62,8 +63,10 @@ def library_name() -> str:
 
 def cache_dir() -> Path:
     """Per-user folder for compiled kernels."""
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "nacpg-cosim"
+    # Imported here: an FMU ships a compiled kernel and needs the cache only if that one fails to load.
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("nacpg-cosim"))
 
 
 def find_compiler() -> str | None:
