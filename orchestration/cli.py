@@ -1,4 +1,4 @@
-"""The ``orchestrate`` command line: build, run, sweep, validate, export-ssp.
+"""The ``orchestrate`` command line: build, run, sweep, validate, export-ssp, example.
 
 Exit status: 0 done (also when an FMI 3.0 FMU ended the simulation early: summary.json's notes
 say which and when); 1 an FMU failed during the run (results so far are written); 2 the scenario
@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import argparse
 import logging
+import shutil
 import sys
 import time as clock
 import warnings
+from importlib import metadata
 from pathlib import Path
 
+from orchestration import examples
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all
 from orchestration.config import Setting, load_scenario, parse_assignment
 from orchestration.errors import ConfigError, FmuCallError, Problem
@@ -281,6 +284,26 @@ def _export_ssp(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _example(args: argparse.Namespace) -> int:
+    if args.name is None:
+        for name in examples.names():
+            print(f"{name:<20} {examples.summary(name)}".rstrip())
+        return EXIT_OK
+    try:
+        source = examples.example(args.name)
+    except KeyError as error:
+        print(f"orchestrate example: {error.args[0]}", file=sys.stderr)
+        return EXIT_INVALID
+    target = Path(args.out) / source.name
+    if target.exists():
+        print(f"orchestrate example: {target} exists; remove it or copy elsewhere with --out", file=sys.stderr)
+        return EXIT_INVALID
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(source, target)
+    print(target)
+    return EXIT_OK
+
+
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario YAML file")
     parser.add_argument("--fmu-dir", default=str(DEFAULT_OUT),
@@ -303,6 +326,7 @@ def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="orchestrate", description="Build and run the NA-CPG / robotic fish co-simulation."
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {metadata.version('nacpg-cosim')}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     parser.add_argument("--fmi-logging", action="store_true", help="trace every FMI call")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -354,6 +378,11 @@ def make_parser() -> argparse.ArgumentParser:
     _add_scenario_arguments(export)
     export.add_argument("out", metavar="OUT.ssp", help="the package to write")
     export.set_defaults(handler=_export_ssp)
+
+    example = commands.add_parser("example", help="list the example scenarios, or copy one out to run or edit")
+    example.add_argument("name", nargs="?", help="the example to copy (default: list them)")
+    example.add_argument("--out", default=".", metavar="DIR", help="where to copy it (default: here)")
+    example.set_defaults(handler=_example)
     return parser
 
 

@@ -12,6 +12,7 @@ import dataclasses
 import json
 import logging
 import sys
+from importlib import metadata
 from pathlib import Path
 
 from orchestration.errors import ConfigError, CosimError
@@ -78,6 +79,7 @@ def _add_engine_options(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cpg-rl", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"%(prog)s {metadata.version('nacpg-cosim')}")
     parser.add_argument("-v", "--verbose", action="store_true", help="INFO logging")
     commands = parser.add_subparsers(dest="command", required=True)
     env_help = "an argument of the env, KEY=VALUE (repeatable), e.g. settle_time=1.5"

@@ -1,3 +1,4 @@
+# The README's first run: the paper's initial gait for 20 s (0.30 m/s), A_4 raised to 30 deg at t = 10 s.
 name: paper-initial-gait
 stop_time: 20.0
 step_size: 0.01

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import textwrap
 import zipfile
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,7 @@ SCENARIO = textwrap.dedent("""\
       - src.y -> g.u
     outputs: [src.y, g.y, g.integral]
     """)
+SCENARIOS = Path(__file__).parents[1] / "scenarios"
 
 
 def read_csv(path):
@@ -222,3 +224,24 @@ def test_export_ssp_runs_the_same_trajectory_in_fmpy_and_libcosim(tmp_path, fixt
                                                      [references[component][variable]])
     for key, values in theirs.items():
         np.testing.assert_allclose(values, ours[key][1:], rtol=0, atol=1e-12)
+
+
+def test_example_lists_the_shipped_scenarios_and_copies_one(tmp_path, capsys):
+    assert cli.main(["example"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in listed] == sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
+    assert cli.main(["example", "paper-initial-gait", "--out", str(tmp_path)]) == 0
+    copy = tmp_path / "paper-initial-gait.yaml"
+    assert capsys.readouterr().out.strip() == str(copy)
+    assert copy.read_bytes() == (SCENARIOS / copy.name).read_bytes()
+    assert cli.main(["example", "paper-initial-gait.yaml", "--out", str(tmp_path)]) == 2  # never overwrites
+    assert "exists" in capsys.readouterr().err
+    assert cli.main(["example", "fig99"]) == 2
+    assert "no example scenario 'fig99'; known: fig2c-hopf" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["orchestrate", "cpg-rl"])
+def test_version(command):
+    result = subprocess.run([str(Path(sys.executable).with_name(command)), "--version"],
+                            capture_output=True, text=True, check=True)
+    assert result.stdout.split() == [command, metadata.version("nacpg-cosim")]
