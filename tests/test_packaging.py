@@ -1,0 +1,80 @@
+"""The package as a user gets it: the wheel and the sdist, built with ``python -m build``, pass
+``twine check``; installed into a fresh virtual environment, each builds the FMUs, runs the
+paper's example and trains the DQN from an empty folder, with no checkout in sight.
+
+The fresh environment sees this one's site-packages through a .pth file, so pip resolves the
+package's requirements (its ``rl`` extra too) against what is installed here and installs only
+the package itself: its files and its declared requirements are checked in seconds, without
+installing the wheels of its dependencies again.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import sysconfig
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+
+from orchestration import build
+
+pytestmark = [pytest.mark.packaging, pytest.mark.integration]
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(command: list[str], cwd: Path | None = None, env: dict[str, str] | None = None) -> str:
+    result = subprocess.run([str(part) for part in command], cwd=cwd, env=env, capture_output=True, text=True)
+    assert result.returncode == 0, f"{command} failed:\n{result.stdout}\n{result.stderr}"
+    return result.stdout
+
+
+@pytest.fixture(scope="module")
+def dist(tmp_path_factory) -> dict[str, Path]:
+    """The wheel and the sdist of the checkout, by kind."""
+    out = tmp_path_factory.mktemp("dist")
+    run([sys.executable, "-m", "build", "--outdir", out, ROOT])
+    (wheel,), (sdist,) = out.glob("*.whl"), out.glob("*.tar.gz")
+    return {"wheel": wheel, "sdist": sdist}
+
+
+def test_the_metadata_passes_twine_check(dist):
+    run([sys.executable, "-m", "twine", "check", "--strict", *dist.values()])
+
+
+@pytest.mark.parametrize("kind", ["wheel", "sdist"])
+def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind, dist, tmp_path):
+    venv = tmp_path / "venv"
+    run([sys.executable, "-m", "venv", "--without-pip", venv])
+    scripts = venv / "bin"
+    python = scripts / "python"
+    site = Path(run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).strip())
+    (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    run([sys.executable, "-m", "pip", "--python", python, "install", "-q", f"nacpg-cosim[rl] @ {dist[kind].as_uri()}"])
+
+    here = tmp_path / "empty"
+    here.mkdir()
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    env.update(XDG_CACHE_HOME=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    found = json.loads(run([python, "-c", "import json; from orchestration import build; print(json.dumps("
+                                          "[str(build.COMPONENTS_DIR), build.DEFAULT_OUT.name]))"], here, env))
+    assert Path(found[0]).is_relative_to(site)  # the installed sources, not the checkout's
+    assert found[1] == build.DEFAULT_OUT.name  # the same digests as the checkout's sources
+
+    cache = tmp_path / "cache" / "nacpg-cosim" / "fmus" / found[1]
+    built = run([scripts / "orchestrate", "build"], here, env).split()
+    assert sorted(built) == sorted(str(cache / f"{name}.fmu") for name in build.COMPONENTS)
+    assert run([scripts / "orchestrate", "example", "paper-initial-gait"], here, env).strip() == \
+        str(Path("paper-initial-gait.yaml"))
+    run([scripts / "orchestrate", "run", "paper-initial-gait.yaml"], here, env)
+    summary = json.loads((here / "results" / "paper-initial-gait" / "summary.json").read_text())
+    assert summary["metrics"]["fish"][0]["mean_speed"] == pytest.approx(0.30, rel=0.05)  # the initial gait
+
+    run([scripts / "cpg-rl", "train", "--episodes", "1"], here, env)
+    assert (here / "results" / "dqn-seed0" / "best_parameters.json").is_file()
+    version = run([scripts / "orchestrate", "--version"], here, env).split()
+    assert version == ["orchestrate", metadata.version("nacpg-cosim")]
