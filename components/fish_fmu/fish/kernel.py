@@ -4,8 +4,7 @@
 
 1. the library shipped beside this file (``orchestrate build`` compiles it into the FMU);
 2. the per-user cache (platformdirs': ``~/.cache/nacpg-cosim/`` on Linux, ``$XDG_CACHE_HOME``
-   honoured), compiling it
-   there on first use;
+   honoured), compiling it there on first use;
 
 and returns None with a logged warning when neither works (no compiler), so callers fall back
 to the numpy reference in :mod:`fish.model`. The library's file name carries a hash of the source
