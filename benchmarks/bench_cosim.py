@@ -33,7 +33,7 @@ sys.path.insert(0, str(REPO))
 
 from empty_fmu import build_native_empty_fmu  # noqa: E402
 
-from orchestration.build import DEFAULT_OUT  # noqa: E402
+from orchestration.build import DEFAULT_OUT, build_all  # noqa: E402
 from orchestration.config import parse_scenario  # noqa: E402
 from orchestration.execution import Execution  # noqa: E402
 from orchestration.fmu import exit_without_teardown  # noqa: E402
@@ -101,10 +101,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     pairs = {NATIVE: args.fmu_dir, PYTHON: args.fmu_dir / "python"}
-    for folder in pairs.values():
-        for path in (folder / "NACPG.fmu", folder / "RoboticFish.fmu"):
-            if not path.exists():
-                sys.exit(f"{path} is missing: run `orchestrate build` first")
+    if not all((folder / f"{name}.fmu").exists() for folder in pairs.values() for name in ("NACPG", "RoboticFish")):
+        build_all(args.fmu_dir)  # the per-user cache by default, as orchestrate run
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as scratch:
         started = time.perf_counter()
         empty = build_native_empty_fmu(Path(scratch), [f"u_{k}" for k in range(1, 5)],

@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 from pathlib import Path
 
 from bench_cosim import PAPER, STOP_TIME, timed_runs
 
-from orchestration.build import DEFAULT_OUT
+from orchestration.build import DEFAULT_OUT, build_all
 from orchestration.config import parse_scenario
 from orchestration.execution import Execution
 from orchestration.fmu import exit_without_teardown
@@ -35,9 +34,8 @@ def main() -> None:
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    for name in {name for pair in PAIRS.values() for name in pair}:
-        if not (args.fmu_dir / f"{name}.fmu").exists():
-            sys.exit(f"{args.fmu_dir / name}.fmu is missing: run `orchestrate build` first")
+    if not all((args.fmu_dir / f"{name}.fmu").exists() for pair in PAIRS.values() for name in pair):
+        build_all(args.fmu_dir)  # the per-user cache by default, as orchestrate run
     executions = {}
     for label, (cpg, fish) in PAIRS.items():
         text = PAPER.format(stop=STOP_TIME, nacpg=args.fmu_dir / f"{cpg}.fmu", fish=args.fmu_dir / f"{fish}.fmu")
