@@ -19,7 +19,7 @@ from pathlib import Path
 
 from orchestration import examples
 from orchestration.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, build_all
-from orchestration.config import Setting, load_scenario, parse_assignment
+from orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from orchestration.errors import ConfigError, FmuCallError, Problem
 from orchestration.results import RunOutcome, metric_lines, plan_metrics, write_results
 
@@ -66,10 +66,10 @@ def _system(args: argparse.Namespace):
     from orchestration.system import check
 
     problems: list[Problem] = []
-    settings: list[Setting] = []
+    settings: dict[str, Setting] = {}
     for text in args.set or ():
         try:
-            settings.append(parse_assignment(text))
+            settings[text] = parse_assignment(text)
         except ValueError as error:
             problems.append(Problem(f"--set {text}: {error}"))
     source = str(args.scenario)
@@ -77,13 +77,18 @@ def _system(args: argparse.Namespace):
         scenario = load_scenario(args.scenario)
     except ConfigError as error:
         raise ConfigError(list(error.problems) + problems, source) from None
-    if args.stop_time is not None and args.stop_time <= scenario.start_time:
-        problems.append(Problem(f"--stop-time {args.stop_time:g} must be after start_time "
-                                f"{scenario.start_time:g}"))
+    span = None if args.stop_time is None else \
+        span_problem(scenario.start_time, args.stop_time, scenario.step_size, "--stop-time")
+    if span:
+        problems.append(Problem(span))
         args.stop_time = None
+    known = [component.name for component in scenario.components]
+    problems += [Problem(f"--set {text}: unknown component '{setting.target.component}' "
+                         f"(components: {', '.join(known) or 'none'})")
+                 for text, setting in settings.items() if setting.target.component not in known]
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
-                                       settings)
+                                       settings.values())
     system, found = check(scenario, Path(args.fmu_dir))
     if found and system.components:  # also ask the FMUs which start values they refuse
         try:

@@ -25,6 +25,7 @@ This is the CLI boundary of STYLE.md: nothing past it sees YAML. The format::
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -38,6 +39,12 @@ from orchestration.units import Quantity, UnitError, parse_quantity, starts_like
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 DEFAULT_STEP = 0.01
+MAX_STEPS = 10**9
+"""Master steps a scenario may ask for: beyond, its step counts would not fit in memory."""
+MAX_CYCLE = 10**5
+"""The largest decimation cycle (the lcm of the decimations): the master plans every phase."""
+MAX_ALIASED_NODES = 100
+"""YAML nodes a scenario may reach again through aliases (a "billion laughs" file reaches 10^9)."""
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _CONNECTION = re.compile(r"^\s*(?P<source>\S+)\s*->\s*(?P<target>\S+)\s*$")
 
@@ -155,14 +162,37 @@ def _compose(text: str) -> Located:
         loader = yaml.SafeLoader(text)
         node = loader.get_single_node()
         problems: list[Problem] = []
+        seen: set[int] = set()
+        """The nodes converted so far; reaching one again is following an alias."""
+        within: set[int] = set()
+        """The nodes being converted: the path from the root."""
+        again = 0
 
         def convert(node: yaml.Node, line: int | None = None) -> Located:
-            """A mapping's values carry the line of their key."""
+            """A mapping's values carry the line of their key; aliases may reach
+            MAX_ALIASED_NODES nodes again in all, and never a node that contains them."""
+            nonlocal again
             line = line or node.start_mark.line + 1
+            if id(node) in within:
+                raise ConfigError([Problem("a YAML alias refers to a node that contains it", line)])
+            if id(node) in seen:
+                again += 1
+                if again > MAX_ALIASED_NODES:
+                    raise ConfigError([Problem(f"YAML aliases reach more than {MAX_ALIASED_NODES} "
+                                               "nodes again (the last one starts here); write "
+                                               "the values out", line)])
+            seen.add(id(node))
+            within.add(id(node))
+            try:
+                return located(node, line)
+            finally:
+                within.discard(id(node))
+
+        def located(node: yaml.Node, line: int) -> Located:
             if isinstance(node, yaml.MappingNode):
                 mapping: dict[Any, Located] = {}
                 for key_node, value_node in node.value:
-                    key = loader.construct_object(key_node, deep=True)
+                    key = construct(key_node)
                     if key in mapping:
                         problems.append(Problem(f"duplicate key '{key}'",
                                                 key_node.start_mark.line + 1))
@@ -170,9 +200,18 @@ def _compose(text: str) -> Located:
                 return Located(mapping, line)
             if isinstance(node, yaml.SequenceNode):
                 return Located([convert(item) for item in node.value], line)
-            return Located(loader.construct_object(node, deep=True), line)
+            return Located(construct(node), line)
+
+        def construct(node: yaml.Node) -> Any:
+            try:
+                return loader.construct_object(node, deep=True)
+            except ValueError as error:  # an integer beyond Python's 4300 digits
+                raise ConfigError([Problem(f"cannot read {node.value[:20]!r}...: {error}",
+                                           node.start_mark.line + 1)]) from None
 
         document = convert(node) if node is not None else Located(None, 1)
+    except RecursionError:
+        raise ConfigError([Problem("the YAML is nested too deeply")]) from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         reason = " ".join(str(part) for part in (getattr(error, "context", None),
@@ -206,11 +245,14 @@ def parse_assignment(text: str) -> Setting:
 
 
 def parse_value(raw: Any) -> Quantity | str:
-    """A number with an optional unit, or text that does not start like a number.
+    """A number with an optional unit, ``true`` or ``false`` (YAML's, for a Boolean variable), or
+    text that does not start like a number.
 
     ``10 parsecs`` is an error (an unknown unit), ``paper`` and ``''`` are text for a String
     variable.
     """
+    if isinstance(raw, bool):  # YAML's true and false, for a Boolean variable
+        return str(raw).lower()
     try:
         return parse_quantity(raw)
     except UnitError:
@@ -288,13 +330,39 @@ def _positive(value: Any) -> float:
 def _number(value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | str):
         raise ValueError(f"expected a number, got {value!r}")
-    return parse_quantity(value).to("s")
+    number = float(parse_quantity(value).to("s"))
+    if not math.isfinite(number):
+        raise ValueError(f"must be a finite number, got {value!r}")
+    return number
 
 
 def _decimation(value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"must be a whole number >= 1, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_CYCLE:
+        raise ValueError(f"must be a whole number >= 1 and <= {MAX_CYCLE}, got {value!r}")
     return value
+
+
+def _name(value: Any) -> str:
+    name = str(value)
+    if not name.strip() or "/" in name or "\\" in name or ".." in name:
+        raise ValueError(f"must be a file name without '/', '\\' or '..' (results/<name> is "
+                         f"its default folder), got {name!r}")
+    return name
+
+
+def span_problem(start_time: float, stop_time: float, step_size: float,
+                 what: str = "stop_time") -> str | None:
+    """What is wrong with running from ``start_time`` to ``stop_time`` in ``step_size`` steps,
+    if anything: ``what`` names the stop time (``--stop-time``)."""
+    if not math.isfinite(stop_time):
+        return f"{what} {stop_time:g} is not a finite number"
+    if stop_time <= start_time:
+        return f"{what} {stop_time:g} must be after start_time {start_time:g}"
+    steps = (stop_time - start_time) / step_size
+    if steps > MAX_STEPS:
+        return (f"{what} {stop_time:g} is {steps:.3g} steps of {step_size:g} s after start_time "
+                f"{start_time:g}; at most {MAX_STEPS:.0e} steps are allowed")
+    return None
 
 
 TOP_KEYS = ("name", "stop_time", "step_size", "start_time", "algorithm", "order", "components",
@@ -315,14 +383,15 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     if not top and not reader.problems:
         reader.problem("the scenario is empty", 1)
     reader.unknown_keys(top, TOP_KEYS, "the scenario")
-    name = reader.get(top, "name", str, "the scenario's name", 1,
+    name = reader.get(top, "name", _name, "the scenario's name", 1,
                       default=source.stem if source else "scenario")
     stop_time = reader.get(top, "stop_time", _number, "seconds", 1, required=True)
     step_size = reader.get(top, "step_size", _positive, "seconds", 1, default=DEFAULT_STEP)
     start_time = reader.get(top, "start_time", _number, "seconds", 1, default=0.0)
-    if stop_time is not None and start_time is not None and stop_time <= start_time:
-        reader.problem(f"stop_time {stop_time:g} must be after start_time {start_time:g}",
-                       top["stop_time"].line)
+    span = (span_problem(start_time, stop_time, step_size)
+            if None not in (stop_time, step_size, start_time) else None)
+    if span:
+        reader.problem(span, top["stop_time"].line)
     algorithm = reader.get(top, "algorithm", str, "jacobi or gauss-seidel", 1, default="jacobi")
     if algorithm not in ALGORITHMS:
         reader.problem(f"algorithm '{algorithm}' is not one of {', '.join(ALGORITHMS)}",
@@ -343,7 +412,11 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
         start = reader.settings(body.get("start"), f"start of '{comp_name}'", str(comp_name))
         decimation = reader.get(body, "decimation", _decimation, "steps", comp_node.line,
                                 default=1)
-        if fmu is not None:
+        cycle = math.lcm(decimation, *(c.decimation for c in components))
+        if cycle > MAX_CYCLE:
+            reader.problem(f"decimation {decimation} makes the cycle of the decimations "
+                           f"{cycle}, more than {MAX_CYCLE}", body["decimation"].line)
+        elif fmu is not None:
             components.append(ComponentConfig(str(comp_name), fmu, start, decimation,
                                               comp_node.line))
 
@@ -401,8 +474,14 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario file; raises :class:`ConfigError` listing every problem."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as error:
         raise ConfigError([Problem(f"cannot read the scenario: {error.strerror}")],
                           str(path)) from error
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError([Problem(f"not UTF-8 text: byte 0x{data[error.start]:02x} at offset "
+                                   f"{error.start}", data.count(b"\n", 0, error.start) + 1)],
+                          str(path)) from None
     return parse_scenario(text, path)

@@ -1,8 +1,8 @@
 """Observers: read-only callbacks after initialization and after each step (libcosim's observers).
 
-:class:`TimeSeriesRecorder` copies the recorded signals into a preallocated numpy buffer, one
-row per step; :func:`write_csv` writes it once, at the end. Nothing touches the disk while the
-simulation runs.
+:class:`TimeSeriesRecorder` copies the recorded signals into a numpy buffer, one row per step,
+preallocated for up to :data:`PREALLOCATED_ROWS` rows and doubled when full; :func:`write_csv`
+writes it once, at the end. Nothing touches the disk while the simulation runs.
 """
 
 from __future__ import annotations
@@ -13,6 +13,9 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
+
+PREALLOCATED_ROWS = 1 << 16
+"""Rows the recorder allocates at most before the first row: beyond, it doubles as it goes."""
 
 
 class Observer(Protocol):
@@ -37,8 +40,9 @@ class TimeSeriesRecorder:
         self._slice = slice(first, first + count) if contiguous else None
         """The indices as a slice when they are one run (copying a slice costs half a take)."""
         self._decimation = decimation
-        self._data = np.empty((max(capacity, 1), len(self.names)))
-        self._steps = np.empty(max(capacity, 1), dtype=np.int64)
+        rows = min(max(capacity, 1), PREALLOCATED_ROWS)
+        self._data = np.empty((rows, len(self.names)))
+        self._steps = np.empty(rows, dtype=np.int64)
         self._rows = 0
         self._start_time = start_time
         self._step_size = step_size

@@ -146,7 +146,7 @@ def on_grid(time: float, start: float, step: float) -> int | None:
 
 
 def _boolean(value: Quantity | str) -> bool | None:
-    """A Boolean from YAML's true/false (read as 1/0), the text true/false, or 1/0; else None."""
+    """A Boolean from true/false (YAML's or as text), or 1/0; else None."""
     if isinstance(value, str):
         return {"true": True, "false": False}.get(value.strip().lower())
     if value.unit is None and value.magnitude in (0.0, 1.0):

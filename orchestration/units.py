@@ -2,8 +2,9 @@
 
 Each unit maps to a factor and a dimension. ``Hz`` is read as an *angular* frequency
 (1 Hz = 2 pi rad/s), because the project's FMUs take angular frequencies in rad/s. A value is
-converted into the unit its FMU variable declares, and refused if the dimensions differ. A bare
-number is taken to be in the variable's own unit already (SI for every FMU of this project).
+converted into the unit its FMU variable declares, and refused if the dimensions differ or if the
+variable declares no unit (a dimensionless variable may declare ``1`` or ``-``). A bare number is
+taken to be in the variable's own unit already (SI for every FMU of this project).
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ class Quantity:
             return self.magnitude
         factor, dimension = UNITS[self.unit]
         if declared_unit is None:
-            return self.magnitude * factor
+            raise UnitError(f"unit '{self.unit}' on a variable that declares no unit; give a bare "
+                            "number in the variable's own unit")
         target_factor, target_dimension = UNITS.get(declared_unit, (1.0, declared_unit))
         if dimension != target_dimension:
             raise UnitError(f"unit '{self.unit}' does not fit the variable's unit '{declared_unit}'")
@@ -75,9 +77,9 @@ def parse_quantity(raw: object) -> Quantity:
     if isinstance(raw, Quantity):
         return raw
     if isinstance(raw, bool):
-        return Quantity(1.0 if raw else 0.0)
+        raise UnitError(f"expected a number with an optional unit, got {raw!r}")
     if isinstance(raw, int | float):
-        return Quantity(raw)
+        return Quantity(_bounded(raw))
     if not isinstance(raw, str):
         raise UnitError(f"expected a number with an optional unit, got {raw!r}")
     match = _QUANTITY.match(raw)
@@ -87,7 +89,20 @@ def parse_quantity(raw: object) -> Quantity:
     if unit is not None and unit not in UNITS:
         raise UnitError(f"unknown unit '{unit}' in {raw!r}; known units: {', '.join(UNITS)}")
     number = match.group("number")
-    return Quantity(int(number) if re.fullmatch(r"[-+]?\d+", number) else float(number), unit)
+    return Quantity(_bounded(int(number)) if re.fullmatch(r"[-+]?\d+", number) else float(number),
+                    unit)
+
+
+MAX_WHOLE = 2**64
+"""The largest whole number a value may be: beyond any FMI integer, and a float overflows
+soon after."""
+
+
+def _bounded(number: float | int) -> float | int:
+    if isinstance(number, int) and abs(number) > MAX_WHOLE:
+        raise UnitError(f"the whole number {shown(number)[:20]}... ({len(shown(abs(number)))} "
+                        f"digits) is beyond +-2**64")
+    return number
 
 
 def shown(value: float | int) -> str:

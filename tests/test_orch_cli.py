@@ -245,3 +245,32 @@ def test_version(command):
     result = subprocess.run([str(Path(sys.executable).with_name(command)), "--version"],
                             capture_output=True, text=True, check=True)
     assert result.stdout.split() == [command, metadata.version("nacpg-cosim")]
+
+
+def test_bounded_input_on_the_command_line_and_in_the_file_exits_2(tmp_path, fixture_fmus, capsys):
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    assert cli.main(["validate", str(scenario), "--stop-time", "nan", "--set", "nope.k=1",
+                     "--set", "g.k=10 deg", "--set", "src.amplitude=true"]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines()[0].endswith("4 problems:")
+    for fragment in ("--stop-time nan is not a finite number",
+                     "--set nope.k=1: unknown component 'nope' (components: src, g)",
+                     "g.k = 10 deg: unit 'deg' on a variable that declares no unit",
+                     "src.amplitude = true: cannot read 'true' as a number"):
+        assert fragment in err, fragment
+    assert cli.main(["validate", str(scenario), "--stop-time", "1e300"]) == 2
+    assert "--stop-time 1e+300 is 1e+302 steps of 0.01 s after start_time 0; at most 1e+09 steps" in \
+        capsys.readouterr().err
+    tiny = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 1.0\nstep_size: 1e-10"),
+                          fixture_fmus)
+    assert cli.main(["validate", str(tiny)]) == 2
+    assert "s.yaml:2: stop_time 1 is 1e+10 steps of 1e-10 s" in capsys.readouterr().err
+    (tmp_path / "latin1.yaml").write_bytes(b"name: x\n# caf\xe9\nstop_time: 1\n")
+    assert cli.main(["validate", str(tmp_path / "latin1.yaml")]) == 2
+    assert "latin1.yaml:2: not UTF-8 text: byte 0xe9 at offset 13" in capsys.readouterr().err
+
+
+def test_a_billion_steps_validate_without_allocating_them(tmp_path, fixture_fmus, capsys):
+    scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 1e7"), fixture_fmus)
+    assert cli.main(["validate", str(scenario)]) == 0
+    assert "1000000000 steps of 0.01 s" in capsys.readouterr().out

@@ -130,3 +130,59 @@ def test_any_text_gives_a_scenario_or_a_config_error(text):
         parse_scenario(text)
     except ConfigError as error:
         assert error.problems
+
+
+def problems_of(text):
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario(text)
+    return [(p.line, p.message) for p in caught.value.problems]
+
+
+def test_non_finite_times_are_refused_each_with_its_line():
+    problems = problems_of("name: x\nstop_time: .inf\nstep_size: .nan\nstart_time: nan s\n"
+                           "output_interval: -.inf\ncomponents: {a: {fmu: a.fmu}}\n"
+                           "events:\n  - {at: inf, set: {a.k: 1}}\n")
+    assert sorted(line for line, _ in problems) == [2, 3, 4, 5, 8]
+    assert all("must be a finite number" in message for _, message in problems), problems
+
+
+def test_a_step_count_or_a_decimation_cycle_beyond_the_bounds_is_refused():
+    assert problems_of("stop_time: 20\nstep_size: 1e-8\ncomponents: {a: {fmu: a.fmu}}\n") == [
+        (1, "stop_time 20 is 2e+09 steps of 1e-08 s after start_time 0; at most 1e+09 steps are "
+            "allowed")]
+    assert problems_of("stop_time: 1\ncomponents:\n  a: {fmu: a.fmu, decimation: 1000000000000}\n") \
+        == [(3, "'decimation': must be a whole number >= 1 and <= 100000, got 1000000000000")]
+    assert problems_of("stop_time: 1\ncomponents:\n  a: {fmu: a.fmu, decimation: 99991}\n"
+                       "  b:\n    fmu: b.fmu\n    decimation: 99989\n") == [
+        (6, "decimation 99989 makes the cycle of the decimations 9998000099, more than 100000")]
+
+
+def test_a_yaml_alias_bomb_and_a_recursive_alias_are_refused():
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join([f'*{chr(97 + i)}'] * 10)}]\n" for i in range(8))
+    ((line, message),) = problems_of(bomb)
+    assert message == ("YAML aliases reach more than 100 nodes again (the last one starts here); write "
+                       "the values out") and line == 1
+    assert problems_of("stop_time: &s [1, *s]\n") == [(1, "a YAML alias refers to a node that contains it")]
+    assert parse_scenario("stop_time: &t 2\nstep_size: *t\ncomponents: {a: {fmu: a.fmu}}\n").step_size == 2
+
+
+def test_a_number_beyond_any_fmu_integer_is_refused():
+    digits = "9" * 400
+    problems = problems_of(f"stop_time: {digits}\ncomponents:\n  a: {{fmu: a.fmu, start: {{k: {digits}}}}}\n")
+    assert [line for line, _ in problems] == [1, 3]
+    assert all("(400 digits) is beyond +-2**64" in message for _, message in problems), problems
+    ((line, message),) = problems_of(f"stop_time: {'9' * 5000}\n")
+    assert line == 1 and message.startswith("cannot read '99999999999999999999'...")
+
+
+@pytest.mark.parametrize("name", ["../../x", "a/b", "a\\b", "..", " "])
+def test_a_name_that_would_leave_the_results_folder_is_refused(name):
+    ((line, message),) = problems_of(f"name: {name!r}\nstop_time: 1\ncomponents: {{a: {{fmu: a.fmu}}}}\n")
+    assert line == 1 and message.startswith("'name': must be a file name without '/', '\\' or '..'")
+
+
+def test_yaml_true_is_text_for_a_boolean_not_a_number():
+    (setting,) = parse_scenario("stop_time: 1\ncomponents: {a: {fmu: a.fmu, start: {on: true}}}\n") \
+        .components[0].start
+    assert setting.value == "true"
