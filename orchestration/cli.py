@@ -1,9 +1,9 @@
 """The ``orchestrate`` command line: build, run, sweep, validate, export-ssp, example.
 
 Exit status: 0 done (also when an FMI 3.0 FMU ended the simulation early: summary.json's notes
-say which and when); 1 an FMU failed during the run (results so far are written); 2 the scenario
-or the command line is wrong (every problem is printed, nothing is written); 130 interrupted by
-Ctrl-C (results so far are written).
+say which and when); 1 an FMU failed during the run (results so far are written) or writing the
+results failed; 2 the scenario, the command line or the results folder is wrong (every problem
+is printed, nothing is written); 130 interrupted by Ctrl-C (results so far are written).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from orchestration import examples
 from orchestration.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, build_all
 from orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from orchestration.errors import ConfigError, FmuCallError, Problem
-from orchestration.results import RunOutcome, metric_lines, plan_metrics, write_results
+from orchestration.results import RunOutcome, metric_lines, plan_metrics, prepare_folder, write_results
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROGRESS_UPDATES = 200
@@ -136,7 +136,7 @@ def _simulate(execution, outcome: RunOutcome) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from orchestration.execution import Execution
+    from orchestration.execution import DeferredInterrupt, Execution
 
     started = clock.perf_counter()
     try:
@@ -147,6 +147,11 @@ def _run(args: argparse.Namespace) -> int:
     columns = [f"{c}.{v.name}" for c, v in system.outputs]
     system, plans = plan_metrics(system)
     folder = scenario.results or Path("results") / scenario.name
+    try:
+        prepare_folder(folder)
+    except ConfigError as error:
+        system.close()
+        return _print_problems(ConfigError(error.problems, str(args.scenario)))
     outcome = RunOutcome()
     try:
         execution = Execution(system, owns_system=True, fmi_call_logger=_fmi_call_logger(args))
@@ -162,8 +167,16 @@ def _run(args: argparse.Namespace) -> int:
             print(f"orchestrate run: initialization failed: {error}", file=sys.stderr)
             return EXIT_FAILED
         _simulate(execution, outcome)
-        summary = write_results(execution, folder, columns, plans, outcome,
-                                clock.perf_counter() - started)
+        with DeferredInterrupt():  # a first Ctrl-C lets the results be written
+            summary = write_results(execution, folder, columns, plans, outcome,
+                                    clock.perf_counter() - started)
+    except OSError as error:
+        print(f"orchestrate run: writing the results in {folder} failed: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print(f"orchestrate run: interrupted while writing the results: {folder} has no "
+              "summary.json", file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         execution.close()
     if outcome.status == "failed":

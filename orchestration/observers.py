@@ -2,15 +2,19 @@
 
 :class:`TimeSeriesRecorder` copies the recorded signals into a numpy buffer, one row per step,
 preallocated for up to :data:`PREALLOCATED_ROWS` rows and doubled when full; :func:`write_csv`
-writes it once, at the end. Nothing touches the disk while the simulation runs.
+writes it once, at the end, whole or not at all (:func:`replacing`). Nothing touches the disk
+while the simulation runs.
 """
 
 from __future__ import annotations
 
 import csv
-from collections.abc import Sequence
+import os
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Protocol
+from typing import IO, Protocol
 
 import numpy as np
 
@@ -89,10 +93,26 @@ class TimeSeriesRecorder:
 
 def write_csv(recorder: TimeSeriesRecorder, path: Path,
               columns: Sequence[str] | None = None) -> None:
-    """Write time and the recorded ``columns`` (default: all), full precision, in one go."""
+    """Write time and the recorded ``columns`` (default: all), full precision, in one go: the
+    file ends on a whole row or is not there."""
     names = list(recorder.names if columns is None else columns)
     chosen = [recorder.names.index(name) for name in names]
-    with open(path, "w", newline="") as handle:
+    with replacing(path) as handle:
         csv.writer(handle).writerow(("time", *names))
         table = np.column_stack([recorder.time, recorder.values[:, chosen]])
         np.savetxt(handle, table, delimiter=",", fmt="%.17g")
+
+
+@contextmanager
+def replacing(path: Path) -> Iterator[IO[str]]:
+    """A text file to write that becomes ``path`` only once the block has written it all: it is
+    written beside it, then renamed over it (atomic); on any error or interrupt it is removed."""
+    handle = tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=f".{path.name}.",
+                                         suffix=".part", newline="", delete=False)
+    try:
+        with handle:
+            yield handle
+        os.replace(handle.name, path)
+    except BaseException:
+        Path(handle.name).unlink(missing_ok=True)
+        raise

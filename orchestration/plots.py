@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+FILES = ("joint_angles.png", "path.png", "speeds.png", "outputs.png")
+"""Every plot :func:`write_plots` may write."""
 JOINT = re.compile(r"^theta_\d+$")
 SPEEDS = ("vx", "vy", "u", "v")
 

@@ -1,16 +1,27 @@
-"""What ``orchestrate run`` writes: timeseries.csv, summary.json and the plots, all at the end."""
+"""What ``orchestrate run`` writes: timeseries.csv, summary.json and the plots, all at the end.
+
+:func:`prepare_folder` makes the folder ready before the run, removing an earlier run's files;
+summary.json is written last, and it and the CSV are written whole or not at all, so a folder
+never holds a summary beside another run's CSV, nor a cut CSV.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestration.errors import ConfigError, Problem
 from orchestration.metrics import FISH_MODEL, METRIC_INPUTS, swimming_metrics
-from orchestration.observers import write_csv
+from orchestration.observers import replacing, write_csv
+from orchestration.plots import FILES as PLOT_FILES
 from orchestration.plots import write_plots
 from orchestration.system import System
+
+RUN_FILES = ("timeseries.csv", "summary.json", *PLOT_FILES)
+"""Every file a run may write, removed from its folder before it starts."""
 
 
 @dataclass
@@ -75,7 +86,6 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
     """Write everything recorded so far and return the summary; called once, after the run
     ended however it ended."""
     system, recorder = execution.system, execution.recorder
-    folder.mkdir(parents=True, exist_ok=True)
     write_csv(recorder, folder / "timeseries.csv", columns)
     arrays = recorder.arrays()
     metrics = run_metrics(execution, plans, arrays, outcome.notes)
@@ -102,8 +112,26 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
         "notes": outcome.notes,
         "files": ["timeseries.csv", *(p.name for p in plots)],
     }
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    with replacing(folder / "summary.json") as handle:
+        handle.write(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def prepare_folder(folder: Path) -> None:
+    """Make ``folder`` ready for a run, before it starts: a folder, created if missing, in which
+    a file can be written, without the files of an earlier run. Raises ConfigError saying why
+    it cannot be."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+        for name in RUN_FILES:
+            (folder / name).unlink(missing_ok=True)
+    except FileExistsError:
+        raise ConfigError([Problem(f"the results folder {folder} is a file")]) from None
+    except OSError as error:
+        raise ConfigError([Problem(f"the results folder {folder} cannot be written: "
+                                   f"{error.strerror or error}")]) from None
 
 
 def metric_lines(summary: dict) -> list[str]:

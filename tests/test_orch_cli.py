@@ -274,3 +274,55 @@ def test_a_billion_steps_validate_without_allocating_them(tmp_path, fixture_fmus
     scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 1e7"), fixture_fmus)
     assert cli.main(["validate", str(scenario)]) == 0
     assert "1000000000 steps of 0.01 s" in capsys.readouterr().out
+
+
+def test_a_results_path_that_cannot_be_a_folder_is_refused_before_any_step(tmp_path, fixture_fmus, capsys,
+                                                                          monkeypatch):
+    monkeypatch.setattr(Execution, "initialize", lambda self: pytest.fail("initialized"))
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    (tmp_path / "file").write_text("mine\n")
+    assert cli.main(["run", str(scenario), "--results", str(tmp_path / "file")]) == 2
+    assert f"s.yaml: the results folder {tmp_path / 'file'} is a file" in capsys.readouterr().err
+    assert cli.main(["run", str(scenario), "--results", str(tmp_path / "file" / "out")]) == 2
+    assert f"the results folder {tmp_path / 'file' / 'out'} cannot be written: Not a directory" in \
+        capsys.readouterr().err
+    assert (tmp_path / "file").read_text() == "mine\n"
+
+
+def earlier_run(folder):
+    folder.mkdir()
+    for name in ("timeseries.csv", "summary.json", "speeds.png", "notes.txt"):
+        (folder / name).write_text('{"status": "completed"}\n')
+
+
+def test_an_earlier_runs_files_are_removed_and_a_failed_write_says_so(tmp_path, fixture_fmus, capsys,
+                                                                     monkeypatch):
+    out = tmp_path / "out"
+    earlier_run(out)
+
+    def full(arrays, folder):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("orchestration.results.write_plots", full)
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 1
+    assert f"orchestrate run: writing the results in {out} failed: [Errno 28] No space left on device" in \
+        capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "timeseries.csv"]
+    _, table = read_csv(out / "timeseries.csv")
+    assert table.shape == (101, 4)
+
+
+def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, fixture_fmus, capsys,
+                                                                   monkeypatch):
+    out = tmp_path / "out"
+    earlier_run(out)
+    savetxt = np.savetxt
+
+    def cut(handle, table, **kwargs):
+        savetxt(handle, table[:10], **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savetxt", cut)
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 130
+    assert f"interrupted while writing the results: {out} has no summary.json" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
