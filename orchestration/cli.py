@@ -3,7 +3,8 @@
 Exit status: 0 done (also when an FMI 3.0 FMU ended the simulation early: summary.json's notes
 say which and when); 1 an FMU failed during the run (results so far are written) or writing the
 results failed; 2 the scenario, the command line or the results folder is wrong (every problem
-is printed, nothing is written); 130 interrupted by Ctrl-C (results so far are written).
+is printed, nothing is written; also when another run holds the results folder); 130
+interrupted by Ctrl-C, 143 by SIGTERM (results so far are written).
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ from __future__ import annotations
 import argparse
 import logging
 import shutil
+import signal
 import sys
+import threading
 import time as clock
 import warnings
 from importlib import metadata
@@ -23,7 +26,7 @@ from orchestration.config import Setting, load_scenario, parse_assignment, span_
 from orchestration.errors import ConfigError, FmuCallError, Problem
 from orchestration.results import RunOutcome, metric_lines, plan_metrics, prepare_folder, write_results
 
-EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 PROGRESS_UPDATES = 200
 """The progress bar is updated this many times per run."""
 PARETO_LINES = 10
@@ -136,22 +139,28 @@ def _simulate(execution, outcome: RunOutcome) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from orchestration.execution import DeferredInterrupt, Execution
-
     started = clock.perf_counter()
     try:
         system = _system(args)
     except ConfigError as error:
         return _print_problems(error)
-    scenario = system.scenario
-    columns = [f"{c}.{v.name}" for c, v in system.outputs]
-    system, plans = plan_metrics(system)
-    folder = scenario.results or Path("results") / scenario.name
+    folder = system.scenario.results or Path("results") / system.scenario.name
     try:
-        prepare_folder(folder)
+        lock = prepare_folder(folder, f"`orchestrate run {args.scenario}`")
     except ConfigError as error:
         system.close()
         return _print_problems(ConfigError(error.problems, str(args.scenario)))
+    with lock:
+        return _run_into(folder, system, args, started)
+
+
+def _run_into(folder: Path, system, args: argparse.Namespace, started: float) -> int:
+    """Run the checked ``system`` and write its results into ``folder``, locked and ready."""
+    from orchestration.execution import DeferredInterrupt, Execution
+
+    scenario = system.scenario
+    columns = [f"{c}.{v.name}" for c, v in system.outputs]
+    system, plans = plan_metrics(system)
     outcome = RunOutcome()
     try:
         execution = Execution(system, owns_system=True, fmi_call_logger=_fmi_call_logger(args))
@@ -405,11 +414,35 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class TerminateAsInterrupt:
+    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C:
+    whatever SIGINT's handler is then does it (in the main thread only)."""
+
+    def __init__(self) -> None:
+        self.received = False
+        self._previous = None
+
+    def __enter__(self) -> TerminateAsInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handle)
+        return self
+
+    def _handle(self, _signum, frame) -> None:
+        self.received = True
+        signal.getsignal(signal.SIGINT)(signal.SIGINT, frame)
+
+    def __exit__(self, *exc_info) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    return args.handler(args)
+    with TerminateAsInterrupt() as terminate:
+        status = args.handler(args)
+    return EXIT_TERMINATED if terminate.received and status == EXIT_INTERRUPTED else status
 
 
 def console() -> None:

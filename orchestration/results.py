@@ -1,6 +1,7 @@
 """What ``orchestrate run`` writes: timeseries.csv, summary.json and the plots, all at the end.
 
-:func:`prepare_folder` makes the folder ready before the run, removing an earlier run's files;
+:func:`prepare_folder` makes the folder ready before the run and locks it for the run (a second
+run into it is refused), removing an earlier run's files;
 summary.json is written last, and it and the CSV are written whole or not at all, so a folder
 never holds a summary beside another run's CSV, nor a cut CSV.
 """
@@ -8,10 +9,13 @@ never holds a summary beside another run's CSV, nor a cut CSV.
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
-import tempfile
+import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 from orchestration.errors import ConfigError, Problem
 from orchestration.metrics import FISH_MODEL, METRIC_INPUTS, swimming_metrics
@@ -22,6 +26,8 @@ from orchestration.system import System
 
 RUN_FILES = ("timeseries.csv", "summary.json", *PLOT_FILES)
 """Every file a run may write, removed from its folder before it starts."""
+LOCK_FILE = ".orchestrate-run.lock"
+"""In a results folder: locked (flock) by the run writing there, and naming it."""
 
 
 @dataclass
@@ -117,21 +123,40 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
     return summary
 
 
-def prepare_folder(folder: Path) -> None:
-    """Make ``folder`` ready for a run, before it starts: a folder, created if missing, in which
-    a file can be written, without the files of an earlier run. Raises ConfigError saying why
-    it cannot be."""
+def prepare_folder(folder: Path, run: str) -> IO[str]:
+    """Make ``folder`` ready for ``run`` (what runs, for a second run's message), before it
+    starts: a folder, created if missing, in which a file can be written, locked for this run,
+    without the files of an earlier run. Returns the lock, held until it is closed; raises
+    ConfigError saying why the folder cannot be used."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=folder):
-            pass
-        for name in RUN_FILES:
-            (folder / name).unlink(missing_ok=True)
+        lock = open(folder / LOCK_FILE, "a+")
     except FileExistsError:
         raise ConfigError([Problem(f"the results folder {folder} is a file")]) from None
     except OSError as error:
-        raise ConfigError([Problem(f"the results folder {folder} cannot be written: "
-                                   f"{error.strerror or error}")]) from None
+        raise _unwritable(folder, error) from None
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        lock.truncate(0)
+        lock.write(f"{run} (pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')})\n")
+        lock.flush()
+        for name in RUN_FILES:
+            (folder / name).unlink(missing_ok=True)
+    except BlockingIOError:
+        lock.seek(0)
+        running = lock.read().strip() or "another run"
+        lock.close()
+        raise ConfigError([Problem(f"the results folder {folder} is in use by {running}; wait for "
+                                   "it to end or give another folder (--results)")]) from None
+    except OSError as error:
+        lock.close()
+        raise _unwritable(folder, error) from None
+    return lock
+
+
+def _unwritable(folder: Path, error: OSError) -> ConfigError:
+    return ConfigError([Problem(f"the results folder {folder} cannot be written: "
+                                f"{error.strerror or error}")])
 
 
 def metric_lines(summary: dict) -> list[str]:

@@ -2,6 +2,8 @@
 
 import csv
 import json
+import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -307,7 +309,7 @@ def test_an_earlier_runs_files_are_removed_and_a_failed_write_says_so(tmp_path, 
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 1
     assert f"orchestrate run: writing the results in {out} failed: [Errno 28] No space left on device" in \
         capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "timeseries.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "timeseries.csv"]
     _, table = read_csv(out / "timeseries.csv")
     assert table.shape == (101, 4)
 
@@ -325,4 +327,50 @@ def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, f
     monkeypatch.setattr(np, "savetxt", cut)
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 130
     assert f"interrupted while writing the results: {out} has no summary.json" in capsys.readouterr().err
-    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt"]
+
+
+def test_a_second_run_into_a_folder_in_use_is_refused_naming_the_first(tmp_path, fixture_fmus, capsys):
+    from orchestration.results import prepare_folder
+
+    out, scenario = tmp_path / "out", write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    with prepare_folder(out, "`orchestrate run first.yaml`"):
+        assert cli.main(["run", str(scenario), "--results", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert f"the results folder {out} is in use by `orchestrate run first.yaml` (pid {os.getpid()}, " \
+               "started " in err and "give another folder (--results)" in err
+        assert not (out / "timeseries.csv").exists()
+    assert cli.main(["run", str(scenario), "--results", str(out)]) == 0  # released on exit
+    assert "`orchestrate run " in (out / ".orchestrate-run.lock").read_text()
+    assert cli.main(["run", str(scenario), "--results", str(out)]) == 0
+
+
+def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, monkeypatch):
+    original = Execution.step
+
+    def terminated(self, count=1):
+        if self.step_count >= 30:
+            os.kill(os.getpid(), signal.SIGTERM)
+        original(self, count)
+
+    monkeypatch.setattr(Execution, "step", terminated)
+    out = tmp_path / "out"
+    handler = signal.getsignal(signal.SIGTERM)
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 143
+    assert signal.getsignal(signal.SIGTERM) is handler
+    _, table = read_csv(out / "timeseries.csv")
+    assert len(table) == 31 and table[-1, 0] == 0.3
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+
+
+def test_a_sigterm_from_timeout_writes_the_results_so_far(tmp_path, fixture_fmus):
+    scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 100000"), fixture_fmus)
+    out = tmp_path / "out"
+    orchestrate = str(Path(sys.executable).parent / "orchestrate")
+    result = subprocess.run(["timeout", "--preserve-status", "-s", "TERM", "2", orchestrate, "run", str(scenario),
+                             "--results", str(out)], capture_output=True, text=True)
+    assert result.returncode == 143, result.stderr
+    assert "orchestrate run: interrupted at t = " in result.stderr and "Traceback" not in result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    _, table = read_csv(out / "timeseries.csv")
+    assert summary["status"] == "interrupted" and table[-1, 0] == summary["end_time"] > 0
