@@ -1,9 +1,10 @@
 """The ``orchestrate`` command line: build, run, sweep, validate, export-ssp, example.
 
 Exit status: 0 done (also when an FMI 3.0 FMU ended the simulation early: summary.json's notes
-say which and when); 1 an FMU failed during the run (results so far are written); 2 the scenario
-or the command line is wrong (every problem is printed, nothing is written); 130 interrupted by
-Ctrl-C (results so far are written).
+say which and when); 1 an FMU failed during the run (results so far are written) or writing the
+results failed; 2 the scenario, the command line or the results folder is wrong (every problem
+is printed, nothing is written; also when another run holds the results folder); 130
+interrupted by Ctrl-C, 143 by SIGTERM (results so far are written).
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ from __future__ import annotations
 import argparse
 import logging
 import shutil
+import signal
 import sys
+import threading
 import time as clock
 import warnings
 from importlib import metadata
@@ -19,11 +22,11 @@ from pathlib import Path
 
 from orchestration import examples
 from orchestration.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, build_all
-from orchestration.config import Setting, load_scenario, parse_assignment
+from orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from orchestration.errors import ConfigError, FmuCallError, Problem
-from orchestration.results import RunOutcome, metric_lines, plan_metrics, write_results
+from orchestration.results import RunOutcome, metric_lines, plan_metrics, prepare_folder, write_results
 
-EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 PROGRESS_UPDATES = 200
 """The progress bar is updated this many times per run."""
 PARETO_LINES = 10
@@ -66,10 +69,10 @@ def _system(args: argparse.Namespace):
     from orchestration.system import check
 
     problems: list[Problem] = []
-    settings: list[Setting] = []
+    settings: dict[str, Setting] = {}
     for text in args.set or ():
         try:
-            settings.append(parse_assignment(text))
+            settings[text] = parse_assignment(text)
         except ValueError as error:
             problems.append(Problem(f"--set {text}: {error}"))
     source = str(args.scenario)
@@ -77,13 +80,18 @@ def _system(args: argparse.Namespace):
         scenario = load_scenario(args.scenario)
     except ConfigError as error:
         raise ConfigError(list(error.problems) + problems, source) from None
-    if args.stop_time is not None and args.stop_time <= scenario.start_time:
-        problems.append(Problem(f"--stop-time {args.stop_time:g} must be after start_time "
-                                f"{scenario.start_time:g}"))
+    span = None if args.stop_time is None else \
+        span_problem(scenario.start_time, args.stop_time, scenario.step_size, "--stop-time")
+    if span:
+        problems.append(Problem(span))
         args.stop_time = None
+    known = [component.name for component in scenario.components]
+    problems += [Problem(f"--set {text}: unknown component '{setting.target.component}' "
+                         f"(components: {', '.join(known) or 'none'})")
+                 for text, setting in settings.items() if setting.target.component not in known]
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
-                                       settings)
+                                       settings.values())
     system, found = check(scenario, Path(args.fmu_dir))
     if found and system.components:  # also ask the FMUs which start values they refuse
         try:
@@ -131,17 +139,28 @@ def _simulate(execution, outcome: RunOutcome) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from orchestration.execution import Execution
-
     started = clock.perf_counter()
     try:
         system = _system(args)
     except ConfigError as error:
         return _print_problems(error)
+    folder = system.scenario.results or Path("results") / system.scenario.name
+    try:
+        lock = prepare_folder(folder, f"`orchestrate run {args.scenario}`")
+    except ConfigError as error:
+        system.close()
+        return _print_problems(ConfigError(error.problems, str(args.scenario)))
+    with lock:
+        return _run_into(folder, system, args, started)
+
+
+def _run_into(folder: Path, system, args: argparse.Namespace, started: float) -> int:
+    """Run the checked ``system`` and write its results into ``folder``, locked and ready."""
+    from orchestration.execution import DeferredInterrupt, Execution
+
     scenario = system.scenario
     columns = [f"{c}.{v.name}" for c, v in system.outputs]
     system, plans = plan_metrics(system)
-    folder = scenario.results or Path("results") / scenario.name
     outcome = RunOutcome()
     try:
         execution = Execution(system, owns_system=True, fmi_call_logger=_fmi_call_logger(args))
@@ -157,8 +176,16 @@ def _run(args: argparse.Namespace) -> int:
             print(f"orchestrate run: initialization failed: {error}", file=sys.stderr)
             return EXIT_FAILED
         _simulate(execution, outcome)
-        summary = write_results(execution, folder, columns, plans, outcome,
-                                clock.perf_counter() - started)
+        with DeferredInterrupt():  # a first Ctrl-C lets the results be written
+            summary = write_results(execution, folder, columns, plans, outcome,
+                                    clock.perf_counter() - started)
+    except OSError as error:
+        print(f"orchestrate run: writing the results in {folder} failed: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print(f"orchestrate run: interrupted while writing the results: {folder} has no "
+              "summary.json", file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         execution.close()
     if outcome.status == "failed":
@@ -387,11 +414,35 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class TerminateAsInterrupt:
+    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C:
+    whatever SIGINT's handler is then does it (in the main thread only)."""
+
+    def __init__(self) -> None:
+        self.received = False
+        self._previous = None
+
+    def __enter__(self) -> TerminateAsInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handle)
+        return self
+
+    def _handle(self, _signum, frame) -> None:
+        self.received = True
+        signal.getsignal(signal.SIGINT)(signal.SIGINT, frame)
+
+    def __exit__(self, *exc_info) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    return args.handler(args)
+    with TerminateAsInterrupt() as terminate:
+        status = args.handler(args)
+    return EXIT_TERMINATED if terminate.received and status == EXIT_INTERRUPTED else status
 
 
 def console() -> None:

@@ -1,16 +1,33 @@
-"""What ``orchestrate run`` writes: timeseries.csv, summary.json and the plots, all at the end."""
+"""What ``orchestrate run`` writes: timeseries.csv, summary.json and the plots, all at the end.
+
+:func:`prepare_folder` makes the folder ready before the run and locks it for the run (a second
+run into it is refused), removing an earlier run's files;
+summary.json is written last, and it and the CSV are written whole or not at all, so a folder
+never holds a summary beside another run's CSV, nor a cut CSV.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
+import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
+from orchestration.errors import ConfigError, Problem
 from orchestration.metrics import FISH_MODEL, METRIC_INPUTS, swimming_metrics
-from orchestration.observers import write_csv
+from orchestration.observers import replacing, write_csv
+from orchestration.plots import FILES as PLOT_FILES
 from orchestration.plots import write_plots
 from orchestration.system import System
+
+RUN_FILES = ("timeseries.csv", "summary.json", *PLOT_FILES)
+"""Every file a run may write, removed from its folder before it starts."""
+LOCK_FILE = ".orchestrate-run.lock"
+"""In a results folder: locked (flock) by the run writing there, and naming it."""
 
 
 @dataclass
@@ -75,7 +92,6 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
     """Write everything recorded so far and return the summary; called once, after the run
     ended however it ended."""
     system, recorder = execution.system, execution.recorder
-    folder.mkdir(parents=True, exist_ok=True)
     write_csv(recorder, folder / "timeseries.csv", columns)
     arrays = recorder.arrays()
     metrics = run_metrics(execution, plans, arrays, outcome.notes)
@@ -102,8 +118,45 @@ def write_results(execution, folder: Path, columns: list[str], plans: list[FishP
         "notes": outcome.notes,
         "files": ["timeseries.csv", *(p.name for p in plots)],
     }
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    with replacing(folder / "summary.json") as handle:
+        handle.write(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def prepare_folder(folder: Path, run: str) -> IO[str]:
+    """Make ``folder`` ready for ``run`` (what runs, for a second run's message), before it
+    starts: a folder, created if missing, in which a file can be written, locked for this run,
+    without the files of an earlier run. Returns the lock, held until it is closed; raises
+    ConfigError saying why the folder cannot be used."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        lock = open(folder / LOCK_FILE, "a+")
+    except FileExistsError:
+        raise ConfigError([Problem(f"the results folder {folder} is a file")]) from None
+    except OSError as error:
+        raise _unwritable(folder, error) from None
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        lock.truncate(0)
+        lock.write(f"{run} (pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')})\n")
+        lock.flush()
+        for name in RUN_FILES:
+            (folder / name).unlink(missing_ok=True)
+    except BlockingIOError:
+        lock.seek(0)
+        running = lock.read().strip() or "another run"
+        lock.close()
+        raise ConfigError([Problem(f"the results folder {folder} is in use by {running}; wait for "
+                                   "it to end or give another folder (--results)")]) from None
+    except OSError as error:
+        lock.close()
+        raise _unwritable(folder, error) from None
+    return lock
+
+
+def _unwritable(folder: Path, error: OSError) -> ConfigError:
+    return ConfigError([Problem(f"the results folder {folder} cannot be written: "
+                                f"{error.strerror or error}")])
 
 
 def metric_lines(summary: dict) -> list[str]:

@@ -2,6 +2,8 @@
 
 import csv
 import json
+import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -245,3 +247,130 @@ def test_version(command):
     result = subprocess.run([str(Path(sys.executable).with_name(command)), "--version"],
                             capture_output=True, text=True, check=True)
     assert result.stdout.split() == [command, metadata.version("nacpg-cosim")]
+
+
+def test_bounded_input_on_the_command_line_and_in_the_file_exits_2(tmp_path, fixture_fmus, capsys):
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    assert cli.main(["validate", str(scenario), "--stop-time", "nan", "--set", "nope.k=1",
+                     "--set", "g.k=10 deg", "--set", "src.amplitude=true"]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines()[0].endswith("4 problems:")
+    for fragment in ("--stop-time nan is not a finite number",
+                     "--set nope.k=1: unknown component 'nope' (components: src, g)",
+                     "g.k = 10 deg: unit 'deg' on a variable that declares no unit",
+                     "src.amplitude = true: cannot read 'true' as a number"):
+        assert fragment in err, fragment
+    assert cli.main(["validate", str(scenario), "--stop-time", "1e300"]) == 2
+    assert "--stop-time 1e+300 is 1e+302 steps of 0.01 s after start_time 0; at most 1e+09 steps" in \
+        capsys.readouterr().err
+    tiny = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 1.0\nstep_size: 1e-10"),
+                          fixture_fmus)
+    assert cli.main(["validate", str(tiny)]) == 2
+    assert "s.yaml:2: stop_time 1 is 1e+10 steps of 1e-10 s" in capsys.readouterr().err
+    (tmp_path / "latin1.yaml").write_bytes(b"name: x\n# caf\xe9\nstop_time: 1\n")
+    assert cli.main(["validate", str(tmp_path / "latin1.yaml")]) == 2
+    assert "latin1.yaml:2: not UTF-8 text: byte 0xe9 at offset 13" in capsys.readouterr().err
+
+
+def test_a_billion_steps_validate_without_allocating_them(tmp_path, fixture_fmus, capsys):
+    scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 1e7"), fixture_fmus)
+    assert cli.main(["validate", str(scenario)]) == 0
+    assert "1000000000 steps of 0.01 s" in capsys.readouterr().out
+
+
+def test_a_results_path_that_cannot_be_a_folder_is_refused_before_any_step(tmp_path, fixture_fmus, capsys,
+                                                                          monkeypatch):
+    monkeypatch.setattr(Execution, "initialize", lambda self: pytest.fail("initialized"))
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    (tmp_path / "file").write_text("mine\n")
+    assert cli.main(["run", str(scenario), "--results", str(tmp_path / "file")]) == 2
+    assert f"s.yaml: the results folder {tmp_path / 'file'} is a file" in capsys.readouterr().err
+    assert cli.main(["run", str(scenario), "--results", str(tmp_path / "file" / "out")]) == 2
+    assert f"the results folder {tmp_path / 'file' / 'out'} cannot be written: Not a directory" in \
+        capsys.readouterr().err
+    assert (tmp_path / "file").read_text() == "mine\n"
+
+
+def earlier_run(folder):
+    folder.mkdir()
+    for name in ("timeseries.csv", "summary.json", "speeds.png", "notes.txt"):
+        (folder / name).write_text('{"status": "completed"}\n')
+
+
+def test_an_earlier_runs_files_are_removed_and_a_failed_write_says_so(tmp_path, fixture_fmus, capsys,
+                                                                     monkeypatch):
+    out = tmp_path / "out"
+    earlier_run(out)
+
+    def full(arrays, folder):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("orchestration.results.write_plots", full)
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 1
+    assert f"orchestrate run: writing the results in {out} failed: [Errno 28] No space left on device" in \
+        capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "timeseries.csv"]
+    _, table = read_csv(out / "timeseries.csv")
+    assert table.shape == (101, 4)
+
+
+def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, fixture_fmus, capsys,
+                                                                   monkeypatch):
+    out = tmp_path / "out"
+    earlier_run(out)
+    savetxt = np.savetxt
+
+    def cut(handle, table, **kwargs):
+        savetxt(handle, table[:10], **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savetxt", cut)
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 130
+    assert f"interrupted while writing the results: {out} has no summary.json" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt"]
+
+
+def test_a_second_run_into_a_folder_in_use_is_refused_naming_the_first(tmp_path, fixture_fmus, capsys):
+    from orchestration.results import prepare_folder
+
+    out, scenario = tmp_path / "out", write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    with prepare_folder(out, "`orchestrate run first.yaml`"):
+        assert cli.main(["run", str(scenario), "--results", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert f"the results folder {out} is in use by `orchestrate run first.yaml` (pid {os.getpid()}, " \
+               "started " in err and "give another folder (--results)" in err
+        assert not (out / "timeseries.csv").exists()
+    assert cli.main(["run", str(scenario), "--results", str(out)]) == 0  # released on exit
+    assert "`orchestrate run " in (out / ".orchestrate-run.lock").read_text()
+    assert cli.main(["run", str(scenario), "--results", str(out)]) == 0
+
+
+def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, monkeypatch):
+    original = Execution.step
+
+    def terminated(self, count=1):
+        if self.step_count >= 30:
+            os.kill(os.getpid(), signal.SIGTERM)
+        original(self, count)
+
+    monkeypatch.setattr(Execution, "step", terminated)
+    out = tmp_path / "out"
+    handler = signal.getsignal(signal.SIGTERM)
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 143
+    assert signal.getsignal(signal.SIGTERM) is handler
+    _, table = read_csv(out / "timeseries.csv")
+    assert len(table) == 31 and table[-1, 0] == 0.3
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+
+
+def test_a_sigterm_from_timeout_writes_the_results_so_far(tmp_path, fixture_fmus):
+    scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 100000"), fixture_fmus)
+    out = tmp_path / "out"
+    orchestrate = str(Path(sys.executable).parent / "orchestrate")
+    result = subprocess.run(["timeout", "--preserve-status", "-s", "TERM", "2", orchestrate, "run", str(scenario),
+                             "--results", str(out)], capture_output=True, text=True)
+    assert result.returncode == 143, result.stderr
+    assert "orchestrate run: interrupted at t = " in result.stderr and "Traceback" not in result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    _, table = read_csv(out / "timeseries.csv")
+    assert summary["status"] == "interrupted" and table[-1, 0] == summary["end_time"] > 0
