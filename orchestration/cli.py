@@ -354,11 +354,15 @@ def make_parser() -> argparse.ArgumentParser:
         prog="orchestrate", description="Build and run the NA-CPG / robotic fish co-simulation."
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {metadata.version('nacpg-cosim')}")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
-    parser.add_argument("--fmi-logging", action="store_true", help="trace every FMI call")
+    # the same options after the command too ("orchestrate validate -v x.yaml"); SUPPRESS keeps
+    # the command's parser from overwriting what was given before it
+    common = argparse.ArgumentParser(add_help=False)
+    for flags, text in ((("-v", "--verbose"), "log at INFO level"), (("--fmi-logging",), "trace every FMI call")):
+        parser.add_argument(*flags, action="store_true", help=text)
+        common.add_argument(*flags, action="store_true", default=argparse.SUPPRESS, help=text)
     commands = parser.add_subparsers(dest="command", required=True)
 
-    build = commands.add_parser("build", help="build the project's FMUs")
+    build = commands.add_parser("build", parents=[common], help="build the project's FMUs")
     build.add_argument("--out", default=str(EXPORT_DIR),
                        help="output folder (default: %(default)s here; run and validate look in the per-user "
                             f"cache {DEFAULT_OUT} unless --fmu-dir says otherwise)")
@@ -366,7 +370,7 @@ def make_parser() -> argparse.ArgumentParser:
                        help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
     build.set_defaults(handler=_build)
 
-    run = commands.add_parser("run", help="run a scenario; write timeseries.csv, summary.json "
+    run = commands.add_parser("run", parents=[common], help="run a scenario; write timeseries.csv, summary.json "
                                           "and plots")
     _add_scenario_arguments(run)
     run.add_argument("--results", metavar="DIR",
@@ -374,8 +378,9 @@ def make_parser() -> argparse.ArgumentParser:
                           "results/<name>)")
     run.set_defaults(handler=_run)
 
-    sweep = commands.add_parser("sweep", help="run a scenario at many points of a parameter space, on a "
-                                              "Dask cluster; write sweep.csv and plots")
+    sweep = commands.add_parser("sweep", parents=[common],
+                                help="run a scenario at many points of a parameter space, on a Dask cluster; "
+                                     "write sweep.csv and plots")
     _add_scenario_arguments(sweep)
     sweep.add_argument("--vary", action="append", metavar="COMP.VAR=SPEC",
                        help="LOW..HIGH[:COUNT] with an optional unit (5..60 deg:12), or V1,V2,... (a grid's "
@@ -397,17 +402,18 @@ def make_parser() -> argparse.ArgumentParser:
     engines.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:8786")
     sweep.set_defaults(handler=_sweep)
 
-    validate = commands.add_parser("validate", help="check a scenario without running it")
+    validate = commands.add_parser("validate", parents=[common], help="check a scenario without running it")
     _add_scenario_arguments(validate)
     validate.set_defaults(handler=_validate)
 
-    export = commands.add_parser("export-ssp", help="write the scenario's system as an SSP "
+    export = commands.add_parser("export-ssp", parents=[common], help="write the scenario's system as an SSP "
                                                     "package")
     _add_scenario_arguments(export)
     export.add_argument("out", metavar="OUT.ssp", help="the package to write")
     export.set_defaults(handler=_export_ssp)
 
-    example = commands.add_parser("example", help="list the example scenarios, or copy one out to run or edit")
+    example = commands.add_parser("example", parents=[common],
+                                  help="list the example scenarios, or copy one out to run or edit")
     example.add_argument("name", nargs="?", help="the example to copy (default: list them)")
     example.add_argument("--out", default=".", metavar="DIR", help="where to copy it (default: here)")
     example.set_defaults(handler=_example)

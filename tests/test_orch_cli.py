@@ -374,3 +374,14 @@ def test_a_sigterm_from_timeout_writes_the_results_so_far(tmp_path, fixture_fmus
     summary = json.loads((out / "summary.json").read_text())
     _, table = read_csv(out / "timeseries.csv")
     assert summary["status"] == "interrupted" and table[-1, 0] == summary["end_time"] > 0
+
+
+@pytest.mark.parametrize("argv", [["-v", "run"], ["run", "-v"], ["--fmi-logging", "run"],
+                                  ["run", "--fmi-logging", "-v"]])
+def test_the_common_options_go_before_or_after_the_command(argv, tmp_path, fixture_fmus, capsys):
+    path = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    command = [*argv, str(path), "--results", str(tmp_path / "out")]
+    arguments = cli.make_parser().parse_args(command)
+    assert (arguments.verbose, arguments.fmi_logging) == ("-v" in argv, "--fmi-logging" in argv)
+    assert cli.main(command) == 0
+    assert ("[FMI] fmi2DoStep" in capsys.readouterr().err) == ("--fmi-logging" in argv)
