@@ -1,6 +1,6 @@
 """Scenario files: YAML in, frozen dataclasses out, every problem reported with its line.
 
-This is the CLI boundary of STYLE.md: nothing past it sees YAML. The format::
+This is the CLI boundary: nothing past it sees YAML. The format::
 
     name: paper-initial-gait
     stop_time: 20.0          # s

@@ -17,7 +17,7 @@ from rl.train import CHECKPOINT, RunError, TrainConfig, gait_from_names, make_en
 EVALUATION_WARMUP = 10.0
 """A gait is evaluated from rest after this many seconds of swimming [s] ..."""
 EVALUATION_PERIODS = 10
-"""... over this many whole periods (FISH_MODEL.md averages over 5-10 s)."""
+"""... over this many whole periods (the model specification averages over 5-10 s)."""
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 # The fish at the paper's initial gait (section 4.2): A [10, 15, 20, 25] deg, dphi [30, 15, 15]
 # deg at 1 Hz. The fish model's reference figures: 0.30 m/s along the mean path, a lateral head
-# swing of 0.127 m/s peak to peak (shared/FISH_MODEL.md).
+# swing of 0.127 m/s peak to peak (the fish model's specification, components/fish_fmu/README.md).
 name: fish-initial-gait
 stop_time: 20.0
 components:

@@ -103,7 +103,7 @@ def test_paper_scheme_amplitude_error_matches_the_paper():
 
 
 def test_paper_scheme_error_is_the_coupling_and_euler_growth():
-    """r^2 = 1 + sum_j h_ij / alpha + omega^2 dt / (2 alpha) (NACPG_NOTES.md) predicts it."""
+    """r^2 = 1 + sum_j h_ij / alpha + omega^2 dt / (2 alpha) (the paper scheme's radial balance) predicts it."""
     h, alpha, omega = 2.0, 30.0, 2 * math.pi
     model = generator("paper", h=h, amplitude=1.0, omega=omega)
     theta = record(model, 1500)[-200:]

@@ -77,7 +77,7 @@ def test_actions_step_one_parameter_and_clip_to_the_box(make):
 
 
 def test_initial_gait_speed_swing_and_reward_terms(make):
-    """From rest, measured late: FISH_MODEL.md's 0.300 m/s and 0.127 m/s swing, and eq. 18."""
+    """From rest, measured late: the model specification's 0.300 m/s and 0.127 m/s swing, and eq. 18."""
     env = make(warmup_time=8.0, measure_periods=2, speed_weight=200.0, swing_weight=100.0)
     observation, info = env.reset()
     assert info["speed"] == pytest.approx(0.300, rel=0.02)

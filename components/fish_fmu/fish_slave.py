@@ -35,7 +35,7 @@ OUTPUTS = (
 
 
 class RoboticFish(CheckedSlave):
-    """Planar robotic fish: free head, four servo-driven tail links and a caudal fin (FISH_MODEL.md).
+    """Planar robotic fish: free head, four servo-driven tail links and a caudal fin (components/fish_fmu/README.md).
 
     Each 10 ms base step integrates the multi-body hydrodynamics with 4 RK4 sub-steps, the
     commands held. Commands beyond the servo limits (``servo.angle_limit`` per joint, then

@@ -3,7 +3,7 @@
 The head is the ellipsoid that its default numbers describe (mass = rho pi/6 L W H, inertia
 m (L^2 + W^2)/20), so its strips carry the ellipsoid's local height; their skin friction is left
 out because the head's surge drag coefficient C_Dx already holds it (with it counted twice the
-fish swims 4 % slower than FISH_MODEL.md's prototype on all three of its gaits; without, within
+fish swims 4 % slower than the specification's prototype on all three of its gaits; without, within
 1 %). Links are elliptic cylinders (mass rho pi/4 l w h, inertia m (l^2/12 + w^2/16)) with
 cross-flow drag and skin friction; the fin is a thin plate.
 
@@ -131,7 +131,7 @@ def _strip_rows(params: FishParameters, body: int, start: float, end: float, poi
 
 
 def build_layout(params: FishParameters) -> Layout:
-    """Masses, inertias, added masses, strip points and coefficients of FISH_MODEL.md.
+    """Masses, inertias, added masses, strip points and coefficients of the model (components/fish_fmu/README.md).
 
     The native FMU (components/fish_fmu/native/fish.c, build_layout) repeats every expression
     here in the same order, so the packed arrays are equal bit for bit: keep the two in step.

@@ -1,7 +1,7 @@
 """The NA-CPG rhythm generator (paper sections 2.2-2.4), in pure Python.
 
 Oscillator i has a normalised state z_i = x_i + j y_i on a unit limit cycle centred at (0, b_i);
-its output is the joint angle theta_i = A_i * y_i (eq. 6, read as in NACPG_NOTES.md). Two
+its output is the joint angle theta_i = A_i * y_i (eq. 6, as we read the paper's garbled extraction). Two
 integration schemes share the inputs, the coupling graph and the constraint function:
 
 ``"paper"``

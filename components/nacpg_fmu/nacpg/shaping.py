@@ -1,7 +1,7 @@
 """Smooth set-point transitions: how an abrupt input becomes a C1 ramp of bounded speed.
 
 With theta = A * y, a step in the amplitude A is a step in theta unless the gain itself moves
-smoothly (NACPG_NOTES.md). :class:`Transition` moves a value from where it is, with the speed it
+smoothly. :class:`Transition` moves a value from where it is, with the speed it
 has, to a new target along a cubic Hermite curve that ends at rest. Its duration is chosen so
 that the peak speed of a transition from rest is ``rate``: for a cubic from rest to rest the peak
 speed is 1.5 * |change| / duration. The value stays continuous, and so does its speed when a new target
