@@ -6,7 +6,7 @@ empty FMU of each flavour (benchmarks/empty_fmu.py) with the same four inputs an
 outputs, all built and run in this process through fmpy, blocks of the four interleaved:
 
 * the median of doStep (10 ms) alone, and of the cycle setReal(4) + doStep + getReal(18);
-* for each flavour, the ratios fish doStep / empty cycle (the issue's goal: at most 3, and at
+* for each flavour, the ratios fish doStep / empty cycle (the project's goal: at most 3, and at
   most 60 us) and fish cycle / empty cycle; the native speed-up over pythonfmu;
 
 then the native doStep against its floor, the kernel's arithmetic for one 10 ms step

@@ -10,8 +10,8 @@ FMUs of the default scenario, the pythonfmu ones, or both, pythonfmu first):
 * with ``--n-envs N`` (N > 1), the same training over N SB3 SubprocVecEnv workers, and its
   speed-up over one env;
 
-and with both flavours the speed-up of the native training over the pythonfmu one (the issue's
-before and after). With ``--engine-workers N`` (native FMUs), random search and CMA-ES at
+and with both flavours the speed-up of the native training over the pythonfmu one. With
+``--engine-workers N`` (native FMUs), random search and CMA-ES at
 ``--baseline-budget`` simulated seconds on the engine with 1 and with N workers (after a warm-up
 in which every worker loads its env), their speed-up, and that the results are equal. The
 pythonfmu flavour runs the env on a copy of its default scenario

@@ -2,7 +2,6 @@
 
 import math
 import os
-import re
 import subprocess
 import sys
 import sysconfig
@@ -16,8 +15,6 @@ from fmi_host import FMICallException, Instance
 from fmpy import read_model_description
 from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
 from fmpy.validation import validate_fmu
-
-from orchestration.build import COMPONENTS
 
 pytestmark = pytest.mark.integration
 
@@ -72,7 +69,7 @@ def test_fmpy_validate_finds_no_problem(fmu_path, description):
     assert description.fmiVersion == "2.0" and description.coSimulation is not None
 
 
-def test_variables_are_those_of_the_issue_and_of_the_docstring(description):
+def test_variables_are_the_commands_the_outputs_and_every_fish_parameter(description):
     by_causality = {}
     for variable in description.modelVariables:
         by_causality.setdefault(variable.causality, []).append(variable.name)
@@ -81,15 +78,9 @@ def test_variables_are_those_of_the_issue_and_of_the_docstring(description):
     assert by_causality["parameter"] == [spec.name for spec in scalar_parameters()]
     start = {v.name: float(v.start) for v in description.modelVariables if v.causality == "parameter"}
     assert start["head.mass"] == 1.41 and start["link_2.height"] == 0.085
-    script = Path(COMPONENTS["RoboticFish"].script)
-    doc = subprocess.run(  # a child process: the host must never import an FMU's script
-        [sys.executable, "-c", f"import {script.stem}; print({script.stem}.RoboticFish.__doc__)"],
-        cwd=script.parent, capture_output=True, text=True, check=True).stdout
-    rows = re.findall(r"^    \| ([\w.]+) \| (input|output|parameter) \| (\w+) \| ([^|]*) \|", doc,
-                      re.MULTILINE)
-    assert [name for name, *_ in rows] == [v.name for v in description.modelVariables]
-    units = {v.name: v.unit for v in description.modelVariables}
-    assert all(units[name] == unit.strip() for name, _, _, unit in rows)
+    described = {v.name: (v.unit, v.description) for v in description.modelVariables}
+    assert described["tau_2"] == ("N m", "Servo torque at joint 2 on the links behind it")
+    assert described["fin.area"] == ("m2", "Planform area of the caudal fin; its mean chord is area / span")
 
 
 def test_outputs_equal_the_pure_model(fish):

@@ -1,4 +1,4 @@
-"""Scenario YAML to dataclasses: the issue's example, and every problem with its line."""
+"""Scenario YAML to dataclasses: the paper-initial-gait scenario, and every problem with its line."""
 
 import math
 import textwrap
@@ -34,7 +34,7 @@ PAPER_EXAMPLE = textwrap.dedent("""\
     """)
 
 
-def test_the_issues_example_reads_into_dataclasses():
+def test_the_paper_initial_gait_scenario_reads_into_dataclasses():
     scenario = parse_scenario(PAPER_EXAMPLE)
     assert isinstance(scenario, Scenario)
     assert (scenario.name, scenario.stop_time, scenario.step_size) == ("paper-initial-gait", 20.0, 0.01)

@@ -167,7 +167,7 @@ def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):
     assert window["cost_of_transport"] == pytest.approx(alone.cost_of_transport, rel=0.02)
 
 
-def test_the_issues_example_runs_unchanged(tmp_path, capsys):
+def test_the_paper_initial_gait_scenario_runs_unchanged(tmp_path, capsys):
     require_fish()
     out = tmp_path / "paper"
     assert cli.main(["run", str(SCENARIOS / "paper-initial-gait.yaml"), "--results", str(out)]) == 0

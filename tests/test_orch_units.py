@@ -15,7 +15,7 @@ finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e12, max_v
 def test_degrees_and_hertz_become_radians_and_radians_per_second():
     assert parse_quantity("30 deg").to("rad") == pytest.approx(math.pi / 6, rel=1e-15)
     assert parse_quantity("1 Hz").to("rad/s") == pytest.approx(2 * math.pi, rel=1e-15)
-    with pytest.raises(UnitError, match="declares no unit"):  # issue 9: not taken as SI
+    with pytest.raises(UnitError, match="declares no unit"):  # not taken as SI
         parse_quantity("1 Hz").to(None)
     assert parse_quantity("10 ms").to("s") == pytest.approx(0.01, rel=1e-15)
 

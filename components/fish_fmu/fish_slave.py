@@ -35,7 +35,7 @@ OUTPUTS = (
 
 
 class RoboticFish(CheckedSlave):
-    """Planar robotic fish: free head, four servo-driven tail links and a caudal fin (components/fish_fmu/README.md).
+    """Planar robotic fish: free head, four servo-driven tail links and a caudal fin (docs/fish-model.md).
 
     Each 10 ms base step integrates the multi-body hydrodynamics with 4 RK4 sub-steps, the
     commands held. Commands beyond the servo limits (``servo.angle_limit`` per joint, then
@@ -45,9 +45,8 @@ class RoboticFish(CheckedSlave):
     set them before initialisation. A refused value changes nothing, is logged at fmi2Error with
     the variable's name and the value, and the next doStep is discarded (see ``fmu_support``).
 
-    The variable table below is generated from :data:`INPUTS`, :data:`OUTPUTS` and
-    :class:`fish.parameters.FishParameters`, so it cannot drift from what is registered.
-
+    Its variables, with their units and descriptions, are tabled in components/fish_fmu/README.md,
+    generated from the model description (docs/tables.py).
     """
 
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.01)
@@ -65,16 +64,16 @@ class RoboticFish(CheckedSlave):
         else:
             self.log("no C kernel: the slow numpy reference runs", status=Fmi2Status.warning)
 
-        for k, (name, unit, _) in enumerate(INPUTS):
+        for k, (name, unit, description) in enumerate(INPUTS):
             self.register_real(name, Fmi2Causality.input, getter=lambda k=k: self._commands[k],
                                setter=lambda value, k=k: self._commands.__setitem__(k, value),
-                               unit=unit, start=0.0)
-        for name, source, unit, _ in OUTPUTS:
+                               unit=unit, start=0.0, description=description)
+        for name, source, unit, description in OUTPUTS:
             index = OUTPUT_NAMES.index(source)
-            self.register_real(name, Fmi2Causality.output, unit=unit,
+            self.register_real(name, Fmi2Causality.output, unit=unit, description=description,
                                getter=lambda index=index: self._swimmer.output[index])
         for spec in scalar_parameters():
-            self.register_real(spec.name, Fmi2Causality.parameter, unit=spec.unit,
+            self.register_real(spec.name, Fmi2Causality.parameter, unit=spec.unit, description=spec.description,
                                getter=lambda name=spec.name: get_scalar(self._params, name),
                                setter=lambda value, name=spec.name: self._set_parameter(name, value),
                                variability=Fmi2Variability.fixed)
@@ -128,17 +127,3 @@ class RoboticFish(CheckedSlave):
         self._initialized, self._clamping_logged = snapshot["initialized"], snapshot["clamping_logged"]
         self.refusals[:] = snapshot["refusals"]
 
-
-def _variable_table() -> str:
-    """The class docstring's table of every variable, from what the class registers."""
-    default = FishParameters()
-    rows = ["| Name | Causality | Variability | Unit | Start | Description |", "|---|---|---|---|---|---|"]
-    rows += [f"| {name} | input | continuous | {unit} | 0 | {text} |" for name, unit, text in INPUTS]
-    rows += [f"| {name} | output | continuous | {unit} | | {text} |" for name, _, unit, text in OUTPUTS]
-    rows += [f"| {spec.name} | parameter | fixed | {spec.unit} | "
-             f"{get_scalar(default, spec.name):.6g} | {spec.description} |"
-             for spec in scalar_parameters()]
-    return "".join(f"    {row}\n" for row in rows)
-
-
-RoboticFish.__doc__ = RoboticFish.__doc__.rstrip(" ") + _variable_table()

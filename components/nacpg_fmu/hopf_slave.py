@@ -16,15 +16,8 @@ class HopfCPG(CpgSlave):
     (fmi2Discard) with a logged message, and the state and outputs stay at the last finite ones:
     no inf or NaN ever reaches a connected FMU. Bad values and steps are refused as in NACPG.fmu.
 
-    | Name | Causality | Variability | Unit | Start | Description |
-    |---|---|---|---|---|---|
-    | omega | input | continuous | rad/s | 2 pi | angular frequency, 0 < omega <= 50 |
-    | A_1..A_4 | input | continuous | rad | 0.1745 (10 deg) | amplitude, 0 <= A <= pi |
-    | dphi_1..dphi_3 | input | continuous | rad | 0 | lag of joint k+1 behind joint k, abs <= 2 pi |
-    | alpha | parameter | fixed | 1/s | 30 | learning rate |
-    | h | parameter | fixed | 1/s | 2 | coupling weight between neighbouring joints |
-    | theta_1..theta_4 | output | continuous | rad | calculated | joint angle y |
-    | x_1..x_4, y_1..y_4 | output | continuous | rad | calculated | oscillator state |
+    Its variables, with units, ranges and start values, are tabled in
+    components/nacpg_fmu/README.md, generated from the model description (docs/tables.py).
     """
 
     def __init__(self, **kwargs) -> None:

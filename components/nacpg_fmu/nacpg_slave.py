@@ -17,24 +17,8 @@ class NACPG(CpgSlave):
     A refused value (NaN, out of range) gives a non-OK status, an fmi2Error log line naming the
     variable and the value, and leaves the state unchanged.
 
-    | Name | Causality | Variability | Unit | Start | Description |
-    |---|---|---|---|---|---|
-    | omega | input | continuous | rad/s | 2 pi | angular frequency, 0 < omega <= 50 |
-    | A_1..A_4 | input | continuous | rad | 0.1745 (10 deg) | joint amplitude, 0 <= A <= pi |
-    | b_1..b_4 | input | continuous | - | 0 | offset ratio: theta is centred at A b, -1 <= b <= 1 |
-    | h_a_1..h_a_4 | input | continuous | - | 0 | asymmetry, -1 < h_a < 1 |
-    | dphi_1..dphi_3 | input | continuous | rad | 0 | lag of joint k+1 behind joint k, abs <= 2 pi |
-    | alpha | parameter | fixed | 1/s | 30 | learning rate |
-    | h | parameter | fixed | 1/s | 2 | coupling weight between neighbouring joints |
-    | cf_gain | parameter | fixed | - | 1 | scale of the constraint function CF |
-    | amplitude_rate | parameter | fixed | - | 0.5 | peak A' of a transition per omega A (precise) |
-    | offset_rate | parameter | fixed | - | 0.2 | peak b' of a transition per omega (precise) |
-    | phase_rate | parameter | fixed | - | 0.2 | peak set-phase speed per omega (precise) |
-    | scheme | parameter | fixed | - | "precise" | "precise" or "paper" (eqs. 2-5 as printed) |
-    | topology | parameter | fixed | - | "chain" | "chain" (Fig. 3) or "fully_connected" (Fig. 4) |
-    | start_from_rest | parameter (Boolean) | fixed | - | true | every theta starts at 0, A rising (precise) |
-    | theta_1..theta_4 | output | continuous | rad | calculated | joint angle A y |
-    | x_1..x_4, y_1..y_4 | output | continuous | - | calculated | normalised oscillator state |
+    Its variables, with units, ranges and start values, are tabled in
+    components/nacpg_fmu/README.md, generated from the model description (docs/tables.py).
     """
 
     def __init__(self, **kwargs) -> None:

@@ -131,7 +131,7 @@ def _strip_rows(params: FishParameters, body: int, start: float, end: float, poi
 
 
 def build_layout(params: FishParameters) -> Layout:
-    """Masses, inertias, added masses, strip points and coefficients of the model (components/fish_fmu/README.md).
+    """Masses, inertias, added masses, strip points and coefficients of the model (docs/fish-model.md).
 
     The native FMU (components/fish_fmu/native/fish.c, build_layout) repeats every expression
     here in the same order, so the packed arrays are equal bit for bit: keep the two in step.

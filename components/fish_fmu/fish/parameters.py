@@ -1,5 +1,5 @@
 """The robotic fish's parameters: one frozen dataclass with the defaults of the model
-specification (components/fish_fmu/README.md).
+specification (docs/fish-model.md).
 
 Every field carries an attribute docstring ending in its unit in brackets; :func:`scalar_parameters`
 reads them back, so the docstring is the single source of each parameter's description and unit.

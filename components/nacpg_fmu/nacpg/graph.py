@@ -39,8 +39,15 @@ class Graph:
         return weights
 
     def in_weight(self) -> np.ndarray:
-        """Sum of the weights pulling each oscillator, sum_j h_ij."""
-        return self.matrix().sum(axis=1)
+        """Sum of the weights pulling each oscillator, sum_j h_ij.
+
+        Added in edge order, as the native FMUs add them, so that the constraint function built
+        on it is the same to the last bit in C and in Python (numpy's pairwise sum is not).
+        """
+        totals = [0.0] * self.size
+        for i, _, weight in self.edges:
+            totals[i] += weight
+        return np.array(totals)
 
 
 def from_matrix(weights: np.ndarray | list[list[float]]) -> Graph:

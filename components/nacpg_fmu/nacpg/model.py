@@ -2,9 +2,11 @@
 
 Oscillator i has a normalised state z_i = x_i + j y_i on a unit limit cycle centred at (0, b_i);
 its output is the joint angle theta_i = A_i * y_i (eq. 6, as we read the paper's garbled extraction). Two
-integration schemes share the inputs, the coupling graph and the constraint function:
+integration schemes, one class each, share the inputs, the coupling graph and the constraint
+function (docs/nacpg.md writes the equations out); ``NACPG(graph, settings)`` builds the class that
+``settings.scheme`` names:
 
-``"paper"``
+``"paper"`` (:class:`PaperNACPG`)
     Eqs. (2)-(5) as printed: explicit Euler on the Cartesian field
     z' = [alpha (1 - r^2) + j omega/zeta] u + sum_j h_ij R(dphi_ij) u_j,  u = z - j b,
     zeta from the sign of the previous x' (eq. 3), the derivative clamped per component to
@@ -13,7 +15,7 @@ integration schemes share the inputs, the coupling graph and the constraint func
     coupling adds to the radial growth, so r settles near sqrt(1 + sum_j h_ij / alpha): the
     paper's few per cent of amplitude error.
 
-``"precise"`` (default)
+``"precise"`` (:class:`PreciseNACPG`, the default)
     The same limit cycle in phase-amplitude form, stepped exactly. The radius follows the exact
     solution of r' = alpha r (1 - r^2). The uniform phase psi advances as
     psi_i' = omega_i + phase_i' + sum_j h_ij sin(psi_j - psi_i + dphi_ij): the coupling moves
@@ -38,12 +40,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nacpg.graph import Graph
-from nacpg.limits import check
-from nacpg.shaping import Transition
+from .graph import Graph, phases_from_lags
+from .limits import check
+from .shaping import Transition
 
 TWO_PI = 2.0 * math.pi
-SCHEMES = ("precise", "paper")
 PAPER_RESCALE_MIN, PAPER_RESCALE_MAX = 1e-3, 1e3
 """The paper scheme rescales its state on an amplitude change only for ratios within these:
 dividing by a near-zero amplitude would leave a state too far off the cycle to come back."""
@@ -101,7 +102,7 @@ class NacpgSettings:
     """Precise scheme: peak speed of a set-phase transition, per unit of omega."""
 
     def __post_init__(self) -> None:
-        if self.scheme not in SCHEMES:
+        if self.scheme not in SCHEME_TYPES:
             raise ValueError(f"scheme = {self.scheme!r} is not one of {SCHEMES}")
         for name in ("alpha", "dt", "cf_gain", "amplitude_rate", "offset_rate", "phase_rate"):
             value = getattr(self, name)
@@ -158,10 +159,7 @@ class CoupledOscillators:
             raise ValueError(f"{self.size} oscillators take {self.size - 1} lags, got {len(lags)}")
         for k, lag in enumerate(lags):
             check("lag", lag, f"lag[{k}]")
-        phases = [0.0]
-        for lag in lags:
-            phases.append(phases[-1] - float(lag))
-        for i, phase in enumerate(phases):
+        for i, phase in enumerate(phases_from_lags(lags)):
             self.set_phase(i, phase)
 
     def set_phase(self, i: int, value: float) -> None:
@@ -179,7 +177,19 @@ class NACPG(CoupledOscillators):
     Per oscillator inputs: omega_i [rad/s], A_i [rad], b_i [-] (offset ratio: theta is centred
     at A_i b_i), h_a,i [-] (asymmetry, |h_a| < 1) and the set phase. The generator starts on its
     limit cycle, phase-locked, at the given inputs; :meth:`reset` puts it there again.
+
+    ``NACPG(graph, settings)`` builds the subclass of ``settings.scheme``: :class:`PreciseNACPG`
+    or :class:`PaperNACPG`. They differ in how a step integrates and in how a changed input
+    reaches the state; everything else is here.
     """
+
+    scheme = ""
+    """The name of the integration scheme, as in :attr:`NacpgSettings.scheme`."""
+
+    def __new__(cls, graph: Graph | None = None, settings: NacpgSettings | None = None, **inputs):
+        if cls is NACPG:
+            cls = SCHEME_TYPES[(settings or NacpgSettings()).scheme]
+        return super().__new__(cls)
 
     def __init__(
         self,
@@ -192,7 +202,10 @@ class NACPG(CoupledOscillators):
         asymmetry: Sequence[float] | float = 0.0,
         phase: Sequence[float] | float = 0.0,
     ) -> None:
-        self.settings = settings or NacpgSettings()
+        self.settings = settings or NacpgSettings(scheme=self.scheme)
+        if self.settings.scheme != self.scheme:
+            raise ValueError(f"{type(self).__name__} integrates the {self.scheme!r} scheme, "
+                             f"not settings.scheme = {self.settings.scheme!r}")
         super().__init__(graph, self.settings.dt)
         n = self.size
         self._omega = [check("omega", omega)] * n
@@ -205,14 +218,13 @@ class NACPG(CoupledOscillators):
         self._gain, self._centre, self._set_phase, self._phase_speed = [], [], [], []
         self._decay = math.exp(-2.0 * self.settings.alpha * self.dt)
         self._cf = [0.0] * n
-        self._pull = [sum(w for _, w in neighbours) for neighbours in self._neighbours]
+        self._pull = [float(weight) for weight in graph.in_weight()]
         self._pairs = _pairs(graph)
         self._rate_x = [0.0] * n  # x' and y' of the previous step, for CF and zeta
         self._rate_y = [0.0] * n
-        self._zeta = [1.0] * n  # paper scheme: eq. (3)
+        self._zeta = [1.0] * n  # eq. (3)
         self._radius = [1.0] * n  # precise scheme
         self._psi = [0.0] * n  # precise scheme: uniform phase
-        self._step = self._step_precise if self.settings.scheme == "precise" else self._step_paper
         self.constraint_hits = 0
         """How many oscillator updates the constraint function has clamped since the reset."""
         self.reset()
@@ -228,90 +240,58 @@ class NACPG(CoupledOscillators):
 
     def set_amplitude(self, i: int, value: float) -> None:
         """Amplitude A_i [rad]; theta stays continuous (see the module docstring)."""
-        value = check("amplitude", value, f"amplitude[{i}]")
-        transition = self._amp[self._index(i)]
-        if self.settings.scheme == "paper":
-            ratio = transition.value / value if value > 0.0 else 0.0
-            if PAPER_RESCALE_MIN <= ratio <= PAPER_RESCALE_MAX:  # section 2.2: theta unchanged
-                self._rate_x[i] *= ratio
-                self._rate_y[i] *= ratio
-                self.x[i] *= ratio
-                self.y[i] *= ratio
-            transition.jump(value)
-            self._sync()
-        else:
-            rate = self.settings.amplitude_rate * self._omega[i] * max(transition.value, value)
-            self._retarget(transition, value, rate)
+        self._apply_amplitude(self._index(i), check("amplitude", value, f"amplitude[{i}]"))
 
     def set_offset(self, i: int, value: float) -> None:
         """Offset ratio b_i [-]: the cycle is centred at y = b_i."""
-        value = check("offset", value, f"offset[{i}]")
-        transition = self._off[self._index(i)]
-        if self.settings.scheme == "paper":
-            transition.jump(value)
-            self._sync()
-        else:
-            self._retarget(transition, value, self.settings.offset_rate * self._omega[i])
+        self._apply_offset(self._index(i), check("offset", value, f"offset[{i}]"))
 
     def set_asymmetry(self, i: int, value: float) -> None:
         """Asymmetry h_a,i: the half with x' > 0 runs at omega/(1 - h_a), the other at omega/(1 + h_a)."""
         value = check("asymmetry", value, f"asymmetry[{i}]")
         i = self._index(i)
         before = self._turn_rate(i)
-        if self.settings.scheme == "precise":
-            # Keep the cycle angle, hence theta, continuous: the uniform phase moves, and so does
-            # the set phase, so the coupling sees no error; the set phase then returns to its
-            # target along a bounded-speed transition, carrying the oscillator with it.
-            angle = angle_from_phase(self._psi[i], self._asymmetry[i])
-            moved = math.remainder(phase_from_angle(angle, value) - self._psi[i], TWO_PI)
-            self._psi[i] += moved
-            transition = self._pha[i]
-            transition.displace(moved, self.settings.phase_rate * self._omega[i])
-            self._moving.add(transition)
-            self._sync()
+        self._keep_angle(i, value)
         self._asymmetry[i] = value
         self._zeta[i] = 1.0 - value * math.copysign(1.0, self._rate_x[i])
         self._rebase(i, before)
 
+    def set_phase(self, i: int, value: float) -> None:
+        """Set phase of oscillator i [rad]; the graph locks phase_i - phase_j = dphi_ij."""
+        self._apply_phase(self._index(i), check("phase", value, f"phase[{i}]"))
+
+    # -- what each scheme does with a checked input ------------------------------------------
+    def _apply_amplitude(self, i: int, value: float) -> None:
+        raise NotImplementedError
+
+    def _apply_offset(self, i: int, value: float) -> None:
+        raise NotImplementedError
+
+    def _apply_phase(self, i: int, value: float) -> None:
+        raise NotImplementedError
+
+    def _keep_angle(self, i: int, asymmetry: float) -> None:
+        """Before h_a,i becomes ``asymmetry``: move what keeps theta continuous across it."""
+        raise NotImplementedError
+
     def _turn_rate(self, i: int) -> float:
         """How fast oscillator i turns on its cycle now [rad/s]: omega/zeta of its current half."""
-        if self.settings.scheme == "paper":
-            return self._omega[i] / self._zeta[i]
-        upper = self.y[i] - self._centre[i] >= 0.0
-        return self._omega[i] / (1.0 + self._asymmetry[i] if upper else 1.0 - self._asymmetry[i])
+        raise NotImplementedError
+
+    def _rebased_rates(self, i: int, u: complex, rate: float, rate_before: float) -> tuple[float, float]:
+        """x' and y' of the new rhythm at u = z_i - j b_i, after the turn rate changed."""
+        raise NotImplementedError
 
     def _rebase(self, i: int, rate_before: float) -> None:
         """After omega or h_a changed: remember the derivative the new rhythm has here.
 
         The constraint then bounds only what departs from the new rhythm; without this,
         CF(omega_new) after a large drop of omega would brake the old speed over many steps and
-        overshoot the amplitude. The paper scheme's field changes by j (rate change) u; the
-        precise scheme's step is the chord of an exact turn by rate * dt.
+        overshoot the amplitude.
         """
         u = complex(self.x[i], self.y[i] - self._centre[i])
-        rate = self._turn_rate(i)
-        if self.settings.scheme == "paper":
-            self._rate_x[i] -= (rate - rate_before) * u.imag
-            self._rate_y[i] += (rate - rate_before) * u.real
-        else:
-            chord = (cmath.exp(1j * rate * self.dt) - 1.0) / self.dt
-            turn = chord * u
-            self._rate_x[i], self._rate_y[i] = turn.real, turn.imag + self._off[i].speed
+        self._rate_x[i], self._rate_y[i] = self._rebased_rates(i, u, self._turn_rate(i), rate_before)
         self._update_constraint(i)
-
-    def set_phase(self, i: int, value: float) -> None:
-        """Set phase of oscillator i [rad]; the graph locks phase_i - phase_j = dphi_ij.
-
-        Only phases modulo 2 pi matter, so the precise scheme moves the set phase the short way.
-        """
-        value = check("phase", value, f"phase[{i}]")
-        transition = self._pha[self._index(i)]
-        if self.settings.scheme == "paper":
-            transition.jump(value)
-            self._sync()
-        else:
-            value = transition.value + math.remainder(value - transition.value, TWO_PI)
-            self._retarget(transition, value, self.settings.phase_rate * self._omega[i])
 
     def _retarget(self, transition: Transition, value: float, rate: float) -> None:
         if value != transition.target:  # hosts re-send unchanged inputs every step
@@ -358,9 +338,6 @@ class NACPG(CoupledOscillators):
         so every joint angle starts at 0 (a straight tail) and no host sees a jump at t = 0.
         The precise scheme only: the paper scheme applies amplitude changes at once.
         """
-        if from_rest and self.settings.scheme != "precise":
-            raise ValueError("starting from rest needs the precise scheme; the paper scheme applies "
-                             "amplitude changes at once")
         for transition in (*self._amp, *self._off, *self._pha):
             transition.jump(transition.target)
         self._moving.clear()
@@ -379,19 +356,6 @@ class NACPG(CoupledOscillators):
             self._rate_x[i], self._rate_y[i] = -rate * u.imag, rate * u.real
             self._zeta[i] = 1.0 - h * math.copysign(1.0, self._rate_x[i])
             self._rebase(i, rate)
-        if from_rest:
-            for i, transition in enumerate(self._amp):
-                amplitude = transition.target
-                transition.jump(0.0)
-                self._retarget(transition, amplitude, self.settings.amplitude_rate * self._omega[i] * amplitude)
-            self._sync()
-
-    def _advance_transitions(self) -> None:
-        for transition in list(self._moving):
-            transition.advance(self.dt)
-            if not transition.active:
-                self._moving.discard(transition)
-        self._sync()
 
     def _sync(self) -> None:
         self._gain = [t.value for t in self._amp]
@@ -408,7 +372,65 @@ class NACPG(CoupledOscillators):
             self.constraint_hits += 1
         return clamped_x, clamped_y
 
-    def _step_precise(self) -> None:
+
+class PreciseNACPG(NACPG):
+    """The limit cycle in phase-amplitude form, stepped exactly; inputs follow bounded-speed
+    transitions (the ``"precise"`` scheme of the module docstring)."""
+
+    scheme = "precise"
+
+    def _apply_amplitude(self, i: int, value: float) -> None:
+        transition = self._amp[i]
+        rate = self.settings.amplitude_rate * self._omega[i] * max(transition.value, value)
+        self._retarget(transition, value, rate)
+
+    def _apply_offset(self, i: int, value: float) -> None:
+        self._retarget(self._off[i], value, self.settings.offset_rate * self._omega[i])
+
+    def _apply_phase(self, i: int, value: float) -> None:
+        """Only phases modulo 2 pi matter, so the set phase moves the short way."""
+        transition = self._pha[i]
+        value = transition.value + math.remainder(value - transition.value, TWO_PI)
+        self._retarget(transition, value, self.settings.phase_rate * self._omega[i])
+
+    def _keep_angle(self, i: int, asymmetry: float) -> None:
+        # Keep the cycle angle, hence theta, continuous: the uniform phase moves, and so does
+        # the set phase, so the coupling sees no error; the set phase then returns to its
+        # target along a bounded-speed transition, carrying the oscillator with it.
+        angle = angle_from_phase(self._psi[i], self._asymmetry[i])
+        moved = math.remainder(phase_from_angle(angle, asymmetry) - self._psi[i], TWO_PI)
+        self._psi[i] += moved
+        transition = self._pha[i]
+        transition.displace(moved, self.settings.phase_rate * self._omega[i])
+        self._moving.add(transition)
+        self._sync()
+
+    def _turn_rate(self, i: int) -> float:
+        upper = self.y[i] - self._centre[i] >= 0.0
+        return self._omega[i] / (1.0 + self._asymmetry[i] if upper else 1.0 - self._asymmetry[i])
+
+    def _rebased_rates(self, i: int, u: complex, rate: float, rate_before: float) -> tuple[float, float]:
+        """The step is the chord of an exact turn by rate * dt."""
+        turn = (cmath.exp(1j * rate * self.dt) - 1.0) / self.dt * u
+        return turn.real, turn.imag + self._off[i].speed
+
+    def reset(self, start_radius: float = 1.0, from_rest: bool = False) -> None:
+        super().reset(start_radius)
+        if from_rest:
+            for i, transition in enumerate(self._amp):
+                amplitude = transition.target
+                transition.jump(0.0)
+                self._retarget(transition, amplitude, self.settings.amplitude_rate * self._omega[i] * amplitude)
+            self._sync()
+
+    def _advance_transitions(self) -> None:
+        for transition in list(self._moving):
+            transition.advance(self.dt)
+            if not transition.active:
+                self._moving.discard(transition)
+        self._sync()
+
+    def _step(self) -> None:
         # The hot loop of the FMU: plain floats, locals, no per-oscillator calls on the cycle.
         if self._moving:
             self._advance_transitions()
@@ -450,7 +472,51 @@ class NACPG(CoupledOscillators):
             radius[i] = r
             psi[i] = phase
 
-    def _step_paper(self) -> None:
+
+class PaperNACPG(NACPG):
+    """Eqs. (2)-(5) as printed: explicit Euler on the Cartesian field, inputs applied at once
+    (the ``"paper"`` scheme of the module docstring)."""
+
+    scheme = "paper"
+
+    def _apply_amplitude(self, i: int, value: float) -> None:
+        transition = self._amp[i]
+        ratio = transition.value / value if value > 0.0 else 0.0
+        if PAPER_RESCALE_MIN <= ratio <= PAPER_RESCALE_MAX:  # section 2.2: theta unchanged
+            self._rate_x[i] *= ratio
+            self._rate_y[i] *= ratio
+            self.x[i] *= ratio
+            self.y[i] *= ratio
+        self._jump(transition, value)
+
+    def _apply_offset(self, i: int, value: float) -> None:
+        self._jump(self._off[i], value)
+
+    def _apply_phase(self, i: int, value: float) -> None:
+        self._jump(self._pha[i], value)
+
+    def _jump(self, transition: Transition, value: float) -> None:
+        transition.jump(value)
+        self._sync()
+
+    def _keep_angle(self, i: int, asymmetry: float) -> None:
+        """Nothing moves: the state stays where it is and eq. (3) takes the new h_a."""
+
+    def _turn_rate(self, i: int) -> float:
+        return self._omega[i] / self._zeta[i]
+
+    def _rebased_rates(self, i: int, u: complex, rate: float, rate_before: float) -> tuple[float, float]:
+        """The field of eq. (2) changes by j (rate - rate_before) u."""
+        return (self._rate_x[i] - (rate - rate_before) * u.imag,
+                self._rate_y[i] + (rate - rate_before) * u.real)
+
+    def reset(self, start_radius: float = 1.0, from_rest: bool = False) -> None:
+        if from_rest:
+            raise ValueError("starting from rest needs the precise scheme; the paper scheme applies "
+                             "amplitude changes at once")
+        super().reset(start_radius)
+
+    def _step(self) -> None:
         dt, alpha = self.dt, self.settings.alpha
         x, y = self.x, self.y
         u = [complex(xi, yi - b) for xi, yi, b in zip(x, y, self._centre)]
@@ -468,7 +534,7 @@ class NACPG(CoupledOscillators):
             y[i] += rate_y * dt
 
     def system_matrix(self) -> np.ndarray:
-        """The 2n x 2n matrix of eq. (11) at the current state, for the paper scheme.
+        """The 2n x 2n matrix of eq. (11) at the current state.
 
         Diagonal blocks K_ii (eq. 8), off-diagonal blocks h_ij R(dphi_ij) (eq. 9); multiplied by
         the stacked [x_i; y_i - b_i] it gives the unclamped derivative of eq. (2).
@@ -484,6 +550,14 @@ class NACPG(CoupledOscillators):
                 c, s = math.cos(angle), math.sin(angle)
                 matrix[2 * i : 2 * i + 2, 2 * j : 2 * j + 2] = [[weight * c, -weight * s], [weight * s, weight * c]]
         return matrix
+
+
+
+
+SCHEME_TYPES: dict[str, type[NACPG]] = {cls.scheme: cls for cls in (PreciseNACPG, PaperNACPG)}
+"""The NA-CPG class of each integration scheme, by name."""
+SCHEMES = tuple(SCHEME_TYPES)
+"""The scheme names, the default first."""
 
 
 def _pairs(graph: Graph) -> list[tuple[int, int, float, float]]:
