@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -15,6 +16,8 @@ from nacpg import (
     RANGES,
     HopfCPG,
     NacpgSettings,
+    PaperNACPG,
+    PreciseNACPG,
     angle_from_phase,
     chain,
     constraint,
@@ -361,6 +364,24 @@ def test_settings_refuse_bad_values():
         NacpgSettings(scheme="euler")
     with pytest.raises(ValueError, match="alpha = -1"):
         NacpgSettings(alpha=-1)
+
+
+def test_each_scheme_is_a_class_that_the_settings_choose():
+    assert type(NACPG(chain(4, 2.0))) is PreciseNACPG
+    chosen = NACPG(chain(4, 2.0), NacpgSettings(scheme="paper"), amplitude=0.3, asymmetry=0.4)
+    direct = PaperNACPG(chain(4, 2.0), amplitude=0.3, asymmetry=0.4)
+    assert type(chosen) is PaperNACPG and direct.settings == chosen.settings
+    precise = NACPG(chain(4, 2.0), amplitude=0.3, asymmetry=0.4)
+    for model in (chosen, direct, precise):
+        model.step(50)
+    assert direct.theta == chosen.theta != precise.theta  # the class is the scheme
+    saved = copy.deepcopy(chosen)  # what the FMU's state snapshot does
+    chosen.step(70)
+    saved.step(70)
+    assert type(saved) is PaperNACPG and saved.theta == chosen.theta
+    with pytest.raises(ValueError, match="PreciseNACPG integrates the 'precise' scheme, not "
+                                         "settings.scheme = 'paper'"):
+        PreciseNACPG(chain(4, 2.0), NacpgSettings(scheme="paper"))
 
 
 # -- fuzz: random drastic schedules ------------------------------------------------------------

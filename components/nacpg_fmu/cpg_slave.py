@@ -106,17 +106,17 @@ class CpgSlave(CheckedSlave):
             self.add_input(f"A_{k + 1}", "amplitude", math.radians(10.0),
                            lambda v, k=k: self.model.set_amplitude(k, v), f"amplitude of joint {k + 1}")
 
-    def add_outputs(self) -> None:
-        """theta_k, x_k and y_k for every joint."""
+    def add_outputs(self, state: str) -> None:
+        """theta_k, x_k and y_k for every joint; ``state`` ends the description of x and y."""
         for k in range(JOINTS):
             self.register_real(f"theta_{k + 1}", Fmi2Causality.output, lambda k=k: self.theta[k],
                                unit="rad", description=f"joint angle {k + 1}")
         for k in range(JOINTS):
             self.register_real(f"x_{k + 1}", Fmi2Causality.output, lambda k=k: self.model.x[k],
-                               description=f"normalised oscillator state x of joint {k + 1}")
+                               description=f"oscillator state x of joint {k + 1}, {state}")
         for k in range(JOINTS):
             self.register_real(f"y_{k + 1}", Fmi2Causality.output, lambda k=k: self.model.y[k],
-                               description=f"normalised oscillator state y of joint {k + 1}")
+                               description=f"oscillator state y of joint {k + 1}, {state}")
 
     # -- lifecycle -------------------------------------------------------------------------------
     def lags(self) -> list[float]:

@@ -27,7 +27,7 @@ class HopfCPG(CpgSlave):
         self.add_parameter("alpha", 30.0, "learning rate", "1/s")
         self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)
         self.rebuild()
-        self.add_outputs()
+        self.add_outputs("not normalised (theta = y) [rad]")
 
     def make_model(self) -> HopfModel:
         v = self.values

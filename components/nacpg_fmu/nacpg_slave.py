@@ -45,7 +45,7 @@ class NACPG(CpgSlave):
         self.add_string_parameter("topology", "chain", tuple(TOPOLOGIES),
                                   '"chain" (Fig. 3) or "fully_connected" (Fig. 4), every edge weighing h')
         self.rebuild()
-        self.add_outputs()
+        self.add_outputs("normalised")
 
     def graph(self) -> Graph:
         return TOPOLOGIES[self.topology](JOINTS, self.values["h"])

@@ -6,10 +6,20 @@ Pure Python (numpy only for analysis helpers); the FMU slaves in components/nacp
 from .graph import Graph, chain, from_matrix, fully_connected, phases_from_lags
 from .hopf import HopfCPG
 from .limits import AMPLITUDE_MAX, OMEGA_MAX, RANGES
-from .model import NACPG, SCHEMES, NacpgSettings, angle_from_phase, constraint, phase_from_angle
+from .model import (
+    NACPG,
+    SCHEMES,
+    NacpgSettings,
+    PaperNACPG,
+    PreciseNACPG,
+    angle_from_phase,
+    constraint,
+    phase_from_angle,
+)
 
 __all__ = [
-    "AMPLITUDE_MAX", "Graph", "HopfCPG", "NACPG", "NacpgSettings", "OMEGA_MAX", "RANGES", "SCHEMES",
+    "AMPLITUDE_MAX", "Graph", "HopfCPG", "NACPG", "NacpgSettings", "OMEGA_MAX", "PaperNACPG", "PreciseNACPG",
+    "RANGES", "SCHEMES",
     "angle_from_phase", "chain", "constraint", "from_matrix", "fully_connected", "phase_from_angle",
     "phases_from_lags",
 ]

@@ -240,11 +240,13 @@ class NACPG(CoupledOscillators):
 
     def set_amplitude(self, i: int, value: float) -> None:
         """Amplitude A_i [rad]; theta stays continuous (see the module docstring)."""
-        self._apply_amplitude(self._index(i), check("amplitude", value, f"amplitude[{i}]"))
+        value = check("amplitude", value, f"amplitude[{i}]")
+        self._apply_amplitude(self._index(i), value)
 
     def set_offset(self, i: int, value: float) -> None:
         """Offset ratio b_i [-]: the cycle is centred at y = b_i."""
-        self._apply_offset(self._index(i), check("offset", value, f"offset[{i}]"))
+        value = check("offset", value, f"offset[{i}]")
+        self._apply_offset(self._index(i), value)
 
     def set_asymmetry(self, i: int, value: float) -> None:
         """Asymmetry h_a,i: the half with x' > 0 runs at omega/(1 - h_a), the other at omega/(1 + h_a)."""
@@ -258,7 +260,8 @@ class NACPG(CoupledOscillators):
 
     def set_phase(self, i: int, value: float) -> None:
         """Set phase of oscillator i [rad]; the graph locks phase_i - phase_j = dphi_ij."""
-        self._apply_phase(self._index(i), check("phase", value, f"phase[{i}]"))
+        value = check("phase", value, f"phase[{i}]")
+        self._apply_phase(self._index(i), value)
 
     # -- what each scheme does with a checked input ------------------------------------------
     def _apply_amplitude(self, i: int, value: float) -> None:
