@@ -38,8 +38,10 @@ from orchestration.build import DEFAULT_OUT  # noqa: E402
 from orchestration.engine import Engine  # noqa: E402
 from orchestration.fmu import exit_without_teardown  # noqa: E402
 from rl.baseline import PARALLEL_METHODS, run_baseline  # noqa: E402
+from rl.config import TrainConfig  # noqa: E402
+from rl.factory import make_env  # noqa: E402
 from rl.swim import DEFAULT_SCENARIO  # noqa: E402
-from rl.train import TrainConfig, make_env, train  # noqa: E402
+from rl.train import train  # noqa: E402
 
 FLAVOURS = ("python", "native")
 """In the order they run: pythonfmu's FMUs import their own shipped ``fish`` package only if

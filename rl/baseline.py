@@ -27,7 +27,8 @@ import numpy as np
 from scipy.optimize import minimize
 
 from orchestration.engine import Engine, worker_cache
-from rl.train import TrainConfig, make_env
+from rl.config import TrainConfig
+from rl.factory import episode_steps, make_env
 
 METHODS = ("random", "cma", "powell")
 PARALLEL_METHODS = ("random", "cma")
@@ -42,10 +43,11 @@ to 1e-3 rad (as Powell's ``ftol`` and ``xtol``)."""
 
 
 def nominal_training_budget(config: TrainConfig) -> float:
-    """Simulated seconds of a training run whose episodes all last ``max_actions`` actions [s]."""
+    """Simulated seconds of a training run whose episodes all last ``max_episode_steps`` actions [s]."""
     env = make_env(config.env_kwargs).unwrapped
     try:
-        return config.episodes * (env.reset_duration + env.max_actions * env.step_duration)
+        return config.episodes * (env.reset_duration
+                                  + episode_steps(config.env_kwargs) * env.step_duration)
     finally:
         env.close()
 

@@ -12,10 +12,12 @@ import dataclasses
 import json
 import logging
 import sys
+import typing
 from importlib import metadata
 from pathlib import Path
 
 from orchestration.errors import ConfigError, CosimError
+from rl.config import RunError, TrainConfig, env_arguments, field_docs
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
@@ -31,21 +33,29 @@ def _env_argument(text: str) -> tuple[str, object]:
         return key, value
 
 
-def _positive_int(text: str) -> int:
+def _integer(text: str) -> int:
     try:
-        value = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _positive_int(text: str) -> int:
+    value = _integer(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} must be >= 1")
     return value
 
 
 def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    value = _number(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"{value} must be > 0")
     return value
@@ -77,6 +87,39 @@ def _add_engine_options(parser: argparse.ArgumentParser) -> None:
                         help="an existing Dask scheduler, e.g. tcp://host:8786, instead")
 
 
+def config_option(field: dataclasses.Field) -> str:
+    """The ``cpg-rl train`` option of a TrainConfig field: ``--hidden-width``, ``--env``, ..."""
+    return field.metadata.get("option", "--" + field.name.replace("_", "-"))
+
+
+def _add_config_options(parser: argparse.ArgumentParser) -> None:
+    """An option per TrainConfig field, its help the field's docstring; none has a default of
+    its own, so that what was given can be told from what was not."""
+    docs, types = field_docs(TrainConfig), typing.get_type_hints(TrainConfig)
+    defaults = TrainConfig()
+    for field in dataclasses.fields(TrainConfig):
+        help_text = docs[field.name].replace("%", "%%")
+        if types[field.name] is dict:
+            parser.add_argument(config_option(field), dest=field.name, type=_env_argument,
+                                action="append", metavar="KEY=VALUE",
+                                help=f"{help_text} Repeatable, VALUE as JSON, e.g. settle_time=1.5; "
+                                     f"keys: {', '.join(env_arguments())}")
+        else:
+            parser.add_argument(config_option(field), dest=field.name,
+                                type={int: _integer, float: _number}[types[field.name]],
+                                metavar=field.name.upper(),
+                                help=f"{help_text} Default {getattr(defaults, field.name)}.")
+
+
+def given_config(args: argparse.Namespace) -> dict:
+    """The TrainConfig fields given on the command line, ``--env`` pairs as a dict."""
+    given = {field.name: getattr(args, field.name) for field in dataclasses.fields(TrainConfig)
+             if getattr(args, field.name) is not None}
+    if "env_kwargs" in given:
+        given["env_kwargs"] = dict(given["env_kwargs"])
+    return given
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cpg-rl", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {metadata.version('nacpg-cosim')}")
@@ -85,8 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     env_help = "an argument of the env, KEY=VALUE (repeatable), e.g. settle_time=1.5"
 
     train = commands.add_parser("train", help="train the DQN (Fig. 9(a))")
-    train.add_argument("--episodes", type=_positive_int, help="episodes in all (default 60)")
-    train.add_argument("--seed", type=int, help="default 0")
+    _add_config_options(train)
     train.add_argument("--seeds", type=_seed_list, metavar="LIST",
                        help="one training per seed on the engine, e.g. 0-4 or 0,2,5: run folders "
                             "OUT/seed-S, OUT/seeds.csv, seeds.json, training_curves.png")
@@ -95,11 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--baseline", type=Path, metavar="JSON",
                        help="with --seeds: a baseline.json, for the ratio to its best search")
     train.add_argument("--resume", type=Path, metavar="DIR",
-                       help="continue the run in DIR from its last checkpoint")
-    train.add_argument("--checkpoint-every", type=_positive_int, help="episodes (default 5)")
-    train.add_argument("--hidden-width", type=_positive_int, help="units per hidden layer (64)")
-    train.add_argument("--n-envs", type=_positive_int, help="parallel envs (SubprocVecEnv)")
-    train.add_argument("--env", type=_env_argument, action="append", default=[], help=env_help)
+                       help="continue the run in DIR from its last checkpoint (only "
+                            "--episodes may change)")
     _add_engine_options(train)
 
     evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
@@ -126,21 +165,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from rl.train import RunError, TrainConfig, train
+    from rl.train import train
 
-    overrides = {"seed": args.seed, "episodes": args.episodes,
-                 "checkpoint_every": args.checkpoint_every, "hidden_width": args.hidden_width,
-                 "n_envs": args.n_envs}
+    given = given_config(args)
     if args.seeds is not None:
-        return _train_seeds(args, overrides)
+        return _train_seeds(args, given)
     alone = [flag for flag, given in (("--baseline", args.baseline), ("--workers", args.workers),
                                       ("--scheduler", args.scheduler)) if given is not None]
     if alone:
         raise RunError(f"{', '.join(alone)}: only with --seeds")
     if args.resume is not None:
-        fixed = [f"--{k.replace('_', '-')}" for k, v in overrides.items()
-                 if v is not None and k != "episodes"]
-        fixed += [flag for flag, given in (("--env", args.env), ("--out", args.out)) if given]
+        fixed = [config_option(field) for field in dataclasses.fields(TrainConfig)
+                 if field.name in given and field.name != "episodes"]
+        fixed += ["--out"] if args.out is not None else []
         if fixed:
             raise RunError(f"--resume continues the run as it was configured: {', '.join(fixed)} "
                            "cannot change (only --episodes can)")
@@ -149,8 +186,7 @@ def _train(args: argparse.Namespace) -> int:
             config.episodes = args.episodes
         result = train(config, args.resume, resume=True)
     else:
-        config = TrainConfig(env_kwargs=dict(args.env),
-                             **{k: v for k, v in overrides.items() if v is not None})
+        config = TrainConfig(**given)
         result = train(config, args.out or Path("results") / f"dqn-seed{config.seed}")
     state = result.state
     print(f"{state.episodes} episodes, {state.timesteps} steps, {state.wall_time:.1f} s, "
@@ -161,16 +197,14 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _train_seeds(args: argparse.Namespace, overrides: dict) -> int:
+def _train_seeds(args: argparse.Namespace, given: dict) -> int:
     from rl.seeds import format_seed_table, train_seeds
-    from rl.train import RunError, TrainConfig
 
     excluded = [flag for flag, given in (("--seed", args.seed), ("--resume", args.resume))
                 if given is not None]
     if excluded:
         raise RunError(f"--seeds excludes {', '.join(excluded)}")
-    config = TrainConfig(env_kwargs=dict(args.env),
-                         **{k: v for k, v in overrides.items() if v is not None})
+    config = TrainConfig(**given)
     out = args.out or Path("results") / "dqn-seeds"
     result = train_seeds(config, args.seeds, out, args.workers, args.scheduler, args.baseline)
     print(format_seed_table(result.results, result.summary))
@@ -200,9 +234,11 @@ def _optimize(args: argparse.Namespace) -> int:
 def _baseline(args: argparse.Namespace) -> int:
     from orchestration.engine import Engine
     from rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
+    from rl.checkpoint import load_state
     from rl.evaluate import evaluate_gaits, format_table, load_run
+    from rl.factory import check_env_kwargs
+    from rl.gait import gait_from_names
     from rl.swim import PAPER_INITIAL_GAIT
-    from rl.train import RunError, TrainConfig, check_env_kwargs, gait_from_names, load_state
 
     gaits = {}
     if args.run is not None:
@@ -252,8 +288,6 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     if not args.verbose:  # Dask logs its cluster's every start and stop at INFO
         logging.getLogger("distributed").setLevel(logging.WARNING)
-    from rl.train import RunError
-
     try:
         return COMMANDS[args.command](args)
     except (RunError, ConfigError) as error:

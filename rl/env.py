@@ -82,18 +82,20 @@ class NacpgFishEnv(gym.Env):
     they are slower ones that swing much less (rl/README.md has the figures).
 
     ## Starting State
-    The fish starts from rest on the best parameters recorded so far by this env (the paper's
-    reset; `reset_to="best"`; a reset with a `seed` forgets them and starts a new run), or on
-    `initial_parameters` (`reset_to="initial"`), or on `options["parameters"]` (rad) when
-    `reset` is given them. It swims `warmup_time` seconds, then
-    the first speed is measured like a step's. The co-simulation restarts by fmi2Reset: the FMUs
-    are neither extracted nor instantiated again.
+    The fish starts from rest on `options["parameters"]` (rad) when `reset` is given them, else
+    on `initial_parameters`: a reset is a function of its options alone (the env keeps no
+    memory across episodes, and draws nothing at random). The paper's reset, on the best gait
+    measured so far, is the optimiser's memory: :class:`rl.wrappers.ResetToBestGait` passes it
+    as these options. It swims `warmup_time` seconds, then the first speed is measured like a
+    step's. The co-simulation restarts by fmi2Reset: the FMUs are neither extracted nor
+    instantiated again.
 
     ## Episode End
     ### Termination
     The measured speed is below `min_speed` (0: the fish swims backwards).
     ### Truncation
-    `max_actions` actions were taken (30), or the co-simulation failed: then
+    `max_episode_steps` actions were taken (30, as registered; the `TimeLimit` wrapper of
+    `gym.make` counts them), or the co-simulation failed: then
     `info["cosim_error"]` holds the error, and :attr:`cosim_failures` counts it. The next reset
     restarts the co-simulation (reloading the FMUs if one failed fatally). A failure during a
     reset's warm-up puts `cosim_error` in the reset's info, and the first step ends the episode
@@ -101,8 +103,10 @@ class NacpgFishEnv(gym.Env):
 
     ## Info
     `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
-    `reward_speed`, `reward_swing`, `cosim_wall_time` (s of this step, see `report_wall_time`), `simulated_time` (s of
-    this step), `action` (its meaning); after a reset, `reward` too (of the first measurement).
+    `reward_speed`, `reward_swing`, `too_slow` (the speed was below `min_speed`, the reward is
+    the penalty), `simulated_time` (s of this step), `action` (its meaning); after a reset,
+    `reward` too (of the first measurement); `cosim_wall_time` (s of this step) if
+    `report_wall_time`.
 
     ## Arguments
     | Parameter | Type | Default | Description |
@@ -111,7 +115,6 @@ class NacpgFishEnv(gym.Env):
     | `lag_step` | float | 5 deg | change of a phase lag per action (rad) |
     | `parameter_low`, `parameter_high` | float | 0, 60 deg | the clip range of every parameter (rad) |
     | `initial_parameters` | 7 floats | A [10,15,20,25], dphi [30,15,15] deg | the paper's initial gait (rad) |
-    | `reset_to` | str | `"best"` | `"best"` or `"initial"` |
     | `settle_time` | float | 2.0 | swim after each change before measuring (s) |
     | `measure_periods` | int | 2 | whole gait periods measured per step |
     | `warmup_time` | float | 5.0 | swim from rest after a reset before measuring (s) |
@@ -120,14 +123,14 @@ class NacpgFishEnv(gym.Env):
     | `swing_point_offset` | float | 0.0 | where on the head's axis V_range is taken, ahead of its centre of mass (m) |
     | `min_speed` | float | 0.0 | a speed below this terminates (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
-    | `max_actions` | int | 30 | actions per episode |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
     | `fmu_dir` | path | the per-user cache | where the FMUs are (`orchestration.build.DEFAULT_OUT`) |
-    | `report_wall_time` | bool | True | put `cosim_wall_time` in the info (see below) |
+    | `report_wall_time` | bool | False | put `cosim_wall_time` in the info |
     | `render_mode` | str | None | `"rgb_array"` |
 
-    Wall time differs between two runs of the same steps: gymnasium's check_env, which
-    compares their infos, needs `report_wall_time=False`.
+    `gym.make` also takes `max_episode_steps` (30). Wall time differs between two runs of the
+    same steps, so it is in the info only on request: by default two resets with one seed and
+    the same actions give equal observations, rewards and infos (both env checkers verify it).
 
     The defaults of the times: from rest the fish reaches 95 % of its speed in 3 s and 99.5 %
     in 5 s (hence `warmup_time`); after a change of a few degrees the speed relaxes with a time
@@ -135,29 +138,28 @@ class NacpgFishEnv(gym.Env):
     periods average out the in-period wiggle. A step costs 4 simulated seconds, about 12 ms.
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; the time limit is the registration's `max_episode_steps`, and the
+      best-gait reset moved to :class:`rl.wrappers.ResetToBestGait`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, amplitude_step: float = math.radians(5.0), lag_step: float = math.radians(5.0),
                  parameter_low: float = 0.0, parameter_high: float = math.radians(60.0),
-                 initial_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT, reset_to: str = "best",
+                 initial_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT,
                  settle_time: float = 2.0, measure_periods: int = 2, warmup_time: float = 5.0,
                  speed_weight: float = 200.0, swing_weight: float = 100.0,
                  swing_point_offset: float = SWING_POINT_OFFSET, min_speed: float = 0.0,
-                 negative_speed_penalty: float = 100.0, max_actions: int = 30,
-                 scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: str | Path = DEFAULT_OUT,
-                 report_wall_time: bool = True, render_mode: str | None = None) -> None:
-        if reset_to not in ("best", "initial"):
-            raise ValueError(f"reset_to = {reset_to!r}: expected 'best' or 'initial'")
+                 negative_speed_penalty: float = 100.0, scenario: str | Path = DEFAULT_SCENARIO,
+                 fmu_dir: str | Path = DEFAULT_OUT, report_wall_time: bool = False,
+                 render_mode: str | None = None) -> None:
         if not 0 <= parameter_low < parameter_high:
             raise ValueError(f"need 0 <= parameter_low < parameter_high, got {parameter_low!r}, "
                              f"{parameter_high!r}")
         if len(initial_parameters) != len(GAIT_VARIABLES):
             raise ValueError(f"initial_parameters needs {len(GAIT_VARIABLES)} values")
         for name, value in (("settle_time", settle_time), ("warmup_time", warmup_time),
-                            ("measure_periods", measure_periods), ("max_actions", max_actions),
+                            ("measure_periods", measure_periods),
                             ("amplitude_step", amplitude_step), ("lag_step", lag_step)):
             if not value > 0:
                 raise ValueError(f"{name} = {value!r} must be > 0")
@@ -167,13 +169,11 @@ class NacpgFishEnv(gym.Env):
         self._steps = np.array([amplitude_step] * AMPLITUDES + [lag_step] * LAGS)
         self._low, self._high = parameter_low, parameter_high
         self._initial = self._clip(np.asarray(initial_parameters, dtype=float))
-        self._reset_to = reset_to
         self._settle_time, self._measure_periods = settle_time, measure_periods
         self._warmup_time = warmup_time
         self._speed_weight, self._swing_weight = speed_weight, swing_weight
         self._swing_point_offset = swing_point_offset
         self._min_speed, self._negative_speed_penalty = min_speed, negative_speed_penalty
-        self._max_actions = max_actions
         self._report_wall_time = report_wall_time
         self.render_mode = render_mode
 
@@ -185,21 +185,11 @@ class NacpgFishEnv(gym.Env):
             dtype=np.float32)
 
         self.swim = FishSwim(scenario, Path(fmu_dir))
-        self.best_parameters: np.ndarray | None = None
-        """The parameters of the highest reward measured so far [rad]."""
-        self.best_reward = -math.inf
-        self.best_measurement: GaitMeasurement | None = None
         self.cosim_failures = 0
         """Episodes ended by a co-simulation failure."""
         self._parameters = self._initial.copy()
         self._measurement = GaitMeasurement(0.0, 0.0)
-        self._actions = 0
         self._reset_failure: CosimError | None = None
-
-    @property
-    def max_actions(self) -> int:
-        """Actions per episode."""
-        return self._max_actions
 
     @property
     def initial_parameters(self) -> np.ndarray:
@@ -245,30 +235,18 @@ class NacpgFishEnv(gym.Env):
         return reward_speed + reward_swing, {"reward_speed": reward_speed,
                                              "reward_swing": reward_swing}
 
-    def _record(self, reward: float) -> None:
-        if reward > self.best_reward:
-            self.remember_best(self._parameters, reward, self._measurement)
-
-    def forget_best(self) -> None:
-        self.best_parameters, self.best_reward, self.best_measurement = None, -math.inf, None
-
-    def remember_best(self, parameters: np.ndarray, reward: float,
-                      measurement: GaitMeasurement) -> None:
-        """Take ``parameters`` [rad] as the best so far (also to resume a run or share a best)."""
-        self.best_parameters = self._clip(np.asarray(parameters, dtype=float))
-        self.best_reward, self.best_measurement = reward, measurement
-
-    def _info(self, reward_info: dict[str, float], wall: float, simulated: float) -> dict:
+    def _info(self, reward_info: dict[str, float], too_slow: bool, wall: float,
+              simulated: float) -> dict:
         info = {"speed": self._measurement.speed, "lateral_swing": self._measurement.lateral_swing,
                 "parameters": self._parameters.copy(),
                 "parameters_deg": np.degrees(self._parameters), **reward_info,
-                "simulated_time": simulated}
+                "too_slow": too_slow, "simulated_time": simulated}
         if self._report_wall_time:
             info["cosim_wall_time"] = wall
         return info
 
     def _measure(self, settle: float) -> tuple[float, bool, dict]:
-        """Settle, measure, reward and record the best: (reward, too slow, info)."""
+        """Settle, measure and reward: (reward, too slow, info)."""
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         self._measurement = self.swim.settle_and_measure(settle, self._measure_periods,
                                                          self._swing_point_offset)
@@ -276,23 +254,16 @@ class NacpgFishEnv(gym.Env):
         too_slow = self._measurement.speed < self._min_speed
         if too_slow:
             reward = -self._negative_speed_penalty
-        else:
-            self._record(reward)
-        return reward, too_slow, self._info(reward_info, self.swim.wall_time - wall,
+        return reward, too_slow, self._info(reward_info, too_slow, self.swim.wall_time - wall,
                                             self.swim.simulated_time - simulated)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        if seed is not None:  # a seeded reset starts a new run: same seed, same episodes
-            self.forget_best()
         if options and "parameters" in options:
             start = np.asarray(options["parameters"], dtype=float)
-        elif self._reset_to == "best" and self.best_parameters is not None:
-            start = self.best_parameters
         else:
             start = self._initial
         self._parameters = self._clip(start.copy())
-        self._actions = 0
         self._reset_failure = None
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         try:
@@ -307,7 +278,7 @@ class NacpgFishEnv(gym.Env):
         return self._observation(), info
 
     def _failure_info(self, error: CosimError, wall: float, simulated: float) -> dict:
-        info = self._info({"reward_speed": 0.0, "reward_swing": 0.0},
+        info = self._info({"reward_speed": 0.0, "reward_swing": 0.0}, False,
                           self.swim.wall_time - wall, self.swim.simulated_time - simulated)
         info["cosim_error"] = str(error)
         return info
@@ -320,8 +291,6 @@ class NacpgFishEnv(gym.Env):
             sign = 1.0 if action % 2 == 0 else -1.0
             self._parameters[action // 2] += sign * self._steps[action // 2]
             self._parameters = self._clip(self._parameters)
-        self._actions += 1
-        truncated = self._actions >= self._max_actions
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         try:
             if self._reset_failure is not None:
@@ -336,7 +305,8 @@ class NacpgFishEnv(gym.Env):
             info["action"] = action_meaning(action)
             return self._observation(), 0.0, False, True, info
         info["action"] = action_meaning(action)
-        return self._observation(), float(reward), terminated, truncated, info
+        # truncation=False as the time limit is handled by the TimeLimit wrapper
+        return self._observation(), float(reward), terminated, False, info
 
     # --- rendering and lifetime --------------------------------------------------------------
     def render(self):

@@ -11,8 +11,11 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
+from rl.checkpoint import CHECKPOINT
+from rl.config import RunError, TrainConfig
+from rl.factory import make_env
+from rl.gait import gait_from_names, parameters_by_name
 from rl.swim import PAPER_INITIAL_GAIT
-from rl.train import CHECKPOINT, RunError, TrainConfig, gait_from_names, make_env, parameters_by_name
 
 EVALUATION_WARMUP = 10.0
 """A gait is evaluated from rest after this many seconds of swimming [s] ..."""
@@ -126,7 +129,7 @@ def optimize_online(run_dir: Path, actions: int) -> list[dict]:
         raise RunError(f"{model_path}: no trained agent")
     torch.set_num_threads(1)
     model = DQN.load(model_path, device="cpu")
-    env = make_env(config.env_kwargs, max_actions=actions, reset_to="initial",
+    env = make_env(config.env_kwargs, max_episode_steps=actions,
                    initial_parameters=tuple(gait_from_names(best["parameters_deg"])))
     rows = []
     try:

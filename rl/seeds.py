@@ -27,8 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from orchestration.engine import Engine
+from rl.config import RunError, TrainConfig
 from rl.evaluate import evaluate_run
-from rl.train import RunError, TrainConfig, check_env_kwargs, plot_training_curves, train
+from rl.factory import check_env_kwargs
+from rl.plots import plot_training_curves
+from rl.train import train
 
 SUMMARIES = ("mean", "std", "min", "max")
 

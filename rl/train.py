@@ -1,130 +1,48 @@
-"""The paper's DQN (section 3.2) on ``nacpg/FishSwim-v0`` with Stable-Baselines3.
+"""Training: the paper's DQN (section 3.2) on ``nacpg/FishSwim-v0`` with Stable-Baselines3.
 
-A run folder holds ``config.json``, ``episodes.csv`` (one row per episode, written as it ends),
-``tensorboard/`` (``charts/*``, ``train/*``, the configuration as a Markdown table),
-``checkpoint/`` (model, replay buffer and run state, every ``checkpoint_every`` episodes),
-``best_parameters.json`` and ``training_curve.png`` (Fig. 9(a)). A killed run resumes from its
-checkpoint and loses at most the episodes since it.
+``train(config, run_dir)`` fills a run folder with ``config.json``, ``episodes.csv`` (a row per
+episode, written as it ends), ``tensorboard/`` (``charts/*``, ``train/*``, the configuration as a
+Markdown table), ``checkpoint/`` (model, replay buffer and run state, every
+``checkpoint_every`` episodes), ``best_parameters.json`` and ``training_curve.png``
+(Fig. 9(a)); ``train(config, run_dir, resume=True)`` continues it from its checkpoint.
+
+Reading order: :mod:`rl.config` (the configuration), :mod:`rl.factory` (the envs),
+:mod:`rl.wrappers` (the reset to the best gait), :mod:`rl.gait`, then this module (the agent,
+the per-episode log, the loop), :mod:`rl.checkpoint` and :mod:`rl.plots`.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
-import inspect
 import json
 import logging
-import math
-import shutil
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import torch
-from gymnasium.wrappers import RescaleObservation
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.vec_env import VecEnv
 
-import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
-from orchestration.errors import ConfigError
-from rl.env import NacpgFishEnv
-from rl.swim import GAIT_VARIABLES, GaitMeasurement
+from rl.checkpoint import (
+    EPISODE_COLUMNS,
+    RunState,
+    latest_checkpoint,
+    load_state,
+    save_checkpoint,
+    truncate_episodes_csv,
+)
+from rl.config import TrainConfig
+from rl.factory import check_env_kwargs, episode_steps, make_vec_env
+from rl.gait import gait_from_names, parameters_by_name
+from rl.plots import plot_training_curve
+from rl.swim import GaitMeasurement
 
 logger = logging.getLogger(__name__)
-
-ENV_ID = "nacpg/FishSwim-v0"
-CHECKPOINT = "checkpoint"
-EPISODE_COLUMNS = ("episode", "timesteps", "episodic_return", "mean_reward", "final_speed",
-                   "final_lateral_swing", "best_reward", "cosim_failures", "wall_time")
-
-
-class RunError(ValueError):
-    """A configuration or run folder that cannot be used; the message says why."""
-
-
-@dataclass
-class TrainConfig:
-    """What a training run is; saved as ``config.json`` in the run folder."""
-
-    episodes: int = 60
-    """Episodes to train (the paper's 60)."""
-    seed: int = 0
-    """Seeds python, numpy, torch and the env: the same seed gives the same curve."""
-    hidden_layers: int = 5
-    """Hidden layers of the Q-network: the paper's six-layer network has five."""
-    hidden_width: int = 64
-    """Units per hidden layer."""
-    epsilon: float = 0.1
-    """The exploration rate, fixed throughout (the paper's 0.1)."""
-    learning_rate: float = 1e-3
-    """Adam's step size."""
-    gamma: float = 0.9
-    """The discount factor: a 30-action episode looks about 10 actions ahead."""
-    buffer_size: int = 10_000
-    """Replay buffer capacity (transitions): the whole default run fits."""
-    batch_size: int = 32
-    """Transitions per gradient step."""
-    learning_starts: int = 60
-    """Env steps before the first gradient step (two episodes)."""
-    train_freq: int = 1
-    """Env steps per gradient step."""
-    target_update_interval: int = 60
-    """Env steps between copies of the Q-network into the target network."""
-    checkpoint_every: int = 5
-    """Episodes between checkpoints of the model, the replay buffer and the run state."""
-    n_envs: int = 1
-    """Envs stepped in parallel; above 1 they run in SB3 SubprocVecEnv worker processes."""
-    env_kwargs: dict = field(default_factory=dict)
-    """Arguments of :class:`rl.env.NacpgFishEnv` (step sizes, times, reward weights, ...)."""
-
-    def validate(self) -> None:
-        """Raise RunError listing every value that cannot be used."""
-        problems = [f"{name} = {getattr(self, name)!r} must be >= 1"
-                    for name in ("episodes", "hidden_layers", "hidden_width", "buffer_size",
-                                 "batch_size", "train_freq", "target_update_interval",
-                                 "checkpoint_every", "n_envs")
-                    if getattr(self, name) < 1]
-        if not 0.0 <= self.epsilon <= 1.0:
-            problems.append(f"epsilon = {self.epsilon!r} must be in [0, 1]")
-        if not 0.0 <= self.gamma <= 1.0:
-            problems.append(f"gamma = {self.gamma!r} must be in [0, 1]")
-        if not self.learning_rate > 0:
-            problems.append(f"learning_rate = {self.learning_rate!r} must be > 0")
-        known = set(inspect.signature(NacpgFishEnv).parameters) - {"render_mode"}
-        problems += [f"unknown env argument {name!r}; known: {', '.join(sorted(known))}"
-                     for name in self.env_kwargs if name not in known]
-        if problems:
-            raise RunError("; ".join(problems))
-
-    @classmethod
-    def load(cls, path: Path) -> TrainConfig:
-        try:
-            return cls(**json.loads(path.read_text()))
-        except (OSError, TypeError, json.JSONDecodeError) as error:
-            raise RunError(f"{path}: not a training configuration ({error})") from error
-
-
-def make_env(env_kwargs: dict, **overrides) -> gym.Env:
-    """The env as the agent sees it: observations rescaled to [-1, 1]."""
-    env = gym.make(ENV_ID, **{**env_kwargs, **overrides})
-    return RescaleObservation(env, np.float32(-1.0), np.float32(1.0))
-
-
-def check_env_kwargs(env_kwargs: dict) -> None:
-    """Raise RunError if the env refuses these arguments (it is built once, then closed)."""
-    try:
-        make_env(env_kwargs).close()
-    except (ValueError, TypeError, ConfigError) as error:
-        raise RunError(f"env arguments {env_kwargs}: {error}") from error
-
-
-def make_vec_env(config: TrainConfig) -> VecEnv:
-    factories = [lambda: make_env(config.env_kwargs)] * config.n_envs
-    return SubprocVecEnv(factories) if config.n_envs > 1 else DummyVecEnv(factories)
 
 
 def make_agent(config: TrainConfig, env: VecEnv) -> DQN:
@@ -137,42 +55,6 @@ def make_agent(config: TrainConfig, env: VecEnv) -> DQN:
         exploration_initial_eps=config.epsilon, exploration_final_eps=config.epsilon,
         policy_kwargs={"net_arch": [config.hidden_width] * config.hidden_layers},
         seed=config.seed, device="cpu", verbose=0)
-
-
-def parameters_by_name(parameters: np.ndarray) -> dict[str, float]:
-    """``{"A_1": deg, ...}`` of a gait in rad."""
-    return {name: round(math.degrees(v), 9) for name, v in zip(GAIT_VARIABLES, parameters)}
-
-
-def gait_from_names(by_name: dict[str, float]) -> np.ndarray:
-    """The gait [rad] of a ``{"A_1": deg, ...}`` mapping."""
-    return np.radians([by_name[name] for name in GAIT_VARIABLES])
-
-
-@dataclass
-class RunState:
-    """Where a run is, saved with each checkpoint."""
-
-    episodes: int = 0
-    """Episodes completed."""
-    timesteps: int = 0
-    """Env steps taken, over all envs."""
-    best_reward: float = -math.inf
-    """The highest reward measured, over all envs."""
-    best_parameters_deg: dict | None = None
-    """Its gait, ``{"A_1": deg, ...}``."""
-    best_speed: float = math.nan
-    """Its speed [m/s]."""
-    best_lateral_swing: float = math.nan
-    """Its V_range [m/s]."""
-    cosim_failures: int = 0
-    """Episodes ended by a co-simulation failure."""
-    wall_time: float = 0.0
-    """Seconds of training, over every resumption."""
-    simulated_time: float = 0.0
-    """Seconds simulated, resets included, over every resumption."""
-    cosim_wall_time: float = 0.0
-    """Wall-clock seconds spent in the co-simulation, over every resumption."""
 
 
 class TrainingLog(BaseCallback):
@@ -260,49 +142,6 @@ class TrainingLog(BaseCallback):
         self._csv.close()
 
 
-def save_checkpoint(model: DQN, run_dir: Path, state: RunState) -> None:
-    """Write model, replay buffer and state to ``checkpoint.new``, then swap it in."""
-    new, current, old = (run_dir / f"{CHECKPOINT}{s}" for s in (".new", "", ".old"))
-    shutil.rmtree(new, ignore_errors=True)
-    new.mkdir()
-    model.save(new / "model.zip")
-    model.save_replay_buffer(new / "replay_buffer.pkl")
-    (new / "state.json").write_text(json.dumps(dataclasses.asdict(state), indent=1))
-    shutil.rmtree(old, ignore_errors=True)
-    if current.exists():
-        current.rename(old)
-    new.rename(current)
-    shutil.rmtree(old, ignore_errors=True)
-    write_best(run_dir, state)
-
-
-def write_best(run_dir: Path, state: RunState) -> None:
-    (run_dir / "best_parameters.json").write_text(json.dumps({
-        "parameters_deg": state.best_parameters_deg, "reward": state.best_reward,
-        "speed": state.best_speed, "lateral_swing": state.best_lateral_swing,
-        "episodes": state.episodes}, indent=1))
-
-
-def _latest_checkpoint(run_dir: Path) -> Path:
-    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
-        if (run_dir / name / "state.json").exists():
-            return run_dir / name
-    raise RunError(f"{run_dir}: no checkpoint to resume from")
-
-
-def load_state(run_dir: Path) -> RunState:
-    """The run state of the run's latest checkpoint."""
-    return RunState(**json.loads((_latest_checkpoint(run_dir) / "state.json").read_text()))
-
-
-def _truncate_episodes_csv(path: Path, episodes: int) -> None:
-    """Keep the header and the first ``episodes`` rows (those the checkpoint knows)."""
-    with open(path, newline="") as handle:
-        rows = list(csv.reader(handle))[:episodes + 1]
-    with open(path, "w", newline="") as handle:
-        csv.writer(handle).writerows(rows)
-
-
 @dataclass
 class TrainResult:
     run_dir: Path
@@ -315,21 +154,20 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResu
     check_env_kwargs(config.env_kwargs)
     torch.set_num_threads(1)
     if resume:
-        checkpoint = _latest_checkpoint(run_dir)
+        checkpoint = latest_checkpoint(run_dir)
         state = load_state(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     env = make_vec_env(config)
     try:
         if resume:
-            model = DQN.load(checkpoint / "model.zip", env=env, device="cpu")
+            # force_reset: learn() starts with a reset of the envs, on the run's best gait
+            model = DQN.load(checkpoint / "model.zip", env=env, device="cpu", force_reset=True)
             model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
-            _truncate_episodes_csv(run_dir / "episodes.csv", state.episodes)
-            env.reset()  # the seeded first reset forgets any best; then restore the run's
+            truncate_episodes_csv(run_dir / "episodes.csv", state.episodes)
             if state.best_parameters_deg is not None:
                 env.env_method("remember_best", gait_from_names(state.best_parameters_deg),
                                state.best_reward,
                                GaitMeasurement(state.best_speed, state.best_lateral_swing))
-            model._last_obs = env.reset()
         else:
             (run_dir / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=1))
             (run_dir / "episodes.csv").unlink(missing_ok=True)
@@ -339,7 +177,7 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResu
         log = TrainingLog(config, run_dir, state)
         remaining = config.episodes - state.episodes
         if remaining > 0:
-            max_steps = remaining * env.get_attr("max_actions", [0])[0] + 1
+            max_steps = remaining * episode_steps(config.env_kwargs) + 1
             model.learn(max_steps, callback=log, reset_num_timesteps=not resume,
                         log_interval=None)
         save_checkpoint(model, run_dir, log.state)
@@ -347,39 +185,3 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResu
         env.close()
     plot_training_curve(run_dir)
     return TrainResult(run_dir, log.state)
-
-
-def read_episodes(run_dir: Path) -> dict[str, np.ndarray]:
-    with open(run_dir / "episodes.csv", newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    return {name: np.array([float(row[name]) for row in rows]) for name in EPISODE_COLUMNS}
-
-
-def plot_training_curves(runs: dict[str, Path], path: Path, reference: tuple[str, float] | None = None,
-                         title: str = "DQN training on nacpg/FishSwim-v0 (Fig. 9(a))") -> Path:
-    """Fig. 9(a) of each run, labelled by its key: the mean reward per action of each episode
-    (solid), the best reward so far (dashed), and a ``(label, reward)`` reference line."""
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(6, 3.5))
-    axes = figure.subplots()
-    for (label, run_dir), colour in zip(runs.items(), (f"C{i}" for i in range(len(runs)))):
-        episodes = read_episodes(run_dir)
-        axes.plot(episodes["episode"], episodes["mean_reward"], color=colour, lw=1,
-                  label=f"{label}mean reward per action")
-        axes.plot(episodes["episode"], episodes["best_reward"], color=colour, ls="--",
-                  label=f"{label}best reward so far")
-    if reference is not None:
-        axes.axhline(reference[1], color="black", lw=0.8, ls=":", label=reference[0])
-    axes.set_xlabel("episode")
-    axes.set_ylabel("reward")
-    axes.set_title(title)
-    axes.legend(fontsize=7 if len(runs) > 1 else None)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    return path
-
-
-def plot_training_curve(run_dir: Path) -> Path:
-    """Fig. 9(a) of one run: ``training_curve.png`` in its folder."""
-    return plot_training_curves({"": run_dir}, run_dir / "training_curve.png")

@@ -15,7 +15,9 @@ from rl_fixtures import TINY_ENV, env_args, scratch_tmpdir  # noqa: F401
 from orchestration.engine import Engine
 from rl import cli
 from rl.baseline import PARALLEL_METHODS, run_baseline, score_gaits
-from rl.train import TrainConfig, make_env, train
+from rl.config import TrainConfig
+from rl.factory import make_env
+from rl.train import train
 
 pytestmark = pytest.mark.integration
 

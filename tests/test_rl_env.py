@@ -1,9 +1,10 @@
 """nacpg/FishSwim-v0 on the real co-simulation: spaces, clipping, reward, episode end, reset,
-faults and both env checkers."""
+faults, both env checkers on the default env, and the reset to the best gait (a wrapper)."""
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +15,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import rl  # noqa: F401  (registers the env)
 from rl.env import NOOP, NacpgFishEnv, action_meaning
+from rl.swim import PAPER_INITIAL_GAIT, GaitMeasurement
+from rl.wrappers import ResetToBestGait
 
 pytestmark = pytest.mark.integration
 
@@ -22,10 +25,11 @@ A_1_UP, A_1_DOWN, DPHI_1_UP, DPHI_1_DOWN = 0, 1, 8, 9
 
 @pytest.fixture
 def make(fmu_dir):
+    """``gym.make`` of the tiny env (3 actions an episode), with these arguments."""
     envs = []
 
     def factory(**kwargs):
-        env = NacpgFishEnv(fmu_dir=fmu_dir, **{**TINY_ENV, **kwargs})
+        env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, **{**TINY_ENV, **kwargs})
         envs.append(env)
         return env
 
@@ -34,20 +38,25 @@ def make(fmu_dir):
         env.close()
 
 
-def test_both_env_checkers_pass(fmu_dir):
-    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, report_wall_time=False,
-                   render_mode="rgb_array", **TINY_ENV)
+@pytest.mark.parametrize("render_mode", [None, "rgb_array"])
+def test_both_env_checkers_pass_on_the_default_env_without_a_warning(fmu_dir, render_mode):
+    """The registered defaults, only the FMU folder given (and the render mode); gymnasium's
+    checker compares two seeded runs, re-makes the env in every render mode and renders."""
+    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, render_mode=render_mode)
     try:
-        gymnasium_check_env(env.unwrapped)
-        sb3_check_env(env.unwrapped)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            gymnasium_check_env(env.unwrapped)
+            sb3_check_env(env.unwrapped)  # its defaults: no render check (gymnasium's has one)
     finally:
         env.close()
 
 
-def test_registered_id_builds_the_env(fmu_dir):
-    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, **TINY_ENV)
+def test_registered_id_builds_the_env_with_a_time_limit_of_30_actions(fmu_dir):
+    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir)
     try:
         assert isinstance(env.unwrapped, NacpgFishEnv)
+        assert isinstance(env, gym.wrappers.TimeLimit) and env.spec.max_episode_steps == 30
     finally:
         env.close()
 
@@ -89,8 +98,11 @@ def test_initial_gait_speed_swing_and_reward_terms(make):
     _, reward, terminated, truncated, info = env.step(NOOP)
     assert reward == pytest.approx(info["reward_speed"] + info["reward_swing"])
     assert not terminated and not truncated
-    assert info["cosim_wall_time"] > 0.0
+    assert "cosim_wall_time" not in info  # on request only: it differs between two runs
     assert info["simulated_time"] == pytest.approx(0.5 + 2 * 1.0)
+    timed = make(report_wall_time=True)
+    _, info = timed.reset()
+    assert info["cosim_wall_time"] > 0.0
 
 
 def test_a_speed_below_min_speed_terminates_with_the_penalty(make):
@@ -99,30 +111,59 @@ def test_a_speed_below_min_speed_terminates_with_the_penalty(make):
     _, reward, terminated, truncated, info = env.step(NOOP)
     assert terminated and not truncated
     assert reward == -123.0
-    assert 0.0 < info["speed"] < 0.5
-    assert env.best_parameters is None  # a too slow gait is never the best
+    assert 0.0 < info["speed"] < 0.5 and info["too_slow"]
 
 
-def test_max_actions_truncates(make):
-    env = make(max_actions=3)
-    env.reset()
-    ends = [env.step(NOOP)[2:4] for _ in range(3)]
-    assert ends == [(False, False), (False, False), (False, True)]
+def test_the_time_limit_truncates_after_max_episode_steps(make):
+    env = make(max_episode_steps=3)
+    for _ in range(2):  # and counts again from each reset
+        env.reset()
+        ends = [env.step(NOOP)[2:4] for _ in range(3)]
+        assert ends == [(False, False), (False, False), (False, True)]
 
 
-def test_reset_starts_on_the_best_gait_so_far_or_on_the_initial_one(make):
-    for reset_to in ("best", "initial"):
-        env = make(reset_to=reset_to, amplitude_step=math.radians(10))
-        _, first = env.reset(seed=1)
-        rewards = [env.step(A_1_UP)[1] for _ in range(2)]
-        best_reward = max(first["reward"], *rewards)
-        assert env.best_reward == pytest.approx(best_reward)
-        observation, _ = env.reset()
-        expected = env.best_parameters if reset_to == "best" else env.initial_parameters
-        np.testing.assert_allclose(observation[:7], np.degrees(expected), atol=1e-4)
+def test_a_reset_is_a_function_of_its_seed_and_options_alone(make):
+    env = make(amplitude_step=math.radians(10))
+    first, first_info = env.reset(seed=1)
+    np.testing.assert_allclose(first[:7], np.degrees(PAPER_INITIAL_GAIT), atol=1e-4)
+    for _ in range(2):
+        env.step(A_1_UP)
+    again, again_info = env.reset(seed=1)  # the steps between change nothing
+    np.testing.assert_array_equal(again, first)
+    assert again_info["reward"] == first_info["reward"]
+    unseeded, _ = env.reset()
+    np.testing.assert_array_equal(unseeded, first)
+    gait = deg(20, 15, 20, 25, 30, 15, 15)
+    observation, _ = env.reset(seed=1, options={"parameters": gait})
+    np.testing.assert_allclose(observation[:7], [20, 15, 20, 25, 30, 15, 15], atol=1e-4)
+
+
+def test_the_wrapper_resets_to_the_best_gait_measured_so_far(make):
+    env = ResetToBestGait(make(amplitude_step=math.radians(10)))
+    _, first = env.reset(seed=1)
+    assert env.best_reward == first["reward"]
+    rewards = [env.step(A_1_UP)[1] for _ in range(2)]
     assert rewards[0] > first["reward"]  # +10 deg on A_1 swims faster: the best moved
-    env.reset(seed=1)
-    np.testing.assert_allclose(env.best_parameters, env.initial_parameters)
+    assert env.best_reward == max(first["reward"], *rewards)
+    best = env.best_parameters.copy()
+    observation, _ = env.reset(seed=1)  # a seeded reset keeps the optimiser's memory
+    np.testing.assert_allclose(observation[:7], np.degrees(best), atol=1e-4)
+    observation, _ = env.reset(options={"parameters": PAPER_INITIAL_GAIT})  # options win
+    np.testing.assert_allclose(observation[:7], np.degrees(PAPER_INITIAL_GAIT), atol=1e-4)
+    np.testing.assert_array_equal(env.best_parameters, best)
+
+
+def test_the_wrapper_never_takes_a_too_slow_gait_and_takes_a_given_best(make):
+    env = ResetToBestGait(make(min_speed=0.5))
+    _, info = env.reset()
+    assert info["too_slow"] and env.best_parameters is None and env.best_reward == -math.inf
+    _, _, terminated, _, _ = env.step(A_1_UP)
+    assert terminated and env.best_parameters is None
+    gait = deg(30, 25, 20, 25, 30, 15, 15)
+    env.remember_best(np.array(gait), 7.5, GaitMeasurement(0.4, 0.2))
+    observation, _ = env.reset()
+    np.testing.assert_allclose(observation[:7], [30, 25, 20, 25, 30, 15, 15], atol=1e-4)
+    assert env.best_reward == 7.5 and env.best_measurement == GaitMeasurement(0.4, 0.2)
 
 
 def test_render_returns_an_rgb_frame(make):
@@ -134,8 +175,6 @@ def test_render_returns_an_rgb_frame(make):
 
 
 def test_bad_arguments_are_refused(make):
-    with pytest.raises(ValueError, match="reset_to"):
-        make(reset_to="start")
     with pytest.raises(ValueError, match="settle_time"):
         make(settle_time=0.0)
     with pytest.raises(ValueError, match="initial_parameters"):
@@ -143,7 +182,7 @@ def test_bad_arguments_are_refused(make):
 
 
 def test_a_failing_cosimulation_ends_the_episode_with_the_error_in_info(make, tmp_path):
-    env = make(scenario=diverging_scenario(tmp_path), max_actions=30)
+    env = make(scenario=diverging_scenario(tmp_path), max_episode_steps=30)
     for episode in (1, 2):
         env.reset()
         for _ in range(30):
@@ -153,7 +192,7 @@ def test_a_failing_cosimulation_ends_the_episode_with_the_error_in_info(make, tm
         assert truncated and not terminated
         assert "fmi2DoStep" in info["cosim_error"] and "diverges" in info["cosim_error"]
         assert reward == 0.0
-        assert env.cosim_failures == episode
+        assert env.unwrapped.cosim_failures == episode
 
 
 def test_a_failure_during_the_warm_up_ends_the_next_step(make, tmp_path):
@@ -164,4 +203,4 @@ def test_a_failure_during_the_warm_up_ends_the_next_step(make, tmp_path):
         _, reward, terminated, truncated, info = env.step(A_1_UP)
         assert truncated and not terminated and reward == 0.0
         assert "diverges" in info["cosim_error"]
-        assert env.cosim_failures == episode
+        assert env.unwrapped.cosim_failures == episode

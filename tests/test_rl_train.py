@@ -1,4 +1,5 @@
-"""The paper's DQN on tiny episodes: its shape, same seed same curve, and resuming after a kill."""
+"""The paper's DQN on tiny episodes: its shape, same seed same curve, the curves of the code
+before the env lost its memory, and resuming after a kill."""
 
 from __future__ import annotations
 
@@ -14,7 +15,9 @@ import pytest
 import torch
 from rl_fixtures import TINY_ENV, diverging_scenario, scratch_tmpdir  # noqa: F401
 
-from rl.train import TrainConfig, make_agent, make_vec_env, train
+from rl.config import TrainConfig
+from rl.factory import make_vec_env
+from rl.train import make_agent, train
 
 pytestmark = pytest.mark.integration
 
@@ -63,9 +66,82 @@ def test_same_seed_same_curve_and_the_run_folder(fmu_dir, tmp_path):
     assert runs[0].state.simulated_time == pytest.approx(4 * 3 * 1.5 + 5 * 2.0)
 
 
+# Produced by the unchanged code (main at 8efba0c: the env itself kept the best gait and counted
+# its actions, and a resume set SB3's private model._last_obs), with train() and these settings
+# on the native FMUs.
+BEFORE_THE_SPLIT = {
+    "tiny, seed 0": dict(
+        config={"seed": 0},
+        returns=[11.350966215133667, 9.070281952619553, 7.676745057106018, 7.676745057106018],
+        best=[5.361819647553114] * 4,
+        final_speed=[0.2916992582386171, 0.2995992740287405, 0.2738008472708362,
+                     0.2738008472708362],
+        gait=[10.0, 15.0, 20.0, 20.0, 25.0, 15.0, 20.0], speed=0.2916992582386171,
+        lateral_swing=0.11655871803838769, simulated_time=28.0),
+    "tiny, seed 7, two SubprocVecEnv envs": dict(
+        config={"seed": 7, "n_envs": 2},
+        returns=[10.717337526551644, 9.877471210431262, 7.8233178471064875, 6.314916045074792],
+        best=[5.138451544905184] * 4,
+        final_speed=[0.29112863158980923, 0.29851004020051614, 0.24991933282752182,
+                     0.24831185603174732],
+        gait=[10.0, 15.0, 20.0, 25.0, 35.0, 20.0, 15.0], speed=0.29112863158980923,
+        lateral_swing=0.11812724481365787, simulated_time=30.0),
+    "tiny, seed 5, 4 episodes then resumed to 7": dict(
+        config={"seed": 5}, resume_to=7,
+        returns=[11.593822121620178, 15.956153154373169, 13.693074226379395, 14.49167537689209,
+                 14.49167537689209, 14.656415462493896, 14.49167537689209],
+        best=[5.653216146145585] + [6.544074241342248] * 6,
+        final_speed=[0.30866497558322603, 0.30750804325561737, 0.2846326810163138,
+                     0.29162170827526335, 0.29162170827526335, 0.29237645302323617,
+                     0.29162170827526335],
+        gait=[15.0, 15.0, 20.0, 25.0, 40.0, 20.0, 25.0], speed=0.30750804325561737,
+        lateral_swing=0.12368165092037484,
+        # 51.5 before: the resume spent a reset (2 s here) that SB3 then threw away
+        simulated_time=49.5),
+    "default env and DQN, seed 0, 8 episodes": dict(
+        config={"episodes": 8, "checkpoint_every": 4, "learning_starts": 60,
+                "target_update_interval": 60, "env_kwargs": {}},
+        returns=[232.90940523147583, 356.5716600418091, 373.4919319152832, 388.5251121520996,
+                 350.26680850982666, 374.74087047576904, 308.34518599510193, 306.5969715118408],
+        best=[10.433581844820445, 13.525556191931155] + [14.218875351477685] * 5
+             + [14.646534392513903],
+        final_speed=[0.40219201633605733, 0.4130241454089709, 0.369378517055819,
+                     0.4117843063587777, 0.37647901506950465, 0.4178231112243664,
+                     0.4867144251482604, 0.40561163190092997],
+        gait=[30.0, 25.0, 35.0, 20.0, 40.0, 25.0, 60.0], speed=0.4349018037858806,
+        lateral_swing=0.2318138139472862, simulated_time=1023.0),
+}
+
+
+@pytest.mark.parametrize("case", BEFORE_THE_SPLIT.values(), ids=BEFORE_THE_SPLIT.keys())
+def test_training_curves_and_gaits_are_those_of_the_code_before_the_change(case, fmu_dir,
+                                                                           tmp_path):
+    """Moving the best-gait memory into a wrapper, the time limit into TimeLimit and splitting
+    rl/train.py changed no result: every episode's return, best reward and speed, and the best
+    gait, to the last digit (the numbers of the unchanged code, above)."""
+    overrides = dict(case["config"])
+    env_kwargs = overrides.pop("env_kwargs", None)
+    config = tiny_config(fmu_dir, **overrides)
+    if env_kwargs is not None:
+        config.env_kwargs = {**env_kwargs, "fmu_dir": str(fmu_dir)}
+    result = train(config, tmp_path / "run")
+    if "resume_to" in case:
+        config.episodes = case["resume_to"]
+        result = train(config, tmp_path / "run", resume=True)
+    rows = episode_rows(result.run_dir)
+    assert [float(row["episodic_return"]) for row in rows] == case["returns"]
+    assert [float(row["best_reward"]) for row in rows] == case["best"]
+    assert [float(row["final_speed"]) for row in rows] == case["final_speed"]
+    best = json.loads((result.run_dir / "best_parameters.json").read_text())
+    assert list(best["parameters_deg"].values()) == case["gait"]
+    assert (best["reward"], best["speed"], best["lateral_swing"]) == (
+        case["best"][-1], case["speed"], case["lateral_swing"])
+    assert result.state.simulated_time == case["simulated_time"]
+
+
 def test_training_goes_on_through_cosimulation_failures(fmu_dir, tmp_path):
     config = tiny_config(fmu_dir, episodes=3)
-    config.env_kwargs.update(scenario=str(diverging_scenario(tmp_path)), max_actions=30)
+    config.env_kwargs.update(scenario=str(diverging_scenario(tmp_path)), max_episode_steps=30)
     result = train(config, tmp_path / "run")
     assert result.state.episodes == 3 and result.state.cosim_failures == 3
     assert [row["cosim_failures"] for row in episode_rows(result.run_dir)] == ["1", "2", "3"]

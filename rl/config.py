@@ -1,0 +1,102 @@
+"""What a training run is: :class:`TrainConfig`, saved as ``config.json`` in the run folder.
+
+Each field has its docstring right under it (CleanRL's ``Args``); ``cpg-rl train`` makes an
+option of every field from them (:func:`field_docs`), so the two cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import json
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rl.env import NacpgFishEnv
+
+
+class RunError(ValueError):
+    """A configuration or run folder that cannot be used; the message says why."""
+
+
+def env_arguments() -> list[str]:
+    """The keys of ``TrainConfig.env_kwargs``: the env's arguments, and ``gym.make``'s
+    ``max_episode_steps``."""
+    return sorted((set(inspect.signature(NacpgFishEnv).parameters) - {"render_mode"})
+                  | {"max_episode_steps"})
+
+
+@dataclass
+class TrainConfig:
+    """The paper's DQN (section 3.2) on ``nacpg/FishSwim-v0``, and how the run is kept."""
+
+    episodes: int = 60
+    """Episodes to train (the paper's 60)."""
+    seed: int = 0
+    """Seeds python, numpy, torch and the env: the same seed gives the same curve."""
+    hidden_layers: int = 5
+    """Hidden layers of the Q-network: the paper's six-layer network has five."""
+    hidden_width: int = 64
+    """Units per hidden layer."""
+    epsilon: float = 0.1
+    """The exploration rate, fixed throughout (the paper's 0.1)."""
+    learning_rate: float = 1e-3
+    """Adam's step size."""
+    gamma: float = 0.9
+    """The discount factor: a 30-action episode looks about 10 actions ahead."""
+    buffer_size: int = 10_000
+    """Replay buffer capacity (transitions): the whole default run fits."""
+    batch_size: int = 32
+    """Transitions per gradient step."""
+    learning_starts: int = 60
+    """Env steps before the first gradient step (two episodes)."""
+    train_freq: int = 1
+    """Env steps per gradient step."""
+    target_update_interval: int = 60
+    """Env steps between copies of the Q-network into the target network."""
+    checkpoint_every: int = 5
+    """Episodes between checkpoints of the model, the replay buffer and the run state."""
+    n_envs: int = 1
+    """Envs stepped in parallel; above 1 they run in SB3 SubprocVecEnv worker processes."""
+    env_kwargs: dict = field(default_factory=dict, metadata={"option": "--env"})
+    """Arguments of the env (step sizes [rad], times [s], reward weights, max_episode_steps, ...)."""
+
+    def validate(self) -> None:
+        """Raise RunError listing every value that cannot be used."""
+        problems = [f"{name} = {getattr(self, name)!r} must be >= 1"
+                    for name in ("episodes", "hidden_layers", "hidden_width", "buffer_size",
+                                 "batch_size", "train_freq", "target_update_interval",
+                                 "checkpoint_every", "n_envs")
+                    if getattr(self, name) < 1]
+        if not 0.0 <= self.epsilon <= 1.0:
+            problems.append(f"epsilon = {self.epsilon!r} must be in [0, 1]")
+        if not 0.0 <= self.gamma <= 1.0:
+            problems.append(f"gamma = {self.gamma!r} must be in [0, 1]")
+        if not self.learning_rate > 0:
+            problems.append(f"learning_rate = {self.learning_rate!r} must be > 0")
+        if self.learning_starts < 0:
+            problems.append(f"learning_starts = {self.learning_starts!r} must be >= 0")
+        known = env_arguments()
+        problems += [f"unknown env argument {name!r}; known: {', '.join(known)}"
+                     for name in self.env_kwargs if name not in known]
+        steps = self.env_kwargs.get("max_episode_steps", 1)
+        if not (isinstance(steps, int) and steps >= 1):
+            problems.append(f"max_episode_steps = {steps!r} must be an integer >= 1")
+        if problems:
+            raise RunError("; ".join(problems))
+
+    @classmethod
+    def load(cls, path: Path) -> TrainConfig:
+        try:
+            return cls(**json.loads(path.read_text()))
+        except (OSError, TypeError, json.JSONDecodeError) as error:
+            raise RunError(f"{path}: not a training configuration ({error})") from error
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """The docstring under each field of the dataclass ``cls``, by field name."""
+    body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
+    return {node.target.id: after.value.value for node, after in zip(body, body[1:])
+            if isinstance(node, ast.AnnAssign) and isinstance(after, ast.Expr)
+            and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str)}

@@ -1,0 +1,43 @@
+"""The envs of a run, made from its ``env_kwargs``, as the agent sees them."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.wrappers import RescaleObservation
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
+from orchestration.errors import ConfigError
+from rl.config import RunError, TrainConfig
+from rl.wrappers import ResetToBestGait
+
+ENV_ID = "nacpg/FishSwim-v0"
+
+
+def episode_steps(env_kwargs: dict) -> int:
+    """Actions per episode: ``max_episode_steps``, else the registered 30."""
+    return env_kwargs.get("max_episode_steps", gym.spec(ENV_ID).max_episode_steps)
+
+
+def make_env(env_kwargs: dict, *, reset_to_best: bool = False, **overrides) -> gym.Env:
+    """``gym.make`` of the env (``env_kwargs``, then ``overrides``), observations rescaled to
+    [-1, 1]; with ``reset_to_best``, episodes start on the best gait so far (the paper's)."""
+    env = gym.make(ENV_ID, **{**env_kwargs, **overrides})
+    if reset_to_best:
+        env = ResetToBestGait(env)
+    return RescaleObservation(env, np.float32(-1.0), np.float32(1.0))
+
+
+def check_env_kwargs(env_kwargs: dict) -> None:
+    """Raise RunError if the env refuses these arguments (it is built once, then closed)."""
+    try:
+        make_env(env_kwargs).close()
+    except (ValueError, TypeError, ConfigError) as error:
+        raise RunError(f"env arguments {env_kwargs}: {error}") from error
+
+
+def make_vec_env(config: TrainConfig) -> VecEnv:
+    """The training envs: ``n_envs`` of them, each resetting to its best gait."""
+    factories = [lambda: make_env(config.env_kwargs, reset_to_best=True)] * config.n_envs
+    return SubprocVecEnv(factories) if config.n_envs > 1 else DummyVecEnv(factories)
