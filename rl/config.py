@@ -88,10 +88,20 @@ class TrainConfig:
 
     @classmethod
     def load(cls, path: Path) -> TrainConfig:
+        """A run folder's ``config.json``, checked (RunError says what is wrong with it)."""
         try:
-            return cls(**json.loads(path.read_text()))
-        except (OSError, TypeError, json.JSONDecodeError) as error:
+            fields = json.loads(path.read_text())
+            env_kwargs = fields.get("env_kwargs", {})
+            if "max_actions" in env_kwargs:  # its name until the TimeLimit wrapper counted them
+                env_kwargs["max_episode_steps"] = env_kwargs.pop("max_actions")
+            config = cls(**fields)
+        except (OSError, TypeError, AttributeError, json.JSONDecodeError) as error:
             raise RunError(f"{path}: not a training configuration ({error})") from error
+        try:
+            config.validate()
+        except RunError as error:
+            raise RunError(f"{path}: {error}") from error
+        return config
 
 
 def field_docs(cls: type) -> dict[str, str]:

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import re
+import typing
+from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from rl_fixtures import env_args, scratch_tmpdir  # noqa: F401
 
 from rl import cli
+from rl.config import TrainConfig, field_docs
 
 pytestmark = pytest.mark.integration
 
@@ -29,6 +36,12 @@ def trained_run(fmu_dir, tmp_path_factory):
     (["train", "--resume", "no-such-run"], "not a training configuration"),
     (["train", "--resume", "run", "--seed", "3"], "--seed cannot change"),
     (["train", "--resume", "run", "--env", "settle_time=1"], "--env cannot change"),
+    (["train", "--resume", "run", "--gamma", "0.5", "--batch-size", "8"],
+     "--gamma, --batch-size cannot change"),
+    (["train", "--gamma", "high"], "'high' is not a number"),
+    (["train", "--gamma", "1.5"], "gamma = 1.5 must be in [0, 1]"),
+    (["train", "--learning-starts", "-1"], "learning_starts = -1 must be >= 0"),
+    (["train", "--env", "max_episode_steps=0"], "max_episode_steps = 0 must be an integer >= 1"),
     (["evaluate", "no-such-run"], "not a training configuration"),
     (["optimize"], "--agent"),
     (["baseline", "--method", "bogus"], "invalid choice"),
@@ -51,6 +64,42 @@ def test_bad_input_exits_2_with_a_clear_message(argv, message, capsys, tmp_path,
         cli.main(argv)
     assert exit_info.value.code == 2
     assert message in capsys.readouterr().err
+
+
+def test_every_train_config_field_has_an_option_with_its_docstring_and_a_readme_row(
+        capsys, monkeypatch):
+    """The help is the field's docstring; rl/README.md has a row with the option's default."""
+    monkeypatch.setenv("COLUMNS", "1000")  # argparse then wraps no help line
+    with pytest.raises(SystemExit):
+        cli.main(["train", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    docs = field_docs(TrainConfig)
+    readme = (Path(cli.__file__).parent / "README.md").read_text()
+    defaults = TrainConfig()
+    assert len(docs) == len(dataclasses.fields(TrainConfig))
+    for field in dataclasses.fields(TrainConfig):
+        option = cli.config_option(field)
+        metavar = "KEY=VALUE" if field.name == "env_kwargs" else field.name.upper()
+        assert f"{option} {metavar} {docs[field.name]}" in help_text, field.name
+        default = "-" if field.name == "env_kwargs" else str(getattr(defaults, field.name))
+        row = rf"^\| `{option}( KEY=VALUE)?` \| {re.escape(default)} \|"
+        assert re.search(row, readme, re.MULTILINE), f"{option} ({default}) not in rl/README.md"
+
+
+_VALUES = {int: st.integers(1, 10**6), float: st.floats(0.0, 1.0).filter(lambda v: v > 0)}
+
+
+@given(st.fixed_dictionaries({}, optional={
+    field.name: _VALUES[typing.get_type_hints(TrainConfig)[field.name]]
+    for field in dataclasses.fields(TrainConfig) if field.name != "env_kwargs"}),
+    st.dictionaries(st.sampled_from(["settle_time", "warmup_time", "max_episode_steps"]),
+                    st.integers(1, 100)))
+def test_the_options_given_make_the_configuration_the_others_keep_their_defaults(values, env):
+    argv = [arg for name, value in values.items()
+            for arg in (f"--{name.replace('_', '-')}", repr(value))]
+    argv += [arg for key, value in env.items() for arg in ("--env", f"{key}={value}")]
+    args = cli.build_parser().parse_args(["train", *argv])
+    assert TrainConfig(**cli.given_config(args)) == TrainConfig(**values, env_kwargs=env)
 
 
 def test_resume_without_a_checkpoint_exits_2(trained_run, tmp_path, capsys):
