@@ -15,7 +15,7 @@ import pytest
 import torch
 from rl_fixtures import TINY_ENV, diverging_scenario, scratch_tmpdir  # noqa: F401
 
-from rl.config import TrainConfig
+from rl.config import RunError, TrainConfig
 from rl.factory import make_vec_env
 from rl.train import make_agent, train
 
@@ -137,6 +137,16 @@ def test_training_curves_and_gaits_are_those_of_the_code_before_the_change(case,
     assert (best["reward"], best["speed"], best["lateral_swing"]) == (
         case["best"][-1], case["speed"], case["lateral_swing"])
     assert result.state.simulated_time == case["simulated_time"]
+
+
+def test_a_config_json_of_before_the_time_limit_wrapper_loads_and_a_bad_one_is_named(tmp_path):
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps({"episodes": 3, "env_kwargs": {"max_actions": 7}}))
+    assert TrainConfig.load(path) == TrainConfig(episodes=3, env_kwargs={"max_episode_steps": 7})
+    path.write_text(json.dumps({"env_kwargs": {"reset_to": "best"}, "gamma": 2.0}))
+    with pytest.raises(RunError, match="config.json: gamma = 2.0 must be in .0, 1.; unknown env "
+                                       "argument 'reset_to'"):
+        TrainConfig.load(path)
 
 
 def test_training_goes_on_through_cosimulation_failures(fmu_dir, tmp_path):
