@@ -1,0 +1,358 @@
+"""Animations of the swimming fish: the body from above, drawn with PIL, written as GIF and MP4.
+
+Each frame shows the body (:mod:`fish.outline`, the simulated body itself), a fading trail of
+the head's centre of mass over the last :data:`TRAIL_SECONDS`, and a caption with the time and
+the speed. Playback is real time at :data:`FPS` frames per second: frame k shows the last
+recorded row at or before k / FPS seconds, so a run recorded at 100 Hz is decimated by 4 (one
+recorded more coarsely repeats rows), and the animation lasts as long as the run.
+
+**Camera.** It follows the fish: its centre is the head's position averaged over a sliding
+window (the gait period, or one second), so the body stays large and centred while its sway,
+yaw and the tail's travelling wave show against a world-fixed grid that scrolls by. A fixed
+frame with the whole path was the other choice: a 20 s swim covers about 6 m, eleven body
+lengths, and the tail's wave would be a few pixels wide in it. The view spans
+:data:`VIEW_BODY_LENGTHS` body lengths, whatever the fish's size.
+
+Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame): a 20 s run's
+500 frames take about a second to draw and write (``benchmarks/bench_animation.py``). The view
+maps world y to rows symmetrically about the camera, so a mirrored swim (y, psi and the joint
+angles negated) draws the mirrored picture below the caption.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+import subprocess
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from . import metrics
+from .bodies import JOINT_COUNT
+from .outline import BodyGeometry, Outline, as_geometry, body_outline
+from .parameters import FishParameters
+
+logger = logging.getLogger(__name__)
+
+FPS = 25
+"""Frames per second of real (simulated) time."""
+TRAIL_SECONDS = 3.0
+"""How far back the head's trail reaches [s]."""
+TRAIL_SHADES = 12
+"""Steps of the trail's fading, from the water's colour to the trail's."""
+VIEW_BODY_LENGTHS = 2.5
+"""Width of the view in body lengths."""
+GRID_SPACING = 0.1
+"""World-fixed grid lines every this many metres [m]."""
+SCENE_SIZE = (400, 220)
+"""Width and height of one swimmer's view [px]."""
+CAPTION_LINE_HEIGHT = 16
+"""[px]"""
+
+RECORDED_OUTPUTS = ("x", "y", "psi", *(f"theta_{k}" for k in range(1, JOINT_COUNT + 1)))
+"""The fish outputs an animation needs: the head pose and the joint angles."""
+
+WATER, GRID, BODY, EDGE, TEXT, CAPTION, SEPARATOR = range(7)
+TRAIL = 7
+"""First of the TRAIL_SHADES palette entries of the trail, faintest first."""
+_COLOURS = {WATER: (232, 241, 250), GRID: (205, 218, 232), BODY: (86, 125, 178), EDGE: (28, 46, 82),
+            TEXT: (20, 20, 20), CAPTION: (255, 255, 255), SEPARATOR: (120, 120, 120)}
+_TRAIL_COLOUR = (225, 110, 25)
+
+
+def _palette() -> list[int]:
+    colours = [_COLOURS[i] for i in range(TRAIL)]
+    water, trail = np.array(_COLOURS[WATER]), np.array(_TRAIL_COLOUR)
+    for shade in range(1, TRAIL_SHADES + 1):
+        colours.append(tuple(np.round(water + (trail - water) * shade / TRAIL_SHADES).astype(int)))
+    flat = [channel for colour in colours for channel in colour]
+    return flat + [0] * (768 - len(flat))
+
+
+PALETTE = _palette()
+"""The frames' 256-colour palette: the entries named above, then the trail's shades."""
+
+
+@cache
+def _font() -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
+    try:
+        return ImageFont.load_default(size=12)
+    except (TypeError, ImportError, OSError):  # Pillow without FreeType: its bitmap font
+        return ImageFont.load_default()
+
+
+@dataclass(frozen=True)
+class Swim:
+    """One recorded swim: what an animation draws, SI units."""
+
+    time: np.ndarray
+    """[s], increasing, shape (n,)."""
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    theta: np.ndarray
+    """Joint angles, shape (n, 4) [rad]."""
+    geometry: BodyGeometry
+    name: str = ""
+
+    @classmethod
+    def from_arrays(cls, time: np.ndarray, arrays: Mapping[str, np.ndarray],
+                    body: BodyGeometry | FishParameters, name: str = "") -> Swim:
+        """From recorded columns: ``x``, ``y``, ``psi`` and ``theta`` (n x 4) or ``theta_1..4``."""
+        missing = [key for key in ("x", "y", "psi") if key not in arrays]
+        if "theta" in arrays:
+            theta = np.asarray(arrays["theta"], dtype=float)
+        else:
+            names = RECORDED_OUTPUTS[3:]
+            missing += [key for key in names if key not in arrays]
+            theta = None if missing else np.column_stack([arrays[key] for key in names])
+        if missing:
+            raise ValueError(f"cannot animate the fish without {', '.join(missing)}")
+        time = np.asarray(time, dtype=float)
+        if len(time) == 0 or np.any(np.diff(time) <= 0.0):
+            raise ValueError("time must hold at least one sample and increase")
+        return cls(time, *(np.asarray(arrays[key], dtype=float) for key in ("x", "y", "psi")), theta,
+                   as_geometry(body), name)
+
+    def mirrored(self) -> Swim:
+        """The same swim reflected in the x axis: y, psi and the joint angles negated."""
+        return Swim(self.time, self.x, -self.y, -self.psi, -self.theta, self.geometry, self.name)
+
+
+def frame_rows(time: np.ndarray, fps: float = FPS) -> np.ndarray:
+    """Row shown in each frame: the last at or before t_0 + k / fps, for as many frames as the
+    recording lasts (at least one)."""
+    time = np.asarray(time, dtype=float)
+    count = max(1, int(np.floor((time[-1] - time[0]) * fps + 1e-9)))
+    frame_times = time[0] + np.arange(count) / fps
+    return np.searchsorted(time, frame_times + 1e-9 * max(1.0, abs(time[-1])), side="right") - 1
+
+
+def trailing_speed(time: np.ndarray, x: np.ndarray, y: np.ndarray, rows: np.ndarray,
+                   window: float) -> np.ndarray:
+    """Speed of the head at each of ``rows``: its displacement over the last ``window`` seconds
+    (or since the start) per second [m/s]; 0 at the first row."""
+    start = np.searchsorted(time, time[rows] - window - 1e-9)
+    elapsed = time[rows] - time[start]
+    distance = np.hypot(x[rows] - x[start], y[rows] - y[start])
+    return np.divide(distance, elapsed, out=np.zeros_like(distance), where=elapsed > 0.0)
+
+
+def trailing_lateral_swing(time: np.ndarray, arrays: Mapping[str, np.ndarray], rows: np.ndarray,
+                           period: float, point_offset: float = 0.0) -> np.ndarray:
+    """V_range (:func:`fish.metrics.lateral_velocity_swing`) over the period that ends at each of
+    ``rows``, NaN before a whole period was swum or while the head has not moved [m/s]."""
+    names = ("x", "y", "psi", "vx", "vy", "r")
+    swings = np.full(len(rows), np.nan)
+    for i, row in enumerate(rows):
+        first = int(np.searchsorted(time, time[row] - period - 1e-9))
+        if time[row] - time[first] < period - 1e-9:
+            continue
+        window = slice(first, row + 1)
+        try:
+            swings[i] = metrics.lateral_velocity_swing(
+                time[window], *(arrays[name][window] for name in names), period, time[first], point_offset)
+        except ValueError:  # the head did not move
+            pass
+    return swings
+
+
+def _sliding_mean(time: np.ndarray, values: np.ndarray, window: float) -> np.ndarray:
+    """Mean of each column of ``values`` (n, k) over the ``window`` seconds centred on each row."""
+    sums = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
+    first = np.searchsorted(time, time - window / 2 - 1e-9)
+    last = np.searchsorted(time, time + window / 2 + 1e-9, side="right")
+    return (sums[last] - sums[first]) / (last - first)[:, None]
+
+
+def camera_centres(swim: Swim, window: float) -> np.ndarray:
+    """(n, 2): the middle of the body, nose to trailing edge, had it been straight along the mean
+    heading at the mean head position, both averaged over the ``window`` seconds centred on each
+    row (so the camera glides while the head sways and yaws)."""
+    mean = _sliding_mean(swim.time, np.column_stack([swim.x, swim.y, np.cos(swim.psi), np.sin(swim.psi)]),
+                         window)
+    heading = mean[:, 2:] / np.hypot(mean[:, 2], mean[:, 3])[:, None]
+    geometry = swim.geometry
+    behind = geometry.body_length / 2 - (geometry.head_length - geometry.head_joint_offset)
+    return mean[:, :2] - behind * heading
+
+
+class SwimView:
+    """One swimmer's scene: the body at the rows shown, its trail and the following camera."""
+
+    def __init__(self, swim: Swim, rows: np.ndarray, camera_window: float = 1.0,
+                 size: tuple[int, int] = SCENE_SIZE):
+        self.swim = swim
+        self.rows = rows
+        self.size = size
+        self.scale = size[0] / (VIEW_BODY_LENGTHS * swim.geometry.body_length)
+        """[px/m]"""
+        self.camera = camera_centres(swim, camera_window)[rows]
+        self.outline: Outline = body_outline(swim.geometry, swim.x[rows], swim.y[rows], swim.psi[rows],
+                                             swim.theta[rows])
+        self._trail_start = np.searchsorted(swim.time, swim.time[rows] - TRAIL_SECONDS - 1e-9)
+
+    def _pixels(self, points: np.ndarray, frame: int, left: int, top: int) -> list[float]:
+        """World points (..., 2) to a flat [col, row, ...] list; world y up, rows down, the view's
+        centre line at the camera. PIL fills pixel i over [i, i + 1), so row = height/2 - y flips
+        to height - row: a mirrored swim flips the rows exactly."""
+        width, height = self.size
+        cx, cy = self.camera[frame]
+        cols = left + width / 2 + (points[..., 0] - cx) * self.scale
+        rows = top + height / 2 - (points[..., 1] - cy) * self.scale
+        return np.stack([cols, rows], axis=-1).ravel().tolist()
+
+    def draw(self, draw: ImageDraw.ImageDraw, frame: int, left: int, top: int) -> None:
+        """Frame ``frame`` into the box of :attr:`size` at (left, top)."""
+        width, height = self.size
+        draw.rectangle([left, top, left + width - 1, top + height - 1], fill=WATER)
+        self._draw_grid(draw, frame, left, top)
+        self._draw_trail(draw, frame, left, top)
+        for polygon in self.outline.polygons(frame):
+            corners = self._pixels(polygon, frame, left, top)
+            draw.polygon(corners, fill=BODY)
+            # Each edge drawn from left to right: PIL's lines depend on their direction, and a
+            # mirrored body has the opposite winding.
+            start = np.reshape(corners, (-1, 2))
+            end = np.roll(start, -1, axis=0)
+            swap = (start[:, 0] > end[:, 0])[:, None]
+            for edge in np.where(swap, np.hstack([end, start]), np.hstack([start, end])).tolist():
+                draw.line(edge, fill=EDGE)
+
+    def _draw_grid(self, draw: ImageDraw.ImageDraw, frame: int, left: int, top: int) -> None:
+        width, height = self.size
+        half = np.array([width / 2, height / 2]) / self.scale
+        low, high = self.camera[frame] - half, self.camera[frame] + half
+        for value in np.arange(np.ceil(low[0] / GRID_SPACING), np.floor(high[0] / GRID_SPACING) + 1):
+            ends = np.array([[value * GRID_SPACING, low[1]], [value * GRID_SPACING, high[1]]])
+            draw.line(self._pixels(ends, frame, left, top), fill=GRID)
+        for value in np.arange(np.ceil(low[1] / GRID_SPACING), np.floor(high[1] / GRID_SPACING) + 1):
+            ends = np.array([[low[0], value * GRID_SPACING], [high[0], value * GRID_SPACING]])
+            draw.line(self._pixels(ends, frame, left, top), fill=GRID)
+
+    def _draw_trail(self, draw: ImageDraw.ImageDraw, frame: int, left: int, top: int) -> None:
+        row, first = self.rows[frame], self._trail_start[frame]
+        if row == first:
+            return
+        points = np.column_stack([self.swim.x[first:row + 1], self.swim.y[first:row + 1]])
+        age = self.swim.time[row] - self.swim.time[first:row + 1]
+        shade = np.ceil(TRAIL_SHADES * (1.0 - age / TRAIL_SECONDS)).clip(1, TRAIL_SHADES).astype(int)
+        bounds = np.flatnonzero(np.diff(shade)) + 1
+        for start, end in zip([0, *bounds], [*bounds, len(points)]):
+            piece = points[max(start - 1, 0):end]  # overlap one point: no gaps between shades
+            if len(piece) > 1:
+                draw.line(self._pixels(piece, frame, left, top), fill=TRAIL - 1 + int(shade[start]),
+                          width=3)  # odd: PIL draws even widths off-centre
+
+
+Caption = Callable[[int], Sequence[str]]
+"""Frame index to the caption's lines."""
+
+
+def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
+                  caption_lines: int = 1) -> list[Image.Image]:
+    """Palette frames with the views side by side, each under its caption."""
+    header = caption_lines * CAPTION_LINE_HEIGHT + 4
+    width = sum(view.size[0] for view in views)
+    height = header + max(view.size[1] for view in views)
+    frames = []
+    for frame in range(len(views[0].rows)):
+        image = Image.new("P", (width, height), CAPTION)
+        image.putpalette(PALETTE)
+        draw = ImageDraw.Draw(image)
+        left = 0
+        for view, caption in zip(views, captions):
+            view.draw(draw, frame, left, header)
+            for line, text in enumerate(caption(frame)):
+                draw.text((left + 6, 2 + line * CAPTION_LINE_HEIGHT), text, fill=TEXT, font=_font())
+            if left:
+                draw.line([left, 0, left, height - 1], fill=SEPARATOR)
+            left += view.size[0]
+        frames.append(image)
+    return frames
+
+
+def swim_frames(swim: Swim, fps: float = FPS, speed_window: float = 1.0) -> list[Image.Image]:
+    """The frames of one swim: the body, the head's trail, the time and the speed over the last
+    ``speed_window`` seconds (pass the gait period to average the wiggle out)."""
+    rows = frame_rows(swim.time, fps)
+    speed = trailing_speed(swim.time, swim.x, swim.y, rows, speed_window)
+    view = SwimView(swim, rows, camera_window=speed_window)
+    label = f"{swim.name}   " if swim.name else ""
+
+    def caption(frame: int) -> list[str]:
+        return [f"{label}t = {swim.time[rows[frame]]:5.2f} s   speed {speed[frame]:.3f} m/s"]
+
+    return render_frames([view], [caption])
+
+
+def write_gif(path: Path, frames: Sequence[Image.Image], fps: float = FPS) -> Path:
+    """An endlessly looping GIF at ``fps`` (its durations are whole centiseconds: 25 fps is 40 ms)."""
+    frames[0].save(path, save_all=True, append_images=list(frames[1:]), duration=round(1000 / fps),
+                   loop=0, optimize=False)
+    return path
+
+
+def video_encoder() -> str | None:
+    """An ffmpeg executable: on PATH, else imageio-ffmpeg's if that package is installed."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        return None
+
+
+def write_mp4(path: Path, frames: Sequence[Image.Image], fps: float = FPS) -> Path | None:
+    """H.264 MP4 through ffmpeg (:func:`video_encoder`); None, logged, when there is no encoder."""
+    encoder = video_encoder()
+    if encoder is None:
+        logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", path)
+        return None
+    width, height = frames[0].size
+    even = (width + width % 2, height + height % 2)  # yuv420p needs even sizes
+    command = [encoder, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{even[0]}x{even[1]}", "-r", str(fps), "-i", "-", "-c:v", "libx264",
+               "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(path)]
+    with subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE) as process:
+        for frame in frames:
+            rgb = frame.convert("RGB")
+            if rgb.size != even:
+                padded = Image.new("RGB", even, _COLOURS[CAPTION])
+                padded.paste(rgb)
+                rgb = padded
+            process.stdin.write(rgb.tobytes())
+        process.stdin.close()
+        error = process.stderr.read().decode(errors="replace")
+    if process.returncode != 0:
+        raise RuntimeError(f"{encoder} failed writing {path}: {error.strip()}")
+    return path
+
+
+def write_animation(stem: Path, frames: Sequence[Image.Image], fps: float = FPS,
+                    mp4: bool = True) -> list[Path]:
+    """``stem``.gif, and ``stem``.mp4 where an encoder is available; the paths written."""
+    written = [write_gif(stem.with_suffix(".gif"), frames, fps)]
+    if mp4:
+        video = write_mp4(stem.with_suffix(".mp4"), frames, fps)
+        written += [video] if video else []
+    return written
+
+
+def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np.ndarray],
+                         body: BodyGeometry | FishParameters, *, speed_window: float = 1.0,
+                         mp4: bool = True, name: str = "swim") -> list[Path]:
+    """``folder``/swim.gif (and swim.mp4) of a recorded run: ``arrays`` holds the fish's
+    :data:`RECORDED_OUTPUTS` sampled at ``time``; ``body`` is its geometry or parameters."""
+    frames = swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window)
+    return write_animation(Path(folder) / name, frames, mp4=mp4)
