@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 from stable_baselines3 import DQN
 
+from rl.env import SWING_POINT_OFFSET
+from rl.render import body_geometry, fish_animation
 from rl.swim import PAPER_INITIAL_GAIT
 from rl.train import CHECKPOINT, RunError, TrainConfig, gait_from_names, make_env, parameters_by_name
 
@@ -33,6 +36,8 @@ class GaitEvaluation:
     """Of the speed curve [s]."""
     surge_speed: np.ndarray
     """The head's forward speed u over the swim [m/s]."""
+    recorded: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    """Every recorded fish output over the swim (``rl.swim.MEASURED``), by name."""
 
     def summary(self) -> dict:
         """The figures, without the curve (for JSON)."""
@@ -40,21 +45,41 @@ class GaitEvaluation:
                 "lateral_swing": self.lateral_swing, "reward": self.reward}
 
 
-def evaluate_gaits(gaits: dict[str, np.ndarray], env_kwargs: dict) -> list[GaitEvaluation]:
-    """Swim each gait [rad] from rest and measure it long after the start, with the run's reward."""
+def evaluate_gaits(gaits: dict[str, np.ndarray], env_kwargs: dict,
+                   animation: Path | None = None) -> list[GaitEvaluation]:
+    """Swim each gait [rad] from rest and measure it long after the start, with the run's reward;
+    with ``animation``, write there a GIF of the gaits swimming side by side (:func:`animate_gaits`)."""
     env = make_env(env_kwargs, warmup_time=EVALUATION_WARMUP, measure_periods=EVALUATION_PERIODS)
     try:
         evaluations = []
         for name, gait in gaits.items():
             _, info = env.reset(options={"parameters": gait})
-            recorded = env.unwrapped.swim.recorded()
+            recorded = {key: values.copy() for key, values in env.unwrapped.swim.recorded().items()}
             evaluations.append(GaitEvaluation(
                 name, parameters_by_name(info["parameters"]), info["speed"],
-                info["lateral_swing"], info["reward"], recorded["time"].copy(),
-                recorded["u"].copy()))
+                info["lateral_swing"], info["reward"], recorded["time"], recorded["u"], recorded))
+        if animation is not None:
+            swim = env.unwrapped.swim
+            animate_gaits(evaluations, swim.value, swim.period,
+                          env_kwargs.get("swing_point_offset", SWING_POINT_OFFSET), animation)
         return evaluations
     finally:
         env.close()
+
+
+def animate_gaits(evaluations: list[GaitEvaluation], fish_value: Callable[[str], float], period: float,
+                  swing_point_offset: float, path: Path) -> Path:
+    """A GIF of the evaluated gaits swimming side by side from rest, at real time, each caption
+    with the time, the speed and V_range over the last gait period as the gait settles.
+
+    ``fish_value`` gives the fish FMU's parameters by name (its body's lengths and widths).
+    """
+    animation = fish_animation()
+    geometry = body_geometry(fish_value)
+    swims = [animation.Swim.from_arrays(e.recorded["time"], e.recorded, geometry, name=e.name)
+             for e in evaluations]
+    frames = animation.swim_frames(swims, speed_window=period, swing_point_offset=swing_point_offset)
+    return animation.write_gif(path, frames)
 
 
 def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
@@ -104,12 +129,12 @@ def plot_speed_curves(evaluations: list[GaitEvaluation], path: Path) -> Path:
 
 
 def evaluate_run(run_dir: Path) -> tuple[list[GaitEvaluation], str]:
-    """Write evaluation.json and speed_curves.png into the run; return the table too."""
+    """Write evaluation.json, speed_curves.png and gaits.gif into the run; return the table too."""
     config, best = load_run(run_dir)
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
     evaluations = evaluate_gaits({"initial": np.asarray(initial),
                                   "DQN": gait_from_names(best["parameters_deg"])},
-                                 config.env_kwargs)
+                                 config.env_kwargs, animation=run_dir / "gaits.gif")
     table = format_table(evaluations)
     (run_dir / "evaluation.json").write_text(json.dumps([e.summary() for e in evaluations],
                                                         indent=1))

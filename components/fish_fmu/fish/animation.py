@@ -56,6 +56,8 @@ CAPTION_LINE_HEIGHT = 16
 
 RECORDED_OUTPUTS = ("x", "y", "psi", *(f"theta_{k}" for k in range(1, JOINT_COUNT + 1)))
 """The fish outputs an animation needs: the head pose and the joint angles."""
+VELOCITY_OUTPUTS = ("vx", "vy", "r")
+"""With these too, captions show V_range (the head's lateral velocity swing)."""
 
 WATER, GRID, BODY, EDGE, TEXT, CAPTION, SEPARATOR = range(7)
 TRAIL = 7
@@ -71,19 +73,41 @@ def _palette() -> list[int]:
     for shade in range(1, TRAIL_SHADES + 1):
         colours.append(tuple(np.round(water + (trail - water) * shade / TRAIL_SHADES).astype(int)))
     flat = [channel for colour in colours for channel in colour]
-    return flat + [0] * (768 - len(flat))
+    return flat + [0] * (3 * 32 - len(flat))  # 32 colours: 5-bit GIF codes, faster to encode
 
 
 PALETTE = _palette()
-"""The frames' 256-colour palette: the entries named above, then the trail's shades."""
+"""The frames' palette of 32 colours: the entries named above, then the trail's shades."""
 
 
-@cache
-def _font() -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
-    try:
-        return ImageFont.load_default(size=12)
-    except (TypeError, ImportError, OSError):  # Pillow without FreeType: its bitmap font
-        return ImageFont.load_default()
+class _Caption:
+    """Text from glyphs rendered once: FreeType costs a millisecond per string, a frame has two to
+    four. Glyphs are two-level masks, as PIL draws text on palette images."""
+
+    def __init__(self) -> None:
+        try:
+            self.font = ImageFont.load_default(size=12)
+        except (TypeError, ImportError, OSError):  # Pillow without FreeType: its bitmap font
+            self.font = ImageFont.load_default()
+        self._glyphs: dict[str, tuple[Image.Image, float]] = {}
+
+    def _glyph(self, character: str) -> tuple[Image.Image, float]:
+        if character not in self._glyphs:
+            advance = self.font.getlength(character)
+            mask = Image.new("1", (int(np.ceil(advance)) + 2, CAPTION_LINE_HEIGHT))
+            ImageDraw.Draw(mask).text((0, 0), character, fill=1, font=self.font)
+            self._glyphs[character] = mask, advance
+        return self._glyphs[character]
+
+    def write(self, image: Image.Image, left: float, top: int, text: str, colour: int) -> None:
+        for character in text:
+            mask, advance = self._glyph(character)
+            if not character.isspace():
+                image.paste(colour, (round(left), top), mask)
+            left += advance
+
+
+_caption_text = cache(_Caption)
 
 
 @dataclass(frozen=True)
@@ -99,11 +123,14 @@ class Swim:
     """Joint angles, shape (n, 4) [rad]."""
     geometry: BodyGeometry
     name: str = ""
+    velocity: np.ndarray | None = None
+    """vx, vy, r, shape (n, 3), where recorded: captions then show V_range."""
 
     @classmethod
     def from_arrays(cls, time: np.ndarray, arrays: Mapping[str, np.ndarray],
                     body: BodyGeometry | FishParameters, name: str = "") -> Swim:
-        """From recorded columns: ``x``, ``y``, ``psi`` and ``theta`` (n x 4) or ``theta_1..4``."""
+        """From recorded columns: ``x``, ``y``, ``psi`` and ``theta`` (n x 4) or ``theta_1..4``;
+        ``vx``, ``vy`` and ``r`` too if there."""
         missing = [key for key in ("x", "y", "psi") if key not in arrays]
         if "theta" in arrays:
             theta = np.asarray(arrays["theta"], dtype=float)
@@ -116,12 +143,15 @@ class Swim:
         time = np.asarray(time, dtype=float)
         if len(time) == 0 or np.any(np.diff(time) <= 0.0):
             raise ValueError("time must hold at least one sample and increase")
+        velocity = (np.column_stack([arrays[key] for key in VELOCITY_OUTPUTS])
+                    if all(key in arrays for key in VELOCITY_OUTPUTS) else None)
         return cls(time, *(np.asarray(arrays[key], dtype=float) for key in ("x", "y", "psi")), theta,
-                   as_geometry(body), name)
+                   as_geometry(body), name, velocity)
 
     def mirrored(self) -> Swim:
         """The same swim reflected in the x axis: y, psi and the joint angles negated."""
-        return Swim(self.time, self.x, -self.y, -self.psi, -self.theta, self.geometry, self.name)
+        velocity = None if self.velocity is None else self.velocity * [1.0, -1.0, -1.0]
+        return Swim(self.time, self.x, -self.y, -self.psi, -self.theta, self.geometry, self.name, velocity)
 
 
 def frame_rows(time: np.ndarray, fps: float = FPS) -> np.ndarray:
@@ -143,11 +173,11 @@ def trailing_speed(time: np.ndarray, x: np.ndarray, y: np.ndarray, rows: np.ndar
     return np.divide(distance, elapsed, out=np.zeros_like(distance), where=elapsed > 0.0)
 
 
-def trailing_lateral_swing(time: np.ndarray, arrays: Mapping[str, np.ndarray], rows: np.ndarray,
-                           period: float, point_offset: float = 0.0) -> np.ndarray:
+def trailing_lateral_swing(swim: Swim, rows: np.ndarray, period: float,
+                           point_offset: float = 0.0) -> np.ndarray:
     """V_range (:func:`fish.metrics.lateral_velocity_swing`) over the period that ends at each of
     ``rows``, NaN before a whole period was swum or while the head has not moved [m/s]."""
-    names = ("x", "y", "psi", "vx", "vy", "r")
+    time = swim.time
     swings = np.full(len(rows), np.nan)
     for i, row in enumerate(rows):
         first = int(np.searchsorted(time, time[row] - period - 1e-9))
@@ -156,7 +186,8 @@ def trailing_lateral_swing(time: np.ndarray, arrays: Mapping[str, np.ndarray], r
         window = slice(first, row + 1)
         try:
             swings[i] = metrics.lateral_velocity_swing(
-                time[window], *(arrays[name][window] for name in names), period, time[first], point_offset)
+                time[window], swim.x[window], swim.y[window], swim.psi[window], *swim.velocity[window].T,
+                period, time[first], point_offset)
         except ValueError:  # the head did not move
             pass
     return swings
@@ -196,16 +227,25 @@ class SwimView:
         self.outline: Outline = body_outline(swim.geometry, swim.x[rows], swim.y[rows], swim.psi[rows],
                                              swim.theta[rows])
         self._trail_start = np.searchsorted(swim.time, swim.time[rows] - TRAIL_SECONDS - 1e-9)
+        polygons = [self.outline.head, *np.moveaxis(self.outline.links, 1, 0), self.outline.fin]
+        self._polygon_ends = np.cumsum([len(polygon[0]) for polygon in polygons])
+        corners = self._pixels(np.concatenate(polygons, axis=1), self.camera[:, None])
+        # Each edge drawn from left to right: PIL's lines depend on their direction, and a
+        # mirrored body has the opposite winding.
+        ends = np.concatenate([np.roll(corners[:, start:end], -1, axis=1) for start, end
+                               in zip([0, *self._polygon_ends[:-1]], self._polygon_ends)], axis=1)
+        swap = corners[..., :1] > ends[..., :1]
+        self._corners = corners
+        self._edges = np.where(swap, np.concatenate([ends, corners], axis=-1),
+                               np.concatenate([corners, ends], axis=-1))
 
-    def _pixels(self, points: np.ndarray, frame: int, left: int, top: int) -> list[float]:
-        """World points (..., 2) to a flat [col, row, ...] list; world y up, rows down, the view's
-        centre line at the camera. PIL fills pixel i over [i, i + 1), so row = height/2 - y flips
-        to height - row: a mirrored swim flips the rows exactly."""
+    def _pixels(self, points: np.ndarray, camera: np.ndarray) -> np.ndarray:
+        """World points (..., 2) to (col, row) in the view's box: world y up, rows down, the
+        camera at the centre. PIL fills pixel i over [i, i + 1), so row = height/2 - y flips to
+        height - row: a mirrored swim flips the rows exactly."""
         width, height = self.size
-        cx, cy = self.camera[frame]
-        cols = left + width / 2 + (points[..., 0] - cx) * self.scale
-        rows = top + height / 2 - (points[..., 1] - cy) * self.scale
-        return np.stack([cols, rows], axis=-1).ravel().tolist()
+        return np.stack([width / 2 + (points[..., 0] - camera[..., 0]) * self.scale,
+                         height / 2 - (points[..., 1] - camera[..., 1]) * self.scale], axis=-1)
 
     def draw(self, draw: ImageDraw.ImageDraw, frame: int, left: int, top: int) -> None:
         """Frame ``frame`` into the box of :attr:`size` at (left, top)."""
@@ -213,40 +253,41 @@ class SwimView:
         draw.rectangle([left, top, left + width - 1, top + height - 1], fill=WATER)
         self._draw_grid(draw, frame, left, top)
         self._draw_trail(draw, frame, left, top)
-        for polygon in self.outline.polygons(frame):
-            corners = self._pixels(polygon, frame, left, top)
-            draw.polygon(corners, fill=BODY)
-            # Each edge drawn from left to right: PIL's lines depend on their direction, and a
-            # mirrored body has the opposite winding.
-            start = np.reshape(corners, (-1, 2))
-            end = np.roll(start, -1, axis=0)
-            swap = (start[:, 0] > end[:, 0])[:, None]
-            for edge in np.where(swap, np.hstack([end, start]), np.hstack([start, end])).tolist():
+        corners = (self._corners[frame] + [left, top]).tolist()
+        edges = (self._edges[frame] + [left, top, left, top]).tolist()
+        start = 0
+        for end in self._polygon_ends:
+            draw.polygon([value for corner in corners[start:end] for value in corner], fill=BODY)
+            for edge in edges[start:end]:
                 draw.line(edge, fill=EDGE)
+            start = end
 
     def _draw_grid(self, draw: ImageDraw.ImageDraw, frame: int, left: int, top: int) -> None:
         width, height = self.size
         half = np.array([width / 2, height / 2]) / self.scale
         low, high = self.camera[frame] - half, self.camera[frame] + half
-        for value in np.arange(np.ceil(low[0] / GRID_SPACING), np.floor(high[0] / GRID_SPACING) + 1):
-            ends = np.array([[value * GRID_SPACING, low[1]], [value * GRID_SPACING, high[1]]])
-            draw.line(self._pixels(ends, frame, left, top), fill=GRID)
-        for value in np.arange(np.ceil(low[1] / GRID_SPACING), np.floor(high[1] / GRID_SPACING) + 1):
-            ends = np.array([[low[0], value * GRID_SPACING], [high[0], value * GRID_SPACING]])
-            draw.line(self._pixels(ends, frame, left, top), fill=GRID)
+        camera = self.camera[frame]
+        for axis in (0, 1):
+            values = np.arange(np.ceil(low[axis] / GRID_SPACING), np.floor(high[axis] / GRID_SPACING) + 1)
+            points = np.tile(camera, (len(values), 1))
+            points[:, axis] = values * GRID_SPACING
+            for position in self._pixels(points, camera)[:, axis].tolist():
+                draw.line([left + position, top, left + position, top + height] if axis == 0
+                          else [left, top + position, left + width, top + position], fill=GRID)
 
     def _draw_trail(self, draw: ImageDraw.ImageDraw, frame: int, left: int, top: int) -> None:
         row, first = self.rows[frame], self._trail_start[frame]
         if row == first:
             return
-        points = np.column_stack([self.swim.x[first:row + 1], self.swim.y[first:row + 1]])
+        points = self._pixels(np.column_stack([self.swim.x[first:row + 1], self.swim.y[first:row + 1]]),
+                              self.camera[frame]) + [left, top]
         age = self.swim.time[row] - self.swim.time[first:row + 1]
         shade = np.ceil(TRAIL_SHADES * (1.0 - age / TRAIL_SECONDS)).clip(1, TRAIL_SHADES).astype(int)
         bounds = np.flatnonzero(np.diff(shade)) + 1
         for start, end in zip([0, *bounds], [*bounds, len(points)]):
             piece = points[max(start - 1, 0):end]  # overlap one point: no gaps between shades
             if len(piece) > 1:
-                draw.line(self._pixels(piece, frame, left, top), fill=TRAIL - 1 + int(shade[start]),
+                draw.line(piece.ravel().tolist(), fill=TRAIL - 1 + int(shade[start]),
                           width=3)  # odd: PIL draws even widths off-centre
 
 
@@ -269,7 +310,7 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
         for view, caption in zip(views, captions):
             view.draw(draw, frame, left, header)
             for line, text in enumerate(caption(frame)):
-                draw.text((left + 6, 2 + line * CAPTION_LINE_HEIGHT), text, fill=TEXT, font=_font())
+                _caption_text().write(image, left + 6, 2 + line * CAPTION_LINE_HEIGHT, text, TEXT)
             if left:
                 draw.line([left, 0, left, height - 1], fill=SEPARATOR)
             left += view.size[0]
@@ -277,18 +318,36 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
     return frames
 
 
-def swim_frames(swim: Swim, fps: float = FPS, speed_window: float = 1.0) -> list[Image.Image]:
-    """The frames of one swim: the body, the head's trail, the time and the speed over the last
-    ``speed_window`` seconds (pass the gait period to average the wiggle out)."""
-    rows = frame_rows(swim.time, fps)
-    speed = trailing_speed(swim.time, swim.x, swim.y, rows, speed_window)
-    view = SwimView(swim, rows, camera_window=speed_window)
+def swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
+                swing_point_offset: float = 0.0) -> list[Image.Image]:
+    """The frames of one swim, or of several side by side at the same times (as many frames as
+    the shortest lasts). Each caption gives the swim's name, the time, its speed over the last
+    ``speed_window`` seconds (pass the gait period to average the wiggle out) and, for a swim
+    with velocities, its V_range over that window taken ``swing_point_offset`` metres ahead of
+    the head's centre of mass (see :func:`fish.metrics.head_point_offset`)."""
+    swims = [swims] if isinstance(swims, Swim) else list(swims)
+    count = min(len(frame_rows(swim.time, fps)) for swim in swims)
+    views, captions = [], []
+    for swim in swims:
+        rows = frame_rows(swim.time, fps)[:count]
+        views.append(SwimView(swim, rows, camera_window=speed_window))
+        captions.append(_caption(swim, rows, speed_window, swing_point_offset))
+    return render_frames(views, captions, caption_lines=2)
+
+
+def _caption(swim: Swim, rows: np.ndarray, window: float, swing_point_offset: float) -> Caption:
+    speed = trailing_speed(swim.time, swim.x, swim.y, rows, window)
+    swing = (None if swim.velocity is None
+             else trailing_lateral_swing(swim, rows, window, swing_point_offset))
     label = f"{swim.name}   " if swim.name else ""
 
     def caption(frame: int) -> list[str]:
-        return [f"{label}t = {swim.time[rows[frame]]:5.2f} s   speed {speed[frame]:.3f} m/s"]
+        second = f"speed {speed[frame]:.3f} m/s"
+        if swing is not None:
+            second += "   V_range " + ("-" if np.isnan(swing[frame]) else f"{swing[frame]:.3f} m/s")
+        return [f"{label}t = {swim.time[rows[frame]]:5.2f} s", second]
 
-    return render_frames([view], [caption])
+    return caption
 
 
 def write_gif(path: Path, frames: Sequence[Image.Image], fps: float = FPS) -> Path:
@@ -313,40 +372,28 @@ def video_encoder() -> str | None:
         return None
 
 
-def write_mp4(path: Path, frames: Sequence[Image.Image], fps: float = FPS) -> Path | None:
-    """H.264 MP4 through ffmpeg (:func:`video_encoder`); None, logged, when there is no encoder."""
+def write_mp4(path: Path, gif: Path, fps: float = FPS) -> Path | None:
+    """The GIF ``gif`` as an H.264 MP4 at ``fps`` through ffmpeg (:func:`video_encoder`; it reads
+    the GIF faster than Python hands it frames); None, logged, when there is no encoder."""
     encoder = video_encoder()
     if encoder is None:
         logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", path)
         return None
-    width, height = frames[0].size
-    even = (width + width % 2, height + height % 2)  # yuv420p needs even sizes
-    command = [encoder, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-               "-s", f"{even[0]}x{even[1]}", "-r", str(fps), "-i", "-", "-c:v", "libx264",
-               "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(path)]
-    with subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE) as process:
-        for frame in frames:
-            rgb = frame.convert("RGB")
-            if rgb.size != even:
-                padded = Image.new("RGB", even, _COLOURS[CAPTION])
-                padded.paste(rgb)
-                rgb = padded
-            process.stdin.write(rgb.tobytes())
-        process.stdin.close()
-        error = process.stderr.read().decode(errors="replace")
-    if process.returncode != 0:
-        raise RuntimeError(f"{encoder} failed writing {path}: {error.strip()}")
+    command = [encoder, "-y", "-loglevel", "error", "-i", str(gif), "-c:v", "libx264", "-preset", "veryfast",
+               "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-r", str(fps),
+               "-movflags", "+faststart", str(path)]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(f"{encoder} failed writing {path}: {result.stderr.strip()}")
     return path
 
 
 def write_animation(stem: Path, frames: Sequence[Image.Image], fps: float = FPS,
                     mp4: bool = True) -> list[Path]:
     """``stem``.gif, and ``stem``.mp4 where an encoder is available; the paths written."""
-    written = [write_gif(stem.with_suffix(".gif"), frames, fps)]
-    if mp4:
-        video = write_mp4(stem.with_suffix(".mp4"), frames, fps)
-        written += [video] if video else []
-    return written
+    gif = write_gif(stem.with_suffix(".gif"), frames, fps)
+    video = write_mp4(stem.with_suffix(".mp4"), gif, fps) if mp4 else None
+    return [gif, video] if video else [gif]
 
 
 def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np.ndarray],
