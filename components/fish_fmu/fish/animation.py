@@ -3,12 +3,13 @@
 Each frame shows the body (:mod:`fish.outline`, the simulated body itself), a fading trail of
 the head's centre of mass over the last :data:`TRAIL_SECONDS`, and a caption with the time and
 the speed. Playback is real time at :data:`FPS` frames per second: frame k shows the last
-recorded row at or before k / FPS seconds, so a run recorded at 100 Hz is decimated by 4 (one
-recorded more coarsely repeats rows), and the animation lasts as long as the run.
+recorded row at or before k / FPS seconds, so a run recorded at 100 Hz is decimated by 4 (a row
+recorded more coarsely is held, and the GIF stores the repeats as one longer frame), and the
+animation lasts as long as the run.
 
-**Camera.** It follows the fish: its centre is the head's position averaged over a sliding
-window (the gait period, or one second), so the body stays large and centred while its sway,
-yaw and the tail's travelling wave show against a world-fixed grid that scrolls by. A fixed
+**Camera.** It follows the fish (:func:`camera_centres`): its centre is the head's track averaged
+over the last gait period (or second), so the body stays large and centred while its sway, yaw
+and the tail's travelling wave show against a world-fixed grid that scrolls by. A fixed
 frame with the whole path was the other choice: a 20 s swim covers about 6 m, eleven body
 lengths, and the tail's wave would be a few pixels wide in it. The view spans
 :data:`VIEW_BODY_LENGTHS` body lengths, whatever the fish's size.
@@ -45,12 +46,13 @@ TRAIL_SECONDS = 3.0
 """How far back the head's trail reaches [s]."""
 TRAIL_SHADES = 12
 """Steps of the trail's fading, from the water's colour to the trail's."""
-VIEW_BODY_LENGTHS = 2.5
+VIEW_BODY_LENGTHS = 2.4
 """Width of the view in body lengths."""
 GRID_SPACING = 0.1
 """World-fixed grid lines every this many metres [m]."""
-SCENE_SIZE = (400, 220)
-"""Width and height of one swimmer's view [px]."""
+SCENE_SIZE = (400, 221)
+"""Width and height of one swimmer's view [px]; the height odd, so that a fish on the camera's
+axis lies along the middle of a row of pixels and draws symmetric."""
 CAPTION_LINE_HEIGHT = 16
 """[px]"""
 
@@ -193,24 +195,32 @@ def trailing_lateral_swing(swim: Swim, rows: np.ndarray, period: float,
     return swings
 
 
-def _sliding_mean(time: np.ndarray, values: np.ndarray, window: float) -> np.ndarray:
-    """Mean of each column of ``values`` (n, k) over the ``window`` seconds centred on each row."""
+def _trailing_mean(time: np.ndarray, values: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean of each column of ``values`` (n, k) over the last ``window`` seconds at each row (since
+    the start, early on), and the row where each window starts."""
     sums = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
-    first = np.searchsorted(time, time - window / 2 - 1e-9)
-    last = np.searchsorted(time, time + window / 2 + 1e-9, side="right")
-    return (sums[last] - sums[first]) / (last - first)[:, None]
+    first = np.searchsorted(time, time - window - 1e-9)
+    last = np.arange(1, len(time) + 1)
+    return (sums[last] - sums[first]) / (last - first)[:, None], first
 
 
 def camera_centres(swim: Swim, window: float) -> np.ndarray:
-    """(n, 2): the middle of the body, nose to trailing edge, had it been straight along the mean
-    heading at the mean head position, both averaged over the ``window`` seconds centred on each
-    row (so the camera glides while the head sways and yaws)."""
-    mean = _sliding_mean(swim.time, np.column_stack([swim.x, swim.y, np.cos(swim.psi), np.sin(swim.psi)]),
-                         window)
+    """(n, 2): where the camera looks at each row, from that row and the ``window`` seconds before
+    it only (so two swims from the same start begin in the same picture).
+
+    The head's mean position over the window lags the fish by half the window; adding half the
+    window's displacement puts it back on the head's average track (exactly so for steady swimming
+    and a window of whole gait periods), with the sway and yaw left to show. The camera looks at the
+    middle of the body, had it lain straight along the window's mean heading.
+    """
+    mean, first = _trailing_mean(swim.time, np.column_stack([swim.x, swim.y, np.cos(swim.psi),
+                                                             np.sin(swim.psi)]), window)
+    head = np.column_stack([swim.x, swim.y])
+    track = mean[:, :2] + (head - head[first]) / 2
     heading = mean[:, 2:] / np.hypot(mean[:, 2], mean[:, 3])[:, None]
     geometry = swim.geometry
     behind = geometry.body_length / 2 - (geometry.head_length - geometry.head_joint_offset)
-    return mean[:, :2] - behind * heading
+    return track - behind * heading
 
 
 class SwimView:
@@ -271,7 +281,11 @@ class SwimView:
             values = np.arange(np.ceil(low[axis] / GRID_SPACING), np.floor(high[axis] / GRID_SPACING) + 1)
             points = np.tile(camera, (len(values), 1))
             points[:, axis] = values * GRID_SPACING
-            for position in self._pixels(points, camera)[:, axis].tolist():
+            # A 1-pixel line on a pixel boundary has no mirror image: put each on the pixel that
+            # the mirrored line would take on the other side of the centre.
+            centre = self.size[axis] / 2
+            offset = self._pixels(points, camera)[:, axis] - centre
+            for position in (centre - 0.5 + np.sign(offset) * np.floor(np.abs(offset) + 0.5)).tolist():
                 draw.line([left + position, top, left + position, top + height] if axis == 0
                           else [left, top + position, left + width, top + position], fill=GRID)
 

@@ -1,0 +1,124 @@
+"""fish.animation: the GIF lasts as long as the run at 25 fps, a mirrored gait draws mirrored
+frames pixel for pixel, a straight fish a symmetric one, and the captions' figures are the metrics'."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fish import animation, metrics
+from fish.parameters import FishParameters
+from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
+from PIL import Image
+
+PARAMS = FishParameters()
+RECORDED = animation.RECORDED_OUTPUTS + animation.VELOCITY_OUTPUTS
+
+
+def swim_of(amplitudes, duration: float, params: FishParameters = PARAMS, name: str = "") -> animation.Swim:
+    trajectory = simulate(sinusoidal_gait(amplitudes, PAPER_INITIAL_PHASE_LAGS, frequency=1.0), duration, params)
+    return animation.Swim.from_arrays(trajectory.time, {key: trajectory[key] for key in RECORDED}, params, name)
+
+
+@pytest.fixture(scope="module")
+def initial_swim() -> animation.Swim:
+    return swim_of(PAPER_INITIAL_AMPLITUDES, 3.0)
+
+
+def scene(frame: Image.Image) -> np.ndarray:
+    """The drawn view below the caption, as palette indices."""
+    return np.asarray(frame)[frame.height - animation.SCENE_SIZE[1]:]
+
+
+@pytest.mark.parametrize("every, duration, frames", [(1, 3.0, 75), (1, 2.53, 63), (5, 3.0, 60)])
+def test_the_gif_plays_the_run_at_25_frames_per_second(initial_swim, tmp_path, every, duration, frames):
+    """Recorded at 100 Hz, a frame every 4th row; at 20 Hz, a row is held for one or two frames,
+    which the GIF stores as one frame of 40 or 80 ms: the run plays in real time either way."""
+    rows = slice(0, round(duration / 0.01) + 1, every)
+    arrays = {key: getattr(initial_swim, key)[rows] for key in ("x", "y", "psi", "theta")}
+    written = animation.write_swim_animation(tmp_path, initial_swim.time[rows], arrays, PARAMS, mp4=False)
+    assert written == [tmp_path / "swim.gif"]
+    with Image.open(written[0]) as gif:
+        assert gif.n_frames == frames
+        assert gif.size == (animation.SCENE_SIZE[0], animation.SCENE_SIZE[1] + 36)
+        durations = []
+        for index in range(gif.n_frames):
+            gif.seek(index)
+            durations.append(gif.info["duration"])
+    assert set(durations) == ({40} if every == 1 else {40, 80})
+    assert sum(durations) == 40 * math.floor(duration * 25 + 1e-9)  # the run's length, to a frame
+
+
+def test_frames_show_the_last_row_at_or_before_their_time():
+    time = np.arange(0, 201) * 0.01
+    np.testing.assert_array_equal(animation.frame_rows(time), 4 * np.arange(50))
+    coarse = np.arange(0, 41) * 0.05
+    np.testing.assert_array_equal(animation.frame_rows(coarse), np.floor(np.arange(50) * 0.04 / 0.05 + 1e-9))
+    assert len(animation.frame_rows(np.array([3.0]))) == 1
+
+
+def test_a_mirrored_gait_draws_mirrored_frames():
+    swim = swim_of(PAPER_INITIAL_AMPLITUDES, 2.0)
+    mirror = swim_of([-a for a in PAPER_INITIAL_AMPLITUDES], 2.0)
+    np.testing.assert_array_equal(mirror.y, -swim.y)  # the dynamics are mirror-symmetric
+    frames, mirrored = animation.swim_frames(swim), animation.swim_frames(mirror)
+    assert len(frames) == len(mirrored) == 50
+    asymmetric = 0
+    for frame, other in zip(frames, mirrored):
+        np.testing.assert_array_equal(scene(other), scene(frame)[::-1])
+        np.testing.assert_array_equal(np.asarray(other)[:36], np.asarray(frame)[:36])  # same caption
+        asymmetric += int(np.count_nonzero(scene(frame) != scene(frame)[::-1]) > 100)
+    assert asymmetric > 40  # the swimming body is not symmetric itself: the flip is a real check
+
+
+def test_a_straight_fish_draws_a_symmetric_body_on_its_axis():
+    params = FishParameters(initial_surge_speed=0.3)
+    swim = swim_of([0.0] * 4, 1.0, params)
+    view_scale = animation.SCENE_SIZE[0] / (animation.VIEW_BODY_LENGTHS * params.body_length)
+    for frame in animation.swim_frames(swim)[::10]:
+        drawn = scene(frame)
+        np.testing.assert_array_equal(drawn, drawn[::-1])
+        body_rows = np.flatnonzero(np.isin(drawn, [animation.BODY, animation.EDGE]).any(axis=1))
+        assert body_rows.size and np.ptp(body_rows) + 1 == pytest.approx(params.head_width * view_scale, abs=2)
+
+
+def test_captions_use_the_metrics_over_the_last_window(initial_swim):
+    rows = animation.frame_rows(initial_swim.time)
+    swings = animation.trailing_lateral_swing(initial_swim, rows, 1.0)
+    assert np.isnan(swings[rows < 100]).all()  # less than a period swum
+    t, last = initial_swim.time, rows[-1]
+    window = slice(last - 100, last + 1)
+    expected = metrics.lateral_velocity_swing(t[window], initial_swim.x[window], initial_swim.y[window],
+                                              initial_swim.psi[window], *initial_swim.velocity[window].T,
+                                              1.0, t[last - 100])
+    assert swings[-1] == pytest.approx(expected, rel=1e-12) and 0.05 < expected < 0.3
+    time = np.linspace(0.0, 2.0, 201)
+    speed = animation.trailing_speed(time, 0.3 * time, 0.4 * time, np.array([0, 50, 200]), 1.0)
+    np.testing.assert_allclose(speed, [0.0, 0.5, 0.5], rtol=1e-12)
+
+
+def test_side_by_side_swims_share_the_time(initial_swim):
+    other = swim_of([math.radians(a) for a in (15, 29, 34, 57)], 2.0, name="other")
+    frames = animation.swim_frames([initial_swim, other])
+    assert len(frames) == 50 and frames[0].size == (2 * animation.SCENE_SIZE[0], animation.SCENE_SIZE[1] + 36)
+
+
+def test_missing_outputs_are_named():
+    with pytest.raises(ValueError, match="without psi, theta_3"):
+        animation.Swim.from_arrays(np.arange(3.0), {"x": np.zeros(3), "y": np.zeros(3), "theta_1": np.zeros(3),
+                                                    "theta_2": np.zeros(3), "theta_4": np.zeros(3)}, PARAMS)
+    with pytest.raises(ValueError, match="increase"):
+        animation.Swim.from_arrays(np.zeros(3), {key: np.zeros(3) for key in RECORDED}, PARAMS)
+
+
+def test_the_mp4_is_written_only_where_an_encoder_is(initial_swim, tmp_path, monkeypatch):
+    arrays = {"x": initial_swim.x, "y": initial_swim.y, "psi": initial_swim.psi, "theta": initial_swim.theta}
+    if animation.video_encoder() is not None:
+        written = animation.write_swim_animation(tmp_path, initial_swim.time, arrays, PARAMS)
+        assert written == [tmp_path / "swim.gif", tmp_path / "swim.mp4"]
+        assert (tmp_path / "swim.mp4").read_bytes()[4:8] == b"ftyp"
+    monkeypatch.setattr(animation, "video_encoder", lambda: None)
+    assert animation.write_swim_animation(tmp_path, initial_swim.time, arrays, PARAMS,
+                                          name="bare") == [tmp_path / "bare.gif"]
+    assert not (tmp_path / "bare.mp4").exists()
