@@ -122,3 +122,15 @@ def test_the_mp4_is_written_only_where_an_encoder_is(initial_swim, tmp_path, mon
     assert animation.write_swim_animation(tmp_path, initial_swim.time, arrays, PARAMS,
                                           name="bare") == [tmp_path / "bare.gif"]
     assert not (tmp_path / "bare.mp4").exists()
+
+
+def test_the_module_command_animates_a_gait(tmp_path, capsys):
+    assert animation.main([str(tmp_path), "--seconds", "1", "--frame", "0.5", "--no-mp4",
+                           "--amplitudes", "5", "10", "15", "20"]) == 0
+    assert capsys.readouterr().out.split() == [str(tmp_path / "swim.gif"), str(tmp_path / "swim-frame.png")]
+    with Image.open(tmp_path / "swim.gif") as gif, Image.open(tmp_path / "swim-frame.png") as frame:
+        assert gif.n_frames == 25 and frame.size == gif.size
+    with pytest.raises(SystemExit) as exit_info:
+        animation.main([str(tmp_path), "--seconds", "-1"])
+    assert exit_info.value.code == 2
+    assert "--seconds -1.0" in capsys.readouterr().err

@@ -417,3 +417,42 @@ def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np
     :data:`RECORDED_OUTPUTS` sampled at ``time``; ``body`` is its geometry or parameters."""
     frames = swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window)
     return write_animation(Path(folder) / name, frames, mp4=mp4)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m fish.animation OUT``: swim a sinusoidal gait with the pure model and animate it."""
+    import argparse
+    import math
+
+    from .simulation import simulate, sinusoidal_gait
+
+    parser = argparse.ArgumentParser(prog="python -m fish.animation", description=main.__doc__)
+    parser.add_argument("out", type=Path, help="folder for swim.gif (and swim.mp4)")
+    parser.add_argument("--amplitudes", type=float, nargs=4, default=(10, 15, 20, 25), metavar="DEG")
+    parser.add_argument("--phase-lags", type=float, nargs=3, default=(30, 15, 15), metavar="DEG")
+    parser.add_argument("--frequency", type=float, default=1.0, metavar="HZ")
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--frame", type=float, metavar="SECONDS", help="also write swim-frame.png at this time")
+    parser.add_argument("--no-mp4", action="store_true")
+    args = parser.parse_args(argv)
+    if not (args.frequency > 0 and args.seconds > 0):
+        parser.error(f"--frequency {args.frequency} and --seconds {args.seconds} must be > 0")
+    params = FishParameters()
+    gait = sinusoidal_gait([math.radians(a) for a in args.amplitudes],
+                           [math.radians(a) for a in args.phase_lags], args.frequency)
+    trajectory = simulate(gait, args.seconds, params)
+    arrays = {name: trajectory[name] for name in RECORDED_OUTPUTS + VELOCITY_OUTPUTS}
+    swim = Swim.from_arrays(trajectory.time, arrays, params)
+    frames = swim_frames(swim, speed_window=1.0 / args.frequency)
+    args.out.mkdir(parents=True, exist_ok=True)
+    written = write_animation(args.out / "swim", frames, mp4=not args.no_mp4)
+    if args.frame is not None:
+        index = min(len(frames) - 1, max(0, round(args.frame * FPS)))
+        written.append(args.out / "swim-frame.png")
+        frames[index].save(written[-1], optimize=True)
+    print("\n".join(str(path) for path in written))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
