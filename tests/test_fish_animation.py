@@ -108,6 +108,9 @@ def test_missing_outputs_are_named():
     with pytest.raises(ValueError, match="without psi, theta_3"):
         animation.Swim.from_arrays(np.arange(3.0), {"x": np.zeros(3), "y": np.zeros(3), "theta_1": np.zeros(3),
                                                     "theta_2": np.zeros(3), "theta_4": np.zeros(3)}, PARAMS)
+    with pytest.raises(ValueError, match=r"3 time samples but \{'y': 2\} values"):
+        animation.Swim.from_arrays(np.arange(3.0), {key: np.zeros(2 if key == "y" else 3) for key in RECORDED},
+                                   PARAMS)
     with pytest.raises(ValueError, match="increase"):
         animation.Swim.from_arrays(np.zeros(3), {key: np.zeros(3) for key in RECORDED}, PARAMS)
 

@@ -1,11 +1,11 @@
 """Animations of the swimming fish: the body from above, drawn with PIL, written as GIF and MP4.
 
 Each frame shows the body (:mod:`fish.outline`, the simulated body itself), a fading trail of
-the head's centre of mass over the last :data:`TRAIL_SECONDS`, and a caption with the time and
-the speed. Playback is real time at :data:`FPS` frames per second: frame k shows the last
-recorded row at or before k / FPS seconds, so a run recorded at 100 Hz is decimated by 4 (a row
-recorded more coarsely is held, and the GIF stores the repeats as one longer frame), and the
-animation lasts as long as the run.
+the head's centre of mass over the last :data:`TRAIL_SECONDS`, and a caption with the time, the
+speed and, where the velocities were recorded, V_range. Playback is real time at :data:`FPS`
+frames per second: frame k shows the last recorded row at or before k / FPS seconds, so a run
+recorded at 100 Hz is decimated by 4 (a row recorded more coarsely is held, and the GIF stores
+the repeats as one longer frame), and the animation lasts as long as the run.
 
 **Camera.** It follows the fish (:func:`camera_centres`): its centre is the head's track averaged
 over the last gait period (or second), so the body stays large and centred while its sway, yaw
@@ -15,7 +15,8 @@ lengths, and the tail's wave would be a few pixels wide in it. The view spans
 :data:`VIEW_BODY_LENGTHS` body lengths, whatever the fish's size.
 
 Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame): a 20 s run's
-500 frames take about a second to draw and write (``benchmarks/bench_animation.py``). The view
+500 frames draw in about half a second, and with the GIF and the MP4 cost about two
+(``benchmarks/bench_animation.py``). The view
 maps world y to rows symmetrically about the camera, so a mirrored swim (y, psi and the joint
 angles negated) draws the mirrored picture below the caption.
 """
@@ -147,6 +148,12 @@ class Swim:
             raise ValueError("time must hold at least one sample and increase")
         velocity = (np.column_stack([arrays[key] for key in VELOCITY_OUTPUTS])
                     if all(key in arrays for key in VELOCITY_OUTPUTS) else None)
+        lengths = {key: len(arrays[key]) for key in ("x", "y", "psi")} | {"theta": len(theta)}
+        if velocity is not None:
+            lengths["vx, vy, r"] = len(velocity)
+        wrong = {key: length for key, length in lengths.items() if length != len(time)}
+        if wrong:
+            raise ValueError(f"{len(time)} time samples but {wrong} values")
         return cls(time, *(np.asarray(arrays[key], dtype=float) for key in ("x", "y", "psi")), theta,
                    as_geometry(body), name, velocity)
 
