@@ -128,13 +128,14 @@ def plot_speed_curves(evaluations: list[GaitEvaluation], path: Path) -> Path:
     return path
 
 
-def evaluate_run(run_dir: Path) -> tuple[list[GaitEvaluation], str]:
-    """Write evaluation.json, speed_curves.png and gaits.gif into the run; return the table too."""
+def evaluate_run(run_dir: Path, animation: bool = True) -> tuple[list[GaitEvaluation], str]:
+    """Write evaluation.json, speed_curves.png and (with ``animation``) gaits.gif into the run;
+    return the table too."""
     config, best = load_run(run_dir)
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
     evaluations = evaluate_gaits({"initial": np.asarray(initial),
                                   "DQN": gait_from_names(best["parameters_deg"])},
-                                 config.env_kwargs, animation=run_dir / "gaits.gif")
+                                 config.env_kwargs, animation=run_dir / "gaits.gif" if animation else None)
     table = format_table(evaluations)
     (run_dir / "evaluation.json").write_text(json.dumps([e.summary() for e in evaluations],
                                                         indent=1))

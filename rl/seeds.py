@@ -64,7 +64,7 @@ def train_seed(out: Path, config: TrainConfig) -> SeedResult:
     """An engine task: train ``config`` into ``out/seed-S``, then evaluate its best gait."""
     run_dir = seed_dir(out, config.seed)
     state = train(config, run_dir).state
-    evaluations, _ = evaluate_run(run_dir)
+    evaluations, _ = evaluate_run(run_dir, animation=False)  # a study's figures, not one GIF per seed
     best = evaluations[-1]
     return SeedResult(config.seed, state.best_reward, best.reward, best.speed, best.lateral_swing,
                       math.nan, state.simulated_time, state.wall_time, state.cosim_failures)
