@@ -80,9 +80,9 @@ def test_a_straight_zero_amplitude_fish_draws_a_straight_body():
     assert np.abs((every_point - [1.0, -2.0]) @ normal).max() < 1e-12  # all on the axis
     # the nose-to-tail length is the fish's, and the polygons are symmetric about the axis
     assert np.hypot(*(outline.nose - outline.trailing_edge).T) == pytest.approx(params.body_length, rel=1e-12)
-    for polygon in outline.polygons(-1):
-        across = (polygon - [1.0, -2.0]) @ normal
-        np.testing.assert_allclose(np.sort(across), -np.sort(across)[::-1], atol=1e-12)
+    for polygon in outline.polygons():
+        across = np.sort((polygon - [1.0, -2.0]) @ normal, axis=1)
+        np.testing.assert_allclose(across, -across[:, ::-1], atol=1e-12)
     assert np.ptp((outline.head[-1] - [1.0, -2.0]) @ normal) == pytest.approx(params.head_width, rel=1e-12)
 
 

@@ -244,7 +244,7 @@ class SwimView:
         self.outline: Outline = body_outline(swim.geometry, swim.x[rows], swim.y[rows], swim.psi[rows],
                                              swim.theta[rows])
         self._trail_start = np.searchsorted(swim.time, swim.time[rows] - TRAIL_SECONDS - 1e-9)
-        polygons = [self.outline.head, *np.moveaxis(self.outline.links, 1, 0), self.outline.fin]
+        polygons = self.outline.polygons()
         self._polygon_ends = np.cumsum([len(polygon[0]) for polygon in polygons])
         corners = self._pixels(np.concatenate(polygons, axis=1), self.camera[:, None])
         # Each edge drawn from left to right: PIL's lines depend on their direction, and a

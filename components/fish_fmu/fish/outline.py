@@ -70,6 +70,7 @@ class BodyGeometry:
 
 
 def as_geometry(body: BodyGeometry | FishParameters) -> BodyGeometry:
+    """``body`` itself, or the geometry of these parameters."""
     return body if isinstance(body, BodyGeometry) else BodyGeometry.from_parameters(body)
 
 
@@ -98,9 +99,9 @@ class Outline:
         """(n, 2)."""
         return self.origins[:, -1]
 
-    def polygons(self, i: int) -> list[np.ndarray]:
-        """Sample ``i`` as closed polygons, head to fin."""
-        return [self.head[i], *self.links[i], self.fin[i]]
+    def polygons(self) -> list[np.ndarray]:
+        """The closed polygons head, links 1-4, fin, each (n, corners, 2)."""
+        return [self.head, *np.moveaxis(self.links, 1, 0), self.fin]
 
 
 def _rectangle(start: np.ndarray, forward: np.ndarray, length: float | np.ndarray,
