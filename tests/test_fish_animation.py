@@ -137,3 +137,16 @@ def test_the_module_command_animates_a_gait(tmp_path, capsys):
         animation.main([str(tmp_path), "--seconds", "-1"])
     assert exit_info.value.code == 2
     assert "--seconds -1.0" in capsys.readouterr().err
+
+
+def test_cached_glyphs_write_the_ink_of_pils_own_text():
+    """No glyph is clipped (a comma reaches left of its origin): as many pixels as ImageDraw.text."""
+    from PIL import ImageDraw
+
+    text = "A = [15, 29, 34, 57], dphi = [55, 59, 60], V_range 0.082, 0.1, 0.2, 0.3, 0.4, 0.5 m/s"
+    captions = animation._caption_text()
+    cached, drawn = Image.new("P", (600, 16)), Image.new("P", (600, 16))
+    captions.write(cached, 6, 0, text, 1)
+    ImageDraw.Draw(drawn).text((6, 0), text, fill=1, font=captions.font)
+    ink, expected = np.count_nonzero(np.asarray(cached)), np.count_nonzero(np.asarray(drawn))
+    assert expected > 400 and abs(ink - expected) <= 0.01 * expected  # a clipped comma loses 2 of its 3

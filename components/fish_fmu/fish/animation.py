@@ -94,11 +94,14 @@ class _Caption:
             self.font = ImageFont.load_default()
         self._glyphs: dict[str, tuple[Image.Image, float]] = {}
 
+    MARGIN = 3
+    """Pixels around a glyph's advance: some (a comma) reach left of their origin."""
+
     def _glyph(self, character: str) -> tuple[Image.Image, float]:
         if character not in self._glyphs:
             advance = self.font.getlength(character)
-            mask = Image.new("1", (int(np.ceil(advance)) + 2, CAPTION_LINE_HEIGHT))
-            ImageDraw.Draw(mask).text((0, 0), character, fill=1, font=self.font)
+            mask = Image.new("1", (int(np.ceil(advance)) + 2 * self.MARGIN, CAPTION_LINE_HEIGHT))
+            ImageDraw.Draw(mask).text((self.MARGIN, 0), character, fill=1, font=self.font)
             self._glyphs[character] = mask, advance
         return self._glyphs[character]
 
@@ -106,7 +109,7 @@ class _Caption:
         for character in text:
             mask, advance = self._glyph(character)
             if not character.isspace():
-                image.paste(colour, (round(left), top), mask)
+                image.paste(colour, (round(left) - self.MARGIN, top), mask)
             left += advance
 
 
