@@ -403,7 +403,7 @@ def write_mp4(path: Path, gif: Path, fps: float = FPS) -> Path | None:
     if encoder is None:
         logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", path)
         return None
-    command = [encoder, "-y", "-loglevel", "error", "-i", str(gif), "-c:v", "libx264", "-preset", "veryfast",
+    command = [encoder, "-y", "-loglevel", "error", "-i", str(gif), "-c:v", "libx264", "-preset", "superfast",
                "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-r", str(fps),
                "-movflags", "+faststart", str(path)]
     result = subprocess.run(command, capture_output=True, text=True)
