@@ -9,6 +9,11 @@ variables) lives in one array, :attr:`FixedStepAlgorithm.signals`: each FMU's fm
 fmi3GetFloat64 writes straight into its slice, connections gather from it and observers copy
 from it. FMUs of either version connect to each other through it.
 
+Values of the other types (integers, Booleans, strings, Float32) live in :class:`~orchestration.fmu.Port`
+buffers of their own type, one per FMU and type (:attr:`FixedStepAlgorithm.typed`), read when the
+FMU publishes and copied into the inputs they drive: only FMUs that have such recorded or connected
+variables pay for them.
+
 * **Jacobi** (default): the FMUs due at a step all get their inputs from the signals as they
   were before the step, then all step, then all outputs are read.
 * **Gauss-Seidel**: in the given order, each FMU gets its inputs, steps and publishes its
@@ -23,12 +28,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from orchestration.errors import FmuCallError
-from orchestration.fmu import FmuInstance, RealPort, Variable
+from orchestration.fmu import FmuInstance, Port, Variable
 from orchestration.system import Connection
 
 SCHEMES = ("jacobi", "gauss-seidel")
@@ -41,14 +46,29 @@ class Slot:
     name: str
     instance: FmuInstance
     decimation: int
-    inputs: RealPort
+    inputs: Port
     """Connected inputs, written before each of this FMU's steps."""
     sources: np.ndarray
     """For each connected input, the index of its source in the signals."""
-    outputs: RealPort
+    outputs: Port
     """This FMU's slice of the signals."""
     step_size: float = 0.0
     """Its communication step: decimation x the master step."""
+    typed_outputs: list[Port] = field(default_factory=list)
+    """Its recorded or connected variables of other types, a port per type."""
+    typed_inputs: list[tuple[Port, list[tuple[Port, int]]]] = field(default_factory=list)
+    """Its inputs driven by connections that are not float64 to float64, a port per type, with
+    the (port, position) of each one's source."""
+
+    def publish_typed(self) -> None:
+        for port in self.typed_outputs:
+            self.instance.read_port(port)
+
+    def feed_typed(self) -> None:
+        for port, sources in self.typed_inputs:
+            for position, (source, index) in enumerate(sources):
+                port.values[position] = source.values[index]
+            self.instance.write_port(port)
 
 
 class FixedStepAlgorithm:
@@ -68,17 +88,22 @@ class FixedStepAlgorithm:
             if variable not in needed[component]:
                 needed[component].append(variable)
         self.index: dict[tuple[str, str], int] = {}
+        """Where each float64 signal is in :attr:`signals`."""
         for component in order:
             for variable in needed[component]:
-                self.index[(component, variable.name)] = len(self.index)
+                if variable.is_signal:
+                    self.index[(component, variable.name)] = len(self.index)
         self.signals = np.zeros(len(self.index))
+        self.typed: dict[tuple[str, str], tuple[Port, int]] = {}
+        """Every other recorded or connected variable: its port and its position there."""
         self.slots: list[Slot] = []
         offset = 0
+        fast = [c for c in connections if c.source_variable.is_signal and c.target_variable.is_signal]
         for component in order:
-            variables = needed[component]
-            incoming = [c for c in connections if c.target == component]
+            variables = [v for v in needed[component] if v.is_signal]
+            incoming = [c for c in fast if c.target == component]
             instance = instances[component]
-            self.slots.append(Slot(
+            slot = Slot(
                 name=component,
                 instance=instance,
                 decimation=decimations[component],
@@ -89,15 +114,40 @@ class FixedStepAlgorithm:
                 outputs=instance.port([v.value_reference for v in variables],
                                       self.signals[offset:offset + len(variables)]),
                 step_size=decimations[component] * step_size,
-            ))
+            )
+            for variable_type, group in _by_type(v for v in needed[component] if not v.is_signal):
+                port = instance.port([v.value_reference for v in group], variable_type=variable_type)
+                slot.typed_outputs.append(port)
+                for position, variable in enumerate(group):
+                    self.typed[(component, variable.name)] = (port, position)
+            self.slots.append(slot)
             offset += len(variables)
+        for slot in self.slots:
+            incoming = [c for c in connections if c.target == slot.name and c not in fast]
+            for variable_type, group in _by_type(c.target_variable for c in incoming):
+                port = slot.instance.port([v.value_reference for v in group], np.zeros(len(group)),
+                                          variable_type)
+                sources = [self._source(c) for v in group for c in incoming if c.target_variable == v]
+                slot.typed_inputs.append((port, sources))
         cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
         self._due = [([s for s in self.slots if phase % s.decimation == 0],
                       [s for s in self.slots if phase % s.decimation == 0 and s.inputs.size],
-                      [s for s in self.slots if (phase + 1) % s.decimation == 0])
+                      [s for s in self.slots if (phase + 1) % s.decimation == 0],
+                      [s for s in self.slots if phase % s.decimation == 0 and s.typed_inputs],
+                      [s for s in self.slots if (phase + 1) % s.decimation == 0 and s.typed_outputs])
                      for phase in range(cycle)]
         """Per phase of the cycle: the slots that step, those of them with connected inputs, and
-        those whose step ends, in order."""
+        those whose step ends, in order; then those of the stepping ones with inputs of other
+        types, and those of the publishing ones with outputs of other types."""
+
+    def _source(self, connection: Connection) -> tuple[Port, int]:
+        """Where a connection that is not float64 to float64 reads its value: a Float64 source
+        from a one-value view of the signals."""
+        key = (connection.source, connection.source_variable.name)
+        if key in self.typed:
+            return self.typed[key]
+        index = self.index[key]
+        return _SignalView(self.signals[index:index + 1]), 0
 
     def time(self, step: int) -> float:
         """The time of master step ``step``: integer steps, so it never drifts."""
@@ -112,9 +162,10 @@ class FixedStepAlgorithm:
             slot.instance.write(slot.inputs)
 
     def read_outputs(self) -> None:
-        """Read every FMU's outputs into the signals."""
+        """Read every FMU's outputs into the signals and the typed ports."""
         for slot in self.slots:
             slot.instance.read(slot.outputs)
+            slot.publish_typed()
 
     def initialize(self) -> None:
         """In initialization mode: settle connected inputs on the outputs' initial values.
@@ -125,29 +176,52 @@ class FixedStepAlgorithm:
             for slot in self.slots:
                 try:
                     slot.instance.read(slot.outputs)
+                    slot.publish_typed()
                     self._feed(slot)
+                    slot.feed_typed()
                 except FmuCallError as error:
                     raise self._located(error, slot, 0) from error
 
     def do_step(self, step: int) -> None:
         """Advance every FMU due at master step ``step`` from ``time(step)``."""
-        stepping, fed, publishing = self._due[step % len(self._due)]
+        stepping, fed, publishing, fed_typed, publishing_typed = self._due[step % len(self._due)]
         time = self.start_time + step * self.step_size
         slot = None
         try:
             if self.scheme == "jacobi":
                 for slot in fed:
                     self._feed(slot)
+                for slot in fed_typed:
+                    slot.feed_typed()
                 for slot in stepping:
                     slot.instance.do_step(time, slot.step_size)
                 for slot in publishing:
                     slot.instance.read(slot.outputs)
+                for slot in publishing_typed:
+                    slot.publish_typed()
             else:
                 for slot in self.slots:
                     if slot in stepping:
                         self._feed(slot)
+                        slot.feed_typed()
                         slot.instance.do_step(time, slot.step_size)
                     if slot in publishing:
                         slot.instance.read(slot.outputs)
+                        slot.publish_typed()
         except FmuCallError as error:
             raise self._located(error, slot, step) from error
+
+
+class _SignalView:
+    """A float64 signal as a connection of another type reads it (``values[0]``)."""
+
+    def __init__(self, values: np.ndarray) -> None:
+        self.values = values
+
+
+def _by_type(variables) -> list[tuple[str, list[Variable]]]:
+    """``variables`` grouped by type, in order of first appearance."""
+    groups: dict[str, list[Variable]] = {}
+    for variable in variables:
+        groups.setdefault(variable.type, []).append(variable)
+    return list(groups.items())

@@ -10,6 +10,7 @@ interrupted by Ctrl-C, 143 by SIGTERM (results so far are written).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import logging
 import shutil
 import signal
@@ -24,9 +25,19 @@ from orchestration import examples
 from orchestration.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, build_all
 from orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from orchestration.errors import ConfigError, FmuCallError, Problem
-from orchestration.results import RunOutcome, metric_lines, plan_metrics, prepare_folder, write_results
+from orchestration.results import (
+    Recording,
+    RunOutcome,
+    mark_ended,
+    metric_lines,
+    plan_metrics,
+    prepare_folder,
+    write_results,
+)
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
+SET_DIGEST = 8
+"""Hex digits of the --set digest in a default results folder's name."""
 PROGRESS_UPDATES = 200
 """The progress bar is updated this many times per run."""
 PARETO_LINES = 10
@@ -93,7 +104,8 @@ def _system(args: argparse.Namespace):
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
                                        settings.values())
     system, found = check(scenario, Path(args.fmu_dir))
-    if found and system.components:  # also ask the FMUs which start values they refuse
+    loadable = not any(model.platform_problem() for model in system.models)
+    if found and system.components and loadable:  # also ask the FMUs which start values they refuse
         try:
             with Execution(system) as probe:
                 found += probe.apply_start_values()
@@ -144,7 +156,7 @@ def _run(args: argparse.Namespace) -> int:
         system = _system(args)
     except ConfigError as error:
         return _print_problems(error)
-    folder = system.scenario.results or Path("results") / system.scenario.name
+    folder = system.scenario.results or default_folder(system.scenario.name, args.set or ())
     try:
         lock = prepare_folder(folder, f"`orchestrate run {args.scenario}`")
     except ConfigError as error:
@@ -152,6 +164,15 @@ def _run(args: argparse.Namespace) -> int:
         return _print_problems(ConfigError(error.problems, str(args.scenario)))
     with lock:
         return _run_into(folder, system, args, started)
+
+
+def default_folder(name: str, sets: list[str] | tuple[str, ...]) -> Path:
+    """``results/<name>``, or with ``--set`` values ``results/<name>-set-<digest>``, a digest
+    of the values (in any order), so that variants run in parallel never share a folder."""
+    if not sets:
+        return Path("results") / name
+    digest = hashlib.sha256("\n".join(sorted(sets)).encode()).hexdigest()[:SET_DIGEST]
+    return Path("results") / f"{name}-set-{digest}"
 
 
 def _run_into(folder: Path, system, args: argparse.Namespace, started: float) -> int:
@@ -163,11 +184,14 @@ def _run_into(folder: Path, system, args: argparse.Namespace, started: float) ->
     system, plans = plan_metrics(system)
     outcome = RunOutcome()
     try:
-        execution = Execution(system, owns_system=True, fmi_call_logger=_fmi_call_logger(args))
+        execution = Execution(system, record=False, owns_system=True,
+                              fmi_call_logger=_fmi_call_logger(args))
     except FmuCallError as error:
         print(f"orchestrate run: {error}", file=sys.stderr)
         return EXIT_FAILED
+    recording = None
     try:
+        recording = Recording(execution, folder, columns, plans)
         try:
             execution.initialize()
         except ConfigError as error:
@@ -177,16 +201,22 @@ def _run_into(folder: Path, system, args: argparse.Namespace, started: float) ->
             return EXIT_FAILED
         _simulate(execution, outcome)
         with DeferredInterrupt():  # a first Ctrl-C lets the results be written
-            summary = write_results(execution, folder, columns, plans, outcome,
+            recording.finish()
+            summary = write_results(execution, folder, recording, plans, outcome,
                                     clock.perf_counter() - started)
     except OSError as error:
-        print(f"orchestrate run: writing the results in {folder} failed: {error}", file=sys.stderr)
+        message = f"writing the results in {folder} failed: {error}"
+        print(f"orchestrate run: {message}", file=sys.stderr)
+        mark_ended(folder, system, "failed", message)
         return EXIT_FAILED
     except KeyboardInterrupt:
-        print(f"orchestrate run: interrupted while writing the results: {folder} has no "
-              "summary.json", file=sys.stderr)
+        print(f"orchestrate run: interrupted while writing the results in {folder}; "
+              "timeseries.csv ends on a whole row", file=sys.stderr)
+        mark_ended(folder, system, "interrupted", "interrupted while writing the results")
         return EXIT_INTERRUPTED
     finally:
+        if recording is not None:
+            recording.finish()
         execution.close()
     if outcome.status == "failed":
         print(f"orchestrate run: {outcome.failure['message']}", file=sys.stderr)
@@ -292,6 +322,7 @@ def _validate(args: argparse.Namespace) -> int:
     print(f"{system.scenario.name}: OK: {len(system.components)} components, "
           f"{len(system.connections)} connections, {len(system.events)} events, "
           f"{len(system.outputs)} outputs, {system.steps} steps of {system.step_size:g} s")
+    print(f"  recorded: {', '.join(f'{c}.{v.name} ({v.type})' for c, v in system.outputs) or 'nothing'}")
     return EXIT_OK
 
 

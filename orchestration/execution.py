@@ -31,7 +31,7 @@ from orchestration.algorithm import FixedStepAlgorithm
 from orchestration.build import DEFAULT_OUT
 from orchestration.config import Scenario, Setting, load_scenario, parse_value, parse_variable_ref
 from orchestration.errors import ConfigError, CosimError, ErrorCode, FmuCallError, Problem
-from orchestration.fmu import FmuInstance
+from orchestration.fmu import FmuInstance, Variable
 from orchestration.observers import Observer, TimeSeriesRecorder
 from orchestration.scenario import ScenarioManager
 from orchestration.system import Assignment, System, on_grid, resolve
@@ -98,14 +98,7 @@ class Execution:
         self.recorder: TimeSeriesRecorder | None = None
         self.observers: list[Observer] = []
         if record:
-            self.recorder = TimeSeriesRecorder(
-                self.algorithm.signals,
-                [self.algorithm.index[(c, v.name)] for c, v in system.outputs],
-                [f"{c}.{v.name}" for c, v in system.outputs],
-                capacity=system.steps // system.record_every + 1,
-                start_time=system.start_time, step_size=system.step_size,
-                decimation=system.record_every)
-            self.observers.append(self.recorder)
+            self.recorder = self.add_recorder(system.outputs)
         self.step_count = 0
         """Master steps completed since the start."""
         self.wall_time = 0.0
@@ -120,6 +113,25 @@ class Execution:
         """Components that answered fmi2Error or fmi2Fatal: FMI allows them no fmi2Terminate."""
         self._initialized = False
         self._closed = False
+
+    def add_recorder(self, variables: Sequence[tuple[str, Variable]],
+                     sink: Callable[[TimeSeriesRecorder], None] | None = None) -> TimeSeriesRecorder:
+        """A new observer recording ``variables`` ((component, variable) pairs the algorithm
+        reads: the system's outputs) every ``record_every`` steps, in memory or streamed to
+        ``sink`` (see :class:`TimeSeriesRecorder`); add it before :meth:`initialize`."""
+        system, algorithm = self.system, self.algorithm
+        real = [(c, v) for c, v in variables if v.is_signal]
+        recorder = TimeSeriesRecorder(
+            algorithm.signals, [algorithm.index[(c, v.name)] for c, v in real],
+            [f"{c}.{v.name}" for c, v in real],
+            capacity=system.steps // system.record_every + 1,
+            start_time=system.start_time, step_size=system.step_size,
+            decimation=system.record_every,
+            typed=[(f"{c}.{v.name}", algorithm.typed[(c, v.name)][0].values,
+                    algorithm.typed[(c, v.name)][1]) for c, v in variables if not v.is_signal],
+            sink=sink, booleans=[f"{c}.{v.name}" for c, v in variables if v.kind == "Boolean"])
+        self.observers.append(recorder)
+        return recorder
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | str | Path, fmu_dir: Path = DEFAULT_OUT,
@@ -349,14 +361,15 @@ class Execution:
             raise ConfigError(problems)
         return settings
 
-    def get(self, name: str) -> float:
+    def get(self, name: str) -> float | int | bool | str:
         """The current value of ``component.variable``."""
         self._require_open()
         component, variable = self.system.variable(name)
         index = self.algorithm.index.get((component, variable.name))
         if index is not None:
             return float(self.algorithm.signals[index])
-        return self.instances[component].get_value(variable)
+        value = self.instances[component].get_value(variable)
+        return value.decode("utf-8", errors="replace") if isinstance(value, bytes) else value
 
     @property
     def real_time_factor(self) -> float:

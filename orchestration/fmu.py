@@ -34,6 +34,9 @@ from typing import NoReturn, Protocol
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
+from fmpy import platform as FMI2_PLATFORM
+from fmpy import platform_tuple as FMI3_PLATFORM
+from fmpy import sharedLibraryExtension as LIBRARY_EXTENSION
 from fmpy.fmi1 import FMICallException, printLogMessage
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -42,7 +45,6 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
     fmi2LastSuccessfulTime,
-    fmi2Real,
     fmi2Terminated,
     fmi2ValueReference,
 )
@@ -81,7 +83,16 @@ KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integ
          "String": "String", "Binary": "Binary", "Clock": "Clock"}
 """The kind of value of each FMI 2 and FMI 3 variable type."""
 SIGNAL_TYPES = ("Real", "Float64")
-"""The types the master connects and records: its signals are float64."""
+"""The types of the master's float64 signals, its hot path."""
+VALUE_DTYPES: dict[tuple[str, str], np.dtype | None] = {
+    **{("2.0", t): np.dtype(d) for t, d in (("Real", "float64"), ("Integer", "int32"),
+                                             ("Boolean", "int32"))},
+    **{("3.0", t): np.dtype(t.lower()) for t in ("Float64", "Float32", *(
+        f"{sign}Int{bits}" for sign in ("", "U") for bits in (8, 16, 32, 64)))},
+    ("3.0", "Boolean"): np.dtype(np.bool_), ("2.0", "String"): None, ("3.0", "String"): None,
+}
+"""The numpy type of a get/set accessor's values (fmi2Boolean is a C int), by FMI version;
+None for String, read as Python text."""
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
 
@@ -203,6 +214,9 @@ class Variable:
     minimum: float | None = None
     maximum: float | None = None
     start: str | None = None
+    initial: str | None = None
+    """``exact``, ``approx``, ``calculated``, or None where the model description leaves the
+    default."""
     line: int | None = None
     """Line of the variable in modelDescription.xml."""
 
@@ -226,7 +240,12 @@ class Variable:
 
     @property
     def settable_at_start(self) -> bool:
-        return self.causality in ("input", "parameter") and self.variability != "constant"
+        """Inputs and parameters, and the outputs and locals with an exact or approximate
+        start value (an initial state): FMI allows setting them before initialization."""
+        if self.variability == "constant":
+            return False
+        return self.causality in ("input", "parameter") or (
+            self.causality in ("output", "local") and self.initial in ("exact", "approx"))
 
 
 def _bound(text: str | None, integer: bool) -> float | int | None:
@@ -254,8 +273,19 @@ def _variable(model_variable) -> Variable:
         minimum=_bound(minimum, integer) if bounded and minimum is not None else lowest,
         maximum=_bound(maximum, integer) if bounded and maximum is not None else highest,
         start=model_variable.start,
+        initial=model_variable.initial,
         line=model_variable.sourceline,
     )
+
+
+SI_EXPONENTS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def _base_unit(base) -> tuple[float, float, tuple[int, ...]] | None:
+    if base is None:
+        return None
+    return (float(base.factor), float(base.offset),
+            tuple(int(getattr(base, name) or 0) for name in SI_EXPONENTS))
 
 
 def unsupported_features(description) -> list[str]:
@@ -301,13 +331,47 @@ class FmuModel:
         self.guid: str = description.guid
         self.model_identifier: str = description.coSimulation.modelIdentifier
         experiment = description.defaultExperiment
-        self.default_step: float | None = (
-            float(experiment.stepSize) if experiment is not None and experiment.stepSize else None
-        )
+        self.default_experiment: dict[str, float] = {
+            key: float(getattr(experiment, attribute)) for key, attribute in (
+                ("start_time", "startTime"), ("stop_time", "stopTime"), ("step_size", "stepSize"))
+            if experiment is not None and getattr(experiment, attribute) not in (None, "")}
+        """The DefaultExperiment's startTime, stopTime and stepSize that the FMU gives, as
+        ``start_time``, ``stop_time``, ``step_size``."""
+        self.default_step: float | None = self.default_experiment.get("step_size")
+        self.display_units: dict[str, dict[str, tuple[float, float]]] = {
+            unit.name: {display.name: (float(display.factor), float(display.offset))
+                        for display in unit.displayUnits}
+            for unit in description.unitDefinitions}
+        """Per unit of the UnitDefinitions, its DisplayUnits: ``{name: (factor, offset)}``,
+        a value in the display unit being ``factor * value + offset``."""
+        self.base_units: dict[str, tuple[float, float, tuple[int, ...]] | None] = {
+            unit.name: _base_unit(unit.baseUnit) for unit in description.unitDefinitions}
+        """Per unit, its BaseUnit: (factor, offset, SI exponents kg m s A K mol cd rad), a value
+        in SI being ``factor * value + offset``; None where the FMU gives no BaseUnit."""
+        self._binaries = sorted({name.split("/")[1] for name in self._archive_names()
+                                 if name.startswith("binaries/") and name.count("/") == 2
+                                 and not name.endswith("/")})
         self.variables: dict[str, Variable] = {
             v.name: _variable(v) for v in description.modelVariables
         }
         self._unzip_dir: Path | None = None
+
+    def _archive_names(self) -> list[str]:
+        if self.path.is_dir():
+            return [str(p.relative_to(self.path)) for p in self.path.rglob("*") if p.is_file()]
+        with zipfile.ZipFile(self.path) as archive:
+            return archive.namelist()
+
+    def platform_problem(self) -> str | None:
+        """Why this host cannot load the FMU's binary, if it cannot: no
+        ``binaries/<platform>/<modelIdentifier>`` for this platform."""
+        platform = INTERFACES[self.fmi_version].platform
+        library = f"binaries/{platform}/{self.model_identifier}{LIBRARY_EXTENSION}"
+        if library in self._archive_names():
+            return None
+        others = ", ".join(self._binaries) or "none"
+        return (f"{self.path.name} has no binary for this platform, {platform} (no {library}); "
+                f"it has binaries for: {others}; rebuild or export the FMU for {platform}")
 
     @property
     def unzip_dir(self) -> Path:
@@ -368,9 +432,10 @@ class FmuModel:
             self._unzip_dir = None
 
 
-HotCalls = tuple[Callable[[float, float], None], Callable[["RealPort"], None], Callable[["RealPort"], None]]
-"""doStep(time, step size), the get and the set of Real/Float64 ports; a status above Warning
-raises FmuCallError."""
+PortCall = Callable[["Port"], None]
+HotCalls = tuple[Callable[[float, float], None], Callable[[str], PortCall]]
+"""doStep(time, step size), and what makes the get or set function (named) of a port; a status
+above Warning raises FmuCallError."""
 
 
 @dataclass(frozen=True)
@@ -389,6 +454,15 @@ class FmiInterface:
     @property
     def do_step(self) -> str:
         return f"{self.prefix}DoStep"
+
+    @property
+    def real_accessor(self) -> str:
+        return self.get_real.removeprefix(f"{self.prefix}Get")
+
+    @property
+    def platform(self) -> str:
+        """The binaries/ folder this host loads: ``linux64`` (FMI 2), ``x86_64-linux`` (FMI 3)."""
+        return FMI3_PLATFORM if self.prefix == "fmi3" else FMI2_PLATFORM
 
     def accessor(self, variable_type: str) -> str:
         """``Real``, ``Float64``, ... : the suffix of the get/set functions of a type."""
@@ -423,8 +497,7 @@ def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
     0.4 us a call here, against 0.9 us through the function fmpy declares and 2.4 us through its
     wrapper. Each is one Python frame around the C call: it runs every step.
     """
-    do_step_c, get_c, set_c = (library[name] for name in (interface.do_step, interface.get_real,
-                                                          interface.set_real))
+    do_step_c = library[interface.do_step]
     handle, double = ctypes.c_void_p(component), ctypes.c_double
 
     def do_step(time: float, size: float) -> None:
@@ -432,15 +505,17 @@ def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
         if status > FMI2_WARNING and not (status == FMI2_DISCARD and ended(time, size)):
             raise FmuCallError(interface.do_step, status)
 
-    def port_call(function_c, function: str) -> Callable[[RealPort], None]:
-        def call(port: RealPort) -> None:
+    def port_call(function: str) -> PortCall:
+        function_c = library[function]
+
+        def call(port: Port) -> None:
             if port.size:
                 status = function_c(handle, *port.arguments)
                 if status > FMI2_WARNING:
                     raise FmuCallError(function, status)
         return call
 
-    return do_step, port_call(get_c, interface.get_real), port_call(set_c, interface.set_real)
+    return do_step, port_call
 
 
 def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInterface,
@@ -454,38 +529,66 @@ def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInte
             if not (function == interface.do_step and error.status == FMI2_DISCARD and ended(*args[1:3])):
                 raise FmuCallError(function, error.status) from error
 
-    def port_call(function: str) -> Callable[[RealPort], None]:
+    def port_call(function: str) -> PortCall:
         return lambda port: port.size and checked(function, component, *port.traced_arguments)
 
     return (lambda time, size: checked(interface.do_step, component, time, size, *step_flags),
-            port_call(interface.get_real), port_call(interface.set_real))
+            port_call)
 
 
-class RealPort:
-    """A fixed list of Real (FMI 2) or Float64 (FMI 3) variables read or written together
-    through a numpy buffer; make it with :meth:`FmuInstance.port`.
+class Port:
+    """A fixed list of variables of one accessor type (Real, Integer, ... in FMI 2; Float64,
+    Int8, ... in FMI 3) read or written together through a numpy buffer of that type; make it
+    with :meth:`FmuInstance.port`.
 
-    ``values`` may be a view into a larger array, so that the master keeps all signals in one
-    place; it must be contiguous float64.
+    ``values`` may be a view into a larger array, so that the master keeps all its float64
+    signals in one place; it must be contiguous and of the accessor's type.
     """
 
     def __init__(self, value_references: Sequence[int], values: np.ndarray,
-                 interface: FmiInterface = FMI2) -> None:
-        if values.dtype != np.float64 or not values.flags.c_contiguous or values.ndim != 1:
-            raise ValueError("a port needs a contiguous 1-d float64 buffer")
+                 interface: FmiInterface = FMI2, accessor: str | None = None) -> None:
+        self.accessor = accessor or interface.real_accessor
+        dtype = VALUE_DTYPES[(interface.version, self.accessor)]
+        if values.dtype != dtype or not values.flags.c_contiguous or values.ndim != 1:
+            raise ValueError(f"a {self.accessor} port needs a contiguous 1-d {dtype} buffer")
+        self._bind(value_references, values, interface,
+                   values.ctypes.data_as(ctypes.POINTER(np.ctypeslib.as_ctypes_type(dtype))))
+
+    def _bind(self, value_references: Sequence[int], values, interface: FmiInterface,
+              pointer) -> None:
         if len(values) != len(value_references):
             raise ValueError("a port needs one value per value reference")
         self.size = len(value_references)
         self.count = ctypes.c_size_t(self.size)
         self.value_references = (fmi2ValueReference * self.size)(*value_references)
         self.values = values
-        self.pointer = values.ctypes.data_as(ctypes.POINTER(fmi2Real))
+        self.pointer = pointer
         self.arguments = (self.value_references, self.count, self.pointer,
                           *((self.count,) if interface.values_counted else ()))
         """The get/set function's arguments after the instance."""
         self.traced_arguments = (self.value_references, self.size, self.pointer,
                                  *((self.size,) if interface.values_counted else ()))
         """The same with the counts as ints, which fmpy's call tracing needs."""
+
+
+class StringPort(Port):
+    """A :class:`Port` of String variables: ``values`` is a list of str, copied from the FMU's
+    buffers after each read (they are the FMU's until its next call) and encoded before each
+    write."""
+
+    def __init__(self, value_references: Sequence[int], interface: FmiInterface = FMI2) -> None:
+        self.accessor = "String"
+        self._buffer = (ctypes.c_char_p * len(value_references))()
+        self._bind(value_references, [""] * len(value_references), interface, self._buffer)
+
+    def decode(self) -> None:
+        """After a read: the FMU's strings into ``values``."""
+        self.values[:] = [(text or b"").decode("utf-8", errors="replace") for text in self._buffer]
+
+    def encode(self) -> None:
+        """Before a write: ``values`` into the buffer (which keeps the bytes alive)."""
+        for position, text in enumerate(self.values):
+            self._buffer[position] = str(text).encode("utf-8")
 
 
 class FmuInstance:
@@ -520,10 +623,13 @@ class FmuInstance:
         self._component = self._fmu.component
         self._freed = False
         step_flags, terminate = _step_flags(self.interface)
-        self.do_step, self.read, self.write = (
+        self.do_step, self._port_call = (
             _traced_calls(self._fmu, self._component, self.interface, step_flags, self._ended_by_discard)
             if fmi_call_logger is not None
             else _direct_calls(self._fmu.dll, self._component, self.interface, step_flags, self._ended_by_discard))
+        self.read = self._port_call(self.interface.get_real)
+        self.write = self._port_call(self.interface.set_real)
+        self._typed_calls: dict[str, tuple[PortCall, PortCall]] = {}
         if terminate is not None:
             self.do_step = self._reporting_end_requests(self.do_step, terminate)
 
@@ -579,9 +685,42 @@ class FmuInstance:
                 requests.append((name, time + size))
         return do_step_reporting
 
-    def port(self, value_references: Sequence[int], values: np.ndarray) -> RealPort:
-        """A :class:`RealPort` over ``values`` for this instance's FMI version."""
-        return RealPort(value_references, values, self.interface)
+    def port(self, value_references: Sequence[int], values: np.ndarray | None = None,
+             variable_type: str | None = None) -> Port:
+        """A :class:`Port` for this instance's FMI version: of Real/Float64 variables over
+        ``values``, or of another ``variable_type`` over a new buffer (a :class:`StringPort`
+        for String)."""
+        if variable_type is None or variable_type in SIGNAL_TYPES:
+            return Port(value_references, values, self.interface)
+        accessor = self.interface.accessor(variable_type)
+        if accessor == "String":
+            return StringPort(value_references, self.interface)
+        dtype = VALUE_DTYPES[(self.interface.version, accessor)]
+        return Port(value_references, np.zeros(len(value_references), dtype), self.interface, accessor)
+
+    def _calls(self, accessor: str) -> tuple[PortCall, PortCall]:
+        calls = self._typed_calls.get(accessor)
+        if calls is None:
+            prefix = self.interface.prefix
+            calls = self._typed_calls[accessor] = (self._port_call(f"{prefix}Get{accessor}"),
+                                                   self._port_call(f"{prefix}Set{accessor}"))
+        return calls
+
+    def read_port(self, port: Port) -> None:
+        """Read a port of any type (:attr:`read` is the Real one's, for the hot loop)."""
+        if self._freed:
+            raise CosimError(f"component '{self.name}': its FMU instance is freed")
+        self._calls(port.accessor)[0](port)
+        if isinstance(port, StringPort):
+            port.decode()
+
+    def write_port(self, port: Port) -> None:
+        """Write a port of any type."""
+        if self._freed:
+            raise CosimError(f"component '{self.name}': its FMU instance is freed")
+        if isinstance(port, StringPort):
+            port.encode()
+        self._calls(port.accessor)[1](port)
 
     # --- logging -------------------------------------------------------------------------
     def log_message(self, status: int, category: str, text: str) -> None:
@@ -645,9 +784,9 @@ class FmuInstance:
 
     do_step: Callable[[float, float], None]
     """doStep(time, step size); a status above Warning raises FmuCallError."""
-    read: Callable[[RealPort], None]
+    read: PortCall
     """fmi2GetReal / fmi3GetFloat64 into ``port.values``."""
-    write: Callable[[RealPort], None]
+    write: PortCall
     """fmi2SetReal / fmi3SetFloat64 from ``port.values``."""
 
     def reset(self) -> None:

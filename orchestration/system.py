@@ -16,7 +16,7 @@ from pathlib import Path
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
 from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
 from orchestration.errors import ConfigError, Problem
-from orchestration.fmu import FmuModel, Variable
+from orchestration.fmu import INTEGER_RANGES, FmuModel, Variable
 from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
@@ -131,11 +131,28 @@ def _a(noun: str) -> str:
     return f"{'an' if noun[0].lower() in 'aeiou' else 'a'} {noun}"
 
 
-def _not_a_signal(variable: Variable) -> str:
-    """Why the master does not carry ``variable`` in its float64 signals, if more can be said."""
-    if variable.type == "Float32":
-        return " (the master's signals are float64 and it does not round them to Float32)"
-    return ""
+RECORDED_KINDS = ("Real", "Integer", "Boolean", "String")
+"""What the master records and connects: every scalar type but Binary."""
+
+
+def connection_problem(source: Variable, target: Variable) -> str | None:
+    """Why an output of ``source``'s type cannot drive an input of ``target``'s, if it cannot:
+    only without loss, between the same kinds (an Enumeration to an Enumeration, an integer
+    to an integer type that holds its range, Float32 to Float32 or Float64)."""
+    for variable in (source, target):
+        if variable.kind not in RECORDED_KINDS:
+            return f"{variable.name} is {_a(variable.type)}, which the master does not connect"
+    refusal = (f"{_a(source.type)} output cannot drive {_a(target.type)} input without loss "
+               "(the master converts no values); connect ports of the same type")
+    if source.kind != target.kind or (source.type == "Enumeration") != (target.type == "Enumeration"):
+        return refusal
+    if target.type == "Float32" and source.type != "Float32":
+        return refusal
+    if source.kind == "Integer" and source.type != "Enumeration":
+        (low, high), (target_low, target_high) = INTEGER_RANGES[source.type], INTEGER_RANGES[target.type]
+        if low < target_low or high > target_high:
+            return refusal
+    return None
 
 
 def on_grid(time: float, start: float, step: float) -> int | None:
@@ -280,6 +297,9 @@ class _Checker:
                     self.problem(f"component '{config.name}': {problem.message}", config.line)
                 continue
             model = models[path]
+            missing = model.platform_problem()
+            if missing:
+                self.problem(f"component '{config.name}': {missing}", config.line)
             step = config.decimation * self.scenario.step_size
             if model.default_step is not None and on_grid(step, 0.0, model.default_step) is None:
                 self.problem(
@@ -326,12 +346,10 @@ class _Checker:
                 self.problem(f"connection to {config.target}, which is {_a(t_var.causality)}, "
                              "not an input", config.line)
                 ok = False
-            for ref, var in ((config.source, s_var), (config.target, t_var)):
-                if not var.is_signal:
-                    self.problem(f"{ref} is {_a(var.type)}; only Real (FMI 2.0) and Float64 "
-                                 f"(FMI 3.0) variables can be connected{_not_a_signal(var)}",
-                                 config.line)
-                    ok = False
+            refused = connection_problem(s_var, t_var)
+            if refused:
+                self.problem(f"{config.source} -> {config.target}: {refused}", config.line)
+                ok = False
             if not dimensions_match(s_var.unit, t_var.unit):
                 self.problem(f"unit mismatch: {config.source} is in {s_var.unit} but "
                              f"{config.target} is in {t_var.unit}", config.line)
@@ -369,19 +387,19 @@ class _Checker:
     def outputs(self) -> list[tuple[str, Variable]]:
         if self.scenario.outputs is None:  # every output the master can record, and say which not
             every = [(name, v) for name, spec in self.components.items() for v in spec.model.outputs()]
-            skipped = [f"{name}.{v.name} ({v.type})" for name, v in every if not v.is_signal]
+            skipped = [f"{name}.{v.name} ({v.type})" for name, v in every if v.kind not in RECORDED_KINDS]
             if skipped:
-                logger.warning("%d outputs are not recorded (only Real and Float64 ones are): %s",
+                logger.warning("%d outputs are not recorded (Binary ones are not): %s",
                                len(skipped), ", ".join(skipped))
-            return [(name, v) for name, v in every if v.is_signal]
+            return [(name, v) for name, v in every if v.kind in RECORDED_KINDS]
         found: list[tuple[str, Variable]] = []
         for ref in self.scenario.outputs:
             item = self.lookup(ref)
             if item is None:
                 continue
-            if not item[1].is_signal:
-                self.problem(f"{ref} is {_a(item[1].type)}; only Real (FMI 2.0) and Float64 "
-                             f"(FMI 3.0) variables are recorded{_not_a_signal(item[1])}", ref.line)
+            if item[1].kind not in RECORDED_KINDS:
+                self.problem(f"{ref} is {_a(item[1].type)}; the master records every type but "
+                             "Binary", ref.line)
             elif item not in found:
                 found.append(item)
         return found

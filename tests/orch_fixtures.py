@@ -29,30 +29,48 @@ ANNOTATIONS: dict[str, dict[str, dict[str, str]]] = {
     "OrchGain": {"u": {"unit": "rad"}, "y": {"unit": "rad"}, "k": {"min": "-5", "max": "5"}},
     "OrchFail": {"fail_at": {"unit": "s"}, "end_at": {"unit": "s"}},
     "OrchSlow20": {},
+    "OrchTypes2": {"mode": {"enumeration": "Parity"}},
 }
-"""Per fixture, the attributes added to each variable's ``<Real>`` element."""
+"""Per fixture, the attributes added to each variable's type element (``<Real>``, ...);
+``enumeration`` turns an Integer into an Enumeration of that declared type (pythonfmu has none),
+whose items are odd (1) and even (2)."""
 
 SCRIPTS = {"OrchSine": "orch_sine.py", "OrchGain": "orch_gain.py", "OrchFail": "orch_fail.py",
-           "OrchSlow20": "orch_slow20.py"}
+           "OrchSlow20": "orch_slow20.py", "OrchTypes2": "orch_types2.py"}
 
 
 def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:
-    """Add unit/min/max attributes to the Real variables of ``fmu``'s model description."""
+    """Add unit/min/max attributes to the variables of ``fmu``'s model description, and make
+    Enumerations."""
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: archive.read(info.filename) for info in archive.infolist()}
     root = ET.fromstring(entries["modelDescription.xml"])
-    units = set()
+    units, enumerations = set(), set()
     for variable in root.iter("ScalarVariable"):
-        real = variable.find("Real")
+        element = variable[0]
         for key, value in attributes.get(variable.get("name"), {}).items():
-            real.set(key, value)
+            if key == "enumeration":
+                element.tag = "Enumeration"
+                element.set("declaredType", value)
+                enumerations.add(value)
+                continue
+            element.set(key, value)
             if key == "unit":
                 units.add(value)
-    if units:  # declared after CoSimulation, as the schema orders them
+    position = list(root).index(root.find("CoSimulation")) + 1  # the schema's order follows
+    if units:
         definitions = ET.Element("UnitDefinitions")
         for unit in sorted(units):
             ET.SubElement(definitions, "Unit", name=unit)
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
+        root.insert(position, definitions)
+        position += 1
+    if enumerations:
+        types = ET.Element("TypeDefinitions")
+        for name in sorted(enumerations):
+            items = ET.SubElement(ET.SubElement(types, "SimpleType", name=name), "Enumeration")
+            for item, value in (("odd", "1"), ("even", "2")):
+                ET.SubElement(items, "Item", name=item, value=value)
+        root.insert(position, types)
     entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
         for name, data in entries.items():

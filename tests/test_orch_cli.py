@@ -309,13 +309,15 @@ def test_an_earlier_runs_files_are_removed_and_a_failed_write_says_so(tmp_path, 
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 1
     assert f"orchestrate run: writing the results in {out} failed: [Errno 28] No space left on device" in \
         capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "timeseries.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "summary.json",
+                                                     "timeseries.csv"]
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
     _, table = read_csv(out / "timeseries.csv")
     assert table.shape == (101, 4)
 
 
-def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, fixture_fmus, capsys,
-                                                                   monkeypatch):
+def test_an_interrupt_while_writing_leaves_whole_rows_and_a_summary_saying_so(tmp_path, fixture_fmus, capsys,
+                                                                            monkeypatch):
     out = tmp_path / "out"
     earlier_run(out)
     savetxt = np.savetxt
@@ -326,8 +328,11 @@ def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, f
 
     monkeypatch.setattr(np, "savetxt", cut)
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 130
-    assert f"interrupted while writing the results: {out} has no summary.json" in capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt"]
+    assert f"interrupted while writing the results in {out}" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "summary.json",
+                                                     "timeseries.csv"]
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+    assert (out / "timeseries.csv").read_text() == "time,src.y,g.y,g.integral\n"
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused_naming_the_first(tmp_path, fixture_fmus, capsys):

@@ -108,7 +108,7 @@ def test_fmi3_integer_ranges_and_types_are_checked(tmp_path, capsys, types3):
     assert "t3.count_start = 3000000000 is above its declared maximum 2147483647" in err  # exact
     assert "t3.mode is an Enumeration; 1.5 is not whole" in err
     assert "t3.label is a String; 3 is a number" in err
-    assert "t3.count is an Int32; only Real (FMI 2.0) and Float64 (FMI 3.0) variables are recorded" in err
+    assert "3 problems" in err  # t3.count, an Int32, is recorded (issue 9)
 
 
 def test_the_orchestrator_equals_fmpy_on_an_fmi3_fmu(tmp_path, types3):
@@ -193,17 +193,25 @@ def test_validate_refuses_fmi3_clocks(tmp_path, capsys):
     assert "variable 'y'" in err and "is clocked" in err
 
 
-def test_validate_refuses_float32_and_binary_connections(tmp_path, capsys, types3):
+def test_validate_refuses_lossy_and_binary_connections_and_a_missing_binary(tmp_path, capsys, types3):
     fmu = description_only_fmu(tmp_path, "Narrow3", """\
         <Float32 name="f" valueReference="1" causality="output"/>
-        <Binary name="b" valueReference="2" causality="output"/>""")
+        <Binary name="b" valueReference="2" causality="output"/>
+        <Float32 name="f_in" valueReference="3" causality="input" start="0"/>
+        <Int16 name="i_in" valueReference="4" causality="input" start="0"/>
+        <Int64 name="j_in" valueReference="5" causality="input" start="0"/>""")
     err = refused(tmp_path, capsys, {"N": fmu, "T": types3}, """\
         components: {n: {fmu: $N}, t: {fmu: $T}}
-        connections: [n.f -> t.u, n.b -> t.u]
+        connections: [n.f -> t.u, n.b -> t.u, t.y -> n.f_in, t.count -> n.i_in, t.count -> n.j_in]
         """)
-    assert "n.f is a Float32; only Real (FMI 2.0) and Float64 (FMI 3.0)" in err
-    assert "does not round them to Float32" in err
-    assert "n.b is a Binary" in err
+    assert "n.f -> t.u" not in err  # Float32 to Float64 is exact
+    assert "n.b -> t.u: b is a Binary, which the master does not connect" in err
+    assert "t.y -> n.f_in: a Float64 output cannot drive a Float32 input without loss" in err
+    assert "t.count -> n.i_in: an Int32 output cannot drive an Int16 input without loss" in err
+    assert "t.count -> n.j_in" not in err
+    assert ("component 'n': Narrow3.fmu has no binary for this platform, x86_64-linux (no "
+            "binaries/x86_64-linux/Narrow3.so); it has binaries for: none") in err
+    assert "Traceback" not in err and "fmi3Error" not in err  # never instantiated
 
 
 def test_an_unknown_built_in_lists_the_known_ones(tmp_path, capsys):
@@ -265,13 +273,13 @@ def test_mixed_fmi_versions_equal_the_fmi2_run_bit_for_bit(fmi3_dir, cpg, fish):
         np.testing.assert_array_equal(mixed[name], reference[name], err_msg=name)
 
 
-def test_outputs_the_master_cannot_record_are_named_when_every_output_is_recorded(types3, caplog):
+def test_outputs_of_every_type_are_recorded_when_every_output_is(types3, caplog):
     arrays = run(f"""\
         stop_time: 0.2
         step_size: 0.1
         components:
           t3: {{fmu: {types3}}}
         """)
-    assert "t3.y" in arrays and "t3.count" not in arrays
-    warned = [r.getMessage() for r in caplog.records if "not recorded" in r.getMessage()]
-    assert len(warned) == 1 and "t3.count (Int32)" in warned[0] and "t3.echo (String)" in warned[0]
+    assert arrays["t3.count"].tolist() == [0, 1, 2] and arrays["t3.count"].dtype == np.int32
+    assert arrays["t3.positive"].dtype == bool and arrays["t3.echo"].tolist() == ["fish"] * 3
+    assert not [r for r in caplog.records if "not recorded" in r.getMessage()]

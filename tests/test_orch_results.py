@@ -1,0 +1,247 @@
+"""Issue 9: every FMI 2.0 type recorded and connected, FMUs without a binary for this platform,
+initial states, distinct folders for --set variants, streamed results, killed runs."""
+
+import csv
+import io
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from orch_fixtures import write_scenario
+
+from orchestration import cli
+from orchestration.execution import Execution
+from orchestration.observers import CsvStream, TimeSeriesRecorder
+
+pytestmark = pytest.mark.integration
+
+ORCHESTRATE = str(Path(sys.executable).parent / "orchestrate")
+
+TYPES = textwrap.dedent("""\
+    name: types2
+    stop_time: 2.0
+    step_size: 0.5
+    algorithm: $algorithm
+    components:
+      a: {fmu: $OrchTypes2, start: {n_start: 3, state: 5.0}}
+      b: {fmu: $OrchTypes2}
+    connections: [a.count -> b.n_in, a.flag -> b.flag_in, a.echo -> b.text_in]
+    events:
+      - {at: 1.0, set: {a.n_in: 2, a.flag_in: true, a.text_in: 'say "hi", ok'}}
+    """)
+
+
+def types_scenario(tmp_path, fixture_fmus, algorithm="jacobi"):
+    return write_scenario(tmp_path, TYPES, {**fixture_fmus, "algorithm": algorithm})
+
+
+def read_rows(path):
+    with open(path, newline="") as handle:
+        return list(csv.reader(handle))
+
+
+# --- every FMI 2.0 type -----------------------------------------------------------------------
+def test_every_fmi2_type_is_recorded_connected_and_set_by_events(tmp_path, fixture_fmus):
+    with Execution.from_scenario(types_scenario(tmp_path, fixture_fmus)) as execution:
+        execution.run()
+        arrays = execution.recorder.arrays()
+        assert execution.get("b.echo") == 'say "hi", ok!!' and execution.get("a.count") == 7
+    assert arrays["a.count"].tolist() == [3, 3, 3, 5, 7]  # n_in = 2 from t = 1 s
+    assert arrays["b.count"].tolist() == [0, 3, 6, 9, 14]  # Jacobi: a's count before each step
+    assert arrays["a.flag"].dtype == bool and arrays["a.flag"].tolist() == [True] * 3 + [False] * 2
+    assert arrays["b.flag"].tolist() == [False] * 4 + [True]
+    assert arrays["a.echo"].tolist() == ["!"] * 3 + ['say "hi", ok!'] * 2
+    assert arrays["b.echo"].tolist() == ["!!"] * 4 + ['say "hi", ok!!']
+    assert arrays["a.mode"].tolist() == [2, 2, 2, 2, 2] and arrays["b.mode"].tolist() == [1, 2, 1, 2, 1]
+    np.testing.assert_array_equal(arrays["a.state"], 5.0 + arrays["time"])  # an initial state, set
+    np.testing.assert_array_equal(arrays["b.state"], 1.0 + arrays["time"])
+
+
+def test_gauss_seidel_passes_this_steps_values_of_every_type(tmp_path, fixture_fmus):
+    with Execution.from_scenario(types_scenario(tmp_path, fixture_fmus, "gauss-seidel")) as execution:
+        execution.run()
+        arrays = execution.recorder.arrays()
+    assert arrays["b.count"].tolist() == [0, 3, 6, 11, 18]  # a's count after the same step
+    assert arrays["b.echo"].tolist()[-2:] == ['say "hi", ok!!'] * 2
+
+
+def test_the_csv_holds_every_type_in_its_column_and_validate_lists_them(tmp_path, fixture_fmus, capsys):
+    scenario = types_scenario(tmp_path, fixture_fmus)
+    assert cli.main(["validate", str(scenario)]) == 0
+    out = capsys.readouterr().out
+    assert "10 outputs" in out
+    assert ("recorded: a.count (Integer), a.flag (Boolean), a.echo (String), a.mode (Enumeration), "
+            "a.state (Real), b.count") in out
+    assert cli.main(["run", str(scenario), "--results", str(tmp_path / "out")]) == 0
+    rows = read_rows(tmp_path / "out" / "timeseries.csv")
+    assert rows[0] == ["time", "a.count", "a.flag", "a.echo", "a.mode", "a.state",
+                       "b.count", "b.flag", "b.echo", "b.mode", "b.state"]
+    assert rows[-1] == ["2", "7", "0", 'say "hi", ok!', "2", "7", "14", "1", 'say "hi", ok!!', "1", "3"]
+    assert '"say ""hi"", ok!"' in (tmp_path / "out" / "timeseries.csv").read_text()  # quoted, valid
+    assert all(len(row) == 11 for row in rows)
+
+
+def test_lossy_connections_and_bad_values_of_every_type_are_named(tmp_path, fixture_fmus, capsys):
+    scenario = write_scenario(tmp_path, """\
+        stop_time: 1.0
+        components:
+          src: {fmu: $OrchSine}
+          t: {fmu: $OrchTypes2, start: {n_start: 1.5, count: 2}}
+        connections: [src.y -> t.text_in, t.count -> src.omega]
+        events:
+          - {at: 0.5, set: {t.flag_in: maybe, t.n_in: 3000000000}}
+        """, fixture_fmus)
+    assert cli.main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    for expected in ("src.y -> t.text_in: a Real output cannot drive a String input without loss",
+                     "t.count -> src.omega: an Integer output cannot drive a Real input without loss",
+                     "t.n_start is an Integer; 1.5 is not whole",
+                     "t.count is discrete output and cannot be set (only inputs and parameters are)",
+                     "t.flag_in is a Boolean; maybe is not true, false, 1 or 0",
+                     "t.n_in = 3000000000 is above its declared maximum 2147483647"):
+        assert expected in err
+
+
+# --- an FMU without a binary for this platform --------------------------------------------------
+def test_an_fmu_without_a_binary_for_this_platform_is_refused_naming_what_it_has(tmp_path, fixture_fmus):
+    moved = tmp_path / "WindowsOnly.fmu"
+    with zipfile.ZipFile(fixture_fmus["OrchGain"]) as source, zipfile.ZipFile(moved, "w") as target:
+        for item in source.infolist():
+            if not item.filename.startswith("binaries/linux64/"):
+                target.writestr(item, source.read(item))
+        others = sorted({name.split("/")[1] for name in target.namelist() if name.startswith("binaries/")})
+    assert "win64" in others
+    scenario = write_scenario(tmp_path, """\
+        stop_time: 1.0
+        components: {g: {fmu: WindowsOnly.fmu, start: {k: 9}}}
+        """, {})
+    for command in ("validate", "run"):
+        result = subprocess.run([ORCHESTRATE, command, str(scenario), "--results", str(tmp_path / "out")]
+                                if command == "run" else [ORCHESTRATE, command, str(scenario)],
+                                capture_output=True, text=True)
+        assert result.returncode == 2, result.stderr
+        assert ("component 'g': WindowsOnly.fmu has no binary for this platform, linux64 (no "
+                f"binaries/linux64/OrchGain.so); it has binaries for: {', '.join(others)}") in result.stderr
+        assert "k = 9 is above its declared maximum 5" in result.stderr  # with every other problem
+        assert "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+# --- results folders ------------------------------------------------------------------------------
+def test_set_variants_get_distinct_default_folders_that_the_run_prints(tmp_path, fixture_fmus, capsys,
+                                                                       monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    scenario = write_scenario(tmp_path, """\
+        name: variants
+        stop_time: 0.1
+        components: {g: {fmu: $OrchGain}}
+        """, fixture_fmus)
+    folders = []
+    for sets in ([], ["g.k=1"], ["g.k=2"], ["g.k=2", "g.u=1"], ["g.u=1", "g.k=2"]):
+        assert cli.main(["run", str(scenario), *(f"--set={text}" for text in sets)]) == 0
+        printed = capsys.readouterr().out.split("results in ")[1].split()[0]
+        folders.append(printed)
+        assert (tmp_path / printed / "summary.json").is_file()
+    assert folders[0] == "results/variants"
+    assert len(set(folders[:4])) == 4 and folders[3] == folders[4]  # the order of --set does not matter
+    assert all(folder.startswith("results/variants-set-") for folder in folders[1:])
+
+
+def test_the_csv_is_streamed_whole_rows_and_a_killed_run_is_recognised(tmp_path, fixture_fmus):
+    scenario = write_scenario(tmp_path, """\
+        name: killed
+        stop_time: 100000
+        components:
+          src: {fmu: $OrchSine}
+          g: {fmu: $OrchGain}
+        connections: [src.y -> g.u]
+        """, fixture_fmus)
+    out = tmp_path / "out"
+    run = subprocess.Popen([ORCHESTRATE, "run", str(scenario), "--results", str(out)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while (not (out / "timeseries.csv").exists() or (out / "timeseries.csv").stat().st_size < 200_000) \
+                and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert json.loads((out / "summary.json").read_text())["status"] == "running"
+    finally:
+        run.send_signal(signal.SIGKILL)
+        run.communicate()
+    text = (out / "timeseries.csv").read_text()
+    assert len(text) >= 200_000 and text.endswith("\n")  # streamed while running, in whole rows
+    rows = read_rows(out / "timeseries.csv")
+    assert {len(row) for row in rows} == {5}
+    assert float(rows[-1][0]) > 10.0
+    assert json.loads((out / "summary.json").read_text())["status"] == "running"
+    again = subprocess.run([ORCHESTRATE, "run", str(scenario), "--results", str(out), "--stop-time", "0.1"],
+                           capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert f"the results folder {out} holds a run that never finished, `orchestrate run " in again.stderr
+    assert f"(pid {run.pid}, started " in again.stderr and "its files are replaced" in again.stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
+    assert len(read_rows(out / "timeseries.csv")) == 12
+
+
+class CutAfter(io.BytesIO):
+    """A file that takes ``limit`` bytes, then is interrupted in the middle of a write."""
+
+    def __init__(self, limit: int) -> None:
+        super().__init__()
+        self.limit = limit
+
+    def write(self, data) -> int:
+        room = self.limit - self.tell()
+        if len(data) > room:
+            super().write(bytes(data[:max(room, 0) // 2]))
+            raise KeyboardInterrupt
+        return super().write(data)
+
+
+def test_a_write_cut_midway_leaves_the_csv_on_its_last_whole_row():
+    signals = np.zeros(2)
+    recorder = TimeSeriesRecorder(signals, [0, 1], ["a.x", "a.y"], capacity=0, start_time=0.0,
+                                  step_size=0.25, sink=lambda rows: None)
+    handle = CutAfter(limit=80)
+    stream = CsvStream(handle, ["a.x", "a.y"])
+    recorder.simulation_initialized(0, 0.0)
+    for step in range(1, 3):
+        signals[:] = (step / 3, -step)
+        recorder.step_complete(step, step * 0.25)
+    stream(recorder)
+    whole = handle.getvalue()
+    assert whole.decode().splitlines() == ["time,a.x,a.y", "0,0,0", "0.25,0.33333333333333331,-1",
+                                           "0.5,0.66666666666666663,-2"]
+    with pytest.raises(KeyboardInterrupt):
+        stream(recorder)
+    assert handle.getvalue() == whole  # cut back to the last whole row
+
+
+# --- memory ------------------------------------------------------------------------------------
+PEAK = "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, capture_output=True); " \
+       "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+
+
+def peak_mb(*command: str) -> float:
+    """The peak resident memory of ``command``, in a process of its own [MB]."""
+    result = subprocess.run([sys.executable, "-c", PEAK, *command], capture_output=True, text=True, check=True)
+    return int(result.stdout) / 1024
+
+
+def test_a_two_hour_run_peaks_within_50_mb_of_a_20_s_one(tmp_path, fmu_dir):
+    scenario = tmp_path / "soak.yaml"
+    scenario.write_text("name: soak\nstop_time: 7200\ncomponents:\n"
+                        "  cpg: {fmu: NACPG, start: {omega: 1 Hz, A_1: 10 deg}}\n")
+    base = [ORCHESTRATE, "run", str(scenario), "--fmu-dir", str(fmu_dir)]
+    short = peak_mb(*base, "--results", str(tmp_path / "short"), "--stop-time", "20")
+    long = peak_mb(*base, "--results", str(tmp_path / "long"))
+    rows = sum(1 for _ in open(tmp_path / "long" / "timeseries.csv")) - 1
+    assert rows == 720_001  # every 10 ms step of 2 h, 12 columns
+    assert long - short < 50, f"2 h: {long:.0f} MB, 20 s: {short:.0f} MB"
