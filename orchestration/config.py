@@ -3,9 +3,9 @@
 This is the CLI boundary: nothing past it sees YAML. The format::
 
     name: paper-initial-gait
-    stop_time: 20.0          # s
-    step_size: 0.01          # s, the master step (default 0.01)
-    start_time: 0.0          # s (default 0)
+    stop_time: 20.0          # s (default: the FMUs' DefaultExperiment stopTime)
+    step_size: 0.01          # s, the master step (default: the FMUs' DefaultExperiment stepSize)
+    start_time: 0.0          # s (default: the FMUs' DefaultExperiment startTime, else 0)
     algorithm: jacobi        # or gauss-seidel
     order: [cpg, fish]       # Gauss-Seidel order (default: the order of `components`)
     components:
@@ -38,7 +38,6 @@ from orchestration.errors import ConfigError, Problem
 from orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
-DEFAULT_STEP = 0.01
 MAX_STEPS = 10**9
 """Master steps a scenario may ask for: beyond, its step counts would not fit in memory."""
 MAX_CYCLE = 10**5
@@ -110,12 +109,13 @@ class Scenario:
     """One co-simulation experiment."""
 
     name: str
-    stop_time: float
-    """[s]"""
+    stop_time: float | None
+    """[s]; None: the FMUs' DefaultExperiment stopTime (:func:`orchestration.system.resolve`
+    fills it in, as it does ``step_size`` and ``start_time``)."""
     components: tuple[ComponentConfig, ...]
-    step_size: float = DEFAULT_STEP
+    step_size: float | None = None
     """The master step [s]."""
-    start_time: float = 0.0
+    start_time: float | None = None
     connections: tuple[ConnectionConfig, ...] = ()
     events: tuple[EventConfig, ...] = ()
     outputs: tuple[VariableRef, ...] | None = None
@@ -350,14 +350,18 @@ def _name(value: Any) -> str:
     return name
 
 
-def span_problem(start_time: float, stop_time: float, step_size: float,
+def span_problem(start_time: float | None, stop_time: float, step_size: float | None,
                  what: str = "stop_time") -> str | None:
-    """What is wrong with running from ``start_time`` to ``stop_time`` in ``step_size`` steps,
-    if anything: ``what`` names the stop time (``--stop-time``)."""
+    """What is wrong with running from ``start_time`` (None: 0, until the FMUs say) to
+    ``stop_time`` in ``step_size`` steps (None: not known yet), if anything: ``what`` names the
+    stop time (``--stop-time``)."""
+    start_time = 0.0 if start_time is None else start_time
     if not math.isfinite(stop_time):
         return f"{what} {stop_time:g} is not a finite number"
     if stop_time <= start_time:
         return f"{what} {stop_time:g} must be after start_time {start_time:g}"
+    if step_size is None:
+        return None
     steps = (stop_time - start_time) / step_size
     if steps > MAX_STEPS:
         return (f"{what} {stop_time:g} is {steps:.3g} steps of {step_size:g} s after start_time "
@@ -385,11 +389,10 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     reader.unknown_keys(top, TOP_KEYS, "the scenario")
     name = reader.get(top, "name", _name, "the scenario's name", 1,
                       default=source.stem if source else "scenario")
-    stop_time = reader.get(top, "stop_time", _number, "seconds", 1, required=True)
-    step_size = reader.get(top, "step_size", _positive, "seconds", 1, default=DEFAULT_STEP)
-    start_time = reader.get(top, "start_time", _number, "seconds", 1, default=0.0)
-    span = (span_problem(start_time, stop_time, step_size)
-            if None not in (stop_time, step_size, start_time) else None)
+    stop_time = reader.get(top, "stop_time", _number, "seconds", 1)
+    step_size = reader.get(top, "step_size", _positive, "seconds", 1)
+    start_time = reader.get(top, "start_time", _number, "seconds", 1)
+    span = span_problem(start_time, stop_time, step_size) if stop_time is not None else None
     if span:
         reader.problem(span, top["stop_time"].line)
     algorithm = reader.get(top, "algorithm", str, "jacobi or gauss-seidel", 1, default="jacobi")

@@ -60,6 +60,7 @@ from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
 
 from orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
+from orchestration.units import SI_EXPONENTS, UnitDefinitions
 
 logger = logging.getLogger(__name__)
 
@@ -278,9 +279,6 @@ def _variable(model_variable) -> Variable:
     )
 
 
-SI_EXPONENTS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-
-
 def _base_unit(base) -> tuple[float, float, tuple[int, ...]] | None:
     if base is None:
         return None
@@ -338,16 +336,12 @@ class FmuModel:
         """The DefaultExperiment's startTime, stopTime and stepSize that the FMU gives, as
         ``start_time``, ``stop_time``, ``step_size``."""
         self.default_step: float | None = self.default_experiment.get("step_size")
-        self.display_units: dict[str, dict[str, tuple[float, float]]] = {
-            unit.name: {display.name: (float(display.factor), float(display.offset))
-                        for display in unit.displayUnits}
-            for unit in description.unitDefinitions}
-        """Per unit of the UnitDefinitions, its DisplayUnits: ``{name: (factor, offset)}``,
-        a value in the display unit being ``factor * value + offset``."""
-        self.base_units: dict[str, tuple[float, float, tuple[int, ...]] | None] = {
-            unit.name: _base_unit(unit.baseUnit) for unit in description.unitDefinitions}
-        """Per unit, its BaseUnit: (factor, offset, SI exponents kg m s A K mol cd rad), a value
-        in SI being ``factor * value + offset``; None where the FMU gives no BaseUnit."""
+        self.unit_definitions = UnitDefinitions(
+            base={unit.name: _base_unit(unit.baseUnit) for unit in description.unitDefinitions},
+            display={unit.name: {display.name: (float(display.factor), float(display.offset))
+                                 for display in unit.displayUnits}
+                     for unit in description.unitDefinitions})
+        """Its UnitDefinitions, which start values may be given in."""
         self._binaries = sorted({name.split("/")[1] for name in self._archive_names()
                                  if name.startswith("binaries/") and name.count("/") == 2
                                  and not name.endswith("/")})

@@ -144,8 +144,9 @@ def _check_axis(vary: Vary, system: System, method: str, problems: list[Problem]
     for value in vary.values:
         try:
             found += [a.value for a in system.assignments([Setting(vary.target, value)], during_run=False)]
-        except ConfigError as error:
+        except ConfigError as error:  # the first value's problem is the others' too, often
             problems += [Problem(f"{where}: {p.message}") for p in error.problems]
+            break
     if len(found) != len(vary.values):
         return None
     variable = system.variable(vary.target)[1]

@@ -7,6 +7,7 @@ scenario file it comes from.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Iterable
@@ -14,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
-from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
+from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref, span_problem
 from orchestration.errors import ConfigError, Problem
 from orchestration.fmu import INTEGER_RANGES, FmuModel, Variable
 from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
@@ -23,6 +24,8 @@ logger = logging.getLogger(__name__)
 
 STEP_TOLERANCE = 1e-9
 """Relative tolerance when checking that times fall on the step grid."""
+FALLBACKS = {"start_time": 0.0, "step_size": 0.01}
+"""The start time and step size where neither the scenario nor any FMU gives one [s]."""
 
 
 @dataclass(frozen=True)
@@ -207,6 +210,8 @@ class _Checker:
         self.problems: list[Problem] = []
         self.components: dict[str, ComponentSpec] = {}
         self.connected: set[tuple[str, str]] = set()
+        self.stand_in = False
+        """Whether a time stands in for one that could not be had (a problem already)."""
 
     def problem(self, message: str, line: int | None) -> None:
         self.problems.append(Problem(message, line))
@@ -259,7 +264,8 @@ class _Checker:
                          line)
             return None
         try:
-            value = parse_quantity(setting.value).to(variable.unit)
+            value = parse_quantity(setting.value).to(variable.unit,
+                                                     self.components[component].model.unit_definitions)
         except UnitError as error:
             self.problem(f"{setting.target} = {setting.value}: {error}", line)
             return None
@@ -300,17 +306,65 @@ class _Checker:
             missing = model.platform_problem()
             if missing:
                 self.problem(f"component '{config.name}': {missing}", config.line)
-            step = config.decimation * self.scenario.step_size
-            if model.default_step is not None and on_grid(step, 0.0, model.default_step) is None:
+            self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
+                                                         ())
+        self.shared_modules()
+        return list(models.values())
+
+    def default_experiment(self) -> None:
+        """Fill in the start time, stop time and step size the scenario leaves out from the
+        FMUs' DefaultExperiment, where those that give one agree (:data:`FALLBACKS` where none
+        does); say which is missing otherwise."""
+        scenario, found = self.scenario, {}
+        for key, attribute in (("start_time", "startTime"), ("stop_time", "stopTime"),
+                               ("step_size", "stepSize")):
+            if getattr(scenario, key) is not None:
+                continue
+            declared = {name: spec.model.default_experiment[key]
+                        for name, spec in self.components.items()
+                        if key in spec.model.default_experiment}
+            values = sorted(set(declared.values()))
+            if len(values) == 1:
+                found[key] = values[0]
+                logger.info("%s %g s: the FMUs' DefaultExperiment %s", key, values[0], attribute)
+            elif key in FALLBACKS and not declared:
+                found[key] = FALLBACKS[key]
+            else:
+                given = (f"the FMUs' DefaultExperiment {attribute}s differ (" + ", ".join(
+                    f"{name}: {value:g} s" for name, value in declared.items()) + ")") if declared \
+                    else f"no component's FMU declares a DefaultExperiment {attribute}"
+                if declared or len(self.components) == len(scenario.components):  # else: one unread
+                    self.problem(f"no {key} is given: the scenario has none and {given}; give {key}",
+                                 None)
+                found[key] = {"stop_time": None, "step_size": FALLBACKS["step_size"]}[key]
+                self.stand_in = True
+        if not found:
+            return
+        start = found.get("start_time", scenario.start_time)
+        step = found.get("step_size", scenario.step_size)
+        stop = found.get("stop_time", scenario.stop_time)
+        span = span_problem(start, stop, step) if stop is not None else None
+        if span:
+            self.problem(f"{span} (with the FMUs' DefaultExperiment)", None)
+        if stop is None or span:
+            stop = start + step  # stand-ins, so that the rest can be checked
+        self.scenario = dataclasses.replace(scenario, start_time=start, step_size=step, stop_time=stop)
+
+    def steps_fit(self) -> None:
+        """Each FMU's declared step divides its communication step."""
+        if self.stand_in:
+            return
+        for config in self.scenario.components:
+            spec = self.components.get(config.name)
+            if spec is None or spec.model.default_step is None:
+                continue
+            model, step = spec.model, config.decimation * self.scenario.step_size
+            if on_grid(step, 0.0, model.default_step) is None:
                 self.problem(
                     f"component '{config.name}': {model.model_name} declares a "
                     f"{model.default_step:g} s step, which does not divide its communication "
                     f"step {step:g} s (step_size {self.scenario.step_size:g} s x decimation "
                     f"{config.decimation})", config.line)
-            self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
-                                                         ())
-        self.shared_modules()
-        return list(models.values())
 
     def shared_modules(self) -> None:
         """pythonfmu FMUs share one interpreter: a module two of them bundle must be the same."""
@@ -430,6 +484,9 @@ def check(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
     """Every problem of ``scenario``, and the system made of its valid parts (close it)."""
     checker = _Checker(scenario)
     models = checker.load_components(fmu_dir, build_missing)
+    checker.default_experiment()
+    checker.steps_fit()
+    scenario = checker.scenario
     steps = on_grid(scenario.stop_time, scenario.start_time, scenario.step_size)
     if steps is None:
         checker.problem(f"stop_time {scenario.stop_time:g} s is not a whole number of "

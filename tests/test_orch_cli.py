@@ -86,6 +86,7 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
     bad = textwrap.dedent("""\
         name: bad
         stop_time: 1.0
+        step_size: 0.01
         components:
           src:
             fmu: $OrchSine
@@ -111,20 +112,20 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
         lines = capsys.readouterr().err.splitlines()
         assert lines[0].endswith("15 problems:")
         expected = {
-            6: ["above its declared maximum 100", "unit 'deg' does not fit the variable's unit "
+            7: ["above its declared maximum 100", "unit 'deg' does not fit the variable's unit "
                 "'rad/s'", "has no variable 'nope'"],
-            8: ["FMU file not found"],
-            9: ["declares a 0.02 s step"],
-            10: ["the FMU refused the start value src2.amplitude = 50: [Error] amplitude = 50.0 "
+            9: ["FMU file not found"],
+            10: ["declares a 0.02 s step"],
+            11: ["the FMU refused the start value src2.amplitude = 50: [Error] amplitude = 50.0 "
                  "is outside [0, 10]; refused"],
-            12: ["connection to g.y, which is an output, not an input"],
-            13: ["connection from g.u, which is an input, not an output",
+            13: ["connection to g.y, which is an output, not an input"],
+            14: ["connection from g.u, which is an input, not an output",
                  "connection to src.t, which is an output", "unit mismatch: g.u is in rad but "
                  "src.t is in s"],
-            14: ["unit mismatch: src.t is in s but g.u is in rad"],
-            15: ["unknown component 'zzz'"],
-            17: ["not on the 0.01 s step grid"],
-            18: ["has no variable 'nothing'"],
+            15: ["unit mismatch: src.t is in s but g.u is in rad"],
+            16: ["unknown component 'zzz'"],
+            18: ["not on the 0.01 s step grid"],
+            19: ["has no variable 'nothing'"],
         }
         for line, fragments in expected.items():
             reported = [text for text in lines if f"s.yaml:{line}: " in text]
@@ -261,7 +262,7 @@ def test_bounded_input_on_the_command_line_and_in_the_file_exits_2(tmp_path, fix
                      "src.amplitude = true: cannot read 'true' as a number"):
         assert fragment in err, fragment
     assert cli.main(["validate", str(scenario), "--stop-time", "1e300"]) == 2
-    assert "--stop-time 1e+300 is 1e+302 steps of 0.01 s after start_time 0; at most 1e+09 steps" in \
+    assert "stop_time 1e+300 is 1e+302 steps of 0.01 s after start_time 0; at most 1e+09 steps" in \
         capsys.readouterr().err
     tiny = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 1.0\nstep_size: 1e-10"),
                           fixture_fmus)

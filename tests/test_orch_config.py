@@ -68,7 +68,7 @@ def test_every_problem_is_reported_at_once_with_its_line():
         colour: blue
         components:
           cpg:
-            start: {A_1: 10 parsecs}
+            start: {A_1: 10 par secs}
             decimation: 0
         connections:
           - cpg.theta_1 => fish.theta_cmd_1
@@ -86,7 +86,7 @@ def test_every_problem_is_reported_at_once_with_its_line():
     assert (5, "unknown") in found
     messages = str(error)
     for fragment in ("must be positive", "'newton' is not one of", "missing required key 'fmu'",
-                     "unknown unit 'parsecs'", "whole number >= 1", "comp.output -> comp.input",
+                     "unknown unit 'par secs'", "whole number >= 1", "comp.output -> comp.input",
                      "missing required key 'at'", "stop_time -1 must be after start_time 0"):
         assert fragment in messages
 

@@ -83,6 +83,7 @@ def test_an_event_applies_before_the_step_at_its_time(tmp_path, fixture_fmus):
 def test_an_fmu_whose_step_does_not_divide_the_masters_is_refused(tmp_path, fixture_fmus):
     text = """\
         stop_time: 1.0
+        step_size: 0.01
         components:
           slow: {fmu: $OrchSlow20, decimation: $decimation}
         """

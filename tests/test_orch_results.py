@@ -245,3 +245,94 @@ def test_a_two_hour_run_peaks_within_50_mb_of_a_20_s_one(tmp_path, fmu_dir):
     rows = sum(1 for _ in open(tmp_path / "long" / "timeseries.csv")) - 1
     assert rows == 720_001  # every 10 ms step of 2 h, 12 columns
     assert long - short < 50, f"2 h: {long:.0f} MB, 20 s: {short:.0f} MB"
+
+
+# --- DefaultExperiment ---------------------------------------------------------------------------
+def test_times_the_scenario_leaves_out_come_from_the_fmus_default_experiment(tmp_path, fixture_fmus, capsys):
+    alone = write_scenario(tmp_path, "components: {a: {fmu: $OrchTypes2}}\n", fixture_fmus, "alone.yaml")
+    assert cli.main(["validate", str(alone)]) == 0  # stopTime 2, stepSize 0.5
+    assert "4 steps of 0.5 s" in capsys.readouterr().out
+    with Execution.from_scenario(alone) as execution:
+        execution.run()
+        assert execution.recorder.arrays()["time"].tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
+    given = write_scenario(tmp_path, "stop_time: 1\ncomponents: {a: {fmu: $OrchTypes2}}\n", fixture_fmus, "given.yaml")
+    assert cli.main(["validate", str(given)]) == 0
+    assert "2 steps of 0.5 s" in capsys.readouterr().out  # the scenario's stop_time, the FMU's step
+    slow = write_scenario(tmp_path, "components: {s: {fmu: $OrchSlow20}}\n", fixture_fmus, "slow.yaml")
+    assert cli.main(["validate", str(slow)]) == 0
+    assert "50 steps of 0.02 s" in capsys.readouterr().out
+
+
+def test_fmus_whose_default_experiments_differ_or_are_missing_are_named(tmp_path, fixture_fmus, capsys):
+    mixed = write_scenario(tmp_path, """\
+        components: {s: {fmu: $OrchSlow20}, t: {fmu: $OrchTypes2}, g: {fmu: $OrchGain, start: {k: 9}}}
+        """, fixture_fmus)
+    assert cli.main(["validate", str(mixed)]) == 2
+    err = capsys.readouterr().err
+    assert ("no stop_time is given: the scenario has none and the FMUs' DefaultExperiment stopTimes "
+            "differ (s: 1 s, t: 2 s, g: 1 s); give stop_time") in err
+    assert "the FMUs' DefaultExperiment stepSizes differ (s: 0.02 s, t: 0.5 s, g: 0.01 s); give step_size" in err
+    assert "k = 9 is above its declared maximum 5" in err  # with every other problem
+    assert "declares a 0.02 s step" not in err  # nothing checked against a step that is not there
+
+
+def test_an_fmu_that_declares_no_stop_time_needs_one_in_the_scenario(tmp_path, capsys):
+    from orch_fixtures import description_only_fmu
+
+    fmu = description_only_fmu(tmp_path, "Timeless3", '<Float64 name="y" valueReference="1" causality="output"/>')
+    scenario = write_scenario(tmp_path, "components: {a: {fmu: $A}}\n", {"A": fmu})
+    assert cli.main(["validate", str(scenario)]) == 2
+    assert ("no stop_time is given: the scenario has none and no component's FMU declares a "
+            "DefaultExperiment stopTime; give stop_time") in capsys.readouterr().err
+
+
+# --- units from the FMU ----------------------------------------------------------------------------
+UNIT_DEFINITIONS = """\
+<UnitDefinitions>
+  <Unit name="rad/s"><BaseUnit s="-1" rad="1"/><DisplayUnit name="rev/min" factor="9.549296585513721"/></Unit>
+  <Unit name="1/s"><BaseUnit s="-1"/></Unit>
+  <Unit name="kg/m3"><BaseUnit kg="1" m="-3"/><DisplayUnit name="g/cm3" factor="0.001"/></Unit>
+  <Unit name="K"><BaseUnit K="1"/><DisplayUnit name="degC" offset="-273.15"/></Unit>
+  <Unit name="degF"><BaseUnit K="1" factor="0.5555555555555556" offset="255.3722222222222"/></Unit>
+</UnitDefinitions>"""
+
+
+def unit_starts(tmp_path, start: str):
+    from orch_fixtures import description_only_fmu
+
+    from orchestration.config import load_scenario
+    from orchestration.system import check
+
+    fmu = description_only_fmu(tmp_path, "Units3", "\n".join(
+        f'<Float64 name="{name}" valueReference="{k}" causality="parameter" variability="tunable" start="0"'
+        f'{unit}/>' for k, (name, unit) in enumerate([("omega", ' unit="rad/s"'), ("rate", ' unit="1/s"'),
+                                                      ("rho", ' unit="kg/m3"'), ("T", ' unit="K"'),
+                                                      ("plain", "")])), UNIT_DEFINITIONS)
+    scenario = write_scenario(tmp_path, f"stop_time: 1\ncomponents: {{u: {{fmu: $U, start: {{{start}}}}}}}\n",
+                              {"U": fmu})
+    system, problems = check(load_scenario(scenario))
+    system.close()
+    values = {a.variable.name: a.value for a in system.components["u"].start}
+    return values, [p.message for p in problems if "no binary" not in p.message]
+
+
+def test_start_values_convert_with_the_fmus_own_unit_definitions(tmp_path):
+    values, problems = unit_starts(tmp_path, "omega: 1 Hz, rate: 2 1/s, rho: 1.2 g/cm3, T: 25 degC")
+    assert problems == []
+    assert values["omega"] == pytest.approx(2 * np.pi, rel=1e-15)  # the project's convention stays
+    assert values["rate"] == 2.0 and values["rho"] == pytest.approx(1200.0, rel=1e-15)
+    assert values["T"] == pytest.approx(298.15, rel=1e-15)
+    values, problems = unit_starts(tmp_path, "omega: 60 rev/min, T: 77 degF, rho: 1000 kg/m3")
+    assert problems == [] and values["rho"] == 1000.0
+    assert values["omega"] == pytest.approx(2 * np.pi, rel=1e-15) and values["T"] == pytest.approx(298.15, rel=1e-12)
+
+
+def test_a_unit_that_does_not_fit_or_is_unknown_or_on_a_unitless_variable_is_refused(tmp_path):
+    _, problems = unit_starts(tmp_path, "plain: 1 deg, rho: 1 1/s, T: 1 parsecs, rate: 3 rad/s")
+    assert "u.plain = 1 deg: unit 'deg' on a variable that declares no unit; give a bare number" in \
+        " ".join(problems)
+    assert "u.rho = 1 1/s: unit '1/s' does not fit the variable's unit 'kg/m3'" in problems
+    assert "u.rate = 3 rad/s: unit 'rad/s' does not fit the variable's unit '1/s'" in problems
+    (unknown,) = [p for p in problems if "parsecs" in p]
+    assert unknown.startswith("u.T = 1 parsecs: unknown unit 'parsecs'; known units: rad, deg")
+    assert unknown.endswith("N m, W, 1, -, 1/s, K, degC, degF, g/cm3, kg/m3, rev/min")

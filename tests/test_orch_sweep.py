@@ -168,7 +168,7 @@ def test_bad_input_is_reported_at_once_with_status_2_and_nothing_written(fmu_dir
                  "--vary", "cpg.omega=1..2 deg:3", "--vary", "cpg.A_2=1..2 parsecs",
                  "--constraint", "cpg.A_1 <= cpg.Z_2", "--constraint", "cpg.A_1 < 1 + 2") == 2
     err = capsys.readouterr().err
-    for expected in ("7 problems", "has no variable 'A_9'", "the range is empty", "does not fit the variable's unit",
+    for expected in ("6 problems", "has no variable 'A_9'", "the range is empty", "does not fit the variable's unit",
                      "unknown unit 'parsecs'", "has no variable 'Z_2'", "cpg.A_1 < 1 + 2: unknown unit '+ 2'"):
         assert expected in err
     assert not out.exists()

@@ -33,10 +33,17 @@ def test_a_unit_of_another_dimension_is_refused():
         parse_quantity("2 m").to("rad")
 
 
-@pytest.mark.parametrize("text", ["ten deg", "10 furlongs", "", "deg", "1..2 rad"])
+@pytest.mark.parametrize("text", ["ten deg", "10 fur longs", "", "deg", "1..2 rad"])
 def test_unreadable_values_are_refused(text):
     with pytest.raises(UnitError):
         parse_quantity(text)
+
+
+def test_a_unit_name_unknown_here_waits_for_the_fmus_definitions():
+    quantity = parse_quantity("10 furlongs")  # an FMU may define it; resolving the scenario checks
+    assert quantity == Quantity(10, "furlongs")
+    with pytest.raises(UnitError, match="unknown unit 'furlongs'; known units: rad, deg"):
+        quantity.to("m")
 
 
 def test_units_connect_when_equal_or_undeclared():
