@@ -371,11 +371,14 @@ def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, mo
 
 def test_a_sigterm_from_timeout_writes_the_results_so_far(tmp_path, fixture_fmus):
     scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 100000"), fixture_fmus)
-    out = tmp_path / "out"
+    out, temporary = tmp_path / "out", tmp_path / "tmp"
+    temporary.mkdir()
     orchestrate = str(Path(sys.executable).parent / "orchestrate")
     result = subprocess.run(["timeout", "--preserve-status", "-s", "TERM", "2", orchestrate, "run", str(scenario),
-                             "--results", str(out)], capture_output=True, text=True)
+                             "--results", str(out)], capture_output=True, text=True,
+                            env={**os.environ, "TMPDIR": str(temporary)})
     assert result.returncode == 143, result.stderr
+    assert list(temporary.iterdir()) == []  # the extracted FMUs are removed
     assert "orchestrate run: interrupted at t = " in result.stderr and "Traceback" not in result.stderr
     summary = json.loads((out / "summary.json").read_text())
     _, table = read_csv(out / "timeseries.csv")
