@@ -97,8 +97,7 @@ class TimeSeriesRecorder:
         for group in self._typed:
             group.allocate(rows)
         self._rows = 0
-        self.rows_recorded = 0
-        """Rows since the start, streamed ones included."""
+        self._streamed = 0
         self._start_time = start_time
         self._step_size = step_size
 
@@ -120,17 +119,22 @@ class TimeSeriesRecorder:
             group.record(row)
         self._steps[row] = step
         self._rows = row + 1
-        self.rows_recorded += 1
 
     def flush(self) -> None:
         """Hand the rows held to the sink and drop them."""
         if self._sink is not None and self._rows:
             self._sink(self)
+            self._streamed += self._rows
             self._rows = 0
+
+    @property
+    def rows_recorded(self) -> int:
+        """Rows since the start, streamed ones included."""
+        return self._streamed + self._rows
 
     def simulation_initialized(self, step: int, time: float) -> None:
         self._rows = 0
-        self.rows_recorded = 0
+        self._streamed = 0
         self._record(step)
 
     def step_complete(self, step: int, time: float) -> None:
