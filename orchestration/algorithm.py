@@ -57,8 +57,9 @@ class Slot:
     typed_outputs: list[Port] = field(default_factory=list)
     """Its recorded or connected variables of other types, a port per type."""
     typed_inputs: list[tuple[Port, list[tuple[Port, int]]]] = field(default_factory=list)
-    """Its inputs driven by connections that are not float64 to float64, a port per type, with
-    the (port, position) of each one's source."""
+    """Its inputs driven by connections that are not float64 to float64 (their sources are of
+    other types: the lossless ones are), a port per type, with the (port, position) of each
+    one's source."""
 
     def publish_typed(self) -> None:
         for port in self.typed_outputs:
@@ -127,27 +128,25 @@ class FixedStepAlgorithm:
             for variable_type, group in _by_type(c.target_variable for c in incoming):
                 port = slot.instance.port([v.value_reference for v in group], np.zeros(len(group)),
                                           variable_type)
-                sources = [self._source(c) for v in group for c in incoming if c.target_variable == v]
+                sources = [self.typed[(c.source, c.source_variable.name)]
+                           for v in group for c in incoming if c.target_variable == v]
                 slot.typed_inputs.append((port, sources))
         cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
         self._due = [([s for s in self.slots if phase % s.decimation == 0],
                       [s for s in self.slots if phase % s.decimation == 0 and s.inputs.size],
                       [s for s in self.slots if (phase + 1) % s.decimation == 0],
-                      [s for s in self.slots if phase % s.decimation == 0 and s.typed_inputs],
-                      [s for s in self.slots if (phase + 1) % s.decimation == 0 and s.typed_outputs])
+                      self._typed_due(phase))
                      for phase in range(cycle)]
         """Per phase of the cycle: the slots that step, those of them with connected inputs, and
-        those whose step ends, in order; then those of the stepping ones with inputs of other
-        types, and those of the publishing ones with outputs of other types."""
+        those whose step ends, in order; then what :meth:`_typed_due` says."""
 
-    def _source(self, connection: Connection) -> tuple[Port, int]:
-        """Where a connection that is not float64 to float64 reads its value: a Float64 source
-        from a one-value view of the signals."""
-        key = (connection.source, connection.source_variable.name)
-        if key in self.typed:
-            return self.typed[key]
-        index = self.index[key]
-        return _SignalView(self.signals[index:index + 1]), 0
+    def _typed_due(self, phase: int) -> tuple[list[Slot], list[Slot]] | None:
+        """Of the slots due at ``phase``, those that step with inputs of other types than float64
+        and those that publish outputs of other types; None if there are none (the hot loop of a
+        float64 system checks nothing else)."""
+        fed = [s for s in self.slots if phase % s.decimation == 0 and s.typed_inputs]
+        published = [s for s in self.slots if (phase + 1) % s.decimation == 0 and s.typed_outputs]
+        return (fed, published) if fed or published else None
 
     def time(self, step: int) -> float:
         """The time of master step ``step``: integer steps, so it never drifts."""
@@ -184,21 +183,23 @@ class FixedStepAlgorithm:
 
     def do_step(self, step: int) -> None:
         """Advance every FMU due at master step ``step`` from ``time(step)``."""
-        stepping, fed, publishing, fed_typed, publishing_typed = self._due[step % len(self._due)]
+        stepping, fed, publishing, typed = self._due[step % len(self._due)]
         time = self.start_time + step * self.step_size
         slot = None
         try:
             if self.scheme == "jacobi":
                 for slot in fed:
                     self._feed(slot)
-                for slot in fed_typed:
-                    slot.feed_typed()
+                if typed:
+                    for slot in typed[0]:
+                        slot.feed_typed()
                 for slot in stepping:
                     slot.instance.do_step(time, slot.step_size)
                 for slot in publishing:
                     slot.instance.read(slot.outputs)
-                for slot in publishing_typed:
-                    slot.publish_typed()
+                if typed:
+                    for slot in typed[1]:
+                        slot.publish_typed()
             else:
                 for slot in self.slots:
                     if slot in stepping:
@@ -210,13 +211,6 @@ class FixedStepAlgorithm:
                         slot.publish_typed()
         except FmuCallError as error:
             raise self._located(error, slot, step) from error
-
-
-class _SignalView:
-    """A float64 signal as a connection of another type reads it (``values[0]``)."""
-
-    def __init__(self, values: np.ndarray) -> None:
-        self.values = values
 
 
 def _by_type(variables) -> list[tuple[str, list[Variable]]]:

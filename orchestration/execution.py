@@ -129,7 +129,8 @@ class Execution:
             decimation=system.record_every,
             typed=[(f"{c}.{v.name}", algorithm.typed[(c, v.name)][0].values,
                     algorithm.typed[(c, v.name)][1]) for c, v in variables if not v.is_signal],
-            sink=sink, booleans=[f"{c}.{v.name}" for c, v in variables if v.kind == "Boolean"])
+            sink=sink, booleans=[f"{c}.{v.name}" for c, v in variables if v.kind == "Boolean"],
+            order=[f"{c}.{v.name}" for c, v in variables])
         self.observers.append(recorder)
         return recorder
 

@@ -69,11 +69,13 @@ class TimeSeriesRecorder:
                  capacity: int, start_time: float, step_size: float,
                  decimation: int = 1, typed: Sequence[tuple[str, np.ndarray | list, int]] = (),
                  sink: Callable[[TimeSeriesRecorder], None] | None = None,
-                 booleans: Sequence[str] = ()) -> None:
-        """``booleans`` names the Boolean variables (FMI 2 keeps them in C ints). ``sink``, if
+                 booleans: Sequence[str] = (), order: Sequence[str] | None = None) -> None:
+        """``order`` lists the names in the order :attr:`names` and :meth:`arrays` give them
+        (default: the float64 ones, then the others). ``booleans`` names the Boolean variables
+        (FMI 2 keeps them in C ints). ``sink``, if
         given, receives the recorder each time it holds :data:`STREAMED_ROWS` rows, which are
         then dropped (call :meth:`flush` for the last ones)."""
-        self.names = tuple(names) + tuple(name for name, _, _ in typed)
+        self.names = tuple(order) if order is not None else tuple(names) + tuple(n for n, _, _ in typed)
         self._sink = sink
         self._booleans = frozenset(booleans)
         self._signals = signals
@@ -115,8 +117,9 @@ class TimeSeriesRecorder:
             self._data[row] = self._signals[self._slice]
         else:
             self._signals.take(self._indices, out=self._data[row])
-        for group in self._typed:
-            group.record(row)
+        if self._typed:
+            for group in self._typed:
+                group.record(row)
         self._steps[row] = step
         self._rows = row + 1
 

@@ -53,6 +53,7 @@ def test_every_fmi2_type_is_recorded_connected_and_set_by_events(tmp_path, fixtu
         execution.run()
         arrays = execution.recorder.arrays()
         assert execution.get("b.echo") == 'say "hi", ok!!' and execution.get("a.count") == 7
+    assert list(arrays)[:4] == ["time", "a.count", "a.flag", "a.echo"]  # the outputs' order
     assert arrays["a.count"].tolist() == [3, 3, 3, 5, 7]  # n_in = 2 from t = 1 s
     assert arrays["b.count"].tolist() == [0, 3, 6, 9, 14]  # Jacobi: a's count before each step
     assert arrays["a.flag"].dtype == bool and arrays["a.flag"].tolist() == [True] * 3 + [False] * 2
@@ -86,6 +87,7 @@ def test_the_csv_holds_every_type_in_its_column_and_validate_lists_them(tmp_path
     assert rows[-1] == ["2", "7", "0", 'say "hi", ok!', "2", "7", "14", "1", 'say "hi", ok!!', "1", "3"]
     assert '"say ""hi"", ok!"' in (tmp_path / "out" / "timeseries.csv").read_text()  # quoted, valid
     assert all(len(row) == 11 for row in rows)
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["outputs"] == rows[0][1:]
 
 
 def test_lossy_connections_and_bad_values_of_every_type_are_named(tmp_path, fixture_fmus, capsys):
