@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from orch_fixtures import write_scenario
 
 from orchestration import cli
@@ -338,3 +340,27 @@ def test_a_unit_that_does_not_fit_or_is_unknown_or_on_a_unitless_variable_is_ref
     (unknown,) = [p for p in problems if "parsecs" in p]
     assert unknown.startswith("u.T = 1 parsecs: unknown unit 'parsecs'; known units: rad, deg")
     assert unknown.endswith("N m, W, 1, -, 1/s, K, degC, degF, g/cm3, kg/m3, rev/min")
+
+
+# --- recording every type exactly ------------------------------------------------------------------
+@settings(max_examples=50)
+@given(st.floats(width=32, allow_nan=False), st.integers(-2**63, 2**63 - 1), st.integers(0, 2**64 - 1),
+       st.booleans(), st.text(st.characters(codec="utf-8", exclude_characters="\r\x00"), max_size=12))
+def test_values_of_every_type_are_recorded_and_written_exactly(single, signed, unsigned, flag, text):
+    """Float32, Int64, UInt64, Boolean and String columns, as the typed ports hold them."""
+    floats, ints, uints = np.array([single], np.float32), np.array([signed], np.int64), np.array([unsigned], np.uint64)
+    flags, texts = np.array([flag]), [text]
+    recorder = TimeSeriesRecorder(np.zeros(0), [], [], capacity=2, start_time=0.0, step_size=0.5,
+                                  typed=[("f.s", floats, 0), ("f.i", ints, 0), ("f.u", uints, 0),
+                                         ("f.b", flags, 0), ("f.t", texts, 0)], booleans=["f.b"])
+    recorder.simulation_initialized(0, 0.0)
+    arrays = recorder.arrays()
+    assert arrays["f.s"].dtype == np.float32 and arrays["f.s"][0] == floats[0]
+    assert int(arrays["f.i"][0]) == signed and int(arrays["f.u"][0]) == unsigned
+    assert arrays["f.b"].tolist() == [flag] and arrays["f.t"].tolist() == [text]
+    handle = io.BytesIO()
+    CsvStream(handle, ["f.s", "f.i", "f.u", "f.b", "f.t"])(recorder)
+    header, row = list(csv.reader(io.StringIO(handle.getvalue().decode(), newline="")))
+    assert header == ["time", "f.s", "f.i", "f.u", "f.b", "f.t"]
+    assert np.float32(float(row[1])) == floats[0] and (int(row[2]), int(row[3])) == (signed, unsigned)
+    assert row[4] == str(int(flag)) and row[5] == text

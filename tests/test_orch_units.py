@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from orchestration.config import parse_assignment, parse_value
-from orchestration.units import UNITS, Quantity, UnitError, dimensions_match, parse_quantity
+from orchestration.units import UNITS, Quantity, UnitDefinitions, UnitError, dimensions_match, parse_quantity
 
 finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e12, max_value=1e12)
 
@@ -98,3 +98,22 @@ def test_text_for_string_variables_is_kept_as_written():
     assert (number.text, word.text) == ("12", "paper")
     assert isinstance(number.value, Quantity) and word.value == "paper"
     assert parse_value("") == ""  # empty text, for a String variable
+
+
+@given(st.floats(1e-6, 1e6) | st.floats(-1e6, -1e-6), st.floats(-1e6, 1e6), finite)
+def test_a_display_unit_of_the_fmu_converts_as_fmpy_does(factor, offset, shown):
+    """``shown = factor * value + offset`` (FMI's DisplayUnit), so the start value is its inverse."""
+    definitions = UnitDefinitions(base={"K": (1.0, 0.0, (0, 0, 0, 0, 1, 0, 0, 0))},
+                                  display={"K": {"shown": (factor, offset)}})
+    value = Quantity(shown, "shown").to("K", definitions)
+    assert value == pytest.approx((shown - offset) / factor, rel=1e-15, abs=1e-300)
+
+
+@given(finite)
+def test_units_with_the_same_base_unit_convert_through_si(number):
+    fahrenheit = (5 / 9, 255.3722222222222, (0, 0, 0, 0, 1, 0, 0, 0))
+    definitions = UnitDefinitions(base={"K": (1.0, 0.0, fahrenheit[2]), "degF": fahrenheit})
+    assert Quantity(number, "degF").to("K", definitions) == pytest.approx(
+        5 / 9 * number + 255.3722222222222, rel=1e-12, abs=1e-9)
+    with pytest.raises(UnitError, match="does not fit"):
+        Quantity(number, "degF").to("m", definitions)
