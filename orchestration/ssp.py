@@ -94,7 +94,7 @@ def system_structure(system: System, sources: dict[str, str]) -> ET.Element:
             connector = _sub(connectors, "ssd:Connector", name=variable.name,
                              kind=variable.causality if variable.causality in (
                                  "input", "output", "parameter") else "output")
-            _sub(connector, "ssc:Real")
+            _sub(connector, f"ssc:{variable.kind}")  # Real, Integer (Enumerations too), Boolean, String
         if spec.start:
             binding = _sub(_sub(element, "ssd:ParameterBindings"), "ssd:ParameterBinding")
             values = _sub(_sub(binding, "ssd:ParameterValues"), "ssv:ParameterSet",

@@ -364,3 +364,16 @@ def test_values_of_every_type_are_recorded_and_written_exactly(single, signed, u
     assert header == ["time", "f.s", "f.i", "f.u", "f.b", "f.t"]
     assert np.float32(float(row[1])) == floats[0] and (int(row[2]), int(row[3])) == (signed, unsigned)
     assert row[4] == str(int(flag)) and row[5] == text
+
+
+def test_export_ssp_types_the_connectors_of_every_type(tmp_path, fixture_fmus):
+    import xml.etree.ElementTree as ET
+
+    assert cli.main(["export-ssp", str(types_scenario(tmp_path, fixture_fmus)), str(tmp_path / "s.ssp")]) == 0
+    with zipfile.ZipFile(tmp_path / "s.ssp") as package:
+        root = ET.fromstring(package.read("SystemStructure.ssd"))
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+    connectors = {c.get("name"): c[0].tag.split("}")[1]
+                  for c in root.find(".//ssd:Component[@name='b']", ns).iterfind(".//ssd:Connector", ns)}
+    assert connectors == {"n_in": "Integer", "flag_in": "Boolean", "text_in": "String", "count": "Integer",
+                          "flag": "Boolean", "echo": "String", "mode": "Integer", "state": "Real"}
