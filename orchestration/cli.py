@@ -188,6 +188,7 @@ def _run_into(folder: Path, system, args: argparse.Namespace, started: float) ->
                               fmi_call_logger=_fmi_call_logger(args))
     except FmuCallError as error:
         print(f"orchestrate run: {error}", file=sys.stderr)
+        mark_ended(folder, system, "failed", f"instantiation failed: {error}")
         return EXIT_FAILED
     recording = None
     try:
@@ -195,9 +196,12 @@ def _run_into(folder: Path, system, args: argparse.Namespace, started: float) ->
         try:
             execution.initialize()
         except ConfigError as error:
+            mark_ended(folder, system, "failed", "the FMUs refused start values: " +
+                       "; ".join(problem.message for problem in error.problems))
             return _print_problems(error)
         except FmuCallError as error:
             print(f"orchestrate run: initialization failed: {error}", file=sys.stderr)
+            mark_ended(folder, system, "failed", f"initialization failed: {error}")
             return EXIT_FAILED
         _simulate(execution, outcome)
         with DeferredInterrupt():  # a first Ctrl-C lets the results be written

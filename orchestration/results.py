@@ -164,8 +164,8 @@ def write_results(execution, folder: Path, recording: Recording, plans: list[Fis
 
 
 def mark_ended(folder: Path, system: System, status: str, note: str) -> None:
-    """After writing the results failed or was interrupted: replace the ``running`` summary
-    with one saying ``status`` and why, if it can still be written."""
+    """After a run that never started or whose results could not be written whole: replace
+    the ``running`` summary with one saying ``status`` and why, if it can still be written."""
     try:
         _write_summary(folder, {"scenario": system.scenario.name, "status": status, "notes": [note],
                                 "files": ["timeseries.csv"]})

@@ -377,3 +377,19 @@ def test_export_ssp_types_the_connectors_of_every_type(tmp_path, fixture_fmus):
                   for c in root.find(".//ssd:Component[@name='b']", ns).iterfind(".//ssd:Connector", ns)}
     assert connectors == {"n_in": "Integer", "flag_in": "Boolean", "text_in": "String", "count": "Integer",
                           "flag": "Boolean", "echo": "String", "mode": "Integer", "state": "Real"}
+
+
+def test_a_run_whose_initialization_fails_leaves_a_summary_saying_failed(tmp_path, fixture_fmus, capsys,
+                                                                          monkeypatch):
+    from orchestration.errors import FmuCallError
+
+    def refuse(self, start=()):
+        raise FmuCallError("fmi2ExitInitializationMode", 3, "g", 0.0, ["cannot start"])
+
+    monkeypatch.setattr(Execution, "initialize", refuse)
+    scenario = write_scenario(tmp_path, "stop_time: 1\ncomponents: {g: {fmu: $OrchGain}}\n", fixture_fmus)
+    assert cli.main(["run", str(scenario), "--results", str(tmp_path / "out")]) == 1
+    assert "initialization failed: component 'g': fmi2ExitInitializationMode returned fmi2Error" in \
+        capsys.readouterr().err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["notes"][0].startswith("initialization failed: ")
