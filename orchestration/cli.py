@@ -410,7 +410,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_scenario_arguments(run)
     run.add_argument("--results", metavar="DIR",
                      help="results folder (default: the scenario's `results`, else "
-                          "results/<name>)")
+                          "results/<name>, with --set results/<name>-set-<digest of the values>)")
     run.set_defaults(handler=_run)
 
     sweep = commands.add_parser("sweep", parents=[common],
