@@ -7,6 +7,7 @@ scenario file it comes from.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Iterable
@@ -14,15 +15,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
-from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
+from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref, span_problem
 from orchestration.errors import ConfigError, Problem
-from orchestration.fmu import FmuModel, Variable
+from orchestration.fmu import INTEGER_RANGES, FmuModel, Variable
 from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
 
 STEP_TOLERANCE = 1e-9
 """Relative tolerance when checking that times fall on the step grid."""
+FALLBACKS = {"start_time": 0.0, "step_size": 0.01}
+"""The start time and step size where neither the scenario nor any FMU gives one [s]."""
 
 
 @dataclass(frozen=True)
@@ -131,11 +134,28 @@ def _a(noun: str) -> str:
     return f"{'an' if noun[0].lower() in 'aeiou' else 'a'} {noun}"
 
 
-def _not_a_signal(variable: Variable) -> str:
-    """Why the master does not carry ``variable`` in its float64 signals, if more can be said."""
-    if variable.type == "Float32":
-        return " (the master's signals are float64 and it does not round them to Float32)"
-    return ""
+RECORDED_KINDS = ("Real", "Integer", "Boolean", "String")
+"""What the master records and connects: every scalar type but Binary."""
+
+
+def connection_problem(source: Variable, target: Variable) -> str | None:
+    """Why an output of ``source``'s type cannot drive an input of ``target``'s, if it cannot:
+    only without loss, between the same kinds (an Enumeration to an Enumeration, an integer
+    to an integer type that holds its range, Float32 to Float32 or Float64)."""
+    for variable in (source, target):
+        if variable.kind not in RECORDED_KINDS:
+            return f"{variable.name} is {_a(variable.type)}, which the master does not connect"
+    refusal = (f"{_a(source.type)} output cannot drive {_a(target.type)} input without loss "
+               "(the master converts no values); connect ports of the same type")
+    if source.kind != target.kind or (source.type == "Enumeration") != (target.type == "Enumeration"):
+        return refusal
+    if target.type == "Float32" and source.type != "Float32":
+        return refusal
+    if source.kind == "Integer" and source.type != "Enumeration":
+        (low, high), (target_low, target_high) = INTEGER_RANGES[source.type], INTEGER_RANGES[target.type]
+        if low < target_low or high > target_high:
+            return refusal
+    return None
 
 
 def on_grid(time: float, start: float, step: float) -> int | None:
@@ -190,6 +210,8 @@ class _Checker:
         self.problems: list[Problem] = []
         self.components: dict[str, ComponentSpec] = {}
         self.connected: set[tuple[str, str]] = set()
+        self.stand_in = False
+        """Whether a time stands in for one that could not be had (a problem already)."""
 
     def problem(self, message: str, line: int | None) -> None:
         self.problems.append(Problem(message, line))
@@ -242,7 +264,8 @@ class _Checker:
                          line)
             return None
         try:
-            value = parse_quantity(setting.value).to(variable.unit)
+            value = parse_quantity(setting.value).to(variable.unit,
+                                                     self.components[component].model.unit_definitions)
         except UnitError as error:
             self.problem(f"{setting.target} = {setting.value}: {error}", line)
             return None
@@ -280,17 +303,68 @@ class _Checker:
                     self.problem(f"component '{config.name}': {problem.message}", config.line)
                 continue
             model = models[path]
-            step = config.decimation * self.scenario.step_size
-            if model.default_step is not None and on_grid(step, 0.0, model.default_step) is None:
+            missing = model.platform_problem()
+            if missing:
+                self.problem(f"component '{config.name}': {missing}", config.line)
+            self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
+                                                         ())
+        self.shared_modules()
+        return list(models.values())
+
+    def default_experiment(self) -> None:
+        """Fill in the start time, stop time and step size the scenario leaves out from the
+        FMUs' DefaultExperiment, where those that give one agree (:data:`FALLBACKS` where none
+        does); say which is missing otherwise."""
+        scenario, found = self.scenario, {}
+        for key, attribute in (("start_time", "startTime"), ("stop_time", "stopTime"),
+                               ("step_size", "stepSize")):
+            if getattr(scenario, key) is not None:
+                continue
+            declared = {name: spec.model.default_experiment[key]
+                        for name, spec in self.components.items()
+                        if key in spec.model.default_experiment}
+            values = sorted(set(declared.values()))
+            if len(values) == 1:
+                found[key] = values[0]
+                logger.info("%s %g s: the FMUs' DefaultExperiment %s", key, values[0], attribute)
+            elif key in FALLBACKS and not declared:
+                found[key] = FALLBACKS[key]
+            else:
+                given = (f"the FMUs' DefaultExperiment {attribute}s differ (" + ", ".join(
+                    f"{name}: {value:g} s" for name, value in declared.items()) + ")") if declared \
+                    else f"no component's FMU declares a DefaultExperiment {attribute}"
+                if declared or len(self.components) == len(scenario.components):  # else: one unread
+                    self.problem(f"no {key} is given: the scenario has none and {given}; give {key}",
+                                 None)
+                found[key] = {"stop_time": None, "step_size": FALLBACKS["step_size"]}[key]
+                self.stand_in = True
+        if not found:
+            return
+        start = found.get("start_time", scenario.start_time)
+        step = found.get("step_size", scenario.step_size)
+        stop = found.get("stop_time", scenario.stop_time)
+        span = span_problem(start, stop, step) if stop is not None else None
+        if span:
+            self.problem(f"{span} (with the FMUs' DefaultExperiment)", None)
+        if stop is None or span:
+            stop = start + step  # stand-ins, so that the rest can be checked
+        self.scenario = dataclasses.replace(scenario, start_time=start, step_size=step, stop_time=stop)
+
+    def steps_fit(self) -> None:
+        """Each FMU's declared step divides its communication step."""
+        if self.stand_in:
+            return
+        for config in self.scenario.components:
+            spec = self.components.get(config.name)
+            if spec is None or spec.model.default_step is None:
+                continue
+            model, step = spec.model, config.decimation * self.scenario.step_size
+            if on_grid(step, 0.0, model.default_step) is None:
                 self.problem(
                     f"component '{config.name}': {model.model_name} declares a "
                     f"{model.default_step:g} s step, which does not divide its communication "
                     f"step {step:g} s (step_size {self.scenario.step_size:g} s x decimation "
                     f"{config.decimation})", config.line)
-            self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
-                                                         ())
-        self.shared_modules()
-        return list(models.values())
 
     def shared_modules(self) -> None:
         """pythonfmu FMUs share one interpreter: a module two of them bundle must be the same."""
@@ -326,12 +400,10 @@ class _Checker:
                 self.problem(f"connection to {config.target}, which is {_a(t_var.causality)}, "
                              "not an input", config.line)
                 ok = False
-            for ref, var in ((config.source, s_var), (config.target, t_var)):
-                if not var.is_signal:
-                    self.problem(f"{ref} is {_a(var.type)}; only Real (FMI 2.0) and Float64 "
-                                 f"(FMI 3.0) variables can be connected{_not_a_signal(var)}",
-                                 config.line)
-                    ok = False
+            refused = connection_problem(s_var, t_var)
+            if refused:
+                self.problem(f"{config.source} -> {config.target}: {refused}", config.line)
+                ok = False
             if not dimensions_match(s_var.unit, t_var.unit):
                 self.problem(f"unit mismatch: {config.source} is in {s_var.unit} but "
                              f"{config.target} is in {t_var.unit}", config.line)
@@ -369,19 +441,19 @@ class _Checker:
     def outputs(self) -> list[tuple[str, Variable]]:
         if self.scenario.outputs is None:  # every output the master can record, and say which not
             every = [(name, v) for name, spec in self.components.items() for v in spec.model.outputs()]
-            skipped = [f"{name}.{v.name} ({v.type})" for name, v in every if not v.is_signal]
+            skipped = [f"{name}.{v.name} ({v.type})" for name, v in every if v.kind not in RECORDED_KINDS]
             if skipped:
-                logger.warning("%d outputs are not recorded (only Real and Float64 ones are): %s",
+                logger.warning("%d outputs are not recorded (Binary ones are not): %s",
                                len(skipped), ", ".join(skipped))
-            return [(name, v) for name, v in every if v.is_signal]
+            return [(name, v) for name, v in every if v.kind in RECORDED_KINDS]
         found: list[tuple[str, Variable]] = []
         for ref in self.scenario.outputs:
             item = self.lookup(ref)
             if item is None:
                 continue
-            if not item[1].is_signal:
-                self.problem(f"{ref} is {_a(item[1].type)}; only Real (FMI 2.0) and Float64 "
-                             f"(FMI 3.0) variables are recorded{_not_a_signal(item[1])}", ref.line)
+            if item[1].kind not in RECORDED_KINDS:
+                self.problem(f"{ref} is {_a(item[1].type)}; the master records every type but "
+                             "Binary", ref.line)
             elif item not in found:
                 found.append(item)
         return found
@@ -412,6 +484,9 @@ def check(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
     """Every problem of ``scenario``, and the system made of its valid parts (close it)."""
     checker = _Checker(scenario)
     models = checker.load_components(fmu_dir, build_missing)
+    checker.default_experiment()
+    checker.steps_fit()
+    scenario = checker.scenario
     steps = on_grid(scenario.stop_time, scenario.start_time, scenario.step_size)
     if steps is None:
         checker.problem(f"stop_time {scenario.stop_time:g} s is not a whole number of "

@@ -86,6 +86,7 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
     bad = textwrap.dedent("""\
         name: bad
         stop_time: 1.0
+        step_size: 0.01
         components:
           src:
             fmu: $OrchSine
@@ -111,20 +112,20 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
         lines = capsys.readouterr().err.splitlines()
         assert lines[0].endswith("15 problems:")
         expected = {
-            6: ["above its declared maximum 100", "unit 'deg' does not fit the variable's unit "
+            7: ["above its declared maximum 100", "unit 'deg' does not fit the variable's unit "
                 "'rad/s'", "has no variable 'nope'"],
-            8: ["FMU file not found"],
-            9: ["declares a 0.02 s step"],
-            10: ["the FMU refused the start value src2.amplitude = 50: [Error] amplitude = 50.0 "
+            9: ["FMU file not found"],
+            10: ["declares a 0.02 s step"],
+            11: ["the FMU refused the start value src2.amplitude = 50: [Error] amplitude = 50.0 "
                  "is outside [0, 10]; refused"],
-            12: ["connection to g.y, which is an output, not an input"],
-            13: ["connection from g.u, which is an input, not an output",
+            13: ["connection to g.y, which is an output, not an input"],
+            14: ["connection from g.u, which is an input, not an output",
                  "connection to src.t, which is an output", "unit mismatch: g.u is in rad but "
                  "src.t is in s"],
-            14: ["unit mismatch: src.t is in s but g.u is in rad"],
-            15: ["unknown component 'zzz'"],
-            17: ["not on the 0.01 s step grid"],
-            18: ["has no variable 'nothing'"],
+            15: ["unit mismatch: src.t is in s but g.u is in rad"],
+            16: ["unknown component 'zzz'"],
+            18: ["not on the 0.01 s step grid"],
+            19: ["has no variable 'nothing'"],
         }
         for line, fragments in expected.items():
             reported = [text for text in lines if f"s.yaml:{line}: " in text]
@@ -261,7 +262,7 @@ def test_bounded_input_on_the_command_line_and_in_the_file_exits_2(tmp_path, fix
                      "src.amplitude = true: cannot read 'true' as a number"):
         assert fragment in err, fragment
     assert cli.main(["validate", str(scenario), "--stop-time", "1e300"]) == 2
-    assert "--stop-time 1e+300 is 1e+302 steps of 0.01 s after start_time 0; at most 1e+09 steps" in \
+    assert "stop_time 1e+300 is 1e+302 steps of 0.01 s after start_time 0; at most 1e+09 steps" in \
         capsys.readouterr().err
     tiny = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 1.0\nstep_size: 1e-10"),
                           fixture_fmus)
@@ -309,13 +310,15 @@ def test_an_earlier_runs_files_are_removed_and_a_failed_write_says_so(tmp_path, 
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 1
     assert f"orchestrate run: writing the results in {out} failed: [Errno 28] No space left on device" in \
         capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "timeseries.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "summary.json",
+                                                     "timeseries.csv"]
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
     _, table = read_csv(out / "timeseries.csv")
     assert table.shape == (101, 4)
 
 
-def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, fixture_fmus, capsys,
-                                                                   monkeypatch):
+def test_an_interrupt_while_writing_leaves_whole_rows_and_a_summary_saying_so(tmp_path, fixture_fmus, capsys,
+                                                                            monkeypatch):
     out = tmp_path / "out"
     earlier_run(out)
     savetxt = np.savetxt
@@ -326,8 +329,11 @@ def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, f
 
     monkeypatch.setattr(np, "savetxt", cut)
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 130
-    assert f"interrupted while writing the results: {out} has no summary.json" in capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt"]
+    assert f"interrupted while writing the results in {out}" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "summary.json",
+                                                     "timeseries.csv"]
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+    assert (out / "timeseries.csv").read_text() == "time,src.y,g.y,g.integral\n"
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused_naming_the_first(tmp_path, fixture_fmus, capsys):
@@ -365,11 +371,14 @@ def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, mo
 
 def test_a_sigterm_from_timeout_writes_the_results_so_far(tmp_path, fixture_fmus):
     scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 100000"), fixture_fmus)
-    out = tmp_path / "out"
+    out, temporary = tmp_path / "out", tmp_path / "tmp"
+    temporary.mkdir()
     orchestrate = str(Path(sys.executable).parent / "orchestrate")
     result = subprocess.run(["timeout", "--preserve-status", "-s", "TERM", "2", orchestrate, "run", str(scenario),
-                             "--results", str(out)], capture_output=True, text=True)
+                             "--results", str(out)], capture_output=True, text=True,
+                            env={**os.environ, "TMPDIR": str(temporary)})
     assert result.returncode == 143, result.stderr
+    assert list(temporary.iterdir()) == []  # the extracted FMUs are removed
     assert "orchestrate run: interrupted at t = " in result.stderr and "Traceback" not in result.stderr
     summary = json.loads((out / "summary.json").read_text())
     _, table = read_csv(out / "timeseries.csv")
