@@ -21,24 +21,18 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from empty_fmu import build_native_empty_fmu  # noqa: E402
-
-from orchestration.build import DEFAULT_OUT, build_all  # noqa: E402
-from orchestration.config import parse_scenario  # noqa: E402
-from orchestration.execution import Execution  # noqa: E402
-from orchestration.fmu import exit_without_teardown  # noqa: E402
-from orchestration.observers import write_csv  # noqa: E402
-from orchestration.system import resolve  # noqa: E402
+from empty_fmu import build_native_empty_fmu
+from nacpg_cosim.orchestration.build import DEFAULT_OUT, build_all
+from nacpg_cosim.orchestration.config import parse_scenario
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.observers import write_csv
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.orchestration.system import resolve
 
 STOP_TIME = 20.0
 NATIVE, PYTHON = "NACPG + RoboticFish", "python/NACPG + python/RoboticFish"
@@ -156,4 +150,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
-    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter
+    end_process(0)  # pythonfmu's FMUs can crash an exiting interpreter

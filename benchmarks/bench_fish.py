@@ -32,10 +32,9 @@ from pathlib import Path
 from empty_fmu import build_native_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
-
-from orchestration.build import COMPONENTS, COMPONENTS_DIR, build_component
-from orchestration.fmu import exit_without_teardown
-from orchestration.native import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
+from nacpg_cosim.orchestration.build import COMPONENTS, COMPONENTS_DIR, build_component
+from nacpg_cosim.orchestration.native import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 
 OUTPUTS = ("x", "y", "psi", "vx", "vy", "r", "u", "v", "theta_1", "theta_2", "theta_3", "theta_4",
            "tau_1", "tau_2", "tau_3", "tau_4", "power", "energy")
@@ -119,8 +118,8 @@ def time_fmus(cycles: int, scratch: Path) -> Timed:
 
 def time_floor(fish: Timed, calls: int, scratch: Path) -> None:
     """The native doStep and the kernel's fish_advance for one 10 ms step, both timed in C."""
-    from fish.bodies import build_layout
-    from fish.parameters import FishParameters
+    from nacpg_cosim.fish.bodies import build_layout
+    from nacpg_cosim.fish.parameters import FishParameters
 
     packed = scratch / "packed.txt"
     packed.write_text("".join(f"{float(value)!r}\n" for value in build_layout(FishParameters()).packed()))
@@ -147,9 +146,9 @@ def time_kernel(scratch: Path) -> None:
     import ctypes
 
     import numpy as np
-    from fish import kernel, model
-    from fish.bodies import STATE_SIZE, build_layout, initial_state
-    from fish.parameters import FishParameters
+    from nacpg_cosim.fish import kernel, model
+    from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout, initial_state
+    from nacpg_cosim.fish.parameters import FishParameters
 
     seconds = kernel.compile_kernel(scratch / "fresh" / kernel.library_name())
     print(f"kernel compile (cc {' '.join(kernel.FLAGS)}): {seconds:.3f} s")
@@ -196,4 +195,4 @@ def main(argv: list[str]) -> None:
 
 if __name__ == "__main__":
     main(sys.argv[1:])
-    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter
+    end_process(0)  # pythonfmu's FMUs can crash an exiting interpreter

@@ -15,12 +15,11 @@ import statistics
 from pathlib import Path
 
 from bench_cosim import PAPER, STOP_TIME, timed_runs
-
-from orchestration.build import DEFAULT_OUT, build_all
-from orchestration.config import parse_scenario
-from orchestration.execution import Execution
-from orchestration.fmu import exit_without_teardown
-from orchestration.system import resolve
+from nacpg_cosim.orchestration.build import DEFAULT_OUT, build_all
+from nacpg_cosim.orchestration.config import parse_scenario
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.orchestration.system import resolve
 
 PAIRS = {"NACPG + RoboticFish (FMI 2.0)": ("NACPG", "RoboticFish"),
          "fmi3/NACPG + fmi3/RoboticFish (FMI 3.0)": ("fmi3/NACPG", "fmi3/RoboticFish"),
@@ -58,4 +57,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
-    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter
+    end_process(0)  # pythonfmu's FMUs can crash an exiting interpreter

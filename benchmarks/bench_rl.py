@@ -15,7 +15,7 @@ before and after). With ``--engine-workers N`` (native FMUs), random search and 
 ``--baseline-budget`` simulated seconds on the engine with 1 and with N workers (after a warm-up
 in which every worker loads its env), their speed-up, and that the results are equal. The
 pythonfmu flavour runs the env on a copy of its default scenario
-(``rl.swim.DEFAULT_SCENARIO``) whose components name ``python/NACPG`` and ``python/RoboticFish``.
+(``nacpg_cosim.rl.swim.DEFAULT_SCENARIO``) whose components name ``python/NACPG`` and ``python/RoboticFish``.
 
 Not a timed test: ``python benchmarks/bench_rl.py [--flavour native|python|both] [--episodes 60]
 [--n-envs 2] [--engine-workers 2 [--baseline-budget 7627]]``.
@@ -24,26 +24,20 @@ Not a timed test: ``python benchmarks/bench_rl.py [--flavour native|python|both]
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import yaml
-
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from orchestration.build import DEFAULT_OUT  # noqa: E402
-from orchestration.engine import Engine  # noqa: E402
-from orchestration.fmu import exit_without_teardown  # noqa: E402
-from rl.baseline import PARALLEL_METHODS, run_baseline  # noqa: E402
-from rl.swim import DEFAULT_SCENARIO  # noqa: E402
-from rl.train import TrainConfig, make_env, train  # noqa: E402
+from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.orchestration.engine import Engine
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.rl.baseline import PARALLEL_METHODS, run_baseline
+from nacpg_cosim.rl.swim import DEFAULT_SCENARIO
+from nacpg_cosim.rl.train import TrainConfig, make_env, train
 
 FLAVOURS = ("python", "native")
-"""In the order they run: pythonfmu's FMUs import their own shipped ``fish`` package only if
-the host has not imported one first."""
+"""The flavours measured, in the order they run."""
 
 
 def python_scenario(folder: Path) -> Path:
@@ -150,4 +144,4 @@ def main() -> None:
 
 if __name__ == "__main__":  # SubprocVecEnv starts its workers by importing this module
     main()
-    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter
+    end_process(0)  # pythonfmu's FMUs can crash an exiting interpreter

@@ -33,14 +33,22 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestration.build import DEFAULT_OUT
-from orchestration.config import load_scenario
-from orchestration.engine import Engine
-from orchestration.execution import Execution
-from orchestration.fmu import exit_without_teardown
-from orchestration.results import plan_metrics, run_metrics
-from orchestration.sweep import MAX_BATCH, TABLE, define_sweep, parse_constraint, parse_vary, read_table, run_sweep
-from orchestration.system import resolve
+from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.orchestration.config import load_scenario
+from nacpg_cosim.orchestration.engine import Engine
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.orchestration.results import plan_metrics, run_metrics
+from nacpg_cosim.orchestration.sweep import (
+    MAX_BATCH,
+    TABLE,
+    define_sweep,
+    parse_constraint,
+    parse_vary,
+    read_table,
+    run_sweep,
+)
+from nacpg_cosim.orchestration.system import resolve
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fish-initial-gait.yaml"
 VARY = [*(f"cpg.A_{k}=5..30 deg" for k in range(1, 5)), *(f"cpg.dphi_{k}=0..60 deg" for k in range(1, 4))]
@@ -121,7 +129,7 @@ def main() -> None:
     print(f"a {STUDY:,}-point study: {STUDY / machine / 3600:.2f} h on this machine (2 workers), "
           f"{STUDY / (machine * MACHINES) / 60:.1f} min on {MACHINES} like it (linear scaling: "
           f"{MACHINES * machine / MAX_BATCH:.0f} tasks/s for the scheduler)")
-    exit_without_teardown(0)
+    end_process(0)
 
 
 if __name__ == "__main__":

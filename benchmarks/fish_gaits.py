@@ -6,8 +6,8 @@ whole periods from 5 to 10 s: ``python benchmarks/fish_gaits.py``.
 
 from __future__ import annotations
 
-from fish.parameters import FishParameters
-from fish.simulation import degrees, simulate, sinusoidal_gait, summarize
+from nacpg_cosim.fish.parameters import FishParameters
+from nacpg_cosim.fish.simulation import degrees, simulate, sinusoidal_gait, summarize
 
 GAITS = (  # amplitudes [deg], phase lags [deg], the model page's speed and swing [m/s]
     ((10, 15, 20, 25), (30, 15, 15), 0.300, 0.127),

@@ -26,10 +26,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from orchestration.errors import FmuCallError
-from orchestration.fmu import FmuInstance, RealPort, Variable
-from orchestration.system import Connection
+from nacpg_cosim.orchestration.errors import FmuCallError
+from nacpg_cosim.orchestration.fmu import FmuInstance, RealPort, Variable
+from nacpg_cosim.orchestration.system import Connection
 
 SCHEMES = ("jacobi", "gauss-seidel")
 

@@ -2,7 +2,7 @@
 
 - **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``): the component's C model behind
   the FMI 2.0 wrapper of ``components/fmu_native``, compiled here, with its sources inside
-  (:mod:`orchestration.native`). No Python in the FMU or needed by the host: the FMUs to drop
+  (:mod:`nacpg_cosim.orchestration.native`). No Python in the FMU or needed by the host: the FMUs to drop
   into other tools, and the default of every scenario.
 - **native FMI 3.0** (``fmi3/NACPG.fmu``, ...): the same C model and the same core behind the
   FMI 3.0 co-simulation wrapper, with the same variables (and value references) and the same
@@ -15,34 +15,43 @@
 A built-in component's name is its FMU's path under the output folder (by default the per-user
 cache, :data:`DEFAULT_OUT`) without ``.fmu``; scenarios
 refer to them by it (``fmu: NACPG``, ``fmu: python/NACPG``, ``fmu: fmi3/NACPG``). Each FMU carries a digest of the
-sources it was built from (``resources/sources.sha256``): :func:`is_current` tells a stale build,
-which matters more than usual because pythonfmu runs every FMU in the host's interpreter, where
-an FMU built from other sources than its neighbours' shares their modules.
+sources it was built from (``resources/sources.sha256``): :func:`is_current` tells a stale build.
+
+Builds are safe to run at once from several processes (sweep workers, test sessions, RL envs
+that find the cache empty): each FMU is packed in a temporary folder beside its target and moved
+into place with :func:`os.replace`, so no reader sees half a zip, and :func:`build_lock` (a
+``flock`` on ``.build.lock`` in the output folder) makes the others wait; one that finds the FMU
+built, from the same sources, while it waited does not build it again.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
 import hashlib
 import logging
+import os
 import shutil
 import subprocess
 import sys
 import tempfile
 import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import platformdirs
-
-from orchestration import native
+from nacpg_cosim.orchestration import native
 
 logger = logging.getLogger(__name__)
 
-COMPONENTS_DIR = Path(resources.files("orchestration.components"))
-"""The repository's ``components/``, installed as ``orchestration.components``."""
+COMPONENTS_DIR = Path(resources.files("nacpg_cosim.orchestration.components"))
+"""The repository's ``components/``, installed as ``nacpg_cosim.orchestration.components``."""
 DIGEST_ENTRY = "resources/sources.sha256"
+LOCK_FILE = ".build.lock"
+"""The lock file of an output folder (see :func:`build_lock`)."""
 
 
 @dataclass(frozen=True)
@@ -158,34 +167,72 @@ def is_current(component: Component, fmu: Path) -> bool:
         return False
 
 
+@contextlib.contextmanager
+def build_lock(out_dir: Path) -> Iterator[None]:
+    """Hold the output folder's build lock (an exclusive ``flock`` on its ``.build.lock``), which
+    every build into that folder takes; the folder is made if missing."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / LOCK_FILE, "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _identity(path: Path) -> tuple[int, int] | None:
+    """Which file ``path`` is now (inode, modification time), None if missing: an FMU moved into
+    place by another build is a new file."""
+    try:
+        status = path.stat()
+    except FileNotFoundError:
+        return None
+    return status.st_ino, status.st_mtime_ns
+
+
 def build_component(component: Component, out_dir: Path) -> Path:
     """Build one FMU into ``out_dir`` (under its folder) and return its path.
 
-    A native component needs its python twin's model description: that FMU is built too,
-    unless it is current.
+    Under the folder's :func:`build_lock`; if another process built the FMU from the same
+    sources while this one waited for the lock, that FMU is kept. A native component needs its
+    python twin's model description: that FMU is built too, unless it is current.
     """
+    out_dir = Path(out_dir)
+    fmu = out_dir / f"{component.key}.fmu"
+    before = _identity(fmu)
+    with build_lock(out_dir):
+        if _identity(fmu) != before and is_current(component, fmu):
+            logger.info("%s was built by another process meanwhile", fmu)
+            return fmu
+        return _build_locked(component, out_dir)
+
+
+def _build_locked(component: Component, out_dir: Path) -> Path:
     if component.native_sources:
         twin = component.python_twin()
-        python_fmu = Path(out_dir) / f"{twin.key}.fmu"
+        python_fmu = out_dir / f"{twin.key}.fmu"
         if not is_current(twin, python_fmu):
-            build_component(twin, out_dir)
-        fmu = Path(out_dir) / f"{component.key}.fmu"
+            _build_locked(twin, out_dir)
+        fmu = out_dir / f"{component.key}.fmu"
         native.build_native(python_fmu, component.native_sources, source_digest(component), fmu, DIGEST_ENTRY,
                             component.fmi_version)
         logger.info("built %s", fmu)
         return fmu
-    return _build_python(component, Path(out_dir) / component.folder)
+    return _build_python(component, out_dir / component.folder)
 
 
 def _build_python(component: Component, out_dir: Path) -> Path:
-    """The pythonfmu build.
+    """The pythonfmu build, into a temporary folder beside the target, then moved into place.
 
-    The pythonfmu builder imports the slave script to read its variables, so the build runs in
-    a child interpreter: the caller's ``sys.modules`` never holds a slave module, which would
-    otherwise shadow the copy inside the FMU.
+    The project files are staged in a scratch folder, which is the child interpreters'
+    ``PYTHONPATH``: the slave scripts import the bundled names (``nacpg``, ``fish``,
+    ``fmu_support``), which exist only there and inside the FMU; the host's copies are
+    ``nacpg_cosim.*``. The pythonfmu builder imports the slave script to read its variables, so
+    the build runs in a child interpreter, and the caller's ``sys.modules`` never holds a slave.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="nacpg_build_") as scratch:
+    with tempfile.TemporaryDirectory(prefix="nacpg_build_") as scratch, \
+            tempfile.TemporaryDirectory(prefix=f".{component.name}-", dir=out_dir.absolute()) as packing:
         staged = []
         for source in component.project_files:
             target = Path(scratch) / source.name
@@ -194,21 +241,25 @@ def _build_python(component: Component, out_dir: Path) -> Path:
             else:
                 shutil.copy2(source, target)
             staged.append(str(target))
+        environment = {**os.environ, "PYTHONPATH": os.pathsep.join(
+            [scratch, *filter(None, [os.environ.get("PYTHONPATH")])])}
         if component.prepare:
-            _run_checked([sys.executable, *component.prepare], component, "preparing", cwd=scratch)
-        command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(component.script),
-                   "-d", str(out_dir), *(["--handle-state"] if component.handles_state else []), *staged]
-        _run_checked(command, component, "building")
-    fmu = out_dir / f"{component.name}.fmu"
-    with zipfile.ZipFile(fmu, "a") as archive:
-        archive.writestr(DIGEST_ENTRY, source_digest(component) + "\n")
+            _run_checked([sys.executable, *component.prepare], component, "preparing", scratch, environment)
+        command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(component.script.absolute()),
+                   "-d", packing, *(["--handle-state"] if component.handles_state else []), *staged]
+        _run_checked(command, component, "building", scratch, environment)
+        packed = Path(packing) / f"{component.name}.fmu"
+        with zipfile.ZipFile(packed, "a") as archive:
+            archive.writestr(DIGEST_ENTRY, source_digest(component) + "\n")
+        fmu = out_dir / packed.name
+        os.replace(packed, fmu)
     logger.info("built %s", fmu)
     return fmu
 
 
-def _run_checked(command: list[str], component: Component, stage: str, cwd: str | None = None) -> None:
+def _run_checked(command: list[str], component: Component, stage: str, cwd: str, environment: dict[str, str]) -> None:
     """Run ``command``; log its output, and raise with it if it fails."""
-    result = subprocess.run(command, capture_output=True, text=True, cwd=cwd)
+    result = subprocess.run(command, capture_output=True, text=True, cwd=cwd, env=environment)
     if result.returncode != 0:
         raise RuntimeError(
             f"{stage} {component.name}.fmu failed:\n{result.stdout}\n{result.stderr}"

@@ -20,11 +20,11 @@ import warnings
 from importlib import metadata
 from pathlib import Path
 
-from orchestration import examples
-from orchestration.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, build_all
-from orchestration.config import Setting, load_scenario, parse_assignment, span_problem
-from orchestration.errors import ConfigError, FmuCallError, Problem
-from orchestration.results import RunOutcome, metric_lines, plan_metrics, prepare_folder, write_results
+from nacpg_cosim.orchestration import examples
+from nacpg_cosim.orchestration.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, build_all
+from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
+from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
+from nacpg_cosim.orchestration.results import RunOutcome, metric_lines, plan_metrics, prepare_folder, write_results
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 PROGRESS_UPDATES = 200
@@ -65,8 +65,8 @@ def _system(args: argparse.Namespace):
 
     Raises ConfigError listing every problem: the command line's, the file's and the FMUs'.
     """
-    from orchestration.execution import Execution
-    from orchestration.system import check
+    from nacpg_cosim.orchestration.execution import Execution
+    from nacpg_cosim.orchestration.system import check
 
     problems: list[Problem] = []
     settings: dict[str, Setting] = {}
@@ -156,7 +156,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _run_into(folder: Path, system, args: argparse.Namespace, started: float) -> int:
     """Run the checked ``system`` and write its results into ``folder``, locked and ready."""
-    from orchestration.execution import DeferredInterrupt, Execution
+    from nacpg_cosim.orchestration.execution import DeferredInterrupt, Execution
 
     scenario = system.scenario
     columns = [f"{c}.{v.name}" for c, v in system.outputs]
@@ -207,7 +207,7 @@ def _run_into(folder: Path, system, args: argparse.Namespace, started: float) ->
 def _define_sweep(args: argparse.Namespace):
     """The checked sweep and its folder; raises ConfigError listing every problem: the command
     line's, the scenario's and the sweep's."""
-    from orchestration.sweep import NOTHING_VARIED, define_sweep, parse_constraint, parse_vary
+    from nacpg_cosim.orchestration.sweep import NOTHING_VARIED, define_sweep, parse_constraint, parse_vary
 
     problems: list[Problem] = []
     varies, constraints = [], []
@@ -240,8 +240,8 @@ def _define_sweep(args: argparse.Namespace):
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from orchestration.engine import Engine
-    from orchestration.sweep import run_sweep, write_figures
+    from nacpg_cosim.orchestration.engine import Engine
+    from nacpg_cosim.orchestration.sweep import run_sweep, write_figures
 
     try:
         sweep, folder = _define_sweep(args)
@@ -278,7 +278,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from orchestration.execution import Execution
+    from nacpg_cosim.orchestration.execution import Execution
 
     try:
         system = _system(args)
@@ -296,7 +296,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
-    from orchestration.ssp import export_ssp
+    from nacpg_cosim.orchestration.ssp import export_ssp
 
     try:
         system = _system(args)
@@ -453,7 +453,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     """The console script: ``main``, then an exit that FMUs loaded on the way cannot crash."""
-    from orchestration.fmu import console_entry
+    from nacpg_cosim.orchestration.pythonfmu_exit import console_entry
 
     console_entry(main)
 

@@ -33,9 +33,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
-from orchestration.errors import ConfigError, Problem
-from orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
+from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 DEFAULT_STEP = 0.01

@@ -1,12 +1,12 @@
 """The example scenarios shipped with the package (the repository's ``scenarios/``, installed as
-``orchestration.scenarios``): ``orchestrate example`` lists them and copies one out, to run or edit."""
+``nacpg_cosim.orchestration.scenarios``): ``orchestrate example`` lists them and copies one out, to run or edit."""
 
 from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
 
-FOLDER = Path(resources.files("orchestration.scenarios"))
+FOLDER = Path(resources.files("nacpg_cosim.orchestration.scenarios"))
 
 
 def names() -> list[str]:

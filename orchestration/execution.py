@@ -27,14 +27,14 @@ import time as clock
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from orchestration.algorithm import FixedStepAlgorithm
-from orchestration.build import DEFAULT_OUT
-from orchestration.config import Scenario, Setting, load_scenario, parse_value, parse_variable_ref
-from orchestration.errors import ConfigError, CosimError, ErrorCode, FmuCallError, Problem
-from orchestration.fmu import FmuInstance
-from orchestration.observers import Observer, TimeSeriesRecorder
-from orchestration.scenario import ScenarioManager
-from orchestration.system import Assignment, System, on_grid, resolve
+from nacpg_cosim.orchestration.algorithm import FixedStepAlgorithm
+from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.orchestration.config import Scenario, Setting, load_scenario, parse_value, parse_variable_ref
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, FmuCallError, Problem
+from nacpg_cosim.orchestration.fmu import FmuInstance
+from nacpg_cosim.orchestration.observers import Observer, TimeSeriesRecorder
+from nacpg_cosim.orchestration.scenario import ScenarioManager
+from nacpg_cosim.orchestration.system import Assignment, System, on_grid, resolve
 
 logger = logging.getLogger(__name__)
 
@@ -66,12 +66,12 @@ class DeferredInterrupt:
 
 
 class Execution:
-    """Runs one :class:`~orchestration.system.System`; create it once, reset it cheaply."""
+    """Runs one :class:`~nacpg_cosim.orchestration.system.System`; create it once, reset it cheaply."""
 
     def __init__(self, system: System, record: bool = True, owns_system: bool = False,
                  fmi_call_logger: Callable[[str], None] | None = None) -> None:
         """
-        :param system: the resolved system (see :func:`orchestration.system.resolve`).
+        :param system: the resolved system (see :func:`nacpg_cosim.orchestration.system.resolve`).
         :param record: keep a :class:`TimeSeriesRecorder` of ``system.outputs``.
         :param owns_system: close the system (delete the extracted FMUs) on :meth:`close`.
         :param fmi_call_logger: receives a line per FMI call (tracing).

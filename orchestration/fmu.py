@@ -2,8 +2,8 @@
 
 :class:`FmuModel` reads and extracts an FMU once; :class:`FmuInstance` is one running slave
 made from that extracted folder, so restarting a simulation never unzips again. Every FMI
-status above Warning becomes :class:`~orchestration.errors.FmuCallError`. The FMU's log
-messages go to Python logging (logger ``orchestration.fmu.<instance>``) and the last few are
+status above Warning becomes :class:`~nacpg_cosim.orchestration.errors.FmuCallError`. The FMU's log
+messages go to Python logging (logger ``nacpg_cosim.orchestration.fmu.<instance>``) and the last few are
 kept, so that an error can quote them.
 
 An FMI 3.0 FMU runs as an FMI 2.0 one does: instantiated without event mode, early return or
@@ -23,14 +23,13 @@ import itertools
 import logging
 import os
 import shutil
-import sys
 import tempfile
 import weakref
 import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn, Protocol
+from typing import Protocol
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
@@ -56,8 +55,8 @@ from fmpy.fmi3 import (
 )
 from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
-
-from orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
+from nacpg_cosim.orchestration import pythonfmu_exit
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
 
 logger = logging.getLogger(__name__)
 
@@ -90,8 +89,9 @@ def _level(status: int) -> int:
     return LOG_LEVELS[status] if 0 <= status < len(LOG_LEVELS) else logging.ERROR
 
 
-_EXTRACTED: set[Path] = set()
-"""Every folder an FMU was extracted to in this process (modules loaded from them are FMUs')."""
+_BUNDLED: dict[str, tuple[str, Path]] = {}
+"""Each Python module that a pythonfmu FMU instantiated in this process bundles, with its digest
+and that FMU (the first to bring it): see :meth:`FmuModel.claim_bundled_modules`."""
 _TOKENS = itertools.count(1)
 _SINKS: weakref.WeakValueDictionary[int, LogSink] = weakref.WeakValueDictionary()
 """Live instances by the componentEnvironment token their FMU passes back to the logger."""
@@ -131,32 +131,6 @@ _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
 _LOGGER_FMI3 = fmi3LogMessageCallback(_dispatch_fmi3)
 _NO_INTERMEDIATE_UPDATE = fmi3IntermediateUpdateCallback()
 """A NULL intermediateUpdate: the FMU must not call it."""
-
-
-def exit_without_teardown(status: int) -> NoReturn:
-    """End the process with ``status`` now, skipping the interpreter's teardown.
-
-    pythonfmu 0.7.0's FMUs read freed memory when a process that loaded them exits (valgrind
-    shows it; seen here as "corrupted double-linked list" and an abort after every test had
-    passed), which can turn a finished run's exit status into a crash. What was written is
-    flushed first.
-    """
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)
-
-
-def console_entry(main: Callable[[], int]) -> NoReturn:
-    """Run a command-line ``main`` and end the process with its status (see above)."""
-    try:
-        status = main()
-    except SystemExit as exit_request:  # argparse's errors and --help
-        code = exit_request.code
-        if isinstance(code, str):
-            print(code, file=sys.stderr)
-        status = code if isinstance(code, int) else (0 if code is None else 1)
-    exit_without_teardown(status)
 
 
 class LogSink(Protocol):
@@ -314,7 +288,6 @@ class FmuModel:
         """The extracted FMU, made on first use."""
         if self._unzip_dir is None:
             self._unzip_dir = Path(extract(str(self.path), tempfile.mkdtemp(prefix="orch_fmu_")))
-            _EXTRACTED.add(self._unzip_dir)
         return self._unzip_dir
 
     @functools.cached_property
@@ -348,18 +321,30 @@ class FmuModel:
     def instantiate(self, instance_name: str, fmi_call_logger: Callable[[str], None] | None = None,
                     end_requests: list[tuple[str, float]] | None = None) -> FmuInstance:
         """A new instance; see :class:`FmuInstance` for ``end_requests``."""
-        self._warn_shadowed()
+        if self.python_modules:
+            self.claim_bundled_modules()
+            pythonfmu_exit.note_loaded()
         return FmuInstance(self, instance_name, fmi_call_logger, end_requests)
 
-    def _warn_shadowed(self) -> None:
-        """Warn when the host already imported, from outside any FMU, a module this FMU bundles:
-        pythonfmu shares the interpreter, so the FMU will run the host's copy, not its own."""
-        for module in self.python_modules:
-            loaded = sys.modules.get(module)
-            origin = getattr(loaded, "__file__", None) if loaded is not None else None
-            if origin and not any(Path(origin).is_relative_to(d) for d in _EXTRACTED):
-                logger.warning("%s: the host has already imported '%s' from %s; the FMU will run "
-                               "that copy instead of its own", self.path.name, module, origin)
+    def claim_bundled_modules(self) -> None:
+        """Make sure this pythonfmu FMU can run beside those already instantiated in the process.
+
+        pythonfmu imports an FMU's modules by name (its slave script, its project packages) into
+        the one interpreter of the process, so two FMUs that bundle a module of the same name
+        share whichever copy was imported first. That is right only if both bundle the same
+        files: otherwise ConfigError names both FMUs and the module. (The host's own code is
+        ``nacpg_cosim.*`` and never takes an FMU's place.)
+        """
+        for module, digest in self.python_modules.items():
+            first_digest, first = _BUNDLED.get(module, (digest, self.path))
+            if first_digest != digest:
+                raise ConfigError([Problem(
+                    f"{self.path} and {first} bundle different versions of the Python module '{module}': "
+                    f"pythonfmu imports both into this process's one interpreter, where {first.name} "
+                    f"has loaded its copy first, so {self.path.name} would run that one; build both "
+                    "from the same sources, or run them in separate processes")])
+        for module, digest in self.python_modules.items():
+            _BUNDLED.setdefault(module, (digest, self.path))
 
     def close(self) -> None:
         """Delete the extracted folder; instances must be freed first."""

@@ -1,8 +1,7 @@
 """Swimming metrics for a run's summary, computed by the fish package itself.
 
 ``fish.metrics`` defines each metric once and ``fish.simulation.summarize_arrays`` computes them
-all from recorded arrays, for the orchestrator and the RL env alike. It is imported lazily, so
-that without the fish package the summary says why the metrics are missing instead of failing.
+all from recorded arrays, for the orchestrator and the RL env alike.
 The run is cut at its event times into windows of constant commands; each window skips its first
 ``settle`` seconds (the transition) and is measured over whole gait periods, the period being
 2 pi / omega of the component that drives the fish. The Strouhal number places the fin's
@@ -11,11 +10,11 @@ trailing edge from the recorded head pose and joint angles.
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from nacpg_cosim.fish import parameters, simulation
 
 FISH_MODEL = "RoboticFish"
 METRIC_INPUTS = ("x", "y", "psi", "vx", "vy", "r", "energy", "theta_1", "theta_2", "theta_3", "theta_4")
@@ -29,7 +28,7 @@ WINDOW_METRICS = ("period", "mean_speed", "lateral_velocity_swing", "yaw_peak_to
 """What :func:`swimming_metrics` gives for each window besides its bounds ``from`` and ``to``."""
 
 
-def _window_metrics(simulation, params, time: np.ndarray, fish: Mapping[str, np.ndarray],
+def _window_metrics(params, time: np.ndarray, fish: Mapping[str, np.ndarray],
                     period: float, settle: float) -> dict[str, float]:
     arrays = {**fish, "theta": np.column_stack([fish[f"theta_{k}"] for k in range(1, 5)])}
     summary = simulation.summarize_arrays(time, arrays, params, 1.0 / period, settle)
@@ -41,12 +40,11 @@ def _window_metrics(simulation, params, time: np.ndarray, fish: Mapping[str, np.
 
 def _parameters(fish_parameters: Mapping[str, float], notes: list[str]):
     try:
-        parameters = importlib.import_module("fish.parameters")
         params = parameters.FishParameters()
         for name, value in fish_parameters.items():
             params = parameters.with_scalar(params, name, value)
         return params
-    except (ImportError, AttributeError, ValueError) as error:
+    except (AttributeError, ValueError) as error:
         notes.append(f"fish parameters unavailable ({error}); swimming metrics skipped")
         return None
 
@@ -62,10 +60,6 @@ def swimming_metrics(arrays: Mapping[str, np.ndarray], component: str, omega: st
     :param event_times: where the run is cut into windows [s].
     :param fish_parameters: the fish's parameter start values (body length and mass).
     """
-    try:
-        simulation = importlib.import_module("fish.simulation")
-    except ImportError as error:
-        return [], [f"the fish package is not available ({error}); swimming metrics skipped"]
     if omega is None or omega not in arrays:
         return [], ["no driving component with an omega: the gait period is unknown"]
     missing = [name for name in METRIC_INPUTS if f"{component}.{name}" not in arrays]
@@ -84,7 +78,7 @@ def swimming_metrics(arrays: Mapping[str, np.ndarray], component: str, omega: st
         settle = min(SETTLE, (end - start) / 2)
         period = 2 * math.pi / arrays[omega][chosen][-1]
         try:
-            values = _window_metrics(simulation, params, time[chosen], fish, period, start + settle)
+            values = _window_metrics(params, time[chosen], fish, period, start + settle)
         except ValueError as error:
             notes.append(f"window {start:g}-{end:g} s: {error}")
             continue

@@ -35,7 +35,7 @@ from importlib import resources
 from pathlib import Path
 from xml.etree import ElementTree
 
-NATIVE_DIR = Path(resources.files("orchestration.components") / "fmu_native")
+NATIVE_DIR = Path(resources.files("nacpg_cosim.orchestration.components") / "fmu_native")
 CORE_SOURCES = tuple(NATIVE_DIR / name for name in ("fmu_core.c", "fmu_core.h", "model.h", "variable_table.h"))
 """What every native FMU shares, whatever its FMI version."""
 WRAPPERS = {"2.0": NATIVE_DIR / "fmi2_wrapper.c", "3.0": NATIVE_DIR / "fmi3_wrapper.c"}
@@ -278,14 +278,18 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
         compile_binary(sources, identifier, binary)
         names = sorted(path.name for path in sources.iterdir())
         target.parent.mkdir(parents=True, exist_ok=True)
-        handle, packed = tempfile.mkstemp(suffix=".fmu", dir=target.parent)
+        handle, packed = tempfile.mkstemp(prefix=f".{target.stem}-", suffix=".fmu", dir=target.parent)
         os.close(handle)
-        with zipfile.ZipFile(packed, "w", zipfile.ZIP_DEFLATED) as archive:
-            for entry, text in model_files(python_description, guid, names, fmi_version).items():
-                archive.writestr(entry, text)
-            for name in names:
-                archive.write(sources / name, f"sources/{name}")
-            archive.write(binary, f"binaries/{platform}/{binary.name}")
-            archive.writestr(digest_entry, digest + "\n")
-        os.replace(packed, target)
+        try:
+            with zipfile.ZipFile(packed, "w", zipfile.ZIP_DEFLATED) as archive:
+                for entry, text in model_files(python_description, guid, names, fmi_version).items():
+                    archive.writestr(entry, text)
+                for name in names:
+                    archive.write(sources / name, f"sources/{name}")
+                archive.write(binary, f"binaries/{platform}/{binary.name}")
+                archive.writestr(digest_entry, digest + "\n")
+            os.replace(packed, target)  # whole or not at all: a reader never sees half a zip
+        except BaseException:
+            os.unlink(packed)
+            raise
     return target

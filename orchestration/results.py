@@ -17,12 +17,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from orchestration.errors import ConfigError, Problem
-from orchestration.metrics import FISH_MODEL, METRIC_INPUTS, swimming_metrics
-from orchestration.observers import replacing, write_csv
-from orchestration.plots import FILES as PLOT_FILES
-from orchestration.plots import write_plots
-from orchestration.system import System
+from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.metrics import FISH_MODEL, METRIC_INPUTS, swimming_metrics
+from nacpg_cosim.orchestration.observers import replacing, write_csv
+from nacpg_cosim.orchestration.plots import FILES as PLOT_FILES
+from nacpg_cosim.orchestration.plots import write_plots
+from nacpg_cosim.orchestration.system import System
 
 RUN_FILES = ("timeseries.csv", "summary.json", *PLOT_FILES)
 """Every file a run may write, removed from its folder before it starts."""

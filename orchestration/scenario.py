@@ -10,13 +10,13 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 
-from orchestration.system import Assignment, TimedAssignments
+from nacpg_cosim.orchestration.system import Assignment, TimedAssignments
 
 logger = logging.getLogger(__name__)
 
 
 class ScenarioManager:
-    """Replays :class:`~orchestration.system.TimedAssignments` in step order."""
+    """Replays :class:`~nacpg_cosim.orchestration.system.TimedAssignments` in step order."""
 
     def __init__(self, events: Sequence[TimedAssignments],
                  apply: Callable[[Sequence[Assignment]], None]) -> None:

@@ -25,7 +25,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from orchestration.system import Assignment, System
+from nacpg_cosim.orchestration.system import Assignment, System
 
 NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

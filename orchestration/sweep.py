@@ -2,8 +2,8 @@
 
 ``orchestrate sweep`` varies start values and parameters over a grid, uniform random samples or a
 Latin hypercube, keeps the points that satisfy the constraints, and runs them on the
-:class:`~orchestration.engine.Engine`. A task is a batch of points; each worker loads the FMUs
-once (:func:`~orchestration.engine.worker_cache`) and resets them between points
+:class:`~nacpg_cosim.orchestration.engine.Engine`. A task is a batch of points; each worker loads the FMUs
+once (:func:`~nacpg_cosim.orchestration.engine.worker_cache`) and resets them between points
 (:meth:`Execution.reset <orchestration.execution.Execution.reset>` with the point's values as
 start values). Rows are appended to ``sweep.csv`` as batches complete and sorted by point index
 at the end; ``sweep.json`` holds the sweep's definition, so that a rerun into the same folder
@@ -32,15 +32,14 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
-
-from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
-from orchestration.engine import Engine, worker_cache
-from orchestration.errors import ConfigError, CosimError, Problem
-from orchestration.execution import Execution
-from orchestration.metrics import WINDOW_METRICS
-from orchestration.results import FishPlan, plan_metrics, run_metrics
-from orchestration.system import System, resolve
-from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, starts_like_number
+from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
+from nacpg_cosim.orchestration.engine import Engine, worker_cache
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Problem
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.metrics import WINDOW_METRICS
+from nacpg_cosim.orchestration.results import FishPlan, plan_metrics, run_metrics
+from nacpg_cosim.orchestration.system import System, resolve
+from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, starts_like_number
 
 NOTHING_VARIED = "nothing is varied: give --vary comp.var=LOW..HIGH[:COUNT] at least once"
 MAX_DRAWS = 1000
@@ -573,7 +572,7 @@ class Figures:
 def write_figures(sweep: Sweep, folder: Path) -> Figures:
     """sweep.png (the first fish's mean speed and V_range over the varied variables) and, with a
     fish, pareto.png and pareto.csv (its non-dominated points); nothing without metrics."""
-    from orchestration.plots import pareto_plot, sweep_plot
+    from nacpg_cosim.orchestration.plots import pareto_plot, sweep_plot
 
     chosen = objectives(sweep.columns)
     written = Figures(objectives=chosen)

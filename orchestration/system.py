@@ -1,7 +1,7 @@
 """A scenario resolved against its FMUs: every file, name, causality, unit, range and step checked.
 
 :func:`resolve` reads each FMU's model description (without extracting it) and collects every
-problem before raising one :class:`~orchestration.errors.ConfigError`, each with the line of the
+problem before raising one :class:`~nacpg_cosim.orchestration.errors.ConfigError`, each with the line of the
 scenario file it comes from.
 """
 
@@ -13,11 +13,11 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
-from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
-from orchestration.errors import ConfigError, Problem
-from orchestration.fmu import FmuModel, Variable
-from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
+from nacpg_cosim.orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
+from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
+from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.fmu import FmuModel, Variable
+from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
 
@@ -289,24 +289,7 @@ class _Checker:
                     f"{config.decimation})", config.line)
             self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
                                                          ())
-        self.shared_modules()
         return list(models.values())
-
-    def shared_modules(self) -> None:
-        """pythonfmu FMUs share one interpreter: a module two of them bundle must be the same."""
-        seen: dict[str, tuple[str, str]] = {}
-        for config in self.scenario.components:
-            spec = self.components.get(config.name)
-            if spec is None:
-                continue
-            for module, digest in spec.model.python_modules.items():
-                first, first_digest = seen.setdefault(module, (config.name, digest))
-                if first_digest != digest:
-                    self.problem(
-                        f"components '{first}' and '{config.name}' bundle different versions of "
-                        f"the Python module '{module}'; pythonfmu runs both in one interpreter, "
-                        "so both would use whichever loads first: rebuild them from the same "
-                        "sources", config.line)
 
     def connections(self) -> list[Connection]:
         found = []

@@ -5,4 +5,4 @@ gymnasium 1.4 loads no entry-point plugins, so importing this package registers 
 
 from gymnasium.envs.registration import register
 
-register(id="nacpg/FishSwim-v0", entry_point="rl.env:NacpgFishEnv")
+register(id="nacpg/FishSwim-v0", entry_point="nacpg_cosim.rl.env:NacpgFishEnv")

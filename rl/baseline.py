@@ -6,8 +6,8 @@ seconds, counted by the co-simulation itself in the order the gaits were asked: 
 after the evaluation that spends it, as a sequential one would.
 
 Random search and CMA-ES (pycma's ask/tell) evaluate batches of gaits in parallel on an
-:class:`orchestration.engine.Engine`: each worker keeps an env with its FMUs loaded
-(:func:`orchestration.engine.worker_cache`) and resets it per gait, and the scores are taken
+:class:`nacpg_cosim.orchestration.engine.Engine`: each worker keeps an env with its FMUs loaded
+(:func:`nacpg_cosim.orchestration.engine.worker_cache`) and resets it per gait, and the scores are taken
 in the order of the batch, so the same seed gives the same search on any number of workers.
 Powell is sequential by nature and runs in this process.
 """
@@ -24,10 +24,9 @@ from functools import partial
 import cma
 import gymnasium as gym
 import numpy as np
+from nacpg_cosim.orchestration.engine import Engine, worker_cache
+from nacpg_cosim.rl.train import TrainConfig, make_env
 from scipy.optimize import minimize
-
-from orchestration.engine import Engine, worker_cache
-from rl.train import TrainConfig, make_env
 
 METHODS = ("random", "cma", "powell")
 PARALLEL_METHODS = ("random", "cma")

@@ -15,7 +15,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from orchestration.errors import ConfigError, CosimError
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
@@ -126,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from rl.train import RunError, TrainConfig, train
+    from nacpg_cosim.rl.train import RunError, TrainConfig, train
 
     overrides = {"seed": args.seed, "episodes": args.episodes,
                  "checkpoint_every": args.checkpoint_every, "hidden_width": args.hidden_width,
@@ -162,8 +162,8 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _train_seeds(args: argparse.Namespace, overrides: dict) -> int:
-    from rl.seeds import format_seed_table, train_seeds
-    from rl.train import RunError, TrainConfig
+    from nacpg_cosim.rl.seeds import format_seed_table, train_seeds
+    from nacpg_cosim.rl.train import RunError, TrainConfig
 
     excluded = [flag for flag, given in (("--seed", args.seed), ("--resume", args.resume))
                 if given is not None]
@@ -180,7 +180,7 @@ def _train_seeds(args: argparse.Namespace, overrides: dict) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from rl.evaluate import evaluate_run
+    from nacpg_cosim.rl.evaluate import evaluate_run
 
     _, table = evaluate_run(args.run_dir)
     print(table)
@@ -189,7 +189,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _optimize(args: argparse.Namespace) -> int:
-    from rl.evaluate import optimize_online, summarise_rows
+    from nacpg_cosim.rl.evaluate import optimize_online, summarise_rows
 
     rows = optimize_online(args.agent, args.actions)
     print(summarise_rows(rows))
@@ -198,11 +198,11 @@ def _optimize(args: argparse.Namespace) -> int:
 
 
 def _baseline(args: argparse.Namespace) -> int:
-    from orchestration.engine import Engine
-    from rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
-    from rl.evaluate import evaluate_gaits, format_table, load_run
-    from rl.swim import PAPER_INITIAL_GAIT
-    from rl.train import RunError, TrainConfig, check_env_kwargs, gait_from_names, load_state
+    from nacpg_cosim.orchestration.engine import Engine
+    from nacpg_cosim.rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
+    from nacpg_cosim.rl.evaluate import evaluate_gaits, format_table, load_run
+    from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
+    from nacpg_cosim.rl.train import RunError, TrainConfig, check_env_kwargs, gait_from_names, load_state
 
     gaits = {}
     if args.run is not None:
@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     if not args.verbose:  # Dask logs its cluster's every start and stop at INFO
         logging.getLogger("distributed").setLevel(logging.WARNING)
-    from rl.train import RunError
+    from nacpg_cosim.rl.train import RunError
 
     try:
         return COMMANDS[args.command](args)
@@ -269,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     """The console script: ``main``, then an exit that FMUs loaded on the way cannot crash."""
-    from orchestration.fmu import console_entry
+    from nacpg_cosim.orchestration.pythonfmu_exit import console_entry
 
     console_entry(main)
 

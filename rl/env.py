@@ -9,11 +9,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-
-from orchestration.build import DEFAULT_OUT
-from orchestration.errors import CosimError
-from rl.render import render_pose
-from rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
+from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.orchestration.errors import CosimError
+from nacpg_cosim.rl.render import render_pose
+from nacpg_cosim.rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
 
 logger = logging.getLogger(__name__)
 
@@ -122,7 +121,7 @@ class NacpgFishEnv(gym.Env):
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
     | `max_actions` | int | 30 | actions per episode |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
-    | `fmu_dir` | path | the per-user cache | where the FMUs are (`orchestration.build.DEFAULT_OUT`) |
+    | `fmu_dir` | path | the per-user cache | where the FMUs are (`nacpg_cosim.orchestration.build.DEFAULT_OUT`) |
     | `report_wall_time` | bool | True | put `cosim_wall_time` in the info (see below) |
     | `render_mode` | str | None | `"rgb_array"` |
 

@@ -9,10 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
+from nacpg_cosim.rl.train import CHECKPOINT, RunError, TrainConfig, gait_from_names, make_env, parameters_by_name
 from stable_baselines3 import DQN
-
-from rl.swim import PAPER_INITIAL_GAIT
-from rl.train import CHECKPOINT, RunError, TrainConfig, gait_from_names, make_env, parameters_by_name
 
 EVALUATION_WARMUP = 10.0
 """A gait is evaluated from rest after this many seconds of swimming [s] ..."""

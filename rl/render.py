@@ -7,8 +7,7 @@ import math
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-
-from rl.swim import FishSwim, GaitMeasurement
+from nacpg_cosim.rl.swim import FishSwim, GaitMeasurement
 
 LINKS = 4
 

@@ -25,10 +25,9 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
-
-from orchestration.engine import Engine
-from rl.evaluate import evaluate_run
-from rl.train import RunError, TrainConfig, check_env_kwargs, plot_training_curves, train
+from nacpg_cosim.orchestration.engine import Engine
+from nacpg_cosim.rl.evaluate import evaluate_run
+from nacpg_cosim.rl.train import RunError, TrainConfig, check_env_kwargs, plot_training_curves, train
 
 SUMMARIES = ("mean", "std", "min", "max")
 

@@ -10,19 +10,18 @@ periods with the fish package's metrics.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from orchestration import examples
-from orchestration.build import DEFAULT_OUT
-from orchestration.config import load_scenario, parse_variable_ref
-from orchestration.errors import CosimError
-from orchestration.execution import Execution
-from orchestration.observers import TimeSeriesRecorder
+from nacpg_cosim.fish import metrics
+from nacpg_cosim.orchestration import examples
+from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.orchestration.config import load_scenario, parse_variable_ref
+from nacpg_cosim.orchestration.errors import CosimError
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.observers import TimeSeriesRecorder
 
 GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
 """The CPG inputs a gait sets, in order."""
@@ -35,12 +34,6 @@ MEASURED = ("x", "y", "psi", "vx", "vy", "r", "u", "theta_1", "theta_2", "theta_
 """Fish outputs recorded during a swim."""
 SWIM_LENGTH = 1e6
 """Stop time given to the FMUs [s]: a swim may go on for as long as its caller steps it."""
-
-
-def fish_metrics():
-    """The fish package's metrics module, imported only once the FMUs are loaded: pythonfmu
-    shares the interpreter, and an FMU whose ``fish`` the host imported first runs the host's."""
-    return importlib.import_module("fish.metrics")
 
 
 @dataclass(frozen=True)
@@ -61,7 +54,6 @@ def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float,
     taken at the head point ``swing_point_offset`` metres ahead of the head's centre of mass.
     A head that did not move measures 0 for both.
     """
-    metrics = fish_metrics()
     start = float(time[0])
     x, y, psi = fish["x"], fish["y"], fish["psi"]
     try:

@@ -24,15 +24,14 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium.wrappers import RescaleObservation
+from nacpg_cosim import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
+from nacpg_cosim.orchestration.errors import ConfigError
+from nacpg_cosim.rl.env import NacpgFishEnv
+from nacpg_cosim.rl.swim import GAIT_VARIABLES, GaitMeasurement
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
-
-import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
-from orchestration.errors import ConfigError
-from rl.env import NacpgFishEnv
-from rl.swim import GAIT_VARIABLES, GaitMeasurement
 
 logger = logging.getLogger(__name__)
 
@@ -79,7 +78,7 @@ class TrainConfig:
     n_envs: int = 1
     """Envs stepped in parallel; above 1 they run in SB3 SubprocVecEnv worker processes."""
     env_kwargs: dict = field(default_factory=dict)
-    """Arguments of :class:`rl.env.NacpgFishEnv` (step sizes, times, reward weights, ...)."""
+    """Arguments of :class:`nacpg_cosim.rl.env.NacpgFishEnv` (step sizes, times, reward weights, ...)."""
 
     def validate(self) -> None:
         """Raise RunError listing every value that cannot be used."""

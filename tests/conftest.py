@@ -15,9 +15,9 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
-    """A folder with every built-in FMU, built by ``orchestration.build`` for this session: the
+    """A folder with every built-in FMU, built by ``nacpg_cosim.orchestration.build`` for this session: the
     native ones at the top (``NACPG.fmu``, ...), the pythonfmu ones under ``python/``."""
-    from orchestration.build import build_all
+    from nacpg_cosim.orchestration.build import build_all
 
     out = tmp_path_factory.mktemp("fmus")
     build_all(out)
@@ -48,8 +48,9 @@ def pytest_sessionfinish(session, exitstatus) -> None:
 
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config) -> None:
-    """Leave without interpreter teardown, where pythonfmu's FMUs can crash a finished session."""
-    if "status" in _SESSION:
-        from orchestration.fmu import exit_without_teardown
+    """A session that loaded pythonfmu FMUs ends without interpreter teardown, which their
+    wrapper can crash (see nacpg_cosim.orchestration.pythonfmu_exit); coverage data is saved first."""
+    from nacpg_cosim.orchestration.pythonfmu_exit import end_process, pythonfmu_loaded
 
-        exit_without_teardown(_SESSION["status"])
+    if "status" in _SESSION and pythonfmu_loaded():
+        end_process(_SESSION["status"])

@@ -9,10 +9,10 @@ the limited command held over the step that ended there.
 from __future__ import annotations
 
 import numpy as np
-from fish import model
-from fish.bodies import build_layout
-from fish.parameters import FishParameters
-from fish.swimmer import make_swimmer
+from nacpg_cosim.fish import model
+from nacpg_cosim.fish.bodies import build_layout
+from nacpg_cosim.fish.parameters import FishParameters
+from nacpg_cosim.fish.swimmer import make_swimmer
 
 SHAFT_ENERGY, DISSIPATED_ENERGY = 14, 15
 """State columns of the time integrals of shaft power and dissipation [J]."""

@@ -10,8 +10,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
-
-from orchestration.fmu import PYTHONFMU_MARKER, logging_callbacks
+from nacpg_cosim.orchestration.fmu import PYTHONFMU_MARKER, logging_callbacks
 
 __all__ = ["FMICallException", "Instance", "Instance3"]
 

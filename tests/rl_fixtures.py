@@ -7,8 +7,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
-
-from rl.swim import DEFAULT_SCENARIO
+from nacpg_cosim.rl.swim import DEFAULT_SCENARIO
 
 TINY_ENV = {"warmup_time": 1.0, "settle_time": 0.5, "measure_periods": 1, "max_actions": 3}
 """An episode of 6.5 simulated seconds (a few tens of ms): enough to exercise everything."""

@@ -7,12 +7,11 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from nacpg_cosim.orchestration import build, system
+from nacpg_cosim.orchestration.build import DIGEST_ENTRY, Component, build_component, is_current, source_digest
+from nacpg_cosim.orchestration.config import parse_scenario
+from nacpg_cosim.orchestration.errors import ConfigError
 from orch_fixtures import FIXTURES
-
-from orchestration import build, system
-from orchestration.build import DIGEST_ENTRY, Component, build_component, is_current, source_digest
-from orchestration.config import parse_scenario
-from orchestration.errors import ConfigError
 
 pytestmark = pytest.mark.integration
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 import os
 
 import pytest
-
-from orchestration.engine import Engine, worker_cache
+from nacpg_cosim.orchestration.engine import Engine, worker_cache
 
 
 def square_with_worker(x: int) -> tuple[int, int, int]:

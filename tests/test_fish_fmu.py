@@ -10,14 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fish.parameters import FishParameters, scalar_parameters
-from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 from fmi_host import FMICallException, Instance
 from fmpy import read_model_description
 from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
 from fmpy.validation import validate_fmu
-
-from orchestration.build import COMPONENTS
+from nacpg_cosim.fish.parameters import FishParameters, scalar_parameters
+from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
+from nacpg_cosim.orchestration.build import COMPONENTS
 
 pytestmark = pytest.mark.integration
 

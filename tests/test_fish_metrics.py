@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
-from fish import metrics
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from nacpg_cosim.fish import metrics
 
 STEP = 0.01
 

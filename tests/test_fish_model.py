@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from fish import kernel, model
-from fish.bodies import STATE_SIZE, build_layout, initial_state
-from fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
-from fish.servo import limit_command
-from fish.swimmer import CompiledSwimmer, ReferenceSwimmer, make_swimmer
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from nacpg_cosim.fish import kernel, model
+from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout, initial_state
+from nacpg_cosim.fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
+from nacpg_cosim.fish.servo import limit_command
+from nacpg_cosim.fish.swimmer import CompiledSwimmer, ReferenceSwimmer, make_swimmer
 
 DEFAULT = FishParameters()
 LAYOUT = build_layout(DEFAULT)

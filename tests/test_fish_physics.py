@@ -10,10 +10,13 @@ from functools import cache
 
 import numpy as np
 import pytest
-from fish import metrics, model
-from fish.bodies import build_layout
-from fish.parameters import FishParameters
-from fish.simulation import (
+from fish_physics_checks import assert_momentum_conserved, assert_work_balances_energy, momenta, record_states
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from nacpg_cosim.fish import metrics, model
+from nacpg_cosim.fish.bodies import build_layout
+from nacpg_cosim.fish.parameters import FishParameters
+from nacpg_cosim.fish.simulation import (
     PAPER_INITIAL_AMPLITUDES,
     PAPER_INITIAL_PHASE_LAGS,
     degrees,
@@ -21,10 +24,7 @@ from fish.simulation import (
     sinusoidal_gait,
     summarize,
 )
-from fish.swimmer import make_swimmer
-from fish_physics_checks import assert_momentum_conserved, assert_work_balances_energy, momenta, record_states
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from nacpg_cosim.fish.swimmer import make_swimmer
 
 DEFAULT = FishParameters()
 IDEAL_FLUID = FishParameters(drag_surge_coefficient=0.0, drag_normal_coefficient=0.0,

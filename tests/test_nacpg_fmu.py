@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmi_host import FMICallException, Instance
 from fmpy.validation import validate_fmu
-from nacpg import NACPG, HopfCPG, NacpgSettings, chain, fully_connected, phases_from_lags
+from nacpg_cosim.nacpg import NACPG, HopfCPG, NacpgSettings, chain, fully_connected, phases_from_lags
 
 pytestmark = pytest.mark.integration
 

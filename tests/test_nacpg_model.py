@@ -9,7 +9,7 @@ import pytest
 from cpg_measures import DT, amplitude_error, downward_crossings, record, upward_crossings
 from hypothesis import given
 from hypothesis import strategies as st
-from nacpg import (
+from nacpg_cosim.nacpg import (
     NACPG,
     OMEGA_MAX,
     RANGES,
@@ -410,7 +410,7 @@ def test_random_drastic_schedules_stay_finite_and_bounded(events, scheme):
 # -- transitions ---------------------------------------------------------------------------------
 @given(st.lists(st.tuples(st.integers(1, 80), st.floats(-3, 3), st.floats(0.1, 20)), min_size=1, max_size=8))
 def test_transitions_stay_between_start_and_target_and_arrive(retargets):
-    from nacpg.shaping import MIN_DURATION, Transition
+    from nacpg_cosim.nacpg.shaping import MIN_DURATION, Transition
 
     value = Transition(0.0)
     for steps, target, rate in retargets:

@@ -18,16 +18,16 @@ import struct
 
 import numpy as np
 import pytest
-from fish.model import OUTPUT_NAMES
-from fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
-from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, sinusoidal_gait
-from fish.swimmer import CompiledSwimmer, make_swimmer
 from fish_physics_checks import assert_momentum_conserved, assert_work_balances_energy, momenta, record_states
 from fmi_host import FMICallException, Instance
 from fmpy import extract
 from fmpy.fmi2 import fmi2Discard
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from nacpg_cosim.fish.model import OUTPUT_NAMES
+from nacpg_cosim.fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
+from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, sinusoidal_gait
+from nacpg_cosim.fish.swimmer import CompiledSwimmer, make_swimmer
 
 pytestmark = pytest.mark.integration
 

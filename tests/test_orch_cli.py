@@ -13,10 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.execution import Execution
 from orch_fixtures import write_scenario
-
-from orchestration import cli
-from orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
 
@@ -305,7 +304,7 @@ def test_an_earlier_runs_files_are_removed_and_a_failed_write_says_so(tmp_path, 
     def full(arrays, folder):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("orchestration.results.write_plots", full)
+    monkeypatch.setattr("nacpg_cosim.orchestration.results.write_plots", full)
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 1
     assert f"orchestrate run: writing the results in {out} failed: [Errno 28] No space left on device" in \
         capsys.readouterr().err
@@ -331,7 +330,7 @@ def test_an_interrupt_while_writing_leaves_no_cut_csv_and_no_summary(tmp_path, f
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused_naming_the_first(tmp_path, fixture_fmus, capsys):
-    from orchestration.results import prepare_folder
+    from nacpg_cosim.orchestration.results import prepare_folder
 
     out, scenario = tmp_path / "out", write_scenario(tmp_path, SCENARIO, fixture_fmus)
     with prepare_folder(out, "`orchestrate run first.yaml`"):

@@ -7,9 +7,8 @@ import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from orchestration.config import Scenario, VariableRef, parse_scenario
-from orchestration.errors import ConfigError, ErrorCode
+from nacpg_cosim.orchestration.config import Scenario, VariableRef, parse_scenario
+from nacpg_cosim.orchestration.errors import ConfigError, ErrorCode
 
 PAPER_EXAMPLE = textwrap.dedent("""\
     name: paper-initial-gait

@@ -6,13 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from nacpg_cosim.orchestration.config import load_scenario
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.ssp import export_ssp
+from nacpg_cosim.orchestration.system import resolve
 from orch_fixtures import require_fish, write_scenario
 from orch_libcosim import run_ssp_with_libcosim, run_with_libcosim
-
-from orchestration.config import load_scenario
-from orchestration.execution import Execution
-from orchestration.ssp import export_ssp
-from orchestration.system import resolve
 
 pytestmark = pytest.mark.integration
 

@@ -12,12 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.config import load_scenario, parse_assignment
+from nacpg_cosim.orchestration.errors import FmuCallError
+from nacpg_cosim.orchestration.execution import Execution
 from orch_fixtures import require_fish
-
-from orchestration import cli
-from orchestration.config import load_scenario, parse_assignment
-from orchestration.errors import FmuCallError
-from orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
 
@@ -158,8 +157,8 @@ def test_the_fish_swims_at_the_papers_initial_gait(tmp_path):
     assert window["from"] == 5.0 and window["to"] == 20.0
     assert window["mean_speed"] == pytest.approx(0.30, rel=0.05)
     assert window["lateral_velocity_swing"] == pytest.approx(0.127, rel=0.10)
-    from fish.parameters import FishParameters
-    from fish.simulation import simulate, sinusoidal_gait, summarize
+    from nacpg_cosim.fish.parameters import FishParameters
+    from nacpg_cosim.fish.simulation import simulate, sinusoidal_gait, summarize
 
     gait = sinusoidal_gait(np.radians([10, 15, 20, 25]), np.radians([30, 15, 15]), 1.0)
     alone = summarize(simulate(gait, 20.0), FishParameters(), 1.0)  # the same fish, no FMI

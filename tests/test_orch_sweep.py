@@ -17,10 +17,9 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from orchestration import cli
-from orchestration.metrics import WINDOW_METRICS
-from orchestration.sweep import (
+from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.metrics import WINDOW_METRICS
+from nacpg_cosim.orchestration.sweep import (
     Axis,
     CheckedConstraint,
     SweepTable,
@@ -30,7 +29,7 @@ from orchestration.sweep import (
     parse_vary,
     sample,
 )
-from orchestration.units import Quantity
+from nacpg_cosim.orchestration.units import Quantity
 
 pytestmark = pytest.mark.integration
 

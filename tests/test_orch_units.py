@@ -5,9 +5,8 @@ import math
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from orchestration.config import parse_assignment, parse_value
-from orchestration.units import UNITS, Quantity, UnitError, dimensions_match, parse_quantity
+from nacpg_cosim.orchestration.config import parse_assignment, parse_value
+from nacpg_cosim.orchestration.units import UNITS, Quantity, UnitError, dimensions_match, parse_quantity
 
 finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e12, max_value=1e12)
 

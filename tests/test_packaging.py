@@ -19,8 +19,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
-
-from orchestration import build
+from nacpg_cosim.orchestration import build
 
 pytestmark = [pytest.mark.packaging, pytest.mark.integration]
 

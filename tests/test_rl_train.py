@@ -12,9 +12,8 @@ import time
 
 import pytest
 import torch
+from nacpg_cosim.rl.train import TrainConfig, make_agent, make_vec_env, train
 from rl_fixtures import TINY_ENV, diverging_scenario, scratch_tmpdir  # noqa: F401
-
-from rl.train import TrainConfig, make_agent, make_vec_env, train
 
 pytestmark = pytest.mark.integration
 
@@ -88,7 +87,7 @@ def _checkpointed_episodes(run_dir) -> int:
 
 def test_a_killed_run_resumes_from_its_checkpoint(fmu_dir, tmp_path):
     run_dir = tmp_path / "run"
-    command = [sys.executable, "-m", "rl.cli", "train", "--out", str(run_dir), "--episodes",
+    command = [sys.executable, "-m", "nacpg_cosim.rl.cli", "train", "--out", str(run_dir), "--episodes",
                "1000", "--checkpoint-every", "2", "--env", f"fmu_dir={fmu_dir}",
                *(arg for k, v in TINY_ENV.items() for arg in ("--env", f"{k}={v}"))]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -104,7 +103,7 @@ def test_a_killed_run_resumes_from_its_checkpoint(fmu_dir, tmp_path):
     checkpointed = _checkpointed_episodes(run_dir)
     assert checkpointed >= 4
     target = checkpointed + 3
-    resumed = subprocess.run([sys.executable, "-m", "rl.cli", "train", "--resume", str(run_dir),
+    resumed = subprocess.run([sys.executable, "-m", "nacpg_cosim.rl.cli", "train", "--resume", str(run_dir),
                               "--episodes", str(target)], capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     after = episode_rows(run_dir)

@@ -3,10 +3,10 @@
 Pure Python (numpy only for analysis helpers); the FMU slaves in components/nacpg_fmu adapt it.
 """
 
-from nacpg.graph import Graph, chain, from_matrix, fully_connected, phases_from_lags
-from nacpg.hopf import HopfCPG
-from nacpg.limits import AMPLITUDE_MAX, OMEGA_MAX, RANGES
-from nacpg.model import NACPG, SCHEMES, NacpgSettings, angle_from_phase, constraint, phase_from_angle
+from .graph import Graph, chain, from_matrix, fully_connected, phases_from_lags
+from .hopf import HopfCPG
+from .limits import AMPLITUDE_MAX, OMEGA_MAX, RANGES
+from .model import NACPG, SCHEMES, NacpgSettings, angle_from_phase, constraint, phase_from_angle
 
 __all__ = [
     "AMPLITUDE_MAX", "Graph", "HopfCPG", "NACPG", "NacpgSettings", "OMEGA_MAX", "RANGES", "SCHEMES",

@@ -12,9 +12,9 @@ import cmath
 import math
 from collections.abc import Sequence
 
-from nacpg.graph import Graph
-from nacpg.limits import check
-from nacpg.model import TWO_PI, CoupledOscillators, _per
+from .graph import Graph
+from .limits import check
+from .model import TWO_PI, CoupledOscillators, _per
 
 
 class HopfCPG(CoupledOscillators):

@@ -38,9 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nacpg.graph import Graph
-from nacpg.limits import check
-from nacpg.shaping import Transition
+from .graph import Graph
+from .limits import check
+from .shaping import Transition
 
 TWO_PI = 2.0 * math.pi
 SCHEMES = ("precise", "paper")
