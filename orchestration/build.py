@@ -197,14 +197,20 @@ def build_component(component: Component, out_dir: Path) -> Path:
     sources while this one waited for the lock, that FMU is kept. A native component needs its
     python twin's model description: that FMU is built too, unless it is current.
     """
-    out_dir = Path(out_dir)
-    fmu = out_dir / f"{component.key}.fmu"
+    fmu = Path(out_dir) / f"{component.key}.fmu"
     before = _identity(fmu)
-    with build_lock(out_dir):
-        if _identity(fmu) != before and is_current(component, fmu):
-            logger.info("%s was built by another process meanwhile", fmu)
-            return fmu
-        return _build_locked(component, out_dir)
+    with build_lock(Path(out_dir)):
+        return _build_unless_built_meanwhile(component, Path(out_dir), before)
+
+
+def _build_unless_built_meanwhile(component: Component, out_dir: Path, before: tuple[int, int] | None) -> Path:
+    """Build, unless the FMU is no longer the file ``before`` and is current: another process
+    built it while this one waited for the lock."""
+    fmu = out_dir / f"{component.key}.fmu"
+    if _identity(fmu) != before and is_current(component, fmu):
+        logger.info("%s was built by another process meanwhile", fmu)
+        return fmu
+    return _build_locked(component, out_dir)
 
 
 def _build_locked(component: Component, out_dir: Path) -> Path:
@@ -276,5 +282,8 @@ def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None) -> li
         raise KeyError(f"unknown component(s) {unknown}; known: {sorted(COMPONENTS)}")
     # python twins first: a native build then finds its twin current instead of building it again
     ordered = sorted(selected, key=lambda name: not name.startswith("python/"))
-    built = {name: build_component(COMPONENTS[name], Path(out_dir)) for name in ordered}
+    out = Path(out_dir)
+    before = {name: _identity(out / f"{name}.fmu") for name in ordered}  # before waiting for the lock
+    with build_lock(out):
+        built = {name: _build_unless_built_meanwhile(COMPONENTS[name], out, before[name]) for name in ordered}
     return [built[name] for name in selected]

@@ -55,8 +55,8 @@ from fmpy.fmi3 import (
 )
 from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
-from nacpg_cosim.orchestration import pythonfmu_exit
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
+from nacpg_cosim.orchestration.pythonfmu_exit import RUNTIMES
 
 logger = logging.getLogger(__name__)
 
@@ -69,7 +69,7 @@ FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR = 1, 2, 3
 FMI_VERSIONS = ("2.0", "3.0")
 PYTHONFMU_MARKER = "resources/slavemodule.txt"
 """The file that makes an FMU a pythonfmu (or pythonfmu3) one."""
-PYTHONFMU_RUNTIMES = ("pythonfmu", "pythonfmu3")
+PYTHONFMU_RUNTIMES = RUNTIMES
 """The runtime packages pythonfmu and pythonfmu3 bundle in every FMU they build."""
 INTEGER_RANGES = {f"{sign}Int{bits}": ((0, 2**bits - 1) if sign else (-2**(bits - 1), 2**(bits - 1) - 1))
                   for sign in ("", "U") for bits in (8, 16, 32, 64)}
@@ -323,7 +323,6 @@ class FmuModel:
         """A new instance; see :class:`FmuInstance` for ``end_requests``."""
         if self.python_modules:
             self.claim_bundled_modules()
-            pythonfmu_exit.note_loaded()
         return FmuInstance(self, instance_name, fmi_call_logger, end_requests)
 
     def claim_bundled_modules(self) -> None:

@@ -9,10 +9,12 @@ refers to have been freed; glibc then aborts the finished process ("corrupted do
 list", "free(): corrupted unsorted chunks"; reported with fmpy as NTNU-IHB/PythonFMU#228), and a
 run that succeeded exits with status 134. Native FMUs never load that wrapper.
 
-So a process that instantiated a pythonfmu FMU (:func:`note_loaded`, called by
-:mod:`nacpg_cosim.orchestration.fmu`) ends with :func:`os._exit` after flushing its output, its
-logging and, when it runs under ``coverage run``, its coverage data; any other process exits
-normally. Nothing here imports fmpy: the command-line entry points use it without loading FMUs.
+So a process that has instantiated a pythonfmu FMU, through whichever host (fmpy, libcosim), ends
+with :func:`os._exit` after flushing its output, its logging and, when it runs under
+``coverage run``, its coverage data; any other process exits normally. Such a process is told by
+its ``sys.modules``: every pythonfmu slave imports its runtime package, ``pythonfmu`` (or
+``pythonfmu3``), into the host's interpreter. Nothing here imports fmpy: the command-line entry
+points use this module whether or not they load FMUs.
 """
 
 from __future__ import annotations
@@ -23,23 +25,18 @@ import sys
 from collections.abc import Callable
 from typing import NoReturn
 
-_loaded = False
-
-
-def note_loaded() -> None:
-    """Record that this process has instantiated a pythonfmu FMU."""
-    global _loaded
-    _loaded = True
+RUNTIMES = ("pythonfmu", "pythonfmu3")
+"""The packages a pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) slave imports."""
 
 
 def pythonfmu_loaded() -> bool:
-    """Whether this process has instantiated a pythonfmu FMU."""
-    return _loaded
+    """Whether this process has instantiated a pythonfmu FMU (or imported its runtime)."""
+    return any(runtime in sys.modules for runtime in RUNTIMES)
 
 
 def end_process(status: int) -> NoReturn:
     """Exit with ``status``: without the interpreter's teardown if a pythonfmu FMU was loaded."""
-    if not _loaded:
+    if not pythonfmu_loaded():
         sys.exit(status)
     _save_coverage()
     logging.shutdown()

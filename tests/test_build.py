@@ -1,8 +1,12 @@
-"""orchestrate build: the FMUs carry the digest of their sources, and stale ones are rebuilt."""
+"""orchestrate build: the FMUs carry the digest of their sources, stale ones are rebuilt, and builds
+running at once into one folder build each FMU once and never leave half a zip."""
 
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
+import time
 import zipfile
 from pathlib import Path
 
@@ -58,3 +62,53 @@ def test_a_scenario_rebuilds_a_stale_builtin_and_validate_names_it(component, tm
         system.fmu_path("OrchGain", scenario, fmu_dir, build_missing=False)
     assert is_current(component, system.fmu_path("OrchGain", scenario, fmu_dir, build_missing=True))
     assert Path(first).stat().st_mtime_ns != built
+
+
+CONCURRENT_BUILD = """
+import logging, sys, time, zipfile
+from pathlib import Path
+from nacpg_cosim.orchestration.build import build_all
+
+out, ready, go = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
+logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
+ready.touch()
+while not go.exists():  # every process starts building at the same moment
+    time.sleep(0.01)
+for fmu in build_all(out, ["python/HopfCPG", "HopfCPG", "fmi3/HopfCPG"]):
+    with zipfile.ZipFile(fmu) as archive:  # read at once, while the others may still be building
+        assert archive.testzip() is None, fmu
+"""
+
+
+def test_processes_building_one_empty_folder_at_once_build_each_fmu_once(tmp_path):
+    out, processes = tmp_path / "fmus", []
+    for index in range(4):
+        ready = tmp_path / f"ready-{index}"
+        processes.append((ready, subprocess.Popen(
+            [sys.executable, "-c", CONCURRENT_BUILD, str(out), str(ready), str(tmp_path / "go")],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))
+    while not all(ready.exists() for ready, _ in processes):
+        time.sleep(0.01)
+    (tmp_path / "go").touch()
+    logs = [process.communicate(timeout=600)[0] for _, process in processes]
+    assert [process.returncode for _, process in processes] == [0, 0, 0, 0], logs
+    built = [line for log in logs for line in log.splitlines() if line.startswith("built ")]
+    assert sorted(built) == sorted(f"built {out / name}.fmu" for name in ("python/HopfCPG", "HopfCPG", "fmi3/HopfCPG"))
+    fmus = sorted(out.rglob("*.fmu"))
+    assert [path.relative_to(out).as_posix() for path in fmus] == ["HopfCPG.fmu", "fmi3/HopfCPG.fmu",
+                                                                   "python/HopfCPG.fmu"]
+    for fmu in fmus:
+        with zipfile.ZipFile(fmu) as archive:
+            names = archive.namelist()
+            assert archive.testzip() is None and len(names) == len(set(names)), fmu
+        assert is_current(build.COMPONENTS[fmu.relative_to(out).with_suffix("").as_posix()], fmu)
+    assert sorted(path.name for path in out.rglob("*") if path.is_file()) == sorted(
+        [build.LOCK_FILE, "HopfCPG.fmu", "HopfCPG.fmu", "HopfCPG.fmu"])  # no temporary file left
+
+
+def test_a_failed_build_leaves_no_fmu_and_no_temporary_file(tmp_path):
+    broken = tmp_path / "orch_broken.py"
+    broken.write_text("raise ImportError('no such slave')\n")
+    with pytest.raises(RuntimeError, match="building OrchBroken.fmu failed"):
+        build_component(Component("OrchBroken", broken), tmp_path / "fmus")
+    assert [path.name for path in (tmp_path / "fmus").rglob("*")] == [build.LOCK_FILE]

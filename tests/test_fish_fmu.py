@@ -16,7 +16,7 @@ from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
 from fmpy.validation import validate_fmu
 from nacpg_cosim.fish.parameters import FishParameters, scalar_parameters
 from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
-from nacpg_cosim.orchestration.build import COMPONENTS
+from nacpg_cosim.orchestration.build import COMPONENTS, COMPONENTS_DIR
 
 pytestmark = pytest.mark.integration
 
@@ -81,9 +81,10 @@ def test_variables_are_those_of_the_issue_and_of_the_docstring(description):
     start = {v.name: float(v.start) for v in description.modelVariables if v.causality == "parameter"}
     assert start["head.mass"] == 1.41 and start["link_2.height"] == 0.085
     script = Path(COMPONENTS["RoboticFish"].script)
-    doc = subprocess.run(  # a child process: the host must never import an FMU's script
+    doc = subprocess.run(  # a child process, with the bundled names where the FMU build stages them
         [sys.executable, "-c", f"import {script.stem}; print({script.stem}.RoboticFish.__doc__)"],
-        cwd=script.parent, capture_output=True, text=True, check=True).stdout
+        cwd=script.parent, capture_output=True, text=True, check=True,
+        env={**os.environ, "PYTHONPATH": str(COMPONENTS_DIR)}).stdout
     rows = re.findall(r"^    \| ([\w.]+) \| (input|output|parameter) \| (\w+) \| ([^|]*) \|", doc,
                       re.MULTILINE)
     assert [name for name, *_ in rows] == [v.name for v in description.modelVariables]

@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
+import nacpg_cosim.nacpg.model
 import numpy as np
 import pytest
 from fmi_host import FMICallException, Instance
 from fmpy.validation import validate_fmu
 from nacpg_cosim.nacpg import NACPG, HopfCPG, NacpgSettings, chain, fully_connected, phases_from_lags
+from nacpg_cosim.orchestration.build import COMPONENTS, build_component
 
 pytestmark = pytest.mark.integration
 
@@ -53,6 +61,14 @@ def model_outputs(model) -> list[float]:
     return [*model.theta, *model.x, *model.y]
 
 
+def assert_bundled_copy_ran(instance: Instance) -> None:
+    """A pythonfmu FMU ran the nacpg in an FMU's resources, not the host's nacpg_cosim.nacpg, so a
+    comparison with the pure model compares two copies."""
+    if not instance.native:
+        bundled = sys.modules["nacpg.model"]
+        assert bundled is not nacpg_cosim.nacpg.model and Path(bundled.__file__).parts[-3] == "resources"
+
+
 def run_both(instance: Instance, model: NACPG, steps: int = 260) -> float:
     """Run the schedule through the FMU and the pure model; the largest output difference."""
     lags = [START[f"dphi_{k}"] for k in (1, 2, 3)]
@@ -94,6 +110,7 @@ def test_model_description_declares_units_ranges_and_the_10ms_step(flavour_dir):
 def test_fmu_gives_the_pure_models_outputs_through_fmpy(flavour_dir, scheme, topology, graph):
     instance = Instance(flavour_dir / "NACPG.fmu", {**START, "scheme": scheme, "topology": topology})
     assert run_both(instance, model_like(START, scheme, graph)) <= 1e-12
+    assert_bundled_copy_ran(instance)
     instance.close()
 
 
@@ -256,3 +273,65 @@ def test_nacpg_starts_from_rest_unless_told_otherwise(flavour_dir, from_rest):
     assert min(map(abs, on_cycle[1:])) > 0.01  # joint 1 starts at phase 0
     assert theta == ([0.0] * 4 if from_rest else on_cycle)
     instance.close()
+
+
+BUNDLED_RUN = """
+import json, sys
+import nacpg_cosim.nacpg.model  # the host's model, imported before any FMU
+from nacpg_cosim.orchestration.errors import ConfigError
+from nacpg_cosim.orchestration.fmu import FmuModel
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+
+sys.path.insert(0, sys.argv[3])
+from test_nacpg_fmu import JOINTS, START, model_like
+
+patched, genuine = FmuModel(sys.argv[1]), FmuModel(sys.argv[2])
+instance = patched.instantiate("cpg")
+for name, value in START.items():
+    instance.set_value(patched.variables[name], value)
+instance.setup_experiment(0.0)
+instance.enter_initialization_mode()
+instance.exit_initialization_mode()
+for k in range(50):
+    instance.do_step(k * 0.01, 0.01)
+model = model_like(START)
+model.step(50)
+try:
+    genuine.instantiate("genuine")
+    refusal = ""
+except ConfigError as error:
+    refusal = error.problems[0].message
+print(json.dumps({"fmu": [instance.get_value(patched.variables[f"theta_{k}"]) for k in JOINTS],
+                  "host": model.theta, "bundled": sys.modules["nacpg.model"].__file__,
+                  "host_file": nacpg_cosim.nacpg.model.__file__, "unzipped": str(patched.unzip_dir),
+                  "refusal": refusal}))
+instance.free()
+end_process(0)
+"""
+
+
+def test_a_pythonfmu_fmu_runs_its_own_bundled_model_even_after_the_host_imported_it(fmu_dir, tmp_path):
+    """An FMU built from a copy of nacpg whose joint angles are doubled: run in a process that has
+    imported the host's nacpg_cosim.nacpg first, it gives twice the host's angles, so it ran its
+    own copy; the genuine FMU, which bundles another nacpg, is then refused by name."""
+    patched = tmp_path / "nacpg"
+    shutil.copytree(COMPONENTS["python/NACPG"].project_files[0], patched)
+    source = (patched / "model.py").read_text()
+    doubled = source.replace("return [a * y for a, y in zip(self._gain, self.y)]",
+                             "return [2.0 * a * y for a, y in zip(self._gain, self.y)]")
+    assert doubled != source
+    (patched / "model.py").write_text(doubled)
+    component = dataclasses.replace(COMPONENTS["python/NACPG"],
+                                    project_files=(patched, *COMPONENTS["python/NACPG"].project_files[1:]))
+    fmu = build_component(component, tmp_path / "fmus")
+    genuine = fmu_dir / "python" / "NACPG.fmu"
+    result = subprocess.run([sys.executable, "-c", BUNDLED_RUN, str(fmu), str(genuine), str(Path(__file__).parent)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    run = json.loads(result.stdout.splitlines()[-1])
+    assert max(abs(angle) for angle in run["host"]) > 0.05  # the joints did move
+    assert np.max(np.abs(np.subtract(run["fmu"], np.multiply(2.0, run["host"])))) <= 1e-12
+    assert Path(run["bundled"]).is_relative_to(run["unzipped"])
+    assert Path(run["host_file"]) == Path(nacpg_cosim.nacpg.model.__file__)
+    assert run["refusal"].startswith(f"{genuine.resolve()} and {fmu.resolve()} bundle different versions "
+                                     "of the Python module 'nacpg'"), run["refusal"]

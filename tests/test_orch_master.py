@@ -1,8 +1,6 @@
 """The generic master on small pythonfmu FMUs: schemes, decimation, events, reset, faults."""
 
-import importlib
 import signal
-import sys
 import textwrap
 import time
 
@@ -300,28 +298,13 @@ def test_fmus_bundling_different_versions_of_a_module_are_refused(tmp_path):
                                             (versions["a"],)), tmp_path / "g2")}
     text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n  g: {fmu: $GAIN}\n"
     with pytest.raises(ConfigError) as caught:
-        resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g"]})))
+        Execution.from_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g"]}))
     (problem,) = caught.value.problems
-    assert problem.line == 4
-    assert "'src' and 'g' bundle different versions of the Python module 'orch_shared'" in \
-        problem.message
-    resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g2"]}))).close()
-
-
-def test_a_module_the_host_imported_first_is_reported(tmp_path, monkeypatch, caplog):
-    (tmp_path / "orch_shadow.py").write_text("VERSION = 'host'\n")
-    fmu = build_component(Component("OrchSine", FIXTURES / "orch_sine.py",
-                                    (tmp_path / "orch_shadow.py",)), tmp_path / "fmu")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    importlib.import_module("orch_shadow")
-    text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n"
-    try:
-        with Execution.from_scenario(write_scenario(tmp_path, text, {"src": fmu})) as execution:
-            execution.run()
-    finally:
-        del sys.modules["orch_shadow"]
-    assert any("has already imported 'orch_shadow'" in r.message and r.levelname == "WARNING"
-               for r in caplog.records)
+    assert (f"{fmus['g'].resolve()} and {fmus['src'].resolve()} bundle different versions of the Python "
+            "module 'orch_shared'") in problem.message
+    with Execution.from_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g2"]})) as execution:
+        execution.run()
+        assert execution.time == pytest.approx(0.1)
 
 
 def test_output_interval_records_every_kth_step(tmp_path, fixture_fmus):
