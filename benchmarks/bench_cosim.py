@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 from empty_fmu import build_native_empty_fmu
+
 from nacpg_cosim.orchestration.build import DEFAULT_OUT, build_all
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution

@@ -15,13 +15,13 @@ without Python by benchmarks/kernel_floor.c, compiled here (cc -O2 -ffp-contract
 FMU): the median ns of each call and the ratio doStep / floor (goal: close to 1); then the
 kernel's first-call compile time (into a fresh folder) and the cost of one right-hand side in the
 numpy reference and in the kernel. A benchmark, not a test:
-``python benchmarks/bench_fish.py [--cycles N] [--floor-calls N]``. FMUs are timed before this
-process imports the fish package, so the pythonfmu FMU runs its own shipped copy.
+``python benchmarks/bench_fish.py [--cycles N] [--floor-calls N]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import statistics
 import subprocess
 import sys
@@ -29,9 +29,14 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from empty_fmu import build_native_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
+
+from nacpg_cosim.fish import kernel, model
+from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout, initial_state
+from nacpg_cosim.fish.parameters import FishParameters
 from nacpg_cosim.orchestration.build import COMPONENTS, COMPONENTS_DIR, build_component
 from nacpg_cosim.orchestration.native import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
@@ -118,9 +123,6 @@ def time_fmus(cycles: int, scratch: Path) -> Timed:
 
 def time_floor(fish: Timed, calls: int, scratch: Path) -> None:
     """The native doStep and the kernel's fish_advance for one 10 ms step, both timed in C."""
-    from nacpg_cosim.fish.bodies import build_layout
-    from nacpg_cosim.fish.parameters import FishParameters
-
     packed = scratch / "packed.txt"
     packed.write_text("".join(f"{float(value)!r}\n" for value in build_layout(FishParameters()).packed()))
     driver = scratch / "kernel_floor"
@@ -143,13 +145,6 @@ def time_floor(fish: Timed, calls: int, scratch: Path) -> None:
 
 
 def time_kernel(scratch: Path) -> None:
-    import ctypes
-
-    import numpy as np
-    from nacpg_cosim.fish import kernel, model
-    from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout, initial_state
-    from nacpg_cosim.fish.parameters import FishParameters
-
     seconds = kernel.compile_kernel(scratch / "fresh" / kernel.library_name())
     print(f"kernel compile (cc {' '.join(kernel.FLAGS)}): {seconds:.3f} s")
     loaded = kernel.load_kernel()

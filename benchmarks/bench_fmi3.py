@@ -15,6 +15,7 @@ import statistics
 from pathlib import Path
 
 from bench_cosim import PAPER, STOP_TIME, timed_runs
+
 from nacpg_cosim.orchestration.build import DEFAULT_OUT, build_all
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution

@@ -21,6 +21,7 @@ from pathlib import Path
 from empty_fmu import build_native_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
+
 from nacpg_cosim.nacpg import NACPG, NacpgSettings, chain, fully_connected
 from nacpg_cosim.orchestration.build import build_all
 

@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import yaml
+
 from nacpg_cosim.orchestration.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process

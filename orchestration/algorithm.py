@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from nacpg_cosim.orchestration.errors import FmuCallError
 from nacpg_cosim.orchestration.fmu import FmuInstance, RealPort, Variable
 from nacpg_cosim.orchestration.system import Connection

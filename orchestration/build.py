@@ -43,6 +43,7 @@ from importlib import resources
 from pathlib import Path
 
 import platformdirs
+
 from nacpg_cosim.orchestration import native
 
 logger = logging.getLogger(__name__)

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
 

@@ -55,6 +55,7 @@ from fmpy.fmi3 import (
 )
 from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
+
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
 from nacpg_cosim.orchestration.pythonfmu_exit import RUNTIMES
 

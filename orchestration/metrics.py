@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+
 from nacpg_cosim.fish import parameters, simulation
 
 FISH_MODEL = "RoboticFish"

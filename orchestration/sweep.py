@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
+
 from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Problem

@@ -24,9 +24,10 @@ from functools import partial
 import cma
 import gymnasium as gym
 import numpy as np
+from scipy.optimize import minimize
+
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.rl.train import TrainConfig, make_env
-from scipy.optimize import minimize
 
 METHODS = ("random", "cma", "powell")
 PARALLEL_METHODS = ("random", "cma")

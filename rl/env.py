@@ -9,6 +9,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
 from nacpg_cosim.orchestration.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.rl.render import render_pose

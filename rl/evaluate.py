@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from stable_baselines3 import DQN
+
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 from nacpg_cosim.rl.train import CHECKPOINT, RunError, TrainConfig, gait_from_names, make_env, parameters_by_name
-from stable_baselines3 import DQN
 
 EVALUATION_WARMUP = 10.0
 """A gait is evaluated from rest after this many seconds of swimming [s] ..."""

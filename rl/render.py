@@ -7,6 +7,7 @@ import math
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
 from nacpg_cosim.rl.swim import FishSwim, GaitMeasurement
 
 LINKS = 4

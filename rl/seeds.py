@@ -25,6 +25,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.rl.evaluate import evaluate_run
 from nacpg_cosim.rl.train import RunError, TrainConfig, check_env_kwargs, plot_training_curves, train

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from nacpg_cosim.fish import metrics
 from nacpg_cosim.orchestration import examples
 from nacpg_cosim.orchestration.build import DEFAULT_OUT

@@ -24,14 +24,15 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium.wrappers import RescaleObservation
-from nacpg_cosim import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
-from nacpg_cosim.orchestration.errors import ConfigError
-from nacpg_cosim.rl.env import NacpgFishEnv
-from nacpg_cosim.rl.swim import GAIT_VARIABLES, GaitMeasurement
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from nacpg_cosim import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
+from nacpg_cosim.orchestration.errors import ConfigError
+from nacpg_cosim.rl.env import NacpgFishEnv
+from nacpg_cosim.rl.swim import GAIT_VARIABLES, GaitMeasurement
 
 logger = logging.getLogger(__name__)
 

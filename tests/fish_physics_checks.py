@@ -9,6 +9,7 @@ the limited command held over the step that ended there.
 from __future__ import annotations
 
 import numpy as np
+
 from nacpg_cosim.fish import model
 from nacpg_cosim.fish.bodies import build_layout
 from nacpg_cosim.fish.parameters import FishParameters

@@ -3,16 +3,28 @@ FMI 2.0 (:class:`Instance`) or FMI 3.0 co-simulation (:class:`Instance3`)."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
+
 from nacpg_cosim.orchestration.fmu import PYTHONFMU_MARKER, logging_callbacks
 
-__all__ = ["FMICallException", "Instance", "Instance3"]
+__all__ = ["FMICallException", "Instance", "Instance3", "assert_bundled_copy_ran"]
+
+
+def assert_bundled_copy_ran(instance: Instance, host_module: ModuleType) -> None:
+    """A pythonfmu FMU ran its own bundled copy of ``host_module`` (``nacpg_cosim.nacpg.model``
+    -> ``nacpg.model`` in an FMU's resources), not the host's: a comparison of the FMU with the
+    pure model compares two copies of the model. Nothing to check for a native FMU."""
+    if not instance.native:
+        bundled = sys.modules[host_module.__name__.removeprefix("nacpg_cosim.")]
+        assert bundled is not host_module and Path(bundled.__file__).parts[-3] == "resources", bundled
 
 
 class Instance:

@@ -17,8 +17,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from nacpg_cosim.orchestration.build import COMPONENTS, Component, build_component
 from pythonfmu.builder import FmuBuilder
+
+from nacpg_cosim.orchestration.build import COMPONENTS, Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
 

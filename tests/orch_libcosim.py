@@ -15,6 +15,7 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimManipulator import CosimManipulator
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
+
 from nacpg_cosim.orchestration.system import System
 
 NANOSECONDS = 1_000_000_000

@@ -7,6 +7,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+
 from nacpg_cosim.rl.swim import DEFAULT_SCENARIO
 
 TINY_ENV = {"warmup_time": 1.0, "settle_time": 0.5, "measure_periods": 1, "max_actions": 3}

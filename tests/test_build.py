@@ -11,11 +11,12 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from orch_fixtures import FIXTURES
+
 from nacpg_cosim.orchestration import build, system
 from nacpg_cosim.orchestration.build import DIGEST_ENTRY, Component, build_component, is_current, source_digest
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.errors import ConfigError
-from orch_fixtures import FIXTURES
 
 pytestmark = pytest.mark.integration
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 import pytest
+
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 
 

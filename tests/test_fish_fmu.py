@@ -10,10 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmi_host import FMICallException, Instance
+from fmi_host import FMICallException, Instance, assert_bundled_copy_ran
 from fmpy import read_model_description
 from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
 from fmpy.validation import validate_fmu
+
+import nacpg_cosim.fish.swimmer
 from nacpg_cosim.fish.parameters import FishParameters, scalar_parameters
 from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 from nacpg_cosim.orchestration.build import COMPONENTS, COMPONENTS_DIR
@@ -99,6 +101,7 @@ def test_outputs_equal_the_pure_model(fish):
     expected = np.column_stack([pure[n][1:] for n in names])
     assert np.abs(fmu_rows - expected).max() <= 1e-12
     assert fmu_rows[-1, 0] > 0.2  # it swam
+    assert_bundled_copy_ran(fish, nacpg_cosim.fish.swimmer)
 
 
 def test_libcosim_runs_the_pythonfmu_flavour_with_libpython_preloaded(fmu_dir, tmp_path):

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from nacpg_cosim.fish import kernel, model
 from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout, initial_state
 from nacpg_cosim.fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar

@@ -13,6 +13,7 @@ import pytest
 from fish_physics_checks import assert_momentum_conserved, assert_work_balances_energy, momenta, record_states
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from nacpg_cosim.fish import metrics, model
 from nacpg_cosim.fish.bodies import build_layout
 from nacpg_cosim.fish.parameters import FishParameters

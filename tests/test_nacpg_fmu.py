@@ -10,11 +10,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import nacpg_cosim.nacpg.model
 import numpy as np
 import pytest
-from fmi_host import FMICallException, Instance
+from fmi_host import FMICallException, Instance, assert_bundled_copy_ran
 from fmpy.validation import validate_fmu
+
+import nacpg_cosim.nacpg.model
 from nacpg_cosim.nacpg import NACPG, HopfCPG, NacpgSettings, chain, fully_connected, phases_from_lags
 from nacpg_cosim.orchestration.build import COMPONENTS, build_component
 
@@ -61,14 +62,6 @@ def model_outputs(model) -> list[float]:
     return [*model.theta, *model.x, *model.y]
 
 
-def assert_bundled_copy_ran(instance: Instance) -> None:
-    """A pythonfmu FMU ran the nacpg in an FMU's resources, not the host's nacpg_cosim.nacpg, so a
-    comparison with the pure model compares two copies."""
-    if not instance.native:
-        bundled = sys.modules["nacpg.model"]
-        assert bundled is not nacpg_cosim.nacpg.model and Path(bundled.__file__).parts[-3] == "resources"
-
-
 def run_both(instance: Instance, model: NACPG, steps: int = 260) -> float:
     """Run the schedule through the FMU and the pure model; the largest output difference."""
     lags = [START[f"dphi_{k}"] for k in (1, 2, 3)]
@@ -110,7 +103,7 @@ def test_model_description_declares_units_ranges_and_the_10ms_step(flavour_dir):
 def test_fmu_gives_the_pure_models_outputs_through_fmpy(flavour_dir, scheme, topology, graph):
     instance = Instance(flavour_dir / "NACPG.fmu", {**START, "scheme": scheme, "topology": topology})
     assert run_both(instance, model_like(START, scheme, graph)) <= 1e-12
-    assert_bundled_copy_ran(instance)
+    assert_bundled_copy_ran(instance, nacpg_cosim.nacpg.model)
     instance.close()
 
 

@@ -9,6 +9,7 @@ import pytest
 from cpg_measures import DT, amplitude_error, downward_crossings, record, upward_crossings
 from hypothesis import given
 from hypothesis import strategies as st
+
 from nacpg_cosim.nacpg import (
     NACPG,
     OMEGA_MAX,

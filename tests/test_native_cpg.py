@@ -17,8 +17,9 @@ from fmi_host import FMICallException, Instance
 from fmpy import extract
 from hypothesis import given, seed, settings
 from hypothesis import strategies as st
-from nacpg_cosim.nacpg import RANGES, HopfCPG, chain, fully_connected, phases_from_lags
 from test_nacpg_fmu import JOINTS, OUTPUTS, apply_to_model, model_like, model_outputs
+
+from nacpg_cosim.nacpg import RANGES, HopfCPG, chain, fully_connected, phases_from_lags
 
 pytestmark = pytest.mark.integration
 

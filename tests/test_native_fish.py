@@ -24,6 +24,7 @@ from fmpy import extract
 from fmpy.fmi2 import fmi2Discard
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+
 from nacpg_cosim.fish.model import OUTPUT_NAMES
 from nacpg_cosim.fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
 from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, sinusoidal_gait

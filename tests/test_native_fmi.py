@@ -15,6 +15,7 @@ from fmi_host import FMICallException, Instance
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
+
 from nacpg_cosim.orchestration.fmu import logging_callbacks
 
 pytestmark = pytest.mark.integration

@@ -22,10 +22,11 @@ import numpy as np
 import pytest
 from fmi_host import Instance3
 from fmpy import extract, read_model_description
+from orch_fixtures import write_scenario
+
 from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.system import resolve
-from orch_fixtures import write_scenario
 
 pytestmark = pytest.mark.integration
 

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from orch_fixtures import write_scenario
+
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.execution import Execution
-from orch_fixtures import write_scenario
 
 pytestmark = pytest.mark.integration
 

@@ -7,6 +7,7 @@ import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from nacpg_cosim.orchestration.config import Scenario, VariableRef, parse_scenario
 from nacpg_cosim.orchestration.errors import ConfigError, ErrorCode
 

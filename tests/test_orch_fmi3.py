@@ -8,12 +8,13 @@ import zipfile
 import fmpy
 import numpy as np
 import pytest
+from orch_fixtures import build_fmi3_fixture, description_only_fmu, write_scenario
+
 from nacpg_cosim.orchestration.cli import main
 from nacpg_cosim.orchestration.config import load_scenario, parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.ssp import export_ssp
 from nacpg_cosim.orchestration.system import resolve
-from orch_fixtures import build_fmi3_fixture, description_only_fmu, write_scenario
 
 pytestmark = pytest.mark.integration
 

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from orch_fixtures import FIXTURES, write_scenario
+
 from nacpg_cosim.orchestration.build import Component, build_component
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.system import resolve
 from nacpg_cosim.orchestration.units import UNITS, UnitError
-from orch_fixtures import FIXTURES, write_scenario
 
 pytestmark = pytest.mark.integration
 

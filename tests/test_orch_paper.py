@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from orch_fixtures import require_fish
+
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.config import load_scenario, parse_assignment
 from nacpg_cosim.orchestration.errors import FmuCallError
 from nacpg_cosim.orchestration.execution import Execution
-from orch_fixtures import require_fish
 
 pytestmark = pytest.mark.integration
 

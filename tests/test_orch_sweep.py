@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.metrics import WINDOW_METRICS
 from nacpg_cosim.orchestration.sweep import (

@@ -5,6 +5,7 @@ import math
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from nacpg_cosim.orchestration.config import parse_assignment, parse_value
 from nacpg_cosim.orchestration.units import UNITS, Quantity, UnitError, dimensions_match, parse_quantity
 

@@ -19,6 +19,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
+
 from nacpg_cosim.orchestration import build
 
 pytestmark = [pytest.mark.packaging, pytest.mark.integration]
@@ -59,8 +60,12 @@ def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind,
     here.mkdir()
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
     env.update(XDG_CACHE_HOME=str(tmp_path / "cache"), MPLBACKEND="Agg")
-    found = json.loads(run([python, "-c", "import json; from orchestration import build; print(json.dumps("
-                                          "[str(build.COMPONENTS_DIR), build.DEFAULT_OUT.name]))"], here, env))
+    found = json.loads(run([python, "-c", "import json; from nacpg_cosim.orchestration import build; "
+                                          "print(json.dumps([str(build.COMPONENTS_DIR), build.DEFAULT_OUT.name]))"],
+                           here, env))
+    bundled_names = run([python, "-c", "import importlib.util as util; print([name for name in ('nacpg', 'fish', "
+                                       "'fmu_support', 'orchestration', 'rl') if util.find_spec(name)])"], here, env)
+    assert bundled_names.strip() == "[]"  # one package, nacpg_cosim: no installed module has an FMU's names
     assert Path(found[0]).is_relative_to(site)  # the installed sources, not the checkout's
     assert found[1] == build.DEFAULT_OUT.name  # the same digests as the checkout's sources
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 
 import pytest
-from nacpg_cosim.rl import cli
 from rl_fixtures import env_args, scratch_tmpdir  # noqa: F401
+
+from nacpg_cosim.rl import cli
 
 pytestmark = pytest.mark.integration
 

@@ -10,11 +10,12 @@ import json
 
 import numpy as np
 import pytest
+from rl_fixtures import TINY_ENV, env_args, scratch_tmpdir  # noqa: F401
+
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.rl import cli
 from nacpg_cosim.rl.baseline import PARALLEL_METHODS, run_baseline, score_gaits
 from nacpg_cosim.rl.train import TrainConfig, make_env, train
-from rl_fixtures import TINY_ENV, env_args, scratch_tmpdir  # noqa: F401
 
 pytestmark = pytest.mark.integration
 

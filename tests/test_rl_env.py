@@ -9,10 +9,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gymnasium_check_env
-from nacpg_cosim import rl  # noqa: F401  (registers the env)
-from nacpg_cosim.rl.env import NOOP, NacpgFishEnv, action_meaning
 from rl_fixtures import TINY_ENV, deg, diverging_scenario, scratch_tmpdir  # noqa: F401
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from nacpg_cosim import rl  # noqa: F401  (registers the env)
+from nacpg_cosim.rl.env import NOOP, NacpgFishEnv, action_meaning
 
 pytestmark = pytest.mark.integration
 

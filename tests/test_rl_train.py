@@ -12,8 +12,9 @@ import time
 
 import pytest
 import torch
-from nacpg_cosim.rl.train import TrainConfig, make_agent, make_vec_env, train
 from rl_fixtures import TINY_ENV, diverging_scenario, scratch_tmpdir  # noqa: F401
+
+from nacpg_cosim.rl.train import TrainConfig, make_agent, make_vec_env, train
 
 pytestmark = pytest.mark.integration
 
