@@ -327,22 +327,11 @@ class FmuModel:
         return FmuInstance(self, instance_name, fmi_call_logger, end_requests)
 
     def claim_bundled_modules(self) -> None:
-        """Make sure this pythonfmu FMU can run beside those already instantiated in the process.
-
-        pythonfmu imports an FMU's modules by name (its slave script, its project packages) into
-        the one interpreter of the process, so two FMUs that bundle a module of the same name
-        share whichever copy was imported first. That is right only if both bundle the same
-        files: otherwise ConfigError names both FMUs and the module. (The host's own code is
-        ``nacpg_cosim.*`` and never takes an FMU's place.)
-        """
-        for module, digest in self.python_modules.items():
-            first_digest, first = _BUNDLED.get(module, (digest, self.path))
-            if first_digest != digest:
-                raise ConfigError([Problem(
-                    f"{self.path} and {first} bundle different versions of the Python module '{module}': "
-                    f"pythonfmu imports both into this process's one interpreter, where {first.name} "
-                    f"has loaded its copy first, so {self.path.name} would run that one; build both "
-                    "from the same sources, or run them in separate processes")])
+        """Register the Python modules this pythonfmu FMU brings into the process, after
+        :func:`bundled_conflict` found none that clashes; ConfigError if one does."""
+        conflict = bundled_conflict(self)
+        if conflict is not None:
+            raise ConfigError([Problem(conflict)])
         for module, digest in self.python_modules.items():
             _BUNDLED.setdefault(module, (digest, self.path))
 
@@ -351,6 +340,28 @@ class FmuModel:
         if self._unzip_dir is not None:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
+
+
+def bundled_conflict(model: FmuModel, neighbours: Sequence[FmuModel] = ()) -> str | None:
+    """Why the pythonfmu FMU ``model`` cannot run beside ``neighbours`` and the FMUs already
+    instantiated in this process; None if it can.
+
+    pythonfmu imports an FMU's modules by name (its slave script, its project packages) into
+    the one interpreter of the process, so two FMUs that bundle a module of the same name share
+    whichever copy was imported first. That is right only if both bundle the same files. (The
+    host's own code is ``nacpg_cosim.*`` and never takes an FMU's place.)
+    """
+    seen = dict(_BUNDLED)
+    for neighbour in neighbours:
+        for module, digest in neighbour.python_modules.items():
+            seen.setdefault(module, (digest, neighbour.path))
+    for module, digest in model.python_modules.items():
+        first_digest, first = seen.get(module, (digest, model.path))
+        if first_digest != digest:
+            return (f"{model.path} and {first} bundle different versions of the Python module '{module}': "
+                    f"pythonfmu imports both into the one interpreter of a process, where {model.path.name} "
+                    f"would run the copy of {first.name}; build both from the same sources")
+    return None
 
 
 HotCalls = tuple[Callable[[float, float], None], Callable[["RealPort"], None], Callable[["RealPort"], None]]

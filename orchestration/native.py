@@ -259,7 +259,8 @@ def compile_binary(sources: Path, identifier: str, target: Path) -> None:
 def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str, target: Path,
                  digest_entry: str, fmi_version: str = "2.0") -> Path:
     """The native FMU ``target`` of FMI ``fmi_version`` for the component whose pythonfmu build
-    is ``python_fmu``."""
+    is ``python_fmu``: packed into a temporary file beside ``target`` and moved into place, so a
+    reader finds the old FMU, the new one or none, never half a zip."""
     with zipfile.ZipFile(python_fmu) as archive:
         python_description = archive.read("modelDescription.xml")
     identifier = ElementTree.fromstring(python_description).find("CoSimulation").get("modelIdentifier")

@@ -16,7 +16,7 @@ from pathlib import Path
 from nacpg_cosim.orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
 from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.fmu import FmuModel, Variable
+from nacpg_cosim.orchestration.fmu import FmuModel, Variable, bundled_conflict
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
@@ -287,6 +287,10 @@ class _Checker:
                     f"{model.default_step:g} s step, which does not divide its communication "
                     f"step {step:g} s (step_size {self.scenario.step_size:g} s x decimation "
                     f"{config.decimation})", config.line)
+            conflict = bundled_conflict(model, [spec.model for spec in self.components.values()])
+            if conflict is not None:  # left out: it cannot be instantiated in this process
+                self.problem(f"component '{config.name}': {conflict}", config.line)
+                continue
             self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
                                                          ())
         return list(models.values())

@@ -14,6 +14,7 @@ from nacpg_cosim.orchestration.build import Component, build_component
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.fmu import FmuModel
 from nacpg_cosim.orchestration.system import resolve
 from nacpg_cosim.orchestration.units import UNITS, UnitError
 
@@ -298,14 +299,21 @@ def test_fmus_bundling_different_versions_of_a_module_are_refused(tmp_path):
             "g2": build_component(Component("OrchGain", FIXTURES / "orch_gain.py",
                                             (versions["a"],)), tmp_path / "g2")}
     text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n  g: {fmu: $GAIN}\n"
-    with pytest.raises(ConfigError) as caught:
-        Execution.from_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g"]}))
+    clash = (f"{fmus['g'].resolve()} and {fmus['src'].resolve()} bundle different versions of the Python module "
+             "'orch_shared'")
+    with pytest.raises(ConfigError) as caught:  # found by the check, with its line
+        resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g"]})))
     (problem,) = caught.value.problems
-    assert (f"{fmus['g'].resolve()} and {fmus['src'].resolve()} bundle different versions of the Python "
-            "module 'orch_shared'") in problem.message
+    assert problem.line == 4 and problem.message.startswith(f"component 'g': {clash}")
     with Execution.from_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g2"]})) as execution:
         execution.run()
         assert execution.time == pytest.approx(0.1)
+    with pytest.raises(ConfigError) as caught:  # and once src runs, by any later check or instance
+        resolve(load_scenario(write_scenario(tmp_path, "stop_time: 0.1\ncomponents:\n  g: {fmu: $g}\n", fmus)))
+    assert caught.value.problems[0].message.startswith(
+        f"component 'g': {fmus['g'].resolve()} and {fmus['src'].resolve()} bundle different versions")
+    with pytest.raises(ConfigError, match="bundle different versions of the Python module 'orch_shared'"):
+        FmuModel(fmus["g"]).instantiate("g")
 
 
 def test_output_interval_records_every_kth_step(tmp_path, fixture_fmus):
