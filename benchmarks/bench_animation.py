@@ -18,9 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from fish import animation
-from fish.parameters import FishParameters
-from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
+from nacpg_cosim.fish import animation
+from nacpg_cosim.fish.parameters import FishParameters
+from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 
 GOAL = 3.0
 """Seconds a 20 s run's animation may cost."""

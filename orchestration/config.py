@@ -34,8 +34,8 @@ from typing import Any
 
 import yaml
 
-from orchestration.errors import ConfigError, Problem
-from orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
+from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 MAX_STEPS = 10**9
@@ -110,7 +110,7 @@ class Scenario:
 
     name: str
     stop_time: float | None
-    """[s]; None: the FMUs' DefaultExperiment stopTime (:func:`orchestration.system.resolve`
+    """[s]; None: the FMUs' DefaultExperiment stopTime (:func:`nacpg_cosim.orchestration.system.resolve`
     fills it in, as it does ``step_size`` and ``start_time``)."""
     components: tuple[ComponentConfig, ...]
     step_size: float | None = None

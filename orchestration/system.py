@@ -1,7 +1,7 @@
 """A scenario resolved against its FMUs: every file, name, causality, unit, range and step checked.
 
 :func:`resolve` reads each FMU's model description (without extracting it) and collects every
-problem before raising one :class:`~orchestration.errors.ConfigError`, each with the line of the
+problem before raising one :class:`~nacpg_cosim.orchestration.errors.ConfigError`, each with the line of the
 scenario file it comes from.
 """
 
@@ -14,11 +14,11 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
-from orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref, span_problem
-from orchestration.errors import ConfigError, Problem
-from orchestration.fmu import INTEGER_RANGES, FmuModel, Variable
-from orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
+from nacpg_cosim.orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
+from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref, span_problem
+from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.fmu import INTEGER_RANGES, FmuModel, Variable, bundled_conflict
+from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
 
@@ -306,9 +306,12 @@ class _Checker:
             missing = model.platform_problem()
             if missing:
                 self.problem(f"component '{config.name}': {missing}", config.line)
+            conflict = bundled_conflict(model, [spec.model for spec in self.components.values()])
+            if conflict is not None:  # left out: it cannot be instantiated in this process
+                self.problem(f"component '{config.name}': {conflict}", config.line)
+                continue
             self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
                                                          ())
-        self.shared_modules()
         return list(models.values())
 
     def default_experiment(self) -> None:
@@ -365,22 +368,6 @@ class _Checker:
                     f"{model.default_step:g} s step, which does not divide its communication "
                     f"step {step:g} s (step_size {self.scenario.step_size:g} s x decimation "
                     f"{config.decimation})", config.line)
-
-    def shared_modules(self) -> None:
-        """pythonfmu FMUs share one interpreter: a module two of them bundle must be the same."""
-        seen: dict[str, tuple[str, str]] = {}
-        for config in self.scenario.components:
-            spec = self.components.get(config.name)
-            if spec is None:
-                continue
-            for module, digest in spec.model.python_modules.items():
-                first, first_digest = seen.setdefault(module, (config.name, digest))
-                if first_digest != digest:
-                    self.problem(
-                        f"components '{first}' and '{config.name}' bundle different versions of "
-                        f"the Python module '{module}'; pythonfmu runs both in one interpreter, "
-                        "so both would use whichever loads first: rebuild them from the same "
-                        "sources", config.line)
 
     def connections(self) -> list[Connection]:
         found = []

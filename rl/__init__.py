@@ -7,4 +7,4 @@ episode is the paper's 30 actions, counted by the ``TimeLimit`` wrapper that ``g
 
 from gymnasium.envs.registration import register
 
-register(id="nacpg/FishSwim-v0", entry_point="rl.env:NacpgFishEnv", max_episode_steps=30)
+register(id="nacpg/FishSwim-v0", entry_point="nacpg_cosim.rl.env:NacpgFishEnv", max_episode_steps=30)

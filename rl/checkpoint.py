@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3 import DQN
 
-from rl.config import RunError
+from nacpg_cosim.rl.config import RunError
 
 CHECKPOINT = "checkpoint"
 EPISODE_COLUMNS = ("episode", "timesteps", "episodic_return", "mean_reward", "final_speed",

@@ -16,8 +16,8 @@ import typing
 from importlib import metadata
 from pathlib import Path
 
-from orchestration.errors import ConfigError, CosimError
-from rl.config import RunError, TrainConfig, env_arguments, field_docs
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError
+from nacpg_cosim.rl.config import RunError, TrainConfig, env_arguments, field_docs
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
@@ -165,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from rl.train import train
+    from nacpg_cosim.rl.train import train
 
     given = given_config(args)
     if args.seeds is not None:
@@ -198,7 +198,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _train_seeds(args: argparse.Namespace, given: dict) -> int:
-    from rl.seeds import format_seed_table, train_seeds
+    from nacpg_cosim.rl.seeds import format_seed_table, train_seeds
 
     excluded = [flag for flag, given in (("--seed", args.seed), ("--resume", args.resume))
                 if given is not None]
@@ -214,7 +214,7 @@ def _train_seeds(args: argparse.Namespace, given: dict) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from rl.evaluate import evaluate_run
+    from nacpg_cosim.rl.evaluate import evaluate_run
 
     _, table = evaluate_run(args.run_dir)
     print(table)
@@ -223,7 +223,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _optimize(args: argparse.Namespace) -> int:
-    from rl.evaluate import optimize_online, summarise_rows
+    from nacpg_cosim.rl.evaluate import optimize_online, summarise_rows
 
     rows = optimize_online(args.agent, args.actions)
     print(summarise_rows(rows))
@@ -232,13 +232,13 @@ def _optimize(args: argparse.Namespace) -> int:
 
 
 def _baseline(args: argparse.Namespace) -> int:
-    from orchestration.engine import Engine
-    from rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
-    from rl.checkpoint import load_state
-    from rl.evaluate import evaluate_gaits, format_table, load_run
-    from rl.factory import check_env_kwargs
-    from rl.gait import gait_from_names
-    from rl.swim import PAPER_INITIAL_GAIT
+    from nacpg_cosim.orchestration.engine import Engine
+    from nacpg_cosim.rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
+    from nacpg_cosim.rl.checkpoint import load_state
+    from nacpg_cosim.rl.evaluate import evaluate_gaits, format_table, load_run
+    from nacpg_cosim.rl.factory import check_env_kwargs
+    from nacpg_cosim.rl.gait import gait_from_names
+    from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
     gaits = {}
     if args.run is not None:
@@ -303,7 +303,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     """The console script: ``main``, then an exit that FMUs loaded on the way cannot crash."""
-    from orchestration.fmu import console_entry
+    from nacpg_cosim.orchestration.pythonfmu_exit import console_entry
 
     console_entry(main)
 

@@ -13,7 +13,7 @@ import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rl.env import NacpgFishEnv
+from nacpg_cosim.rl.env import NacpgFishEnv
 
 
 class RunError(ValueError):

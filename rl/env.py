@@ -10,10 +10,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from orchestration.build import DEFAULT_OUT
-from orchestration.errors import CosimError
-from rl.render import render_pose
-from rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
+from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.orchestration.errors import CosimError
+from nacpg_cosim.rl.render import render_pose
+from nacpg_cosim.rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
 
 logger = logging.getLogger(__name__)
 
@@ -85,7 +85,7 @@ class NacpgFishEnv(gym.Env):
     The fish starts from rest on `options["parameters"]` (rad) when `reset` is given them, else
     on `initial_parameters`: a reset is a function of its options alone (the env keeps no
     memory across episodes, and draws nothing at random). The paper's reset, on the best gait
-    measured so far, is the optimiser's memory: :class:`rl.wrappers.ResetToBestGait` passes it
+    measured so far, is the optimiser's memory: :class:`nacpg_cosim.rl.wrappers.ResetToBestGait` passes it
     as these options. It swims `warmup_time` seconds, then the first speed is measured like a
     step's. The co-simulation restarts by fmi2Reset: the FMUs are neither extracted nor
     instantiated again.
@@ -124,7 +124,7 @@ class NacpgFishEnv(gym.Env):
     | `min_speed` | float | 0.0 | a speed below this terminates (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
-    | `fmu_dir` | path | the per-user cache | where the FMUs are (`orchestration.build.DEFAULT_OUT`) |
+    | `fmu_dir` | path | the per-user cache | where the FMUs are (`nacpg_cosim.orchestration.build.DEFAULT_OUT`) |
     | `report_wall_time` | bool | False | put `cosim_wall_time` in the info |
     | `render_mode` | str | None | `"rgb_array"` |
 
@@ -139,7 +139,7 @@ class NacpgFishEnv(gym.Env):
 
     ## Version History
     * v0: initial version; the time limit is the registration's `max_episode_steps`, and the
-      best-gait reset moved to :class:`rl.wrappers.ResetToBestGait`.
+      best-gait reset moved to :class:`nacpg_cosim.rl.wrappers.ResetToBestGait`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}

@@ -12,13 +12,13 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
-from rl.checkpoint import CHECKPOINT
-from rl.config import RunError, TrainConfig
-from rl.env import SWING_POINT_OFFSET
-from rl.factory import make_env
-from rl.gait import gait_from_names, parameters_by_name
-from rl.render import body_geometry, fish_animation
-from rl.swim import PAPER_INITIAL_GAIT
+from nacpg_cosim.rl.checkpoint import CHECKPOINT
+from nacpg_cosim.rl.config import RunError, TrainConfig
+from nacpg_cosim.rl.env import SWING_POINT_OFFSET
+from nacpg_cosim.rl.factory import make_env
+from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
+from nacpg_cosim.rl.render import body_geometry, fish_animation
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
 EVALUATION_WARMUP = 10.0
 """A gait is evaluated from rest after this many seconds of swimming [s] ..."""
@@ -40,7 +40,7 @@ class GaitEvaluation:
     surge_speed: np.ndarray
     """The head's forward speed u over the swim [m/s]."""
     recorded: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-    """Every recorded fish output over the swim (``rl.swim.MEASURED``), by name."""
+    """Every recorded fish output over the swim (``nacpg_cosim.rl.swim.MEASURED``), by name."""
 
     def summary(self) -> dict:
         """The figures, without the curve (for JSON)."""

@@ -7,10 +7,10 @@ import numpy as np
 from gymnasium.wrappers import RescaleObservation
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
-from orchestration.errors import ConfigError
-from rl.config import RunError, TrainConfig
-from rl.wrappers import ResetToBestGait
+from nacpg_cosim import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
+from nacpg_cosim.orchestration.errors import ConfigError
+from nacpg_cosim.rl.config import RunError, TrainConfig
+from nacpg_cosim.rl.wrappers import ResetToBestGait
 
 ENV_ID = "nacpg/FishSwim-v0"
 

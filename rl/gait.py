@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from rl.swim import GAIT_VARIABLES
+from nacpg_cosim.rl.swim import GAIT_VARIABLES
 
 
 def parameters_by_name(parameters: np.ndarray) -> dict[str, float]:

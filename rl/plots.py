@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from rl.checkpoint import read_episodes
+from nacpg_cosim.rl.checkpoint import read_episodes
 
 
 def plot_training_curves(runs: dict[str, Path], path: Path, reference: tuple[str, float] | None = None,

@@ -7,14 +7,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from rl.swim import FishSwim, GaitMeasurement
+from nacpg_cosim.rl.swim import FishSwim, GaitMeasurement
 
 LINKS = 4
 
 
 def fish_animation():
     """The fish package's animation module, imported only once the FMUs are loaded (see
-    :func:`rl.swim.fish_metrics`)."""
+    :func:`nacpg_cosim.rl.swim.fish_metrics`)."""
     return importlib.import_module("fish.animation")
 
 

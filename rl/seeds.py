@@ -26,12 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestration.engine import Engine
-from rl.config import RunError, TrainConfig
-from rl.evaluate import evaluate_run
-from rl.factory import check_env_kwargs
-from rl.plots import plot_training_curves
-from rl.train import train
+from nacpg_cosim.orchestration.engine import Engine
+from nacpg_cosim.rl.config import RunError, TrainConfig
+from nacpg_cosim.rl.evaluate import evaluate_run
+from nacpg_cosim.rl.factory import check_env_kwargs
+from nacpg_cosim.rl.plots import plot_training_curves
+from nacpg_cosim.rl.train import train
 
 SUMMARIES = ("mean", "std", "min", "max")
 

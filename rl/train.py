@@ -6,9 +6,9 @@ Markdown table), ``checkpoint/`` (model, replay buffer and run state, every
 ``checkpoint_every`` episodes), ``best_parameters.json`` and ``training_curve.png``
 (Fig. 9(a)); ``train(config, run_dir, resume=True)`` continues it from its checkpoint.
 
-Reading order: :mod:`rl.config` (the configuration), :mod:`rl.factory` (the envs),
-:mod:`rl.wrappers` (the reset to the best gait), :mod:`rl.gait`, then this module (the agent,
-the per-episode log, the loop), :mod:`rl.checkpoint` and :mod:`rl.plots`.
+Reading order: :mod:`nacpg_cosim.rl.config` (the configuration), :mod:`nacpg_cosim.rl.factory` (the envs),
+:mod:`nacpg_cosim.rl.wrappers` (the reset to the best gait), :mod:`nacpg_cosim.rl.gait`, then this module (the agent,
+the per-episode log, the loop), :mod:`nacpg_cosim.rl.checkpoint` and :mod:`nacpg_cosim.rl.plots`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import VecEnv
 
-from rl.checkpoint import (
+from nacpg_cosim.rl.checkpoint import (
     EPISODE_COLUMNS,
     RunState,
     latest_checkpoint,
@@ -36,11 +36,11 @@ from rl.checkpoint import (
     save_checkpoint,
     truncate_episodes_csv,
 )
-from rl.config import TrainConfig
-from rl.factory import check_env_kwargs, episode_steps, make_vec_env
-from rl.gait import gait_from_names, parameters_by_name
-from rl.plots import plot_training_curve
-from rl.swim import GaitMeasurement
+from nacpg_cosim.rl.config import TrainConfig
+from nacpg_cosim.rl.factory import check_env_kwargs, episode_steps, make_vec_env
+from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
+from nacpg_cosim.rl.plots import plot_training_curve
+from nacpg_cosim.rl.swim import GaitMeasurement
 
 logger = logging.getLogger(__name__)
 

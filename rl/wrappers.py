@@ -7,7 +7,7 @@ import math
 import gymnasium as gym
 import numpy as np
 
-from rl.swim import GaitMeasurement
+from nacpg_cosim.rl.swim import GaitMeasurement
 
 
 class ResetToBestGait(gym.Wrapper):

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from orchestration.engine import Engine, worker_cache
+from nacpg_cosim.orchestration.engine import Engine, worker_cache
 
 
 def square_with_worker(x: int) -> tuple[int, int, int]:

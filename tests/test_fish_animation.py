@@ -7,10 +7,11 @@ import math
 
 import numpy as np
 import pytest
-from fish import animation, metrics
-from fish.parameters import FishParameters
-from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 from PIL import Image
+
+from nacpg_cosim.fish import animation, metrics
+from nacpg_cosim.fish.parameters import FishParameters
+from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 
 PARAMS = FishParameters()
 RECORDED = animation.RECORDED_OUTPUTS + animation.VELOCITY_OUTPUTS

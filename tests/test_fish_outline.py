@@ -8,13 +8,14 @@ import math
 
 import numpy as np
 import pytest
-from fish import model
-from fish.bodies import STATE_SIZE, build_layout
-from fish.outline import HEAD_POINTS, BodyGeometry, body_outline
-from fish.parameters import FishParameters, get_scalar, with_scalar
-from fish.simulation import simulate, sinusoidal_gait
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from nacpg_cosim.fish import model
+from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout
+from nacpg_cosim.fish.outline import HEAD_POINTS, BodyGeometry, body_outline
+from nacpg_cosim.fish.parameters import FishParameters, get_scalar, with_scalar
+from nacpg_cosim.fish.simulation import simulate, sinusoidal_gait
 
 angle = st.floats(-math.radians(60), math.radians(60))
 pose = st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-2 * math.pi, 2 * math.pi),

@@ -16,7 +16,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from orchestration.fmu import logging_callbacks
+from nacpg_cosim.orchestration.fmu import logging_callbacks
 
 pytestmark = pytest.mark.integration
 

@@ -24,9 +24,9 @@ from fmi_host import Instance3
 from fmpy import extract, read_model_description
 from orch_fixtures import write_scenario
 
-from orchestration.config import load_scenario
-from orchestration.execution import Execution
-from orchestration.system import resolve
+from nacpg_cosim.orchestration.config import load_scenario
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.system import resolve
 
 pytestmark = pytest.mark.integration
 

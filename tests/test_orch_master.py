@@ -1,8 +1,6 @@
 """The generic master on small pythonfmu FMUs: schemes, decimation, events, reset, faults."""
 
-import importlib
 import signal
-import sys
 import textwrap
 import time
 
@@ -12,12 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from orch_fixtures import FIXTURES, write_scenario
 
-from orchestration.build import Component, build_component
-from orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
-from orchestration.errors import ConfigError, CosimError, FmuCallError
-from orchestration.execution import Execution
-from orchestration.system import resolve
-from orchestration.units import UNITS, UnitError
+from nacpg_cosim.orchestration.build import Component, build_component
+from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.fmu import FmuModel
+from nacpg_cosim.orchestration.system import resolve
+from nacpg_cosim.orchestration.units import UNITS, UnitError
 
 pytestmark = pytest.mark.integration
 
@@ -301,29 +300,21 @@ def test_fmus_bundling_different_versions_of_a_module_are_refused(tmp_path):
             "g2": build_component(Component("OrchGain", FIXTURES / "orch_gain.py",
                                             (versions["a"],)), tmp_path / "g2")}
     text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n  g: {fmu: $GAIN}\n"
-    with pytest.raises(ConfigError) as caught:
+    clash = (f"{fmus['g'].resolve()} and {fmus['src'].resolve()} bundle different versions of the Python module "
+             "'orch_shared'")
+    with pytest.raises(ConfigError) as caught:  # found by the check, with its line
         resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g"]})))
     (problem,) = caught.value.problems
-    assert problem.line == 4
-    assert "'src' and 'g' bundle different versions of the Python module 'orch_shared'" in \
-        problem.message
-    resolve(load_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g2"]}))).close()
-
-
-def test_a_module_the_host_imported_first_is_reported(tmp_path, monkeypatch, caplog):
-    (tmp_path / "orch_shadow.py").write_text("VERSION = 'host'\n")
-    fmu = build_component(Component("OrchSine", FIXTURES / "orch_sine.py",
-                                    (tmp_path / "orch_shadow.py",)), tmp_path / "fmu")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    importlib.import_module("orch_shadow")
-    text = "stop_time: 0.1\ncomponents:\n  src: {fmu: $src}\n"
-    try:
-        with Execution.from_scenario(write_scenario(tmp_path, text, {"src": fmu})) as execution:
-            execution.run()
-    finally:
-        del sys.modules["orch_shadow"]
-    assert any("has already imported 'orch_shadow'" in r.message and r.levelname == "WARNING"
-               for r in caplog.records)
+    assert problem.line == 4 and problem.message.startswith(f"component 'g': {clash}")
+    with Execution.from_scenario(write_scenario(tmp_path, text, {**fmus, "GAIN": fmus["g2"]})) as execution:
+        execution.run()
+        assert execution.time == pytest.approx(0.1)
+    with pytest.raises(ConfigError) as caught:  # and once src runs, by any later check or instance
+        resolve(load_scenario(write_scenario(tmp_path, "stop_time: 0.1\ncomponents:\n  g: {fmu: $g}\n", fmus)))
+    assert caught.value.problems[0].message.startswith(
+        f"component 'g': {fmus['g'].resolve()} and {fmus['src'].resolve()} bundle different versions")
+    with pytest.raises(ConfigError, match="bundle different versions of the Python module 'orch_shared'"):
+        FmuModel(fmus["g"]).instantiate("g")
 
 
 def test_output_interval_records_every_kth_step(tmp_path, fixture_fmus):

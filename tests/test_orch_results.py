@@ -18,9 +18,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from orch_fixtures import write_scenario
 
-from orchestration import cli
-from orchestration.execution import Execution
-from orchestration.observers import CsvStream, TimeSeriesRecorder
+from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.observers import CsvStream, TimeSeriesRecorder
 
 pytestmark = pytest.mark.integration
 
@@ -304,8 +304,8 @@ UNIT_DEFINITIONS = """\
 def unit_starts(tmp_path, start: str):
     from orch_fixtures import description_only_fmu
 
-    from orchestration.config import load_scenario
-    from orchestration.system import check
+    from nacpg_cosim.orchestration.config import load_scenario
+    from nacpg_cosim.orchestration.system import check
 
     fmu = description_only_fmu(tmp_path, "Units3", "\n".join(
         f'<Float64 name="{name}" valueReference="{k}" causality="parameter" variability="tunable" start="0"'
@@ -381,7 +381,7 @@ def test_export_ssp_types_the_connectors_of_every_type(tmp_path, fixture_fmus):
 
 def test_a_run_whose_initialization_fails_leaves_a_summary_saying_failed(tmp_path, fixture_fmus, capsys,
                                                                           monkeypatch):
-    from orchestration.errors import FmuCallError
+    from nacpg_cosim.orchestration.errors import FmuCallError
 
     def refuse(self, start=()):
         raise FmuCallError("fmi2ExitInitializationMode", 3, "g", 0.0, ["cannot start"])

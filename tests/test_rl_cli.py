@@ -13,8 +13,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from rl_fixtures import env_args, scratch_tmpdir  # noqa: F401
 
-from rl import cli
-from rl.config import TrainConfig, field_docs
+from nacpg_cosim.rl import cli
+from nacpg_cosim.rl.config import TrainConfig, field_docs
 
 pytestmark = pytest.mark.integration
 

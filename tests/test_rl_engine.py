@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from rl_fixtures import TINY_ENV, env_args, scratch_tmpdir  # noqa: F401
 
-from orchestration.engine import Engine
-from rl import cli
-from rl.baseline import PARALLEL_METHODS, run_baseline, score_gaits
-from rl.config import TrainConfig
-from rl.factory import make_env
-from rl.train import train
+from nacpg_cosim.orchestration.engine import Engine
+from nacpg_cosim.rl import cli
+from nacpg_cosim.rl.baseline import PARALLEL_METHODS, run_baseline, score_gaits
+from nacpg_cosim.rl.config import TrainConfig
+from nacpg_cosim.rl.factory import make_env
+from nacpg_cosim.rl.train import train
 
 pytestmark = pytest.mark.integration
 

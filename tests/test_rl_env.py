@@ -13,10 +13,10 @@ from gymnasium.utils.env_checker import check_env as gymnasium_check_env
 from rl_fixtures import TINY_ENV, deg, diverging_scenario, scratch_tmpdir  # noqa: F401
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-import rl  # noqa: F401  (registers the env)
-from rl.env import NOOP, NacpgFishEnv, action_meaning
-from rl.swim import PAPER_INITIAL_GAIT, GaitMeasurement
-from rl.wrappers import ResetToBestGait
+from nacpg_cosim import rl  # noqa: F401  (registers the env)
+from nacpg_cosim.rl.env import NOOP, NacpgFishEnv, action_meaning
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, GaitMeasurement
+from nacpg_cosim.rl.wrappers import ResetToBestGait
 
 pytestmark = pytest.mark.integration
 

@@ -8,14 +8,14 @@ import pytest
 from PIL import Image
 from rl_fixtures import env_args, scratch_tmpdir  # noqa: F401
 
-from rl import cli
-from rl.evaluate import EVALUATION_PERIODS, EVALUATION_WARMUP
+from nacpg_cosim.rl import cli
+from nacpg_cosim.rl.evaluate import EVALUATION_PERIODS, EVALUATION_WARMUP
 
 pytestmark = pytest.mark.integration
 
 
 def test_evaluate_writes_the_gaits_side_by_side(fmu_dir, tmp_path):
-    from fish.animation import FPS, SCENE_SIZE
+    from nacpg_cosim.fish.animation import FPS, SCENE_SIZE
 
     run = tmp_path / "run"
     assert cli.main(["train", "--episodes", "2", "--out", str(run), *env_args(fmu_dir)]) == 0
