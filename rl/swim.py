@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,21 +45,59 @@ def fish_metrics():
 
 
 @dataclass(frozen=True)
+class SwingDefinition:
+    """Which V_range: the frame its lateral velocity is taken in and the head point.
+
+    ``frame`` is ``"head"`` (across the head's axis: what an IMU fixed to the head reads) or
+    ``"world"`` (perpendicular to the mean path); ``point`` a named head point
+    (``"centre_of_mass"``, ``"joint_1"``, ``"nose"``, see ``fish.metrics.head_point_offset``) or
+    an offset ahead of the centre of mass along the head's axis [m].
+    """
+
+    frame: str = "head"
+    point: str | float = "centre_of_mass"
+
+    @property
+    def label(self) -> str:
+        """``"head frame, centre_of_mass"``, ``"world frame, -0.08 m"``, ..."""
+        point = self.point if isinstance(self.point, str) else f"{self.point:+g} m"
+        return f"{self.frame} frame, {point}"
+
+    def offset(self, head_length: float, head_joint_offset: float) -> float:
+        """The point's distance ahead of the head's centre of mass [m]."""
+        if isinstance(self.point, str):
+            return fish_metrics().head_point_offset(self.point, head_length, head_joint_offset)
+        return float(self.point)
+
+    def measure(self, time: np.ndarray, fish: Mapping[str, np.ndarray], period: float,
+                offset: float) -> float:
+        """V_range of a recorded window (from its first sample) at the head point ``offset`` [m/s]."""
+        return fish_metrics().velocity_swing(time, fish["x"], fish["y"], fish["psi"], fish["vx"],
+                                             fish["vy"], fish["r"], period, float(time[0]),
+                                             self.frame, offset)
+
+
+WORLD_FRAME_CENTRE_OF_MASS = SwingDefinition("world", "centre_of_mass")
+"""V_range as the fish metrics and the orchestrator's summaries have always read it."""
+
+
+@dataclass(frozen=True)
 class GaitMeasurement:
     """What one gait gave over whole periods."""
 
     speed: float
     """Mean speed along the mean path, negative when the head moves backwards [m/s]."""
     lateral_swing: float
-    """V_range: peak-to-peak head velocity perpendicular to the mean path [m/s]."""
+    """V_range: peak-to-peak lateral head velocity, in the frame asked for [m/s]."""
 
 
 def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float,
-                 swing_point_offset: float = 0.0) -> GaitMeasurement:
+                 swing_point_offset: float = 0.0, swing_frame: str = "world") -> GaitMeasurement:
     """Measure the recorded window (from its first sample, over whole periods).
 
     The sign of the speed is that of the mean path against the mean heading; the swing is
-    taken at the head point ``swing_point_offset`` metres ahead of the head's centre of mass.
+    taken in ``swing_frame`` (``"world"`` or ``"head"``, see :class:`SwingDefinition`) at the
+    head point ``swing_point_offset`` metres ahead of the head's centre of mass.
     A head that did not move measures 0 for both.
     """
     metrics = fish_metrics()
@@ -74,20 +113,24 @@ def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float,
     heading = np.array([np.mean(np.cos(psi[window])), np.mean(np.sin(psi[window]))])
     sign = 1.0 if direction @ heading >= 0.0 else -1.0
     speed = metrics.mean_speed(time, x, y, period, start)
-    swing = metrics.lateral_velocity_swing(time, x, y, psi, fish["vx"], fish["vy"], fish["r"],
-                                           period, start, swing_point_offset)
+    swing = SwingDefinition(swing_frame).measure(time, fish, period, swing_point_offset)
     return GaitMeasurement(sign * speed, swing)
 
 
 class FishSwim:
     """One co-simulation of the CPG and the fish, restarted per gait without re-extraction."""
 
-    def __init__(self, scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: Path = DEFAULT_OUT) -> None:
+    def __init__(self, scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: Path = DEFAULT_OUT,
+                 fish_values: Mapping[str, float] | None = None) -> None:
         """
         :param scenario: a scenario file whose ``cpg`` component (NACPG or HopfCPG) drives
             ``fish`` (RoboticFish); its outputs are replaced by what the metrics read.
         :param fmu_dir: where the built-in FMUs are (built there if missing).
+        :param fish_values: start values of the fish set at every restart, SI units, e.g.
+            ``{"head.width": 0.081}`` for a slimmer head (the scenario's own come first).
         """
+        self._fish_values = {f"{FISH}.{name}": float(value)
+                             for name, value in (fish_values or {}).items()}
         loaded = load_scenario(scenario)
         self._scenario = dataclasses.replace(
             loaded, stop_time=SWIM_LENGTH,
@@ -120,17 +163,23 @@ class FishSwim:
         """Simulated time since the last restart [s]."""
         return self._execution.time
 
+    def head_geometry(self) -> tuple[float, float]:
+        """The head's length and the distance from its centre of mass to joint 1 [m]: what
+        :meth:`SwingDefinition.offset` needs."""
+        return self.value("head.length"), self.value("head.joint_offset")
+
     def _gait_values(self, gait: np.ndarray) -> dict[str, float]:
         return {f"{CPG}.{name}": float(value) for name, value in zip(GAIT_VARIABLES, gait)}
 
     def restart(self, gait: np.ndarray) -> None:
         """Start again from rest on ``gait`` [rad]; after a fatal FMU failure, reload the FMUs."""
+        start = {**self._fish_values, **self._gait_values(gait)}
         try:
-            self._execution.reset(self._gait_values(gait))
+            self._execution.reset(start)
         except CosimError:
             self._execution.close()
             self._execution = self._start()
-            self._execution.reset(self._gait_values(gait))
+            self._execution.reset(start)
 
     def set_gait(self, gait: np.ndarray) -> None:
         """Change the gait now, mid-swim (the NA-CPG transitions smoothly) [rad]."""
@@ -146,14 +195,20 @@ class FishSwim:
                                     * self._execution.system.step_size)
             self.wall_time += self._execution.wall_time - wall_before
 
-    def settle_and_measure(self, settle: float, periods: int,
-                           swing_point_offset: float = 0.0) -> GaitMeasurement:
-        """Swim ``settle`` seconds, then measure over ``periods`` whole gait periods."""
+    def settle_and_record(self, settle: float, periods: int) -> dict[str, np.ndarray]:
+        """Swim ``settle`` seconds, then ``periods`` whole gait periods; what :meth:`recorded`
+        holds of those periods (from their first sample to their last)."""
         self.swim(settle)
         first = len(self._recorder) - 1
         self.swim(periods * self.period)
-        recorded = self.recorded(first)
-        return measure_gait(recorded.pop("time"), recorded, self.period, swing_point_offset)
+        return self.recorded(first)
+
+    def settle_and_measure(self, settle: float, periods: int, swing_point_offset: float = 0.0,
+                           swing_frame: str = "world") -> GaitMeasurement:
+        """Swim ``settle`` seconds, then measure over ``periods`` whole gait periods."""
+        recorded = self.settle_and_record(settle, periods)
+        return measure_gait(recorded.pop("time"), recorded, self.period, swing_point_offset,
+                            swing_frame)
 
     def recorded(self, first_row: int = 0) -> dict[str, np.ndarray]:
         """``{"time": ..., "x": ..., ...}`` since the last restart, from ``first_row`` on."""

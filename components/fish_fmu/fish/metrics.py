@@ -78,7 +78,8 @@ def head_point_velocity(vx: np.ndarray, vy: np.ndarray, psi: np.ndarray, r: np.n
 def lateral_velocity_swing(time: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
                            vx: np.ndarray, vy: np.ndarray, r: np.ndarray, period: float,
                            settle: float = 0.0, point_offset: float = 0.0) -> float:
-    """Peak-to-peak head velocity perpendicular to the mean path [m/s]: the paper's V_range.
+    """Peak-to-peak head velocity perpendicular to the mean path [m/s]: the paper's V_range
+    read in the world frame (:func:`velocity_swing` chooses the frame).
 
     Measured at the head point ``point_offset`` metres ahead of the centre of mass (see
     :func:`head_point_offset`); the figure depends strongly on that choice.
@@ -87,6 +88,41 @@ def lateral_velocity_swing(time: np.ndarray, x: np.ndarray, y: np.ndarray, psi: 
     normal = mean_path_direction(time, x, y, period, settle) @ np.array([[0.0, 1.0], [-1.0, 0.0]])
     px, py = head_point_velocity(vx, vy, psi, r, point_offset)
     return float(np.ptp(px[window] * normal[0] + py[window] * normal[1]))
+
+
+SWING_FRAMES = ("head", "world")
+"""Where the lateral (sway) velocity of a swing is taken: across the head's own axis, as an
+IMU fixed to the head measures it, or perpendicular to the mean path, as a camera above the
+tank sees it."""
+
+
+def head_frame_sway_velocity(psi: np.ndarray, vx: np.ndarray, vy: np.ndarray, r: np.ndarray,
+                             offset: float = 0.0) -> np.ndarray:
+    """Velocity across the head's axis (to its left) of the head point ``offset`` metres ahead
+    of the centre of mass [m/s]: n . v_C + r offset, with n the head's left normal.
+
+    This is the sway an IMU fixed to the head reads (the FMU's ``v`` output at the centre of
+    mass): a yaw about the point itself moves it along the axis only and reads zero.
+    """
+    psi, vx, vy, r = map(np.asarray, (psi, vx, vy, r))
+    return -np.sin(psi) * vx + np.cos(psi) * vy + r * offset
+
+
+def velocity_swing(time: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
+                   vx: np.ndarray, vy: np.ndarray, r: np.ndarray, period: float,
+                   settle: float = 0.0, frame: str = "world", point_offset: float = 0.0) -> float:
+    """Peak-to-peak lateral velocity of a head point over whole periods [m/s]: V_range in
+    ``frame`` (one of :data:`SWING_FRAMES`) at ``point_offset`` metres ahead of the centre of
+    mass. ``"world"`` is :func:`lateral_velocity_swing`; ``"head"`` the peak-to-peak of
+    :func:`head_frame_sway_velocity`.
+    """
+    if frame == "world":
+        return lateral_velocity_swing(time, x, y, psi, vx, vy, r, period, settle, point_offset)
+    if frame != "head":
+        raise ValueError(f"unknown swing frame {frame!r}; known: {list(SWING_FRAMES)}")
+    window = whole_periods(time, period, settle)
+    sway = head_frame_sway_velocity(psi, vx, vy, r, point_offset)
+    return float(np.ptp(sway[window]))
 
 
 def yaw_peak_to_peak(time: np.ndarray, psi: np.ndarray, period: float, settle: float = 0.0) -> float:
