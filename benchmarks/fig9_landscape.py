@@ -11,7 +11,10 @@ frame; centre of mass, joint 1, nose, 8 cm behind the centre of mass). The scrip
 * runs random search, CMA-ES and Powell (rl.baseline's searches; amplitudes sorted into the
   space) for ``--budget`` simulated seconds each under the default reading: head-frame V_range
   at the centre of mass, the paper's a and b at the paper's scale, the speed floor
-  (rl.reward.GaitReward.at_paper_scale);
+  (rl.reward.GaitReward.at_paper_scale); then CMA-ES under every other definition, raw and at the
+  paper's scale, and on each changed fish under the default reading and the world-frame one.
+  Every gait a search swam joins that fish's measured gaits: a table's "best gait" of a reward
+  is the best of all of them;
 * writes docs/figures/fig9-pareto.png (both frames at the centre of mass: the sampled gaits, the
   front, the initial gait, the paper's relative claim, the reward's iso-lines, where the
   searches and any ``--gait LABEL=best_parameters.json`` ended, e.g. the DQN seeds);
@@ -99,6 +102,10 @@ class Landscape:
             self.gaits = np.concatenate([self.gaits, children])
             self.rows = np.concatenate([self.rows, measure_on_engine(engine, fish, children)])
 
+    def add(self, gaits: np.ndarray, rows: np.ndarray) -> None:
+        """More measured gaits (not uniform samples: a search's)."""
+        self.gaits, self.rows = np.concatenate([self.gaits, gaits]), np.concatenate([self.rows, rows])
+
     @classmethod
     def from_arrays(cls, initial, gaits, rows, uniform) -> Landscape:
         landscape = cls.__new__(cls)
@@ -185,27 +192,29 @@ def ends_table(landscape: Landscape, ends: dict[str, tuple[np.ndarray, np.ndarra
     return "\n".join(lines)
 
 
-def search_ends(engine: Engine, fish: Fish, reward: GaitReward, budget: float, seed: int) -> dict[str, np.ndarray]:
-    """The best gait of each search under ``reward`` (default reading), ``budget`` s each."""
-    cost = fish.warmup + fish.periods * 1.0
-    local = fish.swim()
-    ends = {}
+def search(engine: Engine, fish: Fish, landscape: Landscape, method: str, reward: GaitReward,
+           definition: int, budget: float, seed: int, label: str) -> np.ndarray:
+    """Search with ``method`` for ``budget`` simulated s under ``reward`` of ``definition``; the
+    gaits it swam join ``landscape``; returns its best gait. Powell runs in this process."""
+    cost = fish.warmup + fish.periods * 1.0  # the period at 1 Hz
+    local = fish.swim() if method == "powell" else None
     try:
-        for method in METHODS:
-            measure = (lambda gaits: measure_on_engine(engine, fish, gaits)) if method != "powell" \
-                else (lambda gaits: measure_gaits(local, fish, gaits))
-            objective = GaitObjective(ScoredGaits(measure, reward, cost, project), budget, cost, (LOW, HIGH))
-            started = time.perf_counter()
-            try:
-                SEARCHES[method](objective, np.random.default_rng(seed), INITIAL.copy())
-            except BudgetSpent:
-                pass
-            print(f"  {method}: {objective.evaluations} gaits, best reward {objective.best_reward:.2f}, "
-                  f"{time.perf_counter() - started:.0f} s", flush=True)
-            ends[method] = objective.best_parameters
+        measure = ((lambda gaits: measure_gaits(local, fish, gaits)) if local is not None
+                   else (lambda gaits: measure_on_engine(engine, fish, gaits)))
+        scored = ScoredGaits(measure, reward, cost, project, definition)
+        objective = GaitObjective(scored, budget, cost, (LOW, HIGH))
+        started = time.perf_counter()
+        try:
+            SEARCHES[method](objective, np.random.default_rng(seed), INITIAL.copy())
+        except BudgetSpent:
+            pass
     finally:
-        local.close()
-    return ends
+        if local is not None:
+            local.close()
+    landscape.add(np.array([gait for gait, _ in scored.measured]), np.array([row for _, row in scored.measured]))
+    print(f"  {method}, {label}: {objective.evaluations} gaits, best reward {objective.best_reward:.2f}, "
+          f"{time.perf_counter() - started:.0f} s", flush=True)
+    return objective.best_parameters
 
 
 def read_gait(path: Path) -> np.ndarray:
@@ -233,9 +242,11 @@ def pareto_figure(path: Path, landscape: Landscape, ends: dict[str, tuple[np.nda
         axis.plot(speed[front], swing[front], color="k", lw=1.5, label="Pareto front")
         grid = np.linspace(0.0, np.nanmax(speed) * 1.02, 200)
         best = landscape.best(reward, column)
-        for level in np.linspace(reward(initial[0], initial[column]), reward(speed[best], swing[best]), 4):
+        levels = np.linspace(reward(initial[0], initial[column]), reward(speed[best], swing[best]), 4)
+        for level in levels:
             axis.plot(grid, reward.iso_swing(level, grid), color="tab:green", lw=0.8, ls="--")
-        axis.plot([], [], color="tab:green", lw=0.8, ls="--", label="reward iso-lines (paper scale)")
+        axis.plot([], [], color="tab:green", lw=0.8, ls="--",
+                  label=f"reward iso-lines {levels[0]:.1f} (initial) to {levels[-1]:.1f} (best), paper scale")
         axis.plot(initial[0], initial[column], "r*", ms=14, label="initial gait")
         axis.plot((1 + PAPER_SPEED_GAIN) * initial[0], (1 + PAPER_SWING_CHANGE) * initial[column], "D",
                   color="tab:purple", ms=9, label="paper's claim (+6.7 %, -41.7 %)")
@@ -244,8 +255,8 @@ def pareto_figure(path: Path, landscape: Landscape, ends: dict[str, tuple[np.nda
         axis.set(title=title, xlabel="mean speed [m/s]", ylabel="V_range [m/s]",
                  ylim=(0, np.nanpercentile(swing, 99.5) * 1.05), xlim=(0, grid[-1]))
         axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, loc="upper left")
         markers = iter("osv^<>ph*Xd" * 3)
-    axes[0].legend(fontsize=7, loc="upper left")
     figure.suptitle("Fig. 9 on this fish: the speed-swing trade-off, amplitudes non-decreasing, [0, 60] deg, 1 Hz")
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=90)
@@ -282,12 +293,21 @@ def load_or_measure(args, engine: Engine) -> tuple[dict[str, Landscape], dict[st
     print(f"default fish: {len(landscapes['default fish'].rows)} gaits, {time.perf_counter() - started:.0f} s",
           flush=True)
     print(f"searches under the default reading, {args.budget:g} simulated s each:", flush=True)
-    reward = rewards(landscapes["default fish"].initial)[DEFAULT][1]
-    ends = search_ends(engine, fish, reward, args.budget, args.seed)
+    nominal = landscapes["default fish"]
+    pairs = rewards(nominal.initial)
+    ends = {method: search(engine, fish, nominal, method, pairs[DEFAULT][1], DEFAULT, args.budget, args.seed,
+                           "default reading") for method in METHODS}
+    for j, (definition, pair) in enumerate(zip(DEFINITIONS, pairs)):
+        for reward, scale in zip(pair, ("raw", "paper scale")):
+            if (j, scale) != (DEFAULT, "paper scale"):
+                search(engine, fish, nominal, "cma", reward, j, args.budget, args.seed, f"{definition.label}, {scale}")
     for name, values in VARIANTS.items():
         started = time.perf_counter()
         variant = Fish(fish_values(values), DEFINITIONS)
         landscapes[name] = Landscape(engine, variant, rng, args.variant_samples, 1, args.variant_refine)
+        for j in (DEFAULT, WORLD):
+            search(engine, variant, landscapes[name], "cma", rewards(landscapes[name].initial)[j][1], j,
+                   args.budget, args.seed, f"{name}, {DEFINITIONS[j].label}, paper scale")
         print(f"{name}: {len(landscapes[name].rows)} gaits, {time.perf_counter() - started:.0f} s", flush=True)
     arrays = {"settings": json.dumps(settings), "names": json.dumps(list(landscapes))}
     for i, landscape in enumerate(landscapes.values()):

@@ -82,14 +82,16 @@ def fish_values(values: Mapping[str, float]) -> tuple[tuple[str, float], ...]:
 
 
 class ScoredGaits:
-    """Scores batches of gaits with ``reward`` under the first of ``fish.definitions``: an
-    ``evaluate`` for :class:`rl.baseline.GaitObjective`. ``project`` maps a searched gait to the
-    one swum (e.g. amplitudes sorted into the paper's search space); ``measure`` runs a batch
-    (on the engine, or in this process)."""
+    """Scores batches of gaits with ``reward`` of the speed and the V_range of definition
+    ``definition`` (an index into ``Fish.definitions``): an ``evaluate`` for
+    :class:`rl.baseline.GaitObjective`. ``project`` maps a searched gait to the one swum (e.g.
+    amplitudes sorted into the paper's search space); ``measure`` runs a batch (on the engine,
+    or in this process) and gives the rows of :func:`measure_gaits`."""
 
     def __init__(self, measure: Callable[[Sequence[np.ndarray]], np.ndarray], reward: GaitReward,
-                 cost: float, project: Callable[[np.ndarray], np.ndarray]) -> None:
+                 cost: float, project: Callable[[np.ndarray], np.ndarray], definition: int = 0) -> None:
         self._measure, self._reward, self._cost, self._project = measure, reward, cost, project
+        self._column = 1 + definition
         self.measured: list[tuple[np.ndarray, np.ndarray]] = []
         """Every (gait swum, its row) in the order evaluated."""
 
@@ -97,7 +99,7 @@ class ScoredGaits:
         swum = [self._project(np.asarray(gait, dtype=float)) for gait in gaits]
         rows = self._measure(swum)
         self.measured.extend(zip(swum, rows))
-        rewards = [self._reward(row[0], row[1]) if np.all(np.isfinite(row[:2])) else -self._reward.penalty
-                   for row in rows]
+        rewards = [self._reward(row[0], row[self._column]) if np.isfinite(row[[0, self._column]]).all()
+                   else -self._reward.penalty for row in rows]
         return [GaitScore(gait, float(reward), self._cost) for gait, reward in zip(swum, rewards)]
 

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from swim_fixtures import swim_fixture  # noqa: F401
 
 from rl.landscape import Fish, measure_gaits
 from rl.reward import PAPER_INITIAL_SPEED, PAPER_INITIAL_SWING, GaitReward
-from rl.swim import PAPER_INITIAL_GAIT, FishSwim, SwingDefinition
+from rl.swim import PAPER_INITIAL_GAIT, SwingDefinition
 
 speeds = st.floats(0.01, 1.0)
 swings = st.floats(0.001, 1.0)
@@ -59,13 +60,6 @@ def test_bad_weights_are_refused_by_name(arguments, message):
         GaitReward(**arguments)
     with pytest.raises(ValueError, match="initial_swing = 0.0 must be"):
         GaitReward.at_paper_scale(0.3, 0.0)
-
-
-@pytest.fixture(scope="module")
-def swim(fmu_dir):
-    swim = FishSwim(fmu_dir=fmu_dir)
-    yield swim
-    swim.close()
 
 
 def test_on_this_fish_the_initial_gait_scores_200_v0_squared_minus_24(swim):
