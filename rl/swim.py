@@ -77,10 +77,6 @@ class SwingDefinition:
                                              self.frame, offset)
 
 
-WORLD_FRAME_CENTRE_OF_MASS = SwingDefinition("world", "centre_of_mass")
-"""V_range as the fish metrics and the orchestrator's summaries have always read it."""
-
-
 @dataclass(frozen=True)
 class GaitMeasurement:
     """What one gait gave over whole periods."""
@@ -127,7 +123,7 @@ class FishSwim:
             ``fish`` (RoboticFish); its outputs are replaced by what the metrics read.
         :param fmu_dir: where the built-in FMUs are (built there if missing).
         :param fish_values: start values of the fish set at every restart, SI units, e.g.
-            ``{"head.width": 0.081}`` for a slimmer head (the scenario's own come first).
+            ``{"head.width": 0.081}`` for a slimmer head (over the scenario's own).
         """
         self._fish_values = {f"{FISH}.{name}": float(value)
                              for name, value in (fish_values or {}).items()}
