@@ -44,15 +44,15 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestration.engine import Engine  # noqa: E402
-from orchestration.fmu import exit_without_teardown  # noqa: E402
-from orchestration.sweep import pareto_front  # noqa: E402
-from rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget  # noqa: E402
-from rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine  # noqa: E402
-from rl.prior import AMPLITUDES, sample_prior_gaits  # noqa: E402
-from rl.reward import PAPER_SPEED_GAIN, PAPER_SWING_CHANGE, GaitReward  # noqa: E402
-from rl.swim import GAIT_VARIABLES, PAPER_INITIAL_GAIT, SwingDefinition  # noqa: E402
-from rl.train import TrainConfig  # noqa: E402
+from nacpg_cosim.orchestration.engine import Engine  # noqa: E402
+from nacpg_cosim.orchestration.fmu import exit_without_teardown  # noqa: E402
+from nacpg_cosim.orchestration.sweep import pareto_front  # noqa: E402
+from nacpg_cosim.rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget  # noqa: E402
+from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine  # noqa: E402
+from nacpg_cosim.rl.prior import AMPLITUDES, sample_prior_gaits  # noqa: E402
+from nacpg_cosim.rl.reward import PAPER_SPEED_GAIN, PAPER_SWING_CHANGE, GaitReward  # noqa: E402
+from nacpg_cosim.rl.swim import GAIT_VARIABLES, PAPER_INITIAL_GAIT, SwingDefinition  # noqa: E402
+from nacpg_cosim.rl.train import TrainConfig  # noqa: E402
 
 DEFINITIONS = tuple(SwingDefinition(frame, point) for frame in ("head", "world")
                     for point in ("centre_of_mass", "joint_1", "nose", -0.08))

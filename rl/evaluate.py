@@ -12,12 +12,13 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
+from nacpg_cosim.fish import animation as fish_animation
+from nacpg_cosim.fish.outline import BodyGeometry
 from nacpg_cosim.rl.checkpoint import CHECKPOINT
 from nacpg_cosim.rl.config import RunError, TrainConfig
 from nacpg_cosim.rl.env import SWING_POINT_OFFSET
 from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
-from nacpg_cosim.rl.render import body_geometry, fish_animation
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
 EVALUATION_WARMUP = 10.0
@@ -77,12 +78,11 @@ def animate_gaits(evaluations: list[GaitEvaluation], fish_value: Callable[[str],
 
     ``fish_value`` gives the fish FMU's parameters by name (its body's lengths and widths).
     """
-    animation = fish_animation()
-    geometry = body_geometry(fish_value)
-    swims = [animation.Swim.from_arrays(e.recorded["time"], e.recorded, geometry, name=e.name)
+    geometry = BodyGeometry.from_scalars(fish_value)
+    swims = [fish_animation.Swim.from_arrays(e.recorded["time"], e.recorded, geometry, name=e.name)
              for e in evaluations]
-    frames = animation.swim_frames(swims, speed_window=period, swing_point_offset=swing_point_offset)
-    return animation.write_gif(path, frames)
+    frames = fish_animation.swim_frames(swims, speed_window=period, swing_point_offset=swing_point_offset)
+    return fish_animation.write_gif(path, frames)
 
 
 def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:

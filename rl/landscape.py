@@ -1,10 +1,10 @@
 """Gaits measured under every swing definition at once, and scored for the black-box searches.
 
 One swim from rest per gait (the env's reset: ``warmup`` seconds, then ``periods`` whole
-periods) gives the speed and the V_range of each :class:`~rl.swim.SwingDefinition`: the
+periods) gives the speed and the V_range of each :class:`~nacpg_cosim.rl.swim.SwingDefinition`: the
 definitions differ only in how the same recording is read. Batches run on an
-:class:`orchestration.engine.Engine`, a chunk per worker, each worker keeping a
-:class:`~rl.swim.FishSwim` per fish (its start values) with its FMUs loaded.
+:class:`nacpg_cosim.orchestration.engine.Engine`, a chunk per worker, each worker keeping a
+:class:`~nacpg_cosim.rl.swim.FishSwim` per fish (its start values) with its FMUs loaded.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from functools import partial
 
 import numpy as np
 
-from orchestration.engine import Engine, worker_cache
-from rl.baseline import GaitScore
-from rl.reward import GaitReward
-from rl.swim import FishSwim, SwingDefinition, measure_gait
+from nacpg_cosim.orchestration.engine import Engine, worker_cache
+from nacpg_cosim.rl.baseline import GaitScore
+from nacpg_cosim.rl.reward import GaitReward
+from nacpg_cosim.rl.swim import FishSwim, SwingDefinition, measure_gait
 
 WARMUP_TIME, MEASURE_PERIODS = 5.0, 2
 """As the env's reset measures a gait (its defaults)."""
@@ -41,7 +41,7 @@ class Fish:
 def measure_gaits(swim: FishSwim, fish: Fish, gaits: Sequence[np.ndarray]) -> np.ndarray:
     """Rows of [speed, V_range of each definition] [m/s] for ``gaits`` [rad] swum from rest;
     a co-simulation failure gives a row of NaN."""
-    from orchestration.errors import CosimError
+    from nacpg_cosim.orchestration.errors import CosimError
 
     head = swim.head_geometry()
     offsets = [definition.offset(*head) for definition in fish.definitions]
@@ -84,7 +84,7 @@ def fish_values(values: Mapping[str, float]) -> tuple[tuple[str, float], ...]:
 class ScoredGaits:
     """Scores batches of gaits with ``reward`` of the speed and the V_range of definition
     ``definition`` (an index into ``Fish.definitions``): an ``evaluate`` for
-    :class:`rl.baseline.GaitObjective`. ``project`` maps a searched gait to the one swum (e.g.
+    :class:`nacpg_cosim.rl.baseline.GaitObjective`. ``project`` maps a searched gait to the one swum (e.g.
     amplitudes sorted into the paper's search space); ``measure`` runs a batch (on the engine,
     or in this process) and gives the rows of :func:`measure_gaits`."""
 

@@ -4,7 +4,7 @@
 the joints are positive": A_1 <= A_2 <= A_3 <= A_4 (non-decreasing; the initial gait's
 [10, 15, 20, 25] deg increases strictly, but equal neighbours are no reason to refuse) and
 dphi_k >= 0 (a lag of 0, in the paper's [0, 60] deg range, is allowed). Gaits are in
-``rl.swim.GAIT_VARIABLES`` order, in rad.
+``nacpg_cosim.rl.swim.GAIT_VARIABLES`` order, in rad.
 
 An action that would break the rule leaves the gait unchanged (it is not clipped to the
 nearest gait that keeps it): the action means "move this one parameter", and a clip would

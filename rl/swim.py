@@ -60,15 +60,14 @@ class SwingDefinition:
     def offset(self, head_length: float, head_joint_offset: float) -> float:
         """The point's distance ahead of the head's centre of mass [m]."""
         if isinstance(self.point, str):
-            return fish_metrics().head_point_offset(self.point, head_length, head_joint_offset)
+            return metrics.head_point_offset(self.point, head_length, head_joint_offset)
         return float(self.point)
 
     def measure(self, time: np.ndarray, fish: Mapping[str, np.ndarray], period: float,
                 offset: float) -> float:
         """V_range of a recorded window (from its first sample) at the head point ``offset`` [m/s]."""
-        return fish_metrics().velocity_swing(time, fish["x"], fish["y"], fish["psi"], fish["vx"],
-                                             fish["vy"], fish["r"], period, float(time[0]),
-                                             self.frame, offset)
+        return metrics.velocity_swing(time, fish["x"], fish["y"], fish["psi"], fish["vx"], fish["vy"],
+                                      fish["r"], period, float(time[0]), self.frame, offset)
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from rl.swim import FishSwim
+from nacpg_cosim.rl.swim import FishSwim
 
 
 @pytest.fixture(scope="module", name="swim")

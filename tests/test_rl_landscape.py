@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from swim_fixtures import swim_fixture  # noqa: F401
 
-from rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits
-from rl.reward import GaitReward
-from rl.swim import PAPER_INITIAL_GAIT, FishSwim, SwingDefinition
+from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits
+from nacpg_cosim.rl.reward import GaitReward
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, FishSwim, SwingDefinition
 
 INITIAL = np.array(PAPER_INITIAL_GAIT)
 DEFINITIONS = (SwingDefinition("head"), SwingDefinition("world"), SwingDefinition("world", "nose"))

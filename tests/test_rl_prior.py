@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rl.prior import follows_prior, prior_violation, sample_prior_gaits, step_gait
-from rl.swim import PAPER_INITIAL_GAIT
+from nacpg_cosim.rl.prior import follows_prior, prior_violation, sample_prior_gaits, step_gait
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
 STEP, LOW, HIGH = math.radians(5), 0.0, math.radians(60)
 

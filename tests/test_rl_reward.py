@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from swim_fixtures import swim_fixture  # noqa: F401
 
-from rl.landscape import Fish, measure_gaits
-from rl.reward import PAPER_INITIAL_SPEED, PAPER_INITIAL_SWING, GaitReward
-from rl.swim import PAPER_INITIAL_GAIT, SwingDefinition
+from nacpg_cosim.rl.landscape import Fish, measure_gaits
+from nacpg_cosim.rl.reward import PAPER_INITIAL_SPEED, PAPER_INITIAL_SWING, GaitReward
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, SwingDefinition
 
 speeds = st.floats(0.01, 1.0)
 swings = st.floats(0.001, 1.0)

@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 import pytest
-from fish import metrics
-from fish.parameters import FishParameters
-from fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rl.swim import SwingDefinition
+from nacpg_cosim.fish import metrics
+from nacpg_cosim.fish.parameters import FishParameters
+from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
+from nacpg_cosim.rl.swim import SwingDefinition
 
 STEP = 0.001
 OMEGA = 2 * math.pi
