@@ -113,3 +113,32 @@ def test_a_failed_build_leaves_no_fmu_and_no_temporary_file(tmp_path):
     with pytest.raises(RuntimeError, match="building OrchBroken.fmu failed"):
         build_component(Component("OrchBroken", broken), tmp_path / "fmus")
     assert [path.name for path in (tmp_path / "fmus").rglob("*")] == [build.LOCK_FILE]
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("flavour", ["", "python/", "fmi3/"])
+def test_every_real_declares_a_unit_whose_base_unit_the_master_reads_alike(fmu_dir, flavour):
+    """A host converts with the BaseUnit: each of our units declares one, and its SI exponents are
+    those the master gives the unit's name (``1`` for a dimensionless value, never no unit)."""
+    from fmpy import read_model_description
+
+    from nacpg_cosim.orchestration.units import DIMENSIONS, SI_EXPONENTS, UNITS
+
+    for name in ("NACPG", "HopfCPG", "RoboticFish"):
+        description = read_model_description(str(fmu_dir / f"{flavour}{name}.fmu"))
+        reals = [v for v in description.modelVariables if v.type in ("Real", "Float64")]
+        assert [v.name for v in reals if not v.unit] == [], name
+        declared = {unit.name: unit.baseUnit for unit in description.unitDefinitions}
+        assert {v.unit for v in reals} <= set(declared), name
+        for unit, base in declared.items():
+            if unit in UNITS:
+                assert _exponents(base) == DIMENSIONS[UNITS[unit][1]], (name, unit)
+            assert float(base.factor) == 1.0 and float(base.offset) == 0.0, (name, unit)
+    assert dict(zip(SI_EXPONENTS, _exponents(declared["N s/m2"]))) == {
+        "kg": 1, "m": -1, "s": -1, "A": 0, "K": 0, "mol": 0, "cd": 0, "rad": 0}
+
+
+def _exponents(base) -> tuple[int, ...]:
+    from nacpg_cosim.orchestration.units import SI_EXPONENTS
+
+    return tuple(int(getattr(base, si)) for si in SI_EXPONENTS)

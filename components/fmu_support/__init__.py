@@ -16,8 +16,10 @@ pythonfmu forwards log messages only when the instance was created with logging 
 fmi2Discard arrives either way.
 
 It also completes the model description pythonfmu writes: units, minimum and maximum on each
-Real (pythonfmu's ``Real`` takes only a start value) and ``ModelStructure/InitialUnknowns``,
-which pythonfmu 0.7.0 leaves out and ``fmpy validate`` requires.
+Real (pythonfmu's ``Real`` takes only a start value; a Real without a unit is dimensionless and
+declares ``1``), UnitDefinitions with each unit's BaseUnit (its SI exponents, so that hosts can
+convert), and ``ModelStructure/InitialUnknowns``, which pythonfmu 0.7.0 leaves out and ``fmpy
+validate`` requires.
 
 This package is shipped inside each FMU as a project file; the model packages stay free of FMI.
 """
@@ -32,6 +34,29 @@ from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
+
+
+BASE_UNITS = {"kg": {"kg": 1}, "m": {"m": 1}, "s": {"s": 1}, "rad": {"rad": 1},
+              "N": {"kg": 1, "m": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2}, "W": {"kg": 1, "m": 2, "s": -3}}
+"""The SI exponents of the symbols the project's units are written with."""
+
+
+def base_unit(unit: str) -> dict[str, int]:
+    """The SI exponents of a unit written as symbols with optional powers, one ``/`` at most:
+    ``"N s/m2"`` -> ``{"kg": 1, "m": -1, "s": -1}``; ``"1"`` is dimensionless (``{}``)."""
+    numerator, _, denominator = unit.partition("/")
+    exponents: dict[str, int] = {}
+    for sign, part in ((1, numerator), (-1, denominator)):
+        for token in part.split():
+            if token == "1":
+                continue
+            symbol = token.rstrip("0123456789")
+            if symbol not in BASE_UNITS:
+                raise ValueError(f"unit {unit!r}: unknown symbol {symbol!r}; known: {', '.join(BASE_UNITS)}")
+            power = int(token[len(symbol):] or 1)
+            for base, exponent in BASE_UNITS[symbol].items():
+                exponents[base] = exponents.get(base, 0) + sign * power * exponent
+    return {base: exponent for base, exponent in exponents.items() if exponent}
 
 
 def steps_in(step_size: float, base_step: float) -> int | None:
@@ -75,7 +100,8 @@ class CheckedSlave(Fmi2Slave):
         if units:
             definitions = Element("UnitDefinitions")
             for unit in sorted(units):
-                SubElement(definitions, "Unit", name=unit)
+                exponents = {base: str(exponent) for base, exponent in base_unit(unit).items()}
+                SubElement(SubElement(definitions, "Unit", name=unit), "BaseUnit", exponents)
             after = list(root).index(root.find("CoSimulation")) + 1  # the schema's order
             root.insert(after, definitions)
         structure = root.find("ModelStructure")
@@ -92,14 +118,14 @@ class CheckedSlave(Fmi2Slave):
         getter: Callable[[], float],
         setter: Callable[[float], Any] | None = None,
         variability: Fmi2Variability | None = None,
-        unit: str | None = None,
+        unit: str = "1",
         minimum: float | None = None,
         maximum: float | None = None,
         **attributes: Any,
     ) -> None:
         """Register a Real whose setter refuses NaN, infinities and what ``setter`` rejects.
 
-        ``unit``, ``minimum`` and ``maximum`` go into the model description.
+        ``unit`` (``1``: dimensionless), ``minimum`` and ``maximum`` go into the model description.
         """
         declared = {"unit": unit, "min": minimum, "max": maximum}
         self.real_attributes[name] = {key: value for key, value in declared.items() if value is not None}

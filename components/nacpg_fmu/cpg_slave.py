@@ -51,10 +51,10 @@ class CpgSlave(CheckedSlave):
 
         valid = RANGES[kind]
         self.register_real(name, Fmi2Causality.input, lambda: self.values[name], setter,
-                           unit=valid.unit or None, minimum=_finite_or_none(valid.low),
+                           unit=valid.unit or "1", minimum=_finite_or_none(valid.low),
                            maximum=_finite_or_none(valid.high), description=description)
 
-    def add_parameter(self, name: str, start: float, description: str, unit: str | None = None,
+    def add_parameter(self, name: str, start: float, description: str, unit: str = "1",
                       valid: Range = POSITIVE) -> None:
         """A fixed real parameter within ``valid``, settable until initialization ends."""
         self.values[name] = start
