@@ -430,13 +430,13 @@ def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m fish.animation OUT``: swim a sinusoidal gait with the pure model and animate it."""
+    """``python -m nacpg_cosim.fish.animation OUT``: swim a sinusoidal gait with the pure model and animate it."""
     import argparse
     import math
 
     from .simulation import simulate, sinusoidal_gait
 
-    parser = argparse.ArgumentParser(prog="python -m fish.animation", description=main.__doc__)
+    parser = argparse.ArgumentParser(prog="python -m nacpg_cosim.fish.animation", description=main.__doc__)
     parser.add_argument("out", type=Path, help="folder for swim.gif (and swim.mp4)")
     parser.add_argument("--amplitudes", type=float, nargs=4, default=(10, 15, 20, 25), metavar="DEG")
     parser.add_argument("--phase-lags", type=float, nargs=3, default=(30, 15, 15), metavar="DEG")
