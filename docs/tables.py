@@ -8,7 +8,7 @@ between two markers in a README, ``<!-- BEGIN <table> (docs/tables.py) -->`` and
     python docs/tables.py            # build the FMUs if they are stale, rewrite the tables
     python docs/tables.py --check    # exit 1, naming each README and table that differs
 
-``tests/test_docs.py`` fails when a README's table differs from the generated one.
+``tests/project/test_docs.py`` fails when a README's table differs from the generated one.
 """
 
 from __future__ import annotations

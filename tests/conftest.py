@@ -31,14 +31,6 @@ def flavour_dir(request, fmu_dir) -> Path:
     return fmu_dir if request.param == "native" else fmu_dir / "python"
 
 
-@pytest.fixture(scope="session")
-def fixture_fmus() -> dict[str, Path]:
-    """The orchestrator's small test FMUs (tests/fixtures), by model name."""
-    from orch_fixtures import all_fixtures
-
-    return all_fixtures()
-
-
 _SESSION: dict[str, int] = {}
 
 

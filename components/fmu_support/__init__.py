@@ -3,7 +3,7 @@
 pythonfmu 0.7.0 turns a Python exception in any FMI call into fmi2Fatal, and its exception
 path is unsafe: after two or three of them (or one, then a log message) the host process
 crashes with a segmentation fault, seen here through fmpy. So no exception ever leaves a slave
-built on :class:`CheckedSlave` (tests/test_nacpg_fmu.py refuses forty values in a row):
+built on :class:`CheckedSlave` (tests/fmus/test_nacpg_fmu.py refuses forty values in a row):
 
 * a setter that refuses a value (NaN, out of range, ...) changes nothing, logs at fmi2Error a
   message naming the variable and the value, and remembers it; the next ``do_step`` reports the

@@ -55,7 +55,7 @@ def constraint(omega: float, asymmetry: float, dt: float, gain: float = 1.0, pul
 
     The paper fits CF to the largest x' and y' seen at each frequency. On the unit cycle these
     peak at the fastest turn rate s = (omega + pull) / (1 - |h_a|), where ``pull`` = sum_j h_ij
-    is the most the coupling can add to the phase speed (``tests/test_nacpg_model.py`` measures
+    is the most the coupling can add to the phase speed (``tests/nacpg/test_nacpg_model.py`` measures
     the peak). The steady
     derivative turns by about s^2 dt per step and jumps by less than s where zeta switches, so
     CF = gain * s * (1 + s dt) never touches the steady cycle, while it bounds off-cycle

@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 import pytest
-from rl_fixtures import TINY_ENV, env_args, scratch_tmpdir  # noqa: F401
+from rl_fixtures import TINY_ENV, env_args
 
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.rl import cli

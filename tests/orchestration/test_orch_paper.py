@@ -21,7 +21,7 @@ from nacpg_cosim.orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
 
-SCENARIOS = Path(__file__).parents[1] / "scenarios"
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
 SMOOTHNESS = 1.25
 """A transition's largest per-step change, relative to the steady state's on either side."""
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from swim_fixtures import swim_fixture  # noqa: F401
 
 from nacpg_cosim.rl.landscape import Fish, measure_gaits
 from nacpg_cosim.rl.reward import PAPER_INITIAL_SPEED, PAPER_INITIAL_SWING, GaitReward

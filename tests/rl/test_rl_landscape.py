@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from swim_fixtures import swim_fixture  # noqa: F401
 
 from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits
 from nacpg_cosim.rl.reward import GaitReward

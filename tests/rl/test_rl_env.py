@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gymnasium_check_env
-from rl_fixtures import TINY_ENV, deg, diverging_scenario, scratch_tmpdir  # noqa: F401
+from rl_fixtures import TINY_ENV, deg, diverging_scenario
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from nacpg_cosim import rl  # noqa: F401  (registers the env)

@@ -2,7 +2,6 @@
 
 import signal
 import textwrap
-import time
 
 import numpy as np
 import pytest
@@ -106,9 +105,7 @@ def test_reset_restarts_fast_from_the_same_extracted_fmus(tmp_path, fixture_fmus
         instances = dict(execution.instances)
         execution.run()
         first = execution.recorder.arrays()
-        started = time.perf_counter()
-        execution.reset()
-        assert time.perf_counter() - started < 0.05  # extracting and loading take ~100 ms
+        execution.reset()  # no extraction, no loading: the same instances in the same folders (below)
         assert execution.time == 0.0 and len(execution.recorder) == 1
         assert execution.initialization_time > 0.0 and execution.wall_time == 0.0
         execution.run()

@@ -1,12 +1,10 @@
-"""Shared by the RL tests: tiny env settings, and SB3/torch kept out of the system temp folder."""
+"""Shared by the RL tests: tiny env settings and scenarios."""
 
 from __future__ import annotations
 
 import math
 import textwrap
 from pathlib import Path
-
-import pytest
 
 from nacpg_cosim.rl.swim import DEFAULT_SCENARIO
 
@@ -18,14 +16,6 @@ def env_args(fmu_dir) -> list[str]:
     """``--env KEY=VALUE`` of the tiny env on the session's FMUs."""
     pairs = {**TINY_ENV, "fmu_dir": str(fmu_dir)}
     return [arg for k, v in pairs.items() for arg in ("--env", f"{k}={v}")]
-
-
-@pytest.fixture(autouse=True)
-def scratch_tmpdir(tmp_path, monkeypatch):
-    """SB3 and torch leave folders in TMPDIR: keep them in the test's own folder."""
-    scratch = tmp_path / "tmp"
-    scratch.mkdir()
-    monkeypatch.setenv("TMPDIR", str(scratch))
 
 
 def deg(*values: float) -> tuple[float, ...]:

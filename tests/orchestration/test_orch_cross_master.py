@@ -16,7 +16,7 @@ from nacpg_cosim.orchestration.system import resolve
 
 pytestmark = pytest.mark.integration
 
-SCENARIOS = Path(__file__).parents[1] / "scenarios"
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
 TOLERANCE = 1e-9
 
 

@@ -34,7 +34,7 @@ from nacpg_cosim.orchestration.units import Quantity
 
 pytestmark = pytest.mark.integration
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FISH = str(ROOT / "scenarios" / "fish-initial-gait.yaml")
 DASK = Path(sys.executable).with_name("dask")
 LHS = ["--lhs", "12", "--seed", "7", "--stop-time", "2", "--vary", "cpg.A_1=5..30 deg",

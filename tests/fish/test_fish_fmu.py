@@ -97,7 +97,7 @@ def test_outputs_equal_the_pure_model(fish):
 
 def test_libcosim_runs_the_pythonfmu_flavour_with_libpython_preloaded(fmu_dir, tmp_path):
     """What a non-Python host needs for the pythonfmu flavour (the native one needs nothing:
-    tests/test_native_hosts.py)."""
+    tests/fmus/test_native_hosts.py)."""
     fmu_path = fmu_dir / "python" / "RoboticFish.fmu"
     fmu_rows = run_fmpy(Instance(fmu_path))
     out = tmp_path / "libcosim.npy"

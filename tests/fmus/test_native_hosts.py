@@ -1,10 +1,10 @@
 """The native FMUs in hosts with no Python inside.
 
-tests/native_host/cosim_host.c, on libcosim's C API (libcosimc, shipped in the libcosimpy
+tests/fmus/native_host/cosim_host.c, on libcosim's C API (libcosimc, shipped in the libcosimpy
 wheel), runs two instances of each FMI 2.0 FMU; it must run with nothing but PATH and HOME in its
 environment, agree exactly with the orchestrator (fmpy) on the same system, exit 0 every time,
 and be clean under valgrind's memcheck. libcosim loads FMI 2.0 only, so
-tests/native_host/fmi3_host.c, a plain C host on the FMI 3.0 headers, does the same for the FMI
+tests/fmus/native_host/fmi3_host.c, a plain C host on the FMI 3.0 headers, does the same for the FMI
 3.0 builds against fmpy's FMI 3.0 host.
 """
 

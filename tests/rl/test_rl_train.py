@@ -13,7 +13,7 @@ import time
 
 import pytest
 import torch
-from rl_fixtures import TINY_ENV, diverging_scenario, scratch_tmpdir  # noqa: F401
+from rl_fixtures import TINY_ENV, diverging_scenario
 
 from nacpg_cosim.rl.config import RunError, TrainConfig
 from nacpg_cosim.rl.factory import make_vec_env

@@ -34,7 +34,7 @@ SCENARIO = textwrap.dedent("""\
       - src.y -> g.u
     outputs: [src.y, g.y, g.integral]
     """)
-SCENARIOS = Path(__file__).parents[1] / "scenarios"
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
 
 
 def read_csv(path):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-REPOSITORY = Path(__file__).resolve().parent.parent
+REPOSITORY = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("doc_tables", REPOSITORY / "docs" / "tables.py")
 tables = sys.modules["doc_tables"] = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(tables)

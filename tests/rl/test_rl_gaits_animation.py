@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from PIL import Image
-from rl_fixtures import env_args, scratch_tmpdir  # noqa: F401
+from rl_fixtures import env_args
 
 from nacpg_cosim.rl import cli
 from nacpg_cosim.rl.evaluate import EVALUATION_PERIODS, EVALUATION_WARMUP

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from rl_fixtures import env_args, scratch_tmpdir  # noqa: F401
+from rl_fixtures import env_args
 
 from nacpg_cosim.rl import cli
 from nacpg_cosim.rl.config import TrainConfig, field_docs

@@ -24,7 +24,7 @@ from nacpg_cosim.orchestration import build
 
 pytestmark = [pytest.mark.packaging, pytest.mark.integration]
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run(command: list[str], cwd: Path | None = None, env: dict[str, str] | None = None) -> str:

@@ -275,7 +275,7 @@ from nacpg_cosim.orchestration.errors import ConfigError
 from nacpg_cosim.orchestration.fmu import FmuModel
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 
-sys.path.insert(0, sys.argv[3])
+sys.path[:0] = sys.argv[3:]  # this test module and the helpers beside it (fmi_host)
 from test_nacpg_fmu import JOINTS, START, model_like
 
 patched, genuine = FmuModel(sys.argv[1]), FmuModel(sys.argv[2])
@@ -318,7 +318,8 @@ def test_a_pythonfmu_fmu_runs_its_own_bundled_model_even_after_the_host_imported
                                     project_files=(patched, *COMPONENTS["python/NACPG"].project_files[1:]))
     fmu = build_component(component, tmp_path / "fmus")
     genuine = fmu_dir / "python" / "NACPG.fmu"
-    result = subprocess.run([sys.executable, "-c", BUNDLED_RUN, str(fmu), str(genuine), str(Path(__file__).parent)],
+    result = subprocess.run([sys.executable, "-c", BUNDLED_RUN, str(fmu), str(genuine), str(Path(__file__).parent),
+                             str(Path(__file__).parents[1])],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     run = json.loads(result.stdout.splitlines()[-1])

@@ -3,7 +3,7 @@
  * instance after every step as CSV, to compare with fmpy's run of the same system.
  *
  * Usage: cosim_host STEPS NACPG.fmu HopfCPG.fmu RoboticFish.fmu
- * The system (tests/test_native_hosts.py runs the same one through the orchestrator):
+ * The system (tests/fmus/test_native_hosts.py runs the same one through the orchestrator):
  *   cpg   NACPG, the paper's initial gait          -> fish  RoboticFish (theta_k -> theta_cmd_k)
  *   hopf  HopfCPG, 1.5 Hz                          -> fish2 RoboticFish
  *   cpg2  NACPG, paper scheme, fully connected, starting on its cycle, asymmetric

@@ -224,7 +224,7 @@ def test_invalid_parameters_are_refused_as_the_python_slave_refuses_them(native_
 def test_parameters_the_kernel_cannot_evaluate_are_refused(native_fmu, unzipped):
     fish = initializing(native_fmu, unzipped)
     before = fish.get(*OUTPUTS, *PARAMETERS)
-    # Valid for FishParameters, but the masses overflow (tests/test_fish_fmu.py: both flavours).
+    # Valid for FishParameters, but the masses overflow (tests/fish/test_fish_fmu.py: both flavours).
     assert fish.refuse("fluid.density", 1e308).endswith(
         "refused, nothing changed: the fish kernel failed (too many strip points or a singular mass matrix)")
     assert fish.get(*OUTPUTS, *PARAMETERS) == before
