@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from empty_fmu import build_native_empty_fmu
 
-from nacpg_cosim.orchestration.build import DEFAULT_OUT, build_all
+from nacpg_cosim.components.build import DEFAULT_OUT, build_all
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.observers import write_csv

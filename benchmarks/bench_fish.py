@@ -34,11 +34,11 @@ from empty_fmu import build_native_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from nacpg_cosim.components.build import COMPONENTS, COMPONENTS_DIR, build_component
+from nacpg_cosim.components.native import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
 from nacpg_cosim.fish import kernel, model
 from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout, initial_state
 from nacpg_cosim.fish.parameters import FishParameters
-from nacpg_cosim.orchestration.build import COMPONENTS, COMPONENTS_DIR, build_component
-from nacpg_cosim.orchestration.native import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 
 OUTPUTS = ("x", "y", "psi", "vx", "vy", "r", "u", "v", "theta_1", "theta_2", "theta_3", "theta_4",

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from bench_cosim import PAPER, STOP_TIME, timed_runs
 
-from nacpg_cosim.orchestration.build import DEFAULT_OUT, build_all
+from nacpg_cosim.components.build import DEFAULT_OUT, build_all
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process

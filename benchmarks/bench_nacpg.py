@@ -22,8 +22,8 @@ from empty_fmu import build_native_empty_fmu
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from nacpg_cosim.components.build import build_all
 from nacpg_cosim.nacpg import NACPG, NacpgSettings, chain, fully_connected
-from nacpg_cosim.orchestration.build import build_all
 
 
 def model_rates(sizes: list[int], seconds: float) -> None:

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import yaml
 
-from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.components.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 from nacpg_cosim.rl.baseline import PARALLEL_METHODS, run_baseline

@@ -33,12 +33,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
 from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
-from nacpg_cosim.orchestration.results import plan_metrics, run_metrics
+from nacpg_cosim.orchestration.summaries import installed, plan_summaries, summarize
 from nacpg_cosim.orchestration.sweep import (
     MAX_BATCH,
     TABLE,
@@ -58,13 +58,13 @@ MACHINES = 50
 
 
 def lhs_sweep(system, count: int, seed: int):
-    return define_sweep(system, DEFAULT_OUT, [parse_vary(v) for v in VARY], "lhs", count, seed,
-                        [parse_constraint(CONSTRAINT)])
+    return define_sweep(system, BuiltinLocator(DEFAULT_OUT, build_missing=False), [parse_vary(v) for v in VARY], "lhs",
+                        count, seed, [parse_constraint(CONSTRAINT)], plugins=installed())
 
 
 def in_process(system, sweep, points: int) -> dict[str, float]:
     """Mean seconds of a point's parts, run here as a worker runs them."""
-    system, plans = plan_metrics(dataclasses.replace(system, outputs=()))
+    system, plans = plan_summaries(dataclasses.replace(system, outputs=()), installed())
     parts: dict[str, list[float]] = {"reset": [], "run": [], "metrics": []}
     with Execution(system) as execution:
         execution.initialize()
@@ -74,7 +74,7 @@ def in_process(system, sweep, points: int) -> dict[str, float]:
             reset = time.perf_counter()
             execution.run()
             ran = time.perf_counter()
-            run_metrics(execution, plans, execution.recorder.arrays(), [])
+            summarize(execution.system, plans, execution.recorder.arrays(), [])
             parts["reset"].append(reset - started)
             parts["run"].append(ran - reset)
             parts["metrics"].append(time.perf_counter() - ran)
@@ -98,7 +98,7 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=1000, help="points of each timed sweep")
     parser.add_argument("--stop-time", type=float, default=10.0, help="of each co-simulation [s]")
     args = parser.parse_args()
-    system = resolve(load_scenario(SCENARIO).with_overrides(stop_time=args.stop_time), DEFAULT_OUT)
+    system = resolve(load_scenario(SCENARIO).with_overrides(stop_time=args.stop_time), BuiltinLocator())
     part = in_process(system, lhs_sweep(system, args.points, 0), min(args.points, 200))
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} before; {args.points} points of "
           f"{args.stop_time:g} s, LHS over 7 CPG parameters "

@@ -1,3 +1,3 @@
 """The FMUs' sources (slaves, models, C sources, FMU support), installed as the package data of
-``nacpg_cosim.orchestration.components`` so that :mod:`nacpg_cosim.orchestration.build` finds them in a wheel as in the
+``nacpg_cosim.components`` so that :mod:`nacpg_cosim.components.build` finds them in a wheel as in the
 checkout."""

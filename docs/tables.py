@@ -123,7 +123,7 @@ def _between(text: str, begin: str, end: str) -> str:
 
 def built_fmus() -> dict[str, Path]:
     """The FMU of each table, built into the per-user cache unless a current one is there."""
-    from nacpg_cosim.orchestration.build import COMPONENTS, DEFAULT_OUT, build_component, is_current
+    from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, build_component, is_current
 
     fmus = {}
     for key in sorted({table.fmu for table in TABLES}):

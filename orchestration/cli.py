@@ -21,16 +21,14 @@ import warnings
 from importlib import metadata
 from pathlib import Path
 
-from nacpg_cosim.orchestration import examples
-from nacpg_cosim.orchestration.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, build_all
+from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, BuiltinLocator, build_all
+from nacpg_cosim.orchestration import examples, summaries
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
     Recording,
     RunOutcome,
     mark_ended,
-    metric_lines,
-    plan_metrics,
     prepare_folder,
     write_results,
 )
@@ -103,7 +101,7 @@ def _system(args: argparse.Namespace):
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
                                        settings.values())
-    system, found = check(scenario, Path(args.fmu_dir))
+    system, found = check(scenario, BuiltinLocator(Path(args.fmu_dir)))
     loadable = not any(model.platform_problem() for model in system.models)
     if found and system.components and loadable:  # also ask the FMUs which start values they refuse
         try:
@@ -158,12 +156,13 @@ def _run(args: argparse.Namespace) -> int:
         return _print_problems(error)
     folder = system.scenario.results or default_folder(system.scenario.name, args.set or ())
     try:
-        lock = prepare_folder(folder, f"`orchestrate run {args.scenario}`")
+        plugins = summaries.installed()
+        lock = prepare_folder(folder, f"`orchestrate run {args.scenario}`", summaries.file_patterns(plugins))
     except ConfigError as error:
         system.close()
         return _print_problems(ConfigError(error.problems, str(args.scenario)))
     with lock:
-        return _run_into(folder, system, args, started)
+        return _run_into(folder, system, plugins, args, started)
 
 
 def default_folder(name: str, sets: list[str] | tuple[str, ...]) -> Path:
@@ -175,13 +174,14 @@ def default_folder(name: str, sets: list[str] | tuple[str, ...]) -> Path:
     return Path("results") / f"{name}-set-{digest}"
 
 
-def _run_into(folder: Path, system, args: argparse.Namespace, started: float) -> int:
-    """Run the checked ``system`` and write its results into ``folder``, locked and ready."""
+def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: float) -> int:
+    """Run the checked ``system`` and write its results, with the summary ``plugins``' entries
+    and files, into ``folder``, locked and ready."""
     from nacpg_cosim.orchestration.execution import DeferredInterrupt, Execution
 
     scenario = system.scenario
     columns = [f"{c}.{v.name}" for c, v in system.outputs]
-    system, plans = plan_metrics(system)
+    system, plans = summaries.plan_summaries(system, plugins)
     outcome = RunOutcome()
     try:
         execution = Execution(system, record=False, owns_system=True,
@@ -207,7 +207,7 @@ def _run_into(folder: Path, system, args: argparse.Namespace, started: float) ->
         with DeferredInterrupt():  # a first Ctrl-C lets the results be written
             recording.finish()
             summary = write_results(execution, folder, recording, plans, outcome,
-                                    clock.perf_counter() - started)
+                                    clock.perf_counter() - started, plugin_files=not args.no_animation)
     except OSError as error:
         message = f"writing the results in {folder} failed: {error}"
         print(f"orchestrate run: {message}", file=sys.stderr)
@@ -233,7 +233,7 @@ def _run_into(folder: Path, system, args: argparse.Namespace, started: float) ->
     print(f"{scenario.name}: {execution.step_count} steps to t = {execution.time:g} s in "
           f"{execution.wall_time:.2f} s (real-time factor {execution.real_time_factor:.0f}); "
           f"results in {folder}")
-    for line in metric_lines(summary):
+    for line in summaries.lines(plans, summary["metrics"]):
         print(f"  {line}")
     return EXIT_OK
 
@@ -260,8 +260,10 @@ def _define_sweep(args: argparse.Namespace):
         raise ConfigError(list(error.problems) + problems, error.source) from None
     method = "random" if args.random else "lhs" if args.lhs else "grid"
     try:
-        sweep = define_sweep(system, Path(args.fmu_dir), varies, method, args.random or args.lhs, args.seed,
-                             constraints, args.set or ())
+        # the workers find the FMUs this process built (or found current) when it checked the scenario
+        sweep = define_sweep(system, BuiltinLocator(Path(args.fmu_dir).resolve(), build_missing=False), varies,
+                             method, args.random or args.lhs, args.seed, constraints, args.set or (),
+                             summaries.installed())
         folder = Path(args.out) if args.out else Path("results") / f"{system.scenario.name}-sweep"
         problems += sweep.check_folder(folder)
     except ConfigError as error:
@@ -411,6 +413,8 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--results", metavar="DIR",
                      help="results folder (default: the scenario's `results`, else "
                           "results/<name>, with --set results/<name>-set-<digest of the values>)")
+    run.add_argument("--no-animation", action="store_true",
+                     help="write no animation (swim.gif and swim.mp4 of each fish in the system)")
     run.set_defaults(handler=_run)
 
     sweep = commands.add_parser("sweep", parents=[common],

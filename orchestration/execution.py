@@ -2,7 +2,9 @@
 
 This is the Python API (the RL env uses it)::
 
-    with Execution.from_scenario("scenarios/paper-initial-gait.yaml") as execution:
+    from nacpg_cosim.components.build import BuiltinLocator
+
+    with Execution.from_scenario("scenarios/paper-initial-gait.yaml", BuiltinLocator()) as execution:
         execution.run()                       # to the scenario's stop time
         arrays = execution.recorder.arrays()  # {"time": ..., "fish.x": ...}
         execution.reset()                     # fmi2Reset: no re-extraction, no re-instantiation
@@ -28,13 +30,12 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from nacpg_cosim.orchestration.algorithm import FixedStepAlgorithm
-from nacpg_cosim.orchestration.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.config import Scenario, Setting, load_scenario, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, FmuCallError, Problem
 from nacpg_cosim.orchestration.fmu import FmuInstance, Variable
 from nacpg_cosim.orchestration.observers import Observer, TimeSeriesRecorder
 from nacpg_cosim.orchestration.scenario import ScenarioManager
-from nacpg_cosim.orchestration.system import Assignment, System, on_grid, resolve
+from nacpg_cosim.orchestration.system import Assignment, Locator, System, on_grid, resolve
 
 logger = logging.getLogger(__name__)
 
@@ -135,12 +136,14 @@ class Execution:
         return recorder
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario | str | Path, fmu_dir: Path = DEFAULT_OUT,
+    def from_scenario(cls, scenario: Scenario | str | Path, locate: Locator | None = None,
                       **kwargs) -> Execution:
-        """Load (if a path), resolve and instantiate a scenario, then initialize it."""
+        """Load (if a path), resolve (``locate`` finds named components' FMUs, see
+        :data:`~nacpg_cosim.orchestration.system.Locator`) and instantiate a scenario, then
+        initialize it."""
         if not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario)
-        execution = cls(resolve(scenario, fmu_dir), owns_system=True, **kwargs)
+        execution = cls(resolve(scenario, locate), owns_system=True, **kwargs)
         try:
             execution.initialize()
         except CosimError:

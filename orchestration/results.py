@@ -3,7 +3,7 @@
 :func:`prepare_folder` makes the folder ready before the run and locks it for the run (a second
 run into it is refused), removing an earlier run's files and writing a summary.json whose status
 is ``running``. :class:`Recording` streams timeseries.csv in whole rows while the run goes (so
-memory does not grow with the run; only what the swimming metrics read is kept in memory). The
+memory does not grow with the run; only what the summary plug-ins read is kept in memory). The
 final summary.json replaces the first one, atomically, once everything else is written: a folder
 whose summary says ``running`` is a run that was killed (SIGKILL, a power cut) or is still
 going, and its CSV ends on a whole row.
@@ -11,7 +11,6 @@ going, and its CSV ends on a whole row.
 
 from __future__ import annotations
 
-import dataclasses
 import fcntl
 import json
 import logging
@@ -22,10 +21,10 @@ from pathlib import Path
 from typing import IO
 
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.metrics import FISH_MODEL, METRIC_INPUTS, swimming_metrics
 from nacpg_cosim.orchestration.observers import CsvStream, TimeSeriesRecorder, read_csv_columns, replacing
 from nacpg_cosim.orchestration.plots import FILES as PLOT_FILES
 from nacpg_cosim.orchestration.plots import write_plots
+from nacpg_cosim.orchestration.summaries import Plan, summarize, write_files
 from nacpg_cosim.orchestration.system import System
 
 RUN_FILES = ("timeseries.csv", "summary.json", *PLOT_FILES)
@@ -51,58 +50,13 @@ class RunOutcome:
     notes: list[str] = field(default_factory=list)
 
 
-@dataclass(frozen=True)
-class FishPlan:
-    """What the swimming metrics of one fish component need."""
-
-    component: str
-    omega: str | None
-    """The recorded ``driver.omega`` of the component that drives the fish, if any."""
-    parameters: dict[str, float]
-    """The fish's real parameter start values."""
-
-
-def plan_metrics(system: System) -> tuple[System, list[FishPlan]]:
-    """The system recording, besides its outputs, what each fish's metrics read."""
-    outputs = list(system.outputs)
-    plans = []
-    for name, spec in system.components.items():
-        if spec.model.model_name != FISH_MODEL:
-            continue
-        variables = spec.model.variables
-        outputs += [(name, variables[v]) for v in METRIC_INPUTS if v in variables]
-        omega = None
-        for connection in system.connections:
-            driver = system.components[connection.source].model.variables
-            if connection.target == name and "omega" in driver:
-                outputs.append((connection.source, driver["omega"]))
-                omega = f"{connection.source}.omega"
-                break
-        parameters = {a.variable.name: a.value for a in spec.start
-                      if a.variable.causality == "parameter" and isinstance(a.value, float)}
-        plans.append(FishPlan(name, omega, parameters))
-    return dataclasses.replace(system, outputs=tuple(dict.fromkeys(outputs))), plans
-
-
-def run_metrics(execution, plans: list[FishPlan], arrays: dict, notes: list[str]) -> dict:
-    """The swimming metrics of every fish, ``{component: [window, ...]}``, from the recorded
-    ``arrays``; what is missing is added to ``notes``."""
-    system = execution.system
-    event_times = [system.start_time + e.step * system.step_size for e in system.events]
-    metrics = {}
-    for plan in plans:
-        metrics[plan.component], found = swimming_metrics(
-            arrays, plan.component, plan.omega, event_times, plan.parameters)
-        notes.extend(f"{plan.component}: {note}" for note in found)
-    return metrics
-
-
 class Recording:
     """What ``orchestrate run`` records of an execution (before it is initialized):
-    ``columns`` streamed into ``folder``/timeseries.csv, and in memory what the metrics of
-    ``plans`` read. :meth:`finish` writes the last rows and closes the file."""
+    ``columns`` streamed into ``folder``/timeseries.csv, and in memory what the summary
+    ``plans`` read (:mod:`nacpg_cosim.orchestration.summaries`). :meth:`finish` writes the
+    last rows and closes the file."""
 
-    def __init__(self, execution, folder: Path, columns: list[str], plans: list[FishPlan]) -> None:
+    def __init__(self, execution, folder: Path, columns: list[str], plans: list[Plan]) -> None:
         outputs = {f"{c}.{v.name}": (c, v) for c, v in execution.system.outputs}
         self.path = folder / "timeseries.csv"
         self._file = open(self.path, "wb", buffering=0)  # noqa: SIM115 (closed by finish)
@@ -112,9 +66,8 @@ class Recording:
             self._file.close()
             raise
         self.timeseries = execution.add_recorder([outputs[name] for name in columns], sink=stream)
-        read = dict.fromkeys([*(f"{plan.component}.{name}" for plan in plans for name in METRIC_INPUTS),
-                              *(plan.omega for plan in plans if plan.omega)])
-        self.metric_inputs: TimeSeriesRecorder | None = execution.add_recorder(
+        read = dict.fromkeys(name for plan in plans for name in plan.columns)
+        self.summary_inputs: TimeSeriesRecorder | None = execution.add_recorder(
             [outputs[name] for name in read if name in outputs]) if plans else None
 
     def finish(self) -> None:
@@ -128,16 +81,19 @@ class Recording:
             self._file.close()
 
 
-def write_results(execution, folder: Path, recording: Recording, plans: list[FishPlan],
-                  outcome: RunOutcome, total_wall: float) -> dict:
-    """Write the plots and the summary, from the finished ``recording``, and return the
-    summary; called once, after the run ended however it ended."""
+def write_results(execution, folder: Path, recording: Recording, plans: list[Plan],
+                  outcome: RunOutcome, total_wall: float, plugin_files: bool = True) -> dict:
+    """Write the plots, the plug-ins' files (``plugin_files``: the animations) and the summary,
+    from the finished ``recording``, and return the summary; called once, after the run ended
+    however it ended."""
     system = execution.system
     columns = recording.timeseries.names
     rows = recording.timeseries.rows_recorded
-    arrays = recording.metric_inputs.arrays() if recording.metric_inputs else {}
-    metrics = run_metrics(execution, plans, arrays, outcome.notes)
+    arrays = recording.summary_inputs.arrays() if recording.summary_inputs else {}
+    metrics = summarize(system, plans, arrays, outcome.notes) if arrays else {}
     plots = write_plots(read_csv_columns(recording.path, rows, PLOTTED_ROWS), folder) if rows > 1 else []
+    if plugin_files and arrays:
+        plots += write_files(system, plans, arrays, folder)
     summary = {
         "scenario": system.scenario.name,
         "source": str(system.scenario.source) if system.scenario.source else None,
@@ -189,10 +145,11 @@ def _unfinished(folder: Path) -> str | None:
     return f"{earlier.get('run', 'a run')} (pid {earlier.get('pid')}, started {earlier.get('started')})"
 
 
-def prepare_folder(folder: Path, run: str) -> IO[str]:
+def prepare_folder(folder: Path, run: str, patterns: tuple[str, ...] = ()) -> IO[str]:
     """Make ``folder`` ready for ``run`` (what runs, for a second run's message), before it
     starts: a folder, created if missing, in which a file can be written, locked for this run,
-    without the files of an earlier run (a warning names an earlier one that was killed), with
+    without the files of an earlier run (:data:`RUN_FILES` and those matching the summary
+    plug-ins' ``patterns``; a warning names an earlier run that was killed), with
     a summary.json saying ``running``. Returns the lock, held until it is closed; raises
     ConfigError saying why the folder cannot be used."""
     try:
@@ -214,6 +171,9 @@ def prepare_folder(folder: Path, run: str) -> IO[str]:
                            "killed; its files are replaced", folder, unfinished)
         for name in RUN_FILES:
             (folder / name).unlink(missing_ok=True)
+        for pattern in patterns:
+            for path in folder.glob(pattern):
+                path.unlink(missing_ok=True)
         _write_summary(folder, {"status": RUNNING, "run": run, "pid": os.getpid(), "started": started})
     except BlockingIOError:
         lock.seek(0)
@@ -230,10 +190,3 @@ def prepare_folder(folder: Path, run: str) -> IO[str]:
 def _unwritable(folder: Path, error: OSError) -> ConfigError:
     return ConfigError([Problem(f"the results folder {folder} cannot be written: "
                                 f"{error.strerror or error}")])
-
-
-def metric_lines(summary: dict) -> list[str]:
-    """One line per measured window: ``fish 5-10 s: 0.297 m/s, V_range 0.125 m/s``."""
-    return [f"{component} {w['from']:g}-{w['to']:g} s: {w['mean_speed']:.3f} m/s, "
-            f"V_range {w['lateral_velocity_swing']:.3f} m/s"
-            for component, windows in summary["metrics"].items() for w in windows]

@@ -37,9 +37,8 @@ from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, par
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Problem
 from nacpg_cosim.orchestration.execution import Execution
-from nacpg_cosim.orchestration.metrics import WINDOW_METRICS
-from nacpg_cosim.orchestration.results import FishPlan, plan_metrics, run_metrics
-from nacpg_cosim.orchestration.system import System, resolve
+from nacpg_cosim.orchestration.summaries import Plan, SummaryPlugin, plan_summaries, summarize
+from nacpg_cosim.orchestration.system import Locator, System, resolve
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, starts_like_number
 
 NOTHING_VARIED = "nothing is varied: give --vary comp.var=LOW..HIGH[:COUNT] at least once"
@@ -272,11 +271,12 @@ def sample(axes: Sequence[Axis], method: str, count: int | None, seed: int,
 
 
 # --- the definition and the table ---------------------------------------------------------------
-def metric_columns(system: System, plans: Sequence[FishPlan]) -> list[str]:
-    """The table's metric columns: ``fish.mean_speed``, ... (``fish.mean_speed@10s`` for the
-    window ending at 10 s when events cut the run into several)."""
-    return [f"{plan.component}.{name}{suffix}" for plan in plans for suffix in _window_suffixes(system)
-            for name in WINDOW_METRICS]
+def metric_columns(system: System, plans: Sequence[Plan]) -> list[str]:
+    """The table's metric columns, the summary plug-ins' entries: ``<component>.<entry name>``
+    (``<component>.<entry name>@10s`` for the window ending at 10 s when events cut the run
+    into several)."""
+    return [f"{plan.request.component}.{name}{suffix}" for plan in plans for suffix in _window_suffixes(system)
+            for name in plan.plugin.entry_names]
 
 
 def _window_suffixes(system: System) -> list[str]:
@@ -285,14 +285,15 @@ def _window_suffixes(system: System) -> list[str]:
     return [""] if len(ends) == 1 else [f"@{end:g}s" for end in ends]
 
 
-def objectives(columns: Sequence[str]) -> tuple[str, str] | None:
-    """The first fish's mean speed and V_range columns (its last window's), if there is a fish."""
-    speeds = [c for c in columns if c.split("@")[0].endswith(".mean_speed")]
-    if not speeds:
-        return None
-    component = speeds[0].split("@")[0].removesuffix(".mean_speed")
-    speed = [c for c in speeds if c.startswith(f"{component}.")][-1]
-    return speed, speed.replace(".mean_speed", ".lateral_velocity_swing")
+def objectives(plans: Sequence[Plan], columns: Sequence[str]) -> tuple[str, str] | None:
+    """The columns a Pareto front trades off, (maximized, minimized): those of the first plan
+    whose plug-in names objectives (its mean speed and V_range for a fish), of the last window;
+    None if no plug-in names any."""
+    for plan in plans:
+        if plan.plugin.objectives:
+            return tuple(next(c for c in reversed(columns) if c.split("@")[0] == f"{plan.request.component}.{name}")
+                         for name in plan.plugin.objectives)
+    return None
 
 
 @dataclass
@@ -350,10 +351,12 @@ class PointJob:
 
     scenario: Scenario
     """With the command line's --set and --stop-time, and an absolute ``source``."""
-    fmu_dir: Path
-    """Absolute: workers may run elsewhere."""
+    locate: Locator | None
+    """Finds named components' FMUs on the workers (picklable; absolute paths: workers may run elsewhere)."""
     names: tuple[str, ...]
     """The varied variables, in the order of a point's values."""
+    plugins: tuple[SummaryPlugin, ...] = ()
+    """The summary plug-ins whose entries are the table's metric columns."""
 
 
 @dataclass(frozen=True)
@@ -376,13 +379,13 @@ class PointRunner:
     def __init__(self, job: PointJob) -> None:
         self.job = job
         self.execution: Execution | None = None
-        self.plans: list[FishPlan] = []
+        self.plans: list[Plan] = []
         self.suffixes: list[str] = []
 
     def _ready(self) -> Execution:
         if self.execution is None:
-            system = resolve(self.job.scenario, self.job.fmu_dir, build_missing=False)
-            system, self.plans = plan_metrics(dataclasses.replace(system, outputs=()))
+            system = resolve(self.job.scenario, self.job.locate)
+            system, self.plans = plan_summaries(dataclasses.replace(system, outputs=()), self.job.plugins)
             self.suffixes = _window_suffixes(system)
             self.execution = Execution(system, owns_system=True)
             self.execution.initialize()
@@ -402,9 +405,10 @@ class PointRunner:
         notes: list[str] = []
         if execution.ended_by is not None:
             notes.append("component '{}' ended the simulation at t = {:g} s".format(*execution.ended_by))
-        metrics = run_metrics(execution, self.plans, execution.recorder.arrays(), notes)
-        flat = {f"{component}.{name}{self._suffix(window)}": window[name]
-                for component, windows in metrics.items() for window in windows for name in WINDOW_METRICS}
+        metrics = summarize(execution.system, self.plans, execution.recorder.arrays(), notes)
+        flat = {f"{plan.request.component}.{name}{self._suffix(window)}": window[name] for plan in self.plans
+                for window in metrics.get(plan.request.component, ()) for name in plan.plugin.entry_names
+                if name in window}
         return PointResult(index, "completed", "; ".join(notes), execution.time, flat,
                            clock.perf_counter() - started)
 
@@ -435,6 +439,8 @@ class Sweep:
     """The table's columns."""
     definition: dict
     """What ``sweep.json`` holds; the points follow from it."""
+    objectives: tuple[str, str] | None = None
+    """The columns the Pareto front trades off (:func:`objectives`), of the last window."""
 
     def check_folder(self, folder: Path) -> list[Problem]:
         """A folder holding another sweep is refused (its results would be mixed with these)."""
@@ -453,10 +459,12 @@ class Sweep:
         return []
 
 
-def define_sweep(system: System, fmu_dir: Path, varies: Sequence[Vary], method: str, count: int | None,
-                 seed: int, constraints: Sequence[Constraint], settings: Sequence[str] = ()) -> Sweep:
+def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary], method: str, count: int | None,
+                 seed: int, constraints: Sequence[Constraint], settings: Sequence[str] = (),
+                 plugins: Sequence[SummaryPlugin] = ()) -> Sweep:
     """Check the sweep against the resolved ``system`` (the scenario with --set and --stop-time)
-    and draw its points; raises ConfigError listing every problem."""
+    and draw its points; raises ConfigError listing every problem. ``locate`` finds named
+    components' FMUs on the workers; the summary ``plugins`` give the metric columns."""
     problems: list[Problem] = []
     if not varies:
         problems.append(Problem(NOTHING_VARIED))
@@ -467,7 +475,7 @@ def define_sweep(system: System, fmu_dir: Path, varies: Sequence[Vary], method: 
     if problems or None in axes or None in checked:
         raise ConfigError(list(dict.fromkeys(problems)))
     points = sample(axes, method, count, seed, checked)
-    _, plans = plan_metrics(system)
+    _, plans = plan_summaries(system, plugins)
     columns = (FIXED_COLUMNS[0], *(a.name for a in axes), *FIXED_COLUMNS[1:], *metric_columns(system, plans),
                WALL_COLUMN)
     scenario = system.scenario
@@ -480,9 +488,9 @@ def define_sweep(system: System, fmu_dir: Path, varies: Sequence[Vary], method: 
         "seed": seed if method != "grid" else None, "constraints": [c.text for c in constraints],
         "points": len(points), "columns": list(columns),
     }
-    job = PointJob(dataclasses.replace(scenario, source=source), Path(fmu_dir).resolve(),
-                   tuple(a.name for a in axes))
-    return Sweep(job, tuple(axes), points, columns, definition)
+    job = PointJob(dataclasses.replace(scenario, source=source), locate, tuple(a.name for a in axes),
+                   tuple(plugins))
+    return Sweep(job, tuple(axes), points, columns, definition, objectives(plans, columns))
 
 
 def batch_size(points: int, workers: int) -> int:
@@ -563,12 +571,12 @@ def pareto_front(speed: np.ndarray, swing: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Figures:
-    """What :func:`write_figures` wrote, and the Pareto front's rows (sorted by V_range)."""
+    """What :func:`write_figures` wrote, and the Pareto front's rows (sorted by the minimized objective)."""
 
     files: list[Path] = field(default_factory=list)
     front: list[dict[str, str]] = field(default_factory=list)
     objectives: tuple[str, str] | None = None
-    """The mean speed and V_range columns."""
+    """The maximized and the minimized column (a fish's mean speed and V_range)."""
 
 
 def write_figures(sweep: Sweep, folder: Path) -> Figures:
@@ -576,7 +584,7 @@ def write_figures(sweep: Sweep, folder: Path) -> Figures:
     fish, pareto.png and pareto.csv (its non-dominated points); nothing without metrics."""
     from nacpg_cosim.orchestration.plots import pareto_plot, sweep_plot
 
-    chosen = objectives(sweep.columns)
+    chosen = sweep.objectives
     written = Figures(objectives=chosen)
     if chosen is None:
         return written

@@ -10,17 +10,24 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nacpg_cosim.orchestration.build import COMPONENTS, DEFAULT_OUT, build_all, is_current
 from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.fmu import INTEGER_RANGES, FmuModel, Variable, bundled_conflict
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
+
+Locator = Callable[[str], "Path | None"]
+"""The hook that finds the FMU of a component named rather than given by path (``fmu: NACPG``):
+``locate(spec)`` returns the FMU's path for a name it knows (building it first if it must), None
+for any other ``spec``, and raises LookupError saying why a name it knows has no FMU. A locator
+may list the names it knows in a ``names`` attribute, for the message about an unknown one. The
+master has none of its own: the project's CLI passes
+:class:`nacpg_cosim.components.build.BuiltinLocator`."""
 
 STEP_TOLERANCE = 1e-9
 """Relative tolerance when checking that times fall on the step grid."""
@@ -174,34 +181,36 @@ def _boolean(value: Quantity | str) -> bool | None:
     return None
 
 
-def fmu_path(spec: str, scenario: Scenario, fmu_dir: Path, build_missing: bool) -> Path:
-    """Where a component's FMU is: a built-in name, or a path relative to the scenario file.
+def fmu_path(spec: str, scenario: Scenario, locate: Locator | None = None) -> Path:
+    """Where a component's FMU is: what ``locate`` finds for ``spec``, else a path relative to the
+    scenario file.
 
-    Raises ConfigError (one problem, without a line) if it cannot be found or built.
+    Raises ConfigError (one problem, without a line) if it cannot be found.
     """
-    if spec in COMPONENTS:
-        path = Path(fmu_dir) / f"{spec}.fmu"
-        if not is_current(COMPONENTS[spec], path):
-            state = "built from other sources" if path.exists() else "not built"
-            if not build_missing:
-                raise ConfigError([Problem(f"built-in component {spec} is {state} ({path}); "
-                                           "run `orchestrate build`")])
-            logger.info("%s is %s: building it into %s", spec, state, fmu_dir)
-            try:
-                build_all(Path(fmu_dir), [spec])
-            except (RuntimeError, OSError) as error:
-                raise ConfigError([Problem(
-                    f"built-in component {spec} is {state} ({path}) and building it "
-                    f"failed: {str(error).strip().splitlines()[-1]}")]) from error
-        return path
+    if locate is not None:
+        try:
+            found = locate(spec)
+        except LookupError as error:
+            raise ConfigError([Problem(str(error.args[0] if error.args else error))]) from error
+        if found is not None:
+            return Path(found)
     path = Path(spec).expanduser()
     if not path.is_absolute() and scenario.source is not None:
         path = scenario.source.parent / path
     if not path.is_file():
-        hint = ("" if spec.endswith(".fmu")
-                else f"; not a built-in component either (known: {', '.join(COMPONENTS)})")
-        raise ConfigError([Problem(f"FMU file not found: {path}{hint}")])
+        raise ConfigError([Problem(f"FMU file not found: {path}{_name_hint(spec, locate)}")])
     return path
+
+
+def _name_hint(spec: str, locate: Locator | None) -> str:
+    """Why ``spec``, which is not a file, is not a component name either."""
+    if spec.endswith(".fmu"):
+        return ""
+    if locate is None:
+        return f"; '{spec}' is not a path to an FMU, and no locator of named components was given"
+    names = getattr(locate, "names", ())
+    return f"; not a built-in component either (known: {', '.join(names)})" if names else \
+        "; not a component name the locator knows either"
 
 
 class _Checker:
@@ -291,11 +300,11 @@ class _Checker:
             return None
         return Assignment(component, variable, value, line)
 
-    def load_components(self, fmu_dir: Path, build_missing: bool) -> list[FmuModel]:
+    def load_components(self, locate: Locator | None) -> list[FmuModel]:
         models: dict[Path, FmuModel] = {}
         for config in self.scenario.components:
             try:
-                path = fmu_path(config.fmu, self.scenario, fmu_dir, build_missing).resolve()
+                path = fmu_path(config.fmu, self.scenario, locate).resolve()
                 if path not in models:
                     models[path] = FmuModel(path)
             except ConfigError as error:
@@ -456,21 +465,24 @@ class _Checker:
         return order
 
 
-def resolve(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
-            build_missing: bool = True) -> System:
-    """Check ``scenario`` against its FMUs; raises ConfigError listing every problem."""
-    system, problems = check(scenario, fmu_dir, build_missing)
+def resolve(scenario: Scenario, locate: Locator | None = None) -> System:
+    """Check ``scenario`` against its FMUs; raises ConfigError listing every problem.
+
+    :param locate: finds the FMUs of components named rather than given by path (see
+        :data:`Locator`); without one, every component must name an FMU file.
+    """
+    system, problems = check(scenario, locate)
     if problems:
         system.close()
         raise ConfigError(problems, str(scenario.source) if scenario.source else None)
     return system
 
 
-def check(scenario: Scenario, fmu_dir: Path = DEFAULT_OUT,
-          build_missing: bool = True) -> tuple[System, list[Problem]]:
-    """Every problem of ``scenario``, and the system made of its valid parts (close it)."""
+def check(scenario: Scenario, locate: Locator | None = None) -> tuple[System, list[Problem]]:
+    """Every problem of ``scenario``, and the system made of its valid parts (close it);
+    ``locate`` as for :func:`resolve`."""
     checker = _Checker(scenario)
-    models = checker.load_components(fmu_dir, build_missing)
+    models = checker.load_components(locate)
     checker.default_experiment()
     checker.steps_fit()
     scenario = checker.scenario

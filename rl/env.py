@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from nacpg_cosim.orchestration.build import DEFAULT_OUT
+from nacpg_cosim.components.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.rl.render import render_pose
 from nacpg_cosim.rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
@@ -124,7 +124,7 @@ class NacpgFishEnv(gym.Env):
     | `min_speed` | float | 0.0 | a speed below this terminates (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
-    | `fmu_dir` | path | the per-user cache | where the FMUs are (`nacpg_cosim.orchestration.build.DEFAULT_OUT`) |
+    | `fmu_dir` | path | the per-user cache | where the FMUs are (`nacpg_cosim.components.build.DEFAULT_OUT`) |
     | `report_wall_time` | bool | False | put `cosim_wall_time` in the info |
     | `render_mode` | str | None | `"rgb_array"` |
 

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
 from nacpg_cosim.fish import metrics
 from nacpg_cosim.orchestration import examples
-from nacpg_cosim.orchestration.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.config import load_scenario, parse_variable_ref
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.orchestration.execution import Execution
@@ -131,7 +131,7 @@ class FishSwim:
         self._execution = self._start()
 
     def _start(self) -> Execution:
-        execution = Execution.from_scenario(self._scenario, self._fmu_dir, record=False)
+        execution = Execution.from_scenario(self._scenario, BuiltinLocator(self._fmu_dir), record=False)
         self._recorder = TimeSeriesRecorder(
             execution.algorithm.signals,
             [execution.algorithm.index[(FISH, name)] for name in MEASURED],

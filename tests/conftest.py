@@ -15,9 +15,9 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
-    """A folder with every built-in FMU, built by ``nacpg_cosim.orchestration.build`` for this session: the
+    """A folder with every built-in FMU, built by ``nacpg_cosim.components.build`` for this session: the
     native ones at the top (``NACPG.fmu``, ...), the pythonfmu ones under ``python/``."""
-    from nacpg_cosim.orchestration.build import build_all
+    from nacpg_cosim.components.build import build_all
 
     out = tmp_path_factory.mktemp("fmus")
     build_all(out)

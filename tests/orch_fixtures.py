@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
-from nacpg_cosim.orchestration.build import COMPONENTS, Component, build_component
+from nacpg_cosim.components.build import COMPONENTS, Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
 

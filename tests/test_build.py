@@ -13,8 +13,16 @@ from pathlib import Path
 import pytest
 from orch_fixtures import FIXTURES
 
-from nacpg_cosim.orchestration import build, system
-from nacpg_cosim.orchestration.build import DIGEST_ENTRY, Component, build_component, is_current, source_digest
+from nacpg_cosim.components import build
+from nacpg_cosim.components.build import (
+    DIGEST_ENTRY,
+    BuiltinLocator,
+    Component,
+    build_component,
+    is_current,
+    source_digest,
+)
+from nacpg_cosim.orchestration import system
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.errors import ConfigError
 
@@ -51,24 +59,38 @@ def test_the_digest_ignores_caches_but_not_names(component):
     assert source_digest(component) != before
 
 
-def test_a_scenario_rebuilds_a_stale_builtin_and_validate_names_it(component, tmp_path, monkeypatch):
+def test_the_locator_rebuilds_a_stale_builtin_and_names_it(component, tmp_path, monkeypatch):
     monkeypatch.setitem(build.COMPONENTS, "OrchGain", component)
     fmu_dir = tmp_path / "fmus"
     scenario = parse_scenario("name: s\nstop_time: 0.1\ncomponents:\n  g: {fmu: OrchGain}\n")
-    first = system.fmu_path("OrchGain", scenario, fmu_dir, build_missing=True)
+    building, finding = BuiltinLocator(fmu_dir), BuiltinLocator(fmu_dir, build_missing=False)
+    first = system.fmu_path("OrchGain", scenario, building)
     built = first.stat().st_mtime_ns
-    assert system.fmu_path("OrchGain", scenario, fmu_dir, build_missing=True).stat().st_mtime_ns == built
+    assert system.fmu_path("OrchGain", scenario, building).stat().st_mtime_ns == built
     (component.project_files[0] / "__init__.py").write_text("GAIN = 3.0\n")
     with pytest.raises(ConfigError, match="OrchGain is built from other sources"):
-        system.fmu_path("OrchGain", scenario, fmu_dir, build_missing=False)
-    assert is_current(component, system.fmu_path("OrchGain", scenario, fmu_dir, build_missing=True))
+        system.fmu_path("OrchGain", scenario, finding)
+    assert is_current(component, system.fmu_path("OrchGain", scenario, building))
     assert Path(first).stat().st_mtime_ns != built
+    assert building("NoSuchName") is None  # not the locator's: taken as a path by the master
+
+
+def test_a_built_in_name_without_a_locator_is_a_clear_error(tmp_path):
+    scenario = parse_scenario("name: s\nstop_time: 0.1\ncomponents:\n  c: {fmu: NACPG}\n")
+    with pytest.raises(ConfigError) as caught:
+        system.resolve(scenario)
+    assert caught.value.problems[0].message.startswith("component 'c': FMU file not found: NACPG; 'NACPG' is not a "
+                                                     "path to an FMU, and no locator of named components was given")
+    known = "NoSuchCPG; not a built-in component either \\(known: NACPG, python/NACPG, fmi3/NACPG, HopfCPG,"
+    with pytest.raises(ConfigError, match=known):
+        system.resolve(parse_scenario("name: s\nstop_time: 0.1\ncomponents:\n  c: {fmu: NoSuchCPG}\n"),
+                       BuiltinLocator(tmp_path))
 
 
 CONCURRENT_BUILD = """
 import logging, sys, time, zipfile
 from pathlib import Path
-from nacpg_cosim.orchestration.build import build_all
+from nacpg_cosim.components.build import build_all
 
 out, ready, go = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
 logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)

@@ -16,8 +16,8 @@ from fmi_host import FMICallException, Instance, assert_bundled_copy_ran
 from fmpy.validation import validate_fmu
 
 import nacpg_cosim.nacpg.model
+from nacpg_cosim.components.build import COMPONENTS, build_component
 from nacpg_cosim.nacpg import NACPG, HopfCPG, NacpgSettings, chain, fully_connected, phases_from_lags
-from nacpg_cosim.orchestration.build import COMPONENTS, build_component
 
 pytestmark = pytest.mark.integration
 

@@ -9,6 +9,7 @@ import pytest
 from orch_fixtures import require_fish, write_scenario
 from orch_libcosim import run_ssp_with_libcosim, run_with_libcosim
 
+from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.ssp import export_ssp
@@ -78,7 +79,7 @@ def test_libcosim_agrees_on_a_decimated_fmu_through_the_ssp_package(tmp_path, fi
 
 def test_libcosim_agrees_on_the_paper_initial_gait():
     require_fish()
-    system = resolve(load_scenario(SCENARIOS / "paper-initial-gait.yaml"))
+    system = resolve(load_scenario(SCENARIOS / "paper-initial-gait.yaml"), BuiltinLocator())
     try:
         assert largest_difference(system) <= TOLERANCE
     finally:
@@ -86,7 +87,7 @@ def test_libcosim_agrees_on_the_paper_initial_gait():
 
 
 def test_libcosim_agrees_on_the_na_cpg_through_the_fig8_transitions():
-    system = resolve(load_scenario(SCENARIOS / "fig8-transitions.yaml"))
+    system = resolve(load_scenario(SCENARIOS / "fig8-transitions.yaml"), BuiltinLocator())
     try:
         assert largest_difference(system) <= TOLERANCE
     finally:
@@ -109,7 +110,7 @@ def ours_and_fmpys_runner(system, package: Path, stop_time: float):
 
 
 def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_path):
-    system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"))
+    system = resolve(load_scenario(SCENARIOS / "fig7b-precision.yaml"), BuiltinLocator())
     ours, theirs, start = ours_and_fmpys_runner(system, tmp_path / "fig7b.ssp", 10.0)
     assert {p.name for p in start.parameters} >= {"cpg.alpha", "cpg.omega", "cpg.dphi_3"}
     for k in range(1, 5):  # fmpy labels a row with its step's start time, values after it
@@ -120,7 +121,7 @@ def test_fmpys_ssp_runner_reproduces_the_na_cpg_from_the_exported_package(tmp_pa
 def test_the_exported_paper_system_runs_the_same_in_libcosim(tmp_path):
     require_fish()
     scenario = load_scenario(SCENARIOS / "fish-initial-gait.yaml")
-    system = resolve(dataclasses.replace(scenario, stop_time=5.0))
+    system = resolve(dataclasses.replace(scenario, stop_time=5.0), BuiltinLocator())
     try:
         assert ssp_difference(system, tmp_path / "fish.ssp") <= TOLERANCE
     finally:
@@ -132,7 +133,7 @@ def test_fmpys_ssp_runner_reproduces_the_paper_system_started_from_rest(tmp_path
     (theta = 0) by default, so the CPG-driven fish comes out the same as in our run."""
     require_fish()
     scenario = load_scenario(SCENARIOS / "fish-initial-gait.yaml")
-    system = resolve(dataclasses.replace(scenario, stop_time=3.0))
+    system = resolve(dataclasses.replace(scenario, stop_time=3.0), BuiltinLocator())
     ours, theirs, _ = ours_and_fmpys_runner(system, tmp_path / "fish.ssp", 3.0)
     assert all(ours[f"cpg.theta_{k}"][0] == 0.0 for k in range(1, 5))
     compared = [name for name in ours if name != "time" and name in theirs.dtype.names]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from orch_fixtures import build_fmi3_fixture, description_only_fmu, write_scenario
 
+from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.orchestration.cli import main
 from nacpg_cosim.orchestration.config import load_scenario, parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
@@ -51,7 +52,7 @@ def fmi3_dir(fmu_dir):
 
 
 def run(text: str, fmu_dir=None, **kwargs) -> dict[str, np.ndarray]:
-    system = resolve(parse_scenario(text), **({"fmu_dir": fmu_dir} if fmu_dir else {}))
+    system = resolve(parse_scenario(text), BuiltinLocator(fmu_dir) if fmu_dir else BuiltinLocator())
     with Execution(system, owns_system=True, **kwargs) as execution:
         execution.initialize()
         execution.run()

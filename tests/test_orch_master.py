@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from orch_fixtures import FIXTURES, write_scenario
 
-from nacpg_cosim.orchestration.build import Component, build_component
+from nacpg_cosim.components.build import Component, build_component
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError
 from nacpg_cosim.orchestration.execution import Execution

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from orch_fixtures import require_fish
 
+from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.config import load_scenario, parse_assignment
 from nacpg_cosim.orchestration.errors import FmuCallError
@@ -30,7 +31,7 @@ def run(name, *settings):
     """Record a scenario of scenarios/ to its stop time, with ``--set``-style overrides."""
     scenario = load_scenario(SCENARIOS / f"{name}.yaml").with_overrides(
         settings=[parse_assignment(text) for text in settings])
-    with Execution.from_scenario(scenario) as execution:
+    with Execution.from_scenario(scenario, BuiltinLocator()) as execution:
         execution.run()
         return execution.recorder.arrays(), [event.time for event in scenario.events]
 
@@ -133,7 +134,7 @@ def test_fig2c_the_hopf_cpg_spikes_where_the_na_cpg_stays_smooth():
 
 def test_fig2d_the_hopf_cpg_diverges_where_the_na_cpg_stays_bounded(tmp_path, capsys):
     scenario = load_scenario(SCENARIOS / "fig2d-hopf.yaml")
-    with Execution.from_scenario(scenario) as execution:
+    with Execution.from_scenario(scenario, BuiltinLocator()) as execution:
         with pytest.raises(FmuCallError) as caught:
             execution.run()
     assert caught.value.component == "cpg" and 3.0 < caught.value.time < 4.0
@@ -190,7 +191,7 @@ def test_every_build_gives_the_same_results(path, build, fmu_dir):
         dataclasses.replace(component, fmu=f"{build}/{component.fmu}") for component in native.components))
     outcomes = []
     for scenario in (native, other):
-        with Execution.from_scenario(scenario, fmu_dir) as execution:
+        with Execution.from_scenario(scenario, BuiltinLocator(fmu_dir)) as execution:
             try:
                 execution.run()
                 failure = None

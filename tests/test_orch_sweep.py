@@ -18,8 +18,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from nacpg_cosim.fish.summary import WINDOW_METRICS
 from nacpg_cosim.orchestration import cli
-from nacpg_cosim.orchestration.metrics import WINDOW_METRICS
 from nacpg_cosim.orchestration.sweep import (
     Axis,
     CheckedConstraint,

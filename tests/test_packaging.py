@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from nacpg_cosim.orchestration import build
+from nacpg_cosim.components import build
 
 pytestmark = [pytest.mark.packaging, pytest.mark.integration]
 

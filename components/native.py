@@ -35,7 +35,7 @@ from importlib import resources
 from pathlib import Path
 from xml.etree import ElementTree
 
-NATIVE_DIR = Path(resources.files("nacpg_cosim.orchestration.components") / "fmu_native")
+NATIVE_DIR = Path(resources.files("nacpg_cosim.components") / "fmu_native")
 CORE_SOURCES = tuple(NATIVE_DIR / name for name in ("fmu_core.c", "fmu_core.h", "model.h", "variable_table.h"))
 """What every native FMU shares, whatever its FMI version."""
 WRAPPERS = {"2.0": NATIVE_DIR / "fmi2_wrapper.c", "3.0": NATIVE_DIR / "fmi3_wrapper.c"}

@@ -2,7 +2,7 @@
 
 - **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``): the component's C model behind
   the FMI 2.0 wrapper of ``components/fmu_native``, compiled here, with its sources inside
-  (:mod:`nacpg_cosim.orchestration.native`). No Python in the FMU or needed by the host: the FMUs to drop
+  (:mod:`nacpg_cosim.components.native`). No Python in the FMU or needed by the host: the FMUs to drop
   into other tools, and the default of every scenario.
 - **native FMI 3.0** (``fmi3/NACPG.fmu``, ...): the same C model and the same core behind the
   FMI 3.0 co-simulation wrapper, with the same variables (and value references) and the same
@@ -44,12 +44,12 @@ from pathlib import Path
 
 import platformdirs
 
-from nacpg_cosim.orchestration import native
+from nacpg_cosim.components import native
 
 logger = logging.getLogger(__name__)
 
-COMPONENTS_DIR = Path(resources.files("nacpg_cosim.orchestration.components"))
-"""The repository's ``components/``, installed as ``nacpg_cosim.orchestration.components``."""
+COMPONENTS_DIR = Path(resources.files("nacpg_cosim.components"))
+"""The repository's ``components/``, installed as ``nacpg_cosim.components``."""
 DIGEST_ENTRY = "resources/sources.sha256"
 LOCK_FILE = ".build.lock"
 """The lock file of an output folder (see :func:`build_lock`)."""
@@ -157,6 +157,40 @@ demand, when no folder is given."""
 EXPORT_DIR = Path("build") / "fmus"
 """Where ``orchestrate build`` writes when no folder is given: in the working directory, the FMUs
 to drop into other tools."""
+
+
+@dataclass(frozen=True)
+class BuiltinLocator:
+    """The project's :data:`~nacpg_cosim.orchestration.system.Locator`: a built-in name
+    (:data:`COMPONENTS`) gives its FMU in ``fmu_dir``, built there first when missing or built
+    from other sources (unless ``build_missing`` is False); any other spec gives None. What
+    ``orchestrate``, ``cpg-rl``, the RL env and the benchmarks pass to ``resolve``."""
+
+    fmu_dir: Path = DEFAULT_OUT
+    build_missing: bool = True
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The names this locator knows."""
+        return tuple(COMPONENTS)
+
+    def __call__(self, spec: str) -> Path | None:
+        component = COMPONENTS.get(spec)
+        if component is None:
+            return None
+        path = Path(self.fmu_dir) / f"{spec}.fmu"
+        if is_current(component, path):
+            return path
+        state = "built from other sources" if path.exists() else "not built"
+        if not self.build_missing:
+            raise LookupError(f"built-in component {spec} is {state} ({path}); run `orchestrate build`")
+        logger.info("%s is %s: building it into %s", spec, state, self.fmu_dir)
+        try:
+            build_all(Path(self.fmu_dir), [spec])
+        except (RuntimeError, OSError) as error:
+            raise LookupError(f"built-in component {spec} is {state} ({path}) and building it "
+                              f"failed: {str(error).strip().splitlines()[-1]}") from error
+        return path
 
 
 def is_current(component: Component, fmu: Path) -> bool:
