@@ -305,11 +305,11 @@ def _sweep(args: argparse.Namespace) -> int:
           f"{report.failed} failed) in {report.wall_time:.2f} s on {workers} workers; results in {folder}")
     print(f"  files: {', '.join(['sweep.json', 'sweep.csv', *(f.name for f in figures.files)])}")
     if figures.front:
-        print(f"  non-dominated (faster with less swing): {len(figures.front)} points, least swing first:")
+        up, down = figures.objectives
+        print(f"  non-dominated (more {up} with less {down}): {len(figures.front)} points, least {down} first:")
         for row in figures.front[:PARETO_LINES]:
             values = ", ".join(f"{name} = {float(row[name]):.4g}" for name in sweep.job.names)
-            speed, swing = (float(row[column]) for column in figures.objectives)
-            print(f"    #{row['index']} {values}: {speed:.3f} m/s, V_range {swing:.3f} m/s")
+            print(f"    #{row['index']} {values}: {up} {float(row[up]):.4g}, {down} {float(row[down]):.4g}")
     return EXIT_OK
 
 

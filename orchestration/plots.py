@@ -1,4 +1,4 @@
-"""PNG plots of a run: joint angles, the fish's path and speeds (matplotlib, Agg backend).
+"""PNG plots of a run: joint angles, paths and speeds, and of a sweep (matplotlib, Agg backend).
 
 Which plots exist depends on what was recorded: ``theta_*`` variables give joint_angles.png,
 a component's ``x`` and ``y`` give path.png, ``vx``/``vy``/``u``/``v`` give speeds.png. A run
@@ -116,12 +116,13 @@ def sweep_plot(path: Path, names: list[str], points: np.ndarray, metrics: Mappin
     return path
 
 
-def pareto_plot(path: Path, speed: np.ndarray, swing: np.ndarray, front: np.ndarray) -> Path:
-    """pareto.png: mean speed against V_range, the non-dominated points marked and joined."""
-    figure, axes = _figure("Speed against lateral swing", "V_range [m/s]", "mean speed [m/s]")
-    axes.scatter(swing[~front], speed[~front], s=8, alpha=0.5, label="gaits")
-    order = np.argsort(swing[front])
-    axes.plot(swing[front][order], speed[front][order], color="tab:red", marker="o", markersize=4,
+def pareto_plot(path: Path, names: tuple[str, str], up: np.ndarray, down: np.ndarray, front: np.ndarray) -> Path:
+    """pareto.png: the maximized objective (``names[0]``, a fish's mean speed) against the minimized
+    one (``names[1]``, its V_range), the non-dominated points marked and joined."""
+    figure, axes = _figure(f"{names[0]} against {names[1]}", names[1], names[0])
+    axes.scatter(down[~front], up[~front], s=8, alpha=0.5, label="points")
+    order = np.argsort(down[front])
+    axes.plot(down[front][order], up[front][order], color="tab:red", marker="o", markersize=4,
               drawstyle="steps-post", label=f"non-dominated ({int(front.sum())})")
     axes.legend(fontsize="small")
     figure.savefig(path, dpi=110)

@@ -580,8 +580,9 @@ class Figures:
 
 
 def write_figures(sweep: Sweep, folder: Path) -> Figures:
-    """sweep.png (the first fish's mean speed and V_range over the varied variables) and, with a
-    fish, pareto.png and pareto.csv (its non-dominated points); nothing without metrics."""
+    """sweep.png (the objectives, :attr:`Sweep.objectives`: a fish's mean speed and V_range, over
+    the varied variables), pareto.png and pareto.csv (the non-dominated points); nothing without
+    objectives."""
     from nacpg_cosim.orchestration.plots import pareto_plot, sweep_plot
 
     chosen = sweep.objectives
@@ -593,10 +594,10 @@ def write_figures(sweep: Sweep, folder: Path) -> Figures:
     speed, swing = (np.array([float(row[c]) if row[c] else np.nan for row in rows]) for c in chosen)
     labels = [f"{axis.name} [{axis.unit}]" if axis.unit else axis.name for axis in sweep.axes]
     written.files.append(sweep_plot(folder / "sweep.png", labels, points,
-                                    {"mean speed [m/s]": speed, "V_range [m/s]": swing},
+                                    dict(zip(chosen, (speed, swing))),
                                     sweep.definition["method"] == "grid"))
     front = pareto_front(speed, swing)
-    written.files.append(pareto_plot(folder / "pareto.png", speed, swing, front))
+    written.files.append(pareto_plot(folder / "pareto.png", chosen, speed, swing, front))
     written.front = sorted((rows[i] for i in np.flatnonzero(front)), key=lambda row: float(row[chosen[1]]))
     with (folder / "pareto.csv").open("w", encoding="utf-8", newline="") as table:
         table.write("".join(_csv_line(row) for row in [sweep.columns, *([r[c] for c in sweep.columns]

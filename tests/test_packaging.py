@@ -60,7 +60,7 @@ def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind,
     here.mkdir()
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
     env.update(XDG_CACHE_HOME=str(tmp_path / "cache"), MPLBACKEND="Agg")
-    found = json.loads(run([python, "-c", "import json; from nacpg_cosim.orchestration import build; "
+    found = json.loads(run([python, "-c", "import json; from nacpg_cosim.components import build; "
                                           "print(json.dumps([str(build.COMPONENTS_DIR), build.DEFAULT_OUT.name]))"],
                            here, env))
     bundled_names = run([python, "-c", "import importlib.util as util; print([name for name in ('nacpg', 'fish', "
@@ -79,6 +79,7 @@ def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind,
     assert (cache / "NACPG.fmu").is_file() and (cache / "RoboticFish.fmu").is_file()
     summary = json.loads((here / "results" / "paper-initial-gait" / "summary.json").read_text())
     assert summary["metrics"]["fish"][0]["mean_speed"] == pytest.approx(0.30, rel=0.05)  # the initial gait
+    assert "swim.gif" in summary["files"]  # the fish's plug-in, found through the wheel's entry point
 
     run([scripts / "cpg-rl", "train", "--episodes", "1"], here, env)
     assert (here / "results" / "dqn-seed0" / "best_parameters.json").is_file()
