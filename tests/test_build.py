@@ -6,11 +6,14 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 import zipfile
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from orch_fixtures import FIXTURES
 
 from nacpg_cosim.components import build
@@ -73,6 +76,14 @@ def test_the_locator_rebuilds_a_stale_builtin_and_names_it(component, tmp_path, 
     assert is_current(component, system.fmu_path("OrchGain", scenario, building))
     assert Path(first).stat().st_mtime_ns != built
     assert building("NoSuchName") is None  # not the locator's: taken as a path by the master
+
+
+@settings(max_examples=50, deadline=None)
+@given(spec=st.text(max_size=30).filter(lambda text: text not in build.COMPONENTS))
+def test_the_locator_leaves_every_other_spec_to_the_master_and_builds_nothing(spec):
+    fmu_dir = Path(tempfile.gettempdir()) / "never-made-by-the-locator"
+    assert BuiltinLocator(fmu_dir)(spec) is None
+    assert not fmu_dir.exists()
 
 
 def test_a_built_in_name_without_a_locator_is_a_clear_error(tmp_path):

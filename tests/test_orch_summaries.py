@@ -140,6 +140,33 @@ def test_a_fish_run_writes_a_real_time_gif_whatever_it_records(tmp_path, fmu_dir
     assert runs["still"]["outputs"] == ["cpg.theta_1"]
 
 
+TWO_FISH = """\
+    name: two-fish
+    stop_time: 3.0
+    components:
+      cpg: {fmu: NACPG, start: {omega: 1 Hz, A_1: 10 deg, A_2: 15 deg, A_3: 20 deg, A_4: 25 deg}}
+      hopf: {fmu: HopfCPG, start: {omega: 2 Hz}}
+      fish: {fmu: RoboticFish}
+      twin: {fmu: RoboticFish}
+    connections: [cpg.theta_1 -> fish.theta_cmd_1, hopf.theta_1 -> twin.theta_cmd_1]
+    outputs: [fish.x]
+    """
+
+
+def test_each_fish_gets_its_own_animation_and_its_drivers_period(tmp_path, fmu_dir):
+    require_fish()
+    out = tmp_path / "out"
+    scenario = write_scenario(tmp_path, TWO_FISH, {})
+    assert cli.main(["run", str(scenario), "--results", str(out), "--fmu-dir", str(fmu_dir)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert [w["period"] for w in summary["metrics"]["fish"]] == [1.0]
+    assert [w["period"] for w in summary["metrics"]["twin"]] == [0.5]
+    for name in ("swim-fish.gif", "swim-twin.gif"):
+        with Image.open(out / name) as gif:
+            assert gif.n_frames == 3 * 25
+    assert not (out / "swim.gif").exists()
+
+
 def test_a_run_without_a_fish_writes_no_animation(tmp_path, fixture_fmus):
     out = tmp_path / "out"
     assert cli.main(["run", str(write_scenario(tmp_path, GAIN, fixture_fmus)), "--results", str(out)]) == 0
