@@ -4,8 +4,10 @@ Swims the paper's initial gait for 20 s with the pure model (fish.simulation, th
 times, as medians of ``--repeats`` runs: drawing the 500 frames (fish.animation.swim_frames: the
 outline, the trail, the captions with speed and V_range), writing the GIF, converting it to MP4
 (where ffmpeg or imageio-ffmpeg is there), and the whole of ``write_swim_animation``; then the
-side-by-side frames of two gaits (``cpg-rl evaluate``'s gaits.gif). The goal: the whole at most
-3 s on the project's 2-core machine. The 20 s simulation's own time is printed beside it.
+side-by-side frames of two gaits (``cpg-rl evaluate``'s gaits.gif); and ``orchestrate run`` of
+scenarios/fish-initial-gait.yaml with and without ``--no-animation`` (the fish's summary plug-in
+writing swim.gif after the run), in this process. The goal: the whole at most 3 s on the
+project's 2-core machine. The 20 s simulation's own time is printed beside it.
 A benchmark, not a test: ``python benchmarks/bench_animation.py [--repeats N] [--seconds S]``.
 """
 
@@ -21,9 +23,11 @@ from pathlib import Path
 from nacpg_cosim.fish import animation
 from nacpg_cosim.fish.parameters import FishParameters
 from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, simulate, sinusoidal_gait
+from nacpg_cosim.orchestration import cli
 
 GOAL = 3.0
 """Seconds a 20 s run's animation may cost."""
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fish-initial-gait.yaml"
 
 
 def median_time(action, repeats: int) -> float:
@@ -64,6 +68,11 @@ def main() -> None:
                             args.repeats)
         side_by_side = median_time(lambda: animation.swim_frames([swim, other], speed_window=1.0), args.repeats)
         sizes = {path.name: path.stat().st_size for path in out.iterdir()}
+        runs = {}
+        for label, options in (("animated", []), ("still", ["--no-animation"])):
+            command = ["run", str(SCENARIO), "--results", str(out / label), "--stop-time", f"{args.seconds:g}",
+                       *options]
+            runs[label] = median_time(lambda command=command: cli.main(command), args.repeats)
 
     print(f"{args.seconds:g} s run, {len(trajectory.time)} rows -> {len(frames)} frames of "
           f"{frames[0].size[0]}x{frames[0].size[1]} px at {animation.FPS} fps; medians of {args.repeats}")
@@ -75,6 +84,9 @@ def main() -> None:
     print(f"write_swim_animation, all of it      {whole:6.3f} s  (goal <= {GOAL:g} s for 20 s: "
           f"{whole * 20.0 / args.seconds / GOAL:.2f} of it); {whole / simulation:.1f} x the simulation")
     print(f"two gaits side by side, frames only  {side_by_side:6.3f} s")
+    print(f"orchestrate run, --no-animation      {runs['still']:6.3f} s")
+    extra = runs["animated"] - runs["still"]
+    print(f"orchestrate run, with swim.gif       {runs['animated']:6.3f} s  (+{extra:.3f} s)")
     print(f"encoder: {encoder or 'none'}")
 
 

@@ -407,8 +407,8 @@ def make_parser() -> argparse.ArgumentParser:
                        help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
     build.set_defaults(handler=_build)
 
-    run = commands.add_parser("run", parents=[common], help="run a scenario; write timeseries.csv, summary.json "
-                                          "and plots")
+    run = commands.add_parser("run", parents=[common], help="run a scenario; write timeseries.csv, summary.json, "
+                                          "plots and (with a fish) swim.gif")
     _add_scenario_arguments(run)
     run.add_argument("--results", metavar="DIR",
                      help="results folder (default: the scenario's `results`, else "
