@@ -93,7 +93,7 @@ def write_results(execution, folder: Path, recording: Recording, plans: list[Pla
     metrics = summarize(system, plans, arrays, outcome.notes) if arrays else {}
     plots = write_plots(read_csv_columns(recording.path, rows, PLOTTED_ROWS), folder) if rows > 1 else []
     if plugin_files and arrays:
-        plots += write_files(system, plans, arrays, folder)
+        plots += write_files(system, plans, arrays, folder, outcome.notes)
     summary = {
         "scenario": system.scenario.name,
         "source": str(system.scenario.source) if system.scenario.source else None,

@@ -5,7 +5,8 @@ says which components it applies to and which variables it needs (:meth:`Summary
 the master records those besides the scenario's outputs and, after the run, hands the plug-in
 the recorded arrays, the event times and the start values (:class:`RunData`); the plug-in returns
 the summary's entries for that component (:meth:`SummaryPlugin.summarize`) and, when asked, writes
-files of its own such as an animation (:meth:`SummaryPlugin.write_files`).
+files of its own such as an animation (:meth:`SummaryPlugin.write_files`). A plug-in that raises
+is a note in the summary (and a logged traceback): the run's other results are written all the same.
 
 Plug-ins are found through the entry-point group :data:`ENTRY_POINT_GROUP` (:func:`installed`):
 a package declares, in its ``pyproject.toml``::
@@ -131,10 +132,21 @@ def summarize(system: System, plans: Sequence[Plan], arrays: Mapping[str, np.nda
     what is missing is added to ``notes`` (``component: note``)."""
     entries: dict[str, list[dict]] = {}
     for plan in plans:
-        found, missing = plan.plugin.summarize(plan.request, plan.data(system, arrays))
+        try:
+            found, missing = plan.plugin.summarize(plan.request, plan.data(system, arrays))
+        except Exception as error:  # another package's code: the run's results are written all the same
+            notes.append(_failure(plan, "summarize", error))
+            continue
         entries.setdefault(plan.request.component, []).extend(found)
         notes.extend(f"{plan.request.component}: {note}" for note in missing)
     return entries
+
+
+def _failure(plan: Plan, method: str, error: Exception) -> str:
+    """The note on a plug-in that raised, logged with its traceback."""
+    note = f"{plan.request.component}: the summary plug-in {type(plan.plugin).__name__}.{method} failed: {error!r}"
+    logger.warning("%s", note, exc_info=error)
+    return note
 
 
 def lines(plans: Sequence[Plan], entries: Mapping[str, Sequence[dict]]) -> list[str]:
@@ -144,12 +156,16 @@ def lines(plans: Sequence[Plan], entries: Mapping[str, Sequence[dict]]) -> list[
 
 
 def write_files(system: System, plans: Sequence[Plan], arrays: Mapping[str, np.ndarray],
-                folder: Path) -> list[Path]:
-    """The plug-ins' own files of the run (animations), written into ``folder``."""
+                folder: Path, notes: list[str]) -> list[Path]:
+    """The plug-ins' own files of the run (animations), written into ``folder``; a plug-in that
+    fails is a note in ``notes``."""
     written = []
     for plan in plans:
         alone = sum(other.plugin is plan.plugin for other in plans) == 1
-        written += plan.plugin.write_files(plan.request, plan.data(system, arrays), folder, alone)
+        try:
+            written += plan.plugin.write_files(plan.request, plan.data(system, arrays), folder, alone)
+        except Exception as error:  # as in summarize
+            notes.append(_failure(plan, "write_files", error))
     return written
 
 

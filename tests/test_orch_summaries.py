@@ -96,6 +96,22 @@ def test_orchestrate_run_takes_its_plugins_from_the_registry(tmp_path, fixture_f
     assert f"g mean input {summary['metrics']['g'][0]['mean_input']:.4f}" in capsys.readouterr().out
 
 
+class BrokenSummary(InputSummary):
+    def summarize(self, request, data):
+        raise ZeroDivisionError("a bug of the plug-in")
+
+
+def test_a_failing_plugin_is_a_note_and_the_results_are_written(tmp_path, fixture_fmus, monkeypatch):
+    monkeypatch.setattr(summaries, "installed", lambda: (BrokenSummary(), InputSummary()))
+    out = tmp_path / "out"
+    assert cli.main(["run", str(write_scenario(tmp_path, GAIN, fixture_fmus)), "--results", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["metrics"]["g"][0]["k"] == 3.0  # the other plug-in's
+    assert summary["notes"][0] == ("g: the summary plug-in BrokenSummary.summarize failed: "
+                                   "ZeroDivisionError('a bug of the plug-in')")
+    assert "timeseries.csv" in summary["files"] and (out / "inputs-g.txt").exists()
+
+
 def test_the_fish_plugin_asks_for_the_pose_joints_and_the_drivers_frequency():
     require_fish()
     system = resolve(load_scenario(SCENARIOS / "fish-initial-gait.yaml"), BuiltinLocator())
