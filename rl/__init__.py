@@ -1,10 +1,19 @@
-"""Reinforcement learning over the co-simulation: the ``nacpg/FishSwim-v0`` env and the paper's DQN.
+"""Reinforcement learning over the co-simulation: the ``nacpg/FishSwim-v1`` env and the paper's DQN.
 
 gymnasium 1.4 loads no entry-point plugins, so importing this package registers the env. An
 episode is the paper's 30 actions, counted by the ``TimeLimit`` wrapper that ``gym.make`` adds
-(``gym.make("nacpg/FishSwim-v0", max_episode_steps=N)`` for another length).
+(``gym.make("nacpg/FishSwim-v1", max_episode_steps=N)`` for another length). ``v1`` reads the
+paper as docs/fig9.md argues (head-frame sway, the paper's scale, the speed floor, the prior
+rule); ``v0`` is the same env with the literal reading (:data:`LITERAL_READING`).
 """
 
 from gymnasium.envs.registration import register
 
-register(id="nacpg/FishSwim-v0", entry_point="nacpg_cosim.rl.env:NacpgFishEnv", max_episode_steps=30)
+LITERAL_READING = {"swing_frame": "world", "swing_scale": 1.0, "min_speed": 0.0, "prior": False}
+"""The env's arguments for the paper read literally (``nacpg/FishSwim-v0``): world-frame V_range
+at the centre of mass, a and b on it raw, termination only on a negative speed, every action
+taken."""
+ENTRY_POINT = "nacpg_cosim.rl.env:NacpgFishEnv"
+register(id="nacpg/FishSwim-v1", entry_point=ENTRY_POINT, max_episode_steps=30)
+register(id="nacpg/FishSwim-v0", entry_point=ENTRY_POINT, max_episode_steps=30,
+         kwargs=LITERAL_READING)

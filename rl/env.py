@@ -1,4 +1,4 @@
-"""``nacpg/FishSwim-v0``: tune the NA-CPG gait of the co-simulated robotic fish (paper section 3.2)."""
+"""``nacpg/FishSwim-v1``: tune the NA-CPG gait of the co-simulated robotic fish (paper section 3.2)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,9 @@ from gymnasium import spaces
 
 from nacpg_cosim.orchestration.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.errors import CosimError
+from nacpg_cosim.rl.prior import step_gait
 from nacpg_cosim.rl.render import render_pose
+from nacpg_cosim.rl.reward import NOT_SWIMMING_PENALTY, PAPER_INITIAL_SWING, SPEED_FLOOR_FRACTION, GaitReward
 from nacpg_cosim.rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
 
 logger = logging.getLogger(__name__)
@@ -21,7 +23,8 @@ AMPLITUDES, LAGS = 4, 3
 NOOP = 2 * (AMPLITUDES + LAGS)
 """The last action changes nothing."""
 SWING_POINT_OFFSET = 0.0
-"""V_range is taken at the head's centre of mass, as the fish metrics do [m]."""
+"""V_range is taken at the head's centre of mass [m]."""
+SWING_FRAMES = ("head", "world")
 SPEED_BOUND = 1.0
 """The observed speed is clipped to +/- this [m/s] (the fish swims at 0.3-0.4 m/s at 1 Hz)."""
 
@@ -52,8 +55,12 @@ class NacpgFishEnv(gym.Env):
     | 10-13 | +/- dphi_2, dphi_3 | the same for the other two lags |
     | 14 | no-op | nothing |
 
-    Every parameter is clipped to [`parameter_low`, `parameter_high`] (the paper's prior
-    knowledge: [0, 60] deg).
+    Every parameter is clipped to [`parameter_low`, `parameter_high`] ([0, 60] deg). With
+    `prior` (the default), an action that would break the paper's prior knowledge, "the
+    amplitude of each joint increases from front to back and the phase differences between
+    the joints are positive" (A_1 <= A_2 <= A_3 <= A_4, every dphi >= 0), leaves the gait
+    unchanged: it is not clipped to a gait that keeps the rule, as that would move another
+    parameter, or none, while the action looks taken (`nacpg_cosim.rl.prior.step_gait`).
 
     ## Observation Space
     `Box(8)`, float32:
@@ -68,18 +75,38 @@ class NacpgFishEnv(gym.Env):
     `measure_periods` whole gait periods. A backwards swim has a negative speed.
 
     ## Rewards
-    `reward = speed_weight * Vx^2 - swing_weight * V_range` (paper eq. 18, a = 200, b = 100),
-    with V_range the peak-to-peak head velocity perpendicular to the mean path over the same
-    periods (`fish.metrics.lateral_velocity_swing`). `info["reward_speed"]` and
-    `info["reward_swing"]` hold the two terms. A speed below `min_speed` instead gives
-    `-negative_speed_penalty`.
+    `reward = speed_weight * Vx^2 - swing_weight * swing_scale * V_range` (paper eq. 18,
+    a = 200, b = 100; `nacpg_cosim.rl.reward.GaitReward`), with V_range the peak-to-peak lateral
+    velocity of a head point over the same periods, in `swing_frame`, at `swing_point_offset`
+    ahead of the head's centre of mass (`fish.metrics.velocity_swing`). `info["reward_speed"]`
+    and `info["reward_swing"]` hold the two terms. A speed below `min_speed` instead gives
+    `-negative_speed_penalty` and ends the episode.
 
-    The paper does not say where on the head V_range is measured, and on this fish model the
-    point decides what the reward prefers. At the head's centre of mass (the default, as in
-    `fish.metrics` and the orchestrator's summaries: 0.12 m/s for the initial gait, which
-    earns about 4.2) the best gaits are the fastest ones, and they swing *more*; 8 cm behind
-    it (`swing_point_offset=-0.08`, where the initial gait's V_range is the paper's 0.24 m/s)
-    they are slower ones that swing much less (rl/README.md has the figures).
+    **The defaults are an interpretation of the paper**, which does not say where on the head,
+    nor in which frame, V_range is measured, and whose a and b were found "after several
+    attempts" for its own fish. On this fish the reading decides what the reward prefers
+    (docs/fig9.md maps it):
+
+    * `swing_frame="head"`, `swing_point_offset=0`: the sway across the head's own axis at its
+      centre of mass, what an IMU fixed to the head measures; the paper's online agent works
+      "through the sensor data". The world frame (perpendicular to the mean path, as a camera
+      above the tank sees it) is `swing_frame="world"`.
+    * `swing_scale=None`: the paper's scale, 0.24 m/s / V_range of `reference_parameters` (the
+      paper's initial gait) as this env measures it on its fish at construction (one reset's
+      swim), so that the initial gait's swing costs the paper's 24, as it did for the paper's
+      fish (0.30 m/s, V_range 0.24 m/s). It uses only the paper's two initial figures, nothing
+      of its result. Raw: `swing_scale=1`. The reference stays the paper's initial gait when
+      `initial_parameters` starts elsewhere (online tuning from a trained gait), and is
+      measured on `fish_values`' fish: each fish against its own initial gait.
+    * `min_speed=None`: half the reference gait's speed. At the paper's scale the initial gait
+      scores about `200 V0^2 - 24 < 0`, below a fish that stops (it drifts at a few mm/s, which
+      the paper's "negative speed" rule does not catch); the floor makes not swimming never
+      beat swimming. The literal rule is `min_speed=0`.
+    * `prior=True`: the paper's prior knowledge, above.
+
+    With these, the searches of docs/fig9.md end faster and with far less head sway, the
+    paper's direction; the literal reading (`nacpg/FishSwim-v0`) ends at large amplitudes that
+    swim faster and swing more.
 
     ## Starting State
     The fish starts from rest on `options["parameters"]` (rad) when `reset` is given them, else
@@ -104,7 +131,7 @@ class NacpgFishEnv(gym.Env):
     ## Info
     `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
     `reward_speed`, `reward_swing`, `too_slow` (the speed was below `min_speed`, the reward is
-    the penalty), `simulated_time` (s of this step), `action` (its meaning); after a reset,
+    the penalty), `refused` (the prior rule left the gait unchanged), `simulated_time` (s of this step), `action` (its meaning); after a reset,
     `reward` too (of the first measurement); `cosim_wall_time` (s of this step) if
     `report_wall_time`.
 
@@ -120,9 +147,14 @@ class NacpgFishEnv(gym.Env):
     | `warmup_time` | float | 5.0 | swim from rest after a reset before measuring (s) |
     | `speed_weight` | float | 200 | a (s^2/m^2) |
     | `swing_weight` | float | 100 | b (s/m) |
+    | `swing_frame` | str | `"head"` | V_range across the head's axis (`"head"`, an IMU's reading) or across the mean path (`"world"`) |
     | `swing_point_offset` | float | 0.0 | where on the head's axis V_range is taken, ahead of its centre of mass (m) |
-    | `min_speed` | float | 0.0 | a speed below this terminates (m/s) |
+    | `swing_scale` | float or None | None | multiplies V_range; None: the paper's scale, 0.24 m/s / V_range of `reference_parameters`; 1: raw |
+    | `min_speed` | float or None | None | a speed below this terminates (m/s); None: half the speed of `reference_parameters` |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
+    | `reference_parameters` | 7 floats | the paper's initial gait | measured on this fish (from rest, as a reset) for the paper's scale and the speed floor (rad) |
+    | `prior` | bool | True | refuse an action that breaks A_1 <= ... <= A_4, dphi >= 0 |
+    | `fish_values` | dict | {} | start values of the fish, SI, e.g. `{"head.mass": 1.69}` (a changed fish) |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
     | `fmu_dir` | path | the per-user cache | where the FMUs are (`nacpg_cosim.orchestration.build.DEFAULT_OUT`) |
     | `report_wall_time` | bool | False | put `cosim_wall_time` in the info |
@@ -138,8 +170,12 @@ class NacpgFishEnv(gym.Env):
     periods average out the in-period wiggle. A step costs 4 simulated seconds, about 12 ms.
 
     ## Version History
-    * v0: initial version; the time limit is the registration's `max_episode_steps`, and the
-      best-gait reset moved to :class:`nacpg_cosim.rl.wrappers.ResetToBestGait`.
+    * v1: the defaults read the paper as above (head-frame sway at the centre of mass, the
+      paper's scale, the speed floor, the prior rule); `fish_values`, `refused` in the info.
+    * v0: the paper read literally, still registered with :data:`nacpg_cosim.rl.LITERAL_READING`: world-frame
+      V_range at the centre of mass, raw, termination on a negative speed, every action taken.
+      The time limit is the registration's `max_episode_steps`, and the best-gait reset moved to
+      :class:`nacpg_cosim.rl.wrappers.ResetToBestGait`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -149,20 +185,28 @@ class NacpgFishEnv(gym.Env):
                  initial_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT,
                  settle_time: float = 2.0, measure_periods: int = 2, warmup_time: float = 5.0,
                  speed_weight: float = 200.0, swing_weight: float = 100.0,
-                 swing_point_offset: float = SWING_POINT_OFFSET, min_speed: float = 0.0,
-                 negative_speed_penalty: float = 100.0, scenario: str | Path = DEFAULT_SCENARIO,
+                 swing_frame: str = "head", swing_point_offset: float = SWING_POINT_OFFSET,
+                 swing_scale: float | None = None, min_speed: float | None = None,
+                 negative_speed_penalty: float = NOT_SWIMMING_PENALTY,
+                 reference_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT, prior: bool = True,
+                 fish_values: dict[str, float] | None = None,
+                 scenario: str | Path = DEFAULT_SCENARIO,
                  fmu_dir: str | Path = DEFAULT_OUT, report_wall_time: bool = False,
                  render_mode: str | None = None) -> None:
         if not 0 <= parameter_low < parameter_high:
             raise ValueError(f"need 0 <= parameter_low < parameter_high, got {parameter_low!r}, "
                              f"{parameter_high!r}")
-        if len(initial_parameters) != len(GAIT_VARIABLES):
-            raise ValueError(f"initial_parameters needs {len(GAIT_VARIABLES)} values")
+        for name, gait in (("initial_parameters", initial_parameters),
+                           ("reference_parameters", reference_parameters)):
+            if len(gait) != len(GAIT_VARIABLES):
+                raise ValueError(f"{name} needs {len(GAIT_VARIABLES)} values, got {len(gait)}")
         for name, value in (("settle_time", settle_time), ("warmup_time", warmup_time),
                             ("measure_periods", measure_periods),
                             ("amplitude_step", amplitude_step), ("lag_step", lag_step)):
             if not value > 0:
                 raise ValueError(f"{name} = {value!r} must be > 0")
+        if swing_frame not in SWING_FRAMES:
+            raise ValueError(f"swing_frame = {swing_frame!r}: expected one of {SWING_FRAMES}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: expected one of "
                              f"{self.metadata['render_modes']}")
@@ -171,9 +215,8 @@ class NacpgFishEnv(gym.Env):
         self._initial = self._clip(np.asarray(initial_parameters, dtype=float))
         self._settle_time, self._measure_periods = settle_time, measure_periods
         self._warmup_time = warmup_time
-        self._speed_weight, self._swing_weight = speed_weight, swing_weight
-        self._swing_point_offset = swing_point_offset
-        self._min_speed, self._negative_speed_penalty = min_speed, negative_speed_penalty
+        self._swing_frame, self._swing_point_offset = swing_frame, swing_point_offset
+        self._prior = prior
         self._report_wall_time = report_wall_time
         self.render_mode = render_mode
 
@@ -184,12 +227,41 @@ class NacpgFishEnv(gym.Env):
             high=np.array([high_deg] * len(GAIT_VARIABLES) + [SPEED_BOUND], dtype=np.float32),
             dtype=np.float32)
 
-        self.swim = FishSwim(scenario, Path(fmu_dir))
+        self.swim = FishSwim(scenario, Path(fmu_dir), fish_values)
         self.cosim_failures = 0
         """Episodes ended by a co-simulation failure."""
+        self.reference_measurement: GaitMeasurement | None = None
+        """What ``reference_parameters`` measured, when the scale or the floor needed it."""
+        if swing_scale is None or min_speed is None:
+            self.reference_measurement = self._measure_reference(
+                np.asarray(reference_parameters, dtype=float))
+        self.reward_function = self._reward_function(
+            speed_weight, swing_weight, swing_scale, min_speed, negative_speed_penalty)
+        """The :class:`~nacpg_cosim.rl.reward.GaitReward` of the speed and V_range measured."""
         self._parameters = self._initial.copy()
         self._measurement = GaitMeasurement(0.0, 0.0)
         self._reset_failure: CosimError | None = None
+
+    def _measure_reference(self, gait: np.ndarray) -> GaitMeasurement:
+        """Swim ``gait`` from rest as a reset does; refuse a fish that does not swim it."""
+        self.swim.restart(self._clip(gait))
+        measurement = self.swim.settle_and_measure(self._warmup_time, self._measure_periods,
+                                                   self._swing_point_offset, self._swing_frame)
+        if not (measurement.speed > 0 and measurement.lateral_swing > 0):
+            raise ValueError(f"reference_parameters swim at {measurement.speed!r} m/s with V_range "
+                             f"{measurement.lateral_swing!r} m/s: the paper's scale and the speed "
+                             "floor need a gait that swims forward and sways; give swing_scale and "
+                             "min_speed instead")
+        return measurement
+
+    def _reward_function(self, speed_weight: float, swing_weight: float, swing_scale: float | None,
+                         min_speed: float | None, penalty: float) -> GaitReward:
+        reference = self.reference_measurement
+        if swing_scale is None:
+            swing_scale = PAPER_INITIAL_SWING / reference.lateral_swing
+        if min_speed is None:
+            min_speed = SPEED_FLOOR_FRACTION * reference.speed
+        return GaitReward(speed_weight, swing_weight, swing_scale, min_speed, penalty)
 
     @property
     def initial_parameters(self) -> np.ndarray:
@@ -230,8 +302,8 @@ class NacpgFishEnv(gym.Env):
         return np.append(np.degrees(self._parameters), speed).astype(np.float32)
 
     def _get_rew(self, measurement: GaitMeasurement) -> tuple[float, dict[str, float]]:
-        reward_speed = self._speed_weight * measurement.speed ** 2
-        reward_swing = -self._swing_weight * measurement.lateral_swing
+        reward_speed, reward_swing = map(float, self.reward_function.terms(
+            measurement.speed, measurement.lateral_swing))
         return reward_speed + reward_swing, {"reward_speed": reward_speed,
                                              "reward_swing": reward_swing}
 
@@ -249,11 +321,11 @@ class NacpgFishEnv(gym.Env):
         """Settle, measure and reward: (reward, too slow, info)."""
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         self._measurement = self.swim.settle_and_measure(settle, self._measure_periods,
-                                                         self._swing_point_offset)
+                                                         self._swing_point_offset, self._swing_frame)
         reward, reward_info = self._get_rew(self._measurement)
-        too_slow = self._measurement.speed < self._min_speed
+        too_slow = not self.reward_function.swims(self._measurement.speed)
         if too_slow:
-            reward = -self._negative_speed_penalty
+            reward = -self.reward_function.penalty
         return reward, too_slow, self._info(reward_info, too_slow, self.swim.wall_time - wall,
                                             self.swim.simulated_time - simulated)
 
@@ -287,10 +359,15 @@ class NacpgFishEnv(gym.Env):
         action = int(action)
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
+        refused = False
         if action != NOOP:
-            sign = 1.0 if action % 2 == 0 else -1.0
-            self._parameters[action // 2] += sign * self._steps[action // 2]
-            self._parameters = self._clip(self._parameters)
+            index, sign = action // 2, 1.0 if action % 2 == 0 else -1.0
+            change = sign * self._steps[index]
+            free = step_gait(self._parameters, index, change, self._low, self._high, prior=False)
+            if self._prior:
+                stepped = step_gait(self._parameters, index, change, self._low, self._high)
+                refused = not np.array_equal(stepped, free)
+            self._parameters = stepped if refused else free
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         try:
             if self._reset_failure is not None:
@@ -302,9 +379,9 @@ class NacpgFishEnv(gym.Env):
             logger.warning("co-simulation failure %d ends the episode: %s",
                            self.cosim_failures, error)
             info = self._failure_info(error, wall, simulated)
-            info["action"] = action_meaning(action)
+            info.update(action=action_meaning(action), refused=refused)
             return self._observation(), 0.0, False, True, info
-        info["action"] = action_meaning(action)
+        info.update(action=action_meaning(action), refused=refused)
         # truncation=False as the time limit is handled by the TimeLimit wrapper
         return self._observation(), float(reward), terminated, False, info
 
@@ -313,7 +390,7 @@ class NacpgFishEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("You are calling render method without specifying any render mode. "
                             'You can specify the render_mode at initialization, e.g. '
-                            'gym.make("nacpg/FishSwim-v0", render_mode="rgb_array")')
+                            'gym.make("nacpg/FishSwim-v1", render_mode="rgb_array")')
             return None
         return render_pose(self.swim, self._parameters, self._measurement)
 

@@ -7,12 +7,12 @@ import numpy as np
 from gymnasium.wrappers import RescaleObservation
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from nacpg_cosim import rl  # noqa: F401  (registers nacpg/FishSwim-v0)
+from nacpg_cosim import rl  # noqa: F401  (registers nacpg/FishSwim-v1)
 from nacpg_cosim.orchestration.errors import ConfigError
 from nacpg_cosim.rl.config import RunError, TrainConfig
 from nacpg_cosim.rl.wrappers import ResetToBestGait
 
-ENV_ID = "nacpg/FishSwim-v0"
+ENV_ID = "nacpg/FishSwim-v1"
 
 
 def episode_steps(env_kwargs: dict) -> int:

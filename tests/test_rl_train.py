@@ -15,6 +15,7 @@ import pytest
 import torch
 from rl_fixtures import TINY_ENV, diverging_scenario, scratch_tmpdir  # noqa: F401
 
+from nacpg_cosim.rl import LITERAL_READING
 from nacpg_cosim.rl.config import RunError, TrainConfig
 from nacpg_cosim.rl.factory import make_vec_env
 from nacpg_cosim.rl.train import make_agent, train
@@ -116,14 +117,16 @@ BEFORE_THE_SPLIT = {
 @pytest.mark.parametrize("case", BEFORE_THE_SPLIT.values(), ids=BEFORE_THE_SPLIT.keys())
 def test_training_curves_and_gaits_are_those_of_the_code_before_the_change(case, fmu_dir,
                                                                            tmp_path):
-    """Moving the best-gait memory into a wrapper, the time limit into TimeLimit and splitting
-    rl/train.py changed no result: every episode's return, best reward and speed, and the best
-    gait, to the last digit (the numbers of the unchanged code, above)."""
+    """Moving the best-gait memory into a wrapper, the time limit into TimeLimit, splitting
+    rl/train.py, and the paper reading of v1 (run here with the literal reading's arguments)
+    changed no result: every episode's return, best reward and speed, and the best gait, to the
+    last digit (the numbers of the unchanged code, above)."""
     overrides = dict(case["config"])
     env_kwargs = overrides.pop("env_kwargs", None)
     config = tiny_config(fmu_dir, **overrides)
     if env_kwargs is not None:
         config.env_kwargs = {**env_kwargs, "fmu_dir": str(fmu_dir)}
+    config.env_kwargs.update(LITERAL_READING)
     result = train(config, tmp_path / "run")
     if "resume_to" in case:
         config.episodes = case["resume_to"]
