@@ -9,7 +9,7 @@ rule); ``v0`` is the same env with the literal reading (:data:`LITERAL_READING`)
 
 from gymnasium.envs.registration import register
 
-LITERAL_READING = {"swing_frame": "world", "swing_scale": 1.0, "min_speed": 0.0, "prior": False}
+LITERAL_READING = {"swing_frame": "world", "swing_scale": 1.0, "speed_floor": 0.0, "prior": False}
 """The env's arguments for the paper read literally (``nacpg/FishSwim-v0``): world-frame V_range
 at the centre of mass, a and b on it raw, termination only on a negative speed, every action
 taken."""

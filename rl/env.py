@@ -80,7 +80,8 @@ class NacpgFishEnv(gym.Env):
     velocity of a head point over the same periods, in `swing_frame`, at `swing_point_offset`
     ahead of the head's centre of mass (`fish.metrics.velocity_swing`). `info["reward_speed"]`
     and `info["reward_swing"]` hold the two terms. A speed below `min_speed` instead gives
-    `-negative_speed_penalty` and ends the episode.
+    `-negative_speed_penalty` and ends the episode (the paper's rule); a speed below
+    `speed_floor` gives the same penalty without ending it.
 
     **The defaults are an interpretation of the paper**, which does not say where on the head,
     nor in which frame, V_range is measured, and whose a and b were found "after several
@@ -98,10 +99,12 @@ class NacpgFishEnv(gym.Env):
       of its result. Raw: `swing_scale=1`. The reference stays the paper's initial gait when
       `initial_parameters` starts elsewhere (online tuning from a trained gait), and is
       measured on `fish_values`' fish: each fish against its own initial gait.
-    * `min_speed=None`: half the reference gait's speed. At the paper's scale the initial gait
-      scores about `200 V0^2 - 24 < 0`, below a fish that stops (it drifts at a few mm/s, which
-      the paper's "negative speed" rule does not catch); the floor makes not swimming never
-      beat swimming. The literal rule is `min_speed=0`.
+    * `speed_floor=None`: half the reference gait's speed. At the paper's scale the initial
+      gait scores about `200 V0^2 - 24 < 0`, below a fish that stops (it drifts at a few mm/s,
+      which the paper's "negative speed" rule does not catch); the floor makes not swimming
+      never beat swimming. It does not end the episode: with the reset to the best gait, an
+      agent whose best gait sits near the floor would spend its episodes one action each.
+      The literal reading has no floor (`speed_floor=0`).
     * `prior=True`: the paper's prior knowledge, above.
 
     With these, the searches of docs/fig9.md end faster and with far less head sway, the
@@ -131,7 +134,7 @@ class NacpgFishEnv(gym.Env):
     ## Info
     `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
     `reward_speed`, `reward_swing`, `too_slow` (the speed was below `min_speed`, the reward is
-    the penalty), `refused` (the prior rule left the gait unchanged), `simulated_time` (s of this step), `action` (its meaning); after a reset,
+    the penalty: below `speed_floor` or `min_speed`), `refused` (the prior rule left the gait unchanged), `simulated_time` (s of this step), `action` (its meaning); after a reset,
     `reward` too (of the first measurement); `cosim_wall_time` (s of this step) if
     `report_wall_time`.
 
@@ -150,7 +153,8 @@ class NacpgFishEnv(gym.Env):
     | `swing_frame` | str | `"head"` | V_range across the head's axis (`"head"`, an IMU's reading) or across the mean path (`"world"`) |
     | `swing_point_offset` | float | 0.0 | where on the head's axis V_range is taken, ahead of its centre of mass (m) |
     | `swing_scale` | float or None | None | multiplies V_range; None: the paper's scale, 0.24 m/s / V_range of `reference_parameters`; 1: raw |
-    | `min_speed` | float or None | None | a speed below this terminates (m/s); None: half the speed of `reference_parameters` |
+    | `speed_floor` | float or None | None | a speed below this scores the penalty (m/s); None: half the speed of `reference_parameters` |
+    | `min_speed` | float | 0.0 | a speed below this terminates, with the penalty (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
     | `reference_parameters` | 7 floats | the paper's initial gait | measured on this fish (from rest, as a reset) for the paper's scale and the speed floor (rad) |
     | `prior` | bool | True | refuse an action that breaks A_1 <= ... <= A_4, dphi >= 0 |
@@ -186,8 +190,8 @@ class NacpgFishEnv(gym.Env):
                  settle_time: float = 2.0, measure_periods: int = 2, warmup_time: float = 5.0,
                  speed_weight: float = 200.0, swing_weight: float = 100.0,
                  swing_frame: str = "head", swing_point_offset: float = SWING_POINT_OFFSET,
-                 swing_scale: float | None = None, min_speed: float | None = None,
-                 negative_speed_penalty: float = NOT_SWIMMING_PENALTY,
+                 swing_scale: float | None = None, speed_floor: float | None = None,
+                 min_speed: float = 0.0, negative_speed_penalty: float = NOT_SWIMMING_PENALTY,
                  reference_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT, prior: bool = True,
                  fish_values: dict[str, float] | None = None,
                  scenario: str | Path = DEFAULT_SCENARIO,
@@ -232,11 +236,12 @@ class NacpgFishEnv(gym.Env):
         """Episodes ended by a co-simulation failure."""
         self.reference_measurement: GaitMeasurement | None = None
         """What ``reference_parameters`` measured, when the scale or the floor needed it."""
-        if swing_scale is None or min_speed is None:
+        if swing_scale is None or speed_floor is None:
             self.reference_measurement = self._measure_reference(
                 np.asarray(reference_parameters, dtype=float))
         self.reward_function = self._reward_function(
-            speed_weight, swing_weight, swing_scale, min_speed, negative_speed_penalty)
+            speed_weight, swing_weight, swing_scale, speed_floor, negative_speed_penalty)
+        self._min_speed = min_speed
         """The :class:`~nacpg_cosim.rl.reward.GaitReward` of the speed and V_range measured."""
         self._parameters = self._initial.copy()
         self._measurement = GaitMeasurement(0.0, 0.0)
@@ -251,17 +256,17 @@ class NacpgFishEnv(gym.Env):
             raise ValueError(f"reference_parameters swim at {measurement.speed!r} m/s with V_range "
                              f"{measurement.lateral_swing!r} m/s: the paper's scale and the speed "
                              "floor need a gait that swims forward and sways; give swing_scale and "
-                             "min_speed instead")
+                             "speed_floor instead")
         return measurement
 
     def _reward_function(self, speed_weight: float, swing_weight: float, swing_scale: float | None,
-                         min_speed: float | None, penalty: float) -> GaitReward:
+                         speed_floor: float | None, penalty: float) -> GaitReward:
         reference = self.reference_measurement
         if swing_scale is None:
             swing_scale = PAPER_INITIAL_SWING / reference.lateral_swing
-        if min_speed is None:
-            min_speed = SPEED_FLOOR_FRACTION * reference.speed
-        return GaitReward(speed_weight, swing_weight, swing_scale, min_speed, penalty)
+        if speed_floor is None:
+            speed_floor = SPEED_FLOOR_FRACTION * reference.speed
+        return GaitReward(speed_weight, swing_weight, swing_scale, speed_floor, penalty)
 
     @property
     def initial_parameters(self) -> np.ndarray:
@@ -318,16 +323,17 @@ class NacpgFishEnv(gym.Env):
         return info
 
     def _measure(self, settle: float) -> tuple[float, bool, dict]:
-        """Settle, measure and reward: (reward, too slow, info)."""
+        """Settle, measure and reward: (reward, terminated, info)."""
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         self._measurement = self.swim.settle_and_measure(settle, self._measure_periods,
                                                          self._swing_point_offset, self._swing_frame)
         reward, reward_info = self._get_rew(self._measurement)
-        too_slow = not self.reward_function.swims(self._measurement.speed)
+        terminated = self._measurement.speed < self._min_speed
+        too_slow = terminated or not self.reward_function.swims(self._measurement.speed)
         if too_slow:
             reward = -self.reward_function.penalty
-        return reward, too_slow, self._info(reward_info, too_slow, self.swim.wall_time - wall,
-                                            self.swim.simulated_time - simulated)
+        return reward, terminated, self._info(reward_info, too_slow, self.swim.wall_time - wall,
+                                              self.swim.simulated_time - simulated)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

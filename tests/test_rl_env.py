@@ -1,5 +1,6 @@
-"""nacpg/FishSwim-v0 on the real co-simulation: spaces, clipping, reward, episode end, reset,
-faults, both env checkers on the default env, and the reset to the best gait (a wrapper)."""
+"""nacpg/FishSwim-v1 on the real co-simulation: spaces, clipping, the prior rule, the paper-scale
+reward and its floor, a changed fish, episode end, reset, faults, both env checkers on the
+default env, the literal reading as v0, and the reset to the best gait (a wrapper)."""
 
 from __future__ import annotations
 
@@ -14,13 +15,15 @@ from rl_fixtures import TINY_ENV, deg, diverging_scenario, scratch_tmpdir  # noq
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from nacpg_cosim import rl  # noqa: F401  (registers the env)
+from nacpg_cosim.rl import LITERAL_READING
 from nacpg_cosim.rl.env import NOOP, NacpgFishEnv, action_meaning
+from nacpg_cosim.rl.reward import PAPER_INITIAL_SWING
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, GaitMeasurement
 from nacpg_cosim.rl.wrappers import ResetToBestGait
 
 pytestmark = pytest.mark.integration
 
-A_1_UP, A_1_DOWN, DPHI_1_UP, DPHI_1_DOWN = 0, 1, 8, 9
+A_1_UP, A_1_DOWN, A_2_DOWN, DPHI_1_UP, DPHI_1_DOWN = 0, 1, 3, 8, 9
 
 
 @pytest.fixture
@@ -29,7 +32,7 @@ def make(fmu_dir):
     envs = []
 
     def factory(**kwargs):
-        env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, **{**TINY_ENV, **kwargs})
+        env = gym.make("nacpg/FishSwim-v1", fmu_dir=fmu_dir, **{**TINY_ENV, **kwargs})
         envs.append(env)
         return env
 
@@ -42,7 +45,7 @@ def make(fmu_dir):
 def test_both_env_checkers_pass_on_the_default_env_without_a_warning(fmu_dir, render_mode):
     """The registered defaults, only the FMU folder given (and the render mode); gymnasium's
     checker compares two seeded runs, re-makes the env in every render mode and renders."""
-    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, render_mode=render_mode)
+    env = gym.make("nacpg/FishSwim-v1", fmu_dir=fmu_dir, render_mode=render_mode)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")
@@ -53,7 +56,7 @@ def test_both_env_checkers_pass_on_the_default_env_without_a_warning(fmu_dir, re
 
 
 def test_registered_id_builds_the_env_with_a_time_limit_of_30_actions(fmu_dir):
-    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir)
+    env = gym.make("nacpg/FishSwim-v1", fmu_dir=fmu_dir)
     try:
         assert isinstance(env.unwrapped, NacpgFishEnv)
         assert isinstance(env, gym.wrappers.TimeLimit) and env.spec.max_episode_steps == 30
@@ -72,7 +75,7 @@ def test_spaces_and_action_meanings(make):
 
 
 def test_actions_step_one_parameter_and_clip_to_the_box(make):
-    env = make(amplitude_step=math.radians(5), lag_step=math.radians(4))
+    env = make(amplitude_step=math.radians(5), lag_step=math.radians(4), prior=False)
     env.reset(options={"parameters": deg(58, 15, 20, 25, 2, 15, 15)})
     observation, *_ = env.step(A_1_UP)
     np.testing.assert_allclose(observation[:7], [60, 15, 20, 25, 2, 15, 15], atol=1e-4)
@@ -86,8 +89,10 @@ def test_actions_step_one_parameter_and_clip_to_the_box(make):
 
 
 def test_initial_gait_speed_swing_and_reward_terms(make):
-    """From rest, measured late: the model specification's 0.300 m/s and 0.127 m/s swing, and eq. 18."""
-    env = make(warmup_time=8.0, measure_periods=2, speed_weight=200.0, swing_weight=100.0)
+    """From rest, measured late: the model specification's 0.300 m/s and 0.127 m/s world-frame
+    swing, and eq. 18 on it raw."""
+    env = make(warmup_time=8.0, measure_periods=2, speed_weight=200.0, swing_weight=100.0,
+               swing_frame="world", swing_scale=1.0)
     observation, info = env.reset()
     assert info["speed"] == pytest.approx(0.300, rel=0.02)
     assert info["lateral_swing"] == pytest.approx(0.127, rel=0.05)
@@ -139,7 +144,7 @@ def test_a_reset_is_a_function_of_its_seed_and_options_alone(make):
 
 
 def test_the_wrapper_resets_to_the_best_gait_measured_so_far(make):
-    env = ResetToBestGait(make(amplitude_step=math.radians(10)))
+    env = ResetToBestGait(make(amplitude_step=math.radians(10), **LITERAL_READING))
     _, first = env.reset(seed=1)
     assert env.best_reward == first["reward"]
     rewards = [env.step(A_1_UP)[1] for _ in range(2)]
@@ -177,12 +182,91 @@ def test_render_returns_an_rgb_frame(make):
 def test_bad_arguments_are_refused(make):
     with pytest.raises(ValueError, match="settle_time"):
         make(settle_time=0.0)
-    with pytest.raises(ValueError, match="initial_parameters"):
+    with pytest.raises(ValueError, match="initial_parameters needs 7 values, got 2"):
         make(initial_parameters=(0.1, 0.2))
+    with pytest.raises(ValueError, match="swing_frame = 'camera'"):
+        make(swing_frame="camera")
+    with pytest.raises(ValueError, match="reference_parameters swim at"):
+        make(reference_parameters=(0.0,) * 7)  # a fish that does not swim sets no scale
+
+
+def test_the_default_reward_is_at_the_paper_scale_with_a_floor(make):
+    """The initial gait scores 200 V0^2 - 24 (the paper's -6.0 at its V0 = 0.30 m/s), the scale
+    is 0.24 m/s over its head-frame V_range at the centre of mass, and a fish that does not swim
+    (no amplitude) scores the penalty, below the initial gait."""
+    env = make()
+    _, info = env.reset()
+    speed = info["speed"]
+    assert info["reward_swing"] == pytest.approx(-24.0, rel=1e-9)
+    assert info["reward"] == pytest.approx(200.0 * speed ** 2 - 24.0, rel=1e-9)
+    reward = env.unwrapped.reward_function
+    assert reward.swing_scale == pytest.approx(PAPER_INITIAL_SWING / info["lateral_swing"], rel=1e-12)
+    assert reward.speed_floor == pytest.approx(0.5 * speed, rel=1e-12)
+    still = deg(0, 0, 0, 0, 30, 15, 15)
+    _, info_still = env.reset(options={"parameters": still})
+    assert info_still["too_slow"] and abs(info_still["speed"]) < 0.01
+    assert info_still["reward"] == -100.0 < info["reward"]
+    _, reward_still, terminated, _, _ = env.step(NOOP)
+    assert reward_still == -100.0 and not terminated  # the floor does not end the episode
+
+def test_head_frame_sway_is_smaller_than_the_world_frame_swing_of_the_initial_gait(make):
+    """The same swim read in both frames at the centre of mass: the head's IMU sees the yaw of
+    the head about its centre of mass as no sway (0.095 against 0.125 m/s, docs/fig9.md)."""
+    head, world = make(warmup_time=5.0, measure_periods=2), make(warmup_time=5.0, measure_periods=2,
+                                                                 swing_frame="world")
+    (_, head_info), (_, world_info) = head.reset(), world.reset()
+    assert head_info["speed"] == world_info["speed"]
+    assert head_info["lateral_swing"] == pytest.approx(0.095, rel=0.03)
+    assert world_info["lateral_swing"] == pytest.approx(0.125, rel=0.03)
+
+
+def test_an_action_that_breaks_the_prior_rule_leaves_the_gait_unchanged(make):
+    """-A_2 from [10, 15, ...] is taken (A_2 = A_1 keeps the rule); again, it would put A_2
+    below A_1: refused, unless the rule is off. -dphi_1 below 0 is clipped by the box first."""
+    env = make(max_episode_steps=10)
+    env.reset()
+    observation, _, _, _, info = env.step(A_2_DOWN)
+    np.testing.assert_allclose(observation[:7], [10, 10, 20, 25, 30, 15, 15], atol=1e-4)
+    assert not info["refused"]
+    observation, _, _, _, info = env.step(A_2_DOWN)
+    np.testing.assert_allclose(observation[:7], [10, 10, 20, 25, 30, 15, 15], atol=1e-4)
+    assert info["refused"] and info["action"] == "-A_2"
+    free = make(prior=False)
+    free.reset(options={"parameters": deg(10, 10, 20, 25, 30, 15, 15)})
+    observation, _, _, _, info = free.step(A_2_DOWN)
+    np.testing.assert_allclose(observation[:7], [10, 5, 20, 25, 30, 15, 15], atol=1e-4)
+    assert not info["refused"]
+
+
+def test_fish_values_change_the_fish_and_its_reference(make):
+    """A 20 % heavier head: the FMU has it, and the reference gait (measured on that fish) sways
+    differently, so the paper scale is that fish's own."""
+    default, heavy = make(), make(fish_values={"head.mass": 1.2 * 1.41})
+    assert heavy.unwrapped.swim.value("head.mass") == pytest.approx(1.692)
+    assert default.unwrapped.swim.value("head.mass") == pytest.approx(1.41)
+    reference, heavy_reference = (e.unwrapped.reference_measurement for e in (default, heavy))
+    assert heavy_reference.lateral_swing != pytest.approx(reference.lateral_swing, rel=1e-3)
+    _, info = heavy.reset()
+    assert info["reward_swing"] == pytest.approx(-24.0, rel=1e-9)
+
+
+def test_v0_is_the_literal_reading(fmu_dir):
+    """World-frame V_range taken raw, no floor but 0, every action taken."""
+    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, **TINY_ENV)
+    try:
+        reward = env.unwrapped.reward_function
+        assert (reward.swing_scale, reward.speed_floor) == (1.0, 0.0)
+        assert env.unwrapped.reference_measurement is None  # nothing to measure for it
+        env.reset(options={"parameters": deg(10, 10, 20, 25, 30, 15, 15)})
+        observation, _, _, _, info = env.step(A_2_DOWN)
+        np.testing.assert_allclose(observation[:7], [10, 5, 20, 25, 30, 15, 15], atol=1e-4)
+        assert info["reward_swing"] == pytest.approx(-100.0 * info["lateral_swing"])
+    finally:
+        env.close()
 
 
 def test_a_failing_cosimulation_ends_the_episode_with_the_error_in_info(make, tmp_path):
-    env = make(scenario=diverging_scenario(tmp_path), max_episode_steps=30)
+    env = make(scenario=diverging_scenario(tmp_path), max_episode_steps=30, **LITERAL_READING)
     for episode in (1, 2):
         env.reset()
         for _ in range(30):
@@ -196,7 +280,7 @@ def test_a_failing_cosimulation_ends_the_episode_with_the_error_in_info(make, tm
 
 
 def test_a_failure_during_the_warm_up_ends_the_next_step(make, tmp_path):
-    env = make(scenario=diverging_scenario(tmp_path, change_at=0.5))  # warm-up: 1 s
+    env = make(scenario=diverging_scenario(tmp_path, change_at=0.5), **LITERAL_READING)  # warm-up: 1 s
     for episode in (1, 2):
         _, info = env.reset()
         assert "diverges" in info["cosim_error"] and info["reward"] == 0.0
