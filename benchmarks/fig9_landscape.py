@@ -45,7 +45,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from nacpg_cosim.orchestration.engine import Engine  # noqa: E402
-from nacpg_cosim.orchestration.fmu import exit_without_teardown  # noqa: E402
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process  # noqa: E402
 from nacpg_cosim.orchestration.sweep import pareto_front  # noqa: E402
 from nacpg_cosim.rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget  # noqa: E402
 from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine  # noqa: E402
@@ -362,4 +362,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
-    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter
+    end_process(0)  # pythonfmu's FMUs can crash an exiting interpreter

@@ -61,6 +61,18 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _fish_value(text: str) -> tuple[str, float]:
+    """``head.mass=1.69``: a fish parameter and its value (SI)."""
+    name, sep, value = text.partition("=")
+    try:
+        if not (sep and name):
+            raise ValueError
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE with a number, "
+                                         "e.g. head.mass=1.69") from None
+
+
 def _seed_list(text: str) -> list[int]:
     """``0-4`` (a range, both ends in), ``0,2,5``, or both: ``0-2,7``."""
     seeds = []
@@ -148,6 +160,10 @@ def build_parser() -> argparse.ArgumentParser:
     optimize.add_argument("--agent", type=Path, required=True, metavar="RUN_DIR")
     optimize.add_argument("--actions", type=_positive_int, default=60,
                           help="actions in the swim (default 60)")
+    optimize.add_argument("--fish", type=_fish_value, action="append", default=[],
+                          metavar="NAME=VALUE",
+                          help="a start value of the fish, SI (repeatable), e.g. head.mass=1.69 for "
+                               "a 20%% heavier head: tune online on a changed fish")
 
     baseline = commands.add_parser("baseline", help="random search, CMA-ES and Powell, same reward")
     baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all")
@@ -225,7 +241,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _optimize(args: argparse.Namespace) -> int:
     from nacpg_cosim.rl.evaluate import optimize_online, summarise_rows
 
-    rows = optimize_online(args.agent, args.actions)
+    rows = optimize_online(args.agent, args.actions, dict(args.fish))
     print(summarise_rows(rows))
     print(f"-> {args.agent / 'optimize.csv'}")
     return 0

@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from nacpg_cosim.orchestration.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.errors import CosimError
-from nacpg_cosim.rl.prior import step_gait
+from nacpg_cosim.rl.prior import breaks_prior_more, step_gait
 from nacpg_cosim.rl.render import render_pose
 from nacpg_cosim.rl.reward import NOT_SWIMMING_PENALTY, PAPER_INITIAL_SWING, SPEED_FLOOR_FRACTION, GaitReward
 from nacpg_cosim.rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
@@ -134,7 +134,8 @@ class NacpgFishEnv(gym.Env):
     ## Info
     `speed` (m/s), `lateral_swing` (V_range, m/s), `parameters` (rad), `parameters_deg`,
     `reward_speed`, `reward_swing`, `too_slow` (the speed was below `min_speed`, the reward is
-    the penalty: below `speed_floor` or `min_speed`), `refused` (the prior rule left the gait unchanged), `simulated_time` (s of this step), `action` (its meaning); after a reset,
+    the penalty: below `speed_floor` or `min_speed`), `refused` (the prior rule left the gait
+    unchanged), `simulated_time` (s of this step), `action` (its meaning); after a reset,
     `reward` too (of the first measurement); `cosim_wall_time` (s of this step) if
     `report_wall_time`.
 
@@ -150,15 +151,15 @@ class NacpgFishEnv(gym.Env):
     | `warmup_time` | float | 5.0 | swim from rest after a reset before measuring (s) |
     | `speed_weight` | float | 200 | a (s^2/m^2) |
     | `swing_weight` | float | 100 | b (s/m) |
-    | `swing_frame` | str | `"head"` | V_range across the head's axis (`"head"`, an IMU's reading) or across the mean path (`"world"`) |
+    | `swing_frame` | str | `"head"` | V_range across the head's axis (an IMU's) or the mean path (`"world"`) |
     | `swing_point_offset` | float | 0.0 | where on the head's axis V_range is taken, ahead of its centre of mass (m) |
-    | `swing_scale` | float or None | None | multiplies V_range; None: the paper's scale, 0.24 m/s / V_range of `reference_parameters`; 1: raw |
-    | `speed_floor` | float or None | None | a speed below this scores the penalty (m/s); None: half the speed of `reference_parameters` |
+    | `swing_scale` | float or None | None | multiplies V_range; None: 0.24 m/s / reference V_range; 1: raw |
+    | `speed_floor` | float or None | None | slower scores the penalty (m/s); None: half the reference speed |
     | `min_speed` | float | 0.0 | a speed below this terminates, with the penalty (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
-    | `reference_parameters` | 7 floats | the paper's initial gait | measured on this fish (from rest, as a reset) for the paper's scale and the speed floor (rad) |
+    | `reference_parameters` | 7 floats | the paper's initial gait | the reference: swum as a reset at construction (rad) |
     | `prior` | bool | True | refuse an action that breaks A_1 <= ... <= A_4, dphi >= 0 |
-    | `fish_values` | dict | {} | start values of the fish, SI, e.g. `{"head.mass": 1.69}` (a changed fish) |
+    | `fish_values` | dict | {} | start values of the fish, SI, e.g. `{"head.mass": 1.69}` |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
     | `fmu_dir` | path | the per-user cache | where the FMUs are (`nacpg_cosim.orchestration.build.DEFAULT_OUT`) |
     | `report_wall_time` | bool | False | put `cosim_wall_time` in the info |
@@ -361,19 +362,27 @@ class NacpgFishEnv(gym.Env):
         info["cosim_error"] = str(error)
         return info
 
+    def _stepped(self, action: int) -> tuple[np.ndarray, bool]:
+        """The gait after ``action``, and whether the prior rule refused it."""
+        if action == NOOP:
+            return self._parameters.copy(), False
+        index, sign = action // 2, 1.0 if action % 2 == 0 else -1.0
+        change = sign * self._steps[index]
+        free = step_gait(self._parameters, index, change, self._low, self._high, prior=False)
+        if self._prior and breaks_prior_more(free, self._parameters):
+            return self._parameters.copy(), True
+        return free, False
+
+    def moves_gait(self, action: int) -> bool:
+        """Whether ``action`` would change the gait now (it is not the no-op, not clipped away
+        at a bound, not refused by the prior rule)."""
+        return not np.array_equal(self._stepped(int(action))[0], self._parameters)
+
     def step(self, action):
         action = int(action)
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
-        refused = False
-        if action != NOOP:
-            index, sign = action // 2, 1.0 if action % 2 == 0 else -1.0
-            change = sign * self._steps[index]
-            free = step_gait(self._parameters, index, change, self._low, self._high, prior=False)
-            if self._prior:
-                stepped = step_gait(self._parameters, index, change, self._low, self._high)
-                refused = not np.array_equal(stepped, free)
-            self._parameters = stepped if refused else free
+        self._parameters, refused = self._stepped(action)
         wall, simulated = self.swim.wall_time, self.swim.simulated_time
         try:
             if self._reset_failure is not None:

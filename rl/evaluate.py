@@ -16,7 +16,7 @@ from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.fish.outline import BodyGeometry
 from nacpg_cosim.rl.checkpoint import CHECKPOINT
 from nacpg_cosim.rl.config import RunError, TrainConfig
-from nacpg_cosim.rl.env import SWING_POINT_OFFSET
+from nacpg_cosim.rl.env import NOOP, SWING_POINT_OFFSET, NacpgFishEnv
 from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
@@ -146,16 +146,30 @@ def evaluate_run(run_dir: Path, animation: bool = True) -> tuple[list[GaitEvalua
     return evaluations, table
 
 
-def optimize_online(run_dir: Path, actions: int) -> list[dict]:
-    """The trained agent, greedy (epsilon = 0), tunes the gait during one swim of ``actions``
-    actions that starts on the run's best gait; rows go to optimize.csv."""
+def greedy_moving_action(model: DQN, observation: np.ndarray, env: NacpgFishEnv) -> int:
+    """The agent's highest-valued action that changes the gait, or the no-op if it values
+    staying more (epsilon = 0). An action that changes nothing (at a bound, or refused by the
+    prior rule) would be chosen again and again in the same state: the swim would stall."""
+    with torch.no_grad():
+        values = model.q_net(model.policy.obs_to_tensor(observation)[0])[0].numpy()
+    return next(int(a) for a in np.argsort(-values, kind="stable")
+                if a == NOOP or env.moves_gait(a))
+
+
+def optimize_online(run_dir: Path, actions: int,
+                    fish_values: dict[str, float] | None = None) -> list[dict]:
+    """The trained agent, greedy (epsilon = 0, :func:`greedy_moving_action`), tunes the gait
+    during one swim of ``actions`` actions that starts on the run's best gait; rows go to optimize.csv. ``fish_values`` change
+    the fish (over the run's own), e.g. ``{"head.mass": 1.69}``: the agent tunes a fish it was
+    not trained on, with that fish's reward (its own paper scale)."""
     config, best = load_run(run_dir)
     model_path = run_dir / CHECKPOINT / "model.zip"
     if not model_path.exists():
         raise RunError(f"{model_path}: no trained agent")
     torch.set_num_threads(1)
     model = DQN.load(model_path, device="cpu")
-    env = make_env(config.env_kwargs, max_episode_steps=actions,
+    fish = {**config.env_kwargs.get("fish_values", {}), **(fish_values or {})}
+    env = make_env(config.env_kwargs, max_episode_steps=actions, fish_values=fish,
                    initial_parameters=tuple(gait_from_names(best["parameters_deg"])))
     rows = []
     try:
@@ -164,7 +178,7 @@ def optimize_online(run_dir: Path, actions: int) -> list[dict]:
                      "lateral_swing": info["lateral_swing"], **parameters_by_name(info["parameters"])})
         done = False
         while not done:
-            action, _ = model.predict(observation, deterministic=True)
+            action = greedy_moving_action(model, observation, env.unwrapped)
             observation, reward, terminated, truncated, info = env.step(action)
             done = terminated or truncated
             rows.append({"action": info["action"], "reward": reward, "speed": info["speed"],

@@ -35,13 +35,18 @@ def follows_prior(gait: np.ndarray) -> bool:
     return prior_violation(gait) <= TOLERANCE
 
 
+def breaks_prior_more(stepped: np.ndarray, gait: np.ndarray) -> bool:
+    """Whether ``stepped`` breaks the rule more than ``gait`` does."""
+    return prior_violation(stepped) > prior_violation(gait) + TOLERANCE
+
+
 def step_gait(gait: np.ndarray, index: int, change: float, low: float, high: float,
               prior: bool = True) -> np.ndarray:
     """``gait`` with parameter ``index`` changed by ``change`` and clipped to [low, high] [rad];
     with ``prior``, ``gait`` unchanged (a copy) if that would break the rule more than it does."""
     stepped = np.array(gait, dtype=float)
     stepped[index] = np.clip(stepped[index] + change, low, high)
-    if prior and prior_violation(stepped) > prior_violation(gait) + TOLERANCE:
+    if prior and breaks_prior_more(stepped, gait):
         return np.array(gait, dtype=float)
     return stepped
 

@@ -44,6 +44,8 @@ def trained_run(fmu_dir, tmp_path_factory):
     (["train", "--env", "max_episode_steps=0"], "max_episode_steps = 0 must be an integer >= 1"),
     (["evaluate", "no-such-run"], "not a training configuration"),
     (["optimize"], "--agent"),
+    (["optimize", "--agent", "run", "--fish", "head.mass"], "'head.mass': expected NAME=VALUE"),
+    (["optimize", "--agent", "run", "--fish", "head.mass=heavy"], "expected NAME=VALUE with a number"),
     (["baseline", "--method", "bogus"], "invalid choice"),
     (["baseline", "--workers", "0"], "must be >= 1"),
     (["baseline", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),
@@ -125,6 +127,18 @@ def test_optimize_runs_the_greedy_agent_through_one_swim(trained_run, capsys):
     lines = (trained_run / "optimize.csv").read_text().splitlines()
     assert len(lines) == 1 + 1 + 4  # header, start, 4 actions
     assert "best" in capsys.readouterr().out
+
+
+def test_optimize_on_a_changed_fish_starts_from_the_trained_gait_on_that_fish(trained_run, capsys):
+    """A 20 % heavier head: the same start gait swims at another speed than on the run's fish."""
+    assert cli.main(["optimize", "--agent", str(trained_run), "--actions", "2"]) == 0
+    default = (trained_run / "optimize.csv").read_text().splitlines()[1]
+    assert cli.main(["optimize", "--agent", str(trained_run), "--actions", "2",
+                     "--fish", "head.mass=1.692"]) == 0
+    heavy = (trained_run / "optimize.csv").read_text().splitlines()[1]
+    assert default.split(",")[0] == heavy.split(",")[0] == "start"
+    assert default.split(",")[7:] == heavy.split(",")[7:]  # the same gait ...
+    assert float(default.split(",")[2]) != float(heavy.split(",")[2])  # ... another speed
 
 
 def test_baseline_spends_its_budget_and_compares_with_the_run(trained_run, tmp_path, capsys):

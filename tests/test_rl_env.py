@@ -238,6 +238,15 @@ def test_an_action_that_breaks_the_prior_rule_leaves_the_gait_unchanged(make):
     assert not info["refused"]
 
 
+def test_moves_gait_tells_an_action_clipped_away_or_refused(make):
+    env = make()
+    env.reset(options={"parameters": deg(10, 10, 20, 60, 30, 15, 15)})
+    unwrapped = env.unwrapped
+    assert not unwrapped.moves_gait(6)  # +A_4 at the bound
+    assert not unwrapped.moves_gait(A_2_DOWN) and not unwrapped.moves_gait(A_1_UP)  # the rule
+    assert unwrapped.moves_gait(A_1_DOWN) and not unwrapped.moves_gait(NOOP)
+
+
 def test_fish_values_change_the_fish_and_its_reference(make):
     """A 20 % heavier head: the FMU has it, and the reference gait (measured on that fish) sways
     differently, so the paper scale is that fish's own."""

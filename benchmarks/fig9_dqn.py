@@ -1,0 +1,76 @@
+"""The DQN's best gaits of Fig. 9 on this fish: speed, head-frame sway and world-frame swing
+against the initial gait, per seed, with the mean and the spread.
+
+Each run folder's best gait (``best_parameters.json``) and the paper's initial gait are swum
+from rest as the env's reset does (5 s, then two periods: ``rl.landscape.measure_gaits``) and
+read in both frames at the head's centre of mass, so that every row is measured the same way,
+whatever reward trained it. Commands (the default env, five seeds; the literal reading, seed 0):
+
+    cpg-rl train --seeds 0-4 --out results/dqn-v1
+    cpg-rl train --seed 0 --out results/dqn-v0 --env swing_frame=world --env swing_scale=1 \\
+        --env speed_floor=0 --env prior=false
+    python benchmarks/fig9_dqn.py results/dqn-v1/seed-* --literal results/dqn-v0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process  # noqa: E402
+from nacpg_cosim.rl.gait import gait_from_names  # noqa: E402
+from nacpg_cosim.rl.landscape import Fish, measure_gaits  # noqa: E402
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, SwingDefinition  # noqa: E402
+
+FISH = Fish(definitions=(SwingDefinition("head"), SwingDefinition("world")))
+"""Speed, then head-frame sway and world-frame swing, both at the centre of mass."""
+COLUMNS = ("speed", "head-frame sway", "world-frame swing")
+
+
+def best_gait(run_dir: Path) -> tuple[np.ndarray, list[float]]:
+    degrees = json.loads((run_dir / "best_parameters.json").read_text())["parameters_deg"]
+    return gait_from_names(degrees), [round(v, 1) for v in degrees.values()]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path, nargs="+", metavar="RUN_DIR",
+                        help="run folders of the default env (e.g. one per seed)")
+    parser.add_argument("--literal", type=Path, action="append", default=[], metavar="RUN_DIR",
+                        help="run folders trained under the literal reading (v0)")
+    args = parser.parse_args(argv)
+    runs = [(run, "default") for run in args.runs] + [(run, "literal") for run in args.literal]
+    gaits = [best_gait(run) for run, _ in runs]
+    swim = FISH.swim()
+    try:
+        rows = measure_gaits(swim, FISH, [np.array(PAPER_INITIAL_GAIT)] + [g for g, _ in gaits])
+    finally:
+        swim.close()
+    initial, changes = rows[0], 100 * (rows[1:] / rows[0] - 1.0)
+    print(f"initial gait: {initial[0]:.3f} m/s, head-frame sway {initial[1]:.4f} m/s, "
+          f"world-frame swing {initial[2]:.4f} m/s (centre of mass)\n")
+    print("| run | reading | A [deg] | dphi [deg] | " + " | ".join(COLUMNS) + " |")
+    print("|---|---|---|---|---|---|---|")
+    for (run, reading), (_, degrees), row, change in zip(runs, gaits, rows[1:], changes):
+        cells = [f"{value:.3f} m/s ({delta:+.1f} %)" for value, delta in zip(row, change)]
+        print(f"| {run.name} | {reading} | {degrees[:4]} | {degrees[4:]} | " + " | ".join(cells) + " |")
+    default = changes[[reading == "default" for _, reading in runs]]
+    if len(default) > 1:
+        mean, spread = default.mean(axis=0), default.std(axis=0, ddof=1)
+        cells = [f"{m:+.1f} +/- {s:.1f} % ({lo:+.1f} to {hi:+.1f})"
+                 for m, s, lo, hi in zip(mean, spread, default.min(axis=0), default.max(axis=0))]
+        print(f"| mean +/- std (min to max), {len(default)} runs | default | | | " + " | ".join(cells) + " |")
+        both = np.sum((default[:, 0] > 0) & (default[:, 1] < 0))
+        print(f"\nfaster with less head-frame sway: {both} of {len(default)} default runs")
+    return 0
+
+
+if __name__ == "__main__":
+    end_process(main())
