@@ -157,7 +157,7 @@ class NacpgFishEnv(gym.Env):
     | `speed_floor` | float or None | None | slower scores the penalty (m/s); None: half the reference speed |
     | `min_speed` | float | 0.0 | a speed below this terminates, with the penalty (m/s) |
     | `negative_speed_penalty` | float | 100 | the reward is minus this on termination |
-    | `reference_parameters` | 7 floats | the paper's initial gait | the reference: swum as a reset at construction (rad) |
+    | `reference_parameters` | 7 floats | the initial gait | the reference, swum as a reset at construction (rad) |
     | `prior` | bool | True | refuse an action that breaks A_1 <= ... <= A_4, dphi >= 0 |
     | `fish_values` | dict | {} | start values of the fish, SI, e.g. `{"head.mass": 1.69}` |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |

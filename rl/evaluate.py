@@ -159,9 +159,10 @@ def greedy_moving_action(model: DQN, observation: np.ndarray, env: NacpgFishEnv)
 def optimize_online(run_dir: Path, actions: int,
                     fish_values: dict[str, float] | None = None) -> list[dict]:
     """The trained agent, greedy (epsilon = 0, :func:`greedy_moving_action`), tunes the gait
-    during one swim of ``actions`` actions that starts on the run's best gait; rows go to optimize.csv. ``fish_values`` change
-    the fish (over the run's own), e.g. ``{"head.mass": 1.69}``: the agent tunes a fish it was
-    not trained on, with that fish's reward (its own paper scale)."""
+    during one swim of ``actions`` actions that starts on the run's best gait; rows go to
+    optimize.csv. ``fish_values`` change the fish (over the run's own), e.g.
+    ``{"head.mass": 1.69}``: the agent tunes a fish it was not trained on, with that fish's
+    reward (its own paper scale)."""
     config, best = load_run(run_dir)
     model_path = run_dir / CHECKPOINT / "model.zip"
     if not model_path.exists():
