@@ -29,7 +29,7 @@ def env_arguments() -> list[str]:
 
 @dataclass
 class TrainConfig:
-    """The paper's DQN (section 3.2) on ``nacpg/FishSwim-v0``, and how the run is kept."""
+    """The paper's DQN (section 3.2) on ``nacpg/FishSwim-v1``, and how the run is kept."""
 
     episodes: int = 60
     """Episodes to train (the paper's 60)."""

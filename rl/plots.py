@@ -8,7 +8,7 @@ from nacpg_cosim.rl.checkpoint import read_episodes
 
 
 def plot_training_curves(runs: dict[str, Path], path: Path, reference: tuple[str, float] | None = None,
-                         title: str = "DQN training on nacpg/FishSwim-v0 (Fig. 9(a))") -> Path:
+                         title: str = "DQN training on nacpg/FishSwim-v1 (Fig. 9(a))") -> Path:
     """Fig. 9(a) of each run, labelled by its key: the mean reward per action of each episode
     (solid), the best reward so far (dashed), and a ``(label, reward)`` reference line."""
     from matplotlib.figure import Figure

@@ -1,4 +1,4 @@
-"""Training: the paper's DQN (section 3.2) on ``nacpg/FishSwim-v0`` with Stable-Baselines3.
+"""Training: the paper's DQN (section 3.2) on ``nacpg/FishSwim-v1`` with Stable-Baselines3.
 
 ``train(config, run_dir)`` fills a run folder with ``config.json``, ``episodes.csv`` (a row per
 episode, written as it ends), ``tensorboard/`` (``charts/*``, ``train/*``, the configuration as a
