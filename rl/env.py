@@ -100,9 +100,9 @@ class NacpgFishEnv(gym.Env):
       `initial_parameters` starts elsewhere (online tuning from a trained gait), and is
       measured on `fish_values`' fish: each fish against its own initial gait.
     * `speed_floor=None`: half the reference gait's speed. At the paper's scale the initial
-      gait scores about `200 V0^2 - 24 < 0`, below a fish that stops (it drifts at a few mm/s,
-      which the paper's "negative speed" rule does not catch); the floor makes not swimming
-      never beat swimming. It does not end the episode: with the reset to the best gait, an
+      gait scores about `200 V0^2 - 24 < 0`, below a fish that stops (it drifts at nearly
+      0 m/s, of either sign, which the paper's "negative speed" rule does not always catch);
+      the floor makes not swimming never beat swimming. It does not end the episode: with the reset to the best gait, an
       agent whose best gait sits near the floor would spend its episodes one action each.
       The literal reading has no floor (`speed_floor=0`).
     * `prior=True`: the paper's prior knowledge, above.

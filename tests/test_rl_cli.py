@@ -129,6 +129,14 @@ def test_optimize_runs_the_greedy_agent_through_one_swim(trained_run, capsys):
     assert "best" in capsys.readouterr().out
 
 
+@given(name=st.from_regex(r"[a-z_]{1,8}(\.[a-z_]{1,8})?", fullmatch=True),
+       value=st.floats(allow_nan=False, allow_infinity=False))
+def test_a_fish_option_reads_any_name_and_number(name, value):
+    args = cli.build_parser().parse_args(["optimize", "--agent", "run", "--fish", f"{name}={value!r}",
+                                          "--fish", f"{name}={value}"])
+    assert args.fish == [(name, value), (name, value)]
+
+
 def test_optimize_on_a_changed_fish_starts_from_the_trained_gait_on_that_fish(trained_run, capsys):
     """A 20 % heavier head: the same start gait swims at another speed than on the run's fish."""
     assert cli.main(["optimize", "--agent", str(trained_run), "--actions", "2"]) == 0
