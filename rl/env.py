@@ -242,8 +242,8 @@ class NacpgFishEnv(gym.Env):
                 np.asarray(reference_parameters, dtype=float))
         self.reward_function = self._reward_function(
             speed_weight, swing_weight, swing_scale, speed_floor, negative_speed_penalty)
-        self._min_speed = min_speed
         """The :class:`~nacpg_cosim.rl.reward.GaitReward` of the speed and V_range measured."""
+        self._min_speed = min_speed
         self._parameters = self._initial.copy()
         self._measurement = GaitMeasurement(0.0, 0.0)
         self._reset_failure: CosimError | None = None
