@@ -35,24 +35,22 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from nacpg_cosim.orchestration.engine import Engine
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.orchestration.sweep import pareto_front
+from nacpg_cosim.rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget
+from nacpg_cosim.rl.config import TrainConfig
+from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine
+from nacpg_cosim.rl.prior import AMPLITUDES, sample_prior_gaits
+from nacpg_cosim.rl.reward import PAPER_SPEED_GAIN, PAPER_SWING_CHANGE, GaitReward
+from nacpg_cosim.rl.swim import GAIT_VARIABLES, PAPER_INITIAL_GAIT, SwingDefinition
 
-from nacpg_cosim.orchestration.engine import Engine  # noqa: E402
-from nacpg_cosim.orchestration.fmu import exit_without_teardown  # noqa: E402
-from nacpg_cosim.orchestration.sweep import pareto_front  # noqa: E402
-from nacpg_cosim.rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget  # noqa: E402
-from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine  # noqa: E402
-from nacpg_cosim.rl.prior import AMPLITUDES, sample_prior_gaits  # noqa: E402
-from nacpg_cosim.rl.reward import PAPER_SPEED_GAIN, PAPER_SWING_CHANGE, GaitReward  # noqa: E402
-from nacpg_cosim.rl.swim import GAIT_VARIABLES, PAPER_INITIAL_GAIT, SwingDefinition  # noqa: E402
-from nacpg_cosim.rl.train import TrainConfig  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 DEFINITIONS = tuple(SwingDefinition(frame, point) for frame in ("head", "world")
                     for point in ("centre_of_mass", "joint_1", "nose", -0.08))
@@ -362,4 +360,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
-    exit_without_teardown(0)  # pythonfmu's FMUs can crash an exiting interpreter
+    end_process(0)  # pythonfmu's FMUs can crash an exiting interpreter
