@@ -31,8 +31,11 @@ master has none of its own: the project's CLI passes
 
 STEP_TOLERANCE = 1e-9
 """Relative tolerance when checking that times fall on the step grid."""
-FALLBACKS = {"start_time": 0.0, "step_size": 0.01}
-"""The start time and step size where neither the scenario nor any FMU gives one [s]."""
+FALLBACKS = {"start_time": 0.0}
+"""The start time where neither the scenario nor any FMU gives one [s] (FMI's own default); a
+step size and a stop time must come from one or the other."""
+STAND_IN_STEP = 0.01
+"""The step size the rest of the checks use while a missing one is reported [s]."""
 
 
 @dataclass(frozen=True)
@@ -325,7 +328,7 @@ class _Checker:
 
     def default_experiment(self) -> None:
         """Fill in the start time, stop time and step size the scenario leaves out from the
-        FMUs' DefaultExperiment, where those that give one agree (:data:`FALLBACKS` where none
+        FMUs' DefaultExperiment, where those that give one agree (the start time 0 where none
         does); say which is missing otherwise."""
         scenario, found = self.scenario, {}
         for key, attribute in (("start_time", "startTime"), ("stop_time", "stopTime"),
@@ -348,7 +351,7 @@ class _Checker:
                 if declared or len(self.components) == len(scenario.components):  # else: one unread
                     self.problem(f"no {key} is given: the scenario has none and {given}; give {key}",
                                  None)
-                found[key] = {"stop_time": None, "step_size": FALLBACKS["step_size"]}[key]
+                found[key] = {"stop_time": None, "step_size": STAND_IN_STEP}[key]
                 self.stand_in = True
         if not found:
             return

@@ -170,7 +170,7 @@ def test_fmi3_calls_are_traced_and_logged(tmp_path, types3):
 
 # --- what the master refuses ------------------------------------------------------------------
 def refused(tmp_path, capsys, fmus: dict, body: str) -> str:
-    scenario = write_scenario(tmp_path, "stop_time: 1.0\n" + textwrap.dedent(body), fmus)
+    scenario = write_scenario(tmp_path, "stop_time: 1.0\nstep_size: 0.1\n" + textwrap.dedent(body), fmus)
     assert main(["validate", str(scenario)]) == 2
     return capsys.readouterr().err
 

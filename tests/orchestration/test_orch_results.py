@@ -280,14 +280,18 @@ def test_fmus_whose_default_experiments_differ_or_are_missing_are_named(tmp_path
     assert "declares a 0.02 s step" not in err  # nothing checked against a step that is not there
 
 
-def test_an_fmu_that_declares_no_stop_time_needs_one_in_the_scenario(tmp_path, capsys):
+def test_an_fmu_that_declares_no_default_experiment_needs_a_stop_time_and_a_step_in_the_scenario(tmp_path, capsys):
     from orch_fixtures import description_only_fmu
 
     fmu = description_only_fmu(tmp_path, "Timeless3", '<Float64 name="y" valueReference="1" causality="output"/>')
     scenario = write_scenario(tmp_path, "components: {a: {fmu: $A}}\n", {"A": fmu})
     assert cli.main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err
     assert ("no stop_time is given: the scenario has none and no component's FMU declares a "
-            "DefaultExperiment stopTime; give stop_time") in capsys.readouterr().err
+            "DefaultExperiment stopTime; give stop_time") in err
+    assert ("no step_size is given: the scenario has none and no component's FMU declares a "
+            "DefaultExperiment stepSize; give step_size") in err
+    assert "3 problems" in err and "start_time" not in err  # (and no binary); FMI's default start, 0
 
 
 # --- units from the FMU ----------------------------------------------------------------------------
@@ -312,7 +316,7 @@ def unit_starts(tmp_path, start: str):
         f'{unit}/>' for k, (name, unit) in enumerate([("omega", ' unit="rad/s"'), ("rate", ' unit="1/s"'),
                                                       ("rho", ' unit="kg/m3"'), ("T", ' unit="K"'),
                                                       ("plain", "")])), UNIT_DEFINITIONS)
-    scenario = write_scenario(tmp_path, f"stop_time: 1\ncomponents: {{u: {{fmu: $U, start: {{{start}}}}}}}\n",
+    scenario = write_scenario(tmp_path, f"stop_time: 1\nstep_size: 0.1\ncomponents: {{u: {{fmu: $U, start: {{{start}}}}}}}\n",
                               {"U": fmu})
     system, problems = check(load_scenario(scenario))
     system.close()
