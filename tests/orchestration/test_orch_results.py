@@ -316,8 +316,8 @@ def unit_starts(tmp_path, start: str):
         f'{unit}/>' for k, (name, unit) in enumerate([("omega", ' unit="rad/s"'), ("rate", ' unit="1/s"'),
                                                       ("rho", ' unit="kg/m3"'), ("T", ' unit="K"'),
                                                       ("plain", "")])), UNIT_DEFINITIONS)
-    scenario = write_scenario(tmp_path, f"stop_time: 1\nstep_size: 0.1\ncomponents: {{u: {{fmu: $U, start: {{{start}}}}}}}\n",
-                              {"U": fmu})
+    scenario = write_scenario(
+        tmp_path, f"stop_time: 1\nstep_size: 0.1\ncomponents: {{u: {{fmu: $U, start: {{{start}}}}}}}\n", {"U": fmu})
     system, problems = check(load_scenario(scenario))
     system.close()
     values = {a.variable.name: a.value for a in system.components["u"].start}
