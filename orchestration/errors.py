@@ -18,6 +18,34 @@ class ErrorCode(enum.Enum):
     """The master was used out of order (e.g. stepping before initializing)."""
 
 
+class Fmi2Status(enum.IntEnum):
+    """The status an FMI function returns (fmi2Status). fmi3Status has the same values for
+    the same meanings, without Pending: the master maps both onto this one enum."""
+
+    OK = 0
+    Warning = 1
+    Discard = 2
+    """The call could not be done; the FMU is unchanged (a refused step or value)."""
+    Error = 3
+    """The instance is unusable until reset; fmi2Terminate may not be called."""
+    Fatal = 4
+    """Every instance of the FMU is unusable."""
+    Pending = 5
+    """An asynchronous doStep is still running (FMI 2 only; the master never asks for one)."""
+
+    @classmethod
+    def of(cls, status: int) -> Fmi2Status | int:
+        """``status`` as a member, or as it is if no FMI status has that value."""
+        try:
+            return cls(status)
+        except ValueError:
+            return status
+
+    def label(self, function: str = "") -> str:
+        """``fmi2Error``, ``fmi3Discard``, ...: the FMI version of ``function``'s name."""
+        return f"{'fmi3' if function.startswith('fmi3') else 'fmi2'}{self.name}"
+
+
 class CosimError(Exception):
     """Base class of every error the orchestrator raises."""
 
@@ -61,7 +89,6 @@ class FmuCallError(CosimError):
     """
 
     code = ErrorCode.MODEL_ERROR
-    STATUS_NAMES: Sequence[str] = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
     def __init__(
         self,
@@ -72,7 +99,8 @@ class FmuCallError(CosimError):
         log: Sequence[str] = (),
     ) -> None:
         self.function = function
-        self.status = status
+        self.status: Fmi2Status | int = Fmi2Status.of(status)
+        """What it returned; an int only if that is no FMI status."""
         self.component = component
         self.time = time
         self.log = tuple(log)
@@ -81,9 +109,8 @@ class FmuCallError(CosimError):
     @property
     def status_name(self) -> str:
         """``fmi2Error``, ``fmi3Discard``, ...: the version is the function's."""
-        names = self.STATUS_NAMES
-        prefix = "fmi3" if self.function.startswith("fmi3") else "fmi2"
-        return f"{prefix}{names[self.status]}" if 0 <= self.status < len(names) else str(self.status)
+        status = self.status
+        return status.label(self.function) if isinstance(status, Fmi2Status) else str(status)
 
     def _message(self) -> str:
         who = f"component '{self.component}'" if self.component else "an FMU"

@@ -29,16 +29,15 @@ from pathlib import Path
 
 from nacpg_cosim.orchestration.algorithm import FixedStepAlgorithm
 from nacpg_cosim.orchestration.build import DEFAULT_OUT
-from nacpg_cosim.orchestration.config import Scenario, Setting, load_scenario, parse_value, parse_variable_ref
-from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, FmuCallError, Problem
+from nacpg_cosim.orchestration.config import Scenario, VariableRef, load_scenario
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, Fmi2Status, FmuCallError, Problem
 from nacpg_cosim.orchestration.fmu import FmuInstance, Variable
+from nacpg_cosim.orchestration.handles import VariableGroup, VariableHandle, parse_settings
 from nacpg_cosim.orchestration.observers import Observer, TimeSeriesRecorder
 from nacpg_cosim.orchestration.scenario import ScenarioManager
 from nacpg_cosim.orchestration.system import Assignment, System, on_grid, resolve
 
 logger = logging.getLogger(__name__)
-
-FMI_ERROR, FMI_FATAL = 3, 4
 
 
 class DeferredInterrupt:
@@ -95,6 +94,7 @@ class Execution:
             system.outputs, system.connections, system.step_size, system.start_time,
             system.scenario.algorithm, system.order)
         self.scenario_manager = ScenarioManager(system.events, self._apply)
+        self._initialized = False
         self.recorder: TimeSeriesRecorder | None = None
         self.observers: list[Observer] = []
         if record:
@@ -111,27 +111,38 @@ class Execution:
         self._fatal: set[str] = set()
         self._errored: set[str] = set()
         """Components that answered fmi2Error or fmi2Fatal: FMI allows them no fmi2Terminate."""
-        self._initialized = False
         self._closed = False
 
-    def add_recorder(self, variables: Sequence[tuple[str, Variable]],
-                     sink: Callable[[TimeSeriesRecorder], None] | None = None) -> TimeSeriesRecorder:
-        """A new observer recording ``variables`` ((component, variable) pairs the algorithm
-        reads: the system's outputs) every ``record_every`` steps, in memory or streamed to
-        ``sink`` (see :class:`TimeSeriesRecorder`); add it before :meth:`initialize`."""
+    def add_recorder(self, variables: Sequence[str | tuple[str, Variable]],
+                     sink: Callable[[TimeSeriesRecorder], None] | None = None,
+                     record_every: int | None = None,
+                     capacity: int | None = None) -> TimeSeriesRecorder:
+        """A new observer recording ``variables`` (``component.variable`` names or (component,
+        variable) pairs, that the algorithm reads: the system's outputs) every ``record_every``
+        steps (default: the scenario's), in memory (``capacity`` rows preallocated, default the
+        whole run's) or streamed to ``sink`` (see :class:`TimeSeriesRecorder`). Added after
+        :meth:`initialize`, it records from the current step on."""
         system, algorithm = self.system, self.algorithm
-        real = [(c, v) for c, v in variables if v.is_signal]
+        pairs = [self.system.variable(v) if isinstance(v, str) else v for v in variables]
+        unread = [f"{c}.{v.name}" for c, v in pairs
+                  if (c, v.name) not in algorithm.index and (c, v.name) not in algorithm.typed]
+        if unread:
+            raise ConfigError([Problem(f"{name} is not among the system's outputs: the master "
+                                       "does not read it at each step") for name in unread])
+        every = system.record_every if record_every is None else record_every
+        real = [(c, v) for c, v in pairs if v.is_signal]
         recorder = TimeSeriesRecorder(
             algorithm.signals, [algorithm.index[(c, v.name)] for c, v in real],
             [f"{c}.{v.name}" for c, v in real],
-            capacity=system.steps // system.record_every + 1,
-            start_time=system.start_time, step_size=system.step_size,
-            decimation=system.record_every,
+            capacity=system.steps // every + 1 if capacity is None else capacity,
+            start_time=system.start_time, step_size=system.step_size, decimation=every,
             typed=[(f"{c}.{v.name}", algorithm.typed[(c, v.name)][0].values,
-                    algorithm.typed[(c, v.name)][1]) for c, v in variables if not v.is_signal],
-            sink=sink, booleans=[f"{c}.{v.name}" for c, v in variables if v.kind == "Boolean"],
-            order=[f"{c}.{v.name}" for c, v in variables])
+                    algorithm.typed[(c, v.name)][1]) for c, v in pairs if not v.is_signal],
+            sink=sink, booleans=[f"{c}.{v.name}" for c, v in pairs if v.kind == "Boolean"],
+            order=[f"{c}.{v.name}" for c, v in pairs])
         self.observers.append(recorder)
+        if self._initialized:
+            recorder.simulation_initialized(self.step_count, self.time)
         return recorder
 
     @classmethod
@@ -165,7 +176,7 @@ class Execution:
         A start value an FMU refuses is a scenario problem: every refusal is collected, with
         the FMU's log line, into one ConfigError.
         """
-        self._require_open()
+        self.require_open()
         started = clock.perf_counter()
         self._initialized = False  # until this one succeeds: a failed one leaves nothing to terminate
         self.step_count = 0
@@ -219,8 +230,8 @@ class Execution:
         ``start`` overrides start values for this run, ``{"cpg.A_1": "12 deg"}``: the FMUs start
         from them rather than change to them (a CPG starts on its new limit cycle).
         """
-        self._require_open()
-        assignments = self.system.assignments(self._settings(start or {}), during_run=False)
+        self.require_open()
+        assignments = self.system.assignments(parse_settings((start or {}).items()), during_run=False)
         for name, instance in self.instances.items():
             if name in self._fatal:
                 raise CosimError(f"component '{name}' failed fatally and cannot be reset",
@@ -229,7 +240,8 @@ class Execution:
         self._errored.clear()
         self.initialize(assignments)
 
-    def _require_open(self) -> None:
+    def require_open(self) -> None:
+        """Raise CosimError if the execution is closed (its FMUs freed)."""
         if self._closed:
             raise CosimError("the execution is closed: its FMUs are freed; make a new one")
 
@@ -266,7 +278,7 @@ class Execution:
         FMUs share this interpreter, and pythonfmu turns an exception in a slave into fmi2Fatal.
         A second Ctrl-C interrupts at once.
         """
-        self._require_open()
+        self.require_open()
         if not self._initialized:
             raise CosimError("initialize() the execution before stepping")
         if self.failure is not None:
@@ -296,9 +308,9 @@ class Execution:
                         raise KeyboardInterrupt
         except FmuCallError as error:
             self.failure = error
-            if error.status >= FMI_ERROR and error.component:
+            if error.status >= Fmi2Status.Error and error.component:
                 self._errored.add(error.component)
-            if error.status >= FMI_FATAL and error.component:
+            if error.status >= Fmi2Status.Fatal and error.component:
                 self._fatal.add(error.component)
             raise
         finally:
@@ -346,31 +358,41 @@ class Execution:
         Names, causality, units and declared ranges are checked first; nothing is set if any
         value is wrong (ConfigError lists them all).
         """
-        self._require_open()
-        self._apply(self.system.assignments(self._settings(values)))
+        self.require_open()
+        self._apply(self.system.assignments(parse_settings(values.items())))
 
-    @staticmethod
-    def _settings(values: Mapping[str, float | str]) -> list[Setting]:
-        settings, problems = [], []
-        for name, raw in values.items():
+    def set_handle_values(self, handles: Sequence[VariableHandle],
+                          values: Sequence[float | str]) -> None:
+        """:meth:`set_values` for variables looked up already (what a handle's ``set`` calls)."""
+        self.require_open()
+        settings = parse_settings((VariableRef(h.component, h.variable.name), value)
+                                  for h, value in zip(handles, values))
+        self._apply(self.system.checked_values(
+            (h.component, h.variable, setting) for h, setting in zip(handles, settings)))
+
+    def variable(self, name: str) -> VariableHandle:
+        """A handle on ``component.variable`` to read and set it without looking it up again;
+        ConfigError if there is no such variable (naming the closest ones)."""
+        self.require_open()
+        return VariableHandle(self, *self.system.variable(name))
+
+    def handles(self, names: Sequence[str]) -> VariableGroup:
+        """A :class:`VariableGroup` reading the Real variables ``names`` into one float64 array,
+        in that order; ConfigError lists every name that is unknown or not Real."""
+        self.require_open()
+        found, problems = [], []
+        for name in names:
             try:
-                settings.append(Setting(parse_variable_ref(name), parse_value(raw),
-                                        text=raw if isinstance(raw, str) else None))
-            except ValueError as error:
-                problems.append(Problem(f"{name}: {error}"))
+                found.append(self.variable(name))
+            except ConfigError as error:
+                problems.extend(error.problems)
         if problems:
             raise ConfigError(problems)
-        return settings
+        return VariableGroup(found)
 
     def get(self, name: str) -> float | int | bool | str:
-        """The current value of ``component.variable``."""
-        self._require_open()
-        component, variable = self.system.variable(name)
-        index = self.algorithm.index.get((component, variable.name))
-        if index is not None:
-            return float(self.algorithm.signals[index])
-        value = self.instances[component].get_value(variable)
-        return value.decode("utf-8", errors="replace") if isinstance(value, bytes) else value
+        """The current value of ``component.variable`` (a handle reads it without the lookup)."""
+        return self.variable(name).get()
 
     @property
     def real_time_factor(self) -> float:

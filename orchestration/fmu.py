@@ -58,18 +58,16 @@ from fmpy.fmi3 import (
 from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
 
-from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError, Problem
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Fmi2Status, FmuCallError, Problem
 from nacpg_cosim.orchestration.pythonfmu_exit import RUNTIMES
 from nacpg_cosim.orchestration.units import SI_EXPONENTS, UnitDefinitions
 
 logger = logging.getLogger(__name__)
 
-LOG_LEVELS = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL,
-              logging.INFO)
-"""Python logging level of an FMU log message, indexed by its status (the same in FMI 2 and 3)."""
-STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR = 1, 2, 3
-"""fmi2Warning and fmi2Error; fmi3Status has the same values."""
+LOG_LEVELS = {Fmi2Status.OK: logging.INFO, Fmi2Status.Warning: logging.WARNING,
+              Fmi2Status.Discard: logging.WARNING, Fmi2Status.Error: logging.ERROR,
+              Fmi2Status.Fatal: logging.CRITICAL, Fmi2Status.Pending: logging.INFO}
+"""Python logging level of an FMU log message by its status (the same in FMI 2 and 3)."""
 FMI_VERSIONS = ("2.0", "3.0")
 PYTHONFMU_MARKER = "resources/slavemodule.txt"
 """The file that makes an FMU a pythonfmu (or pythonfmu3) one."""
@@ -96,10 +94,6 @@ VALUE_DTYPES: dict[tuple[str, str], np.dtype | None] = {
 None for String, read as Python text."""
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
-
-
-def _level(status: int) -> int:
-    return LOG_LEVELS[status] if 0 <= status < len(LOG_LEVELS) else logging.ERROR
 
 
 _BUNDLED: dict[str, tuple[str, Path]] = {}
@@ -489,10 +483,11 @@ def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
     """
     do_step_c = library[interface.do_step]
     handle, double = ctypes.c_void_p(component), ctypes.c_double
+    warning, discard = int(Fmi2Status.Warning), int(Fmi2Status.Discard)  # plain ints: compared every call
 
     def do_step(time: float, size: float) -> None:
         status = do_step_c(handle, double(time), double(size), *step_flags)
-        if status > FMI2_WARNING and not (status == FMI2_DISCARD and ended(time, size)):
+        if status > warning and not (status == discard and ended(time, size)):
             raise FmuCallError(interface.do_step, status)
 
     def port_call(function: str) -> PortCall:
@@ -501,7 +496,7 @@ def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
         def call(port: Port) -> None:
             if port.size:
                 status = function_c(handle, *port.arguments)
-                if status > FMI2_WARNING:
+                if status > warning:
                     raise FmuCallError(function, status)
         return call
 
@@ -516,7 +511,7 @@ def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInte
         try:
             getattr(fmu, function)(*args)
         except FMICallException as error:
-            if not (function == interface.do_step and error.status == FMI2_DISCARD and ended(*args[1:3])):
+            if not (function == interface.do_step and error.status == Fmi2Status.Discard and ended(*args[1:3])):
                 raise FmuCallError(function, error.status) from error
 
     def port_call(function: str) -> PortCall:
@@ -600,7 +595,7 @@ class FmuInstance:
         self.log_messages: collections.deque[str] = collections.deque(maxlen=LOG_KEPT)
         self.errors_logged = 0
         """How many messages the FMU has logged at Error or Fatal."""
-        self._last_log_status = 0
+        self._last_log_status = Fmi2Status.OK
         self._logger = logging.getLogger(f"{__name__}.{instance_name}")
         self._start_time, self._stop_time = 0.0, None
         instantiate = self._instantiate_fmi3 if self.interface is FMI3 else self._instantiate_fmi2
@@ -608,7 +603,7 @@ class FmuInstance:
             instantiate(fmi_call_logger)
         except Exception as error:  # fmpy raises a plain Exception when instantiation fails
             function = "fmi3InstantiateCoSimulation" if self.interface is FMI3 else "fmi2Instantiate"
-            raise FmuCallError(function, FMI2_ERROR, instance_name,
+            raise FmuCallError(function, Fmi2Status.Error, instance_name,
                                log=[*self.recent_log(), str(error)]) from error
         self._component = self._fmu.component
         self._freed = False
@@ -653,7 +648,7 @@ class FmuInstance:
         fmi2LastSuccessfulTime. An FMU that cannot say is taken as failed, and so is one whose
         last log message is an error: pythonfmu says fmi2Terminated after every discarded step,
         also the steps its slaves refuse (they log why at fmi2Error)."""
-        if self.interface is not FMI2 or self._last_log_status >= FMI2_ERROR:
+        if self.interface is not FMI2 or self._last_log_status >= Fmi2Status.Error:
             return False
         try:
             if not self._fmu.getBooleanStatus(fmi2Terminated):
@@ -715,12 +710,12 @@ class FmuInstance:
     # --- logging -------------------------------------------------------------------------
     def log_message(self, status: int, category: str, text: str) -> None:
         """Keep one FMU log message and pass it to Python logging."""
-        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
-        self.log_messages.append(f"[{label}] {text}")
+        known = Fmi2Status.of(status)
+        self.log_messages.append(f"[{known.name if isinstance(known, Fmi2Status) else status}] {text}")
         self._last_log_status = status
-        if status >= FMI2_ERROR:
+        if status >= Fmi2Status.Error:
             self.errors_logged += 1
-        self._logger.log(_level(status), "%s [%s] %s", self.name, category, text)
+        self._logger.log(LOG_LEVELS.get(known, logging.ERROR), "%s [%s] %s", self.name, category, text)
 
     def recent_log(self, count: int = 3) -> list[str]:
         """The last ``count`` log messages, most recent last."""
@@ -765,7 +760,7 @@ class FmuInstance:
                    "Binary": bytes}[variable.kind]
         self._call(getattr(self._fmu, f"set{accessor}"), [variable.value_reference], [convert(value)])
         if self.errors_logged > errors:
-            raise FmuCallError(f"{self.interface.prefix}Set{accessor}", FMI2_ERROR, self.name,
+            raise FmuCallError(f"{self.interface.prefix}Set{accessor}", Fmi2Status.Error, self.name,
                                log=self.recent_log(self.errors_logged - errors))
 
     def get_value(self, variable: Variable) -> float | int | bool | str | bytes:

@@ -152,11 +152,6 @@ class TimeSeriesRecorder:
         """Times of the recorded rows, from the integer step numbers."""
         return self._start_time + self._steps[:self._rows] * self._step_size
 
-    @property
-    def values(self) -> np.ndarray:
-        """A (rows, variables) view of the float64 signals recorded (held)."""
-        return self._data[:self._rows]
-
     def column(self, name: str) -> np.ndarray:
         """A view of the rows held of one recorded variable, in its own type (Booleans as
         bool, strings as str objects)."""
@@ -164,12 +159,13 @@ class TimeSeriesRecorder:
         data = self._data if group < 0 else self._typed[group].data
         return data[:self._rows, column]
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        """``{"time": ..., "component.variable": ...}``, copies safe to keep, each in its
-        variable's type (FMI 2 Booleans as bool); a streaming recorder holds its last rows only."""
-        result = {"time": self.time.copy()}
+    def arrays(self, since: int = 0) -> dict[str, np.ndarray]:
+        """``{"time": ..., "component.variable": ...}`` of the rows held from row ``since`` on
+        (0: the first row held), copies safe to keep, each in its variable's type (FMI 2
+        Booleans as bool); a streaming recorder holds its last rows only."""
+        result = {"time": self.time[since:].copy()}
         for name in self.names:
-            values = self.column(name).copy()
+            values = self.column(name)[since:].copy()
             result[name] = values.astype(bool) if name in self._booleans else values
         return result
 

@@ -8,6 +8,7 @@ scenario file it comes from.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import logging
 import math
 from collections.abc import Iterable
@@ -24,6 +25,8 @@ logger = logging.getLogger(__name__)
 
 STEP_TOLERANCE = 1e-9
 """Relative tolerance when checking that times fall on the step grid."""
+NEAR_MATCHES = 5
+"""How many similar names an unknown variable's error suggests."""
 FALLBACKS = {"start_time": 0.0, "step_size": 0.01}
 """The start time and step size where neither the scenario nor any FMU gives one [s]."""
 
@@ -109,13 +112,27 @@ class System:
     def assignments(self, settings: Iterable[Setting], during_run: bool = True) -> list[Assignment]:
         """Check values to set during a run (inputs and tunable parameters), or at the start
         (inputs and parameters)."""
-        checker = _Checker(self.scenario)
-        checker.components = self.components
-        checker.connected = {(c.target, c.target_variable.name) for c in self.connections}
+        checker = self._checker()
         found = [a for s in settings if (a := checker.assignment(s, during_run))]
         if checker.problems:
             raise ConfigError(checker.problems)
         return found
+
+    def checked_values(self, values: Iterable[tuple[str, Variable, Setting]],
+                       during_run: bool = True) -> list[Assignment]:
+        """:meth:`assignments` for variables already looked up: (component, variable, setting)
+        triples, as handles hold them; ConfigError lists every value that is wrong."""
+        checker = self._checker()
+        found = [a for c, v, s in values if (a := checker.value(c, v, s, during_run))]
+        if checker.problems:
+            raise ConfigError(checker.problems)
+        return found
+
+    def _checker(self) -> _Checker:
+        checker = _Checker(self.scenario)
+        checker.components = self.components
+        checker.connected = {(c.target, c.target_variable.name) for c in self.connections}
+        return checker
 
     def close(self) -> None:
         """Delete the FMUs' extracted folders."""
@@ -225,16 +242,20 @@ class _Checker:
             return None
         variable = component.model.variables.get(ref.variable)
         if variable is None:
+            near = difflib.get_close_matches(ref.variable, component.model.variables, n=NEAR_MATCHES)
+            hint = f"; did you mean {', '.join(near)}?" if near else ""
             self.problem(f"{component.model.model_name} ({ref.component}) has no variable "
-                         f"'{ref.variable}'", ref.line)
+                         f"'{ref.variable}'{hint}", ref.line)
             return None
         return ref.component, variable
 
     def assignment(self, setting: Setting, during_run: bool) -> Assignment | None:
         found = self.lookup(setting.target)
-        if found is None:
-            return None
-        component, variable = found
+        return None if found is None else self.value(*found, setting, during_run)
+
+    def value(self, component: str, variable: Variable, setting: Setting,
+              during_run: bool) -> Assignment | None:
+        """``setting`` checked against ``component``'s ``variable`` (looked up already)."""
         line = setting.line or setting.target.line
         allowed = variable.settable_during_run if during_run else variable.settable_at_start
         if not allowed:

@@ -23,7 +23,7 @@ from nacpg_cosim.orchestration.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.config import load_scenario, parse_variable_ref
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.orchestration.execution import Execution
-from nacpg_cosim.orchestration.observers import TimeSeriesRecorder
+from nacpg_cosim.orchestration.handles import VariableHandle
 
 GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
 """The CPG inputs a gait sets, in order."""
@@ -34,6 +34,8 @@ DEFAULT_SCENARIO = examples.example("fish-initial-gait")
 CPG, FISH = "cpg", "fish"
 MEASURED = ("x", "y", "psi", "vx", "vy", "r", "u", "theta_1", "theta_2", "theta_3", "theta_4")
 """Fish outputs recorded during a swim."""
+RECORDED_ROWS = 4096
+"""Rows of the swim's recorder before it first doubles (a swim is recorded at every step)."""
 SWIM_LENGTH = 1e6
 """Stop time given to the FMUs [s]: a swim may go on for as long as its caller steps it."""
 
@@ -132,19 +134,16 @@ class FishSwim:
 
     def _start(self) -> Execution:
         execution = Execution.from_scenario(self._scenario, self._fmu_dir, record=False)
-        self._recorder = TimeSeriesRecorder(
-            execution.algorithm.signals,
-            [execution.algorithm.index[(FISH, name)] for name in MEASURED],
-            [f"{FISH}.{name}" for name in MEASURED], capacity=4096,
-            start_time=execution.system.start_time, step_size=execution.system.step_size)
-        execution.observers.append(self._recorder)
-        self._recorder.simulation_initialized(0, execution.time)
+        self._recorder = execution.add_recorder([f"{FISH}.{name}" for name in MEASURED],
+                                                record_every=1, capacity=RECORDED_ROWS)
+        self._omega = execution.variable(f"{CPG}.omega")
+        self._fish_handles: dict[str, VariableHandle] = {}
         return execution
 
     @property
     def period(self) -> float:
         """The gait period 2 pi / omega [s]."""
-        return 2 * math.pi / self._execution.get(f"{CPG}.omega")
+        return 2 * math.pi / self._omega.get()
 
     @property
     def time(self) -> float:
@@ -199,15 +198,16 @@ class FishSwim:
                             swing_frame)
 
     def recorded(self, first_row: int = 0) -> dict[str, np.ndarray]:
-        """``{"time": ..., "x": ..., ...}`` since the last restart, from ``first_row`` on."""
-        values = self._recorder.values[first_row:]
-        arrays = {"time": self._recorder.time[first_row:]}
-        arrays.update({name: values[:, i] for i, name in enumerate(MEASURED)})
-        return arrays
+        """``{"time": ..., "x": ..., ...}`` since the last restart, from ``first_row`` on (copies)."""
+        arrays = self._recorder.arrays(since=first_row)
+        return {name.removeprefix(f"{FISH}."): values for name, values in arrays.items()}
 
     def value(self, name: str) -> float:
         """The current value of a fish variable: ``x``, ``theta_1``, ``link_1.length``, ..."""
-        return self._execution.get(f"{FISH}.{name}")
+        handle = self._fish_handles.get(name)
+        if handle is None:
+            handle = self._fish_handles[name] = self._execution.variable(f"{FISH}.{name}")
+        return handle.get()
 
     def close(self) -> None:
         """Free the FMUs; the swim cannot be used afterwards (a second close does nothing)."""

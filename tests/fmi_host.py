@@ -13,6 +13,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from nacpg_cosim.orchestration.errors import Fmi2Status
 from nacpg_cosim.orchestration.fmu import PYTHONFMU_MARKER, logging_callbacks
 
 __all__ = ["FMICallException", "Instance", "Instance3", "assert_bundled_copy_ran"]
@@ -95,7 +96,7 @@ class Instance:
                 with pytest.raises(FMICallException, match="discard"):
                     self.step()
                 self.time -= 0.01  # that step did not happen
-        errors = [text for status, text in self.messages[logged:] if status == 3]
+        errors = [text for status, text in self.messages[logged:] if status == Fmi2Status.Error]
         assert errors, f"{name} = {value!r} was not refused with a logged error"
         return errors[0]
 

@@ -16,6 +16,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from nacpg_cosim.orchestration.errors import Fmi2Status
 from nacpg_cosim.orchestration.fmu import logging_callbacks
 
 pytestmark = pytest.mark.integration
@@ -144,7 +145,7 @@ def check_misuse(instance: Instance, twin: Instance, misuse, expected: str) -> N
     for _ in range(3):  # again and again: no crash, no state change
         with pytest.raises(FMICallException, match="status 3"):
             misuse(instance)
-    errors = [text for status, text in instance.messages if status == 3]
+    errors = [text for status, text in instance.messages if status == Fmi2Status.Error]
     assert len(errors) == 3 and expected in errors[0], errors
     assert run(instance, 30, "A_2") == run(twin, 30, "A_2")
 
