@@ -137,6 +137,7 @@ class FishSwim:
         self._recorder = execution.add_recorder([f"{FISH}.{name}" for name in MEASURED],
                                                 record_every=1, capacity=RECORDED_ROWS)
         self._omega = execution.variable(f"{CPG}.omega")
+        self._gait = execution.handles([f"{CPG}.{name}" for name in GAIT_VARIABLES])
         self._fish_handles: dict[str, VariableHandle] = {}
         return execution
 
@@ -170,7 +171,7 @@ class FishSwim:
 
     def set_gait(self, gait: np.ndarray) -> None:
         """Change the gait now, mid-swim (the NA-CPG transitions smoothly) [rad]."""
-        self._execution.set_values(self._gait_values(gait))
+        self._gait.set([float(value) for value in gait])
 
     def swim(self, duration: float) -> None:
         """Swim on for ``duration`` seconds; an FMU failure raises FmuCallError."""
