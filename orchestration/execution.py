@@ -388,7 +388,7 @@ class Execution:
                 problems.extend(error.problems)
         if problems:
             raise ConfigError(problems)
-        return VariableGroup(found)
+        return VariableGroup(self, found)
 
     def get(self, name: str) -> float | int | bool | str:
         """The current value of ``component.variable`` (a handle reads it without the lookup)."""

@@ -77,7 +77,7 @@ class VariableGroup:
     """Real variables read together into one float64 array, in the order given: make it with
     ``execution.handles(["fish.x", "fish.y"])``."""
 
-    def __init__(self, handles: Sequence[VariableHandle]) -> None:
+    def __init__(self, execution: Execution, handles: Sequence[VariableHandle]) -> None:
         problems = [Problem(f"{h.name} is {h.type}: a group reads float64 values; use "
                             "execution.variable() for it") for h in handles if h.variable.kind != "Real"]
         if problems:
@@ -85,7 +85,7 @@ class VariableGroup:
         self.handles = tuple(handles)
         self.names = tuple(h.name for h in self.handles)
         """``component.variable`` of each, in the order of the values."""
-        self._execution = handles[0]._execution if handles else None
+        self._execution = execution
         indices = [h.index for h in self.handles]
         self._indices = (np.array(indices, dtype=np.intp)
                          if None not in indices else None)
@@ -107,8 +107,7 @@ class VariableGroup:
         if len(values) != len(self.handles):
             raise ConfigError([Problem(f"{len(values)} values for {len(self.handles)} variables "
                                        f"({', '.join(self.names)})")])
-        if self.handles:
-            self._execution.set_handle_values(self.handles, values)
+        self._execution.set_handle_values(self.handles, values)
 
     def __len__(self) -> int:
         return len(self.handles)

@@ -105,6 +105,7 @@ def test_a_group_reads_the_values_the_recorder_records(execution):
     recorded = execution.recorder.arrays(since=1)
     np.testing.assert_array_equal(np.array(rows), np.column_stack([recorded["g.y"], recorded["src.y"]]))
     assert group.names == ("g.y", "src.y") and len(mixed) == 3
+    assert execution.handles([]).get().shape == (0,)
 
 
 def test_a_group_sets_all_its_values_or_none(execution):
