@@ -12,7 +12,9 @@ Prints, from one run of this script (the systems' runs interleaved, medians of t
   goal: at most 2x); the native pair's speed-up over the pythonfmu one;
 * for the native pair and its floor, the FMI calls and input copies alone against the master's
   loop, events and observers; for the native pair, the recording overhead and the one-off CSV
-  write.
+  write;
+* reads of the native pair's variables by name (``execution.get``), through handles and through
+  one group of the ten outputs.
 
 Not a timed test: ``python benchmarks/bench_cosim.py [--fmu-dir build/fmus] [--repeats 5]``.
 """
@@ -23,6 +25,7 @@ import argparse
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -90,6 +93,27 @@ def bare_calls(execution: Execution) -> float:
     return time.perf_counter() - started
 
 
+def bench_reads(execution: Execution, calls: int = 20000) -> None:
+    """Microseconds per read of a recorded output and of a parameter (read from its FMU): by
+    name with ``execution.get``, through a handle, and of the ten outputs through one group."""
+    outputs = [f"{c}.{v.name}" for c, v in execution.system.outputs]
+
+    def per_call(read: Callable[[], object]) -> float:
+        started = time.perf_counter()
+        for _ in range(calls):
+            read()
+        return (time.perf_counter() - started) / calls * 1e6
+
+    group, out = execution.handles(outputs), np.empty(len(outputs))
+    for name in (outputs[0], "cpg.omega"):
+        handle = execution.variable(name)
+        print(f"read {name}: execution.get {per_call(lambda: execution.get(name)):.2f} us, "
+              f"handle {per_call(handle.get):.2f} us")
+    print(f"read the {len(outputs)} outputs: {len(outputs)} handles "
+          f"{per_call(lambda: [h.get() for h in group.handles]):.2f} us, "
+          f"one group {per_call(lambda: group.get(out)):.2f} us")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
@@ -143,6 +167,7 @@ def main() -> None:
         written = time.perf_counter() - started
         print(f"recording ({NATIVE}): {overhead:.2f} us/step ({100 * overhead / native:.1f} % of the "
               f"step); CSV of {len(recorder)} rows written once in {written * 1e3:.0f} ms")
+        bench_reads(executions[(NATIVE, True)])
         for execution in executions.values():
             execution.close()
         for system in systems.values():
