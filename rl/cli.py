@@ -16,8 +16,9 @@ import typing
 from importlib import metadata
 from pathlib import Path
 
+from nacpg_cosim.fish.parameters import field_docstrings
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError
-from nacpg_cosim.rl.config import RunError, TrainConfig, env_arguments, field_docs
+from nacpg_cosim.rl.config import RunError, TrainConfig, env_arguments
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
@@ -107,7 +108,7 @@ def config_option(field: dataclasses.Field) -> str:
 def _add_config_options(parser: argparse.ArgumentParser) -> None:
     """An option per TrainConfig field, its help the field's docstring; none has a default of
     its own, so that what was given can be told from what was not."""
-    docs, types = field_docs(TrainConfig), typing.get_type_hints(TrainConfig)
+    docs, types = field_docstrings(TrainConfig), typing.get_type_hints(TrainConfig)
     defaults = TrainConfig()
     for field in dataclasses.fields(TrainConfig):
         help_text = docs[field.name].replace("%", "%%")

@@ -1,15 +1,14 @@
 """What a training run is: :class:`TrainConfig`, saved as ``config.json`` in the run folder.
 
 Each field has its docstring right under it (CleanRL's ``Args``); ``cpg-rl train`` makes an
-option of every field from them (:func:`field_docs`), so the two cannot drift apart.
+option of every field from them (read as the fish's parameter table is,
+:func:`~nacpg_cosim.fish.parameters.field_docstrings`), so the two cannot drift apart.
 """
 
 from __future__ import annotations
 
-import ast
 import inspect
 import json
-import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -102,11 +101,3 @@ class TrainConfig:
         except RunError as error:
             raise RunError(f"{path}: {error}") from error
         return config
-
-
-def field_docs(cls: type) -> dict[str, str]:
-    """The docstring under each field of the dataclass ``cls``, by field name."""
-    body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
-    return {node.target.id: after.value.value for node, after in zip(body, body[1:])
-            if isinstance(node, ast.AnnAssign) and isinstance(after, ast.Expr)
-            and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str)}

@@ -13,8 +13,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from rl_fixtures import env_args
 
+from nacpg_cosim.fish.parameters import field_docstrings
 from nacpg_cosim.rl import cli
-from nacpg_cosim.rl.config import TrainConfig, field_docs
+from nacpg_cosim.rl.config import TrainConfig
 
 pytestmark = pytest.mark.integration
 
@@ -75,7 +76,7 @@ def test_every_train_config_field_has_an_option_with_its_docstring_and_a_readme_
     with pytest.raises(SystemExit):
         cli.main(["train", "--help"])
     help_text = " ".join(capsys.readouterr().out.split())
-    docs = field_docs(TrainConfig)
+    docs = field_docstrings(TrainConfig)
     readme = (Path(cli.__file__).parent / "README.md").read_text()
     defaults = TrainConfig()
     assert len(docs) == len(dataclasses.fields(TrainConfig))

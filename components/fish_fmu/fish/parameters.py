@@ -13,6 +13,7 @@ import dataclasses
 import inspect
 import math
 import re
+import textwrap
 from dataclasses import dataclass
 from functools import cache
 
@@ -195,15 +196,12 @@ def _flatten(params: FishParameters) -> dict[str, float]:
 
 
 @cache
-def _field_docstrings() -> dict[str, str]:
-    """Attribute docstrings of FishParameters, read from its source."""
-    body = ast.parse(inspect.getsource(FishParameters)).body[0].body
-    return {
-        node.target.id: following.value.value
-        for node, following in zip(body, body[1:])
-        if isinstance(node, ast.AnnAssign) and isinstance(following, ast.Expr)
-        and isinstance(following.value, ast.Constant)
-    }
+def field_docstrings(cls: type) -> dict[str, str]:
+    """The docstring under each field of the dataclass ``cls``, by field name, read from its source."""
+    body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
+    return {node.target.id: following.value.value for node, following in zip(body, body[1:])
+            if isinstance(node, ast.AnnAssign) and isinstance(following, ast.Expr)
+            and isinstance(following.value, ast.Constant) and isinstance(following.value.value, str)}
 
 
 @cache
@@ -211,7 +209,7 @@ def scalar_parameters() -> tuple[ScalarParameter, ...]:
     """Every scalar parameter with its flat name, unit and description, in field order."""
     table = []
     for field in dataclasses.fields(FishParameters):
-        doc = _field_docstrings()[field.name]
+        doc = field_docstrings(FishParameters)[field.name]
         match = re.fullmatch(r"(.*) \[([^\]]+)\]\.", doc)
         assert match, f"docstring of {field.name} lacks a [unit]"
         description, unit = match.groups()
