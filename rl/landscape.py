@@ -16,6 +16,7 @@ from functools import partial
 import numpy as np
 
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
+from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.rl.baseline import GaitScore
 from nacpg_cosim.rl.reward import GaitReward
 from nacpg_cosim.rl.swim import FishSwim, SwingDefinition, measure_gait
@@ -41,8 +42,6 @@ class Fish:
 def measure_gaits(swim: FishSwim, fish: Fish, gaits: Sequence[np.ndarray]) -> np.ndarray:
     """Rows of [speed, V_range of each definition] [m/s] for ``gaits`` [rad] swum from rest;
     a co-simulation failure gives a row of NaN."""
-    from nacpg_cosim.orchestration.errors import CosimError
-
     head = swim.head_geometry()
     offsets = [definition.offset(*head) for definition in fish.definitions]
     rows = np.full((len(gaits), 1 + len(fish.definitions)), np.nan)
@@ -53,9 +52,10 @@ def measure_gaits(swim: FishSwim, fish: Fish, gaits: Sequence[np.ndarray]) -> np
         except CosimError:
             continue
         time = recorded.pop("time")
-        row[0] = measure_gait(time, recorded, swim.period).speed
-        for column, (definition, offset) in enumerate(zip(fish.definitions, offsets), start=1):
-            row[column] = measure_gait(time, recorded, swim.period, offset, definition.frame).lateral_swing
+        readings = [measure_gait(time, recorded, swim.period, offset, definition.frame)
+                    for definition, offset in zip(fish.definitions, offsets)]
+        row[0] = readings[0].speed if readings else measure_gait(time, recorded, swim.period).speed
+        row[1:] = [reading.lateral_swing for reading in readings]
     return rows
 
 
