@@ -54,7 +54,10 @@ def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind,
     python = scripts / "python"
     site = Path(run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).strip())
     (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    run([sys.executable, "-m", "pip", "--python", python, "install", "-q", f"nacpg-cosim[rl] @ {dist[kind].as_uri()}"])
+    # pip caches the wheel it builds from a local sdist under the sdist's path, which is the same
+    # in every CI run: without --no-cache-dir an earlier run's wheel would be installed instead.
+    run([sys.executable, "-m", "pip", "--python", python, "install", "-q", "--no-cache-dir",
+         f"nacpg-cosim[rl] @ {dist[kind].as_uri()}"])
 
     here = tmp_path / "empty"
     here.mkdir()
