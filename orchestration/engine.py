@@ -9,7 +9,9 @@ the task's business, through :func:`worker_cache`.
 ``Engine()`` starts a ``distributed.LocalCluster`` with one single-threaded worker process per
 core; ``Engine(workers=N)`` with N; ``Engine(scheduler="tcp://host:8786")`` connects to a running
 cluster instead, with no other change. Dask resubmits the tasks of a worker that dies, so every
-task completes exactly once as long as some worker lives.
+task completes exactly once as long as some worker lives, unless its own workers keep dying: after
+the scheduler's ``allowed-failures`` (3 by default) Dask gives the task up (``KilledWorker``), and
+a caller that can say what such a task gives (:meth:`Engine.map`'s ``lost``) goes on without it.
 """
 
 from __future__ import annotations
@@ -60,17 +62,28 @@ class Engine:
         """Worker processes connected now."""
         return len(self._client.scheduler_info()["workers"])
 
-    def map(self, function: Callable[[Item], Result], items: Iterable[Item]) -> Iterator[tuple[int, Result]]:
+    def map(self, function: Callable[[Item], Result], items: Iterable[Item],
+            lost: Callable[[Item, Exception], Result] | None = None) -> Iterator[tuple[int, Result]]:
         """Run ``function(item)`` for every item on the workers; yield ``(index, result)`` as each
         completes (in any order). An exception inside a task propagates here and cancels the
         rest: tasks that can fail for one item should return their failure instead (a sweep's
-        ``failed`` row)."""
+        ``failed`` row). So does a task whose workers kept dying (a crash in an FMU takes its
+        process down), unless ``lost(item, error)`` says what it gives instead."""
         from distributed import as_completed
+        from distributed.scheduler import KilledWorker
 
+        items = list(items)
         futures = {self._client.submit(function, item, pure=False): index for index, item in enumerate(items)}
         try:
             for future in as_completed(futures):
-                yield futures[future], future.result()
+                index = futures[future]
+                try:
+                    result = future.result()
+                except KilledWorker as error:
+                    if lost is None:
+                        raise
+                    result = lost(items[index], error)
+                yield index, result
         finally:  # a failure, or a caller that stops early: the rest need not run
             unfinished = [future for future in futures if not future.done()]
             if unfinished:  # (a round trip to the scheduler: only when there is something to stop)

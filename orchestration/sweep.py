@@ -368,8 +368,8 @@ class PointResult:
     """The failure, or notes on metrics that could not be computed."""
     end_time: float | None
     metrics: dict[str, float]
-    wall_time: float
-    """Seconds the point took on its worker: reset, run and metrics."""
+    wall_time: float | None
+    """Seconds the point took on its worker: reset, run and metrics (None if its worker died)."""
 
 
 class PointRunner:
@@ -521,7 +521,8 @@ class Progress(Protocol):
 def run_sweep(sweep: Sweep, folder: Path, engine: Engine, progress: Progress | None = None) -> SweepReport:
     """Run the points not yet in ``folder``'s table on ``engine``; append their rows as batches
     complete; sort the table at the end, also when interrupted (KeyboardInterrupt, also from
-    ``progress``)."""
+    ``progress``). A point whose worker process dies on every attempt Dask makes is a failed row,
+    and the sweep goes on."""
     started = clock.perf_counter()
     folder.mkdir(parents=True, exist_ok=True)
     (folder / DEFINITION).write_text(json.dumps(sweep.definition, indent=2) + "\n", encoding="utf-8")
@@ -532,12 +533,26 @@ def run_sweep(sweep: Sweep, folder: Path, engine: Engine, progress: Progress | N
     report = SweepReport(len(sweep.points))
     if progress is not None:
         progress.reset(total=len(todo))
+    lost: list[list[tuple[int, tuple[float, ...]]]] = []
+
+    def given_up(batch: list[tuple[int, tuple[float, ...]]], error: Exception) -> list[PointResult]:
+        """A batch whose workers died on every attempt: a point alone is a failed row; the points
+        of a larger batch run again one by one, to find the ones that take a worker down."""
+        if len(batch) > 1:
+            lost.append(batch)
+            return []
+        return [PointResult(batch[0][0], "failed", f"its worker process died on every attempt ({error})",
+                            None, {}, None)]
+
     try:
-        for _, results in engine.map(partial(run_batch, sweep.job), batches):
-            table.append([_row(sweep, r) for r in results])
-            report.ran += len(results)
-            if progress is not None:
-                progress.update(len(results))
+        while batches:
+            for _, results in engine.map(partial(run_batch, sweep.job), batches, lost=given_up):
+                table.append([_row(sweep, r) for r in results])
+                report.ran += len(results)
+                if progress is not None:
+                    progress.update(len(results))
+            batches = [[point] for batch in lost for point in batch]
+            lost.clear()
     finally:
         table.sort()
         report.wall_time = clock.perf_counter() - started

@@ -27,7 +27,7 @@ ANNOTATIONS: dict[str, dict[str, dict[str, str]]] = {
     "OrchSine": {"amplitude": {"unit": "rad", "min": "0", "max": "100"},
                  "omega": {"unit": "rad/s"}, "y": {"unit": "rad"}, "t": {"unit": "s"}},
     "OrchGain": {"u": {"unit": "rad"}, "y": {"unit": "rad"}, "k": {"min": "-5", "max": "5"}},
-    "OrchFail": {"fail_at": {"unit": "s"}, "end_at": {"unit": "s"}},
+    "OrchFail": {"fail_at": {"unit": "s"}, "end_at": {"unit": "s"}, "crash_at": {"unit": "s"}},
     "OrchSlow20": {},
     "OrchTypes2": {"mode": {"enumeration": "Parity"}},
 }

@@ -1,5 +1,6 @@
 """`orchestrate sweep`: points equal to single runs, tables independent of the workers, a real
-Dask cluster, a worker killed mid-sweep, resuming, bad input, constraints and the Pareto front."""
+Dask cluster, a worker killed mid-sweep, a point that kills its worker, resuming, bad input,
+constraints and the Pareto front."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from orch_fixtures import write_scenario
 
 from nacpg_cosim.fish.summary import WINDOW_METRICS
 from nacpg_cosim.orchestration import cli
@@ -134,6 +136,30 @@ def test_a_worker_killed_mid_sweep_leaves_every_point_exactly_once(fmu_dir, tmp_
     table = rows(tmp_path / "sweep")
     assert [int(r["index"]) for r in table] == list(range(64))
     assert {r["status"] for r in table} == {"completed"}
+
+
+def test_a_point_that_kills_its_worker_is_a_failed_row_and_the_others_complete(fixture_fmus, tmp_path):
+    import dask
+
+    scenario = write_scenario(tmp_path, """\
+        stop_time: 0.5
+        step_size: 0.1
+        components:
+          src: {fmu: $OrchSine}
+          brittle: {fmu: $OrchFail}
+        connections: [src.y -> brittle.u]
+        """, fixture_fmus)
+    crash_at = ["9"] * 16  # 16 points on one worker: batches of two, so the poison shares one
+    crash_at[5] = "0.2"
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):  # two deaths a task, not four
+        assert cli.main(["sweep", str(scenario), "--out", str(tmp_path / "sweep"), "--workers", "1",
+                         "--vary", f"brittle.crash_at={','.join(crash_at)}"]) == 0
+    table = rows(tmp_path / "sweep")
+    assert [int(r["index"]) for r in table] == list(range(16))
+    assert [r["status"] for r in table] == ["completed"] * 5 + ["failed"] + ["completed"] * 10
+    assert "its worker process died on every attempt" in table[5]["message"]
+    assert table[5]["end_time"] == table[5]["wall_time_s"] == ""
+    assert {float(r["end_time"]) for i, r in enumerate(table) if i != 5} == {0.5}
 
 
 def test_an_interrupted_sweep_is_completed_by_running_only_the_missing_points(
