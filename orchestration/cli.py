@@ -235,6 +235,8 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
           f"results in {folder}")
     for line in summaries.lines(plans, summary["metrics"]):
         print(f"  {line}")
+    for note in summary["notes"]:  # what the summary lacks, and why (also in summary.json)
+        print(f"  note: {note}")
     return EXIT_OK
 
 

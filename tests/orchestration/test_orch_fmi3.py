@@ -127,7 +127,7 @@ def test_the_orchestrator_equals_fmpy_on_an_fmi3_fmu(tmp_path, types3):
     np.testing.assert_array_equal(ours["t3.y"], theirs["y"])
 
 
-def test_an_fmi3_fmu_that_asks_to_end_stops_the_run_as_completed(tmp_path, types3):
+def test_an_fmi3_fmu_that_asks_to_end_stops_the_run_as_completed(tmp_path, types3, capsys):
     text = f"""\
         stop_time: 1.0
         step_size: 0.1
@@ -147,11 +147,14 @@ def test_an_fmi3_fmu_that_asks_to_end_stops_the_run_as_completed(tmp_path, types
         assert execution.ended_by is None
         execution.run_for(0.2)
         assert execution.step_count == 2
+    capsys.readouterr()
     assert main(["run", str(scenario), "--results", str(tmp_path / "out")]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] == "completed"
     assert summary["end_time"] == pytest.approx(0.3)
-    assert any("ended the simulation" in note for note in summary["notes"])
+    (note,) = summary["notes"]
+    assert note.startswith("component 't3' ended the simulation at t = 0.3 s")
+    assert f"  note: {note}\n" in capsys.readouterr().out  # the console says it too
 
 
 def test_fmi3_calls_are_traced_and_logged(tmp_path, types3):
