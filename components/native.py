@@ -279,10 +279,11 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
         compile_binary(sources, identifier, binary)
         names = sorted(path.name for path in sources.iterdir())
         target.parent.mkdir(parents=True, exist_ok=True)
-        handle, packed = tempfile.mkstemp(prefix=f".{target.stem}-", suffix=".fmu", dir=target.parent)
-        os.close(handle)
+        # beside the target under a name of its own, with a new file's permissions (a temporary
+        # file's are the owner's only, and the FMU is for other tools, maybe other users)
+        packed = target.with_name(f".{target.stem}-{uuid.uuid4().hex[:12]}.fmu")
         try:
-            with zipfile.ZipFile(packed, "w", zipfile.ZIP_DEFLATED) as archive:
+            with open(packed, "xb") as file, zipfile.ZipFile(file, "w", zipfile.ZIP_DEFLATED) as archive:
                 for entry, text in model_files(python_description, guid, names, fmi_version).items():
                     archive.writestr(entry, text)
                 for name in names:
@@ -291,6 +292,6 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
                 archive.writestr(digest_entry, digest + "\n")
             os.replace(packed, target)  # whole or not at all: a reader never sees half a zip
         except BaseException:
-            os.unlink(packed)
+            packed.unlink(missing_ok=True)
             raise
     return target

@@ -16,7 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import os
-import tempfile
+import uuid
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -232,16 +232,16 @@ def write_csv(recorder: TimeSeriesRecorder, path: Path,
 def replacing(path: Path, binary: bool = False) -> Iterator[IO]:
     """A text (or binary) file to write that becomes ``path`` only once the block has written
     it all: it is written beside it, then renamed over it (atomic); on any error or interrupt
-    it is removed."""
-    handle = tempfile.NamedTemporaryFile("wb" if binary else "w", dir=path.parent,
-                                         prefix=f".{path.name}.", suffix=".part",
-                                         **({} if binary else {"newline": ""}), delete=False)
+    it is removed. It gets the permissions of any new file (the umask's; a temporary file's
+    would be the owner's only)."""
+    part = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.part")
+    handle = open(part, "xb") if binary else open(part, "x", encoding="utf-8", newline="")
     try:
         with handle:
             yield handle
-        os.replace(handle.name, path)
+        os.replace(part, path)
     except BaseException:
-        Path(handle.name).unlink(missing_ok=True)
+        part.unlink(missing_ok=True)
         raise
 
 

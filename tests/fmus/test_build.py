@@ -3,6 +3,7 @@ running at once into one folder build each FMU once and never leave half a zip."
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -136,6 +137,9 @@ def test_processes_building_one_empty_folder_at_once_build_each_fmu_once(tmp_pat
             names = archive.namelist()
             assert archive.testzip() is None and len(names) == len(set(names)), fmu
         assert is_current(build.COMPONENTS[fmu.relative_to(out).with_suffix("").as_posix()], fmu)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert {fmu.stat().st_mode & 0o777 for fmu in fmus} == {0o666 & ~umask}  # any new file's: for other users
     assert sorted(path.name for path in out.rglob("*") if path.is_file()) == sorted(
         [build.LOCK_FILE, "HopfCPG.fmu", "HopfCPG.fmu", "HopfCPG.fmu"])  # no temporary file left
 

@@ -4,6 +4,7 @@ initial states, distinct folders for --set variants, streamed results, killed ru
 import csv
 import io
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -156,6 +157,21 @@ def test_set_variants_get_distinct_default_folders_that_the_run_prints(tmp_path,
     assert folders[0] == "results/variants"
     assert len(set(folders[:4])) == 4 and folders[3] == folders[4]  # the order of --set does not matter
     assert all(folder.startswith("results/variants-set-") for folder in folders[1:])
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_the_results_get_the_permissions_of_any_new_file(tmp_path, fixture_fmus, umask):
+    """summary.json is written beside itself and renamed: it must not keep a temporary file's
+    owner-only mode, or a colleague (or a CI artifact step) cannot read it."""
+    scenario = types_scenario(tmp_path, fixture_fmus)
+    previous = os.umask(umask)
+    try:
+        assert cli.main(["run", str(scenario), "--results", str(tmp_path / "out")]) == 0
+    finally:
+        os.umask(previous)
+    modes = {path.name: path.stat().st_mode & 0o777 for path in (tmp_path / "out").iterdir()}
+    assert {"summary.json", "timeseries.csv"} <= set(modes)
+    assert set(modes.values()) == {0o666 & ~umask}, modes
 
 
 def test_the_csv_is_streamed_whole_rows_and_a_killed_run_is_recognised(tmp_path, fixture_fmus):
