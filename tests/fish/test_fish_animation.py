@@ -3,7 +3,11 @@ frames pixel for pixel, a straight fish a symmetric one, and the captions' figur
 
 from __future__ import annotations
 
+import json
 import math
+import shutil
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -118,10 +122,22 @@ def test_missing_outputs_are_named():
 
 def test_the_mp4_is_written_only_where_an_encoder_is(initial_swim, tmp_path, monkeypatch):
     arrays = {"x": initial_swim.x, "y": initial_swim.y, "psi": initial_swim.psi, "theta": initial_swim.theta}
-    if animation.video_encoder() is not None:
+    encoder = animation.video_encoder()
+    if encoder is not None:
         written = animation.write_swim_animation(tmp_path, initial_swim.time, arrays, PARAMS)
         assert written == [tmp_path / "swim.gif", tmp_path / "swim.mp4"]
         assert (tmp_path / "swim.mp4").read_bytes()[4:8] == b"ftyp"
+        probe = shutil.which("ffprobe", path=str(Path(encoder).parent))
+        if probe is not None:  # the video plays the run as the GIF does: 3 s at 25 frames per second
+            stream = json.loads(subprocess.run(
+                [probe, "-v", "error", "-select_streams", "v:0", "-count_frames", "-show_entries",
+                 "stream=codec_name,width,height,avg_frame_rate,nb_read_frames,duration", "-of", "json",
+                 str(tmp_path / "swim.mp4")], capture_output=True, text=True, check=True).stdout)["streams"][0]
+            assert (stream["codec_name"], stream["avg_frame_rate"]) == ("h264", "25/1")
+            assert int(stream["nb_read_frames"]) == 75
+            assert float(stream["duration"]) == pytest.approx(3.0)
+            with Image.open(tmp_path / "swim.gif") as gif:  # padded to even sizes for yuv420p
+                assert (stream["width"], stream["height"]) == (gif.width + gif.width % 2, gif.height + gif.height % 2)
     monkeypatch.setattr(animation, "video_encoder", lambda: None)
     assert animation.write_swim_animation(tmp_path, initial_swim.time, arrays, PARAMS,
                                           name="bare") == [tmp_path / "bare.gif"]
