@@ -297,6 +297,10 @@ class FmuModel:
         self.model_name: str = description.modelName
         self.guid: str = description.guid
         self.model_identifier: str = description.coSimulation.modelIdentifier
+        self.once_per_process: bool = bool(description.coSimulation.canBeInstantiatedOnlyOncePerProcess)
+        """canBeInstantiatedOnlyOncePerProcess: its library keeps global state, so a second
+        instance needs a copy of its own (another :class:`FmuModel` of the same file: another
+        extraction, another library in memory)."""
         experiment = description.defaultExperiment
         self.default_experiment: dict[str, float] = {
             key: float(getattr(experiment, attribute)) for key, attribute in (

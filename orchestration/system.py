@@ -325,17 +325,23 @@ class _Checker:
         return Assignment(component, variable, value, line)
 
     def load_components(self, locate: Locator | None) -> list[FmuModel]:
-        models: dict[Path, FmuModel] = {}
+        """Each component's FMU, read and extracted once for all the components that use it,
+        but once per component for an FMU that can be instantiated only once per process (its
+        own copy of the library has its own global state)."""
+        shared: dict[Path, FmuModel] = {}
+        loaded: list[FmuModel] = []
         for config in self.scenario.components:
             try:
                 path = fmu_path(config.fmu, self.scenario, locate).resolve()
-                if path not in models:
-                    models[path] = FmuModel(path)
+                model = shared.get(path)
+                if model is None or model.once_per_process:
+                    model = FmuModel(path)
+                    shared.setdefault(path, model)
+                    loaded.append(model)
             except ConfigError as error:
                 for problem in error.problems:
                     self.problem(f"component '{config.name}': {problem.message}", config.line)
                 continue
-            model = models[path]
             missing = model.platform_problem()
             if missing:
                 self.problem(f"component '{config.name}': {missing}", config.line)
@@ -345,7 +351,7 @@ class _Checker:
                 continue
             self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
                                                          ())
-        return list(models.values())
+        return loaded
 
     def default_experiment(self) -> None:
         """Fill in the start time, stop time and step size the scenario leaves out from the

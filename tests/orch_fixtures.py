@@ -14,11 +14,13 @@ import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from pythonfmu.builder import FmuBuilder
 
+from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
@@ -39,12 +41,25 @@ SCRIPTS = {"OrchSine": "orch_sine.py", "OrchGain": "orch_gain.py", "OrchFail": "
            "OrchSlow20": "orch_slow20.py", "OrchTypes2": "orch_types2.py"}
 
 
-def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:
-    """Add unit/min/max attributes to the variables of ``fmu``'s model description, and make
-    Enumerations."""
+def edit_description(fmu: Path, edit: Callable[[ET.Element], None]) -> None:
+    """Rewrite ``fmu`` with its model description changed in place by ``edit(root)``."""
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: archive.read(info.filename) for info in archive.infolist()}
     root = ET.fromstring(entries["modelDescription.xml"])
+    edit(root)
+    entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+
+
+def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:
+    """Add unit/min/max attributes to the variables of ``fmu``'s model description, and make
+    Enumerations."""
+    edit_description(fmu, lambda root: _annotate(root, attributes))
+
+
+def _annotate(root: ET.Element, attributes: dict[str, dict[str, str]]) -> None:
     units, enumerations = set(), set()
     for variable in root.iter("ScalarVariable"):
         element = variable[0]
@@ -71,10 +86,6 @@ def annotate(fmu: Path, attributes: dict[str, dict[str, str]]) -> None:
             for item, value in (("odd", "1"), ("even", "2")):
                 ET.SubElement(items, "Item", name=item, value=value)
         root.insert(position, types)
-    entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in entries.items():
-            archive.writestr(name, data)
 
 
 def build_fixture(name: str) -> Path:
@@ -98,6 +109,17 @@ def all_fixtures() -> dict[str, Path]:
     if not FmuBuilder.has_binary():
         pytest.skip("pythonfmu has no binary for this platform")
     return {name: build_fixture(name) for name in SCRIPTS}
+
+
+def native_counter(folder: Path, once_per_process: bool) -> Path:
+    """OrchCounter built natively into ``folder`` (its C model counts steps in a global variable),
+    declaring canBeInstantiatedOnlyOncePerProcess as ``once_per_process`` says."""
+    component = Component("OrchCounter", FIXTURES / "orch_counter.py",
+                          native_sources=(FIXTURES / "orch_counter.c", native.REALS_ONLY))
+    fmu = build_component(component, folder)
+    flag = "true" if once_per_process else "false"
+    edit_description(fmu, lambda root: root.find("CoSimulation").set("canBeInstantiatedOnlyOncePerProcess", flag))
+    return fmu
 
 
 def write_scenario(folder: Path, text: str, fmus: dict[str, Path], name: str = "s.yaml") -> Path:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from orch_fixtures import FIXTURES, write_scenario
+from orch_fixtures import FIXTURES, native_counter, write_scenario
 
 from nacpg_cosim.components.build import Component, build_component
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
@@ -334,3 +334,23 @@ def test_an_execution_used_after_close_raises_instead_of_crashing(tmp_path, fixt
                 lambda: execution.get("brittle.y"), lambda: execution.step(1)):
         with pytest.raises(CosimError, match="closed"):
             use()
+
+
+@pytest.mark.parametrize("once_per_process, counted", [(True, 10), (False, 20)])
+def test_an_fmu_instantiable_once_per_process_gets_a_library_of_its_own_per_component(
+        tmp_path, once_per_process, counted):
+    """OrchCounter counts the steps of its library's instances in a global variable. Declared
+    canBeInstantiatedOnlyOncePerProcess, each of two components loads its own copy and counts
+    its own 10 steps; undeclared, they share one library and both count 20."""
+    fmu = native_counter(tmp_path / "fmus", once_per_process)
+    scenario = write_scenario(tmp_path, f"""\
+        stop_time: 0.1
+        step_size: 0.01
+        components: {{a: {{fmu: {fmu}}}, b: {{fmu: {fmu}}}}}
+        """, {})
+    with Execution.from_scenario(scenario) as execution:
+        execution.run()
+        arrays = execution.recorder.arrays()
+        models = {spec.model for spec in execution.system.components.values()}
+    assert len(models) == (2 if once_per_process else 1)
+    assert arrays["a.steps"][-1] == arrays["b.steps"][-1] == counted
