@@ -77,6 +77,8 @@ INTEGER_RANGES = {f"{sign}Int{bits}": ((0, 2**bits - 1) if sign else (-2**(bits 
                   for sign in ("", "U") for bits in (8, 16, 32, 64)}
 INTEGER_RANGES["Integer"] = INTEGER_RANGES["Int32"]
 """The integer types (FMI 3's sized ones, FMI 2's 32-bit Integer) and the values each can hold."""
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+"""The largest finite Float32: a value beyond becomes an infinity in the FMU."""
 KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer",
          "Enumeration": "Integer", **dict.fromkeys(INTEGER_RANGES, "Integer"), "Boolean": "Boolean",
          "String": "String", "Binary": "Binary", "Clock": "Clock"}
@@ -189,6 +191,8 @@ class Variable:
     default."""
     line: int | None = None
     """Line of the variable in modelDescription.xml."""
+    items: tuple[tuple[str, int], ...] = ()
+    """An Enumeration's declared items, (name, value) in the order of its type."""
 
     @property
     def kind(self) -> str:
@@ -230,7 +234,7 @@ def _variable(model_variable) -> Variable:
     unit = model_variable.unit or (declared.unit if declared is not None else None)
     minimum = model_variable.min if model_variable.min is not None else getattr(declared, "min", None)
     maximum = model_variable.max if model_variable.max is not None else getattr(declared, "max", None)
-    integer = model_variable.type in INTEGER_RANGES
+    integer = model_variable.type in INTEGER_RANGES or model_variable.type == "Enumeration"
     bounded = KINDS.get(model_variable.type) == "Real" or integer
     lowest, highest = INTEGER_RANGES.get(model_variable.type, (None, None))
     return Variable(
@@ -245,6 +249,8 @@ def _variable(model_variable) -> Variable:
         start=model_variable.start,
         initial=model_variable.initial,
         line=model_variable.sourceline,
+        items=tuple((item.name, int(item.value)) for item in declared.items)
+        if model_variable.type == "Enumeration" and declared is not None else (),
     )
 
 

@@ -15,9 +15,11 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.fmu import INTEGER_RANGES, FmuModel, Variable, bundled_conflict
+from nacpg_cosim.orchestration.fmu import FLOAT32_MAX, INTEGER_RANGES, FmuModel, Variable, bundled_conflict
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
@@ -155,6 +157,18 @@ def _ref(text: str) -> VariableRef:
         return parse_variable_ref(text)
     except ValueError as error:
         raise ConfigError([Problem(str(error))]) from error
+
+
+def _fits_float32(value: float) -> bool:
+    """Whether ``value`` rounds to a finite Float32 (up to half a unit in the last place above
+    its largest)."""
+    with np.errstate(over="ignore"):
+        return bool(np.isfinite(np.float32(value)))
+
+
+def _items(variable: Variable) -> str:
+    """An Enumeration's items as the scenario may give them: ``'Option 1' (1), ...``."""
+    return ", ".join(f"'{name}' ({value})" for name, value in variable.items)
 
 
 def _a(noun: str) -> str:
@@ -296,16 +310,23 @@ class _Checker:
             self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
                          line)
             return None
+        items, item = dict(variable.items), (setting.text or "").strip()
         try:
-            value = parse_quantity(setting.value).to(variable.unit,
-                                                     self.components[component].model.unit_definitions)
+            value = items[item] if item in items else parse_quantity(setting.value).to(
+                variable.unit, self.components[component].model.unit_definitions)
         except UnitError as error:
-            self.problem(f"{setting.target} = {setting.value}: {error}", line)
+            legal = f" (nor one of its items: {_items(variable)})" if items else ""
+            self.problem(f"{setting.target} = {setting.value}: {error}{legal}", line)
             return None
         if variable.kind == "Real":
             value = float(value)
         if isinstance(value, float) and not math.isfinite(value):
             self.problem(f"{setting.target} = {setting.value} is not finite", line)
+            return None
+        if variable.type == "Float32" and not _fits_float32(value):
+            self.problem(f"{setting.target} = {shown(value)} is outside Float32's range "
+                         f"(-{FLOAT32_MAX:g} to {FLOAT32_MAX:g}): the FMU would hold an infinity",
+                         line)
             return None
         if variable.kind != "Real" and value != int(value):
             self.problem(f"{setting.target} is {_a(variable.type)}; {setting.value} is not whole",
@@ -313,6 +334,10 @@ class _Checker:
             return None
         if variable.kind != "Real":
             value = int(value)  # exactly: 64-bit integers do not fit a float
+        if items and value not in items.values():
+            self.problem(f"{setting.target} = {value} is not an item of its enumeration type; "
+                         f"its items: {_items(variable)}", line)
+            return None
         unit = f" {variable.unit}" if variable.unit else ""
         if variable.minimum is not None and value < variable.minimum:
             self.problem(f"{setting.target} = {shown(value)}{unit} is below its declared minimum "

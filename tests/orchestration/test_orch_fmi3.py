@@ -175,6 +175,60 @@ def refused(tmp_path, capsys, fmus: dict, body: str) -> str:
     return capsys.readouterr().err
 
 
+TYPED3 = """\
+    <Float32 name="f_in" valueReference="1" causality="input" start="0"/>
+    <Float32 name="f_small" valueReference="2" causality="input" start="0" min="-1" max="1"/>
+    <Enumeration name="choice" valueReference="3" causality="input" declaredType="Option" start="1"/>
+    <Enumeration name="narrow" valueReference="4" causality="input" declaredType="Option" start="1"
+                 max="1"/>"""
+OPTIONS = """<TypeDefinitions><EnumerationType name="Option">
+    <Item name="Option 1" value="1"/><Item name="Option 2" value="2"/><Item name="far" value="7"/>
+    </EnumerationType></TypeDefinitions>"""
+
+
+def test_validate_refuses_float32_overflow_and_undeclared_enumeration_values(tmp_path, capsys):
+    fmu = description_only_fmu(tmp_path, "Typed3", TYPED3, OPTIONS)
+    scenario = write_scenario(tmp_path, """\
+        stop_time: 1.0
+        step_size: 0.1
+        components:
+          a: {fmu: $A, start: {f_in: 1e40, choice: 3, narrow: far, f_small: 0.5}}
+        events:
+          - {at: 0.5, set: {a.f_in: -3.5e38, a.choice: Option 3, a.f_small: 2}}
+          - {at: 0.6, set: {a.f_in: 3.4e38, a.choice: Option 2}}
+        """, {"A": fmu})
+    assert main(["validate", str(scenario), "--set", "a.f_in=4e38", "--set", "a.choice=far"]) == 2
+    err = capsys.readouterr().err
+    assert ("s.yaml:4: a.f_in = 1e+40 is outside Float32's range (-3.40282e+38 to 3.40282e+38)"
+            in err)
+    assert "s.yaml:6: a.f_in = -3.5e+38 is outside Float32's range" in err
+    assert "s.yaml: a.f_in = 4e+38 is outside Float32's range" in err  # --set
+    assert ("s.yaml:4: a.choice = 3 is not an item of its enumeration type; its items: "
+            "'Option 1' (1), 'Option 2' (2), 'far' (7)") in err
+    assert "a.choice = Option 3: cannot read 'Option 3' as a number" in err
+    assert "(nor one of its items: 'Option 1' (1), 'Option 2' (2), 'far' (7))" in err
+    assert "s.yaml:4: a.narrow = 7 is above its declared maximum 1" in err  # the item, by name
+    assert "s.yaml:6: a.f_small = 2 is above its declared maximum 1" in err
+    assert "8 problems" in err  # and no binary; 3.4e38, Option 2, far by --set, f_small 0.5 are fine
+
+
+def test_an_enumeration_is_set_by_its_item_name(tmp_path, types3):
+    text = f"""\
+        stop_time: 0.2
+        step_size: 0.1
+        components:
+          t3: {{fmu: {types3}, start: {{u: 1.5, mode: negate}}}}
+        events:
+          - {{at: 0.1, set: {{t3.u: 2}}}}
+        """
+    with Execution.from_scenario(write_scenario(tmp_path, text, {})) as execution:
+        execution.run()
+        assert (execution.get("t3.mode"), execution.get("t3.y")) == (2, -4.0)
+        execution.reset({"t3.mode": "scale"})
+        execution.run()
+        assert (execution.get("t3.mode"), execution.get("t3.y")) == (1, 4.0)
+
+
 def test_validate_refuses_an_fmi3_array_variable(tmp_path, capsys):
     fmu = description_only_fmu(tmp_path, "Arrays3", """\
         <Float64 name="gains" valueReference="1" causality="parameter" variability="fixed" start="1 2 3">
