@@ -14,6 +14,9 @@ buffers of their own type, one per FMU and type (:attr:`FixedStepAlgorithm.typed
 FMU publishes and copied into the inputs they drive: only FMUs that have such recorded or connected
 variables pay for them.
 
+An FMI 3.0 array takes as many consecutive places as it has elements, row-major, in the signals
+or its port; a connection copies every element of a whole array, or one element into a scalar.
+
 * **Jacobi** (default): the FMUs due at a step all get their inputs from the signals as they
   were before the step, then all step, then all outputs are read.
 * **Gauss-Seidel**: in the given order, each FMU gets its inputs, steps and publishes its
@@ -49,7 +52,8 @@ class Slot:
     inputs: Port
     """Connected inputs, written before each of this FMU's steps."""
     sources: np.ndarray
-    """For each connected input, the index of its source in the signals."""
+    """For each value of the connected inputs (an array's every element), the index of its
+    source in the signals."""
     outputs: Port
     """This FMU's slice of the signals."""
     step_size: float = 0.0
@@ -59,7 +63,7 @@ class Slot:
     typed_inputs: list[tuple[Port, list[tuple[Port, int]]]] = field(default_factory=list)
     """Its inputs driven by connections that are not float64 to float64 (their sources are of
     other types: the lossless ones are), a port per type, with the (port, position) of each
-    one's source."""
+    of its values' source."""
 
     def publish_typed(self) -> None:
         for port in self.typed_outputs:
@@ -89,14 +93,17 @@ class FixedStepAlgorithm:
             if variable not in needed[component]:
                 needed[component].append(variable)
         self.index: dict[tuple[str, str], int] = {}
-        """Where each float64 signal is in :attr:`signals`."""
+        """Where each float64 signal is in :attr:`signals` (an array's first element)."""
+        count = 0
         for component in order:
             for variable in needed[component]:
                 if variable.is_signal:
-                    self.index[(component, variable.name)] = len(self.index)
-        self.signals = np.zeros(len(self.index))
+                    self.index[(component, variable.name)] = count
+                    count += variable.size
+        self.signals = np.zeros(count)
         self.typed: dict[tuple[str, str], tuple[Port, int]] = {}
-        """Every other recorded or connected variable: its port and its position there."""
+        """Every other recorded or connected variable: its port and its position there (an
+        array's first element)."""
         self.slots: list[Slot] = []
         offset = 0
         fast = [c for c in connections if c.source_variable.is_signal and c.target_variable.is_signal]
@@ -104,32 +111,42 @@ class FixedStepAlgorithm:
             variables = [v for v in needed[component] if v.is_signal]
             incoming = [c for c in fast if c.target == component]
             instance = instances[component]
+            size = sum(v.size for v in variables)
             slot = Slot(
                 name=component,
                 instance=instance,
                 decimation=decimations[component],
                 inputs=instance.port([c.target_variable.value_reference for c in incoming],
-                                     np.zeros(len(incoming))),
-                sources=np.array([self.index[(c.source, c.source_variable.name)]
-                                  for c in incoming], dtype=np.intp),
+                                     np.zeros(sum(c.target_variable.size for c in incoming)),
+                                     sizes=[c.target_variable.size for c in incoming]),
+                sources=np.array([self.index[(c.source, c.source_variable.name)] + position
+                                  for c in incoming for position in c.source_positions()],
+                                 dtype=np.intp),
                 outputs=instance.port([v.value_reference for v in variables],
-                                      self.signals[offset:offset + len(variables)]),
+                                      self.signals[offset:offset + size],
+                                      sizes=[v.size for v in variables]),
                 step_size=decimations[component] * step_size,
             )
             for variable_type, group in _by_type(v for v in needed[component] if not v.is_signal):
-                port = instance.port([v.value_reference for v in group], variable_type=variable_type)
+                port = instance.port([v.value_reference for v in group], variable_type=variable_type,
+                                     sizes=[v.size for v in group])
                 slot.typed_outputs.append(port)
-                for position, variable in enumerate(group):
+                position = 0
+                for variable in group:
                     self.typed[(component, variable.name)] = (port, position)
+                    position += variable.size
             self.slots.append(slot)
-            offset += len(variables)
+            offset += size
         for slot in self.slots:
             incoming = [c for c in connections if c.target == slot.name and c not in fast]
             for variable_type, group in _by_type(c.target_variable for c in incoming):
-                port = slot.instance.port([v.value_reference for v in group], np.zeros(len(group)),
-                                          variable_type)
-                sources = [self.typed[(c.source, c.source_variable.name)]
-                           for v in group for c in incoming if c.target_variable == v]
+                sizes = [v.size for v in group]
+                port = slot.instance.port([v.value_reference for v in group], np.zeros(sum(sizes)),
+                                          variable_type, sizes)
+                sources = [(source_port, first + position)
+                           for v in group for c in incoming if c.target_variable == v
+                           for source_port, first in [self.typed[(c.source, c.source_variable.name)]]
+                           for position in c.source_positions()]
                 slot.typed_inputs.append((port, sources))
         cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
         self._due = [([s for s in self.slots if phase % s.decimation == 0],

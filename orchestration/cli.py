@@ -313,6 +313,13 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _typed(variable) -> str:
+    """A recorded variable's type as ``validate`` lists it: ``Float64``, ``Float64[3x2]``."""
+    from nacpg_cosim.orchestration.system import shape_text
+
+    return f"{variable.type}[{shape_text(variable.shape)}]" if variable.shape else variable.type
+
+
 def _validate(args: argparse.Namespace) -> int:
     from nacpg_cosim.orchestration.execution import Execution
 
@@ -328,7 +335,7 @@ def _validate(args: argparse.Namespace) -> int:
     print(f"{system.scenario.name}: OK: {len(system.components)} components, "
           f"{len(system.connections)} connections, {len(system.events)} events, "
           f"{len(system.outputs)} outputs, {system.steps} steps of {system.step_size:g} s")
-    print(f"  recorded: {', '.join(f'{c}.{v.name} ({v.type})' for c, v in system.outputs) or 'nothing'}")
+    print(f"  recorded: {', '.join(f'{c}.{v.name} ({_typed(v)})' for c, v in system.outputs) or 'nothing'}")
     return EXIT_OK
 
 
@@ -342,6 +349,8 @@ def _export_ssp(args: argparse.Namespace) -> int:
     try:
         for warning in export_ssp(system, Path(args.out)):
             print(f"orchestrate export-ssp: warning: {warning}", file=sys.stderr)
+    except ConfigError as error:
+        return _print_problems(error)
     finally:
         system.close()
     print(args.out)

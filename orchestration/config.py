@@ -11,7 +11,7 @@ This is the CLI boundary: nothing past it sees YAML. The format::
     components:
       cpg:
         fmu: NACPG           # a built-in component, or a path to any .fmu (relative to this file)
-        start: {omega: 1 Hz, A_1: 10 deg}
+        start: {omega: 1 Hz, A_1: 10 deg}   # an FMI 3.0 array: a list, [1, 2 deg, 3]
         decimation: 1        # steps this FMU every `decimation` master steps
     connections:
       - cpg.theta_1 -> fish.theta_cmd_1
@@ -43,6 +43,8 @@ MAX_STEPS = 10**9
 MAX_CYCLE = 10**5
 """The largest decimation cycle (the lcm of the decimations): the master plans every phase."""
 MAX_ALIASED_NODES = 100
+MAX_DIMENSIONS = 32
+"""The deepest nesting of a list value (an array of this many dimensions)."""
 """YAML nodes a scenario may reach again through aliases (a "billion laughs" file reaches 10^9)."""
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _CONNECTION = re.compile(r"^\s*(?P<source>\S+)\s*->\s*(?P<target>\S+)\s*$")
@@ -62,12 +64,34 @@ class VariableRef:
 
 
 @dataclass(frozen=True)
+class ArrayValue:
+    """A value for a whole FMI 3.0 array, as a YAML list (nested lists for several dimensions):
+    each item read as a scalar value is, with its own optional unit (``[10 deg, 0.2 rad]``)."""
+
+    shape: tuple[int, ...]
+    items: tuple[Quantity | str, ...]
+    """The items, row-major."""
+    texts: tuple[str | None, ...]
+    """Each item as written when it was text (see :attr:`Setting.text`)."""
+
+    def __str__(self) -> str:
+        def nested(items: list[str], shape: tuple[int, ...]) -> str:
+            if len(shape) <= 1:
+                return f"[{', '.join(items)}]"
+            row = len(items) // shape[0] if shape[0] else 0
+            return "[" + ", ".join(nested(items[i * row:(i + 1) * row], shape[1:])
+                                   for i in range(shape[0])) + "]"
+        return nested([str(item) for item in self.items], self.shape)
+
+
+@dataclass(frozen=True)
 class Setting:
     """A value for one variable: a start value, an event's action or a ``--set``."""
 
     target: VariableRef
-    value: Quantity | str
-    """A number with an optional unit, or text that does not read as one (String variables)."""
+    value: Quantity | str | ArrayValue
+    """A number with an optional unit, text that does not read as one (String variables), or
+    the items of an array."""
     line: int | None = None
     text: str | None = None
     """The value as written, when it was text: a String variable takes it as it is (a quoted
@@ -237,20 +261,58 @@ def parse_variable_ref(text: Any, line: int | None = None) -> VariableRef:
 
 
 def parse_assignment(text: str) -> Setting:
-    """A ``--set`` argument, ``component.variable=VALUE`` with an optional unit."""
+    """A ``--set`` argument, ``component.variable=VALUE`` with an optional unit; an array's
+    VALUE is a YAML flow list, ``[1, 2 deg, 3]``."""
     name, sep, value = text.partition("=")
     if not sep or not value.strip():
         raise ValueError(f"expected component.variable=VALUE, got {text!r}")
-    return Setting(parse_variable_ref(name.strip()), parse_value(value.strip()), text=value.strip())
+    value = value.strip()
+    if value.startswith("["):
+        try:
+            items = yaml.safe_load(value)
+        except yaml.YAMLError as error:
+            reason = " ".join(str(part) for part in (getattr(error, "context", None),
+                                                     getattr(error, "problem", None)) if part)
+            raise ValueError(f"cannot read {value!r} as a list: {reason or error}") from None
+        return Setting(parse_variable_ref(name.strip()), parse_value(items))
+    return Setting(parse_variable_ref(name.strip()), parse_value(value), text=value)
 
 
-def parse_value(raw: Any) -> Quantity | str:
-    """A number with an optional unit, ``true`` or ``false`` (YAML's, for a Boolean variable), or
-    text that does not start like a number.
+def parse_array(items: list) -> ArrayValue:
+    """A nested list -> :class:`ArrayValue`: its shape (every row of a dimension as long as the
+    others) and its items row-major; raises ValueError (or UnitError) naming what does not read."""
+    def shape_of(node: Any, depth: int) -> tuple[int, ...]:
+        if not isinstance(node, list):
+            return ()
+        if depth > MAX_DIMENSIONS:
+            raise ValueError(f"a list nested more than {MAX_DIMENSIONS} deep")
+        shapes = {shape_of(item, depth + 1) for item in node}
+        if len(shapes) > 1:
+            raise ValueError(f"a ragged list: its items {node!r} are not all lists of one shape")
+        return (len(node), *(shapes.pop() if shapes else ()))
+
+    def flat(node: Any) -> Iterable[Any]:
+        if isinstance(node, list):
+            for item in node:
+                yield from flat(item)
+        else:
+            yield node
+
+    shape = shape_of(items, 1)
+    raw = list(flat(items))
+    return ArrayValue(shape, tuple(parse_value(item) for item in raw),
+                      tuple(item if isinstance(item, str) else None for item in raw))
+
+
+def parse_value(raw: Any) -> Quantity | str | ArrayValue:
+    """A number with an optional unit, ``true`` or ``false`` (YAML's, for a Boolean variable),
+    text that does not start like a number, or a (nested) list of those for an array.
 
     ``10 parsecs`` is an error (an unknown unit), ``paper`` and ``''`` are text for a String
     variable.
     """
+    if isinstance(raw, list | tuple):
+        return parse_array(list(raw))
     if isinstance(raw, bool):  # YAML's true and false, for a Boolean variable
         return str(raw).lower()
     try:
@@ -313,11 +375,19 @@ class _Reader:
             try:
                 target = (VariableRef(component, str(key), value.line) if component
                           else parse_variable_ref(key, value.line))
-                found.append(Setting(target, parse_value(value.value), value.line,
-                                     value.value if isinstance(value.value, str) else None))
+                raw = _plain(value.value)
+                found.append(Setting(target, parse_value(raw), value.line,
+                                     raw if isinstance(raw, str) else None))
             except (ValueError, UnitError) as error:
                 self.problem(f"{what}: {key}: {error}", value.line)
         return tuple(found)
+
+
+def _plain(value: Any) -> Any:
+    """A YAML value without the lines of its items (a list's)."""
+    if isinstance(value, list):
+        return [_plain(item.value if isinstance(item, Located) else item) for item in value]
+    return value
 
 
 def _positive(value: Any) -> float:

@@ -136,15 +136,17 @@ class Execution:
                                        "does not read it at each step") for name in unread])
         every = system.record_every if record_every is None else record_every
         real = [(c, v) for c, v in pairs if v.is_signal]
+        typed = [(c, v, *algorithm.typed[(c, v.name)]) for c, v in pairs if not v.is_signal]
         recorder = TimeSeriesRecorder(
-            algorithm.signals, [algorithm.index[(c, v.name)] for c, v in real],
-            [f"{c}.{v.name}" for c, v in real],
+            algorithm.signals, [algorithm.index[(c, v.name)] + k for c, v in real for k in range(v.size)],
+            [name for c, v in real for name in v.element_names(c)],
             capacity=system.steps // every + 1 if capacity is None else capacity,
             start_time=system.start_time, step_size=system.step_size, decimation=every,
-            typed=[(f"{c}.{v.name}", algorithm.typed[(c, v.name)][0].values,
-                    algorithm.typed[(c, v.name)][1]) for c, v in pairs if not v.is_signal],
-            sink=sink, booleans=[f"{c}.{v.name}" for c, v in pairs if v.kind == "Boolean"],
-            order=[f"{c}.{v.name}" for c, v in pairs])
+            typed=[(name, port.values, first + k) for c, v, port, first in typed
+                   for k, name in enumerate(v.element_names(c))],
+            sink=sink, booleans=[name for c, v in pairs if v.kind == "Boolean"
+                                 for name in v.element_names(c)],
+            order=[name for c, v in pairs for name in v.element_names(c)])
         self.observers.append(recorder)
         if self._initialized:
             recorder.simulation_initialized(self.step_count, self.time)

@@ -7,8 +7,11 @@ messages go to Python logging (logger ``nacpg_cosim.orchestration.fmu.<instance>
 kept, so that an error can quote them.
 
 An FMI 3.0 FMU runs as an FMI 2.0 one does: instantiated without event mode, early return or
-intermediate update, which every co-simulation FMU must accept; what needs more (clocks,
-arrays) is refused when the model description is read (:func:`unsupported_features`).
+intermediate update, which every co-simulation FMU must accept; what needs more (clocks) is
+refused when the model description is read (:func:`unsupported_features`). Its arrays have the
+shapes their Dimension elements give at instantiation (a structural parameter's start value,
+which the master does not change): a port reads or writes whole arrays, row-major, and FMI 3's
+get and set are told the number of values as well as the number of value references.
 
 FMI's camelCase stays inside this module.
 """
@@ -21,6 +24,7 @@ import functools
 import hashlib
 import itertools
 import logging
+import math
 import os
 import shutil
 import tempfile
@@ -171,7 +175,7 @@ def _register(sink: LogSink) -> int:
 
 @dataclass(frozen=True)
 class Variable:
-    """One scalar variable of an FMU's model description."""
+    """One variable of an FMU's model description: a scalar, or an FMI 3.0 array."""
 
     name: str
     value_reference: int
@@ -193,6 +197,22 @@ class Variable:
     """Line of the variable in modelDescription.xml."""
     items: tuple[tuple[str, int], ...] = ()
     """An Enumeration's declared items, (name, value) in the order of its type."""
+    shape: tuple[int, ...] = ()
+    """An array's shape, from its Dimension elements (empty for a scalar)."""
+
+    @property
+    def size(self) -> int:
+        """How many values it holds: 1 for a scalar."""
+        return math.prod(self.shape)
+
+    def element_names(self, component: str) -> list[str]:
+        """The recorded columns of ``component.name``: itself for a scalar; one per element
+        of an array, row-major as FMI 3.0 serialises it, named with 0-based indices as fmpy
+        names them (``c.y[0]``, ``c.A[1,2]``)."""
+        name = f"{component}.{self.name}"
+        if not self.shape:
+            return [name]
+        return [f"{name}[{','.join(map(str, index))}]" for index in np.ndindex(*self.shape)]
 
     @property
     def kind(self) -> str:
@@ -251,6 +271,7 @@ def _variable(model_variable) -> Variable:
         line=model_variable.sourceline,
         items=tuple((item.name, int(item.value)) for item in declared.items)
         if model_variable.type == "Enumeration" and declared is not None else (),
+        shape=tuple(model_variable.shape or ()),
     )
 
 
@@ -262,11 +283,8 @@ def _base_unit(base) -> tuple[float, float, tuple[int, ...]] | None:
 
 
 def unsupported_features(description) -> list[str]:
-    """What of an FMI 3.0 model description the master cannot run, one line per variable.
-
-    Clocks (and clocked variables) need event mode; arrays cannot be set, read, connected or
-    recorded by a scalar master, and it does not tell internal ones from the rest.
-    """
+    """What of an FMI 3.0 model description the master cannot run, one line per variable:
+    clocks (and clocked variables) need event mode."""
     found = []
     for variable in description.modelVariables:
         where = f"variable '{variable.name}' (modelDescription.xml line {variable.sourceline})"
@@ -274,9 +292,6 @@ def unsupported_features(description) -> list[str]:
             found.append(f"{where} is a Clock: clocks need event mode, which the master does not use")
         elif variable.clocks:
             found.append(f"{where} is clocked: clocks need event mode, which the master does not use")
-        if variable.dimensions:
-            found.append(f"{where} is an array ({len(variable.dimensions)} Dimension element(s)): "
-                         "the master handles scalar variables only")
     return found
 
 
@@ -533,32 +548,40 @@ class Port:
     with :meth:`FmuInstance.port`.
 
     ``values`` may be a view into a larger array, so that the master keeps all its float64
-    signals in one place; it must be contiguous and of the accessor's type.
+    signals in one place; it must be contiguous and of the accessor's type. An FMI 3 array
+    takes as many consecutive values as it has elements (``sizes``: per value reference,
+    default 1).
     """
 
     def __init__(self, value_references: Sequence[int], values: np.ndarray,
-                 interface: FmiInterface = FMI2, accessor: str | None = None) -> None:
+                 interface: FmiInterface = FMI2, accessor: str | None = None,
+                 sizes: Sequence[int] | None = None) -> None:
         self.accessor = accessor or interface.real_accessor
         dtype = VALUE_DTYPES[(interface.version, self.accessor)]
         if values.dtype != dtype or not values.flags.c_contiguous or values.ndim != 1:
             raise ValueError(f"a {self.accessor} port needs a contiguous 1-d {dtype} buffer")
         self._bind(value_references, values, interface,
-                   values.ctypes.data_as(ctypes.POINTER(np.ctypeslib.as_ctypes_type(dtype))))
+                   values.ctypes.data_as(ctypes.POINTER(np.ctypeslib.as_ctypes_type(dtype))), sizes)
 
     def _bind(self, value_references: Sequence[int], values, interface: FmiInterface,
-              pointer) -> None:
-        if len(values) != len(value_references):
-            raise ValueError("a port needs one value per value reference")
+              pointer, sizes: Sequence[int] | None) -> None:
+        if len(values) != (len(value_references) if sizes is None else sum(sizes)):
+            raise ValueError("a port needs one value per element of each value reference")
+        if len(values) != len(value_references) and not interface.values_counted:
+            raise ValueError(f"FMI {interface.version} has no arrays: one value per value reference")
         self.size = len(value_references)
+        """How many value references."""
+        self.value_count = len(values)
+        """How many values: one per element of each."""
         self.count = ctypes.c_size_t(self.size)
         self.value_references = (fmi2ValueReference * self.size)(*value_references)
         self.values = values
         self.pointer = pointer
         self.arguments = (self.value_references, self.count, self.pointer,
-                          *((self.count,) if interface.values_counted else ()))
+                          *((ctypes.c_size_t(self.value_count),) if interface.values_counted else ()))
         """The get/set function's arguments after the instance."""
         self.traced_arguments = (self.value_references, self.size, self.pointer,
-                                 *((self.size,) if interface.values_counted else ()))
+                                 *((self.value_count,) if interface.values_counted else ()))
         """The same with the counts as ints, which fmpy's call tracing needs."""
 
 
@@ -567,10 +590,12 @@ class StringPort(Port):
     buffers after each read (they are the FMU's until its next call) and encoded before each
     write."""
 
-    def __init__(self, value_references: Sequence[int], interface: FmiInterface = FMI2) -> None:
+    def __init__(self, value_references: Sequence[int], interface: FmiInterface = FMI2,
+                 sizes: Sequence[int] | None = None) -> None:
         self.accessor = "String"
-        self._buffer = (ctypes.c_char_p * len(value_references))()
-        self._bind(value_references, [""] * len(value_references), interface, self._buffer)
+        count = len(value_references) if sizes is None else sum(sizes)
+        self._buffer = (ctypes.c_char_p * count)()
+        self._bind(value_references, [""] * count, interface, self._buffer, sizes)
 
     def decode(self) -> None:
         """After a read: the FMU's strings into ``values``."""
@@ -677,17 +702,18 @@ class FmuInstance:
         return do_step_reporting
 
     def port(self, value_references: Sequence[int], values: np.ndarray | None = None,
-             variable_type: str | None = None) -> Port:
+             variable_type: str | None = None, sizes: Sequence[int] | None = None) -> Port:
         """A :class:`Port` for this instance's FMI version: of Real/Float64 variables over
         ``values``, or of another ``variable_type`` over a new buffer (a :class:`StringPort`
-        for String)."""
+        for String); ``sizes`` gives each variable's element count (arrays)."""
         if variable_type is None or variable_type in SIGNAL_TYPES:
-            return Port(value_references, values, self.interface)
+            return Port(value_references, values, self.interface, sizes=sizes)
         accessor = self.interface.accessor(variable_type)
         if accessor == "String":
-            return StringPort(value_references, self.interface)
+            return StringPort(value_references, self.interface, sizes)
         dtype = VALUE_DTYPES[(self.interface.version, accessor)]
-        return Port(value_references, np.zeros(len(value_references), dtype), self.interface, accessor)
+        count = len(value_references) if sizes is None else sum(sizes)
+        return Port(value_references, np.zeros(count, dtype), self.interface, accessor, sizes)
 
     def _calls(self, accessor: str) -> tuple[PortCall, PortCall]:
         calls = self._typed_calls.get(accessor)
@@ -753,8 +779,9 @@ class FmuInstance:
     def exit_initialization_mode(self) -> None:
         self._call(self._fmu.exitInitializationMode)
 
-    def set_value(self, variable: Variable, value: float | int | bool | str) -> None:
-        """Set one variable of any type (start values and events; not the hot loop).
+    def set_value(self, variable: Variable, value: float | int | bool | str | tuple) -> None:
+        """Set one variable of any type (start values and events; not the hot loop); an array
+        from a tuple of all its values, row-major.
 
         A value the FMU refuses raises FmuCallError, whether it says so by its status or only
         by logging at Error during the call (as the project's slaves do: pythonfmu makes
@@ -764,14 +791,19 @@ class FmuInstance:
         accessor = self.interface.accessor(variable.type)
         convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str,
                    "Binary": bytes}[variable.kind]
-        self._call(getattr(self._fmu, f"set{accessor}"), [variable.value_reference], [convert(value)])
+        values = [convert(v) for v in value] if variable.shape else [convert(value)]
+        self._call(getattr(self._fmu, f"set{accessor}"), [variable.value_reference], values)
         if self.errors_logged > errors:
             raise FmuCallError(f"{self.interface.prefix}Set{accessor}", Fmi2Status.Error, self.name,
                                log=self.recent_log(self.errors_logged - errors))
 
-    def get_value(self, variable: Variable) -> float | int | bool | str | bytes:
+    def get_value(self, variable: Variable) -> float | int | bool | str | bytes | list:
+        """The value of one variable; an array's as a list of all its values, row-major."""
         accessor = self.interface.accessor(variable.type)
-        return self._call(getattr(self._fmu, f"get{accessor}"), [variable.value_reference])[0]
+        getter = getattr(self._fmu, f"get{accessor}")
+        if variable.shape:
+            return self._call(getter, [variable.value_reference], variable.size)
+        return self._call(getter, [variable.value_reference])[0]
 
     do_step: Callable[[float, float], None]
     """doStep(time, step size); a status above Warning raises FmuCallError."""

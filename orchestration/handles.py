@@ -21,6 +21,7 @@ import numpy as np
 from nacpg_cosim.orchestration.config import Setting, VariableRef, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.fmu import Port, Variable
+from nacpg_cosim.orchestration.system import shape_text
 
 if TYPE_CHECKING:
     from nacpg_cosim.orchestration.execution import Execution
@@ -48,25 +49,33 @@ class VariableHandle:
         """Where the master keeps its value in its signals, if it reads it every step."""
         self._port: Port | None = None
         if self.index is None:
-            self._port = self._instance.port([variable.value_reference], np.zeros(1),
-                                             variable.type)
+            self._port = self._instance.port([variable.value_reference], np.zeros(variable.size),
+                                             variable.type, [variable.size])
 
     @property
     def type(self) -> str:
         """The FMI type: ``Real``, ``Float64``, ``Int32``, ``Boolean``, ``String``, ..."""
         return self.variable.type
 
-    def get(self) -> float | int | bool | str:
-        """The current value, in the variable's Python type."""
+    def get(self) -> float | int | bool | str | np.ndarray:
+        """The current value, in the variable's Python type; an array's as a numpy array of
+        its shape (a copy)."""
         self._execution.require_open()
+        variable = self.variable
         if self._port is None:
+            if variable.shape:
+                signals = self._execution.algorithm.signals
+                return signals[self.index:self.index + variable.size].reshape(variable.shape).copy()
             return float(self._execution.algorithm.signals[self.index])
         self._instance.read_port(self._port)
+        if variable.shape:
+            return np.array([self._convert(v) for v in self._port.values]).reshape(variable.shape)
         return self._convert(self._port.values[0])
 
     def set(self, value: float | str) -> None:
         """Set the input or tunable parameter now: a number in the variable's unit, or text
-        (``"12 deg"``); checked first (ConfigError: nothing set)."""
+        (``"12 deg"``); an array's as a (nested) list or a numpy array of its shape; checked
+        first (ConfigError: nothing set)."""
         self._execution.set_handle_values([self], [value])
 
     def __repr__(self) -> str:
@@ -78,8 +87,9 @@ class VariableGroup:
     ``execution.handles(["fish.x", "fish.y"])``."""
 
     def __init__(self, execution: Execution, handles: Sequence[VariableHandle]) -> None:
-        problems = [Problem(f"{h.name} is {h.type}: a group reads float64 values; use "
-                            "execution.variable() for it") for h in handles if h.variable.kind != "Real"]
+        problems = [Problem(f"{h.name} is {_a(h)}: a group reads float64 values, one per "
+                            "variable; use execution.variable() for it")
+                    for h in handles if h.variable.kind != "Real" or h.variable.shape]
         if problems:
             raise ConfigError(problems)
         self.handles = tuple(handles)
@@ -113,11 +123,18 @@ class VariableGroup:
         return len(self.handles)
 
 
+def _a(handle: VariableHandle) -> str:
+    """``Integer``, ``a Float64 array of shape 3``: what a group cannot read."""
+    shape = handle.variable.shape
+    return f"a {handle.type} array of shape {shape_text(shape)}" if shape else handle.type
+
+
 def parse_settings(values: Iterable[tuple[VariableRef | str, float | str]]) -> list[Setting]:
     """``(component.variable, value)`` pairs as the system checks them, the value a number in
     the variable's unit or text (``"12 deg"``); ConfigError lists every one that does not read."""
     settings, problems = [], []
     for target, raw in values:
+        raw = raw.tolist() if isinstance(raw, np.ndarray) else raw
         try:
             ref = target if isinstance(target, VariableRef) else parse_variable_ref(target)
             settings.append(Setting(ref, parse_value(raw), text=raw if isinstance(raw, str) else None))

@@ -61,7 +61,8 @@ class Recording:
         self.path = folder / "timeseries.csv"
         self._file = open(self.path, "wb", buffering=0)  # noqa: SIM115 (closed by finish)
         try:
-            stream = CsvStream(self._file, columns)
+            stream = CsvStream(self._file, [name for column in columns
+                                            for name in outputs[column][1].element_names(outputs[column][0])])
         except BaseException:
             self._file.close()
             raise

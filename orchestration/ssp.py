@@ -16,7 +16,8 @@ start values ``ssv:Integer`` (SSP 1.0 has no sized types). libcosim reads FMI 2.
 
 The master step goes into the DefaultExperiment as an OSP ``FixedStepAlgorithm`` annotation and a
 decimated component gets an OSP ``StepSizeHint`` (libcosim reads both). SSP has no timed events:
-they are left out, and :func:`export_ssp` says so.
+they are left out, and :func:`export_ssp` says so. SSP 1.0 has no arrays either: a system that
+sets, connects or records an FMI 3.0 array is refused.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.system import Assignment, System
 
 NAMESPACES = {
@@ -129,8 +131,23 @@ def _xml(element: ET.Element) -> bytes:
     return ET.tostring(element, encoding="UTF-8", xml_declaration=True)
 
 
+def array_uses(system: System) -> list[str]:
+    """What of ``system`` is an FMI 3.0 array, which SSP 1.0 cannot express."""
+    used = [f"start value {a}" for spec in system.components.values() for a in spec.start
+            if a.variable.shape]
+    used += [f"connection {c}" for c in system.connections
+             if c.source_variable.shape or c.target_variable.shape]
+    return used + [f"output {c}.{v.name}" for c, v in system.outputs if v.shape]
+
+
 def export_ssp(system: System, out: Path) -> list[str]:
-    """Write ``out`` (.ssp) and return warnings about what SSP cannot express."""
+    """Write ``out`` (.ssp) and return warnings about what SSP cannot express; ConfigError if
+    the system uses arrays (:func:`array_uses`)."""
+    arrays = array_uses(system)
+    if arrays:
+        source = system.scenario.source
+        raise ConfigError([Problem(f"SSP 1.0 has no arrays: {use} cannot go in the package")
+                           for use in arrays], str(source) if source else None)
     warnings = []
     if system.events:
         warnings.append(f"SSP has no timed events: the {len(system.events)} event(s) of the "

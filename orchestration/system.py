@@ -11,13 +11,21 @@ import dataclasses
 import difflib
 import logging
 import math
+import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref, span_problem
+from nacpg_cosim.orchestration.config import (
+    ArrayValue,
+    Scenario,
+    Setting,
+    VariableRef,
+    parse_variable_ref,
+    span_problem,
+)
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.fmu import FLOAT32_MAX, INTEGER_RANGES, FmuModel, Variable, bundled_conflict
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
@@ -43,18 +51,25 @@ STAND_IN_STEP = 0.01
 """The step size the rest of the checks use while a missing one is reported [s]."""
 
 
+_ELEMENT = re.compile(r"^(?P<array>.+)\[(?P<index>\s*\d+\s*(?:,\s*\d+\s*)*)\]$")
+"""``name[i]`` or ``name[i,j,...]``: one element of an array, 0-based."""
+
+
 @dataclass(frozen=True)
 class Assignment:
-    """A checked value for one variable, in the FMU's own unit."""
+    """A checked value for one variable, in the FMU's own unit; an array's values as a tuple,
+    row-major."""
 
     component: str
     variable: Variable
-    value: float | str
+    value: float | int | bool | str | tuple
     line: int | None = None
     """Where the scenario file sets it, if it does."""
 
     def __str__(self) -> str:
-        value = f"{self.value:g}" if isinstance(self.value, float) else repr(self.value)
+        values = self.value if isinstance(self.value, tuple) else (self.value,)
+        shown_values = [f"{v:g}" if isinstance(v, float) else repr(v) for v in values]
+        value = f"[{', '.join(shown_values)}]" if isinstance(self.value, tuple) else shown_values[0]
         return f"{self.component}.{self.variable.name} = {value}"
 
 
@@ -68,14 +83,31 @@ class ComponentSpec:
 
 @dataclass(frozen=True)
 class Connection:
+    """An output driving an input: a whole array one of the same shape, or with
+    ``source_element`` one element of an output array a scalar input."""
+
     source: str
     source_variable: Variable
     target: str
     target_variable: Variable
+    source_element: int | None = None
+    """The element of the source array, row-major (0-based), if one element drives the input."""
+
+    @property
+    def source_name(self) -> str:
+        """``component.variable``, or ``component.variable[i,j]`` for one element."""
+        if self.source_element is None:
+            return f"{self.source}.{self.source_variable.name}"
+        return self.source_variable.element_names(self.source)[self.source_element]
+
+    def source_positions(self) -> range:
+        """The source's values (of its own) that drive the target's, in order."""
+        if self.source_element is None:
+            return range(self.source_variable.size)
+        return range(self.source_element, self.source_element + 1)
 
     def __str__(self) -> str:
-        return (f"{self.source}.{self.source_variable.name} -> "
-                f"{self.target}.{self.target_variable.name}")
+        return f"{self.source_name} -> {self.target}.{self.target_variable.name}"
 
 
 @dataclass(frozen=True)
@@ -166,6 +198,22 @@ def _fits_float32(value: float) -> bool:
         return bool(np.isfinite(np.float32(value)))
 
 
+def shape_text(shape: tuple[int, ...]) -> str:
+    """An array's shape as the messages and ``validate`` give it: ``3``, ``3x2``."""
+    return "x".join(map(str, shape))
+
+
+def _shaped(name: object, shape: tuple[int, ...]) -> str:
+    return f"{name} is an array of shape {shape_text(shape)}" if shape else f"{name} is a scalar"
+
+
+def _list_of(shape: tuple[int, ...]) -> str:
+    """What a value of an array of ``shape`` is written as."""
+    if len(shape) == 1:
+        return f"a list of {shape[0]} values"
+    return f"nested lists of shape {shape_text(shape)} (rows first)"
+
+
 def _items(variable: Variable) -> str:
     """An Enumeration's items as the scenario may give them: ``'Option 1' (1), ...``."""
     return ", ".join(f"'{name}' ({value})" for name, value in variable.items)
@@ -176,7 +224,7 @@ def _a(noun: str) -> str:
 
 
 RECORDED_KINDS = ("Real", "Integer", "Boolean", "String")
-"""What the master records and connects: every scalar type but Binary."""
+"""What the master records and connects (scalars and arrays): every type but Binary."""
 
 
 def connection_problem(source: Variable, target: Variable) -> str | None:
@@ -275,15 +323,44 @@ class _Checker:
             return None
         return ref.component, variable
 
+    def element(self, ref: VariableRef) -> tuple[str, Variable, int | None] | None:
+        """:meth:`lookup`, also of one element of an array (``c.y[2]``, ``c.A[1,0]``, 0-based):
+        the component, the variable and the element's position row-major (None: all of it)."""
+        component = self.components.get(ref.component)
+        match = _ELEMENT.match(ref.variable)
+        array = component.model.variables.get(match["array"]) if component and match else None
+        if array is None or ref.variable in component.model.variables:
+            found = self.lookup(ref)
+            return None if found is None else (*found, None)
+        index = tuple(int(i) for i in match["index"].split(","))
+        if not array.shape:
+            self.problem(f"{ref}: {ref.component}.{array.name} is a scalar, not an array", ref.line)
+            return None
+        if len(index) != len(array.shape) or any(i >= n for i, n in zip(index, array.shape)):
+            self.problem(f"{ref}: no such element; {ref.component}.{array.name} has shape "
+                         f"{shape_text(array.shape)} (indices count from 0)", ref.line)
+            return None
+        return ref.component, array, int(np.ravel_multi_index(index, array.shape))
+
     def assignment(self, setting: Setting, during_run: bool) -> Assignment | None:
-        found = self.lookup(setting.target)
-        return None if found is None else self.value(*found, setting, during_run)
+        found = self.element(setting.target)
+        if found is not None and found[2] is not None:
+            self.problem(f"{setting.target}: FMI sets an array whole, by its value reference; "
+                         f"give all of {found[0]}.{found[1].name}, "
+                         f"{_list_of(found[1].shape)}", setting.line or setting.target.line)
+            return None
+        return None if found is None else self.value(*found[:2], setting, during_run)
 
     def value(self, component: str, variable: Variable, setting: Setting,
               during_run: bool) -> Assignment | None:
         """``setting`` checked against ``component``'s ``variable`` (looked up already)."""
         line = setting.line or setting.target.line
         allowed = variable.settable_during_run if during_run else variable.settable_at_start
+        if variable.causality == "structuralParameter":
+            self.problem(f"{setting.target} is a structural parameter: arrays take their shapes "
+                         "from it, which the master fixes at the model description's start "
+                         "values (it does not use FMI 3.0's configuration mode)", line)
+            return None
         if not allowed:
             when = "during the run (only inputs and tunable parameters are)" if during_run \
                 else "(only inputs and parameters are)"
@@ -294,60 +371,79 @@ class _Checker:
             self.problem(f"{setting.target} is a Binary; the master does not set Binary variables",
                          line)
             return None
-        if variable.kind == "Boolean":
-            value = _boolean(setting.value)
-            if value is None:
-                self.problem(f"{setting.target} is a Boolean; {setting.value} is not true, false, 1 or 0", line)
-                return None
-            return Assignment(component, variable, value, line)
-        if variable.kind == "String":
-            if setting.text is None:
-                self.problem(f"{setting.target} is a String; {setting.value} is a number (quote it "
-                             "to give it as text)", line)
-                return None
-            return Assignment(component, variable, setting.text, line)
         if during_run and (component, variable.name) in self.connected:
             self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
                          line)
             return None
-        items, item = dict(variable.items), (setting.text or "").strip()
+        given = setting.value
+        if variable.shape:
+            empty = isinstance(given, ArrayValue) and not given.items and not variable.size
+            if not isinstance(given, ArrayValue) or (given.shape != variable.shape and not empty):
+                what = f"a list of shape {shape_text(given.shape)}" if isinstance(given, ArrayValue) \
+                    else "not a list"
+                self.problem(f"{setting.target} is an array of shape {shape_text(variable.shape)}; "
+                             f"{given} is {what}: give {_list_of(variable.shape)}", line)
+                return None
+            values = [self.scalar(name, component, variable, item, text, line) for name, item, text
+                      in zip(variable.element_names(component), given.items, given.texts)]
+            return None if None in values else Assignment(component, variable, tuple(values), line)
+        if isinstance(given, ArrayValue):
+            self.problem(f"{setting.target} is a scalar; {given} is a list", line)
+            return None
+        value = self.scalar(str(setting.target), component, variable, given, setting.text, line)
+        return None if value is None else Assignment(component, variable, value, line)
+
+    def scalar(self, target: str, component: str, variable: Variable, given: Quantity | str,
+               text: str | None, line: int | None) -> float | int | bool | str | None:
+        """One value (a scalar's, an array element's) checked against ``variable``'s type,
+        unit and range, in the FMU's unit; None after reporting what is wrong."""
+        if variable.kind == "Boolean":
+            value = _boolean(given)
+            if value is None:
+                self.problem(f"{target} is a Boolean; {given} is not true, false, 1 or 0", line)
+            return value
+        if variable.kind == "String":
+            if text is None:
+                self.problem(f"{target} is a String; {given} is a number (quote it "
+                             "to give it as text)", line)
+            return text
+        items, item = dict(variable.items), (text or "").strip()
         try:
-            value = items[item] if item in items else parse_quantity(setting.value).to(
+            value = items[item] if item in items else parse_quantity(given).to(
                 variable.unit, self.components[component].model.unit_definitions)
         except UnitError as error:
             legal = f" (nor one of its items: {_items(variable)})" if items else ""
-            self.problem(f"{setting.target} = {setting.value}: {error}{legal}", line)
+            self.problem(f"{target} = {given}: {error}{legal}", line)
             return None
         if variable.kind == "Real":
             value = float(value)
         if isinstance(value, float) and not math.isfinite(value):
-            self.problem(f"{setting.target} = {setting.value} is not finite", line)
+            self.problem(f"{target} = {given} is not finite", line)
             return None
         if variable.type == "Float32" and not _fits_float32(value):
-            self.problem(f"{setting.target} = {shown(value)} is outside Float32's range "
+            self.problem(f"{target} = {shown(value)} is outside Float32's range "
                          f"(-{FLOAT32_MAX:g} to {FLOAT32_MAX:g}): the FMU would hold an infinity",
                          line)
             return None
         if variable.kind != "Real" and value != int(value):
-            self.problem(f"{setting.target} is {_a(variable.type)}; {setting.value} is not whole",
-                         line)
+            self.problem(f"{target} is {_a(variable.type)}; {given} is not whole", line)
             return None
         if variable.kind != "Real":
             value = int(value)  # exactly: 64-bit integers do not fit a float
         if items and value not in items.values():
-            self.problem(f"{setting.target} = {value} is not an item of its enumeration type; "
+            self.problem(f"{target} = {value} is not an item of its enumeration type; "
                          f"its items: {_items(variable)}", line)
             return None
         unit = f" {variable.unit}" if variable.unit else ""
         if variable.minimum is not None and value < variable.minimum:
-            self.problem(f"{setting.target} = {shown(value)}{unit} is below its declared minimum "
+            self.problem(f"{target} = {shown(value)}{unit} is below its declared minimum "
                          f"{shown(variable.minimum)}{unit}", line)
             return None
         if variable.maximum is not None and value > variable.maximum:
-            self.problem(f"{setting.target} = {shown(value)}{unit} is above its declared maximum "
+            self.problem(f"{target} = {shown(value)}{unit} is above its declared maximum "
                          f"{shown(variable.maximum)}{unit}", line)
             return None
-        return Assignment(component, variable, value, line)
+        return value
 
     def load_components(self, locate: Locator | None) -> list[FmuModel]:
         models: dict[Path, FmuModel] = {}
@@ -431,12 +527,12 @@ class _Checker:
         found = []
         driven: dict[tuple[str, str], int | None] = {}
         for config in self.scenario.connections:
-            source = self.lookup(config.source)
-            target = self.lookup(config.target)
+            source = self.element(config.source)
+            target = self.element(config.target)
             if source is None or target is None:
                 continue
-            (s_comp, s_var), (t_comp, t_var) = source, target
-            ok = True
+            (s_comp, s_var, element), (t_comp, t_var, t_element) = source, target
+            ok = self.shapes_fit(config, s_var, element, t_var, t_element)
             if s_var.causality != "output":
                 self.problem(f"connection from {config.source}, which is {_a(s_var.causality)}, "
                              "not an output", config.line)
@@ -461,9 +557,27 @@ class _Checker:
                 ok = False
             driven[key] = config.line
             if ok:
-                found.append(Connection(s_comp, s_var, t_comp, t_var))
+                found.append(Connection(s_comp, s_var, t_comp, t_var, element))
         self.connected = set(driven)
         return found
+
+    def shapes_fit(self, config, source: Variable, element: int | None, target: Variable,
+                   target_element: int | None) -> bool:
+        """Whether a connection's ends fit: an array drives a whole array of its shape, one
+        element of it a scalar; reports why not."""
+        if target_element is not None:
+            self.problem(f"{config.source} -> {config.target}: an input array is set whole, by "
+                         f"its value reference; connect an array of shape "
+                         f"{shape_text(target.shape)} to all of {config.target.component}."
+                         f"{target.name}", config.line)
+            return False
+        shape = () if element is not None else source.shape
+        if shape == target.shape:
+            return True
+        hint = f"; connect one element, {config.source}[0] ..." if shape and not target.shape else ""
+        self.problem(f"{config.source} -> {config.target}: {_shaped(config.source, shape)} but "
+                     f"{_shaped(config.target, target.shape)}{hint}", config.line)
+        return False
 
     def events(self, steps: int) -> list[TimedAssignments]:
         found = []
@@ -493,10 +607,15 @@ class _Checker:
             return [(name, v) for name, v in every if v.kind in RECORDED_KINDS]
         found: list[tuple[str, Variable]] = []
         for ref in self.scenario.outputs:
-            item = self.lookup(ref)
-            if item is None:
+            element = self.element(ref)
+            if element is None:
                 continue
-            if item[1].kind not in RECORDED_KINDS:
+            item = element[:2]
+            if element[2] is not None:
+                self.problem(f"{ref}: record the whole array {item[0]}.{item[1].name}: each of "
+                             f"its elements is a column ({', '.join(item[1].element_names(item[0])[:2])} ...)",
+                             ref.line)
+            elif item[1].kind not in RECORDED_KINDS:
                 self.problem(f"{ref} is {_a(item[1].type)}; the master records every type but "
                              "Binary", ref.line)
             elif item not in found:

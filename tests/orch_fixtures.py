@@ -113,7 +113,7 @@ def require_fish() -> None:
         pytest.skip("RoboticFish is not a built-in component yet (the fish branch is not merged)")
 
 
-FMI3_SCRIPTS = {"OrchTypes3": "orch_types3.py"}
+FMI3_SCRIPTS = {"OrchTypes3": "orch_types3.py", "OrchArrays3": "orch_arrays3.py"}
 """The FMI 3.0 fixtures, built with pythonfmu3."""
 
 

@@ -229,16 +229,6 @@ def test_an_enumeration_is_set_by_its_item_name(tmp_path, types3):
         assert (execution.get("t3.mode"), execution.get("t3.y")) == (1, 4.0)
 
 
-def test_validate_refuses_an_fmi3_array_variable(tmp_path, capsys):
-    fmu = description_only_fmu(tmp_path, "Arrays3", """\
-        <Float64 name="gains" valueReference="1" causality="parameter" variability="fixed" start="1 2 3">
-          <Dimension start="3"/>
-        </Float64>
-        <Float64 name="y" valueReference="2" causality="output"/>""")
-    err = refused(tmp_path, capsys, {"A": fmu}, "components: {a: {fmu: $A}}\n")
-    assert "component 'a'" in err and "variable 'gains'" in err and "is an array" in err
-
-
 def test_validate_refuses_fmi3_clocks(tmp_path, capsys):
     fmu = description_only_fmu(tmp_path, "Clocks3", """\
         <Clock name="tick" valueReference="1" causality="input" intervalVariability="triggered"/>
