@@ -47,6 +47,8 @@ MAX_DIMENSIONS = 32
 """The deepest nesting of a list value (an array of this many dimensions)."""
 """YAML nodes a scenario may reach again through aliases (a "billion laughs" file reaches 10^9)."""
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_HEX = re.compile(r"^\s*0[xX][0-9a-fA-F]*\s*$")
+"""Hex text, ``0x1f2e``: a Binary value (never a number: YAML reads unquoted 0x1f itself)."""
 _CONNECTION = re.compile(r"^\s*(?P<source>\S+)\s*->\s*(?P<target>\S+)\s*$")
 
 
@@ -306,7 +308,8 @@ def parse_array(items: list) -> ArrayValue:
 
 def parse_value(raw: Any) -> Quantity | str | ArrayValue:
     """A number with an optional unit, ``true`` or ``false`` (YAML's, for a Boolean variable),
-    text that does not start like a number, or a (nested) list of those for an array.
+    hex text (``0x1f2e``, for a Binary variable), text that does not start like a number, or a
+    (nested) list of those for an array.
 
     ``10 parsecs`` is an error (an unknown unit), ``paper`` and ``''`` are text for a String
     variable.
@@ -315,6 +318,8 @@ def parse_value(raw: Any) -> Quantity | str | ArrayValue:
         return parse_array(list(raw))
     if isinstance(raw, bool):  # YAML's true and false, for a Boolean variable
         return str(raw).lower()
+    if isinstance(raw, str) and _HEX.match(raw):  # a Binary variable's bytes
+        return raw
     try:
         return parse_quantity(raw)
     except UnitError:

@@ -29,6 +29,7 @@ import os
 import shutil
 import tempfile
 import weakref
+import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -98,6 +99,8 @@ VALUE_DTYPES: dict[tuple[str, str], np.dtype | None] = {
 }
 """The numpy type of a get/set accessor's values (fmi2Boolean is a C int), by FMI version;
 None for String, read as Python text."""
+HEX_PREFIX = "0x"
+"""How Binary values are written, in the CSV and in scenarios: 0x then two hex digits a byte."""
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
 
@@ -199,6 +202,8 @@ class Variable:
     """An Enumeration's declared items, (name, value) in the order of its type."""
     shape: tuple[int, ...] = ()
     """An array's shape, from its Dimension elements (empty for a scalar)."""
+    max_size: int | None = None
+    """A Binary's declared maxSize (the variable's or its type's): the most bytes it holds."""
 
     @property
     def size(self) -> int:
@@ -249,7 +254,7 @@ def _bound(text: str | None, integer: bool) -> float | int | None:
     return int(text) if integer else float(text)
 
 
-def _variable(model_variable) -> Variable:
+def _variable(model_variable, max_sizes: dict[str, int]) -> Variable:
     declared = model_variable.declaredType
     unit = model_variable.unit or (declared.unit if declared is not None else None)
     minimum = model_variable.min if model_variable.min is not None else getattr(declared, "min", None)
@@ -272,7 +277,26 @@ def _variable(model_variable) -> Variable:
         items=tuple((item.name, int(item.value)) for item in declared.items)
         if model_variable.type == "Enumeration" and declared is not None else (),
         shape=tuple(model_variable.shape or ()),
+        max_size=max_sizes.get(model_variable.name),
     )
+
+
+def binary_max_sizes(description_xml: bytes) -> dict[str, int]:
+    """The maxSize of each Binary variable that declares one, on itself or its BinaryType (fmpy
+    does not read it)."""
+    root = ET.fromstring(description_xml)
+    types = {element.get("name"): element.get("maxSize") for element in root.iter("BinaryType")}
+    sizes = {}
+    for element in root.iter("Binary"):
+        size = element.get("maxSize") or types.get(element.get("declaredType"))
+        if size is not None:
+            sizes[element.get("name")] = int(size)
+    return sizes
+
+
+def hex_text(data: bytes) -> str:
+    """A Binary value as the master writes it: ``0x`` then two hex digits a byte."""
+    return HEX_PREFIX + data.hex()
 
 
 def _base_unit(base) -> tuple[float, float, tuple[int, ...]] | None:
@@ -335,10 +359,18 @@ class FmuModel:
         self._binaries = sorted({name.split("/")[1] for name in self._archive_names()
                                  if name.startswith("binaries/") and name.count("/") == 2
                                  and not name.endswith("/")})
+        max_sizes = binary_max_sizes(self._read("modelDescription.xml")) if any(
+            v.type == "Binary" for v in description.modelVariables) else {}
         self.variables: dict[str, Variable] = {
-            v.name: _variable(v) for v in description.modelVariables
+            v.name: _variable(v, max_sizes) for v in description.modelVariables
         }
         self._unzip_dir: Path | None = None
+
+    def _read(self, name: str) -> bytes:
+        if self.path.is_dir():
+            return (self.path / name).read_bytes()
+        with zipfile.ZipFile(self.path) as archive:
+            return archive.read(name)
 
     def _archive_names(self) -> list[str]:
         if self.path.is_dir():
@@ -607,6 +639,38 @@ class StringPort(Port):
             self._buffer[position] = str(text).encode("utf-8")
 
 
+class BinaryPort(StringPort):
+    """A :class:`Port` of FMI 3 Binary variables: ``values`` is a list of hex text
+    (:func:`hex_text`), copied from the FMU's buffers after each read and turned into bytes,
+    which the port keeps alive, before each write. fmi3Get/SetBinary take the values' sizes
+    before the values."""
+
+    def __init__(self, value_references: Sequence[int], interface: FmiInterface = FMI3,
+                 sizes: Sequence[int] | None = None) -> None:
+        self.accessor = "Binary"
+        count = len(value_references) if sizes is None else sum(sizes)
+        self._buffer = (ctypes.POINTER(ctypes.c_uint8) * count)()
+        self._sizes = (ctypes.c_size_t * count)()
+        self._written: list[ctypes.Array | None] = [None] * count
+        self._bind(value_references, [HEX_PREFIX] * count, interface, self._buffer, sizes)
+        values_count = ctypes.c_size_t(self.value_count)
+        self.arguments = (self.value_references, self.count, self._sizes, self._buffer, values_count)
+        self.traced_arguments = (self.value_references, self.size, self._sizes, self._buffer,
+                                 self.value_count)
+
+    def decode(self) -> None:
+        self.values[:] = [hex_text(ctypes.string_at(pointer, size) if pointer else b"")
+                          for pointer, size in zip(self._buffer, self._sizes)]
+
+    def encode(self) -> None:
+        for position, text in enumerate(self.values):
+            data = bytes.fromhex(text[len(HEX_PREFIX):])
+            self._written[position] = kept = (ctypes.c_uint8 * max(len(data), 1)).from_buffer_copy(
+                data.ljust(1, b"\0"))
+            self._buffer[position] = ctypes.cast(kept, ctypes.POINTER(ctypes.c_uint8))
+            self._sizes[position] = len(data)
+
+
 class FmuInstance:
     """One instantiated co-simulation slave (FMI 2.0 or 3.0), with logging on.
 
@@ -711,6 +775,8 @@ class FmuInstance:
         accessor = self.interface.accessor(variable_type)
         if accessor == "String":
             return StringPort(value_references, self.interface, sizes)
+        if accessor == "Binary":
+            return BinaryPort(value_references, self.interface, sizes)
         dtype = VALUE_DTYPES[(self.interface.version, accessor)]
         count = len(value_references) if sizes is None else sum(sizes)
         return Port(value_references, np.zeros(count, dtype), self.interface, accessor, sizes)

@@ -8,7 +8,9 @@ rows go to the sink (a :class:`CsvStream`, ``orchestrate run``'s timeseries.csv)
 starts again, so memory does not grow with the run.
 
 CSV columns: float64 and Float32 values at 17 significant digits (exact), integers exactly,
-Booleans as 0 and 1, strings quoted where CSV needs it (the csv module's rules).
+Booleans as 0 and 1, strings quoted where CSV needs it (the csv module's rules), Binary values
+as strings of hex text, ``0x`` then two digits a byte (``0x`` alone: no bytes). An array has a
+column per element (``c.y[0]``, ``c.A[1,2]``).
 """
 
 from __future__ import annotations

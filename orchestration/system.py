@@ -27,7 +27,15 @@ from nacpg_cosim.orchestration.config import (
     span_problem,
 )
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.fmu import FLOAT32_MAX, INTEGER_RANGES, FmuModel, Variable, bundled_conflict
+from nacpg_cosim.orchestration.fmu import (
+    FLOAT32_MAX,
+    HEX_PREFIX,
+    INTEGER_RANGES,
+    FmuModel,
+    Variable,
+    bundled_conflict,
+    hex_text,
+)
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
 
 logger = logging.getLogger(__name__)
@@ -68,7 +76,8 @@ class Assignment:
 
     def __str__(self) -> str:
         values = self.value if isinstance(self.value, tuple) else (self.value,)
-        shown_values = [f"{v:g}" if isinstance(v, float) else repr(v) for v in values]
+        shown_values = [f"{v:g}" if isinstance(v, float) else hex_text(v) if isinstance(v, bytes)
+                        else repr(v) for v in values]
         value = f"[{', '.join(shown_values)}]" if isinstance(self.value, tuple) else shown_values[0]
         return f"{self.component}.{self.variable.name} = {value}"
 
@@ -223,21 +232,19 @@ def _a(noun: str) -> str:
     return f"{'an' if noun[0].lower() in 'aeiou' else 'a'} {noun}"
 
 
-RECORDED_KINDS = ("Real", "Integer", "Boolean", "String")
-"""What the master records and connects (scalars and arrays): every type but Binary."""
-
-
 def connection_problem(source: Variable, target: Variable) -> str | None:
     """Why an output of ``source``'s type cannot drive an input of ``target``'s, if it cannot:
     only without loss, between the same kinds (an Enumeration to an Enumeration, an integer
-    to an integer type that holds its range, Float32 to Float32 or Float64)."""
-    for variable in (source, target):
-        if variable.kind not in RECORDED_KINDS:
-            return f"{variable.name} is {_a(variable.type)}, which the master does not connect"
+    to an integer type that holds its range, Float32 to Float32 or Float64, a Binary to a
+    Binary that holds as many bytes)."""
     refusal = (f"{_a(source.type)} output cannot drive {_a(target.type)} input without loss "
                "(the master converts no values); connect ports of the same type")
     if source.kind != target.kind or (source.type == "Enumeration") != (target.type == "Enumeration"):
         return refusal
+    if target.max_size is not None and (source.max_size is None or source.max_size > target.max_size):
+        most = "any number of" if source.max_size is None else f"up to {source.max_size}"
+        return (f"{source.name} may hold {most} bytes, more than {target.name}'s maxSize "
+                f"{target.max_size}")
     if target.type == "Float32" and source.type != "Float32":
         return refusal
     if source.kind == "Integer" and source.type != "Enumeration":
@@ -367,10 +374,6 @@ class _Checker:
             self.problem(f"{setting.target} is {variable.variability} {variable.causality} and "
                          f"cannot be set {when}", line)
             return None
-        if variable.kind == "Binary":
-            self.problem(f"{setting.target} is a Binary; the master does not set Binary variables",
-                         line)
-            return None
         if during_run and (component, variable.name) in self.connected:
             self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
                          line)
@@ -407,6 +410,8 @@ class _Checker:
                 self.problem(f"{target} is a String; {given} is a number (quote it "
                              "to give it as text)", line)
             return text
+        if variable.kind == "Binary":
+            return self.binary(target, variable, given, text, line)
         items, item = dict(variable.items), (text or "").strip()
         try:
             value = items[item] if item in items else parse_quantity(given).to(
@@ -444,6 +449,28 @@ class _Checker:
                          f"{shown(variable.maximum)}{unit}", line)
             return None
         return value
+
+    def binary(self, target: str, variable: Variable, given: Quantity | str, text: str | None,
+               line: int | None) -> bytes | None:
+        """A Binary's bytes from hex text, ``0x`` then two digits a byte; None after reporting
+        what is wrong (YAML reads an unquoted 0x1f as a number)."""
+        digits = (text or "").strip()
+        if not digits.lower().startswith(HEX_PREFIX):
+            quoted = " (quote it: YAML reads an unquoted 0x... as a number)" if text is None else ""
+            self.problem(f"{target} is a Binary; {given} is not hex text "
+                         f"{HEX_PREFIX}0102ab...{quoted}", line)
+            return None
+        try:
+            data = bytes.fromhex(digits[len(HEX_PREFIX):])
+        except ValueError:
+            self.problem(f"{target} is a Binary; {text!r} is not {HEX_PREFIX} followed by two hex "
+                         "digits a byte", line)
+            return None
+        if variable.max_size is not None and len(data) > variable.max_size:
+            self.problem(f"{target} = {text} is {len(data)} bytes, more than its declared "
+                         f"maxSize {variable.max_size}", line)
+            return None
+        return data
 
     def load_components(self, locate: Locator | None) -> list[FmuModel]:
         models: dict[Path, FmuModel] = {}
@@ -598,13 +625,8 @@ class _Checker:
         return sorted(found, key=lambda e: e.step)
 
     def outputs(self) -> list[tuple[str, Variable]]:
-        if self.scenario.outputs is None:  # every output the master can record, and say which not
-            every = [(name, v) for name, spec in self.components.items() for v in spec.model.outputs()]
-            skipped = [f"{name}.{v.name} ({v.type})" for name, v in every if v.kind not in RECORDED_KINDS]
-            if skipped:
-                logger.warning("%d outputs are not recorded (Binary ones are not): %s",
-                               len(skipped), ", ".join(skipped))
-            return [(name, v) for name, v in every if v.kind in RECORDED_KINDS]
+        if self.scenario.outputs is None:  # every output
+            return [(name, v) for name, spec in self.components.items() for v in spec.model.outputs()]
         found: list[tuple[str, Variable]] = []
         for ref in self.scenario.outputs:
             element = self.element(ref)
@@ -615,9 +637,6 @@ class _Checker:
                 self.problem(f"{ref}: record the whole array {item[0]}.{item[1].name}: each of "
                              f"its elements is a column ({', '.join(item[1].element_names(item[0])[:2])} ...)",
                              ref.line)
-            elif item[1].kind not in RECORDED_KINDS:
-                self.problem(f"{ref} is {_a(item[1].type)}; the master records every type but "
-                             "Binary", ref.line)
             elif item not in found:
                 found.append(item)
         return found

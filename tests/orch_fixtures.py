@@ -135,6 +135,39 @@ def build_fmi3_fixture(name: str) -> Path:
     return fmu
 
 
+C_FIXTURES = {"OrchBinary3": "orch_binary3"}
+"""The FMI 3.0 fixtures written in C (what pythonfmu3 cannot declare): a folder of .c files and
+the modelDescription.xml."""
+
+
+def build_c_fixture(name: str) -> Path:
+    """The C fixture FMU ``name``, compiled as the project's native FMUs are
+    (:func:`nacpg_cosim.components.native.compile_binary`, FMI 3.0), into a cache folder keyed by
+    its sources; skips the test if there is no C compiler."""
+    from nacpg_cosim.components.native import NativeBuildError, compile_binary, platform_folder, shared_library_suffix
+
+    folder = FIXTURES / C_FIXTURES[name]
+    digest = hashlib.sha256()
+    for source in sorted(folder.iterdir()):
+        digest.update(source.name.encode() + b"\0" + source.read_bytes())
+    fmu = Path(tempfile.gettempdir()) / "orch_fixture_fmus" / digest.hexdigest()[:16] / f"{name}.fmu"
+    if not fmu.exists():
+        fmu.parent.mkdir(parents=True, exist_ok=True)
+        library = fmu.parent / f"{name}{shared_library_suffix()}"
+        try:
+            compile_binary(folder, name, library)
+        except NativeBuildError as error:
+            pytest.skip(str(error))
+        staging = fmu.with_suffix(".part")
+        with zipfile.ZipFile(staging, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.write(folder / "modelDescription.xml", "modelDescription.xml")
+            archive.write(library, f"binaries/{platform_folder('3.0')}/{library.name}")
+            for source in folder.glob("*.c"):
+                archive.write(source, f"sources/{source.name}")
+        staging.replace(fmu)
+    return fmu
+
+
 def description_only_fmu(folder: Path, name: str, variables: str, extra: str = "") -> Path:
     """An FMI 3.0 co-simulation FMU that is only a model description (no binary): enough for
     what ``validate`` checks before instantiating. ``variables`` is the ModelVariables' XML."""

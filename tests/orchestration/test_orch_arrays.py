@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from orch_fixtures import build_fmi3_fixture, write_scenario
+from orch_fixtures import build_c_fixture, build_fmi3_fixture, write_scenario
 
 from nacpg_cosim.orchestration.cli import main
 from nacpg_cosim.orchestration.config import parse_array, parse_assignment
@@ -186,3 +186,61 @@ def test_a_list_value_reads_as_its_shape_and_row_major_items(shape, data):
 def test_a_ragged_list_is_refused(rows):
     with pytest.raises(ValueError, match="a ragged list"):
         parse_array([[1.0] * length for length in rows])
+
+
+# --- Binary: the C fixture OrchBinary3 ---------------------------------------------------------
+@pytest.fixture(scope="module")
+def binary3():
+    return build_c_fixture("OrchBinary3")
+
+
+def test_binary_values_are_set_from_hex_recorded_as_hex_and_connected(tmp_path, binary3):
+    scenario = write_scenario(tmp_path, """\
+        stop_time: 0.3
+        step_size: 0.1
+        components:
+          a: {fmu: $B, start: {b_in: '0x0102'}}
+          b: {fmu: $B}
+        connections: [a.b_out -> b.b_in]
+        events:
+          - {at: 0.1, set: {a.b_in: '0xDEADbeef'}}
+          - {at: 0.2, set: {a.b_in: '0x'}}
+        """, {"B": binary3})
+    assert main(["run", str(scenario), "--results", str(tmp_path / "out"), "--set", "b.b_in=0xaa"]) == 0
+    with open(tmp_path / "out" / "timeseries.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    a_in = [b"\x01\x02", b"\x01\x02", b"\xde\xad\xbe\xef", b""]  # what a holds during each row's step
+    assert [row["a.b_out"] for row in rows] == ["0x" + data[::-1].hex() for data in a_in]
+    assert [row["a.twice"] for row in rows] == ["0x" + (2 * data).hex() for data in a_in]
+    assert [float(row["a.n_bytes"]) for row in rows] == [len(data) for data in a_in]
+    # b's input is a's output at the step's start (Jacobi), its start value 0xaa replaced from
+    # initialization on by a's b_out then (zeros: a computes it on leaving initialization mode)
+    b_in = [b"\0\0", *(data[::-1] for data in a_in[:-1])]
+    assert [row["b.b_out"] for row in rows] == ["0x" + data[::-1].hex() for data in b_in]
+
+
+def test_binary_values_are_checked_against_hex_and_max_size(tmp_path, binary3, capsys):
+    scenario = write_scenario(tmp_path, """\
+        stop_time: 0.3
+        step_size: 0.1
+        components:
+          a: {fmu: $B, start: {b_in: 0x0102}}
+          b: {fmu: $B}
+        connections: [a.twice -> b.b_in, a.n_bytes -> b.b_in]
+        events:
+          - {at: 0.1, set: {a.b_in: '0x0102030405'}}
+          - {at: 0.2, set: {a.b_in: '0x123'}}
+        """, {"B": binary3})
+    assert main(["validate", str(scenario), "--set", "b.b_in=12"]) == 2
+    err = capsys.readouterr().err
+    for message in (
+        "s.yaml:4: a.b_in is a Binary; 258 is not hex text 0x0102ab... (quote it: YAML reads an "
+        "unquoted 0x... as a number)",
+        "s.yaml:6: a.twice -> b.b_in: twice may hold any number of bytes, more than b_in's maxSize 4",
+        "s.yaml:6: a.n_bytes -> b.b_in: a Float64 output cannot drive a Binary input without loss",
+        "s.yaml:8: a.b_in = 0x0102030405 is 5 bytes, more than its declared maxSize 4",
+        "s.yaml:9: a.b_in is a Binary; '0x123' is not 0x followed by two hex digits a byte",
+        "s.yaml: b.b_in is a Binary; 12 is not hex text",
+    ):
+        assert message in err
+    assert "7 problems" in err  # and b.b_in is driven twice

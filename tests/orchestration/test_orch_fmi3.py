@@ -250,7 +250,7 @@ def test_validate_refuses_lossy_and_binary_connections_and_a_missing_binary(tmp_
         connections: [n.f -> t.u, n.b -> t.u, t.y -> n.f_in, t.count -> n.i_in, t.count -> n.j_in]
         """)
     assert "n.f -> t.u" not in err  # Float32 to Float64 is exact
-    assert "n.b -> t.u: b is a Binary, which the master does not connect" in err
+    assert "n.b -> t.u: a Binary output cannot drive a Float64 input without loss" in err
     assert "t.y -> n.f_in: a Float64 output cannot drive a Float32 input without loss" in err
     assert "t.count -> n.i_in: an Int32 output cannot drive an Int16 input without loss" in err
     assert "t.count -> n.j_in" not in err
