@@ -12,8 +12,11 @@ from hypothesis import strategies as st
 from orch_fixtures import build_c_fixture, build_fmi3_fixture, write_scenario
 
 from nacpg_cosim.orchestration.cli import main
-from nacpg_cosim.orchestration.config import parse_array, parse_assignment
+from nacpg_cosim.orchestration.config import parse_array, parse_assignment, parse_scenario
+from nacpg_cosim.orchestration.errors import ConfigError
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.handles import parse_settings
+from nacpg_cosim.orchestration.system import resolve
 
 pytestmark = pytest.mark.integration
 
@@ -147,6 +150,25 @@ def arrays3_y(arrays: dict, component: str, row: slice | int = slice(None)) -> n
     return np.array([arrays[f"{component}.y[{i}]"] for i in range(3)]).T[row]
 
 
+def test_a_handle_sets_and_reads_a_whole_array(tmp_path, arrays3):
+    scenario = write_scenario(tmp_path, """\
+        stop_time: 0.3
+        step_size: 0.1
+        components: {a: {fmu: $A}}
+        outputs: [a.M]
+        """, {"A": arrays3})
+    with Execution.from_scenario(scenario) as execution:
+        execution.variable("a.u").set(np.array([0.25, 0.5, 1.0]))
+        execution.set_values({"a.gains": [1, 2, 4]})
+        execution.step()
+        np.testing.assert_array_equal(execution.variable("a.y").get(), [0.25, 1.0, 4.0])
+        np.testing.assert_array_equal(execution.variable("a.M").get(), [[0.25, 0.5, 1.0], [0.5, 1.0, 2.0]])
+        with pytest.raises(ConfigError, match=r"a.u is an array of shape 3; \[1, 2\] is a list of shape 2"):
+            execution.variable("a.u").set([1, 2])
+        with pytest.raises(ConfigError, match="a.M is a Float64 array of shape 2x3: a group reads"):
+            execution.handles(["a.M"])
+
+
 def test_the_orchestrator_equals_fmpy_on_arrays(tmp_path, arrays3):
     ours, _ = simulate(tmp_path, arrays3, 0.3, """\
         components:
@@ -217,6 +239,23 @@ def test_binary_values_are_set_from_hex_recorded_as_hex_and_connected(tmp_path, 
     # initialization on by a's b_out then (zeros: a computes it on leaving initialization mode)
     b_in = [b"\0\0", *(data[::-1] for data in a_in[:-1])]
     assert [row["b.b_out"] for row in rows] == ["0x" + data[::-1].hex() for data in b_in]
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.binary(max_size=6), upper=st.booleans())
+def test_a_binary_value_reads_from_hex_text_within_its_max_size(binary3, data, upper):
+    system = resolve(parse_scenario(f"stop_time: 0.1\nstep_size: 0.1\ncomponents: {{a: {{fmu: {binary3}}}}}\n"))
+    try:
+        text = "0x" + (data.hex().upper() if upper else data.hex())
+        settings = parse_settings([("a.b_in", text)])
+        if len(data) <= 4:
+            (assignment,) = system.assignments(settings)
+            assert assignment.value == data and str(assignment) == f"a.b_in = 0x{data.hex()}"
+        else:
+            with pytest.raises(ConfigError, match=f"is {len(data)} bytes, more than its declared maxSize 4"):
+                system.assignments(settings)
+    finally:
+        system.close()
 
 
 def test_binary_values_are_checked_against_hex_and_max_size(tmp_path, binary3, capsys):
