@@ -10,6 +10,11 @@ whatever reward trained it. Commands (the default env, five seeds; the literal r
     cpg-rl train --seed 0 --out results/dqn-v0 --env swing_frame=world --env swing_scale=1 \\
         --env speed_floor=0 --env prior=false
     python benchmarks/fig9_dqn.py results/dqn-v1/seed-* --literal results/dqn-v0
+
+``--seeds 10-29 --out results/dqn-v1`` measures ``results/dqn-v1/seed-S`` for those seeds, and
+first trains the default there (``cpg-rl train --seeds``) for each seed it lacks:
+
+    python benchmarks/fig9_dqn.py --seeds 10-29 --out results/dqn-v1 [--workers 2]
 """
 
 from __future__ import annotations
@@ -21,13 +26,18 @@ from pathlib import Path
 import numpy as np
 
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.rl.cli import seed_list
+from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.gait import gait_from_names
 from nacpg_cosim.rl.landscape import Fish, measure_gaits
+from nacpg_cosim.rl.seeds import seed_dir, train_seeds
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, SwingDefinition
 
 FISH = Fish(definitions=(SwingDefinition("head"), SwingDefinition("world")))
 """Speed, then head-frame sway and world-frame swing, both at the centre of mass."""
 COLUMNS = ("speed", "head-frame sway", "world-frame swing")
+THIN_MARGIN = 2.0
+"""A speed gain below this [%] is counted as thin."""
 
 
 def best_gait(run_dir: Path) -> tuple[np.ndarray, list[float]]:
@@ -37,12 +47,27 @@ def best_gait(run_dir: Path) -> tuple[np.ndarray, list[float]]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", type=Path, nargs="+", metavar="RUN_DIR",
+    parser.add_argument("runs", type=Path, nargs="*", metavar="RUN_DIR",
                         help="run folders of the default env (e.g. one per seed)")
     parser.add_argument("--literal", type=Path, action="append", default=[], metavar="RUN_DIR",
                         help="run folders trained under the literal reading (v0)")
+    parser.add_argument("--seeds", type=seed_list, default=[], metavar="LIST",
+                        help="with --out: the runs OUT/seed-S of these seeds (0-4, 0,2,5 or 0-2,7), "
+                             "the default trained for each one missing")
+    parser.add_argument("--out", type=Path, metavar="DIR", help="the folder of --seeds")
+    parser.add_argument("--workers", type=int, default=2, help="trainings at once, with --seeds")
     args = parser.parse_args(argv)
-    runs = [(run, "default") for run in args.runs] + [(run, "literal") for run in args.literal]
+    if bool(args.seeds) != (args.out is not None):
+        parser.error("--seeds and --out go together")
+    if not (args.runs or args.seeds):
+        parser.error("give run folders, or --seeds with --out")
+    seed_runs = [seed_dir(args.out, seed) for seed in args.seeds]
+    missing = [seed for seed, run in zip(args.seeds, seed_runs)
+               if not (run / "best_parameters.json").exists()]
+    if missing:
+        train_seeds(TrainConfig(), missing, args.out, args.workers)
+    runs = ([(run, "default") for run in args.runs + seed_runs]
+            + [(run, "literal") for run in args.literal])
     gaits = [best_gait(run) for run, _ in runs]
     swim = FISH.swim()
     try:
@@ -64,7 +89,9 @@ def main(argv: list[str] | None = None) -> int:
                  for m, s, lo, hi in zip(mean, spread, default.min(axis=0), default.max(axis=0))]
         print(f"| mean +/- std (min to max), {len(default)} runs | default | | | " + " | ".join(cells) + " |")
         both = np.sum((default[:, 0] > 0) & (default[:, 1] < 0))
-        print(f"\nfaster with less head-frame sway: {both} of {len(default)} default runs")
+        thin = np.sum(default[:, 0] < THIN_MARGIN)
+        print(f"\nfaster with less head-frame sway: {both} of {len(default)} default runs; "
+              f"less than {THIN_MARGIN:g} % faster: {thin}")
     return 0
 
 

@@ -55,6 +55,13 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _non_negative_int(text: str) -> int:
+    value = _integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 0")
+    return value
+
+
 def _positive_float(text: str) -> float:
     value = _number(text)
     if not value > 0:
@@ -74,7 +81,7 @@ def _fish_value(text: str) -> tuple[str, float]:
                                          "e.g. head.mass=1.69") from None
 
 
-def _seed_list(text: str) -> list[int]:
+def seed_list(text: str) -> list[int]:
     """``0-4`` (a range, both ends in), ``0,2,5``, or both: ``0-2,7``."""
     seeds = []
     try:
@@ -142,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = commands.add_parser("train", help="train the DQN (Fig. 9(a))")
     _add_config_options(train)
-    train.add_argument("--seeds", type=_seed_list, metavar="LIST",
+    train.add_argument("--seeds", type=seed_list, metavar="LIST",
                        help="one training per seed on the engine, e.g. 0-4 or 0,2,5: run folders "
                             "OUT/seed-S, OUT/seeds.csv, seeds.json, training_curves.png")
     train.add_argument("--out", type=Path, help="run folder (default results/dqn-seed<S>; with "
@@ -157,7 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
     evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR")
 
-    optimize = commands.add_parser("optimize", help="greedy agent tunes during one long swim")
+    optimize = commands.add_parser("optimize", help="the greedy agent tunes, learning, during one long swim")
     optimize.add_argument("--agent", type=Path, required=True, metavar="RUN_DIR")
     optimize.add_argument("--actions", type=_positive_int, default=60,
                           help="actions in the swim (default 60)")
@@ -165,6 +172,10 @@ def build_parser() -> argparse.ArgumentParser:
                           metavar="NAME=VALUE",
                           help="a start value of the fish, SI (repeatable), e.g. head.mass=1.69 for "
                                "a 20%% heavier head: tune online on a changed fish")
+    optimize.add_argument("--gradient-steps", type=_non_negative_int, default=1, metavar="N",
+                          help="gradient steps of the agent after each action, on the training's replay "
+                               "buffer and the swim's transitions (default 1, as in training; 0: the "
+                               "network stays as trained)")
 
     baseline = commands.add_parser("baseline", help="random search, CMA-ES and Powell, same reward")
     baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all")
@@ -242,7 +253,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _optimize(args: argparse.Namespace) -> int:
     from nacpg_cosim.rl.evaluate import optimize_online, summarise_rows
 
-    rows = optimize_online(args.agent, args.actions, dict(args.fish))
+    rows = optimize_online(args.agent, args.actions, dict(args.fish), args.gradient_steps)
     print(summarise_rows(rows))
     print(f"-> {args.agent / 'optimize.csv'}")
     return 0

@@ -1,4 +1,5 @@
-"""After training: compare the initial and optimised gaits (Fig. 9(b)), and tune online greedily."""
+"""After training: compare the initial and optimised gaits (Fig. 9(b)), and tune online, greedily,
+learning as the fish swims."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from stable_baselines3 import DQN
+from stable_baselines3.common.logger import configure
 
 from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.fish.outline import BodyGeometry
@@ -21,6 +23,8 @@ from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
+ONLINE_MODEL = "optimize_model.zip"
+"""The agent as ``optimize_online`` left it, learning, in the run folder."""
 EVALUATION_WARMUP = 10.0
 """A gait is evaluated from rest after this many seconds of swimming [s] ..."""
 EVALUATION_PERIODS = 10
@@ -156,19 +160,46 @@ def greedy_moving_action(model: DQN, observation: np.ndarray, env: NacpgFishEnv)
                 if a == NOOP or env.moves_gait(a))
 
 
-def optimize_online(run_dir: Path, actions: int,
-                    fish_values: dict[str, float] | None = None) -> list[dict]:
-    """The trained agent, greedy (epsilon = 0, :func:`greedy_moving_action`), tunes the gait
-    during one swim of ``actions`` actions that starts on the run's best gait; rows go to
-    optimize.csv. ``fish_values`` change the fish (over the run's own), e.g.
+def learn_online(model: DQN, observation: np.ndarray, action: int, reward: float,
+                 next_observation: np.ndarray, terminated: bool, gradient_steps: int) -> None:
+    """One transition of the swim into the replay buffer (in every env's column of a buffer
+    filled by several envs), then ``gradient_steps`` of DQN on the buffer, the target network
+    copied every ``target_update_interval`` transitions as in training."""
+    columns = model.replay_buffer.n_envs
+    model.replay_buffer.add(np.repeat(observation[None], columns, axis=0),
+                            np.repeat(next_observation[None], columns, axis=0),
+                            np.full((columns, 1), action), np.full(columns, reward),
+                            np.full(columns, terminated), [{}] * columns)
+    model.num_timesteps += 1
+    model.train(gradient_steps, model.batch_size)
+    if model.num_timesteps % model.target_update_interval == 0:
+        model.q_net_target.load_state_dict(model.q_net.state_dict())
+
+
+def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] | None = None,
+                    gradient_steps: int = 1) -> list[dict]:
+    """The trained agent tunes the gait during one swim of ``actions`` actions that starts on
+    the run's best gait; rows go to optimize.csv. It acts greedily (epsilon = 0,
+    :func:`greedy_moving_action`) and, with ``gradient_steps`` >= 1, learns as it swims (the
+    paper's section 4.2): each transition joins the training's replay buffer and is followed
+    by that many gradient steps (:func:`learn_online`), and the agent so learned is saved as
+    ``optimize_model.zip`` beside optimize.csv; 0 keeps the network fixed. The run's checkpoint
+    is left as it was. ``fish_values`` change the fish (over the run's own), e.g.
     ``{"head.mass": 1.69}``: the agent tunes a fish it was not trained on, with that fish's
     reward (its own paper scale)."""
+    if gradient_steps < 0:
+        raise RunError(f"gradient_steps = {gradient_steps!r} must be >= 0")
     config, best = load_run(run_dir)
-    model_path = run_dir / CHECKPOINT / "model.zip"
+    checkpoint = run_dir / CHECKPOINT
+    model_path = checkpoint / "model.zip"
     if not model_path.exists():
         raise RunError(f"{model_path}: no trained agent")
     torch.set_num_threads(1)
     model = DQN.load(model_path, device="cpu")
+    if gradient_steps:
+        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        model.set_logger(configure(None, []))
+        model.set_random_seed(config.seed)
     fish = {**config.env_kwargs.get("fish_values", {}), **(fish_values or {})}
     env = make_env(config.env_kwargs, max_episode_steps=actions, fish_values=fish,
                    initial_parameters=tuple(gait_from_names(best["parameters_deg"])))
@@ -180,13 +211,20 @@ def optimize_online(run_dir: Path, actions: int,
         done = False
         while not done:
             action = greedy_moving_action(model, observation, env.unwrapped)
-            observation, reward, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
+            next_observation, reward, terminated, truncated, info = env.step(action)
+            if gradient_steps:
+                learn_online(model, observation, action, reward, next_observation, terminated,
+                             gradient_steps)
+            observation, done = next_observation, terminated or truncated
             rows.append({"action": info["action"], "reward": reward, "speed": info["speed"],
                          "lateral_swing": info["lateral_swing"],
                          **parameters_by_name(info["parameters"])})
     finally:
         env.close()
+    if gradient_steps:
+        model.save(run_dir / ONLINE_MODEL)
+    else:  # the one there learned on another swim than this optimize.csv's
+        (run_dir / ONLINE_MODEL).unlink(missing_ok=True)
     with open(run_dir / "optimize.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
