@@ -46,7 +46,7 @@ from nacpg_cosim.orchestration.sweep import pareto_front
 from nacpg_cosim.rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine
-from nacpg_cosim.rl.prior import AMPLITUDES, sample_prior_gaits
+from nacpg_cosim.rl.prior import AMPLITUDES, project_to_prior, sample_prior_gaits
 from nacpg_cosim.rl.reward import PAPER_SPEED_GAIN, PAPER_SWING_CHANGE, GaitReward
 from nacpg_cosim.rl.swim import GAIT_VARIABLES, PAPER_INITIAL_GAIT, SwingDefinition
 
@@ -73,9 +73,7 @@ BEGIN, END = "<!-- fig9_landscape.py: begin -->", "<!-- fig9_landscape.py: end -
 
 def project(gait: np.ndarray) -> np.ndarray:
     """Into the paper's search space: the box, amplitudes sorted head to tail."""
-    gait = np.clip(gait, LOW, HIGH)
-    gait[:AMPLITUDES] = np.sort(gait[:AMPLITUDES])
-    return gait
+    return project_to_prior(gait, LOW, HIGH)
 
 
 def rewards(initial: np.ndarray) -> list[tuple[GaitReward, GaitReward]]:

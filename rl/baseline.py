@@ -9,7 +9,9 @@ Random search and CMA-ES (pycma's ask/tell) evaluate batches of gaits in paralle
 :class:`nacpg_cosim.orchestration.engine.Engine`: each worker keeps an env with its FMUs loaded
 (:func:`nacpg_cosim.orchestration.engine.worker_cache`) and resets it per gait, and the scores are taken
 in the order of the batch, so the same seed gives the same search on any number of workers.
-Powell is sequential by nature and runs in this process.
+Powell is sequential by nature and runs in this process. Under an env with the prior rule (v1's
+default) every search swims its gaits moved into the rule's part of the box (amplitudes sorted
+head to tail, lags >= 0), as the env's agent is kept there.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from scipy.optimize import minimize
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.factory import episode_steps, make_env
+from nacpg_cosim.rl.prior import project_to_prior
 
 METHODS = ("random", "cma", "powell")
 PARALLEL_METHODS = ("random", "cma")
@@ -82,6 +85,14 @@ def score_gaits_on_worker(env_key: str, gaits: Sequence[np.ndarray]) -> list[Gai
     JSON), made on the worker's first task and kept."""
     env = worker_cache((__name__, env_key), lambda: make_env(json.loads(env_key)))
     return score_gaits(env, gaits)
+
+
+def score_in_prior(evaluate: Callable[[Sequence[np.ndarray]], list[GaitScore]], low: float, high: float,
+                   gaits: Sequence[np.ndarray]) -> list[GaitScore]:
+    """``evaluate`` of ``gaits`` each moved into the prior rule's part of the box
+    (:func:`nacpg_cosim.rl.prior.project_to_prior`): under an env with ``prior``, the searches
+    swim only gaits its agent could reach."""
+    return evaluate([project_to_prior(gait, low, high) for gait in gaits])
 
 
 class EngineGaits:
@@ -210,6 +221,8 @@ def run_baseline(method: str, budget: float, seed: int, config: TrainConfig,
         on_engine = engine is not None and method in PARALLEL_METHODS
         evaluate = EngineGaits(engine, config.env_kwargs) if on_engine else partial(score_gaits, env)
         fish = env.unwrapped
+        if fish.prior:
+            evaluate = partial(score_in_prior, evaluate, *fish.parameter_bounds)
         objective = GaitObjective(evaluate, budget, fish.reset_duration, fish.parameter_bounds)
         started = time.perf_counter()
         try:

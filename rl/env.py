@@ -275,6 +275,11 @@ class NacpgFishEnv(gym.Env):
         return self._initial.copy()
 
     @property
+    def prior(self) -> bool:
+        """Whether actions keep the paper's prior rule (``nacpg_cosim.rl.prior``)."""
+        return self._prior
+
+    @property
     def parameter_bounds(self) -> tuple[float, float]:
         """The clip range of every parameter [rad]."""
         return self._low, self._high

@@ -51,6 +51,16 @@ def step_gait(gait: np.ndarray, index: int, change: float, low: float, high: flo
     return stepped
 
 
+def project_to_prior(gait: np.ndarray, low: float, high: float) -> np.ndarray:
+    """``gait`` into the rule's part of the box [low, high]^7 [rad]: clipped, its amplitudes sorted
+    head to tail and its lags raised to 0. A search's gait so keeps the amplitudes it chose, in
+    the rule's order; a gait that keeps the rule is left as it is."""
+    gait = np.clip(np.asarray(gait, dtype=float), low, high)
+    gait[:AMPLITUDES] = np.sort(gait[:AMPLITUDES])
+    gait[AMPLITUDES:] = np.maximum(gait[AMPLITUDES:], 0.0)
+    return gait
+
+
 def sample_prior_gaits(rng: np.random.Generator, count: int, low: float, high: float) -> np.ndarray:
     """``count`` gaits uniform over the rule's part of the box [low, high]^7 (sorted uniform
     amplitudes are uniform over the ordered ones), shape (count, 7) [rad]."""

@@ -13,10 +13,11 @@ import pytest
 from rl_fixtures import TINY_ENV, env_args
 
 from nacpg_cosim.orchestration.engine import Engine
-from nacpg_cosim.rl import cli
-from nacpg_cosim.rl.baseline import PARALLEL_METHODS, run_baseline, score_gaits
+from nacpg_cosim.rl import LITERAL_READING, baseline, cli
+from nacpg_cosim.rl.baseline import METHODS, PARALLEL_METHODS, run_baseline, score_gaits
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.factory import make_env
+from nacpg_cosim.rl.prior import follows_prior
 from nacpg_cosim.rl.train import train
 
 pytestmark = pytest.mark.integration
@@ -39,6 +40,24 @@ def test_cma_es_finds_a_better_gait_than_the_initial_one(config):
     result = run_baseline("cma", BUDGET, 0, config)
     assert result.evaluations == 30 and result.simulated_time == pytest.approx(BUDGET)
     assert result.best_reward > initial
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_search_swims_only_gaits_of_the_prior_rule_under_v1_and_any_under_v0(method, config, monkeypatch):
+    swum = []
+
+    def recording(env, gaits):
+        swum.extend(np.asarray(gait) for gait in gaits)
+        return score_gaits(env, gaits)
+
+    monkeypatch.setattr(baseline, "score_gaits", recording)
+    run_baseline(method, BUDGET, 0, config)
+    assert len(swum) == 30 and all(follows_prior(gait) for gait in swum)
+    swum.clear()
+    config.env_kwargs.update(LITERAL_READING)
+    result = run_baseline(method, BUDGET, 0, config)
+    assert sum(not follows_prior(gait) for gait in swum) >= 10  # 23 in 24 uniform gaits break it
+    assert result.evaluations == 30
 
 
 def test_same_seed_same_search_here_and_on_1_and_2_workers(config):

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nacpg_cosim.rl.prior import follows_prior, prior_violation, sample_prior_gaits, step_gait
+from nacpg_cosim.rl.prior import follows_prior, prior_violation, project_to_prior, sample_prior_gaits, step_gait
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
 STEP, LOW, HIGH = math.radians(5), 0.0, math.radians(60)
@@ -61,3 +61,13 @@ def test_sampled_gaits_are_uniform_over_the_rules_part_of_the_box():
     assert gaits.min() >= LOW and gaits.max() <= HIGH
     # sorted uniforms are order statistics: E[A_k] = k/5 of the range, the lags stay uniform
     assert np.degrees(gaits.mean(axis=0)) == pytest.approx([12, 24, 36, 48, 30, 30, 30], abs=0.6)
+
+
+@given(st.lists(st.floats(-2.0, 2.0), min_size=7, max_size=7))
+def test_a_projected_gait_keeps_the_rule_and_the_box_and_a_kept_one_is_unchanged(values):
+    projected = project_to_prior(np.array(values), LOW, HIGH)
+    assert follows_prior(projected)
+    assert projected.min() >= LOW and projected.max() <= HIGH
+    clipped = np.clip(values, LOW, HIGH)
+    assert sorted(projected[:4]) == sorted(clipped[:4])  # the same amplitudes, in the rule's order
+    np.testing.assert_array_equal(project_to_prior(projected, LOW, HIGH), projected)
