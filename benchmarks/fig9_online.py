@@ -30,6 +30,7 @@ from pathlib import Path
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 from nacpg_cosim.rl.baseline import nominal_training_budget, run_baseline
+from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.evaluate import load_run, optimize_online
 from nacpg_cosim.rl.factory import make_env
 
@@ -41,9 +42,9 @@ FISH = {"default fish": {},
                        "drag.normal_coefficient": 1.2 * NORMAL_DRAG}}
 
 
-def initial_reward(env_kwargs: dict, fish_values: dict) -> float:
+def initial_reward(config: TrainConfig, fish_values: dict) -> float:
     """The reward of the paper's initial gait on that fish, measured as a reset."""
-    env = make_env(env_kwargs, fish_values=fish_values)
+    env = make_env(config.env_kwargs, env_id=config.env_id, fish_values=fish_values)
     try:
         return env.reset()[1]["reward"]
     finally:
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             fish_config, _ = load_run(args.runs[0])
             fish_config.env_kwargs = {**fish_config.env_kwargs, "fish_values": fish_values}
             retuned = run_baseline("cma", budget, args.seed, fish_config, engine).best_reward
-            initial = initial_reward(fish_config.env_kwargs, fish_values)
+            initial = initial_reward(fish_config, fish_values)
             for run in args.runs:
                 for gradient_steps in learning:
                     rows = optimize_online(run, args.actions, fish_values, gradient_steps)

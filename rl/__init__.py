@@ -14,6 +14,8 @@ LITERAL_READING = {"swing_frame": "world", "swing_scale": 1.0, "speed_floor": 0.
 at the centre of mass, a and b on it raw, termination only on a negative speed, every action
 taken."""
 ENTRY_POINT = "nacpg_cosim.rl.env:NacpgFishEnv"
+ENV_IDS = ("nacpg/FishSwim-v0", "nacpg/FishSwim-v1")
+"""The registered envs, oldest first."""
 register(id="nacpg/FishSwim-v1", entry_point=ENTRY_POINT, max_episode_steps=30)
 register(id="nacpg/FishSwim-v0", entry_point=ENTRY_POINT, max_episode_steps=30,
          kwargs=LITERAL_READING)

@@ -47,7 +47,7 @@ to 1e-3 rad (as Powell's ``ftol`` and ``xtol``)."""
 
 def nominal_training_budget(config: TrainConfig) -> float:
     """Simulated seconds of a training run whose episodes all last ``max_episode_steps`` actions [s]."""
-    env = make_env(config.env_kwargs).unwrapped
+    env = make_env(config.env_kwargs, env_id=config.env_id).unwrapped
     try:
         return config.episodes * (env.reset_duration
                                   + episode_steps(config.env_kwargs) * env.step_duration)
@@ -81,9 +81,13 @@ def score_gaits(env: gym.Env, gaits: Sequence[np.ndarray]) -> list[GaitScore]:
 
 
 def score_gaits_on_worker(env_key: str, gaits: Sequence[np.ndarray]) -> list[GaitScore]:
-    """An engine task: :func:`score_gaits` on this worker's env of ``env_key`` (its arguments as
-    JSON), made on the worker's first task and kept."""
-    env = worker_cache((__name__, env_key), lambda: make_env(json.loads(env_key)))
+    """An engine task: :func:`score_gaits` on this worker's env of ``env_key`` (its id and
+    arguments as JSON), made on the worker's first task and kept."""
+    def make() -> gym.Env:
+        env_id, env_kwargs = json.loads(env_key)
+        return make_env(env_kwargs, env_id=env_id)
+
+    env = worker_cache((__name__, env_key), make)
     return score_gaits(env, gaits)
 
 
@@ -99,9 +103,10 @@ class EngineGaits:
     """Scores batches of gaits on the engine, a chunk of the batch per worker (one round trip
     each); returns them in the order of the batch."""
 
-    def __init__(self, engine: Engine, env_kwargs: dict) -> None:
+    def __init__(self, engine: Engine, config: TrainConfig) -> None:
         self._engine = engine
-        self._task = partial(score_gaits_on_worker, json.dumps(env_kwargs, sort_keys=True))
+        self._task = partial(score_gaits_on_worker,
+                             json.dumps([config.env_id, config.env_kwargs], sort_keys=True))
         self._chunks = engine.workers
 
     def __call__(self, gaits: Sequence[np.ndarray]) -> list[GaitScore]:
@@ -216,10 +221,10 @@ def run_baseline(method: str, budget: float, seed: int, config: TrainConfig,
                  engine: Engine | None = None) -> SearchResult:
     """Search with ``method`` for ``budget`` simulated seconds: random search and CMA-ES on
     ``engine`` if given, Powell (and everything without an engine) in this process."""
-    env = make_env(config.env_kwargs)
+    env = make_env(config.env_kwargs, env_id=config.env_id)
     try:
         on_engine = engine is not None and method in PARALLEL_METHODS
-        evaluate = EngineGaits(engine, config.env_kwargs) if on_engine else partial(score_gaits, env)
+        evaluate = EngineGaits(engine, config) if on_engine else partial(score_gaits, env)
         fish = env.unwrapped
         if fish.prior:
             evaluate = partial(score_in_prior, evaluate, *fish.parameter_bounds)

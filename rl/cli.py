@@ -126,7 +126,7 @@ def _add_config_options(parser: argparse.ArgumentParser) -> None:
                                      f"keys: {', '.join(env_arguments())}")
         else:
             parser.add_argument(config_option(field), dest=field.name,
-                                type={int: _integer, float: _number}[types[field.name]],
+                                type={int: _integer, float: _number, str: str}[types[field.name]],
                                 metavar=field.name.upper(),
                                 help=f"{help_text} Default {getattr(defaults, field.name)}.")
 
@@ -264,7 +264,7 @@ def _baseline(args: argparse.Namespace) -> int:
     from nacpg_cosim.rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
     from nacpg_cosim.rl.checkpoint import load_state
     from nacpg_cosim.rl.evaluate import evaluate_gaits, format_table, load_run
-    from nacpg_cosim.rl.factory import check_env_kwargs
+    from nacpg_cosim.rl.factory import check_env
     from nacpg_cosim.rl.gait import gait_from_names
     from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
@@ -278,7 +278,7 @@ def _baseline(args: argparse.Namespace) -> int:
     else:
         config = TrainConfig(env_kwargs=dict(args.env))
         config.validate()
-        check_env_kwargs(config.env_kwargs)
+        check_env(config)
         run_budget = nominal_training_budget(config)
     budget = args.budget or args.budget_factor * run_budget
     methods = METHODS if args.method == "all" else (args.method,)
@@ -294,7 +294,7 @@ def _baseline(args: argparse.Namespace) -> int:
                   f"reward {result.best_reward:.3f}")
             gaits[method] = result.best_parameters
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
-    evaluations = evaluate_gaits({"initial": initial, **gaits}, config.env_kwargs)
+    evaluations = evaluate_gaits({"initial": initial, **gaits}, config)
     print(format_table(evaluations))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "baseline.json").write_text(json.dumps({

@@ -12,7 +12,13 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from nacpg_cosim.rl import ENV_IDS
 from nacpg_cosim.rl.env import NacpgFishEnv
+
+UNRECORDED_ENV_ID = "nacpg/FishSwim-v0"
+"""The env of a config.json that does not name one: it was written before ``env_id`` was kept,
+and the run folders of those days are v0's (a v1 one of then needs ``"env_id":
+"nacpg/FishSwim-v1"`` added)."""
 
 
 class RunError(ValueError):
@@ -30,6 +36,8 @@ def env_arguments() -> list[str]:
 class TrainConfig:
     """The paper's DQN (section 3.2) on ``nacpg/FishSwim-v1``, and how the run is kept."""
 
+    env_id: str = "nacpg/FishSwim-v1"
+    """The registered env: nacpg/FishSwim-v1 (the paper reading) or nacpg/FishSwim-v0 (the literal one)."""
     episodes: int = 60
     """Episodes to train (the paper's 60)."""
     seed: int = 0
@@ -76,6 +84,9 @@ class TrainConfig:
             problems.append(f"learning_rate = {self.learning_rate!r} must be > 0")
         if self.learning_starts < 0:
             problems.append(f"learning_starts = {self.learning_starts!r} must be >= 0")
+        if self.env_id not in ENV_IDS:
+            problems.append(f"env_id = {self.env_id!r} is not an env of this package; known: "
+                            f"{', '.join(ENV_IDS)}")
         known = env_arguments()
         problems += [f"unknown env argument {name!r}; known: {', '.join(known)}"
                      for name in self.env_kwargs if name not in known]
@@ -93,6 +104,7 @@ class TrainConfig:
             env_kwargs = fields.get("env_kwargs", {})
             if "max_actions" in env_kwargs:  # its name until the TimeLimit wrapper counted them
                 env_kwargs["max_episode_steps"] = env_kwargs.pop("max_actions")
+            fields.setdefault("env_id", UNRECORDED_ENV_ID)
             config = cls(**fields)
         except (OSError, TypeError, AttributeError, json.JSONDecodeError) as error:
             raise RunError(f"{path}: not a training configuration ({error})") from error

@@ -53,11 +53,13 @@ class GaitEvaluation:
                 "lateral_swing": self.lateral_swing, "reward": self.reward}
 
 
-def evaluate_gaits(gaits: dict[str, np.ndarray], env_kwargs: dict,
+def evaluate_gaits(gaits: dict[str, np.ndarray], config: TrainConfig,
                    animation: Path | None = None) -> list[GaitEvaluation]:
     """Swim each gait [rad] from rest and measure it long after the start, with the run's reward;
     with ``animation``, write there a GIF of the gaits swimming side by side (:func:`animate_gaits`)."""
-    env = make_env(env_kwargs, warmup_time=EVALUATION_WARMUP, measure_periods=EVALUATION_PERIODS)
+    env_kwargs = config.env_kwargs
+    env = make_env(env_kwargs, env_id=config.env_id, warmup_time=EVALUATION_WARMUP,
+                   measure_periods=EVALUATION_PERIODS)
     try:
         evaluations = []
         for name, gait in gaits.items():
@@ -142,7 +144,7 @@ def evaluate_run(run_dir: Path, animation: bool = True) -> tuple[list[GaitEvalua
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
     evaluations = evaluate_gaits({"initial": np.asarray(initial),
                                   "DQN": gait_from_names(best["parameters_deg"])},
-                                 config.env_kwargs, animation=run_dir / "gaits.gif" if animation else None)
+                                 config, animation=run_dir / "gaits.gif" if animation else None)
     table = format_table(evaluations)
     (run_dir / "evaluation.json").write_text(json.dumps([e.summary() for e in evaluations],
                                                         indent=1))
@@ -201,7 +203,7 @@ def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] |
         model.set_logger(configure(None, []))
         model.set_random_seed(config.seed)
     fish = {**config.env_kwargs.get("fish_values", {}), **(fish_values or {})}
-    env = make_env(config.env_kwargs, max_episode_steps=actions, fish_values=fish,
+    env = make_env(config.env_kwargs, env_id=config.env_id, max_episode_steps=actions, fish_values=fish,
                    initial_parameters=tuple(gait_from_names(best["parameters_deg"])))
     rows = []
     try:

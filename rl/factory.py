@@ -20,24 +20,25 @@ def episode_steps(env_kwargs: dict) -> int:
     return env_kwargs.get("max_episode_steps", gym.spec(ENV_ID).max_episode_steps)
 
 
-def make_env(env_kwargs: dict, *, reset_to_best: bool = False, **overrides) -> gym.Env:
-    """``gym.make`` of the env (``env_kwargs``, then ``overrides``), observations rescaled to
+def make_env(env_kwargs: dict, *, env_id: str = ENV_ID, reset_to_best: bool = False,
+             **overrides) -> gym.Env:
+    """``gym.make`` of ``env_id`` (``env_kwargs``, then ``overrides``), observations rescaled to
     [-1, 1]; with ``reset_to_best``, episodes start on the best gait so far (the paper's)."""
-    env = gym.make(ENV_ID, **{**env_kwargs, **overrides})
+    env = gym.make(env_id, **{**env_kwargs, **overrides})
     if reset_to_best:
         env = ResetToBestGait(env)
     return RescaleObservation(env, np.float32(-1.0), np.float32(1.0))
 
 
-def check_env_kwargs(env_kwargs: dict) -> None:
-    """Raise RunError if the env refuses these arguments (it is built once, then closed)."""
+def check_env(config: TrainConfig) -> None:
+    """Raise RunError if the run's env refuses its arguments (it is built once, then closed)."""
     try:
-        make_env(env_kwargs).close()
+        make_env(config.env_kwargs, env_id=config.env_id).close()
     except (ValueError, TypeError, ConfigError) as error:
-        raise RunError(f"env arguments {env_kwargs}: {error}") from error
+        raise RunError(f"env arguments {config.env_kwargs}: {error}") from error
 
 
 def make_vec_env(config: TrainConfig) -> VecEnv:
     """The training envs: ``n_envs`` of them, each resetting to its best gait."""
-    factories = [lambda: make_env(config.env_kwargs, reset_to_best=True)] * config.n_envs
+    factories = [lambda: make_env(config.env_kwargs, env_id=config.env_id, reset_to_best=True)] * config.n_envs
     return SubprocVecEnv(factories) if config.n_envs > 1 else DummyVecEnv(factories)

@@ -29,7 +29,7 @@ import numpy as np
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.rl.config import RunError, TrainConfig
 from nacpg_cosim.rl.evaluate import evaluate_run
-from nacpg_cosim.rl.factory import check_env_kwargs
+from nacpg_cosim.rl.factory import check_env
 from nacpg_cosim.rl.plots import plot_training_curves
 from nacpg_cosim.rl.train import train
 
@@ -130,7 +130,7 @@ def train_seeds(config: TrainConfig, seeds: list[int], out: Path, workers: int |
     on ``scheduler``'s cluster) started once the input is checked, and write the table and the
     curves; ``progress`` is told of each seed as it ends."""
     config.validate()
-    check_env_kwargs(config.env_kwargs)
+    check_env(config)
     if len(set(seeds)) != len(seeds):
         raise RunError(f"seeds {seeds}: each seed once")
     if config.n_envs != 1:

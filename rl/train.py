@@ -37,7 +37,7 @@ from nacpg_cosim.rl.checkpoint import (
     truncate_episodes_csv,
 )
 from nacpg_cosim.rl.config import TrainConfig
-from nacpg_cosim.rl.factory import check_env_kwargs, episode_steps, make_vec_env
+from nacpg_cosim.rl.factory import check_env, episode_steps, make_vec_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.plots import plot_training_curve
 from nacpg_cosim.rl.swim import GaitMeasurement
@@ -151,7 +151,7 @@ class TrainResult:
 def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResult:
     """Train (or resume) a run in ``run_dir``; returns where it ended."""
     config.validate()
-    check_env_kwargs(config.env_kwargs)
+    check_env(config)
     torch.set_num_threads(1)
     if resume:
         checkpoint = latest_checkpoint(run_dir)

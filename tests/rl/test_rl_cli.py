@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from rl_fixtures import env_args
 
 from nacpg_cosim.fish.parameters import field_docstrings
-from nacpg_cosim.rl import cli
+from nacpg_cosim.rl import ENV_IDS, cli
 from nacpg_cosim.rl.config import TrainConfig
 
 pytestmark = pytest.mark.integration
@@ -40,6 +40,7 @@ def trained_run(fmu_dir, tmp_path_factory):
     (["train", "--resume", "run", "--gamma", "0.5", "--batch-size", "8"],
      "--gamma, --batch-size cannot change"),
     (["train", "--gamma", "high"], "'high' is not a number"),
+    (["train", "--env-id", "CartPole-v1"], "env_id = 'CartPole-v1' is not an env of this package"),
     (["train", "--gamma", "1.5"], "gamma = 1.5 must be in [0, 1]"),
     (["train", "--learning-starts", "-1"], "learning_starts = -1 must be >= 0"),
     (["train", "--env", "max_episode_steps=0"], "max_episode_steps = 0 must be an integer >= 1"),
@@ -89,7 +90,8 @@ def test_every_train_config_field_has_an_option_with_its_docstring_and_a_readme_
         assert re.search(row, readme, re.MULTILINE), f"{option} ({default}) not in rl/README.md"
 
 
-_VALUES = {int: st.integers(1, 10**6), float: st.floats(0.0, 1.0).filter(lambda v: v > 0)}
+_VALUES = {int: st.integers(1, 10**6), float: st.floats(0.0, 1.0).filter(lambda v: v > 0),
+           str: st.sampled_from(ENV_IDS)}
 
 
 @given(st.fixed_dictionaries({}, optional={
@@ -99,7 +101,7 @@ _VALUES = {int: st.integers(1, 10**6), float: st.floats(0.0, 1.0).filter(lambda 
                     st.integers(1, 100)))
 def test_the_options_given_make_the_configuration_the_others_keep_their_defaults(values, env):
     argv = [arg for name, value in values.items()
-            for arg in (f"--{name.replace('_', '-')}", repr(value))]
+            for arg in (f"--{name.replace('_', '-')}", value if isinstance(value, str) else repr(value))]
     argv += [arg for key, value in env.items() for arg in ("--env", f"{key}={value}")]
     args = cli.build_parser().parse_args(["train", *argv])
     assert TrainConfig(**cli.given_config(args)) == TrainConfig(**values, env_kwargs=env)

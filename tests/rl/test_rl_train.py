@@ -17,6 +17,7 @@ from rl_fixtures import TINY_ENV, diverging_scenario
 
 from nacpg_cosim.rl import LITERAL_READING
 from nacpg_cosim.rl.config import RunError, TrainConfig
+from nacpg_cosim.rl.evaluate import evaluate_run
 from nacpg_cosim.rl.factory import make_vec_env
 from nacpg_cosim.rl.train import make_agent, train
 
@@ -146,11 +147,32 @@ def test_training_curves_and_gaits_are_those_of_the_code_before_the_change(case,
 def test_a_config_json_of_before_the_time_limit_wrapper_loads_and_a_bad_one_is_named(tmp_path):
     path = tmp_path / "config.json"
     path.write_text(json.dumps({"episodes": 3, "env_kwargs": {"max_actions": 7}}))
-    assert TrainConfig.load(path) == TrainConfig(episodes=3, env_kwargs={"max_episode_steps": 7})
+    assert TrainConfig.load(path) == TrainConfig(episodes=3, env_kwargs={"max_episode_steps": 7},
+                                                 env_id="nacpg/FishSwim-v0")
     path.write_text(json.dumps({"env_kwargs": {"reset_to": "best"}, "gamma": 2.0}))
     with pytest.raises(RunError, match="config.json: gamma = 2.0 must be in .0, 1.; unknown env "
                                        "argument 'reset_to'"):
         TrainConfig.load(path)
+
+
+def test_a_run_folder_keeps_its_env_and_one_of_before_env_id_loads_as_v0(fmu_dir, tmp_path):
+    """v0 and v1 reward the same gait differently: a run's evaluation uses its own env's reward."""
+    config = tiny_config(fmu_dir, episodes=1, checkpoint_every=1, env_id="nacpg/FishSwim-v0")
+    run_dir = train(config, tmp_path / "run").run_dir
+    assert TrainConfig.load(run_dir / "config.json").env_id == "nacpg/FishSwim-v0"
+    v0_reward = evaluate_run(run_dir, animation=False)[0][0].reward
+    fields = json.loads((run_dir / "config.json").read_text())
+    (run_dir / "config.json").write_text(json.dumps({**fields, "env_id": "nacpg/FishSwim-v1"}))
+    v1_reward = evaluate_run(run_dir, animation=False)[0][0].reward
+    del fields["env_id"]
+    (run_dir / "config.json").write_text(json.dumps(fields))
+    assert evaluate_run(run_dir, animation=False)[0][0].reward == v0_reward
+    assert v0_reward == pytest.approx(200 * 0.300**2 - 100 * 0.125, abs=1.0)  # raw, world frame
+    assert v1_reward < v0_reward - 5  # the paper scale: the initial gait's sway costs 24
+    (run_dir / "config.json").write_text(json.dumps({**fields, "env_id": "CartPole-v1"}))
+    with pytest.raises(RunError, match="env_id = 'CartPole-v1' is not an env of this package; "
+                                       "known: nacpg/FishSwim-v0, nacpg/FishSwim-v1"):
+        TrainConfig.load(run_dir / "config.json")
 
 
 def test_training_goes_on_through_cosimulation_failures(fmu_dir, tmp_path):
