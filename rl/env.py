@@ -275,6 +275,16 @@ class NacpgFishEnv(gym.Env):
         return self._initial.copy()
 
     @property
+    def swing_frame(self) -> str:
+        """Where the reward's V_range is read: ``"head"`` or ``"world"``."""
+        return self._swing_frame
+
+    @property
+    def swing_point_offset(self) -> float:
+        """Where on the head's axis, ahead of its centre of mass [m]."""
+        return self._swing_point_offset
+
+    @property
     def prior(self) -> bool:
         """Whether actions keep the paper's prior rule (``nacpg_cosim.rl.prior``)."""
         return self._prior

@@ -18,7 +18,7 @@ from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.fish.outline import BodyGeometry
 from nacpg_cosim.rl.checkpoint import CHECKPOINT
 from nacpg_cosim.rl.config import RunError, TrainConfig
-from nacpg_cosim.rl.env import NOOP, SWING_POINT_OFFSET, NacpgFishEnv
+from nacpg_cosim.rl.env import NOOP, NacpgFishEnv
 from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
@@ -57,8 +57,7 @@ def evaluate_gaits(gaits: dict[str, np.ndarray], config: TrainConfig,
                    animation: Path | None = None) -> list[GaitEvaluation]:
     """Swim each gait [rad] from rest and measure it long after the start, with the run's reward;
     with ``animation``, write there a GIF of the gaits swimming side by side (:func:`animate_gaits`)."""
-    env_kwargs = config.env_kwargs
-    env = make_env(env_kwargs, env_id=config.env_id, warmup_time=EVALUATION_WARMUP,
+    env = make_env(config.env_kwargs, env_id=config.env_id, warmup_time=EVALUATION_WARMUP,
                    measure_periods=EVALUATION_PERIODS)
     try:
         evaluations = []
@@ -69,25 +68,27 @@ def evaluate_gaits(gaits: dict[str, np.ndarray], config: TrainConfig,
                 name, parameters_by_name(info["parameters"]), info["speed"],
                 info["lateral_swing"], info["reward"], recorded["time"], recorded["u"], recorded))
         if animation is not None:
-            swim = env.unwrapped.swim
-            animate_gaits(evaluations, swim.value, swim.period,
-                          env_kwargs.get("swing_point_offset", SWING_POINT_OFFSET), animation)
+            fish = env.unwrapped
+            animate_gaits(evaluations, fish.swim.value, fish.swim.period, fish.swing_point_offset,
+                          fish.swing_frame, animation)
         return evaluations
     finally:
         env.close()
 
 
 def animate_gaits(evaluations: list[GaitEvaluation], fish_value: Callable[[str], float], period: float,
-                  swing_point_offset: float, path: Path) -> Path:
+                  swing_point_offset: float, swing_frame: str, path: Path) -> Path:
     """A GIF of the evaluated gaits swimming side by side from rest, at real time, each caption
-    with the time, the speed and V_range over the last gait period as the gait settles.
+    with the time, the speed and the swing the reward reads (``swing_frame`` at
+    ``swing_point_offset``) over the last gait period as the gait settles.
 
     ``fish_value`` gives the fish FMU's parameters by name (its body's lengths and widths).
     """
     geometry = BodyGeometry.from_scalars(fish_value)
     swims = [fish_animation.Swim.from_arrays(e.recorded["time"], e.recorded, geometry, name=e.name)
              for e in evaluations]
-    frames = fish_animation.swim_frames(swims, speed_window=period, swing_point_offset=swing_point_offset)
+    frames = fish_animation.swim_frames(swims, speed_window=period, swing_point_offset=swing_point_offset,
+                                        swing_frame=swing_frame)
     return fish_animation.write_gif(path, frames)
 
 

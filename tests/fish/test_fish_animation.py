@@ -94,6 +94,13 @@ def test_captions_use_the_metrics_over_the_last_window(initial_swim):
                                               initial_swim.psi[window], *initial_swim.velocity[window].T,
                                               1.0, t[last - 100])
     assert swings[-1] == pytest.approx(expected, rel=1e-12) and 0.05 < expected < 0.3
+    sways = animation.trailing_lateral_swing(initial_swim, rows, 1.0, frame="head")
+    sway = metrics.velocity_swing(t[window], initial_swim.x[window], initial_swim.y[window],
+                                  initial_swim.psi[window], *initial_swim.velocity[window].T, 1.0,
+                                  t[last - 100], frame="head")
+    assert sways[-1] == pytest.approx(sway, rel=1e-12) and sway < 0.9 * expected  # 0.095 vs 0.125 in the env
+    with pytest.raises(ValueError, match="unknown swing frame 'body'"):
+        animation.trailing_lateral_swing(initial_swim, rows, 1.0, frame="body")
     time = np.linspace(0.0, 2.0, 201)
     speed = animation.trailing_speed(time, 0.3 * time, 0.4 * time, np.array([0, 50, 200]), 1.0)
     np.testing.assert_allclose(speed, [0.0, 0.5, 0.5], rtol=1e-12)

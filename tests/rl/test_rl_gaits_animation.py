@@ -6,10 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from PIL import Image
-from rl_fixtures import env_args
+from rl_fixtures import TINY_ENV, env_args
 
+from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.rl import cli
-from nacpg_cosim.rl.evaluate import EVALUATION_PERIODS, EVALUATION_WARMUP
+from nacpg_cosim.rl.config import TrainConfig
+from nacpg_cosim.rl.evaluate import EVALUATION_PERIODS, EVALUATION_WARMUP, evaluate_gaits
+from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
+
+swim_frames = fish_animation.swim_frames
 
 pytestmark = pytest.mark.integration
 
@@ -32,3 +37,19 @@ def test_evaluate_writes_the_gaits_side_by_side(fmu_dir, tmp_path):
     # Both start from rest, straight, in the same place: the same picture (bar the separator).
     assert np.count_nonzero(left[:, 1:] != right[:, 1:]) == 0
     assert last.std() > 0
+
+
+@pytest.mark.parametrize("env_id, frame", [("nacpg/FishSwim-v1", "head"), ("nacpg/FishSwim-v0", "world")])
+def test_the_captions_read_the_swing_of_the_runs_reward(env_id, frame, fmu_dir, tmp_path, monkeypatch):
+    """v1 rewards head-frame sway, v0 world-frame swing: gaits.gif says the one its run used."""
+    drawn = []
+
+    def recording(swims, **options):
+        drawn.append(options)
+        return swim_frames(swims[:1], **options)[:2]
+
+    monkeypatch.setattr(fish_animation, "swim_frames", recording)
+    config = TrainConfig(env_id=env_id, env_kwargs={**TINY_ENV, "fmu_dir": str(fmu_dir)})
+    evaluate_gaits({"initial": np.array(PAPER_INITIAL_GAIT)}, config, animation=tmp_path / "gaits.gif")
+    assert drawn == [{"speed_window": 1.0, "swing_point_offset": 0.0, "swing_frame": frame}]
+    assert (tmp_path / "gaits.gif").stat().st_size > 0

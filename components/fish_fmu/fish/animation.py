@@ -186,9 +186,12 @@ def trailing_speed(time: np.ndarray, x: np.ndarray, y: np.ndarray, rows: np.ndar
 
 
 def trailing_lateral_swing(swim: Swim, rows: np.ndarray, period: float,
-                           point_offset: float = 0.0) -> np.ndarray:
-    """V_range (:func:`fish.metrics.lateral_velocity_swing`) over the period that ends at each of
-    ``rows``, NaN before a whole period was swum or while the head has not moved [m/s]."""
+                           point_offset: float = 0.0, frame: str = "world") -> np.ndarray:
+    """V_range in ``frame`` (:func:`fish.metrics.velocity_swing`: ``"world"`` perpendicular to the
+    mean path, ``"head"`` across the head's axis) over the period that ends at each of ``rows``,
+    NaN before a whole period was swum or while the head has not moved [m/s]."""
+    if frame not in metrics.SWING_FRAMES:
+        raise ValueError(f"unknown swing frame {frame!r}; known: {list(metrics.SWING_FRAMES)}")
     time = swim.time
     swings = np.full(len(rows), np.nan)
     for i, row in enumerate(rows):
@@ -197,9 +200,9 @@ def trailing_lateral_swing(swim: Swim, rows: np.ndarray, period: float,
             continue
         window = slice(first, row + 1)
         try:
-            swings[i] = metrics.lateral_velocity_swing(
+            swings[i] = metrics.velocity_swing(
                 time[window], swim.x[window], swim.y[window], swim.psi[window], *swim.velocity[window].T,
-                period, time[first], point_offset)
+                period, time[first], frame, point_offset)
         except ValueError:  # the head did not move
             pass
     return swings
@@ -343,32 +346,39 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
 
 
 def swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
-                swing_point_offset: float = 0.0) -> list[Image.Image]:
+                swing_point_offset: float = 0.0, swing_frame: str = "world") -> list[Image.Image]:
     """The frames of one swim, or of several side by side at the same times (as many frames as
     the shortest lasts). Each caption gives the swim's name, the time, its speed over the last
     ``speed_window`` seconds (pass the gait period to average the wiggle out) and, for a swim
-    with velocities, its V_range over that window taken ``swing_point_offset`` metres ahead of
-    the head's centre of mass (see :func:`fish.metrics.head_point_offset`)."""
+    with velocities, its V_range over that window in ``swing_frame`` (``"world"``: "V_range";
+    ``"head"``: "head sway", as the head's IMU reads it) taken ``swing_point_offset`` metres
+    ahead of the head's centre of mass (see :func:`fish.metrics.head_point_offset`)."""
     swims = [swims] if isinstance(swims, Swim) else list(swims)
     count = min(len(frame_rows(swim.time, fps)) for swim in swims)
     views, captions = [], []
     for swim in swims:
         rows = frame_rows(swim.time, fps)[:count]
         views.append(SwimView(swim, rows, camera_window=speed_window))
-        captions.append(_caption(swim, rows, speed_window, swing_point_offset))
+        captions.append(_caption(swim, rows, speed_window, swing_point_offset, swing_frame))
     return render_frames(views, captions, caption_lines=2)
 
 
-def _caption(swim: Swim, rows: np.ndarray, window: float, swing_point_offset: float) -> Caption:
+SWING_CAPTIONS = {"world": "V_range", "head": "head sway"}
+"""How a caption names the swing of each frame."""
+
+
+def _caption(swim: Swim, rows: np.ndarray, window: float, swing_point_offset: float,
+             swing_frame: str) -> Caption:
     speed = trailing_speed(swim.time, swim.x, swim.y, rows, window)
     swing = (None if swim.velocity is None
-             else trailing_lateral_swing(swim, rows, window, swing_point_offset))
+             else trailing_lateral_swing(swim, rows, window, swing_point_offset, swing_frame))
     label = f"{swim.name}   " if swim.name else ""
+    swing_name = SWING_CAPTIONS[swing_frame]
 
     def caption(frame: int) -> list[str]:
         second = f"speed {speed[frame]:.3f} m/s"
         if swing is not None:
-            second += "   V_range " + ("-" if np.isnan(swing[frame]) else f"{swing[frame]:.3f} m/s")
+            second += f"   {swing_name} " + ("-" if np.isnan(swing[frame]) else f"{swing[frame]:.3f} m/s")
         return [f"{label}t = {swim.time[rows[frame]]:5.2f} s", second]
 
     return caption
