@@ -3,7 +3,7 @@
 Prints, from one run of this script, for each flavour of the FMUs (``--flavour``: the native C
 FMUs of the default scenario, the pythonfmu ones, or both, pythonfmu first):
 
-* the wall time of the default training (60 episodes of 30 actions; goal: at most 5 minutes
+* the wall time of the default training (180 episodes of 30 actions; goal: at most 5 minutes
   on this 2-core machine), its env steps per second, and the co-simulation's real-time factor
   and share of the wall time;
 * the env alone under random actions: steps per second;
@@ -17,7 +17,7 @@ in which every worker loads its env), their speed-up, and that the results are e
 pythonfmu flavour runs the env on a copy of its default scenario
 (``nacpg_cosim.rl.swim.DEFAULT_SCENARIO``) whose components name ``python/NACPG`` and ``python/RoboticFish``.
 
-Not a timed test: ``python benchmarks/bench_rl.py [--flavour native|python|both] [--episodes 60]
+Not a timed test: ``python benchmarks/bench_rl.py [--flavour native|python|both] [--episodes 180]
 [--n-envs 2] [--engine-workers 2 [--baseline-budget 7627]]``.
 """
 
@@ -125,7 +125,7 @@ def bench_baselines(env_kwargs: dict, budget: float, workers: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--flavour", choices=("native", "python", "both"), default="both")
-    parser.add_argument("--episodes", type=int, default=60)
+    parser.add_argument("--episodes", type=int, default=TrainConfig().episodes)
     parser.add_argument("--n-envs", type=int, default=1,
                         help="also train over this many SubprocVecEnv workers (> 1)")
     parser.add_argument("--env-steps", type=int, default=300)

@@ -68,6 +68,8 @@ VARIANTS = {"head width -10 %": {"head.width": 0.9 * HEAD_WIDTH},
             "head mass +10 %": {"head.mass": 1.1 * HEAD_MASS},
             "fin area -20 %": {"fin.area": 0.8 * FIN_AREA},
             "fin area +20 %": {"fin.area": 1.2 * FIN_AREA}}
+PAPER_EPISODES = 60
+"""The paper's training, the searches' budget (the default DQN now trains longer: rl/config.py)."""
 BEGIN, END = "<!-- fig9_landscape.py: begin -->", "<!-- fig9_landscape.py: end -->"
 
 
@@ -323,7 +325,7 @@ def main() -> None:
     parser.add_argument("--variant-samples", type=int, default=2000)
     parser.add_argument("--variant-refine", type=int, default=500)
     parser.add_argument("--budget", type=float, default=None,
-                        help="simulated s per search (default: the default DQN training's, 60 episodes)")
+                        help="simulated s per search (default: a DQN training of the paper's 60 episodes)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--gait", action="append", default=[], metavar="LABEL=FILE",
@@ -332,7 +334,7 @@ def main() -> None:
     parser.add_argument("--docs", type=Path, default=REPO / "docs")
     args = parser.parse_args()
     if args.budget is None:
-        args.budget = nominal_training_budget(TrainConfig())
+        args.budget = nominal_training_budget(TrainConfig(episodes=PAPER_EPISODES))
     extra = {}
     for item in args.gait:
         label, _, file = item.partition("=")

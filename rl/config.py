@@ -38,8 +38,8 @@ class TrainConfig:
 
     env_id: str = "nacpg/FishSwim-v1"
     """The registered env: nacpg/FishSwim-v1 (the paper reading) or nacpg/FishSwim-v0 (the literal one)."""
-    episodes: int = 60
-    """Episodes to train (the paper's 60)."""
+    episodes: int = 180
+    """Episodes to train: three times the paper's 60, which this fish's training has not converged by."""
     seed: int = 0
     """Seeds python, numpy, torch and the env: the same seed gives the same curve."""
     hidden_layers: int = 5
