@@ -9,6 +9,7 @@ agent (a training run folder):
 * ``online``: the best reward of the swim's 30 actions (``cpg-rl optimize --actions 30 --fish
   ... --gradient-steps N``, epsilon 0): with N = 0 the agent as trained, greedy; with N >= 1 it
   learns as it swims, N gradient steps after each action;
+* ``last``: the reward of the gait the swim ends on (where a fish tuned online is left);
 * ``CMA-ES``: the best reward CMA-ES finds on that fish for the default training's simulated
   seconds (``cpg-rl baseline --method cma --env fish_values=...``);
 * ``of the gain``: (online - start) / (CMA-ES - start), the goal being at least one half; and
@@ -64,8 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     config, _ = load_run(args.runs[0])
     budget = nominal_training_budget(config)
     print(f"| fish | agent | gradient steps per action | start | online, best of {args.actions} actions "
-          f"| CMA-ES ({budget:g} s) | of the gain | from the initial gait (its reward) |")
-    print("|---|---|---|---|---|---|---|---|")
+          f"| last | CMA-ES ({budget:g} s) | of the gain | from the initial gait (its reward) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     with Engine(workers=args.workers) as engine:
         for name, fish_values in FISH.items():
             fish_config, _ = load_run(args.runs[0])
@@ -79,8 +80,8 @@ def main(argv: list[str] | None = None) -> int:
                     gain = (online - start) / (retuned - start)
                     overall = (online - initial) / (retuned - initial)
                     print(f"| {name} | {run.name} | {gradient_steps} | {start:.2f} | {online:.2f} "
-                          f"| {retuned:.2f} | {100 * gain:.0f} % | {100 * overall:.0f} % ({initial:.2f}) |",
-                          flush=True)
+                          f"| {rows[-1]['reward']:.2f} | {retuned:.2f} | {100 * gain:.0f} % "
+                          f"| {100 * overall:.0f} % ({initial:.2f}) |", flush=True)
     return 0
 
 

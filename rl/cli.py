@@ -164,7 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
     evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR")
 
-    optimize = commands.add_parser("optimize", help="the greedy agent tunes, learning, during one long swim")
+    optimize = commands.add_parser("optimize", help="the greedy agent tunes during one long swim, "
+                                                    "learning with --gradient-steps")
     optimize.add_argument("--agent", type=Path, required=True, metavar="RUN_DIR")
     optimize.add_argument("--actions", type=_positive_int, default=60,
                           help="actions in the swim (default 60)")
@@ -172,10 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
                           metavar="NAME=VALUE",
                           help="a start value of the fish, SI (repeatable), e.g. head.mass=1.69 for "
                                "a 20%% heavier head: tune online on a changed fish")
-    optimize.add_argument("--gradient-steps", type=_non_negative_int, default=1, metavar="N",
-                          help="gradient steps of the agent after each action, on the training's replay "
-                               "buffer and the swim's transitions (default 1, as in training; 0: the "
-                               "network stays as trained)")
+    optimize.add_argument("--gradient-steps", type=_non_negative_int, default=0, metavar="N",
+                          help="learn as the fish swims (the paper's online learning): N gradient steps "
+                               "of the agent after each action, on the training's replay buffer and the "
+                               "swim's transitions (1 is training's rate); default 0, the network as "
+                               "trained (learning measured no better, docs/fig9.md)")
 
     baseline = commands.add_parser("baseline", help="random search, CMA-ES and Powell, same reward")
     baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all")

@@ -180,7 +180,7 @@ def learn_online(model: DQN, observation: np.ndarray, action: int, reward: float
 
 
 def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] | None = None,
-                    gradient_steps: int = 1) -> list[dict]:
+                    gradient_steps: int = 0) -> list[dict]:
     """The trained agent tunes the gait during one swim of ``actions`` actions that starts on
     the run's best gait; rows go to optimize.csv. It acts greedily (epsilon = 0,
     :func:`greedy_moving_action`) and, with ``gradient_steps`` >= 1, learns as it swims (the

@@ -97,3 +97,13 @@ def test_the_gradient_steps_option_takes_any_non_negative_integer(steps):
     else:
         with pytest.raises(SystemExit):
             parser.parse_args(argv)
+
+
+def test_cpg_rl_optimize_learns_only_when_asked(trained_run, capsys):
+    assert cli.main(["optimize", "--agent", str(trained_run), "--actions", "3", "--gradient-steps", "2"]) == 0
+    learned = DQN.load(trained_run / "optimize_model.zip", device="cpu")
+    trained = DQN.load(trained_run / CHECKPOINT / "model.zip", device="cpu")
+    assert learned._n_updates == trained._n_updates + 3 * 2
+    assert cli.main(["optimize", "--agent", str(trained_run), "--actions", "3"]) == 0  # default: as trained
+    assert not (trained_run / "optimize_model.zip").exists()
+    assert "3 actions" in capsys.readouterr().out
