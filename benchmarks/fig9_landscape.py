@@ -46,7 +46,7 @@ from nacpg_cosim.orchestration.sweep import pareto_front
 from nacpg_cosim.rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine
-from nacpg_cosim.rl.prior import AMPLITUDES, sample_prior_gaits
+from nacpg_cosim.rl.prior import AMPLITUDES, project_to_prior, sample_prior_gaits
 from nacpg_cosim.rl.reward import PAPER_SPEED_GAIN, PAPER_SWING_CHANGE, GaitReward
 from nacpg_cosim.rl.swim import GAIT_VARIABLES, PAPER_INITIAL_GAIT, SwingDefinition
 
@@ -68,14 +68,14 @@ VARIANTS = {"head width -10 %": {"head.width": 0.9 * HEAD_WIDTH},
             "head mass +10 %": {"head.mass": 1.1 * HEAD_MASS},
             "fin area -20 %": {"fin.area": 0.8 * FIN_AREA},
             "fin area +20 %": {"fin.area": 1.2 * FIN_AREA}}
+PAPER_EPISODES = 60
+"""The paper's training, the searches' budget (the default DQN now trains longer: rl/config.py)."""
 BEGIN, END = "<!-- fig9_landscape.py: begin -->", "<!-- fig9_landscape.py: end -->"
 
 
 def project(gait: np.ndarray) -> np.ndarray:
     """Into the paper's search space: the box, amplitudes sorted head to tail."""
-    gait = np.clip(gait, LOW, HIGH)
-    gait[:AMPLITUDES] = np.sort(gait[:AMPLITUDES])
-    return gait
+    return project_to_prior(gait, LOW, HIGH)
 
 
 def rewards(initial: np.ndarray) -> list[tuple[GaitReward, GaitReward]]:
@@ -325,7 +325,7 @@ def main() -> None:
     parser.add_argument("--variant-samples", type=int, default=2000)
     parser.add_argument("--variant-refine", type=int, default=500)
     parser.add_argument("--budget", type=float, default=None,
-                        help="simulated s per search (default: the default DQN training's, 60 episodes)")
+                        help="simulated s per search (default: a DQN training of the paper's 60 episodes)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--gait", action="append", default=[], metavar="LABEL=FILE",
@@ -334,7 +334,7 @@ def main() -> None:
     parser.add_argument("--docs", type=Path, default=REPO / "docs")
     args = parser.parse_args()
     if args.budget is None:
-        args.budget = nominal_training_budget(TrainConfig())
+        args.budget = nominal_training_budget(TrainConfig(episodes=PAPER_EPISODES))
     extra = {}
     for item in args.gait:
         label, _, file = item.partition("=")

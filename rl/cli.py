@@ -55,6 +55,13 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _non_negative_int(text: str) -> int:
+    value = _integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 0")
+    return value
+
+
 def _positive_float(text: str) -> float:
     value = _number(text)
     if not value > 0:
@@ -74,7 +81,7 @@ def _fish_value(text: str) -> tuple[str, float]:
                                          "e.g. head.mass=1.69") from None
 
 
-def _seed_list(text: str) -> list[int]:
+def seed_list(text: str) -> list[int]:
     """``0-4`` (a range, both ends in), ``0,2,5``, or both: ``0-2,7``."""
     seeds = []
     try:
@@ -119,7 +126,7 @@ def _add_config_options(parser: argparse.ArgumentParser) -> None:
                                      f"keys: {', '.join(env_arguments())}")
         else:
             parser.add_argument(config_option(field), dest=field.name,
-                                type={int: _integer, float: _number}[types[field.name]],
+                                type={int: _integer, float: _number, str: str}[types[field.name]],
                                 metavar=field.name.upper(),
                                 help=f"{help_text} Default {getattr(defaults, field.name)}.")
 
@@ -142,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = commands.add_parser("train", help="train the DQN (Fig. 9(a))")
     _add_config_options(train)
-    train.add_argument("--seeds", type=_seed_list, metavar="LIST",
+    train.add_argument("--seeds", type=seed_list, metavar="LIST",
                        help="one training per seed on the engine, e.g. 0-4 or 0,2,5: run folders "
                             "OUT/seed-S, OUT/seeds.csv, seeds.json, training_curves.png")
     train.add_argument("--out", type=Path, help="run folder (default results/dqn-seed<S>; with "
@@ -157,7 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
     evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR")
 
-    optimize = commands.add_parser("optimize", help="greedy agent tunes during one long swim")
+    optimize = commands.add_parser("optimize", help="the greedy agent tunes during one long swim, "
+                                                    "learning with --gradient-steps")
     optimize.add_argument("--agent", type=Path, required=True, metavar="RUN_DIR")
     optimize.add_argument("--actions", type=_positive_int, default=60,
                           help="actions in the swim (default 60)")
@@ -165,6 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
                           metavar="NAME=VALUE",
                           help="a start value of the fish, SI (repeatable), e.g. head.mass=1.69 for "
                                "a 20%% heavier head: tune online on a changed fish")
+    optimize.add_argument("--gradient-steps", type=_non_negative_int, default=0, metavar="N",
+                          help="learn as the fish swims (the paper's online learning): N gradient steps "
+                               "of the agent after each action, on the training's replay buffer and the "
+                               "swim's transitions (1 is training's rate); default 0, the network as "
+                               "trained (learning measured no better, docs/fig9.md)")
 
     baseline = commands.add_parser("baseline", help="random search, CMA-ES and Powell, same reward")
     baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all")
@@ -242,7 +255,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _optimize(args: argparse.Namespace) -> int:
     from nacpg_cosim.rl.evaluate import optimize_online, summarise_rows
 
-    rows = optimize_online(args.agent, args.actions, dict(args.fish))
+    rows = optimize_online(args.agent, args.actions, dict(args.fish), args.gradient_steps)
     print(summarise_rows(rows))
     print(f"-> {args.agent / 'optimize.csv'}")
     return 0
@@ -253,7 +266,7 @@ def _baseline(args: argparse.Namespace) -> int:
     from nacpg_cosim.rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
     from nacpg_cosim.rl.checkpoint import load_state
     from nacpg_cosim.rl.evaluate import evaluate_gaits, format_table, load_run
-    from nacpg_cosim.rl.factory import check_env_kwargs
+    from nacpg_cosim.rl.factory import check_env
     from nacpg_cosim.rl.gait import gait_from_names
     from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
@@ -267,7 +280,7 @@ def _baseline(args: argparse.Namespace) -> int:
     else:
         config = TrainConfig(env_kwargs=dict(args.env))
         config.validate()
-        check_env_kwargs(config.env_kwargs)
+        check_env(config)
         run_budget = nominal_training_budget(config)
     budget = args.budget or args.budget_factor * run_budget
     methods = METHODS if args.method == "all" else (args.method,)
@@ -283,7 +296,7 @@ def _baseline(args: argparse.Namespace) -> int:
                   f"reward {result.best_reward:.3f}")
             gaits[method] = result.best_parameters
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
-    evaluations = evaluate_gaits({"initial": initial, **gaits}, config.env_kwargs)
+    evaluations = evaluate_gaits({"initial": initial, **gaits}, config)
     print(format_table(evaluations))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "baseline.json").write_text(json.dumps({

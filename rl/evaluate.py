@@ -1,4 +1,5 @@
-"""After training: compare the initial and optimised gaits (Fig. 9(b)), and tune online greedily."""
+"""After training: compare the initial and optimised gaits (Fig. 9(b)), and tune online, greedily,
+learning as the fish swims."""
 
 from __future__ import annotations
 
@@ -11,16 +12,19 @@ from pathlib import Path
 import numpy as np
 import torch
 from stable_baselines3 import DQN
+from stable_baselines3.common.logger import configure
 
 from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.fish.outline import BodyGeometry
 from nacpg_cosim.rl.checkpoint import CHECKPOINT
 from nacpg_cosim.rl.config import RunError, TrainConfig
-from nacpg_cosim.rl.env import NOOP, SWING_POINT_OFFSET, NacpgFishEnv
+from nacpg_cosim.rl.env import NOOP, NacpgFishEnv
 from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
 
+ONLINE_MODEL = "optimize_model.zip"
+"""The agent as ``optimize_online`` left it, learning, in the run folder."""
 EVALUATION_WARMUP = 10.0
 """A gait is evaluated from rest after this many seconds of swimming [s] ..."""
 EVALUATION_PERIODS = 10
@@ -49,11 +53,12 @@ class GaitEvaluation:
                 "lateral_swing": self.lateral_swing, "reward": self.reward}
 
 
-def evaluate_gaits(gaits: dict[str, np.ndarray], env_kwargs: dict,
+def evaluate_gaits(gaits: dict[str, np.ndarray], config: TrainConfig,
                    animation: Path | None = None) -> list[GaitEvaluation]:
     """Swim each gait [rad] from rest and measure it long after the start, with the run's reward;
     with ``animation``, write there a GIF of the gaits swimming side by side (:func:`animate_gaits`)."""
-    env = make_env(env_kwargs, warmup_time=EVALUATION_WARMUP, measure_periods=EVALUATION_PERIODS)
+    env = make_env(config.env_kwargs, env_id=config.env_id, warmup_time=EVALUATION_WARMUP,
+                   measure_periods=EVALUATION_PERIODS)
     try:
         evaluations = []
         for name, gait in gaits.items():
@@ -63,25 +68,27 @@ def evaluate_gaits(gaits: dict[str, np.ndarray], env_kwargs: dict,
                 name, parameters_by_name(info["parameters"]), info["speed"],
                 info["lateral_swing"], info["reward"], recorded["time"], recorded["u"], recorded))
         if animation is not None:
-            swim = env.unwrapped.swim
-            animate_gaits(evaluations, swim.value, swim.period,
-                          env_kwargs.get("swing_point_offset", SWING_POINT_OFFSET), animation)
+            fish = env.unwrapped
+            animate_gaits(evaluations, fish.swim.value, fish.swim.period, fish.swing_point_offset,
+                          fish.swing_frame, animation)
         return evaluations
     finally:
         env.close()
 
 
 def animate_gaits(evaluations: list[GaitEvaluation], fish_value: Callable[[str], float], period: float,
-                  swing_point_offset: float, path: Path) -> Path:
+                  swing_point_offset: float, swing_frame: str, path: Path) -> Path:
     """A GIF of the evaluated gaits swimming side by side from rest, at real time, each caption
-    with the time, the speed and V_range over the last gait period as the gait settles.
+    with the time, the speed and the swing the reward reads (``swing_frame`` at
+    ``swing_point_offset``) over the last gait period as the gait settles.
 
     ``fish_value`` gives the fish FMU's parameters by name (its body's lengths and widths).
     """
     geometry = BodyGeometry.from_scalars(fish_value)
     swims = [fish_animation.Swim.from_arrays(e.recorded["time"], e.recorded, geometry, name=e.name)
              for e in evaluations]
-    frames = fish_animation.swim_frames(swims, speed_window=period, swing_point_offset=swing_point_offset)
+    frames = fish_animation.swim_frames(swims, speed_window=period, swing_point_offset=swing_point_offset,
+                                        swing_frame=swing_frame)
     return fish_animation.write_gif(path, frames)
 
 
@@ -138,7 +145,7 @@ def evaluate_run(run_dir: Path, animation: bool = True) -> tuple[list[GaitEvalua
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
     evaluations = evaluate_gaits({"initial": np.asarray(initial),
                                   "DQN": gait_from_names(best["parameters_deg"])},
-                                 config.env_kwargs, animation=run_dir / "gaits.gif" if animation else None)
+                                 config, animation=run_dir / "gaits.gif" if animation else None)
     table = format_table(evaluations)
     (run_dir / "evaluation.json").write_text(json.dumps([e.summary() for e in evaluations],
                                                         indent=1))
@@ -156,21 +163,48 @@ def greedy_moving_action(model: DQN, observation: np.ndarray, env: NacpgFishEnv)
                 if a == NOOP or env.moves_gait(a))
 
 
-def optimize_online(run_dir: Path, actions: int,
-                    fish_values: dict[str, float] | None = None) -> list[dict]:
-    """The trained agent, greedy (epsilon = 0, :func:`greedy_moving_action`), tunes the gait
-    during one swim of ``actions`` actions that starts on the run's best gait; rows go to
-    optimize.csv. ``fish_values`` change the fish (over the run's own), e.g.
+def learn_online(model: DQN, observation: np.ndarray, action: int, reward: float,
+                 next_observation: np.ndarray, terminated: bool, gradient_steps: int) -> None:
+    """One transition of the swim into the replay buffer (in every env's column of a buffer
+    filled by several envs), then ``gradient_steps`` of DQN on the buffer, the target network
+    copied every ``target_update_interval`` transitions as in training."""
+    columns = model.replay_buffer.n_envs
+    model.replay_buffer.add(np.repeat(observation[None], columns, axis=0),
+                            np.repeat(next_observation[None], columns, axis=0),
+                            np.full((columns, 1), action), np.full(columns, reward),
+                            np.full(columns, terminated), [{}] * columns)
+    model.num_timesteps += 1
+    model.train(gradient_steps, model.batch_size)
+    if model.num_timesteps % model.target_update_interval == 0:
+        model.q_net_target.load_state_dict(model.q_net.state_dict())
+
+
+def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] | None = None,
+                    gradient_steps: int = 0) -> list[dict]:
+    """The trained agent tunes the gait during one swim of ``actions`` actions that starts on
+    the run's best gait; rows go to optimize.csv. It acts greedily (epsilon = 0,
+    :func:`greedy_moving_action`) and, with ``gradient_steps`` >= 1, learns as it swims (the
+    paper's section 4.2): each transition joins the training's replay buffer and is followed
+    by that many gradient steps (:func:`learn_online`), and the agent so learned is saved as
+    ``optimize_model.zip`` beside optimize.csv; 0 keeps the network fixed. The run's checkpoint
+    is left as it was. ``fish_values`` change the fish (over the run's own), e.g.
     ``{"head.mass": 1.69}``: the agent tunes a fish it was not trained on, with that fish's
     reward (its own paper scale)."""
+    if gradient_steps < 0:
+        raise RunError(f"gradient_steps = {gradient_steps!r} must be >= 0")
     config, best = load_run(run_dir)
-    model_path = run_dir / CHECKPOINT / "model.zip"
+    checkpoint = run_dir / CHECKPOINT
+    model_path = checkpoint / "model.zip"
     if not model_path.exists():
         raise RunError(f"{model_path}: no trained agent")
     torch.set_num_threads(1)
     model = DQN.load(model_path, device="cpu")
+    if gradient_steps:
+        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        model.set_logger(configure(None, []))
+        model.set_random_seed(config.seed)
     fish = {**config.env_kwargs.get("fish_values", {}), **(fish_values or {})}
-    env = make_env(config.env_kwargs, max_episode_steps=actions, fish_values=fish,
+    env = make_env(config.env_kwargs, env_id=config.env_id, max_episode_steps=actions, fish_values=fish,
                    initial_parameters=tuple(gait_from_names(best["parameters_deg"])))
     rows = []
     try:
@@ -180,13 +214,20 @@ def optimize_online(run_dir: Path, actions: int,
         done = False
         while not done:
             action = greedy_moving_action(model, observation, env.unwrapped)
-            observation, reward, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
+            next_observation, reward, terminated, truncated, info = env.step(action)
+            if gradient_steps:
+                learn_online(model, observation, action, reward, next_observation, terminated,
+                             gradient_steps)
+            observation, done = next_observation, terminated or truncated
             rows.append({"action": info["action"], "reward": reward, "speed": info["speed"],
                          "lateral_swing": info["lateral_swing"],
                          **parameters_by_name(info["parameters"])})
     finally:
         env.close()
+    if gradient_steps:
+        model.save(run_dir / ONLINE_MODEL)
+    else:  # the one there learned on another swim than this optimize.csv's
+        (run_dir / ONLINE_MODEL).unlink(missing_ok=True)
     with open(run_dir / "optimize.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
