@@ -259,9 +259,12 @@ def test_fish_values_change_the_fish_and_its_reference(make):
     assert info["reward_swing"] == pytest.approx(-24.0, rel=1e-9)
 
 
+@pytest.mark.filterwarnings("default::DeprecationWarning")
 def test_v0_is_the_literal_reading(fmu_dir):
-    """World-frame V_range taken raw, no floor but 0, every action taken."""
-    env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, **TINY_ENV)
+    """World-frame V_range taken raw, no floor but 0, every action taken; making it says v1 is
+    the current version."""
+    with pytest.warns(DeprecationWarning, match="nacpg/FishSwim-v0 is out of date.*`v1`"):
+        env = gym.make("nacpg/FishSwim-v0", fmu_dir=fmu_dir, **TINY_ENV)
     try:
         reward = env.unwrapped.reward_function
         assert (reward.swing_scale, reward.speed_floor) == (1.0, 0.0)
