@@ -675,6 +675,12 @@ class BinaryPort(StringPort):
             self._sizes[position] = len(data)
 
 
+def instance_logger(instance_name: str) -> logging.Logger:
+    """The Python logger an instance's FMU log messages go to (``nacpg_cosim.orchestration.fmu.<name>``),
+    the same for every instance of that name in the process."""
+    return logging.getLogger(f"{__name__}.{instance_name}")
+
+
 class FmuInstance:
     """One instantiated co-simulation slave (FMI 2.0 or 3.0), with logging on.
 
@@ -695,7 +701,7 @@ class FmuInstance:
         self.errors_logged = 0
         """How many messages the FMU has logged at Error or Fatal."""
         self._last_log_status = Fmi2Status.OK
-        self._logger = logging.getLogger(f"{__name__}.{instance_name}")
+        self._logger = instance_logger(instance_name)
         self._start_time, self._stop_time = 0.0, None
         instantiate = self._instantiate_fmi3 if self.interface is FMI3 else self._instantiate_fmi2
         try:

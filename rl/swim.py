@@ -10,6 +10,8 @@ periods with the fish package's metrics.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -23,6 +25,7 @@ from nacpg_cosim.orchestration import examples
 from nacpg_cosim.orchestration.config import load_scenario, parse_variable_ref
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.fmu import instance_logger
 from nacpg_cosim.orchestration.handles import VariableHandle
 
 GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
@@ -38,6 +41,35 @@ RECORDED_ROWS = 4096
 """Rows of the swim's recorder before it first doubles (a swim is recorded at every step)."""
 SWIM_LENGTH = 1e6
 """Stop time given to the FMUs [s]: a swim may go on for as long as its caller steps it."""
+
+
+CLAMPING = "exceeds the servo limits"
+"""What the fish's warning says when the servo limits clamp a command (once per reset)."""
+
+
+class _FirstOnly(logging.Filter):
+    """Lets the first record that says ``text`` through, marked as the only one, and no later one."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__()
+        self.text, self.seen = text, False
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if self.text not in record.getMessage():
+            return True
+        if self.seen:
+            return False
+        self.seen = True
+        record.msg, record.args = f"{record.getMessage()}; later clampings of this process are not logged", ()
+        return True
+
+
+@functools.cache
+def _log_clamping_once() -> None:
+    """The fish warns after each reset that the servo limits clamped a command; a swim resets it
+    every episode, and an optimiser's large amplitudes are clamped all the time: once per process
+    says it all (a training printed 61 of them)."""
+    instance_logger(FISH).addFilter(_FirstOnly(CLAMPING))
 
 
 @dataclass(frozen=True)
@@ -134,6 +166,7 @@ class FishSwim:
 
     def _start(self) -> Execution:
         execution = Execution.from_scenario(self._scenario, BuiltinLocator(self._fmu_dir), record=False)
+        _log_clamping_once()
         self._recorder = execution.add_recorder([f"{FISH}.{name}" for name in MEASURED],
                                                 record_every=1, capacity=RECORDED_ROWS)
         self._omega = execution.variable(f"{CPG}.omega")

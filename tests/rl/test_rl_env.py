@@ -4,6 +4,7 @@ default env, the literal reading as v0, and the reset to the best gait (a wrappe
 
 from __future__ import annotations
 
+import logging
 import math
 import warnings
 
@@ -15,10 +16,12 @@ from rl_fixtures import TINY_ENV, deg, diverging_scenario
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from nacpg_cosim import rl  # noqa: F401  (registers the env)
+from nacpg_cosim.orchestration.fmu import instance_logger
 from nacpg_cosim.rl import LITERAL_READING
+from nacpg_cosim.rl import swim as swim_module
 from nacpg_cosim.rl.env import NOOP, NacpgFishEnv, action_meaning
 from nacpg_cosim.rl.reward import PAPER_INITIAL_SWING
-from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, GaitMeasurement
+from nacpg_cosim.rl.swim import FISH, PAPER_INITIAL_GAIT, GaitMeasurement
 from nacpg_cosim.rl.wrappers import ResetToBestGait
 
 pytestmark = pytest.mark.integration
@@ -300,3 +303,18 @@ def test_a_failure_during_the_warm_up_ends_the_next_step(make, tmp_path):
         assert truncated and not terminated and reward == 0.0
         assert "diverges" in info["cosim_error"]
         assert env.unwrapped.cosim_failures == episode
+
+
+def test_the_fishs_servo_clamping_is_logged_once_per_process(swim, caplog, monkeypatch):
+    """The fish warns after every reset that a command was clamped; a swim resets it every
+    episode, so it passes the first warning on, saying so, and no later one."""
+    (once,) = [f for f in instance_logger(FISH).filters if isinstance(f, swim_module._FirstOnly)]
+    monkeypatch.setattr(once, "seen", False)
+    caplog.set_level(logging.WARNING)
+    for _ in range(3):
+        swim.restart(np.radians([60, 60, 60, 60, 10, 40, 60]))  # clamped by the summed-angle limit
+        swim.swim(1.0)
+    clamped = [r.getMessage() for r in caplog.records if swim_module.CLAMPING in r.getMessage()]
+    assert len(clamped) == 1 and clamped[0].endswith("later clampings of this process are not logged")
+    instance_logger(FISH).warning("theta_cmd = [2] rad is not finite")  # other messages pass
+    assert caplog.records[-1].getMessage() == "theta_cmd = [2] rad is not finite"
