@@ -55,9 +55,17 @@ def _build(args: argparse.Namespace) -> int:
     except RuntimeError as error:  # a compiler or pythonfmu failed; its output says why
         print(f"orchestrate build: {error}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as error:
+        return _cannot_write("build", args.out, error)
     for fmu in built:
         print(fmu)
     return EXIT_OK
+
+
+def _cannot_write(command: str, path: str | Path, error: OSError) -> int:
+    """Report that ``command`` cannot write ``path`` (an option's folder or file: a usage problem)."""
+    print(f"orchestrate {command}: cannot write {path}: {error.strerror or error}", file=sys.stderr)
+    return EXIT_INVALID
 
 
 def _print_problems(error: ConfigError) -> int:
@@ -272,6 +280,11 @@ def _define_sweep(args: argparse.Namespace):
         problems += error.problems
     finally:
         system.close()
+    if not problems:  # the last check: nothing is written while another problem stands
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            problems.append(Problem(f"the sweep's folder {folder} cannot be written: {error.strerror or error}"))
     if problems:
         raise ConfigError(list(dict.fromkeys(problems)), str(args.scenario))
     return sweep, folder
@@ -353,6 +366,8 @@ def _export_ssp(args: argparse.Namespace) -> int:
             print(f"orchestrate export-ssp: warning: {warning}", file=sys.stderr)
     except ConfigError as error:
         return _print_problems(error)
+    except OSError as error:
+        return _cannot_write("export-ssp", args.out, error)
     finally:
         system.close()
     print(args.out)
@@ -373,8 +388,11 @@ def _example(args: argparse.Namespace) -> int:
     if target.exists():
         print(f"orchestrate example: {target} exists; remove it or copy elsewhere with --out", file=sys.stderr)
         return EXIT_INVALID
-    target.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(source, target)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(source, target)
+    except OSError as error:
+        return _cannot_write("example", target, error)
     print(target)
     return EXIT_OK
 

@@ -243,6 +243,24 @@ def test_example_lists_the_shipped_scenarios_and_copies_one(tmp_path, capsys):
     assert "no example scenario 'fig99'; known: fig2c-hopf" in capsys.readouterr().err
 
 
+def test_an_output_path_inside_a_file_is_refused_naming_it(tmp_path, fixture_fmus, capsys):
+    """build, example, export-ssp and sweep exit 2 naming the path they cannot write, no traceback,
+    and leave the file in the way as it was."""
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    blocker = tmp_path / "file"
+    blocker.write_text("mine\n")
+    commands = {"build": ["build", "--out", str(blocker), "NACPG"],
+                "example": ["example", "paper-initial-gait", "--out", str(blocker)],
+                "export-ssp": ["export-ssp", str(scenario), str(blocker / "s.ssp")]}
+    for command, argv in commands.items():
+        assert cli.main(argv) == 2, command
+        assert f"orchestrate {command}: cannot write {blocker}" in capsys.readouterr().err
+    sweep = blocker / "sweep"
+    assert cli.main(["sweep", str(scenario), "--vary", "src.amplitude=0.1..0.5:2", "--out", str(sweep)]) == 2
+    assert f"s.yaml: the sweep's folder {sweep} cannot be written: Not a directory" in capsys.readouterr().err
+    assert blocker.read_text() == "mine\n"
+
+
 @pytest.mark.parametrize("command", ["orchestrate", "cpg-rl"])
 def test_version(command):
     result = subprocess.run([str(Path(sys.executable).with_name(command)), "--version"],
