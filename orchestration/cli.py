@@ -291,16 +291,14 @@ def _define_sweep(args: argparse.Namespace):
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from nacpg_cosim.orchestration.engine import Engine
+    from nacpg_cosim.orchestration.engine import Engine, set_dask_logging
     from nacpg_cosim.orchestration.sweep import run_sweep, write_figures
 
     try:
         sweep, folder = _define_sweep(args)
     except ConfigError as error:
         return _print_problems(error)
-    import distributed  # its import sets its loggers' levels: quieter after it, unless -v
-
-    logging.getLogger(distributed.__name__).setLevel(logging.INFO if args.verbose else logging.WARNING)
+    set_dask_logging(args.verbose)
     warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)  # the dashboard's: unused
     try:
         engine = Engine(args.workers, args.scheduler)

@@ -16,6 +16,7 @@ a caller that can say what such a task gives (:meth:`Engine.map`'s ``lost``) goe
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
@@ -35,6 +36,14 @@ def worker_cache(key: Any, make: Callable[[], Result]) -> Result:
     if key not in _CACHE:
         _CACHE[key] = make()
     return _CACHE[key]
+
+
+def set_dask_logging(verbose: bool) -> None:
+    """Show Dask's INFO log (its cluster's every start and stop) only when ``verbose``. Dask's
+    import sets its loggers' levels, so it is imported here first, before they are set."""
+    import distributed
+
+    logging.getLogger(distributed.__name__).setLevel(logging.INFO if verbose else logging.WARNING)
 
 
 class Engine:

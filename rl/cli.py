@@ -18,7 +18,7 @@ from pathlib import Path
 
 from nacpg_cosim.fish.parameters import field_docstrings
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError
-from nacpg_cosim.rl.config import RunError, TrainConfig, env_arguments
+from nacpg_cosim.rl.config import RunError, TrainConfig, env_arguments, make_run_folder
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
@@ -228,6 +228,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _train_seeds(args: argparse.Namespace, given: dict) -> int:
+    from nacpg_cosim.orchestration.engine import set_dask_logging
     from nacpg_cosim.rl.seeds import format_seed_table, train_seeds
 
     excluded = [flag for flag, given in (("--seed", args.seed), ("--resume", args.resume))
@@ -236,6 +237,7 @@ def _train_seeds(args: argparse.Namespace, given: dict) -> int:
         raise RunError(f"--seeds excludes {', '.join(excluded)}")
     config = TrainConfig(**given)
     out = args.out or Path("results") / "dqn-seeds"
+    set_dask_logging(args.verbose)
     result = train_seeds(config, args.seeds, out, args.workers, args.scheduler, args.baseline)
     print(format_seed_table(result.results, result.summary))
     print(f"{len(args.seeds)} trainings on {result.workers} workers in {result.wall_time:.1f} s "
@@ -262,7 +264,7 @@ def _optimize(args: argparse.Namespace) -> int:
 
 
 def _baseline(args: argparse.Namespace) -> int:
-    from nacpg_cosim.orchestration.engine import Engine
+    from nacpg_cosim.orchestration.engine import Engine, set_dask_logging
     from nacpg_cosim.rl.baseline import METHODS, PARALLEL_METHODS, nominal_training_budget, run_baseline
     from nacpg_cosim.rl.checkpoint import load_state
     from nacpg_cosim.rl.evaluate import evaluate_gaits, format_table, load_run
@@ -282,9 +284,11 @@ def _baseline(args: argparse.Namespace) -> int:
         config.validate()
         check_env(config)
         run_budget = nominal_training_budget(config)
+    make_run_folder(args.out)  # before the searches, which cannot then lose their results
     budget = args.budget or args.budget_factor * run_budget
     methods = METHODS if args.method == "all" else (args.method,)
     results = []
+    set_dask_logging(args.verbose)
     with contextlib.ExitStack() as stack:
         engine = (stack.enter_context(Engine(workers=args.workers, scheduler=args.scheduler))
                   if any(m in PARALLEL_METHODS for m in methods) else None)
@@ -298,7 +302,6 @@ def _baseline(args: argparse.Namespace) -> int:
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
     evaluations = evaluate_gaits({"initial": initial, **gaits}, config)
     print(format_table(evaluations))
-    args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "baseline.json").write_text(json.dumps({
         "budget_simulated_s": budget, "seed": args.seed,
         "searches": [{**dataclasses.asdict(r), "best_parameters": list(r.best_parameters)}
@@ -316,8 +319,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    if not args.verbose:  # Dask logs its cluster's every start and stop at INFO
-        logging.getLogger("distributed").setLevel(logging.WARNING)
     try:
         return COMMANDS[args.command](args)
     except (RunError, ConfigError) as error:

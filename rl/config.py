@@ -25,6 +25,15 @@ class RunError(ValueError):
     """A configuration or run folder that cannot be used; the message says why."""
 
 
+def make_run_folder(folder: Path) -> None:
+    """Create ``folder`` (and its parents) before a run's work, so that one which cannot be
+    written is a RunError naming it, found before anything is computed."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RunError(f"the folder {folder} cannot be written: {error.strerror or error}") from None
+
+
 def env_arguments() -> list[str]:
     """The keys of ``TrainConfig.env_kwargs``: the env's arguments, and ``gym.make``'s
     ``max_episode_steps``."""

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from nacpg_cosim.orchestration.engine import Engine
-from nacpg_cosim.rl.config import RunError, TrainConfig
+from nacpg_cosim.rl.config import RunError, TrainConfig, make_run_folder
 from nacpg_cosim.rl.evaluate import evaluate_run
 from nacpg_cosim.rl.factory import check_env
 from nacpg_cosim.rl.plots import plot_training_curves
@@ -136,7 +136,7 @@ def train_seeds(config: TrainConfig, seeds: list[int], out: Path, workers: int |
     if config.n_envs != 1:
         raise RunError("with several seeds each training is one worker process: n_envs must be 1")
     reference = best_baseline(baseline) if baseline is not None else None
-    out.mkdir(parents=True, exist_ok=True)
+    make_run_folder(out)
     configs = [dataclasses.replace(config, seed=seed, env_kwargs=dict(config.env_kwargs))
                for seed in seeds]
     by_index = {}

@@ -36,7 +36,7 @@ from nacpg_cosim.rl.checkpoint import (
     save_checkpoint,
     truncate_episodes_csv,
 )
-from nacpg_cosim.rl.config import TrainConfig
+from nacpg_cosim.rl.config import TrainConfig, make_run_folder
 from nacpg_cosim.rl.factory import check_env, episode_steps, make_vec_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.plots import plot_training_curve
@@ -156,7 +156,7 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResu
     if resume:
         checkpoint = latest_checkpoint(run_dir)
         state = load_state(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    make_run_folder(run_dir)
     env = make_vec_env(config)
     try:
         if resume:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+import subprocess
+import sys
 import typing
 from pathlib import Path
 
@@ -68,6 +70,34 @@ def test_bad_input_exits_2_with_a_clear_message(argv, message, capsys, tmp_path,
         cli.main(argv)
     assert exit_info.value.code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["train", "--episodes", "1"], ["train", "--seeds", "0-1", "--episodes", "1"],
+                                     ["baseline", "--method", "cma", "--budget", "20"]])
+def test_an_out_folder_that_cannot_be_written_exits_2_before_any_work(command, fmu_dir, capsys, monkeypatch):
+    """A path inside a file (/dev/null/run) is named at once, before a training or a search starts."""
+    import nacpg_cosim.rl.baseline
+    import nacpg_cosim.rl.seeds
+    import nacpg_cosim.rl.train
+
+    for module, name in ((nacpg_cosim.rl.train, "make_vec_env"), (nacpg_cosim.rl.seeds, "Engine"),
+                         (nacpg_cosim.rl.baseline, "run_baseline")):
+        monkeypatch.setattr(module, name, lambda *args, **kwargs: pytest.fail("work started"))
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([*command, "--out", "/dev/null/run", *env_args(fmu_dir)])
+    assert exit_info.value.code == 2
+    assert "the folder /dev/null/run cannot be written: Not a directory" in capsys.readouterr().err
+
+
+def test_a_baseline_prints_no_dask_info_log_unless_verbose(fmu_dir, tmp_path):
+    """Dask's import resets its loggers' levels: its cluster's start and stop stay out of stderr."""
+    command = [str(Path(sys.executable).with_name("cpg-rl")), "baseline", "--method", "cma", "--budget", "2",
+               "--workers", "1", "--out", str(tmp_path / "baseline"), *env_args(fmu_dir)]
+    quiet = subprocess.run(command, capture_output=True, text=True, check=True)
+    assert "INFO distributed" not in quiet.stderr
+    assert (tmp_path / "baseline" / "baseline.json").exists()
+    verbose = subprocess.run([command[0], "-v", *command[1:]], capture_output=True, text=True, check=True)
+    assert "INFO distributed.scheduler" in verbose.stderr
 
 
 def test_every_train_config_field_has_an_option_with_its_docstring_and_a_readme_row(
