@@ -74,6 +74,33 @@ def test_every_link_and_path_in_the_docs_and_docstrings_is_a_file_of_the_reposit
     assert not missing, "\n".join(missing)
 
 
+ANCHORED_LINK = re.compile(r"\]\(([^)#\s]*)#([^)\s]+)\)")
+
+
+def heading_anchors(document: Path) -> set[str]:
+    """The anchors GitHub gives a Markdown file's headings: lower case, punctuation but - and _
+    dropped, spaces as -, a repeated one suffixed -1, -2, ...; code blocks hold no headings."""
+    text = re.sub(r"^```.*?^```", "", document.read_text(), flags=re.S | re.M)
+    anchors: set[str] = set()
+    for heading in re.findall(r"^#+\s+(.+?)\s*$", text, flags=re.M):
+        slug = re.sub(r"[^\w\- ]", "", heading.lower()).replace(" ", "-")
+        repeat = next(n for n in range(len(anchors) + 1) if (f"{slug}-{n}" if n else slug) not in anchors)
+        anchors.add(f"{slug}-{repeat}" if repeat else slug)
+    return anchors
+
+
+def test_every_link_to_a_heading_finds_it():
+    broken = []
+    for document in tracked("*.md"):
+        for target, fragment in ANCHORED_LINK.findall(document.read_text()):
+            page = document.parent / target if target else document
+            if "://" not in target and page.suffix == ".md" and fragment not in heading_anchors(page):
+                broken.append(f"{document.relative_to(REPOSITORY)}: link {target}#{fragment}")
+    assert not broken, "\n".join(broken)
+    assert heading_anchors(REPOSITORY / "docs" / "orchestrate.md") >= {
+        "fmi-30-arrays-binary-and-enumerations", "the-papers-scenarios", "sweeps"}
+
+
 def test_no_file_cites_notes_outside_the_repository():
     cited = [f"{source.relative_to(REPOSITORY)}: {name}"
              for source in tracked("*.md", "*.py", "*.c", "*.h", "*.yaml", "*.toml")
