@@ -11,4 +11,3 @@ events:
                     cpg.omega: 3 Hz}}
   - {at: 6.0, set: {cpg.A_1: 5 deg, cpg.A_2: 5 deg, cpg.A_3: 5 deg, cpg.A_4: 5 deg,
                     cpg.omega: 0.5 Hz}}
-results: results/fig2c-nacpg

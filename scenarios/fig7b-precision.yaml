@@ -7,4 +7,3 @@ components:
     fmu: NACPG
     start: {alpha: 30, omega: 1 Hz, A_1: 10 deg, A_2: 15 deg, A_3: 20 deg, A_4: 25 deg,
             dphi_1: 30 deg, dphi_2: 15 deg, dphi_3: 15 deg}
-results: results/fig7b-precision

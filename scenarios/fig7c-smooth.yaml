@@ -11,4 +11,3 @@ events:
                     cpg.omega: 2 Hz}}
   - {at: 8.0, set: {cpg.A_1: 5 deg, cpg.A_2: 5 deg, cpg.A_3: 5 deg, cpg.A_4: 5 deg,
                     cpg.omega: 0.5 Hz}}
-results: results/fig7c-smooth

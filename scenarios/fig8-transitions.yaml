@@ -13,4 +13,3 @@ events:
   - {at: 5.5, set: {cpg.A_2: 20 deg}}
   - {at: 7.0, set: {cpg.b_1: 0.3, cpg.b_2: 0.3, cpg.b_3: 0.3, cpg.b_4: 0.3}}
   - {at: 8.5, set: {cpg.dphi_1: 45 deg}}
-results: results/fig8-transitions

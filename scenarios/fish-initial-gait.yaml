@@ -17,4 +17,3 @@ connections:
   - cpg.theta_4 -> fish.theta_cmd_4
 outputs: [cpg.theta_1, cpg.theta_2, cpg.theta_3, cpg.theta_4, fish.x, fish.y, fish.psi, fish.vx,
           fish.vy, fish.u, fish.v, fish.power]
-results: results/fish-initial-gait

@@ -17,4 +17,3 @@ connections:
 events:
   - {at: 10.0, set: {cpg.A_4: 30 deg}}
 outputs: [cpg.theta_1, cpg.theta_2, cpg.theta_3, cpg.theta_4, fish.x, fish.y, fish.vx, fish.vy, fish.u, fish.v]
-results: results/paper-initial-gait

@@ -16,6 +16,7 @@ import pytest
 from orch_fixtures import write_scenario
 
 from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
@@ -259,6 +260,16 @@ def test_an_output_path_inside_a_file_is_refused_naming_it(tmp_path, fixture_fmu
     assert cli.main(["sweep", str(scenario), "--vary", "src.amplitude=0.1..0.5:2", "--out", str(sweep)]) == 2
     assert f"s.yaml: the sweep's folder {sweep} cannot be written: Not a directory" in capsys.readouterr().err
     assert blocker.read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda path: path.stem)
+def test_a_shipped_scenario_leaves_its_folder_to_the_default_so_a_set_variant_gets_its_own(path):
+    """A ``results:`` key would win over the default, and ``--set cpg.scheme=paper`` would
+    overwrite the plain run's results/<name> instead of writing results/<name>-set-<digest>."""
+    scenario = load_scenario(path)
+    assert scenario.results is None
+    assert cli.default_folder(scenario.name, ()) == Path("results") / path.stem
+    assert cli.default_folder(scenario.name, ("cpg.scheme=paper",)).name.startswith(f"{path.stem}-set-")
 
 
 @pytest.mark.parametrize("command", ["orchestrate", "cpg-rl"])
