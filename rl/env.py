@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import numbers
 from pathlib import Path
 
 import gymnasium as gym
@@ -198,6 +199,12 @@ class NacpgFishEnv(gym.Env):
                  scenario: str | Path = DEFAULT_SCENARIO,
                  fmu_dir: str | Path = DEFAULT_OUT, report_wall_time: bool = False,
                  render_mode: str | None = None) -> None:
+        given = {"parameter_low": parameter_low, "parameter_high": parameter_high, "settle_time": settle_time,
+                 "warmup_time": warmup_time, "measure_periods": measure_periods,
+                 "amplitude_step": amplitude_step, "lag_step": lag_step}
+        for name, value in given.items():  # JSON from the command line may hold any type
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+                raise ValueError(f"{name} = {value!r} is not a finite number")
         if not 0 <= parameter_low < parameter_high:
             raise ValueError(f"need 0 <= parameter_low < parameter_high, got {parameter_low!r}, "
                              f"{parameter_high!r}")
@@ -205,11 +212,9 @@ class NacpgFishEnv(gym.Env):
                            ("reference_parameters", reference_parameters)):
             if len(gait) != len(GAIT_VARIABLES):
                 raise ValueError(f"{name} needs {len(GAIT_VARIABLES)} values, got {len(gait)}")
-        for name, value in (("settle_time", settle_time), ("warmup_time", warmup_time),
-                            ("measure_periods", measure_periods),
-                            ("amplitude_step", amplitude_step), ("lag_step", lag_step)):
-            if not value > 0:
-                raise ValueError(f"{name} = {value!r} must be > 0")
+        for name in ("settle_time", "warmup_time", "measure_periods", "amplitude_step", "lag_step"):
+            if not given[name] > 0:
+                raise ValueError(f"{name} = {given[name]!r} must be > 0")
         if swing_frame not in SWING_FRAMES:
             raise ValueError(f"swing_frame = {swing_frame!r}: expected one of {SWING_FRAMES}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
