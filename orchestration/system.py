@@ -439,7 +439,7 @@ class _Checker:
             self.problem(f"{target} = {value} is not an item of its enumeration type; "
                          f"its items: {_items(variable)}", line)
             return None
-        unit = f" {variable.unit}" if variable.unit else ""
+        unit = f" {variable.unit}" if variable.unit not in (None, "", "1") else ""  # "5 1" reads as two numbers
         if variable.minimum is not None and value < variable.minimum:
             self.problem(f"{target} = {shown(value)}{unit} is below its declared minimum "
                          f"{shown(variable.minimum)}{unit}", line)

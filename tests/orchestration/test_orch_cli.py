@@ -262,6 +262,15 @@ def test_an_output_path_inside_a_file_is_refused_naming_it(tmp_path, fixture_fmu
     assert blocker.read_text() == "mine\n"
 
 
+def test_a_bound_names_its_unit_but_not_the_unit_one(fmu_dir, capsys):
+    """Ratios declare unit '1': '5 1 is above its declared maximum 1 1' would read as four numbers."""
+    assert cli.main(["validate", str(SCENARIOS / "paper-initial-gait.yaml"), "--fmu-dir", str(fmu_dir),
+                     "--set", "cpg.h_a_1=5", "--set", "cpg.A_1=-1"]) == 2
+    err = capsys.readouterr().err
+    assert "cpg.h_a_1 = 5 is above its declared maximum 1\n" in err
+    assert "cpg.A_1 = -1 rad is below its declared minimum 0 rad\n" in err
+
+
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda path: path.stem)
 def test_a_shipped_scenario_leaves_its_folder_to_the_default_so_a_set_variant_gets_its_own(path):
     """A ``results:`` key would win over the default, and ``--set cpg.scheme=paper`` would
