@@ -55,9 +55,17 @@ def _build(args: argparse.Namespace) -> int:
     except RuntimeError as error:  # a compiler or pythonfmu failed; its output says why
         print(f"orchestrate build: {error}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as error:
+        return _cannot_write("build", args.out, error)
     for fmu in built:
         print(fmu)
     return EXIT_OK
+
+
+def _cannot_write(command: str, path: str | Path, error: OSError) -> int:
+    """Report that ``command`` cannot write ``path`` (an option's folder or file: a usage problem)."""
+    print(f"orchestrate {command}: cannot write {path}: {error.strerror or error}", file=sys.stderr)
+    return EXIT_INVALID
 
 
 def _print_problems(error: ConfigError) -> int:
@@ -272,22 +280,25 @@ def _define_sweep(args: argparse.Namespace):
         problems += error.problems
     finally:
         system.close()
+    if not problems:  # the last check: nothing is written while another problem stands
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            problems.append(Problem(f"the sweep's folder {folder} cannot be written: {error.strerror or error}"))
     if problems:
         raise ConfigError(list(dict.fromkeys(problems)), str(args.scenario))
     return sweep, folder
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from nacpg_cosim.orchestration.engine import Engine
+    from nacpg_cosim.orchestration.engine import Engine, set_dask_logging
     from nacpg_cosim.orchestration.sweep import run_sweep, write_figures
 
     try:
         sweep, folder = _define_sweep(args)
     except ConfigError as error:
         return _print_problems(error)
-    import distributed  # its import sets its loggers' levels: quieter after it, unless -v
-
-    logging.getLogger(distributed.__name__).setLevel(logging.INFO if args.verbose else logging.WARNING)
+    set_dask_logging(args.verbose)
     warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)  # the dashboard's: unused
     try:
         engine = Engine(args.workers, args.scheduler)
@@ -353,6 +364,8 @@ def _export_ssp(args: argparse.Namespace) -> int:
             print(f"orchestrate export-ssp: warning: {warning}", file=sys.stderr)
     except ConfigError as error:
         return _print_problems(error)
+    except OSError as error:
+        return _cannot_write("export-ssp", args.out, error)
     finally:
         system.close()
     print(args.out)
@@ -373,8 +386,11 @@ def _example(args: argparse.Namespace) -> int:
     if target.exists():
         print(f"orchestrate example: {target} exists; remove it or copy elsewhere with --out", file=sys.stderr)
         return EXIT_INVALID
-    target.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(source, target)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(source, target)
+    except OSError as error:
+        return _cannot_write("example", target, error)
     print(target)
     return EXIT_OK
 

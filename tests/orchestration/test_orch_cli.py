@@ -16,6 +16,7 @@ import pytest
 from orch_fixtures import write_scenario
 
 from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
@@ -241,6 +242,43 @@ def test_example_lists_the_shipped_scenarios_and_copies_one(tmp_path, capsys):
     assert "exists" in capsys.readouterr().err
     assert cli.main(["example", "fig99"]) == 2
     assert "no example scenario 'fig99'; known: fig2c-hopf" in capsys.readouterr().err
+
+
+def test_an_output_path_inside_a_file_is_refused_naming_it(tmp_path, fixture_fmus, capsys):
+    """build, example, export-ssp and sweep exit 2 naming the path they cannot write, no traceback,
+    and leave the file in the way as it was."""
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    blocker = tmp_path / "file"
+    blocker.write_text("mine\n")
+    commands = {"build": ["build", "--out", str(blocker), "NACPG"],
+                "example": ["example", "paper-initial-gait", "--out", str(blocker)],
+                "export-ssp": ["export-ssp", str(scenario), str(blocker / "s.ssp")]}
+    for command, argv in commands.items():
+        assert cli.main(argv) == 2, command
+        assert f"orchestrate {command}: cannot write {blocker}" in capsys.readouterr().err
+    sweep = blocker / "sweep"
+    assert cli.main(["sweep", str(scenario), "--vary", "src.amplitude=0.1..0.5:2", "--out", str(sweep)]) == 2
+    assert f"s.yaml: the sweep's folder {sweep} cannot be written: Not a directory" in capsys.readouterr().err
+    assert blocker.read_text() == "mine\n"
+
+
+def test_a_bound_names_its_unit_but_not_the_unit_one(fmu_dir, capsys):
+    """Ratios declare unit '1': '5 1 is above its declared maximum 1 1' would read as four numbers."""
+    assert cli.main(["validate", str(SCENARIOS / "paper-initial-gait.yaml"), "--fmu-dir", str(fmu_dir),
+                     "--set", "cpg.h_a_1=5", "--set", "cpg.A_1=-1"]) == 2
+    err = capsys.readouterr().err
+    assert "cpg.h_a_1 = 5 is above its declared maximum 1\n" in err
+    assert "cpg.A_1 = -1 rad is below its declared minimum 0 rad\n" in err
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda path: path.stem)
+def test_a_shipped_scenario_leaves_its_folder_to_the_default_so_a_set_variant_gets_its_own(path):
+    """A ``results:`` key would win over the default, and ``--set cpg.scheme=paper`` would
+    overwrite the plain run's results/<name> instead of writing results/<name>-set-<digest>."""
+    scenario = load_scenario(path)
+    assert scenario.results is None
+    assert cli.default_folder(scenario.name, ()) == Path("results") / path.stem
+    assert cli.default_folder(scenario.name, ("cpg.scheme=paper",)).name.startswith(f"{path.stem}-set-")
 
 
 @pytest.mark.parametrize("command", ["orchestrate", "cpg-rl"])
