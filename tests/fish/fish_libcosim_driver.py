@@ -15,6 +15,8 @@ from libcosimpy.CosimManipulator import CosimManipulator
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
 
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+
 OUTPUTS = ("x", "y", "psi", "vx", "vy", "r", "u", "v", "theta_1", "theta_2", "theta_3", "theta_4",
            "tau_1", "tau_2", "tau_3", "tau_4", "power", "energy")
 STEP = 0.01
@@ -47,3 +49,4 @@ def main(fmu: str, out: str, steps: int) -> None:
 
 if __name__ == "__main__":
     main(sys.argv[1], sys.argv[2], int(sys.argv[3]))
+    end_process(0)  # as orchestrate ends: pythonfmu 0.7.0 can abort the interpreter's teardown

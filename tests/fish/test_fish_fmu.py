@@ -117,12 +117,16 @@ def test_libcosim_runs_the_pythonfmu_flavour_with_libpython_preloaded(fmu_dir, t
 def test_a_host_runs_the_fmu_again_after_the_first_extraction_is_gone(fmu_path):
     # fmpy extracts to a new folder per run and deletes it; the host keeps the first run's
     # modules, so a second run must not need that folder's files.
+    # It ends as orchestrate does (pythonfmu_exit): pythonfmu 0.7.0's wrapper can abort the
+    # interpreter's teardown after the work is done (NTNU-IHB/PythonFMU#228), 3 runs in 8 here.
     script = f"""
 import fmpy
+from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 runs = [fmpy.simulate_fmu({str(fmu_path)!r}, stop_time=0.5,
                           start_values={{"initial.surge_speed": 0.3}}) for _ in range(3)]
 assert all((run["u"] == runs[0]["u"]).all() for run in runs), "runs differ"
 print(runs[0]["u"][-1])
+end_process(0)
 """
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                             timeout=120)
