@@ -93,10 +93,13 @@ def _system(args: argparse.Namespace):
         except ValueError as error:
             problems.append(Problem(f"--set {text}: {error}"))
     source = str(args.scenario)
+    in_file: list[Problem] = []
     try:
         scenario = load_scenario(args.scenario)
     except ConfigError as error:
-        raise ConfigError(list(error.problems) + problems, source) from None
+        if error.partial is None:
+            raise ConfigError(list(error.problems) + problems, source) from None
+        scenario, in_file = error.partial, list(error.problems)  # checked on, for the FMUs' problems
     span = None if args.stop_time is None else \
         span_problem(scenario.start_time, args.stop_time, scenario.step_size, "--stop-time")
     if span:
@@ -117,7 +120,7 @@ def _system(args: argparse.Namespace):
                 found += probe.apply_start_values()
         except FmuCallError as error:
             found.append(Problem(str(error)))
-    problems = found + problems
+    problems = in_file + found + problems
     if problems:
         system.close()
         raise ConfigError(problems, source)

@@ -464,12 +464,14 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     reader.unknown_keys(top, TOP_KEYS, "the scenario")
     name = reader.get(top, "name", _name, "the scenario's name", 1,
                       default=source.stem if source else "scenario")
+    before_times = len(reader.problems)
     stop_time = reader.get(top, "stop_time", _number, "seconds", 1)
     step_size = reader.get(top, "step_size", _positive, "seconds", 1)
     start_time = reader.get(top, "start_time", _number, "seconds", 1)
     span = span_problem(start_time, stop_time, step_size) if stop_time is not None else None
     if span:
         reader.problem(span, top["stop_time"].line)
+    times_read = len(reader.problems) == before_times
     algorithm = reader.get(top, "algorithm", str, "jacobi or gauss-seidel", 1, default="jacobi")
     if algorithm not in ALGORITHMS:
         reader.problem(f"algorithm '{algorithm}' is not one of {', '.join(ALGORITHMS)}",
@@ -479,7 +481,8 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     components_node = top.get("components")
     if components_node is None:
         reader.problem("missing required key 'components'", 1)
-    for comp_name, comp_node in reader.mapping(components_node, "components").items():
+    component_nodes = reader.mapping(components_node, "components")
+    for comp_name, comp_node in component_nodes.items():
         if not _NAME.match(str(comp_name)):
             reader.problem(f"component name '{comp_name}' is not an identifier", comp_node.line)
             continue
@@ -539,13 +542,17 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     results = reader.get(top, "results", Path, "a folder", 1)
     output_interval = reader.get(top, "output_interval", _positive, "seconds", 1)
 
+    scenario = Scenario(name=name, stop_time=stop_time, components=tuple(components),
+                        step_size=step_size, start_time=start_time, connections=tuple(connections),
+                        events=tuple(events), outputs=outputs, output_interval=output_interval,
+                        results=results, algorithm=algorithm if algorithm in ALGORITHMS else "jacobi",
+                        order=order, source=source)
     if reader.problems:
-        raise ConfigError(reader.problems, label)
-    return Scenario(name=name, stop_time=stop_time, components=tuple(components),
-                    step_size=step_size, start_time=start_time, connections=tuple(connections),
-                    events=tuple(events), outputs=outputs, output_interval=output_interval,
-                    results=results, algorithm=algorithm,
-                    order=order, source=source)
+        # Checked against its FMUs too when nothing they depend on is missing: the times, and
+        # every component (a connection to one left out would be a problem of its own).
+        whole = times_read and components and len(components) == len(component_nodes)
+        raise ConfigError(reader.problems, label, partial=scenario if whole else None)
+    return scenario
 
 
 def load_scenario(path: str | Path) -> Scenario:

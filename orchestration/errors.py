@@ -76,9 +76,13 @@ class ConfigError(CosimError):
 
     code = ErrorCode.INVALID_CONFIG
 
-    def __init__(self, problems: Iterable[Problem], source: str | None = None) -> None:
+    def __init__(self, problems: Iterable[Problem], source: str | None = None, partial: object = None) -> None:
         self.problems: tuple[Problem, ...] = tuple(problems)
         self.source = source
+        self.partial = partial
+        """A scenario file's readable part (a ``Scenario``: every component, the times, the
+        connections, events and outputs that could be read), when that is enough to check it
+        against its FMUs too, so that their problems are reported with the file's; else None."""
         super().__init__("\n".join(p.describe(source) for p in self.problems))
 
 

@@ -137,6 +137,34 @@ def test_bad_scenarios_report_every_problem_with_its_line_and_write_nothing(
     assert not out.exists()
 
 
+def test_the_files_own_problems_and_the_fmus_are_reported_together(tmp_path, fixture_fmus, capsys):
+    """A stray key and an unknown algorithm are the file's problems; unknown variables (a start
+    value, a connection's end, an output) and an unknown unit are found against the FMUs: one
+    run of validate names all six. Without readable times only the file's are."""
+    text = """\
+        name: mixed
+        stop_time: {stop}
+        algorithm: jacobbi
+        colour: blue
+        components:
+          src: {{fmu: $OrchSine, start: {{A_9: 1, omega: 1 Hzz}}}}
+          g: {{fmu: $OrchGain}}
+        connections: [src.y -> g.nope]
+        outputs: [g.y.z]
+        """
+    scenario = write_scenario(tmp_path, text.format(stop="1.0"), fixture_fmus)
+    assert cli.main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines()[0].endswith("6 problems:")
+    for line, fragment in ((3, "algorithm 'jacobbi'"), (4, "unknown key 'colour'"), (6, "has no variable 'A_9'"),
+                           (6, "1 Hzz"), (8, "has no variable 'nope'"), (9, "has no variable 'y.z'")):
+        assert any(f"s.yaml:{line}: " in row and fragment in row for row in err.splitlines()), (line, fragment)
+    scenario = write_scenario(tmp_path, text.format(stop="soon"), fixture_fmus)
+    assert cli.main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert "stop_time" in err and "A_9" not in err  # the FMUs are not asked without the times
+
+
 def test_malformed_yaml_and_a_missing_file_exit_2(tmp_path, capsys):
     (tmp_path / "m.yaml").write_text("name: x\nstop_time: [1\n")
     assert cli.main(["validate", str(tmp_path / "m.yaml")]) == 2
