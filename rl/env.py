@@ -202,24 +202,27 @@ class NacpgFishEnv(gym.Env):
         given = {"parameter_low": parameter_low, "parameter_high": parameter_high, "settle_time": settle_time,
                  "warmup_time": warmup_time, "measure_periods": measure_periods,
                  "amplitude_step": amplitude_step, "lag_step": lag_step}
-        for name, value in given.items():  # JSON from the command line may hold any type
-            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-                raise ValueError(f"{name} = {value!r} is not a finite number")
-        if not 0 <= parameter_low < parameter_high:
-            raise ValueError(f"need 0 <= parameter_low < parameter_high, got {parameter_low!r}, "
-                             f"{parameter_high!r}")
+        problems = []  # every one at once: JSON from the command line may hold anything
+        finite = {name: value for name, value in given.items()
+                  if not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value)}
+        problems += [f"{name} = {value!r} is not a finite number" for name, value in given.items()
+                     if name not in finite]
+        if {"parameter_low", "parameter_high"} <= finite.keys() and not 0 <= parameter_low < parameter_high:
+            problems.append(f"need 0 <= parameter_low < parameter_high, got {parameter_low!r}, "
+                            f"{parameter_high!r}")
         for name, gait in (("initial_parameters", initial_parameters),
                            ("reference_parameters", reference_parameters)):
             if len(gait) != len(GAIT_VARIABLES):
-                raise ValueError(f"{name} needs {len(GAIT_VARIABLES)} values, got {len(gait)}")
-        for name in ("settle_time", "warmup_time", "measure_periods", "amplitude_step", "lag_step"):
-            if not given[name] > 0:
-                raise ValueError(f"{name} = {given[name]!r} must be > 0")
+                problems.append(f"{name} needs {len(GAIT_VARIABLES)} values, got {len(gait)}")
+        problems += [f"{name} = {finite[name]!r} must be > 0" for name in
+                     ("settle_time", "warmup_time", "measure_periods", "amplitude_step", "lag_step")
+                     if name in finite and not finite[name] > 0]
         if swing_frame not in SWING_FRAMES:
-            raise ValueError(f"swing_frame = {swing_frame!r}: expected one of {SWING_FRAMES}")
+            problems.append(f"swing_frame = {swing_frame!r}: expected one of {SWING_FRAMES}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r}: expected one of "
-                             f"{self.metadata['render_modes']}")
+            problems.append(f"render_mode = {render_mode!r}: expected one of {self.metadata['render_modes']}")
+        if problems:
+            raise ValueError("; ".join(problems))
         self._steps = np.array([amplitude_step] * AMPLITUDES + [lag_step] * LAGS)
         self._low, self._high = parameter_low, parameter_high
         self._initial = self._clip(np.asarray(initial_parameters, dtype=float))

@@ -39,6 +39,8 @@ def trained_run(fmu_dir, tmp_path_factory):
     (["train", "--env", 'amplitude_step="abc"'], "amplitude_step = 'abc' is not a finite number"),
     (["train", "--env", "parameter_high=[1]"], "parameter_high = [1] is not a finite number"),
     (["train", "--env", "settle_time"], "expected KEY=VALUE"),
+    (["train", "--env", "settle_time=-1", "--env", 'swing_frame="heda"', "--env", "lag_step=0"],
+     "settle_time = -1 must be > 0; lag_step = 0 must be > 0; swing_frame = 'heda': expected one of"),
     (["train", "--env", "scenario=missing.yaml"], "missing.yaml"),
     (["train", "--resume", "no-such-run"], "not a training configuration"),
     (["train", "--resume", "run", "--seed", "3"], "--seed cannot change"),
