@@ -77,6 +77,11 @@ def _print_problems(error: ConfigError) -> int:
     return EXIT_INVALID
 
 
+def counted(count: int, noun: str) -> str:
+    """``1 component``, ``2 components``."""
+    return f"{count} {noun}{'' if count == 1 else 's'}"
+
+
 def _system(args: argparse.Namespace):
     """The resolved scenario with the command line's overrides.
 
@@ -318,7 +323,7 @@ def _sweep(args: argparse.Namespace) -> int:
             return EXIT_INTERRUPTED
     figures = write_figures(sweep, folder)
     print(f"{sweep.definition['points']} points ({report.ran} run now, {report.points - report.ran} done before; "
-          f"{report.failed} failed) in {report.wall_time:.2f} s on {workers} workers; results in {folder}")
+          f"{report.failed} failed) in {report.wall_time:.2f} s on {counted(workers, 'worker')}; results in {folder}")
     print(f"  files: {', '.join(['sweep.json', 'sweep.csv', *(f.name for f in figures.files)])}")
     if figures.front:
         up, down = figures.objectives
@@ -348,9 +353,10 @@ def _validate(args: argparse.Namespace) -> int:
     except FmuCallError as error:
         print(f"orchestrate validate: {error}", file=sys.stderr)
         return EXIT_FAILED
-    print(f"{system.scenario.name}: OK: {len(system.components)} components, "
-          f"{len(system.connections)} connections, {len(system.events)} events, "
-          f"{len(system.outputs)} outputs, {system.steps} steps of {system.step_size:g} s")
+    counts = ", ".join(counted(len(items), noun) for items, noun in (
+        (system.components, "component"), (system.connections, "connection"), (system.events, "event"),
+        (system.outputs, "output")))
+    print(f"{system.scenario.name}: OK: {counts}, {counted(system.steps, 'step')} of {system.step_size:g} s")
     print(f"  recorded: {', '.join(f'{c}.{v.name} ({_typed(v)})' for c, v in system.outputs) or 'nothing'}")
     return EXIT_OK
 

@@ -371,13 +371,17 @@ class _Checker:
         if not allowed:
             when = "during the run (only inputs and tunable parameters are)" if during_run \
                 else "(only inputs and parameters are)"
-            self.problem(f"{setting.target} is {variable.variability} {variable.causality} and "
+            noun = variable.causality + (" variable" if variable.causality in ("independent", "local") else "")
+            self.problem(f"{setting.target} is {_a(variable.variability)} {noun} and "
                          f"cannot be set {when}", line)
             return None
-        if during_run and (component, variable.name) in self.connected:
-            self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
-                         line)
-            return None
+        if (component, variable.name) in self.connected:
+            if during_run:
+                self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
+                             line)
+                return None
+            logger.warning("%s is driven by a connection, which replaces its start value at "
+                           "initialization", setting.target)
         given = setting.value
         if variable.shape:
             empty = isinstance(given, ArrayValue) and not given.items and not variable.size

@@ -165,6 +165,13 @@ def test_the_files_own_problems_and_the_fmus_are_reported_together(tmp_path, fix
     assert "stop_time" in err and "A_9" not in err  # the FMUs are not asked without the times
 
 
+def test_a_start_value_of_a_connected_input_is_accepted_with_a_warning(tmp_path, fixture_fmus, caplog):
+    """The connection sets that input at initialization: its start value would be lost unsaid."""
+    scenario = write_scenario(tmp_path, SCENARIO.replace("start: {k: 3}", "start: {k: 3, u: 2}"), fixture_fmus)
+    assert cli.main(["validate", str(scenario)]) == 0
+    assert "g.u is driven by a connection, which replaces its start value at initialization" in caplog.text
+
+
 def test_malformed_yaml_and_a_missing_file_exit_2(tmp_path, capsys):
     (tmp_path / "m.yaml").write_text("name: x\nstop_time: [1\n")
     assert cli.main(["validate", str(tmp_path / "m.yaml")]) == 2
@@ -175,7 +182,7 @@ def test_malformed_yaml_and_a_missing_file_exit_2(tmp_path, capsys):
 
 def test_validate_accepts_a_good_scenario(tmp_path, fixture_fmus, capsys):
     assert cli.main(["validate", str(write_scenario(tmp_path, SCENARIO, fixture_fmus))]) == 0
-    assert "OK: 2 components, 1 connections, 0 events, 3 outputs, 100 steps" in \
+    assert "OK: 2 components, 1 connection, 0 events, 3 outputs, 100 steps" in \
         capsys.readouterr().out
     assert not (tmp_path / "results").exists()
 

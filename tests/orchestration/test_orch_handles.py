@@ -61,7 +61,7 @@ def test_a_handle_sets_checked_values_and_refuses_a_wrong_one_without_setting_it
     with pytest.raises(ConfigError) as caught:
         execution.variable("g.u").set(1.0)
     assert problems(caught) == ["g.u is driven by a connection; setting it has no effect"]
-    with pytest.raises(ConfigError, match="src.y is continuous output and cannot be set during the run"):
+    with pytest.raises(ConfigError, match="src.y is a continuous output and cannot be set during the run"):
         execution.variable("src.y").set(1.0)
     assert omega.get() == pytest.approx(4 * math.pi)
 

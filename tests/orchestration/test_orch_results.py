@@ -108,7 +108,7 @@ def test_lossy_connections_and_bad_values_of_every_type_are_named(tmp_path, fixt
     for expected in ("src.y -> t.text_in: a Real output cannot drive a String input without loss",
                      "t.count -> src.omega: an Integer output cannot drive a Real input without loss",
                      "t.n_start is an Integer; 1.5 is not whole",
-                     "t.count is discrete output and cannot be set (only inputs and parameters are)",
+                     "t.count is a discrete output and cannot be set (only inputs and parameters are)",
                      "t.flag_in is a Boolean; maybe is not true, false, 1 or 0",
                      "t.n_in = 3000000000 is above its declared maximum 2147483647"):
         assert expected in err
