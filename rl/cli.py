@@ -166,7 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     optimize = commands.add_parser("optimize", help="the greedy agent tunes during one long swim, "
                                                     "learning with --gradient-steps")
-    optimize.add_argument("--agent", type=Path, required=True, metavar="RUN_DIR")
+    optimize.add_argument("--agent", type=Path, required=True, metavar="RUN_DIR",
+                          help="a training's run folder (cpg-rl train --out): its agent, env and replay buffer")
     optimize.add_argument("--actions", type=_positive_int, default=60,
                           help="actions in the swim (default 60)")
     optimize.add_argument("--fish", type=_fish_value, action="append", default=[],
