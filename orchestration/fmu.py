@@ -578,6 +578,12 @@ def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInte
             port_call)
 
 
+def value_count(value_references: Sequence[int], sizes: Sequence[int] | None) -> int:
+    """How many values a port of ``value_references`` holds: one per element of each (``sizes``,
+    default one each)."""
+    return len(value_references) if sizes is None else sum(sizes)
+
+
 class Port:
     """A fixed list of variables of one accessor type (Real, Integer, ... in FMI 2; Float64,
     Int8, ... in FMI 3) read or written together through a numpy buffer of that type; make it
@@ -601,7 +607,7 @@ class Port:
 
     def _bind(self, value_references: Sequence[int], values, interface: FmiInterface,
               pointer, sizes: Sequence[int] | None) -> None:
-        if len(values) != (len(value_references) if sizes is None else sum(sizes)):
+        if len(values) != value_count(value_references, sizes):
             raise ValueError("a port needs one value per element of each value reference")
         if len(values) != len(value_references) and not interface.values_counted:
             raise ValueError(f"FMI {interface.version} has no arrays: one value per value reference")
@@ -629,7 +635,7 @@ class StringPort(Port):
     def __init__(self, value_references: Sequence[int], interface: FmiInterface = FMI2,
                  sizes: Sequence[int] | None = None) -> None:
         self.accessor = "String"
-        count = len(value_references) if sizes is None else sum(sizes)
+        count = value_count(value_references, sizes)
         self._buffer = (ctypes.c_char_p * count)()
         self._bind(value_references, [""] * count, interface, self._buffer, sizes)
 
@@ -652,7 +658,7 @@ class BinaryPort(StringPort):
     def __init__(self, value_references: Sequence[int], interface: FmiInterface = FMI3,
                  sizes: Sequence[int] | None = None) -> None:
         self.accessor = "Binary"
-        count = len(value_references) if sizes is None else sum(sizes)
+        count = value_count(value_references, sizes)
         self._buffer = (ctypes.POINTER(ctypes.c_uint8) * count)()
         self._sizes = (ctypes.c_size_t * count)()
         self._written: list[ctypes.Array | None] = [None] * count
@@ -788,8 +794,8 @@ class FmuInstance:
         if accessor == "Binary":
             return BinaryPort(value_references, self.interface, sizes)
         dtype = VALUE_DTYPES[(self.interface.version, accessor)]
-        count = len(value_references) if sizes is None else sum(sizes)
-        return Port(value_references, np.zeros(count, dtype), self.interface, accessor, sizes)
+        return Port(value_references, np.zeros(value_count(value_references, sizes), dtype), self.interface,
+                    accessor, sizes)
 
     def _calls(self, accessor: str) -> tuple[PortCall, PortCall]:
         calls = self._typed_calls.get(accessor)
