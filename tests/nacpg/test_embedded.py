@@ -1,0 +1,132 @@
+"""The NA-CPG firmware for a Cortex-M4F (nacpg_cosim.components.embedded) under QEMU's mps2-an386.
+
+The firmware's theta_1..theta_4 per 10 ms tick must equal the native NACPG.fmu's through fmpy,
+bit for bit, for 10 s of the paper's initial gait and for the Fig. 8 sequence of parameter
+changes; the image must link no heap, and the stack it used must fit the stack it reserves.
+Skipped when arm-none-eabi-gcc or qemu-system-arm is missing (CI installs them).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmi_host import Instance
+from hypothesis import given
+from hypothesis import strategies as st
+from test_nacpg_model import FIG8_END, FIG8_EVENTS, FIG8_START
+
+from nacpg_cosim.components import embedded
+from nacpg_cosim.orchestration.config import load_scenario
+from nacpg_cosim.orchestration.scenarios import __file__ as scenarios_init
+
+SCENARIO = Path(scenarios_init).parent / "paper-initial-gait.yaml"
+THETA = ("theta_1", "theta_2", "theta_3", "theta_4")
+JOINTS = range(1, 5)
+NAMES = {"omega": lambda v: {"omega": v}, "amplitude": lambda v: {f"A_{k}": a for k, a in zip(JOINTS, v)},
+         "offset": lambda v: {f"b_{k}": v for k in JOINTS}, "asymmetry": lambda v: {f"h_a_{k}": v for k in JOINTS},
+         "lags": lambda v: {f"dphi_{k}": lag for k, lag in zip(JOINTS, v)}}
+"""The Fig. 8 test's inputs as NACPG's variables."""
+
+missing = embedded.toolchain_missing()
+toolchain = pytest.mark.skipif(bool(missing), reason=f"not installed: {', '.join(missing)}")
+
+
+@pytest.fixture(scope="module")
+def description(fmu_dir):
+    return embedded.nacpg_description(fmu_dir)
+
+
+def fig8_schedule() -> embedded.Schedule:
+    """FIG8_START, then each of FIG8_EVENTS before the step it names (step k is tick k - 1)."""
+    start = {name: value for key, value in FIG8_START.items() for name, value in NAMES[key](value).items()}
+    events = tuple(embedded.Setting(step - 1, name, float(value)) for step, change, _ in FIG8_EVENTS
+                   for key, given_value in change.items() for name, value in NAMES[key](given_value).items())
+    return embedded.Schedule(FIG8_END, tuple(start.items()), events)
+
+
+def gait_schedule(description, seconds: float = 10.0) -> embedded.Schedule:
+    """The CPG's start values and events of scenarios/paper-initial-gait.yaml, in SI, for ``seconds``."""
+    scenario = load_scenario(SCENARIO)
+    units = {v.get("name"): v.find("Real").get("unit") for v in description.find("ModelVariables")
+             if v.find("Real") is not None}
+    cpg = next(component for component in scenario.components if component.name == "cpg")
+    start = tuple((s.target.variable, float(s.value.to(units[s.target.variable]))) for s in cpg.start)
+    events = tuple(embedded.Setting(round(event.time / embedded.BASE_STEP), s.target.variable,
+                                    float(s.value.to(units[s.target.variable])))
+                   for event in scenario.events if event.time < seconds
+                   for s in event.settings if s.target.component == "cpg")
+    return embedded.Schedule(round(seconds / embedded.BASE_STEP), start, events)
+
+
+def fmu_theta(fmu: Path, schedule: embedded.Schedule) -> np.ndarray:
+    """theta after each 10 ms doStep of the native FMU, the schedule's events set before their steps."""
+    instance = Instance(fmu, dict(schedule.start))
+    events: dict[int, list[embedded.Setting]] = {}
+    for event in schedule.events:
+        events.setdefault(event.tick, []).append(event)
+    theta = []
+    for tick in range(schedule.ticks):
+        for event in events.get(tick, []):
+            instance.set(event.name, event.value)
+        instance.step()
+        theta.append(instance.get(*THETA))
+    instance.close()
+    return np.array(theta)
+
+
+@pytest.fixture(scope="module")
+def runs(description, fmu_dir, tmp_path_factory):
+    """Each schedule: the firmware built for it, its run under QEMU and the FMU's theta."""
+    out = {}
+    for name, schedule in (("gait", gait_schedule(description)), ("fig8", fig8_schedule())):
+        firmware = embedded.build_firmware(schedule, tmp_path_factory.mktemp(name), description)
+        out[name] = firmware, embedded.run_firmware(firmware.elf, timeout=60), fmu_theta(fmu_dir / "NACPG.fmu",
+                                                                                          schedule)
+    return out
+
+
+@toolchain
+@pytest.mark.integration
+@pytest.mark.parametrize("name", ["gait", "fig8"])
+def test_firmware_gives_the_fmus_theta_bit_for_bit(runs, name):
+    firmware, run, reference = runs[name]
+    assert run.refusals == () and run.summary["late_settings"] == 0 and run.summary["lost_samples"] == 0
+    assert run.theta.shape == reference.shape
+    differing = np.argwhere(run.theta.view(np.uint64) != reference.view(np.uint64))
+    assert differing.size == 0, f"{len(differing)} values differ, first at (tick, joint) {differing[0]}"
+    assert np.ptp(run.theta[-100:], axis=0).min() > 0.1  # it swims: no constant output compared
+    print(f"{name}: {run.theta.shape[0]} ticks equal bit for bit; {run.report()}\n{firmware.report()}")
+
+
+@toolchain
+@pytest.mark.integration
+def test_firmware_links_no_heap_and_its_stack_fits(runs):
+    for firmware, run, _ in runs.values():
+        heap = set(embedded.HEAP_SYMBOLS) & embedded.linked_symbols(firmware.elf)
+        assert not heap, f"{firmware.elf} links {sorted(heap)}"
+        used, reserved = run.summary["stack_used"], run.summary["stack_reserved"]
+        assert reserved == firmware.stack_reserved and 0 < used < reserved, (used, reserved)
+        assert run.summary["model_bytes"] == firmware.model_bytes
+
+
+@toolchain
+@pytest.mark.integration
+def test_a_refused_start_value_stops_the_firmware_with_the_models_reason(description, tmp_path):
+    firmware = embedded.build_firmware(embedded.Schedule(5, (("A_2", 0.1), ("omega", -1.0))), tmp_path, description)
+    with pytest.raises(embedded.EmbeddedError, match=r"E 0 \d+ must be > 0 rad/s"):
+        embedded.run_firmware(firmware.elf, timeout=30)
+
+
+@given(ticks=st.integers(-3, 50), tick=st.integers(-5, 60),
+       name=st.sampled_from(["omega", "A_3", "theta_1", "alpha", "scheme", "nope"]),
+       value=st.one_of(st.floats(-10, 10), st.just(math.inf), st.just(math.nan)))
+def test_schedule_problems_name_each_bad_setting(description, ticks, tick, name, value):
+    problems = embedded.Schedule(ticks, events=(embedded.Setting(tick, name, value),)).problems(description)
+    expected = {"ticks": ticks < 1, "not in": not 0 <= tick < ticks, "no variable": name == "nope",
+                "not a Real": name == "scheme", "cannot change": name in ("alpha", "theta_1"),
+                "not finite": not math.isfinite(value), "output": name == "theta_1"}
+    found = {key: any(key in problem for problem in problems) for key in expected}
+    assert found == expected, problems
