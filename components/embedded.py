@@ -19,6 +19,8 @@ functions are newlib's, in software too.
 from __future__ import annotations
 
 import argparse
+import ctypes
+import ctypes.util
 import math
 import re
 import shutil
@@ -265,9 +267,9 @@ def _theta(fields: list[str]) -> list[float]:
     return [struct.unpack(">d", bytes.fromhex(bits))[0] for bits in fields]
 
 
-def run_firmware(elf: Path, timeout: float = 60.0) -> FirmwareRun:
-    """Run ``elf`` on QEMU's mps2-an386 until it exits through semihosting (or ``timeout``
-    seconds pass: an error) and read what it printed."""
+def _qemu_output(elf: Path, timeout: float) -> list[list[str]]:
+    """Run ``elf`` on QEMU's mps2-an386 until it exits through semihosting and return what it
+    printed, each line split in words; an error if it times out or prints no summary (``S``)."""
     command = [QEMU, "-M", "mps2-an386", "-nographic", "-monitor", "none", "-semihosting-config",
                "enable=on,target=native", "-icount", f"shift={ICOUNT_SHIFT},sleep=off", "-kernel", str(elf)]
     try:
@@ -276,19 +278,103 @@ def run_firmware(elf: Path, timeout: float = 60.0) -> FirmwareRun:
         raise EmbeddedError(f"{elf} did not exit within {timeout} s under {QEMU}") from error
     except FileNotFoundError as error:
         raise EmbeddedError(f"{QEMU} is not installed ({error})") from error
-    theta, summary, refusals = [], {}, []
-    for line in (result.stdout + result.stderr).splitlines():  # QEMU 7 writes semihosting's console to stderr
-        kind, _, rest = line.partition(" ")
-        if kind == "T":
-            theta.append(_theta(rest.split()[1:]))
-        elif kind == "S":
-            summary = {key: int(value) for key, value in (pair.split("=") for pair in rest.split())}
-        elif kind == "E":
-            refusals.append(rest)
-    if not summary:
+    lines = [line.split() for line in (result.stdout + result.stderr).splitlines()]  # QEMU 7: the console is stderr
+    if not any(words[:1] == ["S"] for words in lines):
         raise EmbeddedError(f"{elf} ended (status {result.returncode}) without its summary:\n"
                             f"{result.stdout[-2000:]}{result.stderr[-2000:]}")
-    return FirmwareRun(np.array(theta).reshape(-1, 4), summary, tuple(refusals))
+    return lines
+
+
+def _qemu_lines(elf: Path, timeout: float, kind: str) -> list[list[str]]:
+    """The words after ``kind`` of each line of that kind that ``elf`` printed."""
+    return [words[1:] for words in _qemu_output(elf, timeout) if words[:1] == [kind]]
+
+
+def run_firmware(elf: Path, timeout: float = 60.0) -> FirmwareRun:
+    """Run the firmware ``elf`` under QEMU (``timeout`` seconds at most) and read what it printed."""
+    lines = _qemu_output(elf, timeout)
+    theta = [_theta(words[2:]) for words in lines if words[:1] == ["T"]]
+    summary = next(dict(pair.split("=") for pair in words[1:]) for words in lines if words[:1] == ["S"])
+    refusals = tuple(" ".join(words[1:]) for words in lines if words[:1] == ["E"])
+    return FirmwareRun(np.array(theta).reshape(-1, 4), {key: int(value) for key, value in summary.items()}, refusals)
+
+
+PROBED = {"sin": 1, "cos": 1, "exp": 1, "sqrt": 1, "atan2": 2, "hypot": 2, "fmod": 2, "remainder": 2}
+"""The libm functions the model calls (fabs and copysign aside, which only move bits) and their arities."""
+_PROBE_RANGES = {"sin": ((-4 * math.pi, 4 * math.pi),), "cos": ((-4 * math.pi, 4 * math.pi),),
+                 "exp": ((-1.0, 1.0),), "sqrt": ((0.0, 4.0),), "atan2": ((-1.5, 1.5), (-1.5, 1.5)),
+                 "hypot": ((-1.5, 1.5), (-1.5, 1.5)), "fmod": ((-20.0, 20.0), (2 * math.pi, 2 * math.pi)),
+                 "remainder": ((-20.0, 20.0), (2 * math.pi, 2 * math.pi))}
+"""Where the model calls them: phases and angles, exp of -2 alpha dt and of 0, radii near 1,
+a phase modulo 2 pi."""
+
+
+@dataclass(frozen=True)
+class LibmDifference:
+    """newlib's results for one function against the host's C library, at the same arguments."""
+
+    function: str
+    arguments: int
+    differing: int
+    """How many results are not bit for bit the host's."""
+    max_ulps: int
+    max_relative: float
+
+
+def probe_arguments(count: int, seed: int = 19) -> dict[str, np.ndarray]:
+    """``count`` arguments (rows of two; the second unused by a function of one) for each of :data:`PROBED`."""
+    generator = np.random.default_rng(seed)
+    arguments = {}
+    for name, ranges in _PROBE_RANGES.items():
+        columns = [generator.uniform(low, high, count) for low, high in ranges]
+        arguments[name] = np.column_stack([*columns, *([np.zeros(count)] * (2 - len(columns)))])
+    return arguments
+
+
+def host_libm(name: str, arguments: np.ndarray) -> np.ndarray:
+    """``name`` of the host's C math library (what the native FMU calls) at each row of ``arguments``."""
+    function = getattr(ctypes.CDLL(ctypes.util.find_library("m")), name)
+    function.restype = ctypes.c_double
+    function.argtypes = [ctypes.c_double] * PROBED[name]
+    return np.array([function(*row[:PROBED[name]]) for row in arguments])
+
+
+def probe_header(arguments: dict[str, np.ndarray]) -> str:
+    """``probe_arguments.h`` for libm_probe.c."""
+    count = len(next(iter(arguments.values())))
+    functions = [f'    {{"{name}", {name if PROBED[name] == 1 else "0"}, {name if PROBED[name] == 2 else "0"}}},'
+                 for name in arguments]
+    rows = ["    {" + ", ".join(f"{{{_c_double(a)}, {_c_double(b)}}}" for a, b in arguments[name]) + "},"
+            for name in arguments]
+    return "\n".join(["/* Generated by nacpg_cosim.components.embedded; do not edit. */",
+                      f"#define ARGUMENT_COUNT {count}u",
+                      "static const function FUNCTIONS[] = {", *functions, "};",
+                      "static const double ARGUMENTS[][ARGUMENT_COUNT][2] = {", *rows, "};", ""])
+
+
+def libm_differences(out_dir: Path, count: int = 1000, timeout: float = 60.0) -> list[LibmDifference]:
+    """Build and run libm_probe.c under QEMU at :func:`probe_arguments` and compare each
+    function's results with the host's C library's."""
+    out = Path(out_dir).absolute()
+    out.mkdir(parents=True, exist_ok=True)
+    arguments = probe_arguments(count)
+    (out / "probe_arguments.h").write_text(probe_header(arguments))
+    elf = out / "libm_probe.elf"
+    _run([COMPILER, *CFLAGS, f"-I{out}", f"-I{FIRMWARE_DIR}", *LDFLAGS, f"-Wl,--defsym=STACK_SIZE={DEFAULT_STACK}",
+          "-o", str(elf), *(str(FIRMWARE_DIR / name) for name in ("libm_probe.c", "startup.c", "semihosting.c")),
+          "-lm"], "compiling the libm probe", cwd=out)
+    results = {name: np.zeros(count) for name in arguments}
+    for fields in _qemu_lines(elf, timeout, "R"):
+        name, index, bits = fields
+        results[name][int(index, 16)] = _theta([bits])[0]
+    differences = []
+    for name, target in results.items():
+        host = host_libm(name, arguments[name])
+        ulps = np.abs(target.view(np.int64) - host.view(np.int64))
+        scale = np.where(host != 0.0, np.abs(host), 1.0)
+        differences.append(LibmDifference(name, count, int((ulps != 0).sum()), int(ulps.max()),
+                                          float((np.abs(target - host) / scale).max())))
+    return differences
 
 
 def _assignment(text: str) -> tuple[str, float]:

@@ -1,9 +1,11 @@
 """The NA-CPG firmware for a Cortex-M4F (nacpg_cosim.components.embedded) under QEMU's mps2-an386.
 
-The firmware's theta_1..theta_4 per 10 ms tick must equal the native NACPG.fmu's through fmpy,
-bit for bit, for 10 s of the paper's initial gait and for the Fig. 8 sequence of parameter
-changes; the image must link no heap, and the stack it used must fit the stack it reserves.
-Skipped when arm-none-eabi-gcc or qemu-system-arm is missing (CI installs them).
+The firmware's theta_1..theta_4 per 10 ms tick must equal the native NACPG.fmu's through fmpy
+for 10 s of the paper's initial gait and for the Fig. 8 sequence of parameter changes: bit for
+bit but for newlib's libm, whose sin, cos, exp, atan2 and hypot differ from glibc's in the last
+bit (the libm probe measures it per function), within RELATIVE of each value. The image must
+link no heap, and the stack it used must fit the stack it reserves. Skipped when
+arm-none-eabi-gcc or qemu-system-arm is missing (CI installs them).
 """
 
 from __future__ import annotations
@@ -29,6 +31,11 @@ NAMES = {"omega": lambda v: {"omega": v}, "amplitude": lambda v: {f"A_{k}": a fo
          "offset": lambda v: {f"b_{k}": v for k in JOINTS}, "asymmetry": lambda v: {f"h_a_{k}": v for k in JOINTS},
          "lags": lambda v: {f"dphi_{k}": lag for k, lag in zip(JOINTS, v)}}
 """The Fig. 8 test's inputs as NACPG's variables."""
+
+RELATIVE = 1e-12
+"""The tolerance of the libm caveat, relative to each value (measured: 6.4e-15 at most)."""
+EXACT = {"sqrt", "fmod", "remainder"}
+"""Correctly rounded (sqrt) or exact (fmod, remainder) by IEEE 754: any libm gives the same bits."""
 
 missing = embedded.toolchain_missing()
 toolchain = pytest.mark.skipif(bool(missing), reason=f"not installed: {', '.join(missing)}")
@@ -91,14 +98,28 @@ def runs(description, fmu_dir, tmp_path_factory):
 @toolchain
 @pytest.mark.integration
 @pytest.mark.parametrize("name", ["gait", "fig8"])
-def test_firmware_gives_the_fmus_theta_bit_for_bit(runs, name):
+def test_firmware_gives_the_fmus_theta_but_for_libms_last_bit(runs, name):
     firmware, run, reference = runs[name]
     assert run.refusals == () and run.summary["late_settings"] == 0 and run.summary["lost_samples"] == 0
     assert run.theta.shape == reference.shape
-    differing = np.argwhere(run.theta.view(np.uint64) != reference.view(np.uint64))
-    assert differing.size == 0, f"{len(differing)} values differ, first at (tick, joint) {differing[0]}"
+    relative = np.abs(run.theta - reference) / np.abs(reference).clip(min=np.finfo(float).tiny)
+    assert relative.max() <= RELATIVE, np.unravel_index(relative.argmax(), relative.shape)
     assert np.ptp(run.theta[-100:], axis=0).min() > 0.1  # it swims: no constant output compared
-    print(f"{name}: {run.theta.shape[0]} ticks equal bit for bit; {run.report()}\n{firmware.report()}")
+    same = (run.theta.view(np.uint64) == reference.view(np.uint64)).mean()
+    print(f"{name}: {100 * same:.1f} % of {run.theta.size} values bit for bit, the largest difference "
+          f"{relative.max():.2g} relative; {run.report()}\n{firmware.report()}")
+
+
+@toolchain
+@pytest.mark.integration
+def test_newlibs_libm_differs_from_the_hosts_by_one_ulp_at_most(tmp_path):
+    differences = embedded.libm_differences(tmp_path)
+    assert {d.function for d in differences} == set(embedded.PROBED)
+    for d in differences:
+        print(f"{d.function}: {d.differing} of {d.arguments} results differ, by {d.max_ulps} ulp "
+              f"({d.max_relative:.2g} relative) at most")
+        assert d.max_ulps <= (0 if d.function in EXACT else 1), d
+        assert d.max_relative <= RELATIVE
 
 
 @toolchain

@@ -7,13 +7,15 @@
 extern uint32_t _data_start, _data_end, _data_load, _bss_start, _bss_end, _stack_bottom, _stack_top;
 
 int main(void);
-void systick_handler(void);
 
 /* An unexpected exception: stop here, where a debugger shows it. */
 static void fault_handler(void) {
     for (;;) {
     }
 }
+
+/* The firmware's tick; a program without one (libm_probe.c) never enables SysTick. */
+void systick_handler(void) __attribute__((weak, alias("fault_handler")));
 
 void reset_handler(void);
 
