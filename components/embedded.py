@@ -50,7 +50,7 @@ TARGET_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp
 """The Cortex-M4F (STM32F4-class): Thumb-2, the single-precision FPU, floats passed in its registers."""
 _HOST_ONLY = {"-fPIC", "-shared", "-fvisibility=hidden"}
 CFLAGS = (*TARGET_FLAGS, *(flag for flag in native.CFLAGS if flag not in _HOST_ONLY),
-          "-ffunction-sections", "-fdata-sections", "-fstack-usage")
+          "-ffunction-sections", "-fdata-sections", "-fstack-usage", "-fcallgraph-info=su")
 """The native FMUs' flags where they apply (no fused multiply-add, no fast-math), for the target."""
 LDFLAGS = ("-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections", f"-T{LINKER_SCRIPT}")
 """startup.c's reset and vectors, newlib-nano's libc and libm, no system calls: a missing one
@@ -62,6 +62,11 @@ BASE_STEP = 0.01
 SYSTICK_RELOAD = round(CORE_CLOCK * BASE_STEP) - 1
 DEFAULT_STACK = 4096
 """Bytes of stack the linker script reserves (main and the interrupt share it)."""
+EXCEPTION_FRAME = 108
+"""Bytes the core pushes when an interrupt preempts code that used the FPU: 26 words (r0-r3,
+r12, lr, pc, xPSR, s0-s15, FPSCR, a reserved word) and one for 8-byte alignment."""
+INDIRECT_CALLEES = ("real_slot",)
+"""What the model calls through a pointer: cpg_store's ``find``, which nacpg.c passes as real_slot."""
 HEAP_SYMBOLS = ("malloc", "_malloc_r", "free", "_free_r", "realloc", "_realloc_r", "calloc", "_sbrk", "_sbrk_r")
 ICOUNT_SHIFT = 0
 """QEMU runs with ``-icount shift=0,sleep=off``: 1 instruction is 1 ns of emulated time, and a
@@ -126,6 +131,11 @@ class Firmware:
     stack_reserved: int
     frames: dict[str, int] = field(default_factory=dict)
     """-fstack-usage: each function's own frame [bytes], largest first."""
+    static_stack: int = 0
+    """The deepest call path of main, plus an interrupt's frame and the handler's deepest path,
+    over the functions compiled here (-fcallgraph-info); libm and libgcc count 0."""
+    uncounted: tuple[str, ...] = ()
+    """The functions on those paths without stack information (precompiled libraries)."""
     model_bytes: int = 0
     """sizeof(struct model) on the target: the static instance."""
 
@@ -134,7 +144,9 @@ class Firmware:
         largest = ", ".join(f"{name} {size}" for name, size in list(self.frames.items())[:5])
         return (f"{self.elf}: text {self.sizes['text']} B, data {self.sizes['data']} B, bss {self.sizes['bss']} B "
                 f"(of which stack {self.stack_reserved} B; the model instance {self.model_bytes} B)\n"
-                f"largest stack frames (-fstack-usage, bytes): {largest}")
+                f"largest stack frames (-fstack-usage, bytes): {largest}\n"
+                f"static stack bound: {self.static_stack} B, not counting the precompiled "
+                f"{', '.join(name for name in self.uncounted if not name.startswith('__aeabi_'))} and __aeabi_*")
 
 
 @dataclass(frozen=True)
@@ -229,6 +241,39 @@ def _frames(work: Path) -> dict[str, int]:
     return dict(sorted(frames.items(), key=lambda item: -item[1]))
 
 
+def _call_graph(work: Path) -> tuple[dict[str, int], dict[str, set[str]]]:
+    """Each function's frame and callees, by name, from the -fcallgraph-info files in ``work``."""
+    frames, calls = {}, {}
+
+    def name(title: str) -> str:  # a static function's title is "file:name"
+        return title.rsplit(":", 1)[-1]
+
+    for graph in work.glob("*.ci"):
+        text = graph.read_text()
+        for title, label in re.findall(r'node: \{ title: "([^"]+)" label: "([^"]+)"', text):
+            size = re.search(r"\\n(\d+) bytes \(static\)", label)
+            if size:
+                frames[name(title)] = int(size.group(1))
+        for source, target in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', text):
+            calls.setdefault(name(source), set()).add(name(target))
+    for callees in calls.values():
+        if "__indirect_call" in callees:
+            callees.discard("__indirect_call")
+            callees.update(INDIRECT_CALLEES)
+    return frames, calls
+
+
+def _deepest(root: str, frames: dict[str, int], calls: dict[str, set[str]], uncounted: set[str],
+             on_path: tuple[str, ...] = ()) -> int:
+    """The most stack a call of ``root`` takes (the model does not recurse)."""
+    if root in on_path:
+        raise EmbeddedError(f"recursion through {' -> '.join((*on_path, root))}: no static stack bound")
+    if root not in frames:
+        uncounted.add(root)
+    return frames.get(root, 0) + max((_deepest(callee, frames, calls, uncounted, (*on_path, root))
+                                      for callee in calls.get(root, ())), default=0)
+
+
 def build_firmware(schedule: Schedule, out_dir: Path, description: ElementTree.Element | None = None,
                    stack: int = DEFAULT_STACK) -> Firmware:
     """Compile the firmware for ``schedule`` into ``out_dir`` (``nacpg.elf``); ``description``
@@ -248,13 +293,18 @@ def build_firmware(schedule: Schedule, out_dir: Path, description: ElementTree.E
         model_bytes = _model_bytes(Path(probe), includes)
     (generated / "schedule.h").write_text(schedule_header(description, schedule, model_bytes))
     elf = out / "nacpg.elf"
-    for old in out.glob("*.su"):
+    for old in (*out.glob("*.su"), *out.glob("*.ci")):
         old.unlink()
     _run([COMPILER, *CFLAGS, *includes, *LDFLAGS, f"-Wl,--defsym=STACK_SIZE={stack}", f"-Wl,-Map={out / 'nacpg.map'}",
           "-o", str(elf), *map(str, (*FIRMWARE_SOURCES, *MODEL_SOURCES)), "-lm"], "compiling the firmware", cwd=out)
     berkeley = _run(["arm-none-eabi-size", str(elf)], "reading the sizes").stdout.splitlines()[1].split()
     sizes = dict(zip(("text", "data", "bss"), map(int, berkeley[:3])))
-    return Firmware(elf, sizes, stack, _frames(out), model_bytes)
+    frames, calls = _call_graph(out)
+    uncounted: set[str] = set()
+    bound = (_deepest("reset_handler", frames, calls, uncounted) + EXCEPTION_FRAME
+             + _deepest("systick_handler", frames, calls, uncounted))
+    return Firmware(elf, sizes, stack, _frames(out), static_stack=bound, uncounted=tuple(sorted(uncounted)),
+                    model_bytes=model_bytes)
 
 
 def linked_symbols(elf: Path) -> set[str]:

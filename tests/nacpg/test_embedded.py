@@ -131,6 +131,9 @@ def test_firmware_links_no_heap_and_its_stack_fits(runs):
         used, reserved = run.summary["stack_used"], run.summary["stack_reserved"]
         assert reserved == firmware.stack_reserved and 0 < used < reserved, (used, reserved)
         assert run.summary["model_bytes"] == firmware.model_bytes
+        assert used < firmware.static_stack < reserved  # the bound leaves out only the libraries' frames:
+        libraries = {name for name in firmware.uncounted if not name.startswith("__aeabi_")}  # libgcc's
+        assert libraries <= set(embedded.PROBED) | {"memcpy", "memset", "strcmp"}, libraries
 
 
 @toolchain
