@@ -110,10 +110,12 @@ class Schedule:
             elif variable.find("Real") is None:
                 problems.append(f"{when}: {name} is not a Real variable (the firmware sets Reals only)")
             elif running and variable.get("causality") != "input" and variable.get("variability") != "tunable":
-                problems.append(f"{when}: {name} cannot change while running (it is a fixed "
-                                f"{variable.get('causality')}); set it in start")
+                problems.append(f"{when}: {name} cannot change while running (causality "
+                                f"{variable.get('causality')}, variability {variable.get('variability')}); "
+                                "set it in start")
             elif not running and variable.get("causality") not in ("input", "parameter"):
-                problems.append(f"{when}: {name} is a {variable.get('causality')}, not settable")
+                problems.append(f"{when}: {name} cannot be set (causality {variable.get('causality')}); "
+                                "only inputs and parameters can")
             if not math.isfinite(value):
                 problems.append(f"{when}: {name} = {value!r} is not finite")
         problems += [f"tick {e.tick} ({e.name}): not in 0..{self.ticks - 1}"
@@ -460,11 +462,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="set NAME to VALUE before the step from TIME s (a multiple of 10 ms), repeatable")
     parser.add_argument("--stack", type=int, default=DEFAULT_STACK, help="stack bytes (default: %(default)s)")
     parser.add_argument("--run", action="store_true", help="run it under qemu-system-arm and print theta per tick")
+    parser.add_argument("--fmu-dir", default=str(build.DEFAULT_OUT),
+                        help="where NACPG's pythonfmu build is (or goes), for its model description")
     args = parser.parse_args(argv)
     ticks = round(args.seconds / BASE_STEP)
     schedule = Schedule(ticks, tuple(args.start), tuple(Setting(round(t / BASE_STEP), n, v) for t, n, v in args.at))
     try:
-        firmware = build_firmware(schedule, Path(args.out), stack=args.stack)
+        firmware = build_firmware(schedule, Path(args.out), nacpg_description(Path(args.fmu_dir)), args.stack)
         print(firmware.report())
         if args.run:
             run = run_firmware(firmware.elf)
@@ -473,7 +477,7 @@ def main(argv: list[str] | None = None) -> int:
             print(run.report())
             for refusal in run.refusals:
                 print(f"refused: {refusal}", file=sys.stderr)
-    except (EmbeddedError, OSError) as error:
+    except (RuntimeError, OSError) as error:  # EmbeddedError, or the FMU build that gives the description
         print(f"embedded: {error}", file=sys.stderr)
         return 2
     return 0

@@ -10,7 +10,10 @@ arm-none-eabi-gcc or qemu-system-arm is missing (CI installs them).
 
 from __future__ import annotations
 
+import ctypes
 import math
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -151,6 +154,50 @@ def test_schedule_problems_name_each_bad_setting(description, ticks, tick, name,
     problems = embedded.Schedule(ticks, events=(embedded.Setting(tick, name, value),)).problems(description)
     expected = {"ticks": ticks < 1, "not in": not 0 <= tick < ticks, "no variable": name == "nope",
                 "not a Real": name == "scheme", "cannot change": name in ("alpha", "theta_1"),
-                "not finite": not math.isfinite(value), "output": name == "theta_1"}
+                "not finite": not math.isfinite(value), "causality output": name == "theta_1"}
     found = {key: any(key in problem for problem in problems) for key in expected}
     assert found == expected, problems
+
+
+@pytest.mark.integration
+def test_the_command_line_names_each_bad_setting_and_exits_2(fmu_dir, tmp_path, capsys):
+    status = embedded.main(["--out", str(tmp_path), "--fmu-dir", str(fmu_dir), "--seconds", "1",
+                            "--at", "0.5:nope=1", "--at", "2:A_1=0.2", "--start", "theta_1=3"])
+    error = capsys.readouterr().err
+    assert status == 2 and "Traceback" not in error
+    for problem in ("no variable 'nope'", "tick 200 (A_1): not in 0..99", "theta_1 cannot be set (causality output)"):
+        assert problem in error
+    assert not (tmp_path / "nacpg.elf").exists()
+
+
+@pytest.fixture(scope="module")
+def host_format(tmp_path_factory):
+    """format.c's snprintf compiled for the host (as embedded_snprintf), through ctypes."""
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc is not installed")
+    library = tmp_path_factory.mktemp("format") / "format.so"
+    subprocess.run(["gcc", "-O2", "-shared", "-fPIC", "-Dsnprintf=embedded_snprintf", "-o", str(library),
+                    str(embedded.FIRMWARE_DIR / "format.c")], check=True)
+    function = ctypes.CDLL(str(library)).embedded_snprintf
+    function.restype = ctypes.c_int
+
+    def format_g(value: float, size: int = 64) -> tuple[str, int]:
+        out = ctypes.create_string_buffer(size)
+        needed = function(out, ctypes.c_size_t(size), b"must be %s %g%s", b">=", ctypes.c_double(value), b" rad")
+        return out.value.decode(), needed
+    return format_g
+
+
+@pytest.mark.parametrize("bound", [0.0, 50.0, math.pi, -1.0, 1.0, 2 * math.pi, -2 * math.pi, math.inf, -math.inf])
+def test_the_firmwares_snprintf_writes_the_range_messages_as_c_does(host_format, bound):
+    assert host_format(bound) == ("must be >= %g rad" % bound, len("must be >= %g rad" % bound))
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False), st.integers(1, 40))
+def test_the_firmwares_g_keeps_six_digits_and_truncates_like_snprintf(host_format, value, size):
+    text, needed = host_format(value)
+    assert text.startswith("must be >= ") and text.endswith(" rad")
+    written = float(text.removeprefix("must be >= ").removesuffix(" rad"))
+    assert abs(written - value) <= 5e-6 * abs(value) * (1 + 1e-9)  # 6 significant digits, rounded
+    truncated, same = host_format(value, size)
+    assert same == needed and truncated == text[:size - 1]
