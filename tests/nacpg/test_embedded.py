@@ -37,8 +37,9 @@ NAMES = {"omega": lambda v: {"omega": v}, "amplitude": lambda v: {f"A_{k}": a fo
 
 RELATIVE = 1e-12
 """The tolerance of the libm caveat, relative to each value (measured: 6.4e-15 at most)."""
-EXACT = {"sqrt", "fmod", "remainder"}
-"""Correctly rounded (sqrt) or exact (fmod, remainder) by IEEE 754: any libm gives the same bits."""
+EXACT = {"sqrt", "fmod", "remainder", "add", "multiply", "divide"}
+"""Correctly rounded (sqrt and the arithmetic) or exact (fmod, remainder) by IEEE 754: libgcc's
+software doubles and any libm give the host's bits."""
 
 missing = embedded.toolchain_missing()
 toolchain = pytest.mark.skipif(bool(missing), reason=f"not installed: {', '.join(missing)}")
@@ -115,12 +116,12 @@ def test_firmware_gives_the_fmus_theta_but_for_libms_last_bit(runs, name):
 
 @toolchain
 @pytest.mark.integration
-def test_newlibs_libm_differs_from_the_hosts_by_one_ulp_at_most(tmp_path):
+def test_newlibs_libm_differs_from_the_hosts_by_one_ulp_at_most_and_the_arithmetic_not(tmp_path):
     differences = embedded.libm_differences(tmp_path)
-    assert {d.function for d in differences} == set(embedded.PROBED)
+    assert {d.function for d in differences} == set(embedded.PROBED) | set(embedded.ARITHMETIC)
     for d in differences:
         print(f"{d.function}: {d.differing} of {d.arguments} results differ, by {d.max_ulps} ulp "
-              f"({d.max_relative:.2g} relative) at most")
+              f"({d.max_relative:.2g} relative) at most; {d.instructions_per_call:.0f} instructions a call")
         assert d.max_ulps <= (0 if d.function in EXACT else 1), d
         assert d.max_relative <= RELATIVE
 
