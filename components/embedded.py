@@ -119,6 +119,11 @@ class Schedule:
                                 "only inputs and parameters can")
             if not math.isfinite(value):
                 problems.append(f"{when}: {name} = {value!r} is not finite")
+            elif variable is not None and variable.find("Real") is not None:  # what the FMU's wrapper checks
+                real = variable.find("Real")
+                for bound, outside in (("min", value.__lt__), ("max", value.__gt__)):
+                    if real.get(bound) is not None and outside(float(real.get(bound))):
+                        problems.append(f"{when}: {name} = {value!r} is beyond its declared {bound} {real.get(bound)}")
         problems += [f"tick {e.tick} ({e.name}): not in 0..{self.ticks - 1}"
                      for e in self.events if not 0 <= e.tick < self.ticks]
         return problems

@@ -143,7 +143,8 @@ def test_firmware_links_no_heap_and_its_stack_fits(runs):
 @toolchain
 @pytest.mark.integration
 def test_a_refused_start_value_stops_the_firmware_with_the_models_reason(description, tmp_path):
-    firmware = embedded.build_firmware(embedded.Schedule(5, (("A_2", 0.1), ("omega", -1.0))), tmp_path, description)
+    # omega = 0 is within the declared [0, 50]: the model's own check (omega > 0) refuses it on the target
+    firmware = embedded.build_firmware(embedded.Schedule(5, (("A_2", 0.1), ("omega", 0.0))), tmp_path, description)
     with pytest.raises(embedded.EmbeddedError, match=r"E 0 \d+ must be > 0 rad/s"):
         embedded.run_firmware(firmware.elf, timeout=30)
 
@@ -153,9 +154,13 @@ def test_a_refused_start_value_stops_the_firmware_with_the_models_reason(descrip
        value=st.one_of(st.floats(-10, 10), st.just(math.inf), st.just(math.nan)))
 def test_schedule_problems_name_each_bad_setting(description, ticks, tick, name, value):
     problems = embedded.Schedule(ticks, events=(embedded.Setting(tick, name, value),)).problems(description)
+    real = {v.get("name"): v.find("Real") for v in description.find("ModelVariables")}.get(name)
+    low, high = (float(real.get(key, bound)) if real is not None else bound for key, bound in
+                 (("min", -math.inf), ("max", math.inf)))
     expected = {"ticks": ticks < 1, "not in": not 0 <= tick < ticks, "no variable": name == "nope",
                 "not a Real": name == "scheme", "cannot change": name in ("alpha", "theta_1"),
-                "not finite": not math.isfinite(value), "causality output": name == "theta_1"}
+                "causality output": name == "theta_1", "not finite": not math.isfinite(value),
+                "beyond its declared": real is not None and math.isfinite(value) and not low <= value <= high}
     found = {key: any(key in problem for problem in problems) for key in expected}
     assert found == expected, problems
 

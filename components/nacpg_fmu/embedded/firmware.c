@@ -73,7 +73,7 @@ static void apply_staged(uint32_t tick) {
     while (tail != queue_head && queue[tail % QUEUE_SLOTS].tick <= tick) {
         const setting *s = &queue[tail % QUEUE_SLOTS];
         if (s->tick < tick) {
-            late_settings++; /* the main loop staged it too late: never with this schedule */
+            late_settings++; /* the main loop staged it after its tick: applied now, and counted */
         }
         char why[sizeof refused_why];
         if (model_set_real(CPG, s->vr, s->value, 1, why, sizeof why) != MODEL_OK && refusals++ == 0) {
