@@ -213,8 +213,15 @@ def schedule_header(description: ElementTree.Element, schedule: Schedule, model_
 
 
 def toolchain_missing() -> list[str]:
-    """The programs the build and the run need that are not on PATH."""
-    return [tool for tool in (COMPILER, "arm-none-eabi-size", "arm-none-eabi-nm", QEMU) if shutil.which(tool) is None]
+    """The programs (and newlib) the build and the run need that are not installed."""
+    tools = (COMPILER, "arm-none-eabi-size", "arm-none-eabi-nm", QEMU)
+    missing = [tool for tool in tools if shutil.which(tool) is None]
+    if COMPILER not in missing:
+        found = subprocess.run([COMPILER, *TARGET_FLAGS, "-print-file-name=libc_nano.a"], capture_output=True,
+                               text=True)
+        if not Path(found.stdout.strip()).is_absolute():  # gcc prints the bare name of what it lacks
+            missing.append("newlib (libc_nano.a; Debian: libnewlib-arm-none-eabi)")
+    return missing
 
 
 def _run(command: list[str], what: str, **options) -> subprocess.CompletedProcess:
