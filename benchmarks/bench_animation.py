@@ -8,7 +8,8 @@ side-by-side frames of two gaits (``cpg-rl evaluate``'s gaits.gif); and ``orches
 scenarios/fish-initial-gait.yaml with and without ``--no-animation`` (the fish's summary plug-in
 writing swim.gif after the run), in this process. The goal: the whole at most 3 s on the
 project's 2-core machine. The 20 s simulation's own time is printed beside it.
-A benchmark, not a test: ``python benchmarks/bench_animation.py [--repeats N] [--seconds S]``.
+A benchmark, not a test; with the venv active (``. .venv/bin/activate``):
+``python benchmarks/bench_animation.py [--repeats N] [--seconds S]``.
 """
 
 from __future__ import annotations

@@ -16,7 +16,8 @@ Prints, from one run of this script (the systems' runs interleaved, medians of t
 * reads of the native pair's variables by name (``execution.get``), through handles and through
   one group of the ten outputs.
 
-Not a timed test: ``python benchmarks/bench_cosim.py [--fmu-dir build/fmus] [--repeats 5]``.
+Not a timed test; with the venv active (``. .venv/bin/activate``):
+``python benchmarks/bench_cosim.py [--fmu-dir build/fmus] [--repeats 5]``.
 """
 
 from __future__ import annotations

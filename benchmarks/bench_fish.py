@@ -14,8 +14,8 @@ then the native doStep against its floor, the kernel's arithmetic for one 10 ms 
 without Python by benchmarks/kernel_floor.c, compiled here (cc -O2 -ffp-contract=off, as the
 FMU): the median ns of each call and the ratio doStep / floor (goal: close to 1); then the
 kernel's first-call compile time (into a fresh folder) and the cost of one right-hand side in the
-numpy reference and in the kernel. A benchmark, not a test:
-``python benchmarks/bench_fish.py [--cycles N] [--floor-calls N]``.
+numpy reference and in the kernel. A benchmark, not a test; with the venv active
+(``. .venv/bin/activate``): ``python benchmarks/bench_fish.py [--cycles N] [--floor-calls N]``.
 """
 
 from __future__ import annotations

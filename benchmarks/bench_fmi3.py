@@ -5,7 +5,8 @@ Prints, from one run of this script (the pairs' runs interleaved, medians of the
 us per step and real-time factor of the native FMI 2.0 pair, the native FMI 3.0 pair and the two
 mixed pairs, and each one's cost beside the FMI 2.0 pair.
 
-Not a timed test: ``python benchmarks/bench_fmi3.py [--fmu-dir build/fmus] [--repeats 5]``.
+Not a timed test; with the venv active (``. .venv/bin/activate``):
+``python benchmarks/bench_fmi3.py [--fmu-dir build/fmus] [--repeats 5]``.
 """
 
 from __future__ import annotations

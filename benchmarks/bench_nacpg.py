@@ -1,5 +1,7 @@
 """NA-CPG speed: the pure model over graph sizes, and NACPG.fmu against an empty FMU.
 
+With the venv active (``. .venv/bin/activate``):
+
     python benchmarks/bench_nacpg.py [--quick]
 
 Prints steps per second of the pure model (both schemes) for n = 4, 16, 64, 256 oscillators in

@@ -17,7 +17,8 @@ in which every worker loads its env), their speed-up, and that the results are e
 pythonfmu flavour runs the env on a copy of its default scenario
 (``nacpg_cosim.rl.swim.DEFAULT_SCENARIO``) whose components name ``python/NACPG`` and ``python/RoboticFish``.
 
-Not a timed test: ``python benchmarks/bench_rl.py [--flavour native|python|both] [--episodes 180]
+Not a timed test; with the venv active (``. .venv/bin/activate``):
+``python benchmarks/bench_rl.py [--flavour native|python|both] [--episodes 180]
 [--n-envs 2] [--engine-workers 2 [--baseline-budget 7627]]``.
 """
 

@@ -20,7 +20,7 @@ the fish's metrics. In one run it prints:
 * the gaits per core-hour that follow, and the hours of a 1,000,000-point study on this machine
   and on 50 like it.
 
-``python benchmarks/bench_sweep.py [--points N] [--stop-time T]``
+With the venv active (``. .venv/bin/activate``): ``python benchmarks/bench_sweep.py [--points N] [--stop-time T]``
 """
 
 from __future__ import annotations

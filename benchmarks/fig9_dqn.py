@@ -4,7 +4,8 @@ against the initial gait, per seed, with the mean and the spread.
 Each run folder's best gait (``best_parameters.json``) and the paper's initial gait are swum
 from rest as the env's reset does (5 s, then two periods: ``rl.landscape.measure_gaits``) and
 read in both frames at the head's centre of mass, so that every row is measured the same way,
-whatever reward trained it. Commands (the default env, five seeds; the literal reading, seed 0):
+whatever reward trained it. Commands, with the venv active (``. .venv/bin/activate``; the default env, five seeds;
+the literal reading, seed 0):
 
     cpg-rl train --seeds 0-4 --out results/dqn-v1
     cpg-rl train --seed 0 --out results/dqn-v0 --env swing_frame=world --env swing_scale=1 \\

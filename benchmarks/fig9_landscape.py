@@ -23,7 +23,8 @@ frame; centre of mass, joint 1, nose, 8 cm behind the centre of mass). The scrip
   gait), and writes them into docs/fig9.md between its markers.
 
 Measurements are kept in ``--data`` (an .npz): a rerun with the same settings only measures the
-``--gait`` files. Command (26 minutes measured on 2 shared cores with the defaults, 11.6 CPU-minutes):
+``--gait`` files. Command (26 minutes measured on 2 shared cores with the defaults, 11.6 CPU-minutes;
+with the venv active, ``. .venv/bin/activate``):
 
     python benchmarks/fig9_landscape.py [--samples 5000] [--rounds 2] [--refine 1000]
         [--variant-samples 2000] [--variant-refine 500] [--budget 7620] [--workers 2]

@@ -17,7 +17,7 @@ agent (a training run folder):
   that fish (what the trained gait already brings).
 
 Every reward is that fish's own (its paper scale and speed floor measured on it). Command
-(about 2 minutes on 2 shared cores):
+(about 2 minutes on 2 shared cores; with the venv active, ``. .venv/bin/activate``):
 
     python benchmarks/fig9_online.py results/dqn-v1/seed-* [--actions 30] [--workers 2] \\
         [--gradient-steps 0 --gradient-steps 1]

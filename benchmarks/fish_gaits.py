@@ -1,7 +1,8 @@
 """Swimming figures of the fish model for the gaits of the model specification, as Markdown tables.
 
 Sinusoidal commands through the servos, 10 ms steps with 4 RK4 sub-steps, metrics over the
-whole periods from 5 to 10 s: ``python benchmarks/fish_gaits.py``.
+whole periods from 5 to 10 s. With the venv active (``. .venv/bin/activate``):
+``python benchmarks/fish_gaits.py``.
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@ The tables are what a host reads: the model description of each pythonfmu FMU (t
 between two markers in a README, ``<!-- BEGIN <table> (docs/tables.py) -->`` and
 ``<!-- END <table> -->``; everything between them is replaced.
 
+With the venv active (``. .venv/bin/activate``):
+
     python docs/tables.py            # build the FMUs if they are stale, rewrite the tables
     python docs/tables.py --check    # exit 1, naming each README and table that differs
 

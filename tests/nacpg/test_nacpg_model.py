@@ -231,17 +231,26 @@ def test_fig2c_drastic_amplitude_change_spikes_in_hopf_only():
     steady = a1 * 2 * math.sin(math.pi * DT)  # largest step of a clean 1 Hz sinusoid
     hopf = drastic(HopfCPG(graph, amplitude=a0), 600, change)
     nacpg = drastic(NACPG(graph, amplitude=a0), 600, change)
-    assert np.abs(hopf).max() > 1.1 * a1 and np.abs(np.diff(hopf, axis=0)).max() > 3 * steady
-    assert np.abs(nacpg).max() <= 1.01 * a1 and np.abs(np.diff(nacpg, axis=0)).max() <= 1.25 * steady
+    runs = {"Hopf": hopf, "NA-CPG": nacpg}
+    overshoot = {name: 100 * max(np.abs(theta).max() / a1 - 1, 0.0) for name, theta in runs.items()}
+    largest_step = {name: np.abs(np.diff(theta, axis=0)).max() / steady for name, theta in runs.items()}
+    print(f"Fig. 2(c), A {a0:g} -> {a1:g} rad: overshoot Hopf {overshoot['Hopf']:.1f} %, NA-CPG "
+          f"{overshoot['NA-CPG']:.1f} %; largest step over a clean sinusoid's: Hopf {largest_step['Hopf']:.1f} x, "
+          f"NA-CPG {largest_step['NA-CPG']:.2f} x")
+    assert overshoot["Hopf"] > 10 and largest_step["Hopf"] > 3
+    assert overshoot["NA-CPG"] <= 1 and largest_step["NA-CPG"] <= 1.25
 
 
 def test_fig2d_drastic_amplitude_change_diverges_in_hopf_only():
     graph = chain(4, 2.0)
     change = lambda m: [m.set_amplitude(i, 3.0) for i in range(4)]  # noqa: E731
     hopf_model = HopfCPG(graph, amplitude=0.2)
-    drastic(hopf_model, 400, change)
+    hopf = drastic(hopf_model, 400, change)
     assert hopf_model.diverged
     nacpg = drastic(NACPG(graph, amplitude=0.2), 400, change)
+    finite_rows = np.all(np.isfinite(hopf), axis=1)
+    print(f"Fig. 2(d), A 0.2 -> 3 rad at t = 2 s: Hopf diverges (no longer finite from t = "
+          f"{np.argmin(finite_rows) * DT:.2f} s), NA-CPG bounded (largest |theta| {np.abs(nacpg).max():.3f} rad)")
     assert np.all(np.isfinite(nacpg)) and np.abs(nacpg).max() <= 1.01 * 3.0
 
 

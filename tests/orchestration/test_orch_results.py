@@ -159,6 +159,21 @@ def test_set_variants_get_distinct_default_folders_that_the_run_prints(tmp_path,
     assert all(folder.startswith("results/variants-set-") for folder in folders[1:])
 
 
+def test_an_fmu_path_is_relative_to_the_scenario_file_and_a_results_path_to_the_working_directory(
+        tmp_path, fixture_fmus, monkeypatch):
+    """docs/orchestrate.md's rule: a scenario moves with its FMUs, and writes where it is run."""
+    scenarios, work = tmp_path / "scenarios", tmp_path / "work"
+    (scenarios / "fmus").mkdir(parents=True)
+    work.mkdir()
+    (scenarios / "fmus" / "gain.fmu").write_bytes(fixture_fmus["OrchGain"].read_bytes())
+    scenario = scenarios / "s.yaml"
+    scenario.write_text("name: s\nstop_time: 0.1\ncomponents: {g: {fmu: fmus/gain.fmu}}\nresults: out/s\n")
+    monkeypatch.chdir(work)
+    assert cli.main(["run", str(scenario)]) == 0
+    assert (work / "out" / "s" / "timeseries.csv").is_file()
+    assert not (scenarios / "out").exists() and not (work / "fmus").exists()
+
+
 @pytest.mark.parametrize("umask", [0o022, 0o077])
 def test_the_results_get_the_permissions_of_any_new_file(tmp_path, fixture_fmus, umask):
     """summary.json is written beside itself and renamed: it must not keep a temporary file's

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import importlib.util
 import re
 import subprocess
@@ -108,3 +109,96 @@ def test_no_file_cites_notes_outside_the_repository():
              for name in re.findall(r"FISH_MODEL\.md|NACPG_NOTES|FMI_NOTES|STYLE\.md|\.\./shared|/work/shared",
                                     source.read_text())]
     assert not cited, "\n".join(cited)
+
+
+FENCED_BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", flags=re.S | re.M)
+CODE_SPAN = re.compile(r"(`+)(.+?)\1", flags=re.S)
+HEADING = re.compile(r"^#+ .*$", flags=re.M)
+EXAMPLE_LINE = re.compile(r"^[ \t]+(\S.*)$", flags=re.M)
+VENV_COMMAND = re.compile(r"(?:\$ )?(?:python|pytest|orchestrate|cpg-rl|coverage) \S")
+"""A command of the venv with an argument; the bare word (`orchestrate`, a master) names the tool."""
+ACTIVATION = ".venv/bin/activate"
+
+
+def blanked(text: str, pattern: re.Pattern) -> str:
+    """``text`` with ``pattern``'s matches overwritten by spaces, so offsets still point into ``text``."""
+    return pattern.sub(lambda match: re.sub(r"[^\n]", " ", match.group()), text)
+
+
+def commands_to_type(text: str, docstring: bool = False) -> list[tuple[int, str]]:
+    """Where ``text`` tells the reader to type something, with its offset: each line of a fenced
+    block that is not Python and each code span outside headings (a heading names a command; it
+    does not give one); in a docstring, each indented example line and each span that runs a
+    script (``python ...``: the others name the tool the benchmark measures)."""
+    commands = [(block.start(2) + line.start(), line.group().strip())
+                for block in FENCED_BLOCK.finditer(text) if block.group(1) != "python"
+                for line in re.finditer(r"^.+$", block.group(2), flags=re.M)]
+    prose = blanked(blanked(text, FENCED_BLOCK), HEADING)
+    commands += [(span.start(2), span.group(2).strip()) for span in CODE_SPAN.finditer(prose)
+                 if not docstring or span.group(2).startswith("python ")]
+    if docstring:
+        commands += [(line.start(1), line.group(1)) for line in EXAMPLE_LINE.finditer(prose)]
+    return sorted(commands)
+
+
+def first_venv_command_before_activation(text: str, docstring: bool = False) -> str | None:
+    """The first command run from the project's venv (python, pytest, orchestrate, cpg-rl,
+    coverage) written bare, not as .venv/bin/..., before ``text`` says to activate the venv."""
+    activation = text.find(ACTIVATION)
+    for offset, command in commands_to_type(text, docstring):
+        if VENV_COMMAND.match(command) and (activation < 0 or offset < activation):
+            return command
+    return None
+
+
+def test_every_command_in_the_docs_runs_in_the_venv_the_readme_sets_up():
+    """A fresh clone never activates .venv unless told: `python benchmarks/fish_gaits.py` in a page
+    that has not said so fails with ModuleNotFoundError. Every page and benchmark docstring either
+    writes .venv/bin/... or says to activate the venv before its first bare command."""
+    bare = [f"{document.relative_to(REPOSITORY)}: {command}" for document in tracked("*.md")
+            if (command := first_venv_command_before_activation(document.read_text()))]
+    for script in tracked("benchmarks/*.py", "docs/*.py"):
+        docstring = ast.get_docstring(ast.parse(script.read_text())) or ""
+        if command := first_venv_command_before_activation(docstring, docstring=True):
+            bare.append(f"{script.relative_to(REPOSITORY)}: {command}")
+    assert not bare, "\n".join(bare)
+
+
+def test_a_bare_command_counts_only_before_the_activation_and_outside_headings():
+    setup = "```sh\npython3 -m venv .venv && . .venv/bin/activate\n```\n"
+    assert first_venv_command_before_activation("Run `cpg-rl train --seed 0`.\n" + setup) == "cpg-rl train --seed 0"
+    assert first_venv_command_before_activation(setup + "Run `cpg-rl train --seed 0`.\n") is None
+    assert first_venv_command_before_activation("```sh\n$ pytest -q tests\n```\n") == "$ pytest -q tests"
+    assert first_venv_command_before_activation("# `orchestrate run`\n`.venv/bin/orchestrate run x.yaml`\n") is None
+    assert first_venv_command_before_activation("```python\npython = 1\n```\n`python/NACPG.fmu`\n") is None
+    assert first_venv_command_before_activation("Usage:\n\n    python bench/x.py\n", docstring=True) == \
+        "python bench/x.py"
+    assert first_venv_command_before_activation("Times ``orchestrate sweep``.", docstring=True) is None
+    assert first_venv_command_before_activation("`orchestrate` is the master; `pytest` tests it.\n") is None
+
+
+def test_ci_run_in_a_checkout_keeps_its_venv(tmp_path):
+    """`bash .ci/run` in a user's checkout once deleted the user's .venv (`rm -rf .venv`). Run on
+    a copy with every tool it calls stubbed (each logs its arguments), the checkout's .venv stays
+    whole, and CI's venv is made, activated and used inside .ci-tmp."""
+    checkout, tools, log = tmp_path / "checkout", tmp_path / "tools", tmp_path / "calls.log"
+    (checkout / ".ci").mkdir(parents=True)
+    (checkout / ".ci" / "run").write_text((REPOSITORY / ".ci" / "run").read_text())
+    (checkout / ".venv" / "bin").mkdir(parents=True)
+    (checkout / ".venv" / "bin" / "activate").write_text("echo 'the checkout venv was activated' >&2; exit 9\n")
+    tools.mkdir()
+    stub = '#!/bin/sh\necho "$(basename "$0") $*" >> "$CALLS"\n'
+    for tool in ("cmake", "valgrind", "ffmpeg", "apt-get", "pip", "orchestrate", "ruff", "python"):
+        (tools / tool).write_text(stub)
+    activate = 'echo "echo activated $3 >> \\"$CALLS\\"" > "$3/bin/activate"'
+    (tools / "python3").write_text(f'{stub}mkdir -p "$3/bin" && {activate}\n')
+    for tool in tools.iterdir():
+        tool.chmod(0o755)
+    result = subprocess.run(["bash", str(checkout / ".ci" / "run")], capture_output=True, text=True,
+                            env={"PATH": f"{tools}:/usr/bin:/bin", "CALLS": str(log)})
+    assert result.returncode == 0, result.stderr
+    assert (checkout / ".venv" / "bin" / "activate").read_text().startswith("echo 'the checkout venv")
+    venv = checkout / ".ci-tmp" / "venv"
+    assert log.read_text().splitlines() == [
+        f"python3 -m venv {venv}", f"activated {venv}", 'pip install -q -e .[test]', "orchestrate build",
+        "ruff check .", "python -m pytest -q"]
