@@ -221,8 +221,12 @@ def test_fig2b_small_alpha_and_amplitude_converge_slowly_in_hopf_only():
     assert hopf > 10 * nacpg
 
 
+CHANGE_STEP = 200
+"""The step before which :func:`drastic` applies its change."""
+
+
 def drastic(target, steps: int, change) -> np.ndarray:
-    return record(target, steps, {200: change})
+    return record(target, steps, {CHANGE_STEP: change})
 
 
 def test_fig2c_drastic_amplitude_change_spikes_in_hopf_only():
@@ -248,9 +252,9 @@ def test_fig2d_drastic_amplitude_change_diverges_in_hopf_only():
     hopf = drastic(hopf_model, 400, change)
     assert hopf_model.diverged
     nacpg = drastic(NACPG(graph, amplitude=0.2), 400, change)
-    finite_rows = np.all(np.isfinite(hopf), axis=1)
-    print(f"Fig. 2(d), A 0.2 -> 3 rad at t = 2 s: Hopf diverges (no longer finite from t = "
-          f"{np.argmin(finite_rows) * DT:.2f} s), NA-CPG bounded (largest |theta| {np.abs(nacpg).max():.3f} rad)")
+    steps_to_diverge = np.argmin(np.all(np.isfinite(hopf), axis=1)) - CHANGE_STEP + 1
+    print(f"Fig. 2(d), A 0.2 -> 3 rad: Hopf diverges (not finite {steps_to_diverge} steps after the change), "
+          f"NA-CPG bounded (largest |theta| {np.abs(nacpg).max():.3f} rad)")
     assert np.all(np.isfinite(nacpg)) and np.abs(nacpg).max() <= 1.01 * 3.0
 
 
