@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,12 +37,71 @@ def _figure(title: str, xlabel: str, ylabel: str):
     return figure, axes
 
 
+DIVERGED = 1e3
+"""A curve diverges when its magnitude passes this many times its reference: the larger of its own
+typical magnitude and the plot's (90th percentiles of |value|). Drawn whole, it would flatten the
+rest into a line (Fig. 2(d)'s Hopf CPG reaches 1e227 deg after 3 s near 20 deg); a curve large
+throughout, or a step of a few times, is not divergence. The percentiles find the blow-up at the
+end of a run that failed on it (under a tenth of the samples: an FMU refuses the step)."""
+SHOWN = 20.0
+"""The axis holds a diverging curve's values up to this many times its reference."""
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """What a time plot with diverging curves shows: the y range, and where each diverging curve
+    leaves it."""
+
+    low: float
+    high: float
+    leaves: dict[str, float]
+    """Each diverging curve's first time past the axis [s]."""
+    peak: float
+    """The largest |value| of the diverging curves, off the axis."""
+
+
+def _typical(magnitudes: np.ndarray) -> float:
+    finite = magnitudes[np.isfinite(magnitudes)]
+    return float(np.percentile(finite, 90)) if finite.size else 0.0
+
+
+def divergence(time: np.ndarray, columns: Mapping[str, np.ndarray]) -> Divergence | None:
+    """The axis for ``columns`` if some of them diverge (see :data:`DIVERGED`), else None: every
+    other curve whole, the diverging ones up to :data:`SHOWN` times their reference."""
+    magnitudes = {name: np.abs(values[~np.isnan(values)]) for name, values in columns.items()}
+    typical = _typical(np.concatenate([*magnitudes.values(), np.empty(0)]))
+    if typical == 0.0:
+        return None
+    reference = {name: max(typical, _typical(m)) for name, m in magnitudes.items()}
+    diverging = [name for name, m in magnitudes.items() if m.size and m.max() > DIVERGED * reference[name]]
+    if not diverging:
+        return None
+    shown = np.concatenate([values[np.abs(values) <= SHOWN * reference[name]] if name in diverging
+                            else values[np.isfinite(values)] for name, values in columns.items()])
+    leaves = {name: float(time[np.argmax(np.abs(columns[name]) > SHOWN * reference[name])]) for name in diverging}
+    return Divergence(float(shown.min()), float(shown.max()), leaves,
+                      max(float(magnitudes[name].max()) for name in diverging))
+
+
 def _time_plot(path: Path, title: str, ylabel: str, time: np.ndarray,
                columns: Mapping[str, np.ndarray], scale: float = 1.0) -> Path:
     figure, axes = _figure(title, "time [s]", ylabel)
-    for name, values in columns.items():
-        axes.plot(time, values * scale, label=name, linewidth=1.0)
-    axes.legend(fontsize="small", ncols=2)
+    scaled = {name: values * scale for name, values in columns.items()}
+    for name, values in scaled.items():
+        axes.plot(time, values, label=name, linewidth=1.0)
+    clipped = divergence(time, scaled)
+    if clipped is not None:
+        margin = 0.05 * (clipped.high - clipped.low) or 1.0
+        axes.set_ylim(clipped.low - margin, clipped.high + margin)
+        start = min(clipped.leaves.values())
+        axes.axvline(start, color="black", linestyle=":", linewidth=1.0)
+        unit = "".join(f" {found}" for found in re.findall(r"\[(.+)\]", ylabel))
+        axes.annotate(f"{', '.join(clipped.leaves)} diverge{'s' if len(clipped.leaves) == 1 else ''}: off the "
+                      f"axis from t = {start:g} s, |value| up to {clipped.peak:.3g}{unit}",
+                      xy=(start, 1.0), xycoords=("data", "axes fraction"), xytext=(-4, -4),
+                      textcoords="offset points", ha="right", va="top", fontsize="small",
+                      bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.8})
+    axes.legend(fontsize="small", ncols=2, loc="lower left" if clipped else "best")
     figure.savefig(path, dpi=110)
     return path
 
