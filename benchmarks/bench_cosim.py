@@ -12,7 +12,8 @@ Prints, from one run of this script (the systems' runs interleaved, medians of t
   goal: at most 2x); the native pair's speed-up over the pythonfmu one;
 * for the native pair and its floor, the FMI calls and input copies alone against the master's
   loop, events and observers; for the native pair, the recording overhead and the one-off CSV
-  write;
+  write (each cost the median of per-repeat differences of runs made back to back, or "within this
+  machine's noise" when some difference is not positive);
 * reads of the native pair's variables by name (``execution.get``), through handles and through
   one group of the ten outputs.
 
@@ -79,19 +80,35 @@ def timed_runs(execution: Execution, repeats: int) -> list[float]:
 
 
 def bare_calls(execution: Execution) -> float:
-    """Seconds for the same FMI calls made straight (Gauss-Seidel order, inputs refreshed),
-    without the master's loop, events and observers."""
+    """Seconds for the FMI calls and input copies the master makes, made straight (Gauss-Seidel
+    order), without its loop, events and observers. An FMU with no connected input gets no write,
+    as in the master: an empty fmi2SetReal for the source FMU each step made this 'floor' cost
+    more than the master's whole step, so the loop's cost printed negative."""
     slots, signals = execution.algorithm.slots, execution.algorithm.signals
     step = execution.system.step_size
+    fed = [slot.inputs.size > 0 for slot in slots]
     execution.reset()
     started = time.perf_counter()
     for n in range(execution.system.steps):
-        for slot in slots:
-            np.take(signals, slot.sources, out=slot.inputs.values)
-            slot.instance.write(slot.inputs)
+        for slot, has_inputs in zip(slots, fed):
+            if has_inputs:
+                signals.take(slot.sources, out=slot.inputs.values)
+                slot.instance.write(slot.inputs)
             slot.instance.do_step(n * step, step)
             slot.instance.read(slot.outputs)
     return time.perf_counter() - started
+
+
+def paired_cost(totals: list[float], parts: list[float], steps: int) -> str:
+    """What ``totals`` cost beyond ``parts`` per step, from the difference of each repeat's pair
+    (measured back to back) rather than of two medians; pairs that reach zero are said to be within
+    the noise: on this shared machine the noise is then larger than the cost."""
+    differences = sorted((total - part) / steps * 1e6 for total, part in zip(totals, parts))
+    median = statistics.median(differences)
+    spread = f"{differences[0]:.2f} to {differences[-1]:.2f} over {len(differences)} repeats"
+    if differences[0] <= 0.0:
+        return f"within this machine's noise (median {median:.2f} us/step; pairs from {spread})"
+    return f"{median:.2f} us/step ({spread})"
 
 
 def bench_reads(execution: Execution, calls: int = 20000) -> None:
@@ -140,10 +157,10 @@ def main() -> None:
         samples: dict[tuple[str, bool], list[float]] = {key: [] for key in executions}
         bare: dict[str, list[float]] = {label: [] for label in (NATIVE, EMPTY_NATIVE)}
         for _ in range(args.repeats):  # interleaved: every system sees the same machine load
-            for key, execution in executions.items():
-                samples[key] += timed_runs(execution, 1)
-            for label in bare:
-                bare[label].append(bare_calls(executions[(label, False)]))
+            for (label, record), execution in executions.items():
+                samples[(label, record)] += timed_runs(execution, 1)
+                if label in bare and not record:  # its pair, right after it
+                    bare[label].append(bare_calls(execution))
         steps = next(iter(systems.values())).steps
         per_step = {key: statistics.median(values) / steps * 1e6 for key, values in samples.items()}
         print(f"{steps} steps of 10 ms ({STOP_TIME:g} s simulated), median of {args.repeats} runs")
@@ -160,14 +177,13 @@ def main() -> None:
         for label, values in bare.items():
             calls = statistics.median(values) / steps * 1e6
             print(f"{label}: the FMI calls and input copies alone {calls:.2f} us/step; the "
-                  f"master's loop, events and observers {per_step[(label, False)] - calls:+.2f}")
-        overhead = native - per_step[(NATIVE, False)]
+                  f"master's loop, events and observers {paired_cost(samples[(label, False)], values, steps)}")
         recorder = executions[(NATIVE, True)].recorder
         started = time.perf_counter()
         write_csv(recorder, Path(scratch) / "timeseries.csv")
         written = time.perf_counter() - started
-        print(f"recording ({NATIVE}): {overhead:.2f} us/step ({100 * overhead / native:.1f} % of the "
-              f"step); CSV of {len(recorder)} rows written once in {written * 1e3:.0f} ms")
+        print(f"recording ({NATIVE}): {paired_cost(samples[(NATIVE, True)], samples[(NATIVE, False)], steps)}, "
+              f"against a step of {native:.2f} us; CSV of {len(recorder)} rows written once in {written * 1e3:.0f} ms")
         bench_reads(executions[(NATIVE, True)])
         for execution in executions.values():
             execution.close()
