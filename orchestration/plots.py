@@ -95,7 +95,7 @@ def _time_plot(path: Path, title: str, ylabel: str, time: np.ndarray,
         axes.set_ylim(clipped.low - margin, clipped.high + margin)
         start = min(clipped.leaves.values())
         axes.axvline(start, color="black", linestyle=":", linewidth=1.0)
-        unit = "".join(f" {found}" for found in re.findall(r"\[(.+)\]", ylabel))
+        unit = f" {found[1]}" if (found := re.search(r"\[(.+)\]", ylabel)) else ""
         axes.annotate(f"{', '.join(clipped.leaves)} diverge{'s' if len(clipped.leaves) == 1 else ''}: off the "
                       f"axis from t = {start:g} s, |value| up to {clipped.peak:.3g}{unit}",
                       xy=(start, 1.0), xycoords=("data", "axes fraction"), xytext=(-4, -4),
