@@ -5,9 +5,15 @@ episode is the paper's 30 actions, counted by the ``TimeLimit`` wrapper that ``g
 (``gym.make("nacpg/FishSwim-v1", max_episode_steps=N)`` for another length). ``v1`` reads the
 paper as docs/fig9.md argues (head-frame sway, the paper's scale, the speed floor, the prior
 rule); ``v0`` is the same env with the literal reading (:data:`LITERAL_READING`).
+
+Without the ``rl`` extra (gymnasium, torch, SB3) nothing is registered, and ``cpg-rl`` still shows
+its help and says what to install (:data:`RL_EXTRA`).
 """
 
-from gymnasium.envs.registration import register
+from importlib.util import find_spec
+
+RL_EXTRA = ("gymnasium", "torch", "stable_baselines3")
+"""The modules of the ``rl`` extra (``pip install "nacpg-cosim[rl]"``) that the RL code imports."""
 
 LITERAL_READING = {"swing_frame": "world", "swing_scale": 1.0, "speed_floor": 0.0, "prior": False}
 """The env's arguments for the paper read literally (``nacpg/FishSwim-v0``): world-frame V_range
@@ -16,6 +22,16 @@ taken."""
 ENTRY_POINT = "nacpg_cosim.rl.env:NacpgFishEnv"
 ENV_IDS = ("nacpg/FishSwim-v0", "nacpg/FishSwim-v1")
 """The registered envs, oldest first."""
-register(id="nacpg/FishSwim-v1", entry_point=ENTRY_POINT, max_episode_steps=30)
-register(id="nacpg/FishSwim-v0", entry_point=ENTRY_POINT, max_episode_steps=30,
-         kwargs=LITERAL_READING)
+
+
+def missing_extra() -> list[str]:
+    """The modules of :data:`RL_EXTRA` that are not installed."""
+    return [name for name in RL_EXTRA if find_spec(name) is None]
+
+
+if "gymnasium" not in missing_extra():
+    from gymnasium.envs.registration import register
+
+    register(id="nacpg/FishSwim-v1", entry_point=ENTRY_POINT, max_episode_steps=30)
+    register(id="nacpg/FishSwim-v0", entry_point=ENTRY_POINT, max_episode_steps=30,
+             kwargs=LITERAL_READING)

@@ -32,6 +32,7 @@ from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.factory import episode_steps, make_env
 from nacpg_cosim.rl.prior import project_to_prior
+from nacpg_cosim.rl.progress import Progress
 
 METHODS = ("random", "cma", "powell")
 PARALLEL_METHODS = ("random", "cma")
@@ -123,11 +124,14 @@ class GaitObjective:
     :param budget: simulated seconds the search may spend [s].
     :param cost: simulated seconds of one evaluation, to size the last batch [s].
     :param bounds: of every parameter [rad].
+    :param progress: gets a line after each batch.
     """
 
     def __init__(self, evaluate: Callable[[Sequence[np.ndarray]], list[GaitScore]],
-                 budget: float, cost: float, bounds: tuple[float, float]) -> None:
+                 budget: float, cost: float, bounds: tuple[float, float],
+                 progress: Progress | None = None) -> None:
         self._evaluate, self._budget, self._cost = evaluate, budget, cost
+        self._progress = progress or Progress(quiet=True)
         self.bounds = bounds
         self.evaluations = 0
         self.simulated_time = 0.0
@@ -151,6 +155,8 @@ class GaitObjective:
             if score.reward > self.best_reward:
                 self.best_reward, self.best_parameters = score.reward, score.parameters
             rewards.append(score.reward)
+        self._progress(lambda: f"{self.evaluations} gaits, {self.simulated_time:.0f} of "
+                               f"{self._budget:.0f} s simulated: best reward {self.best_reward:.3f}")
         if len(rewards) < len(gaits):
             raise BudgetSpent
         return rewards
@@ -218,9 +224,10 @@ class SearchResult:
 
 
 def run_baseline(method: str, budget: float, seed: int, config: TrainConfig,
-                 engine: Engine | None = None) -> SearchResult:
+                 engine: Engine | None = None, progress: Progress | None = None) -> SearchResult:
     """Search with ``method`` for ``budget`` simulated seconds: random search and CMA-ES on
-    ``engine`` if given, Powell (and everything without an engine) in this process."""
+    ``engine`` if given, Powell (and everything without an engine) in this process;
+    ``progress`` gets a line after each batch of gaits."""
     env = make_env(config.env_kwargs, env_id=config.env_id)
     try:
         on_engine = engine is not None and method in PARALLEL_METHODS
@@ -228,7 +235,8 @@ def run_baseline(method: str, budget: float, seed: int, config: TrainConfig,
         fish = env.unwrapped
         if fish.prior:
             evaluate = partial(score_in_prior, evaluate, *fish.parameter_bounds)
-        objective = GaitObjective(evaluate, budget, fish.reset_duration, fish.parameter_bounds)
+        objective = GaitObjective(evaluate, budget, fish.reset_duration, fish.parameter_bounds,
+                                  progress)
         started = time.perf_counter()
         try:
             SEARCHES[method](objective, np.random.default_rng(seed), fish.initial_parameters)

@@ -18,7 +18,9 @@ from pathlib import Path
 
 from nacpg_cosim.fish.parameters import field_docstrings
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError
-from nacpg_cosim.rl.config import RunError, TrainConfig, env_arguments, make_run_folder
+from nacpg_cosim.rl import missing_extra
+from nacpg_cosim.rl.config import MAX_SEED, RunError, TrainConfig, env_arguments, make_run_folder
+from nacpg_cosim.rl.progress import Progress
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
@@ -59,6 +61,13 @@ def _non_negative_int(text: str) -> int:
     value = _integer(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f"{value} must be >= 0")
+    return value
+
+
+def _seed(text: str) -> int:
+    value = _integer(text)
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"seed {value} must be in [0, {MAX_SEED}]")
     return value
 
 
@@ -117,13 +126,15 @@ def _add_config_options(parser: argparse.ArgumentParser) -> None:
     its own, so that what was given can be told from what was not."""
     docs, types = field_docstrings(TrainConfig), typing.get_type_hints(TrainConfig)
     defaults = TrainConfig()
+    keys = ("the env's arguments (with the rl extra installed)" if missing_extra()
+            else ", ".join(env_arguments()))
     for field in dataclasses.fields(TrainConfig):
         help_text = docs[field.name].replace("%", "%%")
         if types[field.name] is dict:
             parser.add_argument(config_option(field), dest=field.name, type=_env_argument,
                                 action="append", metavar="KEY=VALUE",
                                 help=f"{help_text} Repeatable, VALUE as JSON, e.g. settle_time=1.5; "
-                                     f"keys: {', '.join(env_arguments())}")
+                                     f"keys: {keys}")
         else:
             parser.add_argument(config_option(field), dest=field.name,
                                 type={int: _integer, float: _number, str: str}[types[field.name]],
@@ -144,6 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cpg-rl", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {metadata.version('nacpg-cosim')}")
     parser.add_argument("-v", "--verbose", action="store_true", help="INFO logging")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress lines (train and baseline write one every few seconds "
+                             "on stderr)")
     commands = parser.add_subparsers(dest="command", required=True)
     env_help = "an argument of the env, KEY=VALUE (repeatable), e.g. settle_time=1.5"
 
@@ -159,6 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--resume", type=Path, metavar="DIR",
                        help="continue the run in DIR from its last checkpoint (only "
                             "--episodes may change)")
+    train.add_argument("--force", action="store_true",
+                       help="replace the run already in --out (its files only: any other file "
+                            "there is refused); without it a non-empty --out is refused")
     _add_engine_options(train)
 
     evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
@@ -181,16 +198,22 @@ def build_parser() -> argparse.ArgumentParser:
                                "trained (learning measured no better, docs/fig9.md)")
 
     baseline = commands.add_parser("baseline", help="random search, CMA-ES and Powell, same reward")
-    baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all")
+    baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all",
+                          help="the search (default all, one after the other)")
     baseline.add_argument("--budget", type=_positive_float,
                           help="simulated seconds per method (default: --budget-factor x the "
                                "simulated seconds of --run, else of a default training run)")
-    baseline.add_argument("--budget-factor", type=_positive_float, default=5.0)
+    baseline.add_argument("--budget-factor", type=_positive_float, default=5.0,
+                          help="without --budget, its multiple of a training's simulated seconds "
+                               "(default 5)")
     baseline.add_argument("--run", type=Path, metavar="RUN_DIR",
                           help="a training run: its env, its simulated seconds, its best gait")
-    baseline.add_argument("--seed", type=int, default=0)
-    baseline.add_argument("--out", type=Path, default=Path("results") / "baseline")
-    baseline.add_argument("--env", type=_env_argument, action="append", default=[], help=env_help)
+    baseline.add_argument("--seed", type=_seed, default=0,
+                          help="of the searches' random numbers (default 0)")
+    baseline.add_argument("--out", type=Path, default=Path("results") / "baseline",
+                          help="folder of baseline.json (default results/baseline)")
+    baseline.add_argument("--env", type=_env_argument, action="append", default=[],
+                          help=f"{env_help}; default none, the env's defaults")
     _add_engine_options(baseline)
     return parser
 
@@ -209,16 +232,18 @@ def _train(args: argparse.Namespace) -> int:
         fixed = [config_option(field) for field in dataclasses.fields(TrainConfig)
                  if field.name in given and field.name != "episodes"]
         fixed += ["--out"] if args.out is not None else []
+        fixed += ["--force"] if args.force else []
         if fixed:
             raise RunError(f"--resume continues the run as it was configured: {', '.join(fixed)} "
                            "cannot change (only --episodes can)")
         config = TrainConfig.load(args.resume / "config.json")
         if args.episodes is not None:
             config.episodes = args.episodes
-        result = train(config, args.resume, resume=True)
+        result = train(config, args.resume, resume=True, progress=Progress(args.quiet))
     else:
         config = TrainConfig(**given)
-        result = train(config, args.out or Path("results") / f"dqn-seed{config.seed}")
+        result = train(config, args.out or Path("results") / f"dqn-seed{config.seed}",
+                       force=args.force, progress=Progress(args.quiet))
     state = result.state
     print(f"{state.episodes} episodes, {state.timesteps} steps, {state.wall_time:.1f} s, "
           f"{state.simulated_time:.0f} s simulated, {state.cosim_failures} co-sim failures; "
@@ -230,7 +255,8 @@ def _train(args: argparse.Namespace) -> int:
 
 def _train_seeds(args: argparse.Namespace, given: dict) -> int:
     from nacpg_cosim.orchestration.engine import set_dask_logging
-    from nacpg_cosim.rl.seeds import format_seed_table, train_seeds
+    from nacpg_cosim.rl.seeds import format_seed_table, seed_dir, train_seeds
+    from nacpg_cosim.rl.train import claim_run_folder
 
     excluded = [flag for flag, given in (("--seed", args.seed), ("--resume", args.resume))
                 if given is not None]
@@ -238,6 +264,8 @@ def _train_seeds(args: argparse.Namespace, given: dict) -> int:
         raise RunError(f"--seeds excludes {', '.join(excluded)}")
     config = TrainConfig(**given)
     out = args.out or Path("results") / "dqn-seeds"
+    for seed in args.seeds:  # here, before any training, rather than in each worker's
+        claim_run_folder(seed_dir(out, seed), args.force)
     set_dask_logging(args.verbose)
     result = train_seeds(config, args.seeds, out, args.workers, args.scheduler, args.baseline)
     print(format_seed_table(result.results, result.summary))
@@ -294,7 +322,8 @@ def _baseline(args: argparse.Namespace) -> int:
         engine = (stack.enter_context(Engine(workers=args.workers, scheduler=args.scheduler))
                   if any(m in PARALLEL_METHODS for m in methods) else None)
         for method in methods:
-            result = run_baseline(method, budget, args.seed, config, engine)
+            result = run_baseline(method, budget, args.seed, config, engine,
+                                  Progress(args.quiet, prefix=f"{method}: "))
             results.append(result)
             print(f"{method}: {result.evaluations} gaits, {result.simulated_time:.0f} s "
                   f"simulated, {result.wall_time:.1f} s wall on {result.workers} workers; best "
@@ -321,6 +350,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
+        missing = missing_extra()
+        if missing:
+            raise RunError(f"cpg-rl {args.command} needs the rl extra, which is not installed "
+                           f"(no {', '.join(missing)}): pip install \"nacpg-cosim[rl]\"")
         return COMMANDS[args.command](args)
     except (RunError, ConfigError) as error:
         parser.error(str(error))

@@ -9,16 +9,27 @@ from __future__ import annotations
 
 import inspect
 import json
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from nacpg_cosim.rl import ENV_IDS
-from nacpg_cosim.rl.env import NacpgFishEnv
 
 UNRECORDED_ENV_ID = "nacpg/FishSwim-v0"
 """The env of a config.json that does not name one: it was written before ``env_id`` was kept,
 and the run folders of those days are v0's (a v1 one of then needs ``"env_id":
 "nacpg/FishSwim-v1"`` added)."""
+
+
+LIMITS = {"episodes": 10**6, "hidden_layers": 100, "hidden_width": 10_000, "buffer_size": 10**6,
+          "batch_size": 10**5, "n_envs": 64, "max_episode_steps": 10**6}
+"""The largest value of each size a training takes, checked before anything is allocated: a
+replay buffer of 10^6 transitions holds about 90 MB; 64 envs are 64 processes."""
+MAX_NETWORK_WEIGHTS = 10**7
+"""The largest ``hidden_layers x hidden_width^2`` (about the Q-network's weights: 40 MB of them,
+held four times with the target network and Adam's moments)."""
+MAX_SEED = 2**32 - 1
+"""numpy's and SB3's seeds are 32-bit unsigned."""
 
 
 class RunError(ValueError):
@@ -37,6 +48,8 @@ def make_run_folder(folder: Path) -> None:
 def env_arguments() -> list[str]:
     """The keys of ``TrainConfig.env_kwargs``: the env's arguments, and ``gym.make``'s
     ``max_episode_steps``."""
+    from nacpg_cosim.rl.env import NacpgFishEnv  # gymnasium's: the rl extra
+
     return sorted((set(inspect.signature(NacpgFishEnv).parameters) - {"render_mode"})
                   | {"max_episode_steps"})
 
@@ -80,11 +93,24 @@ class TrainConfig:
 
     def validate(self) -> None:
         """Raise RunError listing every value that cannot be used."""
+        wrong_types = self._wrong_types()
+        if wrong_types:
+            raise RunError("; ".join(wrong_types))
         problems = [f"{name} = {getattr(self, name)!r} must be >= 1"
                     for name in ("episodes", "hidden_layers", "hidden_width", "buffer_size",
                                  "batch_size", "train_freq", "target_update_interval",
                                  "checkpoint_every", "n_envs")
                     if getattr(self, name) < 1]
+        sizes = {name: getattr(self, name) for name in LIMITS if hasattr(self, name)}
+        sizes["max_episode_steps"] = self.env_kwargs.get("max_episode_steps", 1)
+        problems += [f"{name} = {value!r} is more than the limit, {LIMITS[name]}"
+                     for name, value in sizes.items()
+                     if isinstance(value, int) and value > LIMITS[name]]
+        if self.hidden_layers * self.hidden_width**2 > MAX_NETWORK_WEIGHTS:
+            problems.append(f"hidden_layers x hidden_width^2 = {self.hidden_layers} x "
+                            f"{self.hidden_width}^2 is more than the limit, {MAX_NETWORK_WEIGHTS}")
+        if not 0 <= self.seed <= MAX_SEED:
+            problems.append(f"seed = {self.seed!r} must be in [0, {MAX_SEED}]")
         if not 0.0 <= self.epsilon <= 1.0:
             problems.append(f"epsilon = {self.epsilon!r} must be in [0, 1]")
         if not 0.0 <= self.gamma <= 1.0:
@@ -104,6 +130,17 @@ class TrainConfig:
             problems.append(f"max_episode_steps = {steps!r} must be an integer >= 1")
         if problems:
             raise RunError("; ".join(problems))
+
+    def _wrong_types(self) -> list[str]:
+        """A problem per field whose value is not of its type (a float field takes an int)."""
+        accepted = {int: (int,), float: (int, float), str: (str,), dict: (dict,)}
+        problems = []
+        for name, kind in typing.get_type_hints(type(self)).items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, accepted[kind]):
+                problems.append(f"{name} = {value!r} must be a{'n' if kind is int else ''} "
+                                f"{kind.__name__}")
+        return problems
 
     @classmethod
     def load(cls, path: Path) -> TrainConfig:

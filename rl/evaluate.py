@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import DQN
@@ -16,12 +17,13 @@ from stable_baselines3.common.logger import configure
 
 from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.fish.outline import BodyGeometry
-from nacpg_cosim.rl.checkpoint import CHECKPOINT
+from nacpg_cosim.rl.checkpoint import CHECKPOINT, REPLAY_BUFFER, check_gait, load_agent, load_replay_buffer
 from nacpg_cosim.rl.config import RunError, TrainConfig
 from nacpg_cosim.rl.env import NOOP, NacpgFishEnv
 from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
+from nacpg_cosim.rl.train import make_agent
 
 ONLINE_MODEL = "optimize_model.zip"
 """The agent as ``optimize_online`` left it, learning, in the run folder."""
@@ -100,8 +102,9 @@ def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
         best = json.loads(best_path.read_text())
     except (OSError, json.JSONDecodeError) as error:
         raise RunError(f"{best_path}: cannot be read ({error})") from error
-    if not best.get("parameters_deg"):
+    if not isinstance(best, dict) or not best.get("parameters_deg"):
         raise RunError(f"{best_path}: the run recorded no best gait")
+    check_gait(best["parameters_deg"], best_path)
     return config, best
 
 
@@ -179,6 +182,17 @@ def learn_online(model: DQN, observation: np.ndarray, action: int, reward: float
         model.q_net_target.load_state_dict(model.q_net.state_dict())
 
 
+def trained_agent(config: TrainConfig, checkpoint: Path, env: gym.Env,
+                  replay_buffer: bool = False) -> DQN:
+    """The agent of a run's checkpoint on ``env``, rebuilt from its configuration and given the
+    checkpoint's weights (and, with ``replay_buffer``, the training's replay buffer)."""
+    model = make_agent(config, env)
+    load_agent(model, checkpoint / "model.zip")
+    if replay_buffer:
+        load_replay_buffer(model, checkpoint / REPLAY_BUFFER, config.n_envs)
+    return model
+
+
 def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] | None = None,
                     gradient_steps: int = 0) -> list[dict]:
     """The trained agent tunes the gait during one swim of ``actions`` actions that starts on
@@ -194,20 +208,16 @@ def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] |
         raise RunError(f"gradient_steps = {gradient_steps!r} must be >= 0")
     config, best = load_run(run_dir)
     checkpoint = run_dir / CHECKPOINT
-    model_path = checkpoint / "model.zip"
-    if not model_path.exists():
-        raise RunError(f"{model_path}: no trained agent")
     torch.set_num_threads(1)
-    model = DQN.load(model_path, device="cpu")
-    if gradient_steps:
-        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
-        model.set_logger(configure(None, []))
-        model.set_random_seed(config.seed)
     fish = {**config.env_kwargs.get("fish_values", {}), **(fish_values or {})}
     env = make_env(config.env_kwargs, env_id=config.env_id, max_episode_steps=actions, fish_values=fish,
                    initial_parameters=tuple(gait_from_names(best["parameters_deg"])))
     rows = []
     try:
+        model = trained_agent(config, checkpoint, env, replay_buffer=gradient_steps > 0)
+        if gradient_steps:
+            model.set_logger(configure(None, []))
+            model.set_random_seed(config.seed)
         observation, info = env.reset(seed=config.seed)
         rows.append({"action": "start", "reward": info["reward"], "speed": info["speed"],
                      "lateral_swing": info["lateral_swing"], **parameters_by_name(info["parameters"])})

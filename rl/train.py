@@ -17,6 +17,7 @@ import csv
 import dataclasses
 import json
 import logging
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,17 +30,22 @@ from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import VecEnv
 
 from nacpg_cosim.rl.checkpoint import (
+    CHECKPOINT,
     EPISODE_COLUMNS,
+    REPLAY_BUFFER,
     RunState,
     latest_checkpoint,
+    load_agent,
+    load_replay_buffer,
     load_state,
     save_checkpoint,
     truncate_episodes_csv,
 )
-from nacpg_cosim.rl.config import TrainConfig, make_run_folder
+from nacpg_cosim.rl.config import RunError, TrainConfig, make_run_folder
 from nacpg_cosim.rl.factory import check_env, episode_steps, make_vec_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.plots import plot_training_curve
+from nacpg_cosim.rl.progress import Progress
 from nacpg_cosim.rl.swim import GaitMeasurement
 
 logger = logging.getLogger(__name__)
@@ -61,9 +67,11 @@ class TrainingLog(BaseCallback):
     """Per episode: a CSV row, TensorBoard charts, the best gait shared by every env, and
     checkpoints; stops training after ``config.episodes`` episodes."""
 
-    def __init__(self, config: TrainConfig, run_dir: Path, state: RunState) -> None:
+    def __init__(self, config: TrainConfig, run_dir: Path, state: RunState,
+                 progress: Progress) -> None:
         super().__init__()
         self._config, self._run_dir, self.state = config, run_dir, state
+        self._progress = progress
         self._returns: np.ndarray | None = None
         self._lengths: np.ndarray | None = None
         self._started = time.perf_counter()
@@ -137,9 +145,37 @@ class TrainingLog(BaseCallback):
         self.logger.dump(step=state.episodes)
         if state.episodes % self._config.checkpoint_every == 0:
             save_checkpoint(self.model, self._run_dir, state)
+        self._progress(lambda: f"episode {state.episodes}/{self._config.episodes}, "
+                               f"{state.wall_time:.0f} s: best reward {state.best_reward:.3f} at "
+                               f"{state.best_parameters_deg} deg")
 
     def _on_training_end(self) -> None:
         self._csv.close()
+
+
+RUN_FILES = ("config.json", "episodes.csv", "tensorboard", CHECKPOINT, f"{CHECKPOINT}.new",
+             f"{CHECKPOINT}.old", "best_parameters.json", "training_curve.png", "evaluation.json",
+             "speed_curves.png", "gaits.gif", "optimize.csv", "optimize_model.zip")
+"""What a run, its evaluation and its online tuning write into a run folder."""
+
+
+def claim_run_folder(run_dir: Path, force: bool) -> None:
+    """Make ``run_dir`` ready for a new run: refuse one that holds anything (RunError naming
+    what), unless ``force``, which removes a run's files there and still refuses any other."""
+    held = sorted(p.name for p in run_dir.iterdir()) if run_dir.is_dir() else []
+    foreign = [name for name in held if name not in RUN_FILES]
+    if held and not force or foreign:
+        shown = ", ".join((foreign or held)[:8]) + (", ..." if len(foreign or held) > 8 else "")
+        raise RunError(
+            f"--out {run_dir} is not empty ({shown}): a new run would mix with what is there; "
+            + ("move those away, or choose another folder" if foreign else
+               "--resume continues that run, --force replaces it"))
+    for name in held:
+        path = run_dir / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
 
 
 @dataclass
@@ -148,21 +184,28 @@ class TrainResult:
     state: RunState
 
 
-def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResult:
-    """Train (or resume) a run in ``run_dir``; returns where it ended."""
+def train(config: TrainConfig, run_dir: Path, resume: bool = False, force: bool = False,
+          progress: Progress | None = None) -> TrainResult:
+    """Train (or resume) a run in ``run_dir``; returns where it ended. A new run needs an empty
+    or absent folder, or ``force`` to replace a run's files there (:func:`claim_run_folder`).
+    ``progress`` gets a line per episode (none by default)."""
     config.validate()
     check_env(config)
     torch.set_num_threads(1)
     if resume:
         checkpoint = latest_checkpoint(run_dir)
         state = load_state(run_dir)
+    else:
+        claim_run_folder(run_dir, force)
     make_run_folder(run_dir)
     env = make_vec_env(config)
     try:
         if resume:
-            # force_reset: learn() starts with a reset of the envs, on the run's best gait
-            model = DQN.load(checkpoint / "model.zip", env=env, device="cpu", force_reset=True)
-            model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+            # the agent as new, then the checkpoint's weights and counters: what DQN.load did,
+            # unpickling nothing; learn() starts with a reset of the envs, on the run's best gait
+            model = make_agent(config, env)
+            load_agent(model, checkpoint / "model.zip")
+            load_replay_buffer(model, checkpoint / REPLAY_BUFFER, config.n_envs)
             truncate_episodes_csv(run_dir / "episodes.csv", state.episodes)
             if state.best_parameters_deg is not None:
                 env.env_method("remember_best", gait_from_names(state.best_parameters_deg),
@@ -170,11 +213,10 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResu
                                GaitMeasurement(state.best_speed, state.best_lateral_swing))
         else:
             (run_dir / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=1))
-            (run_dir / "episodes.csv").unlink(missing_ok=True)
             state = RunState()
             model = make_agent(config, env)
         model.set_logger(configure(str(run_dir / "tensorboard"), ["tensorboard"]))
-        log = TrainingLog(config, run_dir, state)
+        log = TrainingLog(config, run_dir, state, progress or Progress(quiet=True))
         remaining = config.episodes - state.episodes
         if remaining > 0:
             max_steps = remaining * episode_steps(config.env_kwargs) + 1

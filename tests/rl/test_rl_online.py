@@ -15,7 +15,8 @@ from stable_baselines3.common.logger import configure
 from nacpg_cosim.rl import cli
 from nacpg_cosim.rl.checkpoint import CHECKPOINT
 from nacpg_cosim.rl.config import RunError, TrainConfig
-from nacpg_cosim.rl.evaluate import learn_online, optimize_online
+from nacpg_cosim.rl.evaluate import learn_online, optimize_online, trained_agent
+from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.train import train
 
 pytestmark = pytest.mark.integration
@@ -28,19 +29,25 @@ def trained_run(fmu_dir, tmp_path_factory):
     return train(config, tmp_path_factory.mktemp("run")).run_dir
 
 
-def trained_agent(run_dir) -> DQN:
-    model = DQN.load(run_dir / CHECKPOINT / "model.zip", device="cpu")
-    model.load_replay_buffer(run_dir / CHECKPOINT / "replay_buffer.pkl")
-    model.set_logger(configure(None, []))
-    return model
+@pytest.fixture(name="trained_agent")
+def trained_agent_fixture(trained_run):
+    """The run's agent and replay buffer, loaded as optimize loads them."""
+    config = TrainConfig.load(trained_run / "config.json")
+    env = make_env(config.env_kwargs, env_id=config.env_id)
+    try:
+        model = trained_agent(config, trained_run / CHECKPOINT, env, replay_buffer=True)
+        model.set_logger(configure(None, []))
+        yield model
+    finally:
+        env.close()
 
 
 def weights(network: torch.nn.Module) -> np.ndarray:
     return np.concatenate([p.detach().numpy().ravel() for p in network.parameters()])
 
 
-def test_a_transition_joins_the_buffer_and_moves_the_network(trained_run):
-    model = trained_agent(trained_run)
+def test_a_transition_joins_the_buffer_and_moves_the_network(trained_agent):
+    model = trained_agent
     buffer = model.replay_buffer
     stored, updates = buffer.pos, model._n_updates
     before, target_before = weights(model.q_net), weights(model.q_net_target)
@@ -58,9 +65,9 @@ def test_a_transition_joins_the_buffer_and_moves_the_network(trained_run):
     np.testing.assert_array_equal(weights(model.q_net_target), weights(model.q_net))
 
 
-def test_a_buffer_of_two_envs_takes_the_transition_in_both_columns(trained_run):
+def test_a_buffer_of_two_envs_takes_the_transition_in_both_columns(trained_agent):
     """As a run of ``n_envs = 2`` leaves it: a row holds a transition of each env."""
-    model = trained_agent(trained_run)
+    model = trained_agent
     buffer = model.replay_buffer
     buffer.n_envs = 2
     for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):

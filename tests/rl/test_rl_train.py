@@ -63,7 +63,7 @@ def test_same_seed_same_curve_and_the_run_folder(fmu_dir, tmp_path):
     assert (run_dir / "training_curve.png").stat().st_size > 0
     assert any((run_dir / "tensorboard").iterdir())
     assert {p.name for p in (run_dir / "checkpoint").iterdir()} == {
-        "model.zip", "replay_buffer.pkl", "state.json"}
+        "model.zip", "replay_buffer.npz", "state.json"}
     # 4 episodes of 3 steps, and 5 resets: the vec env resets after the last episode too; and
     # the env's one swim of the reference gait (the paper's scale), as long as a reset
     assert runs[0].state.simulated_time == pytest.approx(4 * 3 * 1.5 + 5 * 2.0 + 2.0)
