@@ -155,7 +155,7 @@ class GaitObjective:
             if score.reward > self.best_reward:
                 self.best_reward, self.best_parameters = score.reward, score.parameters
             rewards.append(score.reward)
-        self._progress(lambda: f"{self.evaluations} gaits, {self.simulated_time:.0f} of "
+        self._progress(lambda: f"{self.evaluations} evaluated, {self.simulated_time:.0f} of "
                                f"{self._budget:.0f} s simulated: best reward {self.best_reward:.3f}")
         if len(rewards) < len(gaits):
             raise BudgetSpent

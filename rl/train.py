@@ -32,6 +32,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from nacpg_cosim.rl.checkpoint import (
     CHECKPOINT,
     EPISODE_COLUMNS,
+    LEGACY_REPLAY_BUFFER,
     REPLAY_BUFFER,
     RunState,
     latest_checkpoint,
@@ -153,26 +154,49 @@ class TrainingLog(BaseCallback):
         self._csv.close()
 
 
-RUN_FILES = ("config.json", "episodes.csv", "tensorboard", CHECKPOINT, f"{CHECKPOINT}.new",
-             f"{CHECKPOINT}.old", "best_parameters.json", "training_curve.png", "evaluation.json",
-             "speed_curves.png", "gaits.gif", "optimize.csv", "optimize_model.zip")
-"""What a run, its evaluation and its online tuning write into a run folder."""
+RUN_FILES = ("config.json", "episodes.csv", "best_parameters.json", "training_curve.png",
+             "evaluation.json", "speed_curves.png", "gaits.gif", "optimize.csv", "optimize_model.zip")
+"""The files a run, its evaluation and its online tuning write into a run folder, besides
+its checkpoints (:data:`CHECKPOINT_FILES`) and ``tensorboard/``."""
+CHECKPOINT_FILES = ("model.zip", REPLAY_BUFFER, LEGACY_REPLAY_BUFFER, "state.json")
+"""What a checkpoint folder (``checkpoint``, ``.new``, ``.old``) holds."""
+
+
+def is_run_file(path: Path) -> bool:
+    """Whether ``path``, in a run folder, is one a run writes (a folder: with only those)."""
+    if path.is_symlink():
+        return False
+    if path.name in (CHECKPOINT, f"{CHECKPOINT}.new", f"{CHECKPOINT}.old"):
+        return path.is_dir() and all(p.name in CHECKPOINT_FILES and p.is_file() and not p.is_symlink()
+                                     for p in path.iterdir())
+    if path.name == "tensorboard":
+        return path.is_dir() and all(p.is_dir() or p.name.startswith("events.out.tfevents.")
+                                     for p in path.rglob("*") if not p.is_symlink())
+    return path.name in RUN_FILES and path.is_file()
+
+
+def _listed(names: list[str]) -> str:
+    return ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
 
 
 def claim_run_folder(run_dir: Path, force: bool) -> None:
     """Make ``run_dir`` ready for a new run: refuse one that holds anything (RunError naming
-    what), unless ``force``, which removes a run's files there and still refuses any other."""
-    held = sorted(p.name for p in run_dir.iterdir()) if run_dir.is_dir() else []
-    foreign = [name for name in held if name not in RUN_FILES]
-    if held and not force or foreign:
-        shown = ", ".join((foreign or held)[:8]) + (", ..." if len(foreign or held) > 8 else "")
-        raise RunError(
-            f"--out {run_dir} is not empty ({shown}): a new run would mix with what is there; "
-            + ("move those away, or choose another folder" if foreign else
-               "--resume continues that run, --force replaces it"))
-    for name in held:
-        path = run_dir / name
-        if path.is_dir() and not path.is_symlink():
+    what), unless ``force``, which removes a run's files there, and still refuses if there is
+    anything else (a user's files are never removed)."""
+    held = sorted(run_dir.iterdir()) if run_dir.is_dir() else []
+    if not held:
+        return
+    if not force:
+        raise RunError(f"--out {run_dir} is not empty ({_listed([p.name for p in held])}): a new "
+                       "run would mix with what is there; --resume continues that run, --force "
+                       "replaces it")
+    foreign = [p.name for p in held if not is_run_file(p)]
+    if foreign:
+        raise RunError(f"--out {run_dir} holds what a run does not write ({_listed(foreign)}): "
+                       "--force replaces a run's files only; move those away or choose another "
+                       "folder")
+    for path in held:
+        if path.is_dir():
             shutil.rmtree(path)
         else:
             path.unlink()
