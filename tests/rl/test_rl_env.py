@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -180,6 +182,10 @@ def test_render_returns_an_rgb_frame(make):
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.std() > 0  # something was drawn
+    readme = (Path(rl.__file__).parent / "README.md").read_text()
+    documented = re.search(r'^\| render \| `render_mode="rgb_array"`: (\(\d+, \d+, 3\)) uint8', readme,
+                           re.MULTILINE)
+    assert documented and documented.group(1) == str(frame.shape)  # rl/README says the shape
 
 
 def test_bad_arguments_are_refused(make):

@@ -53,3 +53,32 @@ def test_the_captions_read_the_swing_of_the_runs_reward(env_id, frame, fmu_dir, 
     evaluate_gaits({"initial": np.array(PAPER_INITIAL_GAIT)}, config, animation=tmp_path / "gaits.gif")
     assert drawn == [{"speed_window": 1.0, "swing_point_offset": 0.0, "swing_frame": frame}]
     assert (tmp_path / "gaits.gif").stat().st_size > 0
+
+
+def _swim(speed: tuple[float, float]) -> fish_animation.Swim:
+    """A straight body gliding at ``speed`` (x, y) [m/s] for 2 s: its trail a straight line."""
+    from nacpg_cosim.fish.parameters import FishParameters
+
+    time = np.arange(0.0, 2.0, 0.04)
+    return fish_animation.Swim.from_arrays(time, {
+        "x": speed[0] * time, "y": speed[1] * time, "psi": np.zeros_like(time),
+        "theta": np.zeros((len(time), 4))}, FishParameters())
+
+
+@pytest.mark.parametrize("speed", [(3.0, 0.0), (-3.0, 0.0), (0.0, 3.0), (2.0, -2.0)])
+def test_each_panel_draws_only_inside_its_own_box(speed):
+    """A fast swim's trail runs far out of its panel: beside a still one, each panel is the
+    picture it is alone (the second's first column is the separator)."""
+    from nacpg_cosim.fish.animation import SCENE_SIZE, SwimView, render_frames
+
+    def frame(*swims):
+        views = [SwimView(swim, np.array([len(swim.time) - 1]), camera_window=0.2) for swim in swims]
+        return np.asarray(render_frames(views, [lambda _: []] * len(views))[0])
+
+    still, fast = _swim((0.0, 0.0)), _swim(speed)
+    width = SCENE_SIZE[0]
+    for pair, alone in (((still, fast), (frame(still), frame(fast))),
+                        ((fast, still), (frame(fast), frame(still)))):
+        both = frame(*pair)
+        np.testing.assert_array_equal(both[:, :width], alone[0])
+        np.testing.assert_array_equal(both[:, width + 1:], alone[1][:, 1:])

@@ -324,7 +324,8 @@ Caption = Callable[[int], Sequence[str]]
 
 def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
                   caption_lines: int = 1) -> list[Image.Image]:
-    """Palette frames with the views side by side, each under its caption."""
+    """Palette frames with the views side by side, each under its caption and clipped to its
+    own box."""
     header = caption_lines * CAPTION_LINE_HEIGHT + 4
     width = sum(view.size[0] for view in views)
     height = header + max(view.size[1] for view in views)
@@ -335,7 +336,10 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
         draw = ImageDraw.Draw(image)
         left = 0
         for view, caption in zip(views, captions):
-            view.draw(draw, frame, left, header)
+            panel = Image.new("P", view.size)  # its own image: nothing drawn spills into another
+            panel.putpalette(PALETTE)
+            view.draw(ImageDraw.Draw(panel), frame, 0, 0)
+            image.paste(panel, (left, header))
             for line, text in enumerate(caption(frame)):
                 _caption_text().write(image, left + 6, 2 + line * CAPTION_LINE_HEIGHT, text, TEXT)
             if left:
