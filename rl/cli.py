@@ -19,7 +19,14 @@ from pathlib import Path
 from nacpg_cosim.fish.parameters import field_docstrings
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError
 from nacpg_cosim.rl import missing_extra
-from nacpg_cosim.rl.config import MAX_SEED, RunError, TrainConfig, env_arguments, make_run_folder
+from nacpg_cosim.rl.config import (
+    MAX_SEED,
+    RunError,
+    TrainConfig,
+    env_arguments,
+    make_run_folder,
+    swing_name,
+)
 from nacpg_cosim.rl.progress import Progress
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
@@ -248,7 +255,8 @@ def _train(args: argparse.Namespace) -> int:
     print(f"{state.episodes} episodes, {state.timesteps} steps, {state.wall_time:.1f} s, "
           f"{state.simulated_time:.0f} s simulated, {state.cosim_failures} co-sim failures; "
           f"best reward {state.best_reward:.3f} at {state.best_parameters_deg} deg "
-          f"({state.best_speed:.4f} m/s, V_range {state.best_lateral_swing:.4f} m/s) -> "
+          f"({state.best_speed:.4f} m/s, {swing_name(config.env_id, config.env_kwargs)} "
+          f"{state.best_lateral_swing:.4f} m/s) -> "
           f"{result.run_dir}")
     return 0
 
@@ -268,7 +276,8 @@ def _train_seeds(args: argparse.Namespace, given: dict) -> int:
         claim_run_folder(seed_dir(out, seed), args.force)
     set_dask_logging(args.verbose)
     result = train_seeds(config, args.seeds, out, args.workers, args.scheduler, args.baseline)
-    print(format_seed_table(result.results, result.summary))
+    print(format_seed_table(result.results, result.summary,
+                            swing_name(config.env_id, config.env_kwargs)))
     print(f"{len(args.seeds)} trainings on {result.workers} workers in {result.wall_time:.1f} s "
           f"-> {out / 'seeds.csv'}, {out / 'training_curves.png'}")
     return 0
@@ -287,7 +296,8 @@ def _optimize(args: argparse.Namespace) -> int:
     from nacpg_cosim.rl.evaluate import optimize_online, summarise_rows
 
     rows = optimize_online(args.agent, args.actions, dict(args.fish), args.gradient_steps)
-    print(summarise_rows(rows))
+    config = TrainConfig.load(args.agent / "config.json")
+    print(summarise_rows(rows, swing_name(config.env_id, config.env_kwargs)))
     print(f"-> {args.agent / 'optimize.csv'}")
     return 0
 
@@ -331,7 +341,7 @@ def _baseline(args: argparse.Namespace) -> int:
             gaits[method] = result.best_parameters
     initial = config.env_kwargs.get("initial_parameters", PAPER_INITIAL_GAIT)
     evaluations = evaluate_gaits({"initial": initial, **gaits}, config)
-    print(format_table(evaluations))
+    print(format_table(evaluations, swing_name(config.env_id, config.env_kwargs)))
     (args.out / "baseline.json").write_text(json.dumps({
         "budget_simulated_s": budget, "seed": args.seed,
         "searches": [{**dataclasses.asdict(r), "best_parameters": list(r.best_parameters)}

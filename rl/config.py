@@ -13,7 +13,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nacpg_cosim.rl import ENV_IDS
+from nacpg_cosim.rl import ENV_IDS, LITERAL_READING
 
 UNRECORDED_ENV_ID = "nacpg/FishSwim-v0"
 """The env of a config.json that does not name one: it was written before ``env_id`` was kept,
@@ -52,6 +52,18 @@ def env_arguments() -> list[str]:
 
     return sorted((set(inspect.signature(NacpgFishEnv).parameters) - {"render_mode"})
                   | {"max_episode_steps"})
+
+
+def swing_name(env_id: str, env_kwargs: dict) -> str:
+    """How cpg-rl's output names the swing a run's reward reads, as gaits.gif's captions do:
+    "head sway" across the head's axis (v1's default), "V_range" across the mean path (v0's,
+    and ``orchestrate``'s V_range)."""
+    from nacpg_cosim.fish.animation import SWING_CAPTIONS
+    from nacpg_cosim.rl.env import NacpgFishEnv
+
+    default = inspect.signature(NacpgFishEnv).parameters["swing_frame"].default
+    reading = LITERAL_READING if env_id == "nacpg/FishSwim-v0" else {}
+    return SWING_CAPTIONS[{**reading, **env_kwargs}.get("swing_frame", default)]
 
 
 @dataclass

@@ -430,7 +430,7 @@ class NacpgFishEnv(gym.Env):
                             'You can specify the render_mode at initialization, e.g. '
                             'gym.make("nacpg/FishSwim-v1", render_mode="rgb_array")')
             return None
-        return render_pose(self.swim, self._parameters, self._measurement)
+        return render_pose(self.swim, self._parameters, self._measurement, self.swing_frame)
 
     def close(self) -> None:
         self.swim.close()

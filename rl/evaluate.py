@@ -18,7 +18,7 @@ from stable_baselines3.common.logger import configure
 from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.fish.outline import BodyGeometry
 from nacpg_cosim.rl.checkpoint import CHECKPOINT, REPLAY_BUFFER, check_gait, load_agent, load_replay_buffer
-from nacpg_cosim.rl.config import RunError, TrainConfig
+from nacpg_cosim.rl.config import RunError, TrainConfig, swing_name
 from nacpg_cosim.rl.env import NOOP, NacpgFishEnv
 from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
@@ -108,10 +108,11 @@ def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
     return config, best
 
 
-def format_table(evaluations: list[GaitEvaluation]) -> str:
-    """A Markdown table: the gaits and their speed, V_range and reward, with changes."""
+def format_table(evaluations: list[GaitEvaluation], swing: str) -> str:
+    """A Markdown table: the gaits and their speed, swing (named ``swing``,
+    :func:`~nacpg_cosim.rl.config.swing_name`) and reward, with changes."""
     first = evaluations[0]
-    lines = ["| gait | A_1..A_4 [deg] | dphi_1..dphi_3 [deg] | speed [m/s] | V_range [m/s] | reward |",
+    lines = [f"| gait | A_1..A_4 [deg] | dphi_1..dphi_3 [deg] | speed [m/s] | {swing} [m/s] | reward |",
              "|---|---|---|---|---|---|"]
     for e in evaluations:
         degrees = [round(v, 1) for v in e.parameters_deg.values()]
@@ -123,7 +124,7 @@ def format_table(evaluations: list[GaitEvaluation]) -> str:
     return "\n".join(lines)
 
 
-def plot_speed_curves(evaluations: list[GaitEvaluation], path: Path) -> Path:
+def plot_speed_curves(evaluations: list[GaitEvaluation], swing: str, path: Path) -> Path:
     """Fig. 9(b): the forward speed of each gait from rest."""
     from matplotlib.figure import Figure
 
@@ -131,7 +132,7 @@ def plot_speed_curves(evaluations: list[GaitEvaluation], path: Path) -> Path:
     axes = figure.subplots()
     for e, colour in zip(evaluations, ("tab:blue", "tab:red", "tab:green", "tab:purple")):
         axes.plot(e.time, e.surge_speed, color=colour, lw=1,
-                  label=f"{e.name}: {e.speed:.3f} m/s, V_range {e.lateral_swing:.3f} m/s")
+                  label=f"{e.name}: {e.speed:.3f} m/s, {swing} {e.lateral_swing:.3f} m/s")
     axes.set_xlabel("time [s]")
     axes.set_ylabel("forward speed u [m/s]")
     axes.set_title("Initial and optimised gaits (Fig. 9(b))")
@@ -149,10 +150,11 @@ def evaluate_run(run_dir: Path, animation: bool = True) -> tuple[list[GaitEvalua
     evaluations = evaluate_gaits({"initial": np.asarray(initial),
                                   "DQN": gait_from_names(best["parameters_deg"])},
                                  config, animation=run_dir / "gaits.gif" if animation else None)
-    table = format_table(evaluations)
+    swing = swing_name(config.env_id, config.env_kwargs)
+    table = format_table(evaluations, swing)
     (run_dir / "evaluation.json").write_text(json.dumps([e.summary() for e in evaluations],
                                                         indent=1))
-    plot_speed_curves(evaluations, run_dir / "speed_curves.png")
+    plot_speed_curves(evaluations, swing, run_dir / "speed_curves.png")
     return evaluations, table
 
 
@@ -245,10 +247,10 @@ def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] |
     return rows
 
 
-def summarise_rows(rows: list[dict]) -> str:
+def summarise_rows(rows: list[dict], swing: str) -> str:
     best = max(rows, key=lambda row: row["reward"])
     degrees = [round(v, 1) for k, v in best.items() if k.startswith(("A_", "dphi_"))]
     return (f"start reward {rows[0]['reward']:.3f}, last {rows[-1]['reward']:.3f}, best "
-            f"{best['reward']:.3f} at {degrees} deg ({best['speed']:.4f} m/s, V_range "
+            f"{best['reward']:.3f} at {degrees} deg ({best['speed']:.4f} m/s, {swing} "
             f"{best['lateral_swing']:.4f} m/s); {len(rows) - 1} actions, "
             f"{sum(1 for r in rows if r['action'] == 'no-op')} of them no-ops")

@@ -99,9 +99,10 @@ def _percent(ratio: float) -> str:
     return "-" if math.isnan(ratio) else f"{100 * ratio:.1f} %"
 
 
-def format_seed_table(results: list[SeedResult], summary: dict[str, dict[str, float]]) -> str:
+def format_seed_table(results: list[SeedResult], summary: dict[str, dict[str, float]],
+                      swing: str) -> str:
     """A Markdown table: a row per seed, then the summaries."""
-    lines = ["| seed | best reward (training) | reward | speed [m/s] | V_range [m/s] | "
+    lines = [f"| seed | best reward (training) | reward | speed [m/s] | {swing} [m/s] | "
              "of the best baseline | simulated [s] | wall [s] |", "|---|---|---|---|---|---|---|---|"]
     rows = [(str(r.seed), dataclasses.asdict(r)) for r in results] + list(summary.items())
     for name, row in rows:

@@ -17,7 +17,7 @@ from rl_fixtures import env_args
 
 from nacpg_cosim.fish.parameters import field_docstrings
 from nacpg_cosim.rl import ENV_IDS, cli
-from nacpg_cosim.rl.config import TrainConfig
+from nacpg_cosim.rl.config import TrainConfig, swing_name
 
 pytestmark = pytest.mark.integration
 
@@ -155,10 +155,20 @@ def test_evaluate_writes_the_table_and_fig_9b(trained_run, capsys):
     assert cli.main(["evaluate", str(trained_run)]) == 0
     table = capsys.readouterr().out
     assert "| initial |" in table and "| DQN |" in table
+    assert "| head sway [m/s] |" in table and "V_range" not in table  # v1 reads the head frame
     evaluation = json.loads((trained_run / "evaluation.json").read_text())
     initial = evaluation[0]
     assert initial["speed"] == pytest.approx(0.300, rel=0.02)  # 10 s from rest, 10 periods
     assert (trained_run / "speed_curves.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("env_id, env_kwargs, name", [
+    ("nacpg/FishSwim-v1", {}, "head sway"), ("nacpg/FishSwim-v0", {}, "V_range"),
+    ("nacpg/FishSwim-v1", {"swing_frame": "world"}, "V_range"),
+    ("nacpg/FishSwim-v0", {"swing_frame": "head"}, "head sway")])
+def test_the_swing_is_named_by_its_frame_as_orchestrate_and_gaits_gif_name_it(env_id, env_kwargs, name):
+    """One name, one quantity: "V_range" is orchestrate's world-frame swing, and only that."""
+    assert swing_name(env_id, env_kwargs) == name
 
 
 def test_optimize_runs_the_greedy_agent_through_one_swim(trained_run, capsys):
