@@ -324,3 +324,15 @@ def test_a_command_without_the_rl_extra_says_how_to_install_it(argv):
     assert (f"cpg-rl {argv[0]} needs the rl extra, which is not installed (no gymnasium, torch, "
             'stable_baselines3): pip install "nacpg-cosim[rl]"') in result.stderr
     assert "Traceback" not in result.stderr
+
+
+@given(name=st.sampled_from(sorted(set(LIMITS) - {"max_episode_steps"})),
+       value=st.integers(-10, 10**13))
+def test_a_size_is_taken_exactly_from_1_to_its_limit(name, value):
+    config = TrainConfig(**{name: value})
+    if 1 <= value <= LIMITS[name] and config.hidden_layers * config.hidden_width**2 <= MAX_NETWORK_WEIGHTS:
+        config.validate()
+    else:
+        with pytest.raises(RunError, match=rf"{name} = {value} (must be >= 1|is more than the limit, "
+                                           rf"{LIMITS[name]})|hidden_layers x hidden_width\^2"):
+            config.validate()
