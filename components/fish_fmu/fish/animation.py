@@ -329,16 +329,15 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
     header = caption_lines * CAPTION_LINE_HEIGHT + 4
     width = sum(view.size[0] for view in views)
     height = header + max(view.size[1] for view in views)
+    panels = [Image.new("P", view.size) for view in views]  # drawn apart: none spills into another
     frames = []
     for frame in range(len(views[0].rows)):
         image = Image.new("P", (width, height), CAPTION)
         image.putpalette(PALETTE)
         draw = ImageDraw.Draw(image)
         left = 0
-        for view, caption in zip(views, captions):
-            panel = Image.new("P", view.size)  # its own image: nothing drawn spills into another
-            panel.putpalette(PALETTE)
-            view.draw(ImageDraw.Draw(panel), frame, 0, 0)
+        for view, caption, panel in zip(views, captions, panels):
+            view.draw(ImageDraw.Draw(panel), frame, 0, 0)  # its first fill covers the whole panel
             image.paste(panel, (left, header))
             for line, text in enumerate(caption(frame)):
                 _caption_text().write(image, left + 6, 2 + line * CAPTION_LINE_HEIGHT, text, TEXT)
