@@ -154,8 +154,11 @@ class TrainingLog(BaseCallback):
         self._csv.close()
 
 
+OF_THE_AGENT = ("evaluation.json", "speed_curves.png", "gaits.gif", "optimize.csv",
+                "optimize_model.zip")
+"""What ``evaluate`` and ``optimize`` write of a trained agent: stale once it trains on."""
 RUN_FILES = ("config.json", "episodes.csv", "best_parameters.json", "training_curve.png",
-             "evaluation.json", "speed_curves.png", "gaits.gif", "optimize.csv", "optimize_model.zip")
+             *OF_THE_AGENT)
 """The files a run, its evaluation and its online tuning write into a run folder, besides
 its checkpoints (:data:`CHECKPOINT_FILES`) and ``tensorboard/``."""
 CHECKPOINT_FILES = ("model.zip", REPLAY_BUFFER, LEGACY_REPLAY_BUFFER, "state.json")
@@ -231,6 +234,8 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, force: bool 
             load_agent(model, checkpoint / "model.zip")
             load_replay_buffer(model, checkpoint / REPLAY_BUFFER, config.n_envs)
             truncate_episodes_csv(run_dir / "episodes.csv", state.episodes)
+            for name in OF_THE_AGENT:  # of the agent before this resume
+                (run_dir / name).unlink(missing_ok=True)
             if state.best_parameters_deg is not None:
                 env.env_method("remember_best", gait_from_names(state.best_parameters_deg),
                                state.best_reward,

@@ -250,6 +250,14 @@ def test_force_replaces_a_run_and_leaves_nothing_of_it(trained_run, fmu_dir, tmp
     assert "--force cannot change" in exit_message(["train", "--resume", str(out), "--force"], capsys)
 
 
+def test_a_resume_removes_the_evaluation_of_the_agent_it_trains_on(run_copy):
+    for name in ("evaluation.json", "gaits.gif", "optimize.csv"):
+        (run_copy / name).write_text("of the agent after 2 episodes")
+    assert cli.main(["-q", "train", "--resume", str(run_copy), "--episodes", "3"]) == 0
+    assert not any((run_copy / name).exists() for name in ("evaluation.json", "gaits.gif", "optimize.csv"))
+    assert len((run_copy / "episodes.csv").read_text().splitlines()) == 1 + 3
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--seed", "-1"], f"seed = -1 must be in [0, {MAX_SEED}]"),
     (["--seed", str(MAX_SEED + 1)], "must be in [0, "),
