@@ -17,6 +17,7 @@ import csv
 import dataclasses
 import json
 import logging
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,17 +30,23 @@ from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import VecEnv
 
 from nacpg_cosim.rl.checkpoint import (
+    CHECKPOINT,
     EPISODE_COLUMNS,
+    LEGACY_REPLAY_BUFFER,
+    REPLAY_BUFFER,
     RunState,
     latest_checkpoint,
+    load_agent,
+    load_replay_buffer,
     load_state,
     save_checkpoint,
     truncate_episodes_csv,
 )
-from nacpg_cosim.rl.config import TrainConfig, make_run_folder
+from nacpg_cosim.rl.config import RunError, TrainConfig, make_run_folder
 from nacpg_cosim.rl.factory import check_env, episode_steps, make_vec_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.plots import plot_training_curve
+from nacpg_cosim.rl.progress import Progress
 from nacpg_cosim.rl.swim import GaitMeasurement
 
 logger = logging.getLogger(__name__)
@@ -61,9 +68,11 @@ class TrainingLog(BaseCallback):
     """Per episode: a CSV row, TensorBoard charts, the best gait shared by every env, and
     checkpoints; stops training after ``config.episodes`` episodes."""
 
-    def __init__(self, config: TrainConfig, run_dir: Path, state: RunState) -> None:
+    def __init__(self, config: TrainConfig, run_dir: Path, state: RunState,
+                 progress: Progress) -> None:
         super().__init__()
         self._config, self._run_dir, self.state = config, run_dir, state
+        self._progress = progress
         self._returns: np.ndarray | None = None
         self._lengths: np.ndarray | None = None
         self._started = time.perf_counter()
@@ -137,9 +146,63 @@ class TrainingLog(BaseCallback):
         self.logger.dump(step=state.episodes)
         if state.episodes % self._config.checkpoint_every == 0:
             save_checkpoint(self.model, self._run_dir, state)
+        self._progress(lambda: f"episode {state.episodes}/{self._config.episodes}, "
+                               f"{state.wall_time:.0f} s: best reward {state.best_reward:.3f} at "
+                               f"{state.best_parameters_deg} deg")
 
     def _on_training_end(self) -> None:
         self._csv.close()
+
+
+OF_THE_AGENT = ("evaluation.json", "speed_curves.png", "gaits.gif", "optimize.csv",
+                "optimize_model.zip")
+"""What ``evaluate`` and ``optimize`` write of a trained agent: stale once it trains on."""
+RUN_FILES = ("config.json", "episodes.csv", "best_parameters.json", "training_curve.png",
+             *OF_THE_AGENT)
+"""The files a run, its evaluation and its online tuning write into a run folder, besides
+its checkpoints (:data:`CHECKPOINT_FILES`) and ``tensorboard/``."""
+CHECKPOINT_FILES = ("model.zip", REPLAY_BUFFER, LEGACY_REPLAY_BUFFER, "state.json")
+"""What a checkpoint folder (``checkpoint``, ``.new``, ``.old``) holds."""
+
+
+def is_run_file(path: Path) -> bool:
+    """Whether ``path``, in a run folder, is one a run writes (a folder: with only those)."""
+    if path.is_symlink():
+        return False
+    if path.name in (CHECKPOINT, f"{CHECKPOINT}.new", f"{CHECKPOINT}.old"):
+        return path.is_dir() and all(p.name in CHECKPOINT_FILES and p.is_file() and not p.is_symlink()
+                                     for p in path.iterdir())
+    if path.name == "tensorboard":
+        return path.is_dir() and all(p.is_dir() or p.name.startswith("events.out.tfevents.")
+                                     for p in path.rglob("*") if not p.is_symlink())
+    return path.name in RUN_FILES and path.is_file()
+
+
+def _listed(names: list[str]) -> str:
+    return ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+
+
+def claim_run_folder(run_dir: Path, force: bool) -> None:
+    """Make ``run_dir`` ready for a new run: refuse one that holds anything (RunError naming
+    what), unless ``force``, which removes a run's files there, and still refuses if there is
+    anything else (a user's files are never removed)."""
+    held = sorted(run_dir.iterdir()) if run_dir.is_dir() else []
+    if not held:
+        return
+    if not force:
+        raise RunError(f"--out {run_dir} is not empty ({_listed([p.name for p in held])}): a new "
+                       "run would mix with what is there; --resume continues that run, --force "
+                       "replaces it")
+    foreign = [p.name for p in held if not is_run_file(p)]
+    if foreign:
+        raise RunError(f"--out {run_dir} holds what a run does not write ({_listed(foreign)}): "
+                       "--force replaces a run's files only; move those away or choose another "
+                       "folder")
+    for path in held:
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
 
 
 @dataclass
@@ -148,33 +211,41 @@ class TrainResult:
     state: RunState
 
 
-def train(config: TrainConfig, run_dir: Path, resume: bool = False) -> TrainResult:
-    """Train (or resume) a run in ``run_dir``; returns where it ended."""
+def train(config: TrainConfig, run_dir: Path, resume: bool = False, force: bool = False,
+          progress: Progress | None = None) -> TrainResult:
+    """Train (or resume) a run in ``run_dir``; returns where it ended. A new run needs an empty
+    or absent folder, or ``force`` to replace a run's files there (:func:`claim_run_folder`).
+    ``progress`` gets a line per episode (none by default)."""
     config.validate()
     check_env(config)
     torch.set_num_threads(1)
     if resume:
         checkpoint = latest_checkpoint(run_dir)
         state = load_state(run_dir)
+    else:
+        claim_run_folder(run_dir, force)
     make_run_folder(run_dir)
     env = make_vec_env(config)
     try:
         if resume:
-            # force_reset: learn() starts with a reset of the envs, on the run's best gait
-            model = DQN.load(checkpoint / "model.zip", env=env, device="cpu", force_reset=True)
-            model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+            # the agent as new, then the checkpoint's weights and counters: what DQN.load did,
+            # unpickling nothing; learn() starts with a reset of the envs, on the run's best gait
+            model = make_agent(config, env)
+            load_agent(model, checkpoint / "model.zip")
+            load_replay_buffer(model, checkpoint / REPLAY_BUFFER, config.n_envs)
             truncate_episodes_csv(run_dir / "episodes.csv", state.episodes)
+            for name in OF_THE_AGENT:  # of the agent before this resume
+                (run_dir / name).unlink(missing_ok=True)
             if state.best_parameters_deg is not None:
                 env.env_method("remember_best", gait_from_names(state.best_parameters_deg),
                                state.best_reward,
                                GaitMeasurement(state.best_speed, state.best_lateral_swing))
         else:
             (run_dir / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=1))
-            (run_dir / "episodes.csv").unlink(missing_ok=True)
             state = RunState()
             model = make_agent(config, env)
         model.set_logger(configure(str(run_dir / "tensorboard"), ["tensorboard"]))
-        log = TrainingLog(config, run_dir, state)
+        log = TrainingLog(config, run_dir, state, progress or Progress(quiet=True))
         remaining = config.episodes - state.episodes
         if remaining > 0:
             max_steps = remaining * episode_steps(config.env_kwargs) + 1

@@ -324,18 +324,21 @@ Caption = Callable[[int], Sequence[str]]
 
 def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
                   caption_lines: int = 1) -> list[Image.Image]:
-    """Palette frames with the views side by side, each under its caption."""
+    """Palette frames with the views side by side, each under its caption and clipped to its
+    own box."""
     header = caption_lines * CAPTION_LINE_HEIGHT + 4
     width = sum(view.size[0] for view in views)
     height = header + max(view.size[1] for view in views)
+    panels = [Image.new("P", view.size) for view in views]  # drawn apart: none spills into another
     frames = []
     for frame in range(len(views[0].rows)):
         image = Image.new("P", (width, height), CAPTION)
         image.putpalette(PALETTE)
         draw = ImageDraw.Draw(image)
         left = 0
-        for view, caption in zip(views, captions):
-            view.draw(draw, frame, left, header)
+        for view, caption, panel in zip(views, captions, panels):
+            view.draw(ImageDraw.Draw(panel), frame, 0, 0)  # its first fill covers the whole panel
+            image.paste(panel, (left, header))
             for line, text in enumerate(caption(frame)):
                 _caption_text().write(image, left + 6, 2 + line * CAPTION_LINE_HEIGHT, text, TEXT)
             if left:
