@@ -185,7 +185,7 @@ def test_render_returns_an_rgb_frame(make):
     readme = (Path(rl.__file__).parent / "README.md").read_text()
     documented = re.search(r'^\| render \| `render_mode="rgb_array"`: (\(\d+, \d+, 3\)) uint8', readme,
                            re.MULTILINE)
-    assert documented and documented.group(1) == str(frame.shape)  # rl/README says the shape
+    assert documented and documented.group(1) == str(frame.shape)  # rl/README.md says the shape
 
 
 def test_bad_arguments_are_refused(make):
