@@ -496,8 +496,9 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 class TerminateAsInterrupt:
-    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C:
-    whatever SIGINT's handler is then does it (in the main thread only)."""
+    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C, by
+    :func:`~nacpg_cosim.orchestration.execution.interrupt`, whatever SIGINT's disposition (in the
+    main thread only)."""
 
     def __init__(self) -> None:
         self.received = False
@@ -509,8 +510,10 @@ class TerminateAsInterrupt:
         return self
 
     def _handle(self, _signum, frame) -> None:
+        from nacpg_cosim.orchestration.execution import interrupt
+
         self.received = True
-        signal.getsignal(signal.SIGINT)(signal.SIGINT, frame)
+        interrupt(frame)
 
     def __exit__(self, *exc_info) -> None:
         if self._previous is not None:

@@ -47,17 +47,26 @@ logger = logging.getLogger(__name__)
 
 class DeferredInterrupt:
     """Within the block, a SIGINT only sets :attr:`pending` (in the main thread, and only where
-    Python's default handler is installed); the default handler is back after the first one."""
+    Python's default handler is installed); the default handler is back after the first one.
+    Where SIGINT is ignored (a background job of a shell script), it stays ignored, and
+    :func:`interrupt` (SIGTERM's handler calls it) sets :attr:`pending` instead."""
+
+    _ignoring: list[DeferredInterrupt] = []
+    """The blocks in force, innermost last, that SIGINT's being ignored left uninstalled."""
 
     def __init__(self) -> None:
         self.pending = False
-        self._installed = False
+        self._installed = self._listed = False
 
     def __enter__(self) -> DeferredInterrupt:
-        if (threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            signal.signal(signal.SIGINT, self._handle)
-            self._installed = True
+        if threading.current_thread() is threading.main_thread():
+            handler = signal.getsignal(signal.SIGINT)
+            if handler is signal.default_int_handler:
+                signal.signal(signal.SIGINT, self._handle)
+                self._installed = True
+            elif handler is signal.SIG_IGN:
+                DeferredInterrupt._ignoring.append(self)
+                self._listed = True
         return self
 
     def _handle(self, _signum, _frame) -> None:
@@ -67,6 +76,21 @@ class DeferredInterrupt:
     def __exit__(self, *exc_info) -> None:
         if self._installed:
             signal.signal(signal.SIGINT, signal.default_int_handler)
+        if self._listed:
+            DeferredInterrupt._ignoring.remove(self)
+
+
+def interrupt(frame) -> None:
+    """Interrupt as a SIGINT would: through SIGINT's handler if it has a Python one; else (SIGINT
+    ignored or left to the system) as Python's default handler would, deferred within a
+    :class:`DeferredInterrupt` block."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler):
+        handler(signal.SIGINT, frame)
+    elif DeferredInterrupt._ignoring:
+        DeferredInterrupt._ignoring[-1].pending = True
+    else:
+        raise KeyboardInterrupt
 
 
 class Execution:

@@ -1,0 +1,83 @@
+"""`orchestrate` given what a hostile or careless user gives it: signals whatever SIGINT's
+disposition, locks that are links, two sweeps into one folder, and input that must exit 2 with a
+message, never a traceback or a hang."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from orch_fixtures import write_scenario
+
+from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.execution import Execution
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+FISH = str(ROOT / "scenarios" / "fish-initial-gait.yaml")
+ORCHESTRATE = str(Path(sys.executable).parent / "orchestrate")
+SCENARIO = textwrap.dedent("""\
+    name: sine-gain
+    stop_time: 1.0
+    components:
+      src:
+        fmu: $OrchSine
+        start: {amplitude: 0.5, omega: 1 Hz}
+      g:
+        fmu: $OrchGain
+        start: {k: 3}
+    connections:
+      - src.y -> g.u
+    outputs: [src.y, g.y]
+    """)
+
+
+def rows(path: Path) -> list[list[str]]:
+    with path.open(newline="") as table:
+        return list(csv.reader(table))
+
+
+@pytest.fixture
+def sigint_ignored():
+    """SIGINT ignored, as in a background job of a shell script (``orchestrate run ... &``)."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_sigterm_stops_a_run_with_143_when_sigint_is_ignored(tmp_path, fixture_fmus, monkeypatch, sigint_ignored):
+    original = Execution.step
+
+    def terminated(self, count=1):
+        if self.step_count >= 30:
+            os.kill(os.getpid(), signal.SIGTERM)
+        original(self, count)
+
+    monkeypatch.setattr(Execution, "step", terminated)
+    out = tmp_path / "out"
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 143
+    table = rows(out / "timeseries.csv")
+    assert len(table) == 1 + 31 and float(table[-1][0]) == 0.3  # stopped after the step in progress
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+
+
+def test_sigterm_stops_a_background_sweep_with_143(fmu_dir, tmp_path):
+    out = tmp_path / "sweep"
+    command = [ORCHESTRATE, "sweep", FISH, "--fmu-dir", str(fmu_dir), "--out", str(out), "--workers", "1",
+               "--stop-time", "30", "--random", "400", "--vary", "cpg.A_1=5..30 deg"]
+    result = subprocess.run(["timeout", "--preserve-status", "-s", "TERM", "12", *command],
+                            capture_output=True, text=True, timeout=120,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert result.returncode == 143, result.stderr
+    assert "Traceback" not in result.stderr and "interrupted" in result.stderr
+    table = rows(out / "sweep.csv")
+    assert [int(row[0]) for row in table[1:]] == sorted({int(row[0]) for row in table[1:]})
