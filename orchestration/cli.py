@@ -28,6 +28,7 @@ from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
     Recording,
     RunOutcome,
+    lock_folder,
     mark_ended,
     prepare_folder,
     write_results,
@@ -299,13 +300,20 @@ def _define_sweep(args: argparse.Namespace):
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    try:
+        sweep, folder = _define_sweep(args)
+        lock = lock_folder(folder, f"`orchestrate sweep {args.scenario}`", "--out")
+    except ConfigError as error:
+        return _print_problems(ConfigError(error.problems, str(args.scenario)))
+    with lock:
+        return _sweep_into(folder, sweep, args)
+
+
+def _sweep_into(folder: Path, sweep, args: argparse.Namespace) -> int:
+    """Run the checked ``sweep`` into ``folder``, locked, and print what it found."""
     from nacpg_cosim.orchestration.engine import Engine, set_dask_logging
     from nacpg_cosim.orchestration.sweep import run_sweep, write_figures
 
-    try:
-        sweep, folder = _define_sweep(args)
-    except ConfigError as error:
-        return _print_problems(error)
     set_dask_logging(args.verbose)
     warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)  # the dashboard's: unused
     try:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from nacpg_cosim.components.build import open_lock
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.observers import CsvStream, TimeSeriesRecorder, read_csv_columns, replacing
 from nacpg_cosim.orchestration.plots import FILES as PLOT_FILES
@@ -146,26 +147,43 @@ def _unfinished(folder: Path) -> str | None:
     return f"{earlier.get('run', 'a run')} (pid {earlier.get('pid')}, started {earlier.get('started')})"
 
 
-def prepare_folder(folder: Path, run: str, patterns: tuple[str, ...] = ()) -> IO[str]:
-    """Make ``folder`` ready for ``run`` (what runs, for a second run's message), before it
-    starts: a folder, created if missing, in which a file can be written, locked for this run,
-    without the files of an earlier run (:data:`RUN_FILES` and those matching the summary
-    plug-ins' ``patterns``; a warning names an earlier run that was killed), with
-    a summary.json saying ``running``. Returns the lock, held until it is closed; raises
-    ConfigError saying why the folder cannot be used."""
+def lock_folder(folder: Path, run: str, option: str) -> IO[str]:
+    """Create ``folder`` if missing and lock it for ``run`` (what runs, named to a second run,
+    which is refused: ``option`` is how to give it another folder). Returns the lock, held until
+    it is closed; raises ConfigError saying why the folder cannot be used (also when its lock
+    file is a link or not a regular file: see :func:`open_lock`)."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        lock = open(folder / LOCK_FILE, "a+")
+        lock = open_lock(folder / LOCK_FILE)
     except FileExistsError:
         raise ConfigError([Problem(f"the results folder {folder} is a file")]) from None
     except OSError as error:
         raise _unwritable(folder, error) from None
     try:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        started = time.strftime('%Y-%m-%d %H:%M:%S')
         lock.truncate(0)
-        lock.write(f"{run} (pid {os.getpid()}, started {started})\n")
+        lock.write(f"{run} (pid {os.getpid()}, started {_now()})\n")
         lock.flush()
+    except BlockingIOError:
+        running = lock.read().strip() or "another run"
+        lock.close()
+        raise ConfigError([Problem(f"the results folder {folder} is in use by {running}; wait for "
+                                   f"it to end or give another folder ({option})")]) from None
+    except OSError as error:
+        lock.close()
+        raise _unwritable(folder, error) from None
+    return lock
+
+
+def prepare_folder(folder: Path, run: str, patterns: tuple[str, ...] = ()) -> IO[str]:
+    """Make ``folder`` ready for ``run`` (what runs, for a second run's message), before it
+    starts: a folder, created if missing, in which a file can be written, locked for this run
+    (:func:`lock_folder`), without the files of an earlier run (:data:`RUN_FILES` and those
+    matching the summary plug-ins' ``patterns``; a warning names an earlier run that was killed),
+    with a summary.json saying ``running``. Returns the lock, held until it is closed; raises
+    ConfigError saying why the folder cannot be used."""
+    lock = lock_folder(folder, run, "--results")
+    try:
         unfinished = _unfinished(folder)
         if unfinished:
             logger.warning("the results folder %s holds a run that never finished, %s: it was "
@@ -175,17 +193,16 @@ def prepare_folder(folder: Path, run: str, patterns: tuple[str, ...] = ()) -> IO
         for pattern in patterns:
             for path in folder.glob(pattern):
                 path.unlink(missing_ok=True)
-        _write_summary(folder, {"status": RUNNING, "run": run, "pid": os.getpid(), "started": started})
-    except BlockingIOError:
-        lock.seek(0)
-        running = lock.read().strip() or "another run"
-        lock.close()
-        raise ConfigError([Problem(f"the results folder {folder} is in use by {running}; wait for "
-                                   "it to end or give another folder (--results)")]) from None
+        _write_summary(folder, {"status": RUNNING, "run": run, "pid": os.getpid(),
+                                "started": _now()})
     except OSError as error:
         lock.close()
         raise _unwritable(folder, error) from None
     return lock
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%d %H:%M:%S")
 
 
 def _unwritable(folder: Path, error: OSError) -> ConfigError:

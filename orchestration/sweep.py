@@ -298,10 +298,13 @@ def objectives(plans: Sequence[Plan], columns: Sequence[str]) -> tuple[str, str]
 
 @dataclass
 class SweepTable:
-    """``sweep.csv``: a header, then one whole line per point, appended as batches complete."""
+    """``sweep.csv``: a header, then one whole line per point, appended as batches complete;
+    a point found twice (two sweeps that shared the folder) is kept once, by :meth:`sort`."""
 
     path: Path
     header: list[str]
+    points: int
+    """How many points the sweep has: a row's index is below."""
     done: set[int] = field(default_factory=set)
     """Points already in the table."""
 
@@ -311,10 +314,9 @@ class SweepTable:
             whole = text[:text.rfind("\n") + 1]
             if whole != text:  # the last row was cut by a kill: it is run again
                 self.path.write_text(whole, encoding="utf-8")
-            rows = list(csv.reader(io.StringIO(whole)))
-            if rows and rows[0] != self.header:
-                raise ConfigError([Problem(f"{self.path}: its columns are not this sweep's")])
-            self.done = {int(row[0]) for row in rows[1:]}
+            problems, self.done = read_rows(self.path, whole, self.header, self.points)
+            if problems:
+                raise ConfigError(problems)
         if not self.path.exists() or not self.path.stat().st_size:
             self.path.write_text(_csv_line(self.header), encoding="utf-8")
 
@@ -324,12 +326,36 @@ class SweepTable:
             table.write("".join(_csv_line(row) for row in rows))
 
     def sort(self) -> None:
-        """Rewrite the table sorted by point index (atomically: a kill leaves the old one)."""
+        """Rewrite the table sorted by point index, each point once (its first row), atomically:
+        a kill leaves the old one."""
         rows = list(csv.reader(io.StringIO(self.path.read_text(encoding="utf-8"))))
-        body = sorted(rows[1:], key=lambda row: int(row[0]))
+        body = sorted({int(row[0]): row for row in reversed(rows[1:])}.items())
         temporary = self.path.with_suffix(".csv.tmp")
-        temporary.write_text("".join(_csv_line(row) for row in [rows[0], *body]), encoding="utf-8")
+        temporary.write_text("".join(_csv_line(row) for row in [rows[0], *(row for _, row in body)]),
+                             encoding="utf-8")
         os.replace(temporary, self.path)
+
+
+def read_rows(path: Path, text: str, header: Sequence[str], points: int) -> tuple[list[Problem], set[int]]:
+    """The problems of a table ``text`` (whole lines) read from ``path`` for a sweep of ``points``
+    points with columns ``header``, each line's, and the points its rows hold."""
+    problems: list[Problem] = []
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as error:
+        return [Problem(f"{path}: damaged ({error}); delete it to run the sweep again")], set()
+    if rows and rows[0] != list(header):
+        return [Problem(f"{path}: its columns are not this sweep's")], set()
+    done: set[int] = set()
+    for line, row in enumerate(rows[1:], start=2):
+        index = row[0] if row else ""
+        if len(row) != len(header) or not index.isdigit() or int(index) >= points:
+            problems.append(Problem(f"{path} line {line}: not a row of this sweep ({len(row)} cells of "
+                                    f"{len(header)}, index {index[:20]!r} of 0..{points - 1}); delete the line "
+                                    "to run its point again"))
+        else:
+            done.add(int(index))
+    return problems, done
 
 
 def _csv_line(row: Sequence[str]) -> str:
@@ -443,20 +469,28 @@ class Sweep:
     """The columns the Pareto front trades off (:func:`objectives`), of the last window."""
 
     def check_folder(self, folder: Path) -> list[Problem]:
-        """A folder holding another sweep is refused (its results would be mixed with these)."""
+        """A folder holding another sweep is refused (its results would be mixed with these), and
+        so is a table whose rows are not this sweep's (every such line is named)."""
         path = folder / DEFINITION
-        if not path.exists():
-            return []
+        if path.exists():
+            try:
+                held = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as error:
+                return [Problem(f"{path}: cannot read it ({error}); choose another --out")]
+            differ = [k for k in sorted(set(held) | set(self.definition))
+                      if k != "scenario" and held.get(k) != self.definition.get(k)] \
+                if isinstance(held, dict) else ["all"]
+            if differ:
+                return [Problem(f"{folder} holds another sweep ({DEFINITION}: {', '.join(differ)} differ); "
+                                f"choose another --out or delete it")]
+        table = folder / TABLE
         try:
-            held = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as error:
-            return [Problem(f"{path}: cannot read it ({error}); choose another --out")]
-        differ = [k for k in sorted(set(held) | set(self.definition))
-                  if k != "scenario" and held.get(k) != self.definition.get(k)]
-        if differ:
-            return [Problem(f"{folder} holds another sweep ({DEFINITION}: {', '.join(differ)} differ); "
-                            f"choose another --out or delete it")]
-        return []
+            text = table.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            return []
+        except (OSError, UnicodeDecodeError) as error:
+            return [Problem(f"{table}: cannot read it ({error}); delete it to run the sweep again")]
+        return read_rows(table, text[:text.rfind("\n") + 1], self.columns, len(self.points))[0]
 
 
 def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary], method: str, count: int | None,
@@ -526,7 +560,7 @@ def run_sweep(sweep: Sweep, folder: Path, engine: Engine, progress: Progress | N
     started = clock.perf_counter()
     folder.mkdir(parents=True, exist_ok=True)
     (folder / DEFINITION).write_text(json.dumps(sweep.definition, indent=2) + "\n", encoding="utf-8")
-    table = SweepTable(folder / TABLE, list(sweep.columns))
+    table = SweepTable(folder / TABLE, list(sweep.columns), len(sweep.points))
     todo = [i for i in range(len(sweep.points)) if i not in table.done]
     size = batch_size(len(todo), engine.workers)
     batches = [[(i, tuple(sweep.points[i].tolist())) for i in todo[k:k + size]] for k in range(0, len(todo), size)]

@@ -81,3 +81,34 @@ def test_sigterm_stops_a_background_sweep_with_143(fmu_dir, tmp_path):
     assert "Traceback" not in result.stderr and "interrupted" in result.stderr
     table = rows(out / "sweep.csv")
     assert [int(row[0]) for row in table[1:]] == sorted({int(row[0]) for row in table[1:]})
+
+
+@pytest.mark.parametrize("kind", ["symlink", "dangling symlink", "hard link", "fifo"])
+def test_a_lock_file_that_is_a_link_or_not_a_file_is_refused_and_left_alone(tmp_path, fixture_fmus, capsys, kind):
+    out, victim = tmp_path / "out", tmp_path / "victim.txt"
+    out.mkdir()
+    lock = out / ".orchestrate-run.lock"
+    if kind == "fifo":
+        os.mkfifo(lock)
+    else:
+        if kind != "dangling symlink":
+            victim.write_text("the user's file\n")
+        (os.link if kind == "hard link" else os.symlink)(victim, lock)
+    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 2
+    err = capsys.readouterr().err
+    what = {"symlink": "a symbolic link", "dangling symlink": "a symbolic link", "hard link": "a hard link to "
+            "another file", "fifo": "not a regular file"}[kind]
+    assert f"the results folder {out} cannot be written: its lock file .orchestrate-run.lock is {what}: " \
+           "remove it" in err and "Traceback" not in err
+    assert not (out / "timeseries.csv").exists()
+    assert victim.read_text() == "the user's file\n" if kind != "dangling symlink" and kind != "fifo" \
+        else not victim.exists()
+
+
+def test_the_build_lock_is_never_followed(tmp_path, capsys):
+    out, victim = tmp_path / "fmus", tmp_path / "victim.txt"
+    out.mkdir()
+    os.symlink(victim, out / ".build.lock")
+    assert cli.main(["build", "--out", str(out)]) == 2
+    assert f"cannot write {out}: its lock file .build.lock is a symbolic link: remove it" in capsys.readouterr().err
+    assert not victim.exists() and list(out.iterdir()) == [out / ".build.lock"]
