@@ -350,8 +350,8 @@ def read_rows(path: Path, text: str, header: Sequence[str], points: int) -> tupl
     for line, row in enumerate(rows[1:], start=2):
         index = row[0] if row else ""
         if len(row) != len(header) or not index.isdigit() or int(index) >= points:
-            problems.append(Problem(f"{path} line {line}: not a row of this sweep ({len(row)} cells of "
-                                    f"{len(header)}, index {index[:20]!r} of 0..{points - 1}); delete the line "
+            problems.append(Problem(f"{path} line {line}: not a row of this sweep ({len(row)} of {len(header)} "
+                                    f"cells, index {index[:20]!r} of 0..{points - 1}); delete the line "
                                     "to run its point again"))
         else:
             done.add(int(index))

@@ -112,3 +112,53 @@ def test_the_build_lock_is_never_followed(tmp_path, capsys):
     assert cli.main(["build", "--out", str(out)]) == 2
     assert f"cannot write {out}: its lock file .build.lock is a symbolic link: remove it" in capsys.readouterr().err
     assert not victim.exists() and list(out.iterdir()) == [out / ".build.lock"]
+
+
+SMALL_SWEEP = ["--stop-time", "2", "--workers", "1", "--vary", "cpg.A_1=5..30 deg:4"]
+
+
+def sweep(fmu_dir: Path, out: Path, *options: str) -> int:
+    return cli.main(["sweep", FISH, "--fmu-dir", str(fmu_dir), "--out", str(out), *options])
+
+
+def test_a_sweep_into_a_folder_in_use_is_refused_naming_the_first(fmu_dir, tmp_path, capsys):
+    from nacpg_cosim.orchestration.results import lock_folder
+
+    out = tmp_path / "sweep"
+    with lock_folder(out, "`orchestrate sweep first.yaml`", "--out"):
+        assert sweep(fmu_dir, out, *SMALL_SWEEP) == 2
+        err = capsys.readouterr().err
+        assert f"the results folder {out} is in use by `orchestrate sweep first.yaml` (pid {os.getpid()}, " \
+               "started " in err and "give another folder (--out)" in err
+        assert not (out / "sweep.csv").exists()
+    assert sweep(fmu_dir, out, *SMALL_SWEEP) == 0  # released on exit
+
+
+def test_a_doubled_table_is_repaired_by_a_rerun(fmu_dir, tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert sweep(fmu_dir, out, *SMALL_SWEEP) == 0
+    whole, front = (out / "sweep.csv").read_text(), (out / "pareto.csv").read_text()
+    header, *body = whole.splitlines(keepends=True)
+    (out / "sweep.csv").write_text(header + "".join(body[::-1]) + "".join(body))  # two sweeps' rows, unsorted
+    capsys.readouterr()
+    assert sweep(fmu_dir, out, *SMALL_SWEEP) == 0
+    assert "4 points (0 run now, 4 done before; 0 failed)" in capsys.readouterr().out
+    assert (out / "sweep.csv").read_text() == whole and (out / "pareto.csv").read_text() == front
+
+
+@pytest.mark.parametrize("damage, problem", [
+    ("7,0.1,completed,,2.0\n", "line 6: not a row of this sweep (5 of 13 cells, index '7' of 0..3)"),
+    ("x" * 30 + "\n", "line 6: not a row of this sweep (1 of 13 cells, index 'xxxxxxxxxxxxxxxxxxxx' of 0..3)"),
+    ('"unclosed\n', "line 6: not a row of this sweep"),
+    ("\x00\n", "line 6: not a row of this sweep (1 of 13 cells, index '\\x00' of"),
+])
+def test_a_damaged_table_exits_2_naming_the_line(fmu_dir, tmp_path, capsys, damage, problem):
+    out = tmp_path / "sweep"
+    assert sweep(fmu_dir, out, *SMALL_SWEEP) == 0
+    before = (out / "sweep.csv").read_text() + damage
+    (out / "sweep.csv").write_text(before)
+    capsys.readouterr()
+    assert sweep(fmu_dir, out, *SMALL_SWEEP) == 2
+    err = capsys.readouterr().err
+    assert problem in err and "Traceback" not in err
+    assert (out / "sweep.csv").read_text() == before
