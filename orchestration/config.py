@@ -25,8 +25,11 @@ This is the CLI boundary: nothing past it sees YAML. The format::
 from __future__ import annotations
 
 import dataclasses
+import errno
 import math
+import os
 import re
+import stat
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,9 +46,14 @@ MAX_STEPS = 10**9
 MAX_CYCLE = 10**5
 """The largest decimation cycle (the lcm of the decimations): the master plans every phase."""
 MAX_ALIASED_NODES = 100
+"""YAML nodes a scenario may reach again through aliases (a "billion laughs" file reaches 10^9)."""
 MAX_DIMENSIONS = 32
 """The deepest nesting of a list value (an array of this many dimensions)."""
-"""YAML nodes a scenario may reach again through aliases (a "billion laughs" file reaches 10^9)."""
+TIME_RESOLUTION_ULPS = 10**6
+"""A step spans at least this many doubles of the run's times (a part in a million of a step at
+the latest time): further from 0, the times would round, repeat and skip."""
+MAX_SCENARIO_BYTES = 16 * 2**20
+"""A scenario file is read up to this size (16 MiB), and refused beyond."""
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _HEX = re.compile(r"^\s*0[xX][0-9a-fA-F]*\s*$")
 """Hex text, ``0x1f2e``: a Binary value (never a number: YAML reads unquoted 0x1f itself)."""
@@ -219,6 +227,11 @@ def _compose(text: str) -> Located:
                 mapping: dict[Any, Located] = {}
                 for key_node, value_node in node.value:
                     key = construct(key_node)
+                    if isinstance(key, list | dict | set):
+                        problems.append(Problem(f"a key must be a name or a number, got a "
+                                                f"YAML {key_node.id}",
+                                                key_node.start_mark.line + 1))
+                        continue
                     if key in mapping:
                         problems.append(Problem(f"duplicate key '{key}'",
                                                 key_node.start_mark.line + 1))
@@ -419,9 +432,10 @@ def _decimation(value: Any) -> int:
 
 def _name(value: Any) -> str:
     name = str(value)
-    if not name.strip() or "/" in name or "\\" in name or ".." in name:
-        raise ValueError(f"must be a file name without '/', '\\' or '..' (results/<name> is "
-                         f"its default folder), got {name!r}")
+    if not name.strip() or name.strip() == "." or "/" in name or "\\" in name or ".." in name \
+            or not name.isprintable():
+        raise ValueError(f"must be a file name without '/', '\\' or '..', neither '.' nor with "
+                         f"control characters (results/<name> is its default folder), got {name!r}")
     return name
 
 
@@ -441,6 +455,11 @@ def span_problem(start_time: float | None, stop_time: float, step_size: float | 
     if steps > MAX_STEPS:
         return (f"{what} {stop_time:g} is {steps:.3g} steps of {step_size:g} s after start_time "
                 f"{start_time:g}; at most {MAX_STEPS:.0e} steps are allowed")
+    name, latest = max(("start_time", start_time), (what, stop_time), key=lambda item: abs(item[1]))
+    if step_size < TIME_RESOLUTION_ULPS * math.ulp(latest):
+        return (f"{name} {latest:g} s: a double resolves {math.ulp(latest):g} s there, too coarse "
+                f"for steps of {step_size:g} s (timestamps would repeat); start nearer 0, so that a "
+                f"step is at least {TIME_RESOLUTION_ULPS:.0e} times the resolution")
     return None
 
 
@@ -559,7 +578,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario file; raises :class:`ConfigError` listing every problem."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        data = _read_file(path, MAX_SCENARIO_BYTES)
     except OSError as error:
         raise ConfigError([Problem(f"cannot read the scenario: {error.strerror}")],
                           str(path)) from error
@@ -570,3 +589,18 @@ def load_scenario(path: str | Path) -> Scenario:
                                    f"{error.start}", data.count(b"\n", 0, error.start) + 1)],
                           str(path)) from None
     return parse_scenario(text, path)
+
+
+def _read_file(path: Path, limit: int) -> bytes:
+    """A regular file's bytes, at most ``limit``; raises OSError (with a ``strerror`` saying
+    why) for anything else: a FIFO, a device such as /dev/zero, a folder, a larger file."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)  # a FIFO would block the open
+    with os.fdopen(fd, "rb") as handle:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            what = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
+            raise OSError(errno.EINVAL, f"it is {what} (a scenario is a YAML file)")
+        data = handle.read(limit + 1)
+    if len(data) > limit:
+        raise OSError(errno.EFBIG, f"it is larger than {limit // 2**20} MiB")
+    return data

@@ -486,7 +486,7 @@ class Sweep:
         table = folder / TABLE
         try:
             text = table.read_text(encoding="utf-8")
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):
             return []
         except (OSError, UnicodeDecodeError) as error:
             return [Problem(f"{table}: cannot read it ({error}); delete it to run the sweep again")]

@@ -656,9 +656,10 @@ class _Checker:
         order = self.scenario.order
         if order is None:
             return names
-        if sorted(order) != sorted(names):
+        if sorted(order) != sorted(names):  # then the system steps them as listed, to be closed
             self.problem(f"order {list(order)} must name every component exactly once: "
                          f"{list(names)}", None)
+            return names
         return order
 
 

@@ -162,3 +162,67 @@ def test_a_damaged_table_exits_2_naming_the_line(fmu_dir, tmp_path, capsys, dama
     err = capsys.readouterr().err
     assert problem in err and "Traceback" not in err
     assert (out / "sweep.csv").read_text() == before
+
+
+def problems_of(tmp_path, fixture_fmus, capsys, text: str, command: str = "run") -> str:
+    """What ``command`` prints of ``text``, a scenario, after checking it exits 2 with no traceback
+    and leaves no extracted FMU behind."""
+    temporary = Path(os.environ["TMPDIR"]) if "TMPDIR" in os.environ else None
+    before = set(temporary.iterdir()) if temporary else set()
+    scenario = write_scenario(tmp_path, text, fixture_fmus)
+    assert cli.main([command, str(scenario), *(["--results", str(tmp_path / "out")] if command == "run" else [])]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and not (tmp_path / "out" / "timeseries.csv").exists()
+    assert temporary is None or set(temporary.iterdir()) == before
+    return err
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_an_order_missing_a_component_exits_2(tmp_path, fixture_fmus, capsys, command):
+    err = problems_of(tmp_path, fixture_fmus, capsys, SCENARIO + "order: [src]\n", command)
+    assert "1 problem:" in err and "order ['src'] must name every component exactly once: ['src', 'g']" in err
+
+
+@pytest.mark.parametrize("name, shown", [('"a\\0b"', r"'a\x00b'"), ('"."', "'.'"), ('" . "', "' . '"),
+                                         ('"tab\\there"', r"'tab\there'"), ("../up", "'../up'")])
+def test_a_name_that_is_no_folder_name_is_refused(tmp_path, fixture_fmus, capsys, name, shown):
+    text = SCENARIO.replace("name: sine-gain", f"name: {name}")
+    for command in ("validate", "run"):
+        err = problems_of(tmp_path, fixture_fmus, capsys, text, command)
+        assert ":1: 'name': must be a file name without '/', '\\' or '..', neither '.' nor with control " \
+               f"characters (results/<name> is its default folder), got {shown}" in err
+    assert not (Path("results") / "timeseries.csv").exists()
+
+
+def test_complex_yaml_keys_are_each_reported(tmp_path, fixture_fmus, capsys):
+    err = problems_of(tmp_path, fixture_fmus, capsys, SCENARIO + "? [a, b]\n: 1\n? {x: 1}\n: 2\n", "validate")
+    assert "2 problems:" in err
+    assert ":13: a key must be a name or a number, got a YAML sequence" in err
+    assert ":15: a key must be a name or a number, got a YAML mapping" in err
+
+
+@pytest.mark.parametrize("kind", ["/dev/zero", "fifo", "folder", "large"])
+def test_a_scenario_that_is_no_regular_file_or_too_large_is_refused(tmp_path, capsys, kind):
+    path = {"/dev/zero": Path("/dev/zero"), "fifo": tmp_path / "s.yaml", "folder": tmp_path,
+            "large": tmp_path / "s.yaml"}[kind]
+    if kind == "fifo":
+        os.mkfifo(path)  # nobody writes it: opening it blocking would hang
+    if kind == "large":
+        path.write_text("# " + "x" * (16 * 2**20) + "\n")
+    assert cli.main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: cannot read the scenario: " + {
+        "/dev/zero": "it is not a regular file (a scenario is a YAML file)",
+        "fifo": "it is not a regular file (a scenario is a YAML file)", "folder": "Is a directory",
+        "large": "it is larger than 16 MiB"}[kind] in err
+
+
+def test_a_start_time_where_doubles_are_coarser_than_a_step_is_refused(tmp_path, fixture_fmus, capsys):
+    text = SCENARIO.replace("stop_time: 1.0", "start_time: 1e15\nstop_time: 1000000000000001\nstep_size: 0.01")
+    err = problems_of(tmp_path, fixture_fmus, capsys, text, "validate")
+    assert "stop_time 1e+15 s: a double resolves 0.125 s there, too coarse for steps of 0.01 s (timestamps " \
+           "would repeat); start nearer 0" in err
+    fine = SCENARIO.replace("stop_time: 1.0", "start_time: 1e6\nstop_time: 1000001\nstep_size: 0.01")
+    assert cli.main(["run", str(write_scenario(tmp_path, fine, fixture_fmus)), "--results", str(tmp_path / "out")]) == 0
+    times = [float(row[0]) for row in rows(tmp_path / "out" / "timeseries.csv")[1:]]
+    assert len(set(times)) == len(times) == 101 and times[-1] == 1000001
