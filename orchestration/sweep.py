@@ -57,6 +57,8 @@ WALL_COLUMN = "wall_time_s"
 _COUNT = re.compile(r"^(?P<body>.*?):\s*(?P<count>\d+)\s*$")
 _COMPARISON = re.compile(r"(<=|>=|<|>)")
 _OPERAND = re.compile(r"^[A-Za-z_]\w*\.[^\s<>=!]+$")
+CONSTRAINT_RTOL = 1e-12
+"""Constraints hold values this close (relative) for equal: a few roundings, far below a grid's spacing."""
 _COMPARE = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal}
 
 
@@ -181,8 +183,17 @@ class CheckedConstraint:
         values = [points[:, o] if isinstance(o, int) else np.full(len(points), o) for o in self.operands]
         keep = np.ones(len(points), dtype=bool)
         for operator, left, right in zip(self.operators, values[:-1], values[1:]):
-            keep &= _COMPARE[operator](left, right)
+            keep &= compare(operator, left, right)
         return keep
+
+
+def compare(operator: str, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``left operator right``, with values within :data:`CONSTRAINT_RTOL` of each other equal:
+    ``20 deg`` on a grid and in a constraint are converted to radians by different roundings."""
+    equal = np.isclose(left, right, rtol=CONSTRAINT_RTOL, atol=0.0)
+    if operator in ("<=", ">="):
+        return _COMPARE[operator](left, right) | equal
+    return _COMPARE[operator](left, right) & ~equal
 
 
 def _check_constraint(constraint: Constraint, varies: Sequence[Vary], axes: Sequence[Axis | None],

@@ -13,7 +13,10 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from orch_fixtures import write_scenario
 
 from nacpg_cosim.orchestration import cli
@@ -226,3 +229,32 @@ def test_a_start_time_where_doubles_are_coarser_than_a_step_is_refused(tmp_path,
     assert cli.main(["run", str(write_scenario(tmp_path, fine, fixture_fmus)), "--results", str(tmp_path / "out")]) == 0
     times = [float(row[0]) for row in rows(tmp_path / "out" / "timeseries.csv")[1:]]
     assert len(set(times)) == len(times) == 101 and times[-1] == 1000001
+
+
+def defined_sweep(fmu_dir: Path, out: Path, *options: str):
+    """The checked sweep of ``options`` on the fish scenario, without running it."""
+    return cli._define_sweep(cli.make_parser().parse_args(
+        ["sweep", FISH, "--fmu-dir", str(fmu_dir), "--out", str(out), *options]))[0]
+
+
+@pytest.mark.parametrize("constraint, kept", [("<= 20 deg", 5), ("< 20 deg", 4), (">= 20 deg", 1),
+                                              ("<= 10 deg", 1), ("> 10 deg", 4)])
+def test_a_constraint_at_a_grid_value_compares_it_as_equal(fmu_dir, tmp_path, constraint, kept):
+    found = defined_sweep(fmu_dir, tmp_path / "s", "--vary", "cpg.A_2=10..20 deg:5",
+                          "--constraint", f"cpg.A_2 {constraint}")
+    assert len(found.points) == kept
+
+
+@given(low=st.floats(-720, 720), span=st.floats(1e-3, 720), count=st.integers(2, 50))
+def test_grid_ends_and_constraints_in_degrees_agree(low, span, count):
+    from nacpg_cosim.orchestration.sweep import compare
+    from nacpg_cosim.orchestration.units import Quantity
+
+    high = low + span
+    ends = [Quantity(value, "deg").to("rad") for value in (low, high)]
+    grid = np.linspace(*ends, count)
+    for value, end in ((low, grid[:1]), (high, grid[-1:])):
+        for written in (value, float(f"{value:.15g}")):  # as the constraint reads it back
+            bound = np.array([Quantity(written, "deg").to("rad")])
+            assert compare("<=", end, bound)[0] and compare(">=", end, bound)[0]
+            assert not compare("<", end, bound)[0] and not compare(">", end, bound)[0]
