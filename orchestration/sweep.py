@@ -22,6 +22,7 @@ import hashlib
 import io
 import itertools
 import json
+import math
 import os
 import re
 import time as clock
@@ -42,6 +43,9 @@ from nacpg_cosim.orchestration.system import Locator, System, resolve
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, starts_like_number
 
 NOTHING_VARIED = "nothing is varied: give --vary comp.var=LOW..HIGH[:COUNT] at least once"
+MAX_POINTS = 1_000_000
+"""Points a sweep may have (a grid's product of counts, --random or --lhs N), checked before any
+is made: a million points of a few axes are tens of MB, and days of runs."""
 MAX_DRAWS = 1000
 """Random and LHS samples: at most this many times the requested count are drawn to find the
 points that satisfy the constraints."""
@@ -165,6 +169,9 @@ def _check_axis(vary: Vary, system: System, method: str, problems: list[Problem]
         return None
     if method != "grid" and vary.count is not None:
         problems.append(Problem(f"{where}: a count is for --grid; --{method} N draws N points"))
+        return None
+    if vary.count is not None and vary.count > MAX_POINTS:
+        problems.append(Problem(f"{where}: {vary.count:,} values; a sweep has at most {MAX_POINTS:,} points"))
         return None
     grid = tuple(np.linspace(found[0], found[1], vary.count).tolist()) if vary.is_range and vary.count \
         else tuple(found)
@@ -516,6 +523,11 @@ def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary],
     repeated = [name for name, n in itertools.groupby(sorted(str(v.target) for v in varies)) if len(list(n)) > 1]
     problems += [Problem(f"{name} is varied more than once") for name in repeated]
     axes = [_check_axis(vary, system, method, problems) for vary in varies]
+    size = math.prod(len(axis.grid) for axis in axes if axis) if method == "grid" else count or 0
+    if size > MAX_POINTS:
+        what = " x ".join(f"{len(axis.grid):,}" for axis in axes if axis) if method == "grid" else f"--{method}"
+        problems.append(Problem(f"{size:,} points ({what}); a sweep has at most {MAX_POINTS:,} points: "
+                                "split it into several sweeps"))
     checked = [_check_constraint(c, varies, axes, system, problems) for c in constraints]
     if problems or None in axes or None in checked:
         raise ConfigError(list(dict.fromkeys(problems)))

@@ -258,3 +258,17 @@ def test_grid_ends_and_constraints_in_degrees_agree(low, span, count):
             bound = np.array([Quantity(written, "deg").to("rad")])
             assert compare("<=", end, bound)[0] and compare(">=", end, bound)[0]
             assert not compare("<", end, bound)[0] and not compare(">", end, bound)[0]
+
+
+@pytest.mark.parametrize("options, problem", [
+    (["--vary", "cpg.A_1=5..30 deg:10000", "--vary", "cpg.A_2=5..30 deg:10000"],
+     "100,000,000 points (10,000 x 10,000); a sweep has at most 1,000,000 points: split it into several sweeps"),
+    (["--vary", "cpg.A_1=5..30 deg:100000000000"],
+     "--vary cpg.A_1=5..30 deg:100000000000: 100,000,000,000 values; a sweep has at most 1,000,000 points"),
+    (["--random", "100000000", "--vary", "cpg.A_1=5..30 deg"],
+     "100,000,000 points (--random); a sweep has at most 1,000,000 points"),
+])
+def test_a_sweep_too_large_is_refused_before_its_points_are_made(fmu_dir, tmp_path, capsys, options, problem):
+    assert sweep(fmu_dir, tmp_path / "s", *options) == 2
+    err = capsys.readouterr().err
+    assert problem in err and "Traceback" not in err and not (tmp_path / "s").exists()
