@@ -528,8 +528,28 @@ class TerminateAsInterrupt:
             signal.signal(signal.SIGTERM, self._previous)
 
 
+def _unit_hint(argv: list[str], extra: list[str]) -> str:
+    """A hint for a unit the shell split from its value (``--vary cpg.omega=0.8,1,1.2 Hz``
+    unquoted), when the first stray argument reads as a unit after an option's value."""
+    from nacpg_cosim.orchestration.units import UnitError, parse_quantity
+
+    word = extra[0]
+    try:
+        parse_quantity(f"1 {word.split(':')[0]}")
+    except (UnitError, ValueError):
+        return ""
+    place = argv.index(word)
+    if place < 2 or not argv[place - 2].startswith("--"):
+        return ""
+    return f"; a value with a unit is one argument: quote it, {argv[place - 2]} '{argv[place - 1]} {word}'"
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = make_parser().parse_args(argv)
+    parser = make_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}{_unit_hint(argv, extra)}")
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     with TerminateAsInterrupt() as terminate:

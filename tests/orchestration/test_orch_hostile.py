@@ -272,3 +272,17 @@ def test_a_sweep_too_large_is_refused_before_its_points_are_made(fmu_dir, tmp_pa
     assert sweep(fmu_dir, tmp_path / "s", *options) == 2
     err = capsys.readouterr().err
     assert problem in err and "Traceback" not in err and not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("argv, hint", [
+    (["sweep", "s.yaml", "--vary", "cpg.omega=0.8,1,1.2", "Hz"], "quote it, --vary 'cpg.omega=0.8,1,1.2 Hz'"),
+    (["sweep", "s.yaml", "--vary", "cpg.A_1=5..60", "deg:12"], "quote it, --vary 'cpg.A_1=5..60 deg:12'"),
+    (["run", "s.yaml", "--set", "cpg.A_1=20", "deg"], "quote it, --set 'cpg.A_1=20 deg'"),
+    (["run", "s.yaml", "stray"], None),
+])
+def test_a_unit_split_from_its_value_by_the_shell_says_to_quote_it(capsys, argv, hint):
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(argv)
+    err = capsys.readouterr().err
+    assert stopped.value.code == 2 and f"error: unrecognized arguments: {argv[-1]}" in err
+    assert (hint in err) if hint else "quote it" not in err
