@@ -337,8 +337,11 @@ def _sweep_into(folder: Path, sweep, args: argparse.Namespace) -> int:
         up, down = figures.objectives
         print(f"  non-dominated (more {up} with less {down}): {len(figures.front)} points, least {down} first:")
         for row in figures.front[:PARETO_LINES]:
-            values = ", ".join(f"{name} = {float(row[name]):.4g}" for name in sweep.job.names)
-            print(f"    #{row['index']} {values}: {up} {float(row[up]):.4g}, {down} {float(row[down]):.4g}")
+            values = ", ".join(f"{name} = {sweep.shown(name, row[name])}" for name in sweep.job.names)
+            print(f"    #{row['index']} {values}: {up} {sweep.shown(up, row[up])}, "
+                  f"{down} {sweep.shown(down, row[down])}")
+        if len(figures.front) > PARETO_LINES:
+            print(f"    ... and {len(figures.front) - PARETO_LINES} more in {folder / 'pareto.csv'}")
     return EXIT_OK
 
 

@@ -70,6 +70,9 @@ class SummaryPlugin(Protocol):
     """The numbers each entry holds besides ``from`` and ``to`` (a sweep's columns)."""
     objectives: tuple[str, str] | None
     """The entry names a sweep's Pareto front trades off: (maximized, minimized), or None."""
+    entry_units: tuple[tuple[str, str], ...]
+    """``(entry name, SI unit)`` of the entries that have a unit, for a sweep's output and figures
+    (optional: a plug-in without it shows bare numbers)."""
     file_patterns: tuple[str, ...]
     """Globs of the files :meth:`write_files` may write, removed from a results folder before a run."""
 

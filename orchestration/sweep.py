@@ -293,8 +293,13 @@ def metric_columns(system: System, plans: Sequence[Plan]) -> list[str]:
     """The table's metric columns, the summary plug-ins' entries: ``<component>.<entry name>``
     (``<component>.<entry name>@10s`` for the window ending at 10 s when events cut the run
     into several)."""
-    return [f"{plan.request.component}.{name}{suffix}" for plan in plans for suffix in _window_suffixes(system)
-            for name in plan.plugin.entry_names]
+    return list(metric_units(system, plans))
+
+
+def metric_units(system: System, plans: Sequence[Plan]) -> dict[str, str | None]:
+    """Each metric column (:func:`metric_columns`, in order) and its unit, if its plug-in gives one."""
+    return {f"{plan.request.component}.{name}{suffix}": dict(getattr(plan.plugin, "entry_units", ())).get(name)
+            for plan in plans for suffix in _window_suffixes(system) for name in plan.plugin.entry_names}
 
 
 def _window_suffixes(system: System) -> list[str]:
@@ -485,6 +490,18 @@ class Sweep:
     """What ``sweep.json`` holds; the points follow from it."""
     objectives: tuple[str, str] | None = None
     """The columns the Pareto front trades off (:func:`objectives`), of the last window."""
+    units: tuple[tuple[str, str], ...] = ()
+    """``(column, unit)`` of the varied variables and metrics that have a unit."""
+
+    def labelled(self, column: str) -> str:
+        """``column [unit]``, or the bare column without a unit: a figure's label."""
+        unit = dict(self.units).get(column)
+        return f"{column} [{unit}]" if unit else column
+
+    def shown(self, column: str, value: str) -> str:
+        """A table cell as printed: ``0.297 m/s``, ``0.349 rad``, ``0.5``."""
+        unit = dict(self.units).get(column)
+        return f"{float(value):.4g} {unit}" if unit else f"{float(value):.4g}"
 
     def check_folder(self, folder: Path) -> list[Problem]:
         """A folder holding another sweep is refused (its results would be mixed with these), and
@@ -547,7 +564,9 @@ def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary],
     }
     job = PointJob(dataclasses.replace(scenario, source=source), locate, tuple(a.name for a in axes),
                    tuple(plugins))
-    return Sweep(job, tuple(axes), points, columns, definition, objectives(plans, columns))
+    units = {**{axis.name: axis.unit for axis in axes}, **metric_units(system, plans)}
+    return Sweep(job, tuple(axes), points, columns, definition, objectives(plans, columns),
+                 tuple((column, unit) for column, unit in units.items() if unit))
 
 
 def batch_size(points: int, workers: int) -> int:
@@ -664,12 +683,13 @@ def write_figures(sweep: Sweep, folder: Path) -> Figures:
     rows = read_table(folder / TABLE)
     points = np.array([[float(row[name]) for name in sweep.job.names] for row in rows])
     speed, swing = (np.array([float(row[c]) if row[c] else np.nan for row in rows]) for c in chosen)
-    labels = [f"{axis.name} [{axis.unit}]" if axis.unit else axis.name for axis in sweep.axes]
+    labels = [sweep.labelled(axis.name) for axis in sweep.axes]
     written.files.append(sweep_plot(folder / "sweep.png", labels, points,
-                                    dict(zip(chosen, (speed, swing))),
+                                    dict(zip(map(sweep.labelled, chosen), (speed, swing))),
                                     sweep.definition["method"] == "grid"))
     front = pareto_front(speed, swing)
-    written.files.append(pareto_plot(folder / "pareto.png", chosen, speed, swing, front))
+    written.files.append(pareto_plot(folder / "pareto.png", tuple(map(sweep.labelled, chosen)), speed, swing,
+                                     front))
     written.front = sorted((rows[i] for i in np.flatnonzero(front)), key=lambda row: float(row[chosen[1]]))
     with (folder / "pareto.csv").open("w", encoding="utf-8", newline="") as table:
         table.write("".join(_csv_line(row) for row in [sweep.columns, *([r[c] for c in sweep.columns]

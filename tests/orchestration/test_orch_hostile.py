@@ -286,3 +286,28 @@ def test_a_unit_split_from_its_value_by_the_shell_says_to_quote_it(capsys, argv,
     err = capsys.readouterr().err
     assert stopped.value.code == 2 and f"error: unrecognized arguments: {argv[-1]}" in err
     assert (hint in err) if hint else "quote it" not in err
+
+
+def test_sweep_output_and_figures_give_units_and_say_what_the_pareto_list_leaves_out(
+        fmu_dir, tmp_path, capsys, monkeypatch):
+    from nacpg_cosim.orchestration import plots
+
+    labels = {}
+    for name in ("sweep_plot", "pareto_plot"):
+        def capture(path, names, *rest, _name=name, _original=getattr(plots, name)):
+            labels[_name] = (names, list(rest[1]) if _name == "sweep_plot" else None)
+            return _original(path, names, *rest)
+        monkeypatch.setattr(plots, name, capture)
+    monkeypatch.setattr(cli, "PARETO_LINES", 1)
+    out = tmp_path / "s"
+    assert sweep(fmu_dir, out, "--stop-time", "3", "--workers", "1", "--vary", "cpg.A_1=5..30 deg:3",
+                 "--vary", "cpg.omega=0.8,1.2 Hz") == 0
+    printed = capsys.readouterr().out
+    front = rows(out / "pareto.csv")[1:]
+    assert len(front) > 1
+    assert f"    ... and {len(front) - 1} more in {out / 'pareto.csv'}" in printed
+    listed = next(line for line in printed.splitlines() if line.startswith(f"    #{front[0][0]} "))
+    assert " rad, cpg.omega = " in listed and " rad/s: fish.mean_speed " in listed and listed.endswith(" m/s")
+    assert labels["sweep_plot"] == (["cpg.A_1 [rad]", "cpg.omega [rad/s]"],
+                                    ["fish.mean_speed [m/s]", "fish.lateral_velocity_swing [m/s]"])
+    assert labels["pareto_plot"][0] == ("fish.mean_speed [m/s]", "fish.lateral_velocity_swing [m/s]")

@@ -68,6 +68,8 @@ class SwimSummary:
     entry_names: tuple[str, ...] = WINDOW_METRICS
     objectives: tuple[str, str] | None = ("mean_speed", "lateral_velocity_swing")
     """A sweep trades the mean speed (up) against V_range (down)."""
+    entry_units: tuple[tuple[str, str], ...] = (("period", "s"), ("mean_speed", "m/s"),
+                                                ("lateral_velocity_swing", "m/s"), ("body_lengths_per_second", "1/s"))
     file_patterns: tuple[str, ...] = (f"{ANIMATION}*.gif", f"{ANIMATION}*.mp4")
 
     def requests(self, system) -> dict[str, dict[str, tuple[str, str]]]:
