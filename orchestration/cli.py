@@ -311,13 +311,16 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _sweep_into(folder: Path, sweep, args: argparse.Namespace) -> int:
     """Run the checked ``sweep`` into ``folder``, locked, and print what it found."""
-    from nacpg_cosim.orchestration.engine import Engine, set_dask_logging
+    from nacpg_cosim.orchestration.engine import Engine, NotAScheduler, set_dask_logging
     from nacpg_cosim.orchestration.sweep import run_sweep, write_figures
 
     set_dask_logging(args.verbose)
     warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)  # the dashboard's: unused
     try:
         engine = Engine(args.workers, args.scheduler)
+    except NotAScheduler as error:
+        print(f"orchestrate sweep: --scheduler: {error}", file=sys.stderr)
+        return EXIT_INVALID
     except (OSError, TimeoutError) as error:
         print(f"orchestrate sweep: cannot start or reach the Dask cluster: {error}", file=sys.stderr)
         return EXIT_FAILED

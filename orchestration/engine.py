@@ -18,11 +18,18 @@ from __future__ import annotations
 
 import logging
 import os
+import socket
+import struct
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
+
+SCHEDULER_DEADLINE = 10.0
+"""Seconds a ``scheduler`` has to answer as Dask does, and then to take the client."""
+MAX_HANDSHAKE = 2**20
+"""Bytes a Dask scheduler's first message (its handshake, some 60) takes at most."""
 
 _CACHE: dict[Any, Any] = {}
 
@@ -46,11 +53,40 @@ def set_dask_logging(verbose: bool) -> None:
     logging.getLogger(distributed.__name__).setLevel(logging.INFO if verbose else logging.WARNING)
 
 
+class NotAScheduler(Exception):
+    """The address given as a Dask scheduler is not one, or does not answer within the deadline."""
+
+
+def check_scheduler(address: str, deadline: float) -> None:
+    """Raise :class:`NotAScheduler`, naming ``address`` (``tcp://HOST:PORT`` or ``HOST:PORT``),
+    unless it sends what a Dask scheduler sends first, the length of its handshake, within
+    ``deadline`` seconds. An HTTP server (the dashboard's port) waits for a request, and Dask's
+    client would wait with it, or read its reply as a length of exabytes. Other schemes (tls://,
+    ucx://) are left to Dask."""
+    scheme, _, rest = address.rpartition("://")
+    if scheme not in ("", "tcp"):
+        return
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        raise NotAScheduler(f"{address}: expected tcp://HOST:PORT, such as tcp://127.0.0.1:8786")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=deadline) as peer:
+            head = peer.recv(8, socket.MSG_WAITALL)
+    except TimeoutError:
+        raise NotAScheduler(f"{address} did not answer as a Dask scheduler within {deadline:g} s (a "
+                            "scheduler listens on 8786 by default, its dashboard on 8787)") from None
+    except OSError as error:
+        raise NotAScheduler(f"cannot reach a Dask scheduler at {address}: {error.strerror or error}") from None
+    if len(head) < 8 or not 0 < struct.unpack("<Q", head)[0] <= MAX_HANDSHAKE:
+        raise NotAScheduler(f"{address} does not answer as a Dask scheduler: it sent {head!r} first")
+
+
 class Engine:
     """A Dask client on a local cluster of processes, or on an existing cluster.
 
     :param workers: worker processes of the local cluster (default: the number of cores).
-    :param scheduler: address of an existing Dask scheduler; ``workers`` is then ignored.
+    :param scheduler: address of an existing Dask scheduler; ``workers`` is then ignored. One that
+        does not answer as Dask within :data:`SCHEDULER_DEADLINE` raises :class:`NotAScheduler`.
     """
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
@@ -64,7 +100,8 @@ class Engine:
                                          processes=True, dashboard_address=":0")  # any free port
             self._client = Client(self._cluster)
         else:
-            self._client = Client(scheduler)
+            check_scheduler(scheduler, SCHEDULER_DEADLINE)
+            self._client = Client(scheduler, timeout=SCHEDULER_DEADLINE)
 
     @property
     def workers(self) -> int:

@@ -8,9 +8,12 @@ import csv
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -311,3 +314,54 @@ def test_sweep_output_and_figures_give_units_and_say_what_the_pareto_list_leaves
     assert labels["sweep_plot"] == (["cpg.A_1 [rad]", "cpg.omega [rad/s]"],
                                     ["fish.mean_speed [m/s]", "fish.lateral_velocity_swing [m/s]"])
     assert labels["pareto_plot"][0] == ("fish.mean_speed [m/s]", "fish.lateral_velocity_swing [m/s]")
+
+
+@contextmanager
+def peer(reply: bytes | None):
+    """A TCP server on 127.0.0.1 that sends ``reply`` to whoever connects, or nothing (None:
+    as an HTTP server waits for a request); yields its address."""
+    server = socket.create_server(("127.0.0.1", 0))
+    held: list[socket.socket] = []
+
+    def serve():
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                return
+            held.append(connection)
+            if reply is not None:
+                connection.sendall(reply)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        server.close()
+        for connection in held:
+            connection.close()
+
+
+@pytest.mark.parametrize("reply, problem", [
+    (None, "did not answer as a Dask scheduler within 0.5 s (a scheduler listens on 8786 by default, its "
+           "dashboard on 8787)"),
+    (b"HTTP/1.1 400 Bad Request\r\n\r\n", "does not answer as a Dask scheduler: it sent b'HTTP/1.1' first"),
+    (b"\x00\x00", "does not answer as a Dask scheduler: it sent b'\\x00\\x00' first"),
+])
+def test_a_scheduler_that_does_not_answer_as_dask_exits_2_naming_it(fmu_dir, tmp_path, capsys, monkeypatch,
+                                                                   reply, problem):
+    from nacpg_cosim.orchestration import engine
+
+    monkeypatch.setattr(engine, "SCHEDULER_DEADLINE", 0.5)
+    with peer(reply) as address:
+        assert sweep(fmu_dir, tmp_path / "s", *SMALL_SWEEP[:2], "--scheduler", address, *SMALL_SWEEP[4:]) == 2
+    err = capsys.readouterr().err
+    assert f"orchestrate sweep: --scheduler: {address} {problem}" in err and "Traceback" not in err
+
+
+def test_a_scheduler_address_nobody_listens_on_exits_2(fmu_dir, tmp_path, capsys):
+    with socket.create_server(("127.0.0.1", 0)) as taken:
+        address = f"tcp://127.0.0.1:{taken.getsockname()[1]}"
+    assert sweep(fmu_dir, tmp_path / "s", "--scheduler", address, "--vary", "cpg.A_1=5..30 deg:2") == 2
+    assert f"cannot reach a Dask scheduler at {address}: Connection refused" in capsys.readouterr().err
