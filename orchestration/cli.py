@@ -97,7 +97,7 @@ def _system(args: argparse.Namespace):
         try:
             settings[text] = parse_assignment(text)
         except ValueError as error:
-            problems.append(Problem(f"--set {text}: {error}"))
+            problems.append(Problem(f"--set {text if len(text) <= 80 else text[:60] + '...'}: {error}"))
     source = str(args.scenario)
     in_file: list[Problem] = []
     try:

@@ -52,6 +52,8 @@ MAX_DIMENSIONS = 32
 TIME_RESOLUTION_ULPS = 10**6
 """A step spans at least this many doubles of the run's times (a part in a million of a step at
 the latest time): further from 0, the times would round, repeat and skip."""
+MAX_SET_LIST = 100_000
+"""Characters of a ``--set`` list value at most (a command line's, read before anything runs)."""
 MAX_SCENARIO_BYTES = 16 * 2**20
 """A scenario file is read up to this size (16 MiB), and refused beyond."""
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -283,12 +285,15 @@ def parse_assignment(text: str) -> Setting:
         raise ValueError(f"expected component.variable=VALUE, got {text!r}")
     value = value.strip()
     if value.startswith("["):
-        try:
-            items = yaml.safe_load(value)
-        except yaml.YAMLError as error:
-            reason = " ".join(str(part) for part in (getattr(error, "context", None),
-                                                     getattr(error, "problem", None)) if part)
-            raise ValueError(f"cannot read {value!r} as a list: {reason or error}") from None
+        if len(value) > MAX_SET_LIST:
+            raise ValueError(f"a list of {len(value):,} characters; at most {MAX_SET_LIST:,} (a scenario "
+                             "file takes longer ones)")
+        try:  # as a scenario's values are read: aliases and nesting bounded
+            items = _plain(_compose(value).value)
+        except ConfigError as error:
+            reason = "; ".join(problem.message.removeprefix("malformed YAML: ") for problem in error.problems)
+            raise ValueError(f"cannot read {value[:40]!r}{'...' if len(value) > 40 else ''} as a list: "
+                             f"{reason}") from None
         return Setting(parse_variable_ref(name.strip()), parse_value(items))
     return Setting(parse_variable_ref(name.strip()), parse_value(value), text=value)
 

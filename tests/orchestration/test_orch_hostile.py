@@ -365,3 +365,22 @@ def test_a_scheduler_address_nobody_listens_on_exits_2(fmu_dir, tmp_path, capsys
         address = f"tcp://127.0.0.1:{taken.getsockname()[1]}"
     assert sweep(fmu_dir, tmp_path / "s", "--scheduler", address, "--vary", "cpg.A_1=5..30 deg:2") == 2
     assert f"cannot reach a Dask scheduler at {address}: Connection refused" in capsys.readouterr().err
+
+
+LAUGHS = "[&a [1, 1, 1, 1, 1, 1, 1, 1, 1], " + ", ".join(
+    f"&{b} [{', '.join([f'*{a}'] * 9)}]" for a, b in zip("abcdefg", "bcdefgh")) + "]"
+"""A "billion laughs" list: 9^8 ones through aliases."""
+
+
+@pytest.mark.parametrize("value, problem", [
+    (LAUGHS, "as a list: YAML aliases reach more than 100 nodes again"),
+    ("[" * 30_000 + "1" + "]" * 30_000, "as a list: the YAML is nested too deeply"),
+    ("[" * 60_000 + "]" * 60_000, "a list of 120,000 characters; at most 100,000"),
+    ("[1, [2, 3]]", "a ragged list"),
+])
+def test_a_set_list_with_aliases_or_deep_nesting_is_refused_at_once(tmp_path, fixture_fmus, capsys, value, problem):
+    scenario = write_scenario(tmp_path, SCENARIO, fixture_fmus)
+    assert cli.main(["validate", str(scenario), "--set", f"src.amplitude={value}"]) == 2
+    err = capsys.readouterr().err
+    assert problem in err and "Traceback" not in err
+    assert len(err) < 2_000  # the value is not echoed whole
