@@ -10,6 +10,7 @@ interrupted by Ctrl-C, 143 by SIGTERM (results so far are written).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import logging
 import shutil
@@ -237,7 +238,8 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
         return EXIT_INTERRUPTED
     finally:
         if recording is not None:
-            recording.finish()
+            with contextlib.suppress(OSError):  # a write that failed is reported above, once
+                recording.finish()
         execution.close()
     if outcome.status == "failed":
         print(f"orchestrate run: {outcome.failure['message']}", file=sys.stderr)
@@ -324,15 +326,21 @@ def _sweep_into(folder: Path, sweep, args: argparse.Namespace) -> int:
     except (OSError, TimeoutError) as error:
         print(f"orchestrate sweep: cannot start or reach the Dask cluster: {error}", file=sys.stderr)
         return EXIT_FAILED
-    with engine, _progress(0, "point") as bar:
-        workers = engine.workers
-        try:
-            report = run_sweep(sweep, folder, engine, bar)
-        except KeyboardInterrupt:
-            print(f"orchestrate sweep: interrupted; the points done are in {folder / 'sweep.csv'}: run the "
-                  f"same command again to complete it", file=sys.stderr)
-            return EXIT_INTERRUPTED
-    figures = write_figures(sweep, folder)
+    try:
+        with engine, _progress(0, "point") as bar:
+            workers = engine.workers
+            try:
+                report = run_sweep(sweep, folder, engine, bar)
+            except KeyboardInterrupt:
+                print(f"orchestrate sweep: interrupted; the points done are in {folder / 'sweep.csv'}: run "
+                      f"the same command again to complete it", file=sys.stderr)
+                return EXIT_INTERRUPTED
+        figures = write_figures(sweep, folder)
+    except OSError as error:
+        print(f"orchestrate sweep: writing the results in {folder} failed: {error}; the points whose rows "
+              f"are whole in {folder / 'sweep.csv'} are done: run the same command again to complete it",
+              file=sys.stderr)
+        return EXIT_FAILED
     print(f"{sweep.definition['points']} points ({report.ran} run now, {report.points - report.ran} done before; "
           f"{report.failed} failed) in {report.wall_time:.2f} s on {counted(workers, 'worker')}; results in {folder}")
     print(f"  files: {', '.join(['sweep.json', 'sweep.csv', *(f.name for f in figures.files)])}")

@@ -344,9 +344,17 @@ class SweepTable:
             self.path.write_text(_csv_line(self.header), encoding="utf-8")
 
     def append(self, rows: Iterable[Sequence[str]]) -> None:
-        """Write whole rows, at once, and flush them to the system."""
-        with self.path.open("a", encoding="utf-8", newline="") as table:
-            table.write("".join(_csv_line(row) for row in rows))
+        """Write whole rows, at once, and flush them to the system; a write that fails (a full
+        disk) is cut back, so the table still ends on a whole row."""
+        data = memoryview("".join(_csv_line(row) for row in rows).encode("utf-8"))
+        with self.path.open("ab", buffering=0) as table:
+            whole = table.seek(0, os.SEEK_END)
+            try:
+                while data:
+                    data = data[table.write(data):]
+            except BaseException:
+                table.truncate(whole)
+                raise
 
     def sort(self) -> None:
         """Rewrite the table sorted by point index, each point once (its first row), atomically:

@@ -384,3 +384,46 @@ def test_a_set_list_with_aliases_or_deep_nesting_is_refused_at_once(tmp_path, fi
     err = capsys.readouterr().err
     assert problem in err and "Traceback" not in err
     assert len(err) < 2_000  # the value is not echoed whole
+
+
+@pytest.fixture
+def tiny_disk(tmp_path):
+    """A 128 KiB tmpfs mounted for the test (root only: skipped elsewhere)."""
+    folder = tmp_path / "disk"
+    folder.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=128k", "tmpfs", str(folder)],
+                             capture_output=True).returncode == 0
+    if not mounted:
+        pytest.skip("cannot mount a tmpfs here (not root)")
+    yield folder
+    subprocess.run(["umount", str(folder)], check=True)
+
+
+def test_a_full_disk_is_one_message_and_whole_rows(tmp_path, fixture_fmus, capsys, tiny_disk):
+    out = tiny_disk / "out"
+    scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 100"), fixture_fmus)
+    assert cli.main(["run", str(scenario), "--results", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"orchestrate run: writing the results in {out} failed: [Errno 28] No space left on device" in err
+    assert "Traceback" not in err
+    table = rows(out / "timeseries.csv")
+    assert table[0] == ["time", "src.y", "g.y"] and len(table) < 10_002 and {len(row) for row in table} == {3}
+
+
+def test_a_sweep_on_a_full_disk_is_one_message_and_a_rerun_completes_it(fmu_dir, tmp_path, capsys, tiny_disk):
+    out, filler = tiny_disk / "sweep", tiny_disk / "filler"
+    with filler.open("wb", buffering=0) as handle:  # the disk full but for 12 KiB: the table's first page or so
+        with pytest.raises(OSError):
+            while True:
+                handle.write(b"\0" * 4096)
+    os.truncate(filler, filler.stat().st_size - 12 * 1024)
+    options = ["--stop-time", "1", "--workers", "1", "--vary", "cpg.A_1=5..30 deg:60"]
+    assert sweep(fmu_dir, out, *options) == 1
+    err = capsys.readouterr().err
+    assert f"orchestrate sweep: writing the results in {out} failed: [Errno 28] No space left on device" in err
+    assert "Traceback" not in err
+    done = rows(out / "sweep.csv")
+    assert {len(row) for row in done} == {13} and len(done) < 61
+    filler.unlink()
+    assert sweep(fmu_dir, out, *options) == 0
+    assert [int(row[0]) for row in rows(out / "sweep.csv")[1:]] == list(range(60))
