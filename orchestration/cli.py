@@ -432,7 +432,8 @@ def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where built-in components' FMUs are, built there when missing or stale "
                              "(default: the per-user cache %(default)s)")
     parser.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
-                        help="start value, with an optional unit (10 deg, 1 Hz); repeatable")
+                        help="start value, with an optional unit (10 deg, 1 Hz); repeatable "
+                             "(default: the scenario's start values)")
     parser.add_argument("--stop-time", type=float, metavar="T",
                         help="stop at T seconds instead of the scenario's stop_time")
 
@@ -496,7 +497,9 @@ def make_parser() -> argparse.ArgumentParser:
     engines = sweep.add_mutually_exclusive_group()
     engines.add_argument("--workers", type=_count, metavar="N",
                          help="worker processes of a local Dask cluster (default: one per core)")
-    engines.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:8786")
+    engines.add_argument("--scheduler", metavar="ADDRESS",
+                         help="an existing Dask scheduler, tcp://host:8786, that answers within 10 s "
+                              "(default: a local cluster of --workers)")
     sweep.set_defaults(handler=_sweep)
 
     validate = commands.add_parser("validate", parents=[common], help="check a scenario without running it")

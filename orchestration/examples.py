@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -22,7 +23,18 @@ def example(name: str) -> Path:
     return FOLDER / f"{stem}.yaml"
 
 
+_SENTENCE = re.compile(r"^(.*?(?<!Fig)(?<!e\.g)(?<!i\.e)\.)(?:\s|$)")
+"""A text's first sentence: up to the first full stop that ends no abbreviation (``Fig. 2``)."""
+
+
 def summary(name: str) -> str:
-    """The first line of the example's leading comment, or "" if it has none."""
-    first = example(name).read_text().partition("\n")[0]
-    return first.removeprefix("#").strip() if first.startswith("#") else ""
+    """The first sentence of the example's leading comment (its first line with no full stop in
+    it), or "" if it has none."""
+    comment = []
+    for line in example(name).read_text().splitlines():
+        if not line.startswith("#"):
+            break
+        comment.append(line.removeprefix("#").strip())
+    text = " ".join(comment)
+    found = _SENTENCE.match(text)
+    return found[1] if found else text

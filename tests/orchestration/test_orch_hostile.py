@@ -427,3 +427,27 @@ def test_a_sweep_on_a_full_disk_is_one_message_and_a_rerun_completes_it(fmu_dir,
     filler.unlink()
     assert sweep(fmu_dir, out, *options) == 0
     assert [int(row[0]) for row in rows(out / "sweep.csv")[1:]] == list(range(60))
+
+
+def test_the_examples_are_listed_with_whole_first_sentences(capsys):
+    from nacpg_cosim.orchestration import examples
+
+    assert cli.main(["example"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    assert len(listed) == len(examples.names()) >= 10
+    for name, line in zip(examples.names(), listed):
+        comment = " ".join(row.removeprefix("#").strip() for row in examples.example(name).read_text().splitlines()
+                           if row.startswith("#"))
+        sentence = examples.summary(name)
+        assert line.split(None, 1) == [name, sentence]
+        assert sentence.endswith(".") and comment.startswith(sentence) and len(sentence) > len("Fig. 7(b).")
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "validate", "build", "example"])
+def test_every_option_with_a_default_or_a_fallback_says_it(command):
+    parser = cli.make_parser()
+    subparsers = next(a for a in parser._actions if a.choices and command in a.choices)
+    for action in subparsers.choices[command]._actions:
+        takes_value = action.nargs != 0 and action.option_strings and action.dest != "help"
+        if takes_value and (action.default is not None or action.dest in ("set", "scheduler", "stop_time")):
+            assert "default" in action.help or "instead of" in action.help, (command, action.option_strings)
