@@ -33,7 +33,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Protocol
 
 import numpy as np
@@ -319,6 +319,10 @@ def unsupported_features(description) -> list[str]:
     return found
 
 
+MAX_NAMED_ENTRIES = 5
+"""Illegal archive entries named at most, of one FMU."""
+
+
 class FmuModel:
     """An FMU file, read and extracted once; instantiate it as often as needed."""
 
@@ -328,6 +332,11 @@ class FmuModel:
             description = read_model_description(str(self.path), validate=False)
         except Exception as error:  # fmpy raises plain exceptions for unreadable archives
             raise ConfigError([Problem(f"{self.path}: cannot read the FMU: {error}")]) from error
+        illegal = [name for name in self._archive_names() if _leaves_folder(name)]
+        if illegal:
+            raise ConfigError([Problem(f"{self.path}: illegal path in the archive: {name!r} (absolute, or "
+                                       "leaving the FMU's folder); the FMU is refused, nothing is extracted")
+                               for name in illegal[:MAX_NAMED_ENTRIES]])
         if description.fmiVersion not in FMI_VERSIONS or description.coSimulation is None:
             raise ConfigError([Problem(
                 f"{self.path}: not an FMI 2.0 or 3.0 co-simulation FMU (fmiVersion "
@@ -449,6 +458,13 @@ class FmuModel:
         if self._unzip_dir is not None:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
+
+
+def _leaves_folder(name: str) -> bool:
+    """Whether the archive entry ``name`` would be extracted outside the FMU's folder: an absolute
+    path (``/x``, ``C:x``, ``\\x``) or one with a ``..`` part, with either slash."""
+    path = PurePosixPath(name.replace("\\", "/"))
+    return path.is_absolute() or ".." in path.parts or (len(name) > 1 and name[1] == ":")
 
 
 def bundled_conflict(model: FmuModel, neighbours: Sequence[FmuModel] = ()) -> str | None:

@@ -451,3 +451,19 @@ def test_every_option_with_a_default_or_a_fallback_says_it(command):
         takes_value = action.nargs != 0 and action.option_strings and action.dest != "help"
         if takes_value and (action.default is not None or action.dest in ("set", "scheduler", "stop_time")):
             assert "default" in action.help or "instead of" in action.help, (command, action.option_strings)
+
+
+@pytest.mark.parametrize("entry", ["../escape.txt", "/abs.txt", "resources/../../up.txt", "..\\\\win.txt", "C:evil"])
+def test_an_fmu_with_an_illegal_zip_path_exits_2_naming_the_entry(tmp_path, fixture_fmus, capsys, entry):
+    import zipfile
+
+    crafted = tmp_path / "fmus" / "Sine.fmu"
+    crafted.parent.mkdir()
+    with zipfile.ZipFile(fixture_fmus["OrchSine"]) as source, zipfile.ZipFile(crafted, "w") as target:
+        for item in source.infolist():
+            target.writestr(item, source.read(item))
+        target.writestr(zipfile.ZipInfo(entry), "not the FMU's\n")
+    err = problems_of(tmp_path, {**fixture_fmus, "OrchSine": crafted}, capsys, SCENARIO)
+    assert f"{crafted}: illegal path in the archive: {entry!r} (absolute, or leaving the FMU's folder); the " \
+           "FMU is refused, nothing is extracted" in err
+    assert not any(path.name.endswith(".txt") for path in tmp_path.rglob("*"))
