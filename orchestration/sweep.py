@@ -16,17 +16,19 @@ whichever worker ran which point, but for the wall-time column.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
 import io
 import itertools
 import json
+import logging
 import math
 import os
 import re
 import time as clock
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -38,6 +40,7 @@ from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, par
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Problem
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.fmu import instance_logger
 from nacpg_cosim.orchestration.summaries import Plan, SummaryPlugin, plan_summaries, summarize
 from nacpg_cosim.orchestration.system import Locator, System, resolve
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, starts_like_number
@@ -429,6 +432,32 @@ class PointResult:
     """Seconds the point took on its worker: reset, run and metrics (None if its worker died)."""
 
 
+class _PointName(logging.Filter):
+    """Prefixes the FMUs' log messages with the sweep point they come from: a worker runs many,
+    and its log reaches the terminal without them."""
+
+    def __init__(self, point: str) -> None:
+        super().__init__()
+        self.prefix = point.replace("%", "%%") + ": "
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        record.msg = self.prefix + str(record.msg)
+        return True
+
+
+@contextlib.contextmanager
+def naming_point(point: str, loggers: Sequence[logging.Logger]) -> Iterator[None]:
+    """Within the block, what ``loggers`` log names ``point``."""
+    name = _PointName(point)
+    for logger in loggers:
+        logger.addFilter(name)
+    try:
+        yield
+    finally:
+        for logger in loggers:
+            logger.removeFilter(name)
+
+
 class PointRunner:
     """A worker's execution of one sweep's scenario: loaded once, reset for each point, made
     again after a point that failed (its FMUs may not reset)."""
@@ -449,6 +478,12 @@ class PointRunner:
         return self.execution
 
     def run(self, index: int, values: Sequence[float]) -> PointResult:
+        point = f"point #{index} ({', '.join(f'{n} = {v:.4g}' for n, v in zip(self.job.names, values))})"
+        loggers = [instance_logger(component.name) for component in self.job.scenario.components]
+        with naming_point(point, loggers):
+            return self._run(index, values)
+
+    def _run(self, index: int, values: Sequence[float]) -> PointResult:
         started = clock.perf_counter()
         try:
             execution = self._ready()

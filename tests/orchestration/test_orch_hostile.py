@@ -467,3 +467,13 @@ def test_an_fmu_with_an_illegal_zip_path_exits_2_naming_the_entry(tmp_path, fixt
     assert f"{crafted}: illegal path in the archive: {entry!r} (absolute, or leaving the FMU's folder); the " \
            "FMU is refused, nothing is extracted" in err
     assert not any(path.name.endswith(".txt") for path in tmp_path.rglob("*"))
+
+
+def test_an_fmu_warning_from_a_sweep_worker_names_its_point(fmu_dir, tmp_path):
+    result = subprocess.run([ORCHESTRATE, "sweep", FISH, "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "s"),
+                             "--workers", "1", "--stop-time", "2", "--vary", "cpg.A_4=40..80 deg:3"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    warned = [line for line in result.stderr.splitlines() if "exceeds the servo limits" in line]
+    assert [line.split(":")[0] for line in warned] == ["point #1 (cpg.A_4 = 1.047)", "point #2 (cpg.A_4 = 1.396)"]
+    assert all(": fish [logStatusWarning] theta_cmd = " in line for line in warned)
