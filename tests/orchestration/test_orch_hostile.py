@@ -79,7 +79,7 @@ def test_sigterm_stops_a_run_with_143_when_sigint_is_ignored(tmp_path, fixture_f
 def test_sigterm_stops_a_background_sweep_with_143(fmu_dir, tmp_path):
     out = tmp_path / "sweep"
     command = [ORCHESTRATE, "sweep", FISH, "--fmu-dir", str(fmu_dir), "--out", str(out), "--workers", "1",
-               "--stop-time", "30", "--random", "400", "--vary", "cpg.A_1=5..30 deg"]
+               "--stop-time", "60", "--random", "5000", "--vary", "cpg.A_1=5..30 deg"]  # far longer than 12 s
     result = subprocess.run(["timeout", "--preserve-status", "-s", "TERM", "12", *command],
                             capture_output=True, text=True, timeout=120,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
