@@ -477,3 +477,27 @@ def test_an_fmu_warning_from_a_sweep_worker_names_its_point(fmu_dir, tmp_path):
     warned = [line for line in result.stderr.splitlines() if "exceeds the servo limits" in line]
     assert [line.split(":")[0] for line in warned] == ["point #1 (cpg.A_4 = 1.047)", "point #2 (cpg.A_4 = 1.396)"]
     assert all(": fish [logStatusWarning] theta_cmd = " in line for line in warned)
+
+
+@given(body=st.text(max_size=400), points=st.integers(1, 50))
+def test_any_table_text_reads_as_rows_or_named_problems(body, points):
+    from nacpg_cosim.orchestration.sweep import read_rows
+
+    header = ["index", "cpg.A_1", "status"]
+    text = "index,cpg.A_1,status\n" + body
+    problems, done = read_rows(Path("sweep.csv"), text[:text.rfind("\n") + 1], header, points)
+    assert done <= set(range(points))
+    assert all(p.message.startswith("sweep.csv") for p in problems)
+
+
+@given(name=st.text(min_size=1, max_size=20))
+def test_a_name_accepted_is_one_folder_inside_results(name):
+    from nacpg_cosim.orchestration.config import _name
+
+    try:
+        accepted = _name(name)
+    except ValueError as error:
+        assert "must be a file name" in str(error)
+        return
+    folder = Path("results") / accepted
+    assert folder.parent == Path("results") and folder.name == accepted and accepted.isprintable()
