@@ -10,6 +10,7 @@ interrupted by Ctrl-C, 143 by SIGTERM (results so far are written).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import logging
 import shutil
@@ -28,6 +29,7 @@ from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
     Recording,
     RunOutcome,
+    lock_folder,
     mark_ended,
     prepare_folder,
     write_results,
@@ -96,7 +98,7 @@ def _system(args: argparse.Namespace):
         try:
             settings[text] = parse_assignment(text)
         except ValueError as error:
-            problems.append(Problem(f"--set {text}: {error}"))
+            problems.append(Problem(f"--set {text if len(text) <= 80 else text[:60] + '...'}: {error}"))
     source = str(args.scenario)
     in_file: list[Problem] = []
     try:
@@ -236,7 +238,8 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
         return EXIT_INTERRUPTED
     finally:
         if recording is not None:
-            recording.finish()
+            with contextlib.suppress(OSError):  # a write that failed is reported above, once
+                recording.finish()
         execution.close()
     if outcome.status == "failed":
         print(f"orchestrate run: {outcome.failure['message']}", file=sys.stderr)
@@ -299,29 +302,45 @@ def _define_sweep(args: argparse.Namespace):
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from nacpg_cosim.orchestration.engine import Engine, set_dask_logging
-    from nacpg_cosim.orchestration.sweep import run_sweep, write_figures
-
     try:
         sweep, folder = _define_sweep(args)
+        lock = lock_folder(folder, f"`orchestrate sweep {args.scenario}`", "--out")
     except ConfigError as error:
-        return _print_problems(error)
+        return _print_problems(ConfigError(error.problems, str(args.scenario)))
+    with lock:
+        return _sweep_into(folder, sweep, args)
+
+
+def _sweep_into(folder: Path, sweep, args: argparse.Namespace) -> int:
+    """Run the checked ``sweep`` into ``folder``, locked, and print what it found."""
+    from nacpg_cosim.orchestration.engine import Engine, NotAScheduler, set_dask_logging
+    from nacpg_cosim.orchestration.sweep import run_sweep, write_figures
+
     set_dask_logging(args.verbose)
     warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)  # the dashboard's: unused
     try:
         engine = Engine(args.workers, args.scheduler)
+    except NotAScheduler as error:
+        print(f"orchestrate sweep: --scheduler: {error}", file=sys.stderr)
+        return EXIT_INVALID
     except (OSError, TimeoutError) as error:
         print(f"orchestrate sweep: cannot start or reach the Dask cluster: {error}", file=sys.stderr)
         return EXIT_FAILED
-    with engine, _progress(0, "point") as bar:
-        workers = engine.workers
-        try:
-            report = run_sweep(sweep, folder, engine, bar)
-        except KeyboardInterrupt:
-            print(f"orchestrate sweep: interrupted; the points done are in {folder / 'sweep.csv'}: run the "
-                  f"same command again to complete it", file=sys.stderr)
-            return EXIT_INTERRUPTED
-    figures = write_figures(sweep, folder)
+    try:
+        with engine, _progress(0, "point") as bar:
+            workers = engine.workers
+            try:
+                report = run_sweep(sweep, folder, engine, bar)
+            except KeyboardInterrupt:
+                print(f"orchestrate sweep: interrupted; the points done are in {folder / 'sweep.csv'}: run "
+                      f"the same command again to complete it", file=sys.stderr)
+                return EXIT_INTERRUPTED
+        figures = write_figures(sweep, folder)
+    except OSError as error:
+        print(f"orchestrate sweep: writing the results in {folder} failed: {error}; the points whose rows "
+              f"are whole in {folder / 'sweep.csv'} are done: run the same command again to complete it",
+              file=sys.stderr)
+        return EXIT_FAILED
     print(f"{sweep.definition['points']} points ({report.ran} run now, {report.points - report.ran} done before; "
           f"{report.failed} failed) in {report.wall_time:.2f} s on {counted(workers, 'worker')}; results in {folder}")
     print(f"  files: {', '.join(['sweep.json', 'sweep.csv', *(f.name for f in figures.files)])}")
@@ -329,8 +348,11 @@ def _sweep(args: argparse.Namespace) -> int:
         up, down = figures.objectives
         print(f"  non-dominated (more {up} with less {down}): {len(figures.front)} points, least {down} first:")
         for row in figures.front[:PARETO_LINES]:
-            values = ", ".join(f"{name} = {float(row[name]):.4g}" for name in sweep.job.names)
-            print(f"    #{row['index']} {values}: {up} {float(row[up]):.4g}, {down} {float(row[down]):.4g}")
+            values = ", ".join(f"{name} = {sweep.shown(name, row[name])}" for name in sweep.job.names)
+            print(f"    #{row['index']} {values}: {up} {sweep.shown(up, row[up])}, "
+                  f"{down} {sweep.shown(down, row[down])}")
+        if len(figures.front) > PARETO_LINES:
+            print(f"    ... and {len(figures.front) - PARETO_LINES} more in {folder / 'pareto.csv'}")
     return EXIT_OK
 
 
@@ -410,7 +432,8 @@ def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where built-in components' FMUs are, built there when missing or stale "
                              "(default: the per-user cache %(default)s)")
     parser.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
-                        help="start value, with an optional unit (10 deg, 1 Hz); repeatable")
+                        help="start value, with an optional unit (10 deg, 1 Hz); repeatable "
+                             "(default: the scenario's start values)")
     parser.add_argument("--stop-time", type=float, metavar="T",
                         help="stop at T seconds instead of the scenario's stop_time")
 
@@ -474,7 +497,9 @@ def make_parser() -> argparse.ArgumentParser:
     engines = sweep.add_mutually_exclusive_group()
     engines.add_argument("--workers", type=_count, metavar="N",
                          help="worker processes of a local Dask cluster (default: one per core)")
-    engines.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:8786")
+    engines.add_argument("--scheduler", metavar="ADDRESS",
+                         help="an existing Dask scheduler, tcp://host:8786, that answers within 10 s "
+                              "(default: a local cluster of --workers)")
     sweep.set_defaults(handler=_sweep)
 
     validate = commands.add_parser("validate", parents=[common], help="check a scenario without running it")
@@ -496,8 +521,9 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 class TerminateAsInterrupt:
-    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C:
-    whatever SIGINT's handler is then does it (in the main thread only)."""
+    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C, by
+    :func:`~nacpg_cosim.orchestration.execution.interrupt`, whatever SIGINT's disposition (in the
+    main thread only)."""
 
     def __init__(self) -> None:
         self.received = False
@@ -509,16 +535,38 @@ class TerminateAsInterrupt:
         return self
 
     def _handle(self, _signum, frame) -> None:
+        from nacpg_cosim.orchestration.execution import interrupt
+
         self.received = True
-        signal.getsignal(signal.SIGINT)(signal.SIGINT, frame)
+        interrupt(frame)
 
     def __exit__(self, *exc_info) -> None:
         if self._previous is not None:
             signal.signal(signal.SIGTERM, self._previous)
 
 
+def _unit_hint(argv: list[str], extra: list[str]) -> str:
+    """A hint for a unit the shell split from its value (``--vary cpg.omega=0.8,1,1.2 Hz``
+    unquoted), when the first stray argument reads as a unit after an option's value."""
+    from nacpg_cosim.orchestration.units import UnitError, parse_quantity
+
+    word = extra[0]
+    try:
+        parse_quantity(f"1 {word.split(':')[0]}")
+    except (UnitError, ValueError):
+        return ""
+    place = argv.index(word)
+    if place < 2 or not argv[place - 2].startswith("--"):
+        return ""
+    return f"; a value with a unit is one argument: quote it, {argv[place - 2]} '{argv[place - 1]} {word}'"
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = make_parser().parse_args(argv)
+    parser = make_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}{_unit_hint(argv, extra)}")
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     with TerminateAsInterrupt() as terminate:

@@ -16,16 +16,19 @@ whichever worker ran which point, but for the wall-time column.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
 import io
 import itertools
 import json
+import logging
+import math
 import os
 import re
 import time as clock
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -37,11 +40,15 @@ from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, par
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Problem
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.fmu import instance_logger
 from nacpg_cosim.orchestration.summaries import Plan, SummaryPlugin, plan_summaries, summarize
 from nacpg_cosim.orchestration.system import Locator, System, resolve
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, starts_like_number
 
 NOTHING_VARIED = "nothing is varied: give --vary comp.var=LOW..HIGH[:COUNT] at least once"
+MAX_POINTS = 1_000_000
+"""Points a sweep may have (a grid's product of counts, --random or --lhs N), checked before any
+is made: a million points of a few axes are tens of MB, and days of runs."""
 MAX_DRAWS = 1000
 """Random and LHS samples: at most this many times the requested count are drawn to find the
 points that satisfy the constraints."""
@@ -57,6 +64,8 @@ WALL_COLUMN = "wall_time_s"
 _COUNT = re.compile(r"^(?P<body>.*?):\s*(?P<count>\d+)\s*$")
 _COMPARISON = re.compile(r"(<=|>=|<|>)")
 _OPERAND = re.compile(r"^[A-Za-z_]\w*\.[^\s<>=!]+$")
+CONSTRAINT_RTOL = 1e-12
+"""Constraints hold values this close (relative) for equal: a few roundings, far below a grid's spacing."""
 _COMPARE = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal}
 
 
@@ -164,6 +173,9 @@ def _check_axis(vary: Vary, system: System, method: str, problems: list[Problem]
     if method != "grid" and vary.count is not None:
         problems.append(Problem(f"{where}: a count is for --grid; --{method} N draws N points"))
         return None
+    if vary.count is not None and vary.count > MAX_POINTS:
+        problems.append(Problem(f"{where}: {vary.count:,} values; a sweep has at most {MAX_POINTS:,} points"))
+        return None
     grid = tuple(np.linspace(found[0], found[1], vary.count).tolist()) if vary.is_range and vary.count \
         else tuple(found)
     return Axis(str(vary.target), variable.unit, min(found), max(found), grid if method == "grid" else ())
@@ -181,8 +193,17 @@ class CheckedConstraint:
         values = [points[:, o] if isinstance(o, int) else np.full(len(points), o) for o in self.operands]
         keep = np.ones(len(points), dtype=bool)
         for operator, left, right in zip(self.operators, values[:-1], values[1:]):
-            keep &= _COMPARE[operator](left, right)
+            keep &= compare(operator, left, right)
         return keep
+
+
+def compare(operator: str, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``left operator right``, with values within :data:`CONSTRAINT_RTOL` of each other equal:
+    ``20 deg`` on a grid and in a constraint are converted to radians by different roundings."""
+    equal = np.isclose(left, right, rtol=CONSTRAINT_RTOL, atol=0.0)
+    if operator in ("<=", ">="):
+        return _COMPARE[operator](left, right) | equal
+    return _COMPARE[operator](left, right) & ~equal
 
 
 def _check_constraint(constraint: Constraint, varies: Sequence[Vary], axes: Sequence[Axis | None],
@@ -275,8 +296,13 @@ def metric_columns(system: System, plans: Sequence[Plan]) -> list[str]:
     """The table's metric columns, the summary plug-ins' entries: ``<component>.<entry name>``
     (``<component>.<entry name>@10s`` for the window ending at 10 s when events cut the run
     into several)."""
-    return [f"{plan.request.component}.{name}{suffix}" for plan in plans for suffix in _window_suffixes(system)
-            for name in plan.plugin.entry_names]
+    return list(metric_units(system, plans))
+
+
+def metric_units(system: System, plans: Sequence[Plan]) -> dict[str, str | None]:
+    """Each metric column (:func:`metric_columns`, in order) and its unit, if its plug-in gives one."""
+    return {f"{plan.request.component}.{name}{suffix}": dict(getattr(plan.plugin, "entry_units", ())).get(name)
+            for plan in plans for suffix in _window_suffixes(system) for name in plan.plugin.entry_names}
 
 
 def _window_suffixes(system: System) -> list[str]:
@@ -298,10 +324,13 @@ def objectives(plans: Sequence[Plan], columns: Sequence[str]) -> tuple[str, str]
 
 @dataclass
 class SweepTable:
-    """``sweep.csv``: a header, then one whole line per point, appended as batches complete."""
+    """``sweep.csv``: a header, then one whole line per point, appended as batches complete;
+    a point found twice (two sweeps that shared the folder) is kept once, by :meth:`sort`."""
 
     path: Path
     header: list[str]
+    points: int
+    """How many points the sweep has: a row's index is below."""
     done: set[int] = field(default_factory=set)
     """Points already in the table."""
 
@@ -311,25 +340,56 @@ class SweepTable:
             whole = text[:text.rfind("\n") + 1]
             if whole != text:  # the last row was cut by a kill: it is run again
                 self.path.write_text(whole, encoding="utf-8")
-            rows = list(csv.reader(io.StringIO(whole)))
-            if rows and rows[0] != self.header:
-                raise ConfigError([Problem(f"{self.path}: its columns are not this sweep's")])
-            self.done = {int(row[0]) for row in rows[1:]}
+            problems, self.done = read_rows(self.path, whole, self.header, self.points)
+            if problems:
+                raise ConfigError(problems)
         if not self.path.exists() or not self.path.stat().st_size:
             self.path.write_text(_csv_line(self.header), encoding="utf-8")
 
     def append(self, rows: Iterable[Sequence[str]]) -> None:
-        """Write whole rows, at once, and flush them to the system."""
-        with self.path.open("a", encoding="utf-8", newline="") as table:
-            table.write("".join(_csv_line(row) for row in rows))
+        """Write whole rows, at once, and flush them to the system; a write that fails (a full
+        disk) is cut back, so the table still ends on a whole row."""
+        data = memoryview("".join(_csv_line(row) for row in rows).encode("utf-8"))
+        with self.path.open("ab", buffering=0) as table:
+            whole = table.seek(0, os.SEEK_END)
+            try:
+                while data:
+                    data = data[table.write(data):]
+            except BaseException:
+                table.truncate(whole)
+                raise
 
     def sort(self) -> None:
-        """Rewrite the table sorted by point index (atomically: a kill leaves the old one)."""
+        """Rewrite the table sorted by point index, each point once (its first row), atomically:
+        a kill leaves the old one."""
         rows = list(csv.reader(io.StringIO(self.path.read_text(encoding="utf-8"))))
-        body = sorted(rows[1:], key=lambda row: int(row[0]))
+        body = sorted({int(row[0]): row for row in reversed(rows[1:])}.items())
         temporary = self.path.with_suffix(".csv.tmp")
-        temporary.write_text("".join(_csv_line(row) for row in [rows[0], *body]), encoding="utf-8")
+        temporary.write_text("".join(_csv_line(row) for row in [rows[0], *(row for _, row in body)]),
+                             encoding="utf-8")
         os.replace(temporary, self.path)
+
+
+def read_rows(path: Path, text: str, header: Sequence[str], points: int) -> tuple[list[Problem], set[int]]:
+    """The problems of a table ``text`` (whole lines) read from ``path`` for a sweep of ``points``
+    points with columns ``header``, each line's, and the points its rows hold."""
+    problems: list[Problem] = []
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as error:
+        return [Problem(f"{path}: damaged ({error}); delete it to run the sweep again")], set()
+    if rows and rows[0] != list(header):
+        return [Problem(f"{path}: its columns are not this sweep's")], set()
+    done: set[int] = set()
+    for line, row in enumerate(rows[1:], start=2):
+        index = row[0] if row else ""
+        if len(row) != len(header) or not index.isdigit() or int(index) >= points:
+            problems.append(Problem(f"{path} line {line}: not a row of this sweep ({len(row)} of {len(header)} "
+                                    f"cells, index {index[:20]!r} of 0..{points - 1}); delete the line "
+                                    "to run its point again"))
+        else:
+            done.add(int(index))
+    return problems, done
 
 
 def _csv_line(row: Sequence[str]) -> str:
@@ -372,6 +432,32 @@ class PointResult:
     """Seconds the point took on its worker: reset, run and metrics (None if its worker died)."""
 
 
+class _PointName(logging.Filter):
+    """Prefixes the FMUs' log messages with the sweep point they come from: a worker runs many,
+    and its log reaches the terminal without them."""
+
+    def __init__(self, point: str) -> None:
+        super().__init__()
+        self.prefix = point.replace("%", "%%") + ": "
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        record.msg = self.prefix + str(record.msg)
+        return True
+
+
+@contextlib.contextmanager
+def naming_point(point: str, loggers: Sequence[logging.Logger]) -> Iterator[None]:
+    """Within the block, what ``loggers`` log names ``point``."""
+    name = _PointName(point)
+    for logger in loggers:
+        logger.addFilter(name)
+    try:
+        yield
+    finally:
+        for logger in loggers:
+            logger.removeFilter(name)
+
+
 class PointRunner:
     """A worker's execution of one sweep's scenario: loaded once, reset for each point, made
     again after a point that failed (its FMUs may not reset)."""
@@ -392,6 +478,12 @@ class PointRunner:
         return self.execution
 
     def run(self, index: int, values: Sequence[float]) -> PointResult:
+        point = f"point #{index} ({', '.join(f'{n} = {v:.4g}' for n, v in zip(self.job.names, values))})"
+        loggers = [instance_logger(component.name) for component in self.job.scenario.components]
+        with naming_point(point, loggers):
+            return self._run(index, values)
+
+    def _run(self, index: int, values: Sequence[float]) -> PointResult:
         started = clock.perf_counter()
         try:
             execution = self._ready()
@@ -441,22 +533,42 @@ class Sweep:
     """What ``sweep.json`` holds; the points follow from it."""
     objectives: tuple[str, str] | None = None
     """The columns the Pareto front trades off (:func:`objectives`), of the last window."""
+    units: tuple[tuple[str, str], ...] = ()
+    """``(column, unit)`` of the varied variables and metrics that have a unit."""
+
+    def labelled(self, column: str) -> str:
+        """``column [unit]``, or the bare column without a unit: a figure's label."""
+        unit = dict(self.units).get(column)
+        return f"{column} [{unit}]" if unit else column
+
+    def shown(self, column: str, value: str) -> str:
+        """A table cell as printed: ``0.297 m/s``, ``0.349 rad``, ``0.5``."""
+        unit = dict(self.units).get(column)
+        return f"{float(value):.4g} {unit}" if unit else f"{float(value):.4g}"
 
     def check_folder(self, folder: Path) -> list[Problem]:
-        """A folder holding another sweep is refused (its results would be mixed with these)."""
+        """A folder holding another sweep is refused (its results would be mixed with these), and
+        so is a table whose rows are not this sweep's (every such line is named)."""
         path = folder / DEFINITION
-        if not path.exists():
-            return []
+        if path.exists():
+            try:
+                held = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as error:
+                return [Problem(f"{path}: cannot read it ({error}); choose another --out")]
+            differ = [k for k in sorted(set(held) | set(self.definition))
+                      if k != "scenario" and held.get(k) != self.definition.get(k)] \
+                if isinstance(held, dict) else ["all"]
+            if differ:
+                return [Problem(f"{folder} holds another sweep ({DEFINITION}: {', '.join(differ)} differ); "
+                                f"choose another --out or delete it")]
+        table = folder / TABLE
         try:
-            held = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as error:
-            return [Problem(f"{path}: cannot read it ({error}); choose another --out")]
-        differ = [k for k in sorted(set(held) | set(self.definition))
-                  if k != "scenario" and held.get(k) != self.definition.get(k)]
-        if differ:
-            return [Problem(f"{folder} holds another sweep ({DEFINITION}: {', '.join(differ)} differ); "
-                            f"choose another --out or delete it")]
-        return []
+            text = table.read_text(encoding="utf-8")
+        except (FileNotFoundError, NotADirectoryError):
+            return []
+        except (OSError, UnicodeDecodeError) as error:
+            return [Problem(f"{table}: cannot read it ({error}); delete it to run the sweep again")]
+        return read_rows(table, text[:text.rfind("\n") + 1], self.columns, len(self.points))[0]
 
 
 def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary], method: str, count: int | None,
@@ -471,6 +583,11 @@ def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary],
     repeated = [name for name, n in itertools.groupby(sorted(str(v.target) for v in varies)) if len(list(n)) > 1]
     problems += [Problem(f"{name} is varied more than once") for name in repeated]
     axes = [_check_axis(vary, system, method, problems) for vary in varies]
+    size = math.prod(len(axis.grid) for axis in axes if axis) if method == "grid" else count or 0
+    if size > MAX_POINTS:
+        what = " x ".join(f"{len(axis.grid):,}" for axis in axes if axis) if method == "grid" else f"--{method}"
+        problems.append(Problem(f"{size:,} points ({what}); a sweep has at most {MAX_POINTS:,} points: "
+                                "split it into several sweeps"))
     checked = [_check_constraint(c, varies, axes, system, problems) for c in constraints]
     if problems or None in axes or None in checked:
         raise ConfigError(list(dict.fromkeys(problems)))
@@ -490,7 +607,9 @@ def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary],
     }
     job = PointJob(dataclasses.replace(scenario, source=source), locate, tuple(a.name for a in axes),
                    tuple(plugins))
-    return Sweep(job, tuple(axes), points, columns, definition, objectives(plans, columns))
+    units = {**{axis.name: axis.unit for axis in axes}, **metric_units(system, plans)}
+    return Sweep(job, tuple(axes), points, columns, definition, objectives(plans, columns),
+                 tuple((column, unit) for column, unit in units.items() if unit))
 
 
 def batch_size(points: int, workers: int) -> int:
@@ -526,7 +645,7 @@ def run_sweep(sweep: Sweep, folder: Path, engine: Engine, progress: Progress | N
     started = clock.perf_counter()
     folder.mkdir(parents=True, exist_ok=True)
     (folder / DEFINITION).write_text(json.dumps(sweep.definition, indent=2) + "\n", encoding="utf-8")
-    table = SweepTable(folder / TABLE, list(sweep.columns))
+    table = SweepTable(folder / TABLE, list(sweep.columns), len(sweep.points))
     todo = [i for i in range(len(sweep.points)) if i not in table.done]
     size = batch_size(len(todo), engine.workers)
     batches = [[(i, tuple(sweep.points[i].tolist())) for i in todo[k:k + size]] for k in range(0, len(todo), size)]
@@ -607,12 +726,13 @@ def write_figures(sweep: Sweep, folder: Path) -> Figures:
     rows = read_table(folder / TABLE)
     points = np.array([[float(row[name]) for name in sweep.job.names] for row in rows])
     speed, swing = (np.array([float(row[c]) if row[c] else np.nan for row in rows]) for c in chosen)
-    labels = [f"{axis.name} [{axis.unit}]" if axis.unit else axis.name for axis in sweep.axes]
+    labels = [sweep.labelled(axis.name) for axis in sweep.axes]
     written.files.append(sweep_plot(folder / "sweep.png", labels, points,
-                                    dict(zip(chosen, (speed, swing))),
+                                    dict(zip(map(sweep.labelled, chosen), (speed, swing))),
                                     sweep.definition["method"] == "grid"))
     front = pareto_front(speed, swing)
-    written.files.append(pareto_plot(folder / "pareto.png", chosen, speed, swing, front))
+    written.files.append(pareto_plot(folder / "pareto.png", tuple(map(sweep.labelled, chosen)), speed, swing,
+                                     front))
     written.front = sorted((rows[i] for i in np.flatnonzero(front)), key=lambda row: float(row[chosen[1]]))
     with (folder / "pareto.csv").open("w", encoding="utf-8", newline="") as table:
         table.write("".join(_csv_line(row) for row in [sweep.columns, *([r[c] for c in sweep.columns]
