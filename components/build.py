@@ -127,7 +127,7 @@ these names."""
 def source_digest(component: Component) -> str:
     """SHA-256 of the script, every project file and the prepare step, in a stable order; for a
     native component also of its FMI version, its C sources, the wrapper's and the core's and the
-    compiler flags."""
+    compiler flags of every platform."""
     digest = hashlib.sha256(" ".join([*component.prepare, str(component.handles_state)]).encode())
     for root in (component.script, *component.project_files):
         files = sorted(root.rglob("*")) if root.is_dir() else [root]
@@ -136,7 +136,8 @@ def source_digest(component: Component) -> str:
                 digest.update(str(path.relative_to(root.parent)).encode())
                 digest.update(path.read_bytes())
     if component.native_sources:
-        digest.update(" ".join((f"FMI {component.fmi_version}", *native.CFLAGS)).encode())
+        flags = (flag for platform in native.PLATFORMS.values() for flag in (platform.name, *platform.link_flags))
+        digest.update(" ".join((f"FMI {component.fmi_version}", *native.CFLAGS, *flags)).encode())
         for path in (*native.wrapper_sources(component.fmi_version), *component.native_sources):
             digest.update(path.name.encode())
             digest.update(path.read_bytes())
@@ -193,13 +194,19 @@ class BuiltinLocator:
         return path
 
 
-def is_current(component: Component, fmu: Path) -> bool:
-    """True if ``fmu`` was built from the sources ``component`` has now."""
+def is_current(component: Component, fmu: Path, platforms: tuple[str, ...] | None = None) -> bool:
+    """True if ``fmu`` was built from the sources ``component`` has now and, for a native
+    component, has binaries for exactly ``platforms`` (when given) or at least for this machine."""
     try:
         with zipfile.ZipFile(fmu) as archive:
-            return archive.read(DIGEST_ENTRY).decode().strip() == source_digest(component)
+            if archive.read(DIGEST_ENTRY).decode().strip() != source_digest(component):
+                return False
     except (OSError, KeyError, zipfile.BadZipFile):
         return False
+    if not component.native_sources:
+        return True
+    built = native.binary_platforms(fmu, component.fmi_version)
+    return built == set(platforms) if platforms else native.host_platform() in built
 
 
 @contextlib.contextmanager
@@ -225,8 +232,9 @@ def _identity(path: Path) -> tuple[int, int] | None:
     return status.st_ino, status.st_mtime_ns
 
 
-def build_component(component: Component, out_dir: Path) -> Path:
-    """Build one FMU into ``out_dir`` (under its folder) and return its path.
+def build_component(component: Component, out_dir: Path, platforms: tuple[str, ...] | None = None) -> Path:
+    """Build one FMU into ``out_dir`` (under its folder) and return its path; a native one with a
+    binary for each of ``platforms`` (by default every platform whose compiler is installed).
 
     Under the folder's :func:`build_lock`; if another process built the FMU from the same
     sources while this one waited for the lock, that FMU is kept. A native component needs its
@@ -235,28 +243,34 @@ def build_component(component: Component, out_dir: Path) -> Path:
     fmu = Path(out_dir) / f"{component.key}.fmu"
     before = _identity(fmu)
     with build_lock(Path(out_dir)):
-        return _build_unless_built_meanwhile(component, Path(out_dir), before)
+        return _build_unless_built_meanwhile(component, Path(out_dir), before, _platforms(platforms))
 
 
-def _build_unless_built_meanwhile(component: Component, out_dir: Path, before: tuple[int, int] | None) -> Path:
-    """Build, unless the FMU is no longer the file ``before`` and is current: another process
-    built it while this one waited for the lock."""
+def _platforms(platforms: tuple[str, ...] | None) -> tuple[str, ...]:
+    """The platforms asked for, by default every platform whose compiler is installed."""
+    return tuple(platforms) if platforms else tuple(native.available_platforms()[0])
+
+
+def _build_unless_built_meanwhile(component: Component, out_dir: Path, before: tuple[int, int] | None,
+                                  platforms: tuple[str, ...]) -> Path:
+    """Build, unless the FMU is no longer the file ``before`` and is current, with binaries for
+    exactly ``platforms``: another process built it while this one waited for the lock."""
     fmu = out_dir / f"{component.key}.fmu"
-    if _identity(fmu) != before and is_current(component, fmu):
+    if _identity(fmu) != before and is_current(component, fmu, platforms):
         logger.info("%s was built by another process meanwhile", fmu)
         return fmu
-    return _build_locked(component, out_dir)
+    return _build_locked(component, out_dir, platforms)
 
 
-def _build_locked(component: Component, out_dir: Path) -> Path:
+def _build_locked(component: Component, out_dir: Path, platforms: tuple[str, ...]) -> Path:
     if component.native_sources:
         twin = component.python_twin()
         python_fmu = out_dir / f"{twin.key}.fmu"
         if not is_current(twin, python_fmu):
-            _build_locked(twin, out_dir)
+            _build_locked(twin, out_dir, platforms)
         fmu = out_dir / f"{component.key}.fmu"
         native.build_native(python_fmu, component.native_sources, source_digest(component), fmu, DIGEST_ENTRY,
-                            component.fmi_version)
+                            component.fmi_version, platforms)
         logger.info("built %s", fmu)
         return fmu
     return _build_python(component, out_dir / component.folder)
@@ -309,16 +323,23 @@ def _run_checked(command: list[str], component: Component, stage: str, cwd: str,
         logger.info("%s %s: %s", stage, component.name, result.stdout.strip())
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None) -> list[Path]:
-    """Build the named components (all by default) and return the FMU paths."""
+def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None,
+              platforms: tuple[str, ...] | None = None) -> list[Path]:
+    """Build the named components (all by default) and return the FMU paths; the native ones with
+    a binary for each of ``platforms`` (names of :data:`native.PLATFORMS`; by default every
+    platform whose compiler is installed)."""
     selected = names or list(COMPONENTS)
     unknown = [name for name in selected if name not in COMPONENTS]
     if unknown:
         raise KeyError(f"unknown component(s) {unknown}; known: {sorted(COMPONENTS)}")
+    unknown = [name for name in platforms or () if name not in native.PLATFORMS]
+    if unknown:
+        raise KeyError(f"unknown platform(s) {unknown}; known: {list(native.PLATFORMS)}")
+    chosen = _platforms(platforms)
     # python twins first: a native build then finds its twin current instead of building it again
     ordered = sorted(selected, key=lambda name: not name.startswith("python/"))
     out = Path(out_dir)
     before = {name: _identity(out / f"{name}.fmu") for name in ordered}  # before waiting for the lock
     with build_lock(out):
-        built = {name: _build_unless_built_meanwhile(COMPONENTS[name], out, before[name]) for name in ordered}
+        built = {name: _build_unless_built_meanwhile(COMPONENTS[name], out, before[name], chosen) for name in ordered}
     return [built[name] for name in selected]

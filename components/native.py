@@ -31,9 +31,13 @@ import sys
 import tempfile
 import uuid
 import zipfile
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from platform import machine
 from xml.etree import ElementTree
+
+from nacpg_cosim.fish.kernel import PORTABLE_FLAGS
 
 NATIVE_DIR = Path(resources.files("nacpg_cosim.components") / "fmu_native")
 CORE_SOURCES = tuple(NATIVE_DIR / name for name in ("fmu_core.c", "fmu_core.h", "model.h", "variable_table.h"))
@@ -42,10 +46,10 @@ WRAPPERS = {"2.0": NATIVE_DIR / "fmi2_wrapper.c", "3.0": NATIVE_DIR / "fmi3_wrap
 """The API of each FMI version over the core."""
 REALS_ONLY = NATIVE_DIR / "reals_only.c"
 """The Boolean and String functions of model.h for a model with Real variables only."""
-CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
-          "-Wall", "-Wextra", "-Werror")
-"""No -ffast-math, no fused multiply-add, no -march: the binary matches the Python reference
-bit for bit and runs on any machine of its platform."""
+CFLAGS = (*PORTABLE_FLAGS, "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror")
+"""Every platform's: the project's portable flags (the fish kernel's too: no -ffast-math, no fused
+multiply-add, no -march), so each binary matches the Python reference bit for bit and runs on any
+machine of its platform, as a shared library that exports only the FMI functions."""
 GENERATION_TOOL = "nacpg-cosim native FMU build"
 NAMESPACE = uuid.UUID("6f1c8a3e-2d4b-4c5e-9a7f-1b2c3d4e5f60")
 """GUIDs are uuid5(NAMESPACE, source digest): the same sources give the same GUID."""
@@ -224,42 +228,102 @@ def fmi_include_dir() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
+@dataclass(frozen=True)
+class Platform:
+    """A platform the native FMUs carry a binary for, and how to compile it."""
+
+    name: str
+    """FMI 3.0's platform tuple, also the name ``orchestrate build --platforms`` takes."""
+    fmi2_folder: str
+    """The binaries/ folder of an FMI 2.0 FMU: the standard's ``linux64``, ``win64``; FMI 2.0
+    names no ARM platform, so there the FMI 3.0 tuple, as the Reference FMUs and fmpy do."""
+    cross_compiler: str
+    """The GCC cross-compiler (Debian's name) for a machine of another platform."""
+    suffix: str
+    """The shared library's file name suffix."""
+    link_flags: tuple[str, ...]
+    """What the platform's shared library needs beyond :data:`CFLAGS`."""
+
+    def folder(self, fmi_version: str) -> str:
+        """The binaries/ folder of the platform in an FMU of FMI ``fmi_version``."""
+        return self.fmi2_folder if fmi_version == "2.0" else self.name
+
+    def compiler(self) -> str | None:
+        """The C compiler for this platform on this machine: $CC, cc or gcc for the machine's own
+        platform, else the cross-compiler; None if it is not installed."""
+        if self.name == host_platform():
+            return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+        return shutil.which(self.cross_compiler)
+
+
+PLATFORMS = {platform.name: platform for platform in (
+    Platform("x86_64-linux", "linux64", "x86_64-linux-gnu-gcc", ".so", ("-fPIC",)),
+    # statically linked libgcc: the DLL imports only KERNEL32 and msvcrt, which every Windows has
+    Platform("x86_64-windows", "win64", "x86_64-w64-mingw32-gcc", ".dll", ("-static-libgcc",)),
+    Platform("aarch64-linux", "aarch64-linux", "aarch64-linux-gnu-gcc", ".so", ("-fPIC",)),
+)}
+"""The platforms of the native FMUs by name."""
+
+
+def host_platform() -> str:
+    """The FMI 3.0 platform tuple of this machine (``x86_64-linux``, ...)."""
+    architecture = machine().lower()
+    architecture = {"amd64": "x86_64", "arm64": "aarch64"}.get(architecture, architecture)
+    system = {"win32": "windows", "darwin": "darwin"}.get(sys.platform, "linux")
+    return f"{architecture}-{system}"
+
+
+def available_platforms() -> tuple[list[str], dict[str, str]]:
+    """The platforms whose compiler this machine has, and why each other one is skipped."""
+    available, skipped = [], {}
+    for name, platform in PLATFORMS.items():
+        if platform.compiler() is not None:
+            available.append(name)
+        else:
+            wanted = "$CC, cc or gcc" if name == host_platform() else platform.cross_compiler
+            skipped[name] = f"compiler not found ({wanted})"
+    return available, skipped
+
+
 def platform_folder(fmi_version: str = "2.0") -> str:
     """The binaries/ folder name for this machine: FMI 2.0's (linux64) or FMI 3.0's platform tuple."""
-    if fmi_version != "2.0":
-        import fmpy  # its platform tuple, which is the standard's
-
-        return fmpy.platform_tuple
-    bits = "64" if sys.maxsize > 2**32 else "32"
-    if sys.platform.startswith("win"):
-        return f"win{bits}"
-    return f"darwin{bits}" if sys.platform == "darwin" else f"linux{bits}"
+    return PLATFORMS[host_platform()].folder(fmi_version)
 
 
 def shared_library_suffix() -> str:
-    return {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
+    """The file name suffix of a shared library on this machine."""
+    return PLATFORMS[host_platform()].suffix
 
 
 def find_compiler() -> str:
-    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    """This machine's C compiler."""
+    compiler = PLATFORMS[host_platform()].compiler()
     if compiler is None:
         raise NativeBuildError("no C compiler found ($CC, cc or gcc) to build the native FMUs")
     return compiler
 
 
-def compile_binary(sources: Path, identifier: str, target: Path) -> None:
-    """Compile every .c file in ``sources`` into the shared library ``target``."""
+def compile_binary(sources: Path, identifier: str, target: Path, platform: str | None = None) -> None:
+    """Compile every .c file in ``sources`` into the shared library ``target`` for ``platform``
+    (a name of :data:`PLATFORMS`; this machine's by default)."""
+    chosen = PLATFORMS[platform or host_platform()]
+    compiler = chosen.compiler()
+    if compiler is None:
+        raise NativeBuildError(f"no compiler for {chosen.name} found ({chosen.cross_compiler})")
     files = sorted(str(path) for path in sources.glob("*.c"))
-    command = [find_compiler(), *CFLAGS, f"-I{sources}", f"-I{fmi_include_dir()}", "-o", str(target), *files, "-lm"]
+    command = [compiler, *CFLAGS, *chosen.link_flags, f"-I{sources}", f"-I{fmi_include_dir()}", "-o", str(target),
+               *files, "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
-        raise NativeBuildError(f"compiling {identifier}'s native binary failed:\n{' '.join(command)}\n{result.stderr}")
+        raise NativeBuildError(f"compiling {identifier}'s native binary for {chosen.name} failed:\n"
+                               f"{' '.join(command)}\n{result.stderr}")
 
 
 def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str, target: Path,
-                 digest_entry: str, fmi_version: str = "2.0") -> Path:
+                 digest_entry: str, fmi_version: str = "2.0", platforms: tuple[str, ...] | None = None) -> Path:
     """The native FMU ``target`` of FMI ``fmi_version`` for the component whose pythonfmu build
-    is ``python_fmu``: packed into a temporary file beside ``target`` and moved into place, so a
+    is ``python_fmu``, with a binary for each of ``platforms`` (names of :data:`PLATFORMS`; this
+    machine's by default): packed into a temporary file beside ``target`` and moved into place, so a
     reader finds the old FMU, the new one or none, never half a zip."""
     with zipfile.ZipFile(python_fmu) as archive:
         python_description = archive.read("modelDescription.xml")
@@ -273,10 +337,13 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
         description = ElementTree.fromstring(python_description)
         for name, text in variable_sources(description, guid, fmi_version).items():
             (sources / name).write_text(text)
-        platform = platform_folder(fmi_version)
-        binary = Path(scratch) / "binaries" / platform / f"{identifier}{shared_library_suffix()}"
-        binary.parent.mkdir(parents=True)
-        compile_binary(sources, identifier, binary)
+        binaries = []
+        for name in platforms or (host_platform(),):
+            platform = PLATFORMS[name]
+            binary = f"binaries/{platform.folder(fmi_version)}/{identifier}{platform.suffix}"
+            (Path(scratch) / binary).parent.mkdir(parents=True)
+            compile_binary(sources, identifier, Path(scratch) / binary, name)
+            binaries.append(binary)
         names = sorted(path.name for path in sources.iterdir())
         target.parent.mkdir(parents=True, exist_ok=True)
         # beside the target under a name of its own, with a new file's permissions (a temporary
@@ -288,10 +355,20 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
                     archive.writestr(entry, text)
                 for name in names:
                     archive.write(sources / name, f"sources/{name}")
-                archive.write(binary, f"binaries/{platform}/{binary.name}")
+                for binary in binaries:
+                    archive.write(Path(scratch) / binary, binary)
                 archive.writestr(digest_entry, digest + "\n")
             os.replace(packed, target)  # whole or not at all: a reader never sees half a zip
         except BaseException:
             packed.unlink(missing_ok=True)
             raise
     return target
+
+
+def binary_platforms(fmu: Path, fmi_version: str) -> set[str]:
+    """The names of the platforms the native FMU ``fmu`` of FMI ``fmi_version`` has a binary for."""
+    with zipfile.ZipFile(fmu) as archive:
+        entries = set(archive.namelist())
+    return {name for name, platform in PLATFORMS.items()
+            if any(entry.startswith(f"binaries/{platform.folder(fmi_version)}/") and entry.endswith(platform.suffix)
+                   for entry in entries)}

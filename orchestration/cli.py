@@ -21,6 +21,7 @@ import warnings
 from importlib import metadata
 from pathlib import Path
 
+from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, BuiltinLocator, build_all
 from nacpg_cosim.orchestration import examples, summaries
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
@@ -45,13 +46,25 @@ logger = logging.getLogger(__name__)
 
 
 def _build(args: argparse.Namespace) -> int:
+    available, skipped = native.available_platforms()
+    asked = [name.strip() for name in args.platforms.split(",") if name.strip()] if args.platforms else available
+    problems = []
     unknown = [name for name in args.component if name not in COMPONENTS]
     if unknown:
-        print(f"orchestrate build: unknown component(s) {', '.join(unknown)}; "
-              f"known: {', '.join(COMPONENTS)}", file=sys.stderr)
+        problems.append(f"unknown component(s) {', '.join(unknown)}; known: {', '.join(COMPONENTS)}")
+    unknown = [name for name in asked if name not in native.PLATFORMS]
+    if unknown:
+        problems.append(f"unknown platform(s) {', '.join(unknown)}; known: {', '.join(native.PLATFORMS)}")
+    problems += [f"cannot build for {name}: {skipped[name]}" for name in asked if name in skipped]
+    if problems:
+        for problem in problems:
+            print(f"orchestrate build: {problem}", file=sys.stderr)
         return EXIT_INVALID
+    if not args.platforms:
+        for name, reason in skipped.items():
+            print(f"orchestrate build: skipping platform {name}: {reason}", file=sys.stderr)
     try:
-        built = build_all(Path(args.out), args.component or None)
+        built = build_all(Path(args.out), args.component or None, tuple(asked))
     except RuntimeError as error:  # a compiler or pythonfmu failed; its output says why
         print(f"orchestrate build: {error}", file=sys.stderr)
         return EXIT_FAILED
@@ -439,6 +452,9 @@ def make_parser() -> argparse.ArgumentParser:
     build.add_argument("--out", default=str(EXPORT_DIR),
                        help="output folder (default: %(default)s here; run and validate look in the per-user "
                             f"cache {DEFAULT_OUT} unless --fmu-dir says otherwise)")
+    build.add_argument("--platforms", metavar="NAMES",
+                       help="the native FMUs' binaries, comma-separated, of " + ", ".join(native.PLATFORMS) +
+                            " (default: every platform whose compiler is installed; the others are named on stderr)")
     build.add_argument("component", nargs="*",
                        help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
     build.set_defaults(handler=_build)

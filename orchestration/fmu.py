@@ -38,7 +38,7 @@ from typing import Protocol
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
-from fmpy import platform as FMI2_PLATFORM
+from fmpy import platform as FMPY_FMI2_PLATFORM
 from fmpy import platform_tuple as FMI3_PLATFORM
 from fmpy import sharedLibraryExtension as LIBRARY_EXTENSION
 from fmpy.fmi1 import FMICallException, printLogMessage
@@ -74,6 +74,10 @@ LOG_LEVELS = {Fmi2Status.OK: logging.INFO, Fmi2Status.Warning: logging.WARNING,
               Fmi2Status.Fatal: logging.CRITICAL, Fmi2Status.Pending: logging.INFO}
 """Python logging level of an FMU log message by its status (the same in FMI 2 and 3)."""
 FMI_VERSIONS = ("2.0", "3.0")
+FMI2_PLATFORM = FMI3_PLATFORM if FMI3_PLATFORM.startswith("aarch64-") else FMPY_FMI2_PLATFORM
+"""The binaries/ folder of an FMI 2.0 FMU for this host: the standard's ``linux64``, ``win64``,
+...; FMI 2.0 names no ARM platform, so there FMI 3.0's tuple (``aarch64-linux``), as the Reference
+FMUs do. fmpy 0.3.32 looks in ``linux64`` on ARM too, so an instance names its library itself."""
 PYTHONFMU_MARKER = "resources/slavemodule.txt"
 """The file that makes an FMU a pythonfmu (or pythonfmu3) one."""
 PYTHONFMU_RUNTIMES = RUNTIMES
@@ -730,9 +734,10 @@ class FmuInstance:
             self.do_step = self._reporting_end_requests(self.do_step, terminate)
 
     def _instantiate_fmi2(self, fmi_call_logger: Callable[[str], None] | None) -> None:
+        library = self.model.unzip_dir / "binaries" / FMI2_PLATFORM / (self.model.model_identifier + LIBRARY_EXTENSION)
         self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(self.model.unzip_dir),
                               modelIdentifier=self.model.model_identifier, instanceName=self.name,
-                              fmiCallLogger=fmi_call_logger)
+                              fmiCallLogger=fmi_call_logger, libraryPath=str(library))
         self._callbacks = logging_callbacks(self)
         self._environment = self._callbacks.componentEnvironment
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)

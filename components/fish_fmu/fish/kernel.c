@@ -13,6 +13,14 @@
 
 #include "kernel.h"
 
+/* No fused multiply-add, whatever the compiler's default (GCC on aarch64 fuses by default, and
+ * ignores the standard pragma, hence its own): every platform computes the same IEEE operations. */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 #define BODIES FISH_BODIES
 #define JOINTS FISH_JOINTS
 #define STATE_SIZE FISH_STATE_SIZE

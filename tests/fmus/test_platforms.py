@@ -1,0 +1,291 @@
+"""The native FMUs on every platform: x86_64 Linux, x86_64 Windows and aarch64 Linux.
+
+Every native FMU (FMI 2.0 and 3.0) carries exactly the platforms built, each binary of the right
+format; a Windows DLL exports the FMI functions and imports nothing but KERNEL32 and msvcrt.
+tests/fmus/native_host/pair_host.c, cross-compiled for each platform, runs the paper's scenario
+(NACPG -> RoboticFish) for 10 s with two instances of each FMU, under wine64 for Windows and
+qemu-aarch64 for ARM; its outputs equal x86_64 Linux's bit for bit, or, where the platform's libm
+rounds a function differently (tests/fmus/native_host/libm_probe.c says which), within
+:data:`LIBM_TOLERANCE`. A test skips when the platform's compiler or runner is missing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import struct
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from nacpg_cosim.components import native
+from nacpg_cosim.components.build import COMPONENTS, build_all, is_current
+from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.config import load_scenario
+from nacpg_cosim.orchestration.scenarios import __path__ as scenario_folders
+
+pytestmark = pytest.mark.integration
+
+HOSTS = Path(__file__).with_name("native_host")
+SCENARIO = Path(scenario_folders[0]) / "paper-initial-gait.yaml"
+STEPS = 1000
+"""10 s of 10 ms steps."""
+LIBM_TOLERANCE = 1e-12
+"""Relative, of each output's largest magnitude over the run: where a platform's libm rounds sin,
+cos, exp, ... differently in the last bit (relative 2.2e-16 to 5.6e-16, libm_probe.c)."""
+PROBE_COUNT = 20000
+WINE = Path("/usr/lib/wine/wine64")
+RUNNERS = {"x86_64-linux": (), "x86_64-windows": (str(WINE),),
+           "aarch64-linux": ("qemu-aarch64", "-L", "/usr/aarch64-linux-gnu")}
+"""How this x86_64 Linux machine runs a program of each platform."""
+NATIVE_KEYS = [key for key, component in COMPONENTS.items() if component.native_sources]
+ELF_MACHINES = {"x86_64-linux": 0x3E, "aarch64-linux": 0xB7}
+
+
+def binary_format(data: bytes) -> str:
+    """The platform a shared library's header says it is for ("x86_64-linux", "aarch64-linux",
+    "x86_64-windows"), from the ELF or PE header bytes; "unknown" otherwise."""
+    if data[:4] == b"\x7fELF" and data[4] == 2:  # 64-bit ELF
+        machine = struct.unpack_from("<H", data, 18)[0]
+        return next((name for name, code in ELF_MACHINES.items() if code == machine), "unknown")
+    if data[:2] == b"MZ":
+        header = struct.unpack_from("<I", data, 0x3C)[0]
+        machine = struct.unpack_from("<H", data, header + 4)[0]
+        magic = struct.unpack_from("<H", data, header + 24)[0]  # the optional header's: PE32+
+        if data[header:header + 4] == b"PE\0\0" and machine == 0x8664 and magic == 0x20B:
+            return "x86_64-windows"
+    return "unknown"
+
+
+def test_every_native_fmu_lists_exactly_the_platforms_built_in_their_formats(fmu_dir):
+    built, _ = native.available_platforms()
+    for key in NATIVE_KEYS:
+        component = COMPONENTS[key]
+        with zipfile.ZipFile(fmu_dir / f"{key}.fmu") as archive:
+            binaries = sorted(name for name in archive.namelist() if name.startswith("binaries/"))
+            expected = sorted(f"binaries/{native.PLATFORMS[name].folder(component.fmi_version)}/"
+                              f"{component.name}{native.PLATFORMS[name].suffix}" for name in built)
+            assert binaries == expected, key
+            for name in built:
+                platform = native.PLATFORMS[name]
+                entry = f"binaries/{platform.folder(component.fmi_version)}/{component.name}{platform.suffix}"
+                assert binary_format(archive.read(entry)) == name, (key, entry)
+
+
+def test_the_folders_follow_the_standard_and_fmpy():
+    """FMI 2.0 names no ARM platform: aarch64 takes FMI 3.0's tuple there too (Reference FMUs, fmpy)."""
+    assert [native.PLATFORMS[name].folder("2.0") for name in native.PLATFORMS] == ["linux64", "win64", "aarch64-linux"]
+    assert [native.PLATFORMS[name].folder("3.0") for name in native.PLATFORMS] == list(native.PLATFORMS)
+
+
+def test_the_windows_dlls_export_fmi_and_import_only_the_system(fmu_dir, tmp_path):
+    objdump = shutil.which("x86_64-w64-mingw32-objdump")
+    if objdump is None or "x86_64-windows" not in native.available_platforms()[0]:
+        pytest.skip("no mingw-w64 toolchain")
+    for key, prefix in (("NACPG", "fmi2"), ("fmi3/RoboticFish", "fmi3")):
+        folder = native.PLATFORMS["x86_64-windows"].folder(COMPONENTS[key].fmi_version)
+        name = COMPONENTS[key].name
+        with zipfile.ZipFile(fmu_dir / f"{key}.fmu") as archive:
+            dll = tmp_path / f"{name}.dll"
+            dll.write_bytes(archive.read(f"binaries/{folder}/{name}.dll"))
+        headers = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
+        imported = {line.split(":")[1].strip() for line in headers.splitlines() if "DLL Name:" in line}
+        assert imported == {"KERNEL32.dll", "msvcrt.dll"}, key
+        for function in ("DoStep", "Instantiate" if prefix == "fmi2" else "InstantiateCoSimulation", "GetVersion"):
+            assert f" {prefix}{function}\n" in headers, (key, function)
+
+
+def without_compiler(monkeypatch, name: str) -> None:
+    """Make ``name``'s cross-compiler a program this machine lacks."""
+    missing = dataclasses.replace(native.PLATFORMS[name], cross_compiler="no-such-cross-gcc")
+    monkeypatch.setitem(native.PLATFORMS, name, missing)
+
+
+def test_build_skips_platforms_without_a_compiler_and_says_why(fmu_dir, tmp_path, monkeypatch, capsys):
+    without_compiler(monkeypatch, "aarch64-linux")
+    shutil.copytree(fmu_dir / "python", tmp_path / "python")  # the twins: only the native FMU is built
+    assert cli.main(["build", "--out", str(tmp_path), "NACPG"]) == 0
+    err = capsys.readouterr().err
+    assert "orchestrate build: skipping platform aarch64-linux: compiler not found (no-such-cross-gcc)" in err
+    assert native.binary_platforms(tmp_path / "NACPG.fmu", "2.0") == set(native.available_platforms()[0])
+    assert "aarch64-linux" not in native.binary_platforms(tmp_path / "NACPG.fmu", "2.0")
+
+
+def test_build_refuses_platforms_it_cannot_build_naming_every_problem(tmp_path, monkeypatch, capsys):
+    without_compiler(monkeypatch, "aarch64-linux")
+    status = cli.main(["build", "--out", str(tmp_path), "--platforms", "aarch64-linux,sparc-solaris", "NoSuch"])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert "unknown component(s) NoSuch" in err
+    assert "unknown platform(s) sparc-solaris; known: x86_64-linux, x86_64-windows, aarch64-linux" in err
+    assert "cannot build for aarch64-linux: compiler not found (no-such-cross-gcc)" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_platforms_builds_those_only_and_the_cache_never_serves_fewer(fmu_dir, tmp_path, capsys):
+    host = native.host_platform()
+    shutil.copytree(fmu_dir / "python", tmp_path / "python")
+    assert cli.main(["build", "--out", str(tmp_path), "--platforms", host, "fmi3/HopfCPG"]) == 0
+    assert capsys.readouterr().err == ""  # nothing skipped: the platforms were named
+    fmu, component = tmp_path / "fmi3" / "HopfCPG.fmu", COMPONENTS["fmi3/HopfCPG"]
+    assert native.binary_platforms(fmu, "3.0") == {host}
+    assert is_current(component, fmu)  # enough to run here
+    others = tuple(name for name in native.available_platforms()[0] if name != host)
+    if not others:
+        pytest.skip("no cross-compiler installed")
+    assert not is_current(component, fmu, (host, *others))
+    build_all(tmp_path, ["fmi3/HopfCPG"], (host, *others))
+    assert native.binary_platforms(fmu, "3.0") == {host, *others}
+    assert not is_current(component, fmu, (host,))  # an FMU holds exactly the platforms asked for
+
+
+# --- the same numbers on every platform --------------------------------------------------------
+
+def require(platform: str) -> None:
+    """Skip unless this machine can compile for ``platform`` and run its programs."""
+    if platform not in native.available_platforms()[0]:
+        pytest.skip(f"no compiler for {platform}")
+    runner = RUNNERS[platform]
+    if runner and shutil.which(runner[0]) is None:
+        pytest.skip(f"{runner[0]} is not installed")
+
+
+@pytest.fixture(scope="session")
+def wine_prefix(tmp_path_factory) -> Path:
+    """One Wine prefix for the session: its first start creates it (tens of seconds)."""
+    return tmp_path_factory.mktemp("wine")
+
+
+def run_on(platform: str, program: Path, arguments: list[str], wine_prefix: Path) -> str:
+    """Run ``program`` (compiled for ``platform``) in its folder and return its output."""
+    environment = {**os.environ, "WINEPREFIX": str(wine_prefix), "WINEDEBUG": "-all",
+                   "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no .NET or browser to install in a new prefix
+    result = subprocess.run([*RUNNERS[platform], f"./{program.name}", *arguments], cwd=program.parent,
+                            capture_output=True, text=True, env=environment, timeout=300)
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
+def compile_program(platform: str, source: Path, folder: Path) -> Path:
+    """``source`` compiled for ``platform`` into ``folder``, with the project's flags."""
+    folder.mkdir(parents=True, exist_ok=True)
+    chosen = native.PLATFORMS[platform]
+    program = folder / (source.stem + (".exe" if chosen.suffix == ".dll" else ""))
+    libraries = ["-lm"] if chosen.suffix == ".dll" else ["-lm", "-ldl"]
+    subprocess.run([chosen.compiler(), *native.PORTABLE_FLAGS, "-Wall", "-Wextra", "-Werror",
+                    *(flag for flag in chosen.link_flags if flag != "-fPIC"), f"-I{native.fmi_include_dir()}",
+                    "-o", str(program), str(source), *libraries], check=True)
+    return program
+
+
+def bits(text: str) -> np.ndarray:
+    """The host's or probe's lines of 16-hex-digit bit patterns as doubles, row by row."""
+    rows = [[int(item, 16) for item in line.split(",")[1:]] for line in text.strip().splitlines()]
+    return np.array(rows, dtype=np.uint64).view(np.float64)
+
+
+def scenario_arguments(fmu_dir: Path, fmi_version: str, suffix: str) -> list[str]:
+    """pair_host's arguments for the paper's scenario, the FMUs' libraries (file names ending in
+    ``suffix``) beside the host."""
+    scenario = load_scenario(SCENARIO)
+    cpg, fish = (next(c for c in scenario.components if c.name == name) for name in ("cpg", "fish"))
+    descriptions = {part.name: read_model_description(str(fmu_dir / f"{fmu_key(part.fmu, fmi_version)}.fmu"))
+                    for part in (cpg, fish)}
+    variables = {name: {v.name: v for v in description.modelVariables} for name, description in descriptions.items()}
+
+    def start(setting) -> str:
+        variable = variables["cpg"][setting.target.variable]
+        value = struct.unpack("<Q", struct.pack("<d", setting.value.to(variable.unit)))[0]
+        return f"{variable.valueReference}:{value:016x}"
+
+    wires = ",".join(f"{variables['cpg'][c.source.variable].valueReference}:"
+                     f"{variables['fish'][c.target.variable].valueReference}" for c in scenario.connections)
+    outputs = {name: ",".join(str(v.valueReference) for v in description.modelVariables if v.causality == "output")
+               for name, description in descriptions.items()}
+    # a path for dlopen, a bare name for LoadLibrary, which looks beside the program
+    libraries = {part.name: ("" if suffix == ".dll" else "./") + part.fmu + suffix for part in (cpg, fish)}
+    return [fmi_version[0], str(STEPS), libraries["cpg"], descriptions["cpg"].guid, libraries["fish"],
+            descriptions["fish"].guid, ",".join(start(s) for s in cpg.start), "-", wires, outputs["cpg"],
+            outputs["fish"]]
+
+
+def fmu_key(name: str, fmi_version: str) -> str:
+    """The built-in component name of the native ``name`` in FMI ``fmi_version``."""
+    return name if fmi_version == "2.0" else f"fmi3/{name}"
+
+
+@pytest.fixture(scope="session")
+def platform_runs(fmu_dir, tmp_path_factory, wine_prefix):
+    """pair_host's output on a platform for an FMI version, run once per session."""
+    runs: dict[tuple[str, str], np.ndarray] = {}
+
+    def run(platform: str, fmi_version: str) -> np.ndarray:
+        if (platform, fmi_version) not in runs:
+            require(platform)
+            chosen = native.PLATFORMS[platform]
+            folder = tmp_path_factory.mktemp(f"{platform}-fmi{fmi_version[0]}")
+            for name in ("NACPG", "RoboticFish"):
+                with zipfile.ZipFile(fmu_dir / f"{fmu_key(name, fmi_version)}.fmu") as archive:
+                    library = f"{name}{chosen.suffix}"
+                    (folder / library).write_bytes(archive.read(f"binaries/{chosen.folder(fmi_version)}/{library}"))
+            host = compile_program(platform, HOSTS / "pair_host.c", folder)
+            arguments = scenario_arguments(fmu_dir, fmi_version, chosen.suffix)
+            runs[platform, fmi_version] = bits(run_on(platform, host, arguments, wine_prefix))
+        return runs[platform, fmi_version]
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def libm_differences(fmu_dir, tmp_path_factory, wine_prefix):
+    """Per platform and function, the largest relative difference of its libm from x86_64 Linux's."""
+    measured: dict[str, dict[str, float]] = {}
+
+    def differences(platform: str) -> dict[str, float]:
+        if platform not in measured:
+            outputs = {}
+            for name in ("x86_64-linux", platform):
+                require(name)
+                folder = tmp_path_factory.mktemp(f"probe-{name}")
+                probe = compile_program(name, HOSTS / "libm_probe.c", folder)
+                text = run_on(name, probe, [str(PROBE_COUNT)], wine_prefix)
+                outputs[name] = ([line.split(",")[0] for line in text.strip().splitlines()], bits(text))
+            names, reference = outputs["x86_64-linux"]
+            values = outputs[platform][1]
+            relative = np.abs(values - reference) / np.maximum(np.abs(reference), np.finfo(float).tiny)
+            measured[platform] = {name: float(row.max()) for name, row in zip(names, relative)}
+        return measured[platform]
+
+    return differences
+
+
+@pytest.mark.parametrize("platform", ["x86_64-windows", "aarch64-linux"])
+def test_each_platforms_libm_is_within_the_last_bits(platform, libm_differences):
+    differences = libm_differences(platform)
+    print(platform, {name: f"{value:.2g}" for name, value in differences.items()})
+    assert set(differences) == {"sin", "cos", "exp", "log", "atan2", "hypot", "fmod", "remainder", "sqrt"}
+    for name in ("fmod", "remainder", "sqrt"):  # exact in IEEE 754: every libm agrees
+        assert differences[name] == 0.0, name
+    assert max(differences.values()) < 4 * np.finfo(float).eps
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+@pytest.mark.parametrize("platform", ["x86_64-windows", "aarch64-linux"])
+def test_the_papers_scenario_gives_linux64s_numbers_on_every_platform(platform, fmi_version, platform_runs,
+                                                                      libm_differences):
+    reference, run = platform_runs("x86_64-linux", fmi_version), platform_runs(platform, fmi_version)
+    assert run.shape == reference.shape == (STEPS + 1, reference.shape[1])
+    half = reference.shape[1] // 2
+    assert np.array_equal(run[:, :half].view(np.uint64), run[:, half:].view(np.uint64))  # the two pairs agree
+    if not np.array_equal(run.view(np.uint64), reference.view(np.uint64)):
+        differing = [name for name, value in libm_differences(platform).items() if value > 0]
+        assert differing, f"{platform} differs from x86_64-linux with the same libm"
+        scale = np.max(np.abs(reference), axis=0)
+        relative = np.max(np.abs(run - reference), axis=0) / np.where(scale > 0, scale, 1.0)
+        print(platform, fmi_version, f"largest relative difference {relative.max():.3g} (libm: {differing})")
+        assert relative.max() <= LIBM_TOLERANCE
