@@ -165,7 +165,8 @@ class BuiltinLocator:
     """The project's :data:`~nacpg_cosim.orchestration.system.Locator`: a built-in name
     (:data:`COMPONENTS`) gives its FMU in ``fmu_dir``, built there first when missing or built
     from other sources (unless ``build_missing`` is False); any other spec gives None. What
-    ``orchestrate``, ``cpg-rl``, the RL env and the benchmarks pass to ``resolve``."""
+    ``orchestrate``, ``cpg-rl``, the RL env and the benchmarks pass to ``resolve``. A native FMU
+    it builds has this machine's binary only (``orchestrate build`` makes the FMUs for others)."""
 
     fmu_dir: Path = DEFAULT_OUT
     build_missing: bool = True
@@ -187,7 +188,7 @@ class BuiltinLocator:
             raise LookupError(f"built-in component {spec} is {state} ({path}); run `orchestrate build`")
         logger.info("%s is %s: building it into %s", spec, state, self.fmu_dir)
         try:
-            build_all(Path(self.fmu_dir), [spec])
+            build_all(Path(self.fmu_dir), [spec], (native.host_platform(),))  # what runs here, soonest
         except (RuntimeError, OSError) as error:
             raise LookupError(f"built-in component {spec} is {state} ({path}) and building it "
                               f"failed: {str(error).strip().splitlines()[-1]}") from error

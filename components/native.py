@@ -31,6 +31,7 @@ import sys
 import tempfile
 import uuid
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -337,13 +338,15 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
         description = ElementTree.fromstring(python_description)
         for name, text in variable_sources(description, guid, fmi_version).items():
             (sources / name).write_text(text)
-        binaries = []
-        for name in platforms or (host_platform(),):
-            platform = PLATFORMS[name]
-            binary = f"binaries/{platform.folder(fmi_version)}/{identifier}{platform.suffix}"
+        binaries = {name: f"binaries/{PLATFORMS[name].folder(fmi_version)}/{identifier}{PLATFORMS[name].suffix}"
+                    for name in platforms or (host_platform(),)}
+        for binary in binaries.values():
             (Path(scratch) / binary).parent.mkdir(parents=True)
-            compile_binary(sources, identifier, Path(scratch) / binary, name)
-            binaries.append(binary)
+        # the compilers at once: a build of every platform takes about as long as one on enough cores
+        with ThreadPoolExecutor(max_workers=min(len(binaries), os.cpu_count() or 1)) as compilers:
+            for done in [compilers.submit(compile_binary, sources, identifier, Path(scratch) / binary, name)
+                         for name, binary in binaries.items()]:
+                done.result()
         names = sorted(path.name for path in sources.iterdir())
         target.parent.mkdir(parents=True, exist_ok=True)
         # beside the target under a name of its own, with a new file's permissions (a temporary
@@ -355,7 +358,7 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
                     archive.writestr(entry, text)
                 for name in names:
                     archive.write(sources / name, f"sources/{name}")
-                for binary in binaries:
+                for binary in binaries.values():
                     archive.write(Path(scratch) / binary, binary)
                 archive.writestr(digest_entry, digest + "\n")
             os.replace(packed, target)  # whole or not at all: a reader never sees half a zip
