@@ -16,6 +16,7 @@ import os
 import shutil
 import struct
 import subprocess
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -45,6 +46,8 @@ RUNNERS = {"x86_64-linux": (), "x86_64-windows": (str(WINE),),
 """How this x86_64 Linux machine runs a program of each platform."""
 NATIVE_KEYS = [key for key, component in COMPONENTS.items() if component.native_sources]
 ELF_MACHINES = {"x86_64-linux": 0x3E, "aarch64-linux": 0xB7}
+MATH = {"sin", "cos", "exp", "log", "atan2", "hypot", "_hypot", "fmod", "remainder", "floor", "sqrt", "pow"}
+"""The libm functions the models call (and hypot's msvcrt name)."""
 
 
 def binary_format(data: bytes) -> str:
@@ -87,7 +90,8 @@ def test_the_windows_dlls_export_fmi_and_import_only_the_system(fmu_dir, tmp_pat
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if objdump is None or "x86_64-windows" not in native.available_platforms()[0]:
         pytest.skip("no mingw-w64 toolchain")
-    for key, prefix in (("NACPG", "fmi2"), ("fmi3/RoboticFish", "fmi3")):
+    for key in ("NACPG", "fmi3/NACPG", "RoboticFish", "fmi3/RoboticFish"):
+        prefix = "fmi2" if COMPONENTS[key].fmi_version == "2.0" else "fmi3"
         folder = native.PLATFORMS["x86_64-windows"].folder(COMPONENTS[key].fmi_version)
         name = COMPONENTS[key].name
         with zipfile.ZipFile(fmu_dir / f"{key}.fmu") as archive:
@@ -96,6 +100,9 @@ def test_the_windows_dlls_export_fmi_and_import_only_the_system(fmu_dir, tmp_pat
         headers = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
         imported = {line.split(":")[1].strip() for line in headers.splitlines() if "DLL Name:" in line}
         assert imported == {"KERNEL32.dll", "msvcrt.dll"}, key
+        # mingw-w64's own libm is linked in, but for hypot: Windows computes what Wine does but for it
+        functions = set(headers[headers.index("DLL Name: msvcrt.dll"):].split())
+        assert functions & MATH <= {"_hypot"}, (key, functions & MATH)
         for function in ("DoStep", "Instantiate" if prefix == "fmi2" else "InstantiateCoSimulation", "GetVersion"):
             assert f" {prefix}{function}\n" in headers, (key, function)
 
@@ -155,20 +162,36 @@ def require(platform: str) -> None:
         pytest.skip(f"{runner[0]} is not installed")
 
 
+def wine_environment(prefix: Path) -> dict[str, str]:
+    return {**os.environ, "WINEPREFIX": str(prefix), "WINEDEBUG": "-all",
+            "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no .NET or browser to install in a new prefix
+
+
 @pytest.fixture(scope="session")
-def wine_prefix(tmp_path_factory) -> Path:
-    """One Wine prefix for the session: its first start creates it (tens of seconds)."""
-    return tmp_path_factory.mktemp("wine")
+def wine_prefix(tmp_path_factory):
+    """One Wine prefix for the session (made by wineboot: about 12 s), its wineserver kept running
+    until the end (a program then starts in 0.3 s, not 1.6 s)."""
+    prefix = tmp_path_factory.mktemp("wine")
+    server = WINE.with_name("wineserver")
+    if not (WINE.exists() and server.exists()):
+        yield prefix  # require() skips the Windows tests
+        return
+    subprocess.run([str(WINE), "wineboot", "-i"], env=wine_environment(prefix), capture_output=True, timeout=300,
+                   check=True)
+    subprocess.run([str(server), "-p"], env=wine_environment(prefix), check=True)
+    yield prefix
+    subprocess.run([str(server), "-k"], env=wine_environment(prefix))
 
 
 def run_on(platform: str, program: Path, arguments: list[str], wine_prefix: Path) -> str:
     """Run ``program`` (compiled for ``platform``) in its folder and return its output."""
-    environment = {**os.environ, "WINEPREFIX": str(wine_prefix), "WINEDEBUG": "-all",
-                   "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no .NET or browser to install in a new prefix
-    result = subprocess.run([*RUNNERS[platform], f"./{program.name}", *arguments], cwd=program.parent,
-                            capture_output=True, text=True, env=environment, timeout=300)
-    assert result.returncode == 0, result.stderr
-    return result.stdout
+    # into files, not pipes: Wine's service processes, which outlive the program, inherit them
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        result = subprocess.run([*RUNNERS[platform], f"./{program.name}", *arguments], cwd=program.parent,
+                                stdout=out, stderr=err, env=wine_environment(wine_prefix), timeout=120)
+        out.seek(0), err.seek(0)
+        assert result.returncode == 0, err.read()
+        return out.read()
 
 
 def compile_program(platform: str, source: Path, folder: Path) -> Path:
