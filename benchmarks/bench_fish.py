@@ -11,7 +11,7 @@ outputs, all built and run in this process through fmpy, blocks of the four inte
 
 then the native doStep against its floor, the kernel's arithmetic for one 10 ms step
 (fish_advance of 4 RK4 sub-steps of 2.5 ms, components/fish_fmu/fish/kernel.c), both timed in C
-without Python by benchmarks/kernel_floor.c, compiled here (cc -O2 -ffp-contract=off, as the
+without Python by benchmarks/kernel_floor.c, compiled here (cc with the project's PORTABLE_FLAGS, as the
 FMU): the median ns of each call and the ratio doStep / floor (goal: close to 1); then the
 kernel's first-call compile time (into a fresh folder) and the cost of one right-hand side in the
 numpy reference and in the kernel. A benchmark, not a test:
@@ -126,7 +126,7 @@ def time_floor(fish: Timed, calls: int, scratch: Path) -> None:
     packed = scratch / "packed.txt"
     packed.write_text("".join(f"{float(value)!r}\n" for value in build_layout(FishParameters()).packed()))
     driver = scratch / "kernel_floor"
-    subprocess.run([find_compiler(), "-O2", "-ffp-contract=off", f"-I{fmi_include_dir()}", f"-I{KERNEL_DIR}",
+    subprocess.run([find_compiler(), *kernel.PORTABLE_FLAGS, f"-I{fmi_include_dir()}", f"-I{KERNEL_DIR}",
                     "-o", str(driver), str(KERNEL_FLOOR), str(KERNEL_DIR / "kernel.c"), "-ldl", "-lm"], check=True)
     identifier = fish.description.coSimulation.modelIdentifier
     library = fish.folder / "binaries" / platform_folder() / f"{identifier}{shared_library_suffix()}"

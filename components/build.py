@@ -1,7 +1,8 @@
 """Build the project's FMUs: of each component a native FMI 2.0, a native FMI 3.0 and a python flavour.
 
 - **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``): the component's C model behind
-  the FMI 2.0 wrapper of ``components/fmu_native``, compiled here, with its sources inside
+  the FMI 2.0 wrapper of ``components/fmu_native``, compiled here for every platform whose compiler
+  is installed (x86_64 Linux, x86_64 Windows, aarch64 Linux), with its sources inside
   (:mod:`nacpg_cosim.components.native`). No Python in the FMU or needed by the host: the FMUs to drop
   into other tools, and the default of every scenario.
 - **native FMI 3.0** (``fmi3/NACPG.fmu``, ...): the same C model and the same core behind the

@@ -19,6 +19,10 @@ From the description :func:`variable_sources` generates ``variables.h`` (``VR_<n
 travel in ``sources/`` with the core, the wrapper and the model, so any tool can compile the
 binary again (for instance with ``fmpy.build.build_platform_binary``, which needs only the FMI
 headers).
+
+Each FMU carries a binary for every platform of :data:`PLATFORMS` asked for (x86_64 Linux, x86_64
+Windows, aarch64 Linux; those whose compiler is installed by default), all compiled with the one
+set of :data:`CFLAGS`, so every platform computes the same IEEE operations.
 """
 
 from __future__ import annotations
