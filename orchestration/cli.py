@@ -47,8 +47,9 @@ logger = logging.getLogger(__name__)
 
 def _build(args: argparse.Namespace) -> int:
     available, skipped = native.available_platforms()
-    asked = [name.strip() for name in args.platforms.split(",") if name.strip()] if args.platforms else available
-    problems = []
+    named = args.platforms is not None
+    asked = [name.strip() for name in args.platforms.split(",") if name.strip()] if named else available
+    problems = [f"--platforms names no platform; known: {', '.join(native.PLATFORMS)}"] if not asked else []
     unknown = [name for name in args.component if name not in COMPONENTS]
     if unknown:
         problems.append(f"unknown component(s) {', '.join(unknown)}; known: {', '.join(COMPONENTS)}")
@@ -60,7 +61,7 @@ def _build(args: argparse.Namespace) -> int:
         for problem in problems:
             print(f"orchestrate build: {problem}", file=sys.stderr)
         return EXIT_INVALID
-    if not args.platforms:
+    if not named:
         for name, reason in skipped.items():
             print(f"orchestrate build: skipping platform {name}: {reason}", file=sys.stderr)
     try:

@@ -11,7 +11,9 @@ rounds a function differently (tests/fmus/native_host/libm_probe.c says which), 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import os
 import shutil
 import struct
@@ -23,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, build_all, is_current
@@ -132,6 +136,22 @@ def test_build_refuses_platforms_it_cannot_build_naming_every_problem(tmp_path, 
     assert "unknown platform(s) sparc-solaris; known: x86_64-linux, x86_64-windows, aarch64-linux" in err
     assert "cannot build for aarch64-linux: compiler not found (no-such-cross-gcc)" in err
     assert not any(tmp_path.iterdir())
+
+
+@given(st.lists(st.sampled_from([*native.PLATFORMS, "x86_64-darwin", "win64", "", " ", "arm"]), min_size=1, max_size=5))
+@settings(max_examples=60)
+def test_platforms_with_an_unknown_name_are_refused_naming_each(names):
+    """Any --platforms text that names an unknown platform (or none) builds nothing and says which."""
+    unknown = [name.strip() for name in names if name.strip() and name.strip() not in native.PLATFORMS]
+    assume(unknown or not any(name.strip() for name in names))
+    with tempfile.TemporaryDirectory() as out, contextlib.redirect_stderr(io.StringIO()) as err:
+        assert cli.main(["build", "--out", out, "--platforms", ",".join(names)]) == 2
+        assert not any(Path(out).iterdir())
+    message, known = err.getvalue(), "known: x86_64-linux, x86_64-windows, aarch64-linux"
+    if unknown:
+        assert f"unknown platform(s) {', '.join(unknown)}; {known}" in message
+    else:
+        assert f"--platforms names no platform; {known}" in message
 
 
 def test_platforms_builds_those_only_and_the_cache_never_serves_fewer(fmu_dir, tmp_path, capsys):
