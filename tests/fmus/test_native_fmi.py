@@ -81,7 +81,7 @@ def test_same_interface_as_the_pythonfmu_flavour(fmu_dir, name):
 def test_the_binary_needs_no_python(fmu_dir, name):
     with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as archive:
         binaries = [entry for entry in archive.namelist() if entry.startswith("binaries/")]
-        assert binaries == [f"binaries/linux64/{name}.so"]
+        assert f"binaries/linux64/{name}.so" in binaries  # beside the other platforms' (test_platforms.py)
         sources = sorted(entry for entry in archive.namelist() if entry.startswith("sources/"))
         assert "sources/fmi2_wrapper.c" in sources and "sources/variables.c" in sources
         library = Path(extract(str(fmu_dir / f"{name}.fmu"))) / "binaries" / "linux64" / f"{name}.so"

@@ -261,10 +261,10 @@ def test_the_binary_needs_no_python(fmu_dir, folders, name):
     with zipfile.ZipFile(path(fmu_dir, "3.0", name)) as archive:
         binaries = [entry for entry in archive.namelist() if entry.startswith("binaries/")]
         sources = {entry for entry in archive.namelist() if entry.startswith("sources/")}
-    assert binaries == [f"binaries/x86_64-linux/{name}.so"]
+    assert f"binaries/x86_64-linux/{name}.so" in binaries  # beside the other platforms' (test_platforms.py)
     assert {"sources/fmi3_wrapper.c", "sources/fmu_core.c", "sources/variables.c",
             "sources/buildDescription.xml"} <= sources and "sources/fmi2_wrapper.c" not in sources
-    library = Path(folders["3.0", name]) / binaries[0]
+    library = Path(folders["3.0", name]) / f"binaries/x86_64-linux/{name}.so"
     needed = subprocess.run(["readelf", "-d", library], capture_output=True, text=True, check=True).stdout
     undefined = subprocess.run(["nm", "-D", "--undefined-only", library], capture_output=True, text=True,
                                check=True).stdout
