@@ -328,15 +328,15 @@ def _run_checked(command: list[str], component: Component, stage: str, cwd: str,
 def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None,
               platforms: tuple[str, ...] | None = None) -> list[Path]:
     """Build the named components (all by default) and return the FMU paths; the native ones with
-    a binary for each of ``platforms`` (names of :data:`native.PLATFORMS`; by default every
+    a binary for each of ``platforms`` (names of :func:`native.known_platforms`; by default every
     platform whose compiler is installed)."""
     selected = names or list(COMPONENTS)
     unknown = [name for name in selected if name not in COMPONENTS]
     if unknown:
         raise KeyError(f"unknown component(s) {unknown}; known: {sorted(COMPONENTS)}")
-    unknown = [name for name in platforms or () if name not in native.PLATFORMS]
+    unknown = [name for name in platforms or () if name not in native.known_platforms()]
     if unknown:
-        raise KeyError(f"unknown platform(s) {unknown}; known: {list(native.PLATFORMS)}")
+        raise KeyError(f"unknown platform(s) {unknown}; known: {list(native.known_platforms())}")
     chosen = _platforms(platforms)
     # python twins first: a native build then finds its twin current instead of building it again
     ordered = sorted(selected, key=lambda name: not name.startswith("python/"))

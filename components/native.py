@@ -278,10 +278,21 @@ def host_platform() -> str:
     return f"{architecture}-{system}"
 
 
+def known_platforms() -> dict[str, Platform]:
+    """:data:`PLATFORMS`, and this machine's own if it is none of them (macOS, say: its binary is
+    built with cc, for this machine only)."""
+    name = host_platform()
+    if name in PLATFORMS:
+        return PLATFORMS
+    system = name.rpartition("-")[2]
+    folder, suffix = {"darwin": ("darwin64", ".dylib"), "windows": ("win64", ".dll")}.get(system, ("linux64", ".so"))
+    return {**PLATFORMS, name: Platform(name, folder, "cc", suffix, ("-fPIC",))}
+
+
 def available_platforms() -> tuple[list[str], dict[str, str]]:
     """The platforms whose compiler this machine has, and why each other one is skipped."""
     available, skipped = [], {}
-    for name, platform in PLATFORMS.items():
+    for name, platform in known_platforms().items():
         if platform.compiler() is not None:
             available.append(name)
         else:
@@ -292,17 +303,17 @@ def available_platforms() -> tuple[list[str], dict[str, str]]:
 
 def platform_folder(fmi_version: str = "2.0") -> str:
     """The binaries/ folder name for this machine: FMI 2.0's (linux64) or FMI 3.0's platform tuple."""
-    return PLATFORMS[host_platform()].folder(fmi_version)
+    return known_platforms()[host_platform()].folder(fmi_version)
 
 
 def shared_library_suffix() -> str:
     """The file name suffix of a shared library on this machine."""
-    return PLATFORMS[host_platform()].suffix
+    return known_platforms()[host_platform()].suffix
 
 
 def find_compiler() -> str:
     """This machine's C compiler."""
-    compiler = PLATFORMS[host_platform()].compiler()
+    compiler = known_platforms()[host_platform()].compiler()
     if compiler is None:
         raise NativeBuildError("no C compiler found ($CC, cc or gcc) to build the native FMUs")
     return compiler
@@ -310,8 +321,8 @@ def find_compiler() -> str:
 
 def compile_binary(sources: Path, identifier: str, target: Path, platform: str | None = None) -> None:
     """Compile every .c file in ``sources`` into the shared library ``target`` for ``platform``
-    (a name of :data:`PLATFORMS`; this machine's by default)."""
-    chosen = PLATFORMS[platform or host_platform()]
+    (a name of :func:`known_platforms`; this machine's by default)."""
+    chosen = known_platforms()[platform or host_platform()]
     compiler = chosen.compiler()
     if compiler is None:
         raise NativeBuildError(f"no compiler for {chosen.name} found ({chosen.cross_compiler})")
@@ -327,7 +338,7 @@ def compile_binary(sources: Path, identifier: str, target: Path, platform: str |
 def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str, target: Path,
                  digest_entry: str, fmi_version: str = "2.0", platforms: tuple[str, ...] | None = None) -> Path:
     """The native FMU ``target`` of FMI ``fmi_version`` for the component whose pythonfmu build
-    is ``python_fmu``, with a binary for each of ``platforms`` (names of :data:`PLATFORMS`; this
+    is ``python_fmu``, with a binary for each of ``platforms`` (names of :func:`known_platforms`; this
     machine's by default): packed into a temporary file beside ``target`` and moved into place, so a
     reader finds the old FMU, the new one or none, never half a zip."""
     with zipfile.ZipFile(python_fmu) as archive:
@@ -342,7 +353,8 @@ def build_native(python_fmu: Path, model_sources: tuple[Path, ...], digest: str,
         description = ElementTree.fromstring(python_description)
         for name, text in variable_sources(description, guid, fmi_version).items():
             (sources / name).write_text(text)
-        binaries = {name: f"binaries/{PLATFORMS[name].folder(fmi_version)}/{identifier}{PLATFORMS[name].suffix}"
+        known = known_platforms()
+        binaries = {name: f"binaries/{known[name].folder(fmi_version)}/{identifier}{known[name].suffix}"
                     for name in platforms or (host_platform(),)}
         for binary in binaries.values():
             (Path(scratch) / binary).parent.mkdir(parents=True)
@@ -376,6 +388,6 @@ def binary_platforms(fmu: Path, fmi_version: str) -> set[str]:
     """The names of the platforms the native FMU ``fmu`` of FMI ``fmi_version`` has a binary for."""
     with zipfile.ZipFile(fmu) as archive:
         entries = set(archive.namelist())
-    return {name for name, platform in PLATFORMS.items()
+    return {name for name, platform in known_platforms().items()
             if any(entry.startswith(f"binaries/{platform.folder(fmi_version)}/") and entry.endswith(platform.suffix)
                    for entry in entries)}

@@ -49,13 +49,14 @@ def _build(args: argparse.Namespace) -> int:
     available, skipped = native.available_platforms()
     named = args.platforms is not None
     asked = [name.strip() for name in args.platforms.split(",") if name.strip()] if named else available
-    problems = [f"--platforms names no platform; known: {', '.join(native.PLATFORMS)}"] if not asked else []
+    problems = [f"--platforms names no platform; known: {', '.join(native.known_platforms())}"] if not asked else []
     unknown = [name for name in args.component if name not in COMPONENTS]
     if unknown:
         problems.append(f"unknown component(s) {', '.join(unknown)}; known: {', '.join(COMPONENTS)}")
-    unknown = [name for name in asked if name not in native.PLATFORMS]
+    known = native.known_platforms()
+    unknown = [name for name in asked if name not in known]
     if unknown:
-        problems.append(f"unknown platform(s) {', '.join(unknown)}; known: {', '.join(native.PLATFORMS)}")
+        problems.append(f"unknown platform(s) {', '.join(unknown)}; known: {', '.join(known)}")
     problems += [f"cannot build for {name}: {skipped[name]}" for name in asked if name in skipped]
     if problems:
         for problem in problems:
@@ -454,7 +455,7 @@ def make_parser() -> argparse.ArgumentParser:
                        help="output folder (default: %(default)s here; run and validate look in the per-user "
                             f"cache {DEFAULT_OUT} unless --fmu-dir says otherwise)")
     build.add_argument("--platforms", metavar="NAMES",
-                       help="the native FMUs' binaries, comma-separated, of " + ", ".join(native.PLATFORMS) +
+                       help="the native FMUs' binaries, comma-separated, of " + ", ".join(native.known_platforms()) +
                             " (default: every platform whose compiler is installed; the others are named on stderr)")
     build.add_argument("component", nargs="*",
                        help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")

@@ -90,6 +90,15 @@ def test_the_folders_follow_the_standard_and_fmpy():
     assert [native.PLATFORMS[name].folder("3.0") for name in native.PLATFORMS] == list(native.PLATFORMS)
 
 
+def test_a_machine_of_no_listed_platform_builds_its_own_binary(monkeypatch):
+    """macOS, say: its cc builds the one binary, in fmpy's folders, beside no cross-compiled one."""
+    monkeypatch.setattr(native, "host_platform", lambda: "aarch64-darwin")
+    assert (native.platform_folder("2.0"), native.platform_folder("3.0")) == ("darwin64", "aarch64-darwin")
+    assert native.shared_library_suffix() == ".dylib"
+    assert list(native.known_platforms()) == [*native.PLATFORMS, "aarch64-darwin"]
+    assert native.known_platforms()["x86_64-linux"].compiler() == shutil.which("x86_64-linux-gnu-gcc")
+
+
 def test_the_windows_dlls_export_fmi_and_import_only_the_system(fmu_dir, tmp_path):
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if objdump is None or "x86_64-windows" not in native.available_platforms()[0]:
