@@ -39,3 +39,8 @@ model_status model_step(model *m, int count, char *why, size_t size) {
     (void)m, (void)count, (void)why, (void)size;
     return MODEL_OK;
 }
+
+model_status model_step_partial(model *m, int ticks, double duration, char *why, size_t size) {
+    (void)m, (void)ticks, (void)duration, (void)why, (void)size;
+    return MODEL_OK;
+}

@@ -37,8 +37,9 @@ OUTPUTS = (
 class RoboticFish(CheckedSlave):
     """Planar robotic fish: free head, four servo-driven tail links and a caudal fin (docs/fish-model.md).
 
-    Each 10 ms base step integrates the multi-body hydrodynamics with 4 RK4 sub-steps, the
-    commands held. Commands beyond the servo limits (``servo.angle_limit`` per joint, then
+    Each 10 ms base step integrates the multi-body hydrodynamics with 4 RK4 sub-steps of 2.5 ms,
+    the commands held; a communication step that is not a whole multiple of 10 ms integrates to
+    its end in whole 2.5 ms sub-steps and a last, shorter one (:func:`fish.model.integrate`). Commands beyond the servo limits (``servo.angle_limit`` per joint, then
     ``servo.summed_angle_limit`` on their sum, by scaling all four) are clamped, and the first
     clamping is logged as a warning; NaN or infinite commands are refused. tau and power are
     those at the end of the step under the command held during it. Parameters are ``fixed``:
@@ -108,6 +109,12 @@ class RoboticFish(CheckedSlave):
     def advance(self, count: int) -> bool:
         self._apply_commands()
         self._swimmer.advance(count)
+        return True
+
+    def advance_partial(self, ticks: int, duration: float) -> bool:
+        """The fish is continuous: it integrates ``duration``, whatever ticks fall inside."""
+        self._apply_commands()
+        self._swimmer.integrate(duration)
         return True
 
     def snapshot(self) -> dict:

@@ -2,6 +2,7 @@
  * values, time grid, stepping and FMU state. */
 #include "fmu_core.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -32,6 +33,7 @@ typedef struct {
     fmu_phase phase;
     double start_time;
     long long steps;
+    double time;
 } state_header;
 
 /* -- log ---------------------------------------------------------------------------------------- */
@@ -75,7 +77,7 @@ int fmu_checked_call(const fmu_instance *self, const char *function, const void 
     return 1;
 }
 
-double fmu_time(const fmu_instance *self) { return self->start_time + (double)self->steps * MODEL_BASE_STEP; }
+double fmu_time(const fmu_instance *self) { return self->time; }
 
 /* `value` as Python's repr writes it: the fewest digits that read back to it, positional for
  * exponents -4..15 ("60.0", "0.015"), else in exponent form ("1e-05"). */
@@ -114,6 +116,7 @@ static void start_over(fmu_instance *self) {
     self->phase = PHASE_INSTANTIATED;
     self->start_time = 0.0;
     self->steps = 0;
+    self->time = 0.0;
 }
 
 fmu_instance *fmu_instantiate(const fmu_api *api, const void *host, const char *function, const char *name,
@@ -189,6 +192,7 @@ fmu_status fmu_setup_experiment(fmu_instance *self, const char *function, double
     if (stop_time_defined && !(stop_time >= start_time))
         return fmu_refuse(self, function, "stopTime = %g is before startTime = %g", stop_time, start_time);
     self->start_time = start_time;
+    self->time = start_time;
     return FMU_OK;
 }
 
@@ -393,41 +397,88 @@ fmu_status fmu_set_boolean(fmu_instance *self, const char *function, const unsig
 
 /* How many base steps make `step`, or 0 unless it is a whole, positive multiple. */
 static long long base_steps_in(double step) {
-    if (!(isfinite(step) && step > 0.0)) return 0;
     double count = floor(step / MODEL_BASE_STEP + 0.5);
     if (count < 1.0 || count > 1e12 || fabs(count * MODEL_BASE_STEP - step) > 1e-9 * (step > 1.0 ? step : 1.0))
         return 0;
     return (long long)count;
 }
 
-fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, double size) {
+/* The time of base tick `tick`. */
+static double tick_time(const fmu_instance *self, long long tick) {
+    return self->start_time + (double)tick * MODEL_BASE_STEP;
+}
+
+/* How many ticks not yet run fall in a step of `size` from the instance's time: those k with
+ * tick_time(k) <= time + size + TIME_TOLERANCE, counted from the tick index, not summed. */
+static long long ticks_due(const fmu_instance *self, double size) {
+    double last = floor((self->time + size + TIME_TOLERANCE - self->start_time) / MODEL_BASE_STEP);
+    return last > (double)self->steps ? (long long)last - self->steps : 0;
+}
+
+/* Log a model's refusal (FMU_DISCARD) or warning (the call is OK, see model.h). */
+static fmu_status model_answer(const fmu_instance *self, model_status status, const char *why) {
+    if (status == MODEL_DISCARD || status == MODEL_ERROR) {
+        fmu_log(self, FMU_DISCARD, "%s", why);
+        return FMU_DISCARD;
+    }
+    if (status == MODEL_WARNING) fmu_log(self, FMU_WARNING, "%s", why);
+    return FMU_OK;
+}
+
+/* `count` whole base steps (today's path, bit for bit): the model runs them in chunks that fit
+ * its int. */
+static fmu_status whole_steps(fmu_instance *self, long long count) {
     char why[MESSAGE_SIZE];
     why[0] = '\0';
-    if (!in_phase(self, function, PHASE_STEP_COMPLETE)) return FMU_ERROR;
-    long long count = base_steps_in(size);
-    if (count == 0 || !(fabs(point - fmu_time(self)) <= TIME_TOLERANCE)) {
-        char step[40], at[40], time[40]; /* formatted only when refusing: this is the hot path */
-        format_real(size, step, sizeof step);
-        format_real(point, at, sizeof at);
-        format_real(fmu_time(self), time, sizeof time);
-        if (count == 0)
-            return fmu_refuse(self, function, "communication step %s s at t = %s s is not a whole multiple of the "
-                              "%g s base step; the step is refused", step, at, MODEL_BASE_STEP);
-        return fmu_refuse(self, function, "currentCommunicationPoint = %s s, but the instance is at t = %s s; the "
-                          "step is refused", at, time);
-    }
-    while (count > 0) { /* a model counts its steps in an int */
+    while (count > 0) {
         int chunk = count > 1000000 ? 1000000 : (int)count;
-        model_status status = model_step(self->model, chunk, why, sizeof why);
-        if (status == MODEL_DISCARD || status == MODEL_ERROR) {
-            fmu_log(self, FMU_DISCARD, "%s", why);
-            return FMU_DISCARD;
-        }
-        if (status == MODEL_WARNING) fmu_log(self, FMU_WARNING, "%s", why); /* see model.h: the call is OK */
+        if (model_answer(self, model_step(self->model, chunk, why, sizeof why), why) != FMU_OK) return FMU_DISCARD;
         self->steps += chunk;
         count -= chunk;
     }
     return FMU_OK;
+}
+
+/* A step that is not a whole multiple: the `due` ticks that fall in it, and `size` seconds for a
+ * model that integrates in continuous time (model_step_partial). Nothing advances if it refuses. */
+static fmu_status partial_step(fmu_instance *self, int due, double size) {
+    char why[MESSAGE_SIZE];
+    why[0] = '\0';
+    if (model_answer(self, model_step_partial(self->model, due, size, why, sizeof why), why) != FMU_OK)
+        return FMU_DISCARD;
+    self->steps += due;
+    return FMU_OK;
+}
+
+fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, double size) {
+    if (!in_phase(self, function, PHASE_STEP_COMPLETE)) return FMU_ERROR;
+    const int positive = isfinite(size) && size > 0.0;
+    if (!positive || !(fabs(point - self->time) <= TIME_TOLERANCE)) {
+        char step[40], at[40], time[40]; /* formatted only when refusing: this is the hot path */
+        format_real(size, step, sizeof step);
+        format_real(point, at, sizeof at);
+        format_real(self->time, time, sizeof time);
+        if (!positive)
+            return fmu_refuse(self, function, "communication step %s s at t = %s s is not a positive, finite "
+                              "duration; the step is refused", step, at);
+        return fmu_refuse(self, function, "currentCommunicationPoint = %s s, but the instance is at t = %s s; the "
+                          "step is refused", at, time);
+    }
+    const long long count = base_steps_in(size), due = ticks_due(self, size), before = self->steps;
+    const int whole = count > 0 && count == due;
+    if (!whole && due > INT_MAX) {
+        char step[40];
+        format_real(size, step, sizeof step);
+        return fmu_refuse(self, function, "communication step %s s holds more than %d base steps and is not a whole "
+                          "multiple of the %g s base step; the step is refused", step, INT_MAX, MODEL_BASE_STEP);
+    }
+    const fmu_status status = whole ? whole_steps(self, count) : partial_step(self, (int)due, size);
+    const double end = self->time + size, tick = tick_time(self, self->steps);
+    if (status == FMU_OK) /* on its tick, as a whole multiple lands, unless the step ends between ticks */
+        self->time = fabs(end - tick) <= TIME_TOLERANCE ? tick : end;
+    else if (self->steps != before) /* a long step refused midway keeps the chunks it ran */
+        self->time = tick;
+    return status;
 }
 
 /* -- FMU state ------------------------------------------------------------------------------------------ */
@@ -442,6 +493,7 @@ static void save(const fmu_instance *self, state_header *state) {
     state->phase = self->phase;
     state->start_time = self->start_time;
     state->steps = self->steps;
+    state->time = self->time;
     memcpy(state + 1, self->model, model_size());
 }
 
@@ -468,6 +520,7 @@ fmu_status fmu_set_state(fmu_instance *self, const char *function, const void *s
     self->phase = saved->phase;
     self->start_time = saved->start_time;
     self->steps = saved->steps;
+    self->time = saved->time;
     memcpy(self->model, saved + 1, model_size());
     return FMU_OK;
 }

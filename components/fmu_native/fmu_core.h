@@ -10,9 +10,11 @@
  *     setter runs; a refused value fails the set call itself, is logged with the variable's name
  *     and the value (Python-repr style), and leaves the instance as it was, still usable; the
  *     values of one set call are all set, or none;
- *   - the time grid: start + n * MODEL_BASE_STEP with an integer n; a communication step that
- *     is not a whole multiple of the base step, or a communication point that is not the
- *     instance's time, is refused;
+ *   - time: the model's ticks at start + n * MODEL_BASE_STEP, n counted in an integer, and the
+ *     instance's time as a double, on its tick whenever it is within TIME_TOLERANCE of one; a
+ *     whole multiple of the base step runs model_step, any other positive step model_step_partial
+ *     with the ticks that fall in it; a step <= 0, NaN or infinite, or a communication point that
+ *     is not the instance's time, is refused;
  *   - FMU state: struct model is plain data, so a saved state is a byte copy (get/set, and
  *     serialization, which is the same bytes behind a header).
  * Errors and warnings are always logged (a host that switched logging off still hears why a
@@ -52,7 +54,8 @@ typedef struct {
     int logging_on;
     fmu_phase phase;
     double start_time;
-    long long steps; /* base steps since start_time */
+    long long steps; /* base ticks run since start_time */
+    double time;     /* the instance's time: start_time + steps * MODEL_BASE_STEP on a tick, else between */
     model *model;
     model *backup; /* the model before a multi-value set, restored when one value is refused */
 } fmu_instance;
@@ -106,10 +109,10 @@ fmu_status fmu_set_boolean(fmu_instance *self, const char *function, const unsig
 
 /* -- stepping ------------------------------------------------------------------------------------- */
 
-/* The instance's time: start_time + steps * MODEL_BASE_STEP. */
+/* The instance's time. */
 double fmu_time(const fmu_instance *self);
-/* Advance from `point` by `size` (a whole multiple of the base step): FMU_OK or FMU_WARNING;
- * FMU_DISCARD when the model refuses (nothing advanced); FMU_ERROR for a step off the grid. */
+/* Advance from `point` by `size` (> 0): FMU_OK; FMU_DISCARD when the model refuses (nothing
+ * advanced); FMU_ERROR for a step <= 0, not finite, or from a point that is not the time. */
 fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, double size);
 
 /* -- FMU state -------------------------------------------------------------------------------------- */

@@ -31,7 +31,7 @@ typedef struct model model;
 
 typedef enum { MODEL_OK = 0, MODEL_WARNING = 1, MODEL_DISCARD = 2, MODEL_ERROR = 3 } model_status;
 
-/* The model's fixed update period [s]; every communication step is a whole multiple of it. */
+/* The model's fixed update period [s]: its ticks are start + n * MODEL_BASE_STEP. */
 extern const double MODEL_BASE_STEP;
 
 /* sizeof(struct model). */
@@ -62,5 +62,11 @@ model_status model_initialize(model *m, char *why, size_t size);
 /* Advance `count` base steps. MODEL_WARNING is logged at warning level and the step is OK, as
  * above; MODEL_DISCARD refuses the step (nothing advanced, `why` says why). */
 model_status model_step(model *m, int count, char *why, size_t size);
+
+/* A communication step that is not a whole multiple of the base step: `duration` seconds (> 0,
+ * finite) in which `ticks` (0 or more) of the model's base ticks fall. A sampled-data model runs
+ * its `ticks` updates and holds its outputs in between; a continuous one integrates `duration`
+ * with its inputs held. Statuses as model_step's. */
+model_status model_step_partial(model *m, int ticks, double duration, char *why, size_t size);
 
 #endif

@@ -1,4 +1,4 @@
-"""What every slave of this project shares: checked inputs and a fixed base step.
+"""What every slave of this project shares: checked inputs and a model clock of fixed ticks.
 
 pythonfmu 0.7.0 turns a Python exception in any FMI call into fmi2Fatal, and its exception
 path is unsafe: after two or three of them (or one, then a log message) the host process
@@ -9,7 +9,8 @@ built on :class:`CheckedSlave` (tests/fmus/test_nacpg_fmu.py refuses forty value
   message naming the variable and the value, and remembers it; the next ``do_step`` reports the
   refusals again and returns False (fmi2Discard) without stepping. The host gets its non-OK
   status there, and can set good values and step again;
-* a communication step that is not a whole multiple of :attr:`base_step` is refused the same way;
+* a communication step <= 0, NaN or infinite, or from a communication point that is not the
+  instance's time, is refused the same way (any positive step is taken: see :meth:`CheckedSlave.do_step`);
 * an unexpected error inside a step is logged with its traceback and refuses the step.
 
 pythonfmu forwards log messages only when the instance was created with logging on; the
@@ -17,7 +18,8 @@ fmi2Discard arrives either way.
 
 It also completes the model description pythonfmu writes: units, minimum and maximum on each
 Real (pythonfmu's ``Real`` takes only a start value; a Real without a unit is dimensionless and
-declares ``1``), UnitDefinitions with each unit's BaseUnit (its SI exponents, so that hosts can
+declares ``1``), every start, minimum and maximum written as Python's ``repr`` (the shortest text
+that reads back to the same float; pythonfmu's 16 digits need not), UnitDefinitions with each unit's BaseUnit (its SI exponents, so that hosts can
 convert), and ``ModelStructure/InitialUnknowns``, which pythonfmu 0.7.0 leaves out and ``fmpy
 validate`` requires.
 
@@ -58,6 +60,11 @@ def base_unit(unit: str) -> dict[str, int]:
     return {base: exponent for base, exponent in exponents.items() if exponent}
 
 
+TIME_TOLERANCE = 1e-3
+"""How far, in base steps, a communication point may stray from the instance's time (float sums of
+the step): far below a step, far above rounding; fmu_core.c's TIME_TOLERANCE."""
+
+
 def steps_in(step_size: float, base_step: float) -> int | None:
     """How many base steps make ``step_size``; ``None`` unless it is a whole, positive multiple."""
     if not (math.isfinite(step_size) and step_size > 0.0):
@@ -69,15 +76,17 @@ def steps_in(step_size: float, base_step: float) -> int | None:
 
 
 class CheckedSlave(Fmi2Slave):
-    """An Fmi2Slave whose real inputs and parameters are validated and whose step is fixed.
+    """An Fmi2Slave whose real inputs and parameters are validated and whose model ticks on a
+    fixed clock.
 
     Subclasses register variables with :meth:`register_real`, giving a getter and an optional
     setter that raises ValueError (naming what is wrong) before it changes anything, and
-    implement :meth:`advance`, which runs a whole number of base steps.
+    implement :meth:`advance`, which runs a whole number of base steps, and
+    :meth:`advance_partial`, for any other step.
     """
 
     base_step: float = 0.01
-    """The model's own update period [s]; every communication step must be a multiple of it."""
+    """The model's own update period [s]: its ticks are at ``start_time + k * base_step``."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -85,15 +94,29 @@ class CheckedSlave(Fmi2Slave):
         """unit, min and max of each registered Real, by name."""
         self.refusals: list[str] = []
         """Values refused since the last step, reported and cleared by the next ``do_step``."""
+        self.start_time = 0.0
+        """The experiment's start [s], from fmi2SetupExperiment."""
+        self.ticks = 0
+        """Base ticks run since :attr:`start_time`, counted, never summed in floats."""
+        self.time = 0.0
+        """The instance's time [s]: on the tick ``start_time + ticks * base_step`` whenever it is
+        within the tolerance of it, else between two ticks."""
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's model description, with units, ranges and InitialUnknowns added."""
         root = super().to_xml(model_options or {})
         variables = root.find("ModelVariables")
+        starts = {variable.name: variable.start for variable in self.vars.values() if isinstance(variable, Real)}
         units = set()
         for variable in variables.findall("ScalarVariable"):
-            for key, value in self.real_attributes.get(variable.get("name"), {}).items():
-                variable.find("Real").set(key, value if key == "unit" else f"{value:.16g}")
+            real = variable.find("Real")
+            if real is None:
+                continue
+            name = variable.get("name")
+            if real.get("start") is not None:  # pythonfmu writes 16 digits, which need not read back
+                real.set("start", repr(float(starts[name])))
+            for key, value in self.real_attributes.get(name, {}).items():
+                real.set(key, value if key == "unit" else repr(float(value)))
                 if key == "unit":
                     units.add(value)
         if units:
@@ -158,30 +181,52 @@ class CheckedSlave(Fmi2Slave):
         self.log(message, status=Fmi2Status.error)
         self.refusals.append(message)
 
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self.start_time = self.time = float(start_time)
+
     def do_step(self, current_time: float, step_size: float) -> bool:
+        """Advance by any positive ``step_size``: a whole multiple of :attr:`base_step` runs
+        :meth:`advance`, today's path; any other step :meth:`advance_partial` with the ticks that
+        fall in it (those up to ``time + step_size`` and the tolerance)."""
+        tolerance = TIME_TOLERANCE * self.base_step
+        if (self.refusals or not (math.isfinite(step_size) and step_size > 0.0)
+                or not abs(current_time - self.time) <= tolerance):
+            return self._refuse_step(current_time, step_size)
         count = 1 if step_size == self.base_step else steps_in(step_size, self.base_step)
-        if count is None or self.refusals:
-            return self._refuse_step(current_time, step_size, count)
+        due = max(0, math.floor((self.time + step_size + tolerance - self.start_time) / self.base_step) - self.ticks)
         try:
-            return self.advance(count)
+            done = self.advance(count) if count == due else self.advance_partial(due, step_size)
         except Exception:  # noqa: BLE001 - an exception here would reach pythonfmu
             self.log(f"step at t = {current_time!r} s failed:\n{traceback.format_exc()}",
                      status=Fmi2Status.error)
             return False
+        if done:
+            self.ticks += due
+            end, tick = self.time + step_size, self.start_time + self.ticks * self.base_step
+            self.time = tick if abs(end - tick) <= tolerance else end
+        return done
 
-    def _refuse_step(self, current_time: float, step_size: float, count: int | None) -> bool:
+    def _refuse_step(self, current_time: float, step_size: float) -> bool:
         if self.refusals:
             self.log(f"step at t = {current_time!r} s refused after refused values: "
                      + "; ".join(self.refusals), status=Fmi2Status.error)
             self.refusals.clear()
+        elif not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(f"communication step {step_size!r} s at t = {current_time!r} s is not a positive, finite "
+                     "duration; the step is refused", status=Fmi2Status.error)
         else:
-            self.log(f"communication step {step_size!r} s at t = {current_time!r} s is not a whole "
-                     f"multiple of the {self.base_step:g} s base step; the step is refused",
-                     status=Fmi2Status.error)
+            self.log(f"currentCommunicationPoint = {current_time!r} s, but the instance is at t = {self.time!r} s; "
+                     "the step is refused", status=Fmi2Status.error)
         return False
 
     def advance(self, count: int) -> bool:
         """Run ``count`` base steps; return False (fmi2Discard) to refuse."""
+        raise NotImplementedError
+
+    def advance_partial(self, ticks: int, duration: float) -> bool:
+        """A step of ``duration`` seconds that is not a whole multiple of :attr:`base_step`, in
+        which ``ticks`` (0 or more) base ticks fall: a sampled-data model runs those ticks and
+        holds its outputs in between, a continuous one integrates ``duration``. False refuses."""
         raise NotImplementedError
 
     def snapshot(self) -> Any:
@@ -195,7 +240,8 @@ class CheckedSlave(Fmi2Slave):
     # fmi2GetFMUstate / fmi2SetFMUstate (the FMUs are built with canGetAndSetFMUstate): pythonfmu
     # keeps what _get_fmu_state returns as the state and hands it back to _set_fmu_state.
     def _get_fmu_state(self) -> Any:
-        return self.snapshot()
+        return self.snapshot(), (self.start_time, self.ticks, self.time)
 
     def _set_fmu_state(self, state: Any) -> None:
-        self.restore(state)
+        snapshot, (self.start_time, self.ticks, self.time) = state
+        self.restore(snapshot)

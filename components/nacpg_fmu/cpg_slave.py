@@ -153,6 +153,10 @@ class CpgSlave(CheckedSlave):
         self.theta = self.model.theta
         return True
 
+    def advance_partial(self, ticks: int, duration: float) -> bool:
+        """A sampled-data controller: the ticks inside the step run, the outputs hold between."""
+        return self.advance(ticks) if ticks > 0 else True
+
     def snapshot(self) -> dict:
         return copy.deepcopy({"values": self.values, "running": self.running, "model": self.model,
                               "theta": self.theta, "refusals": self.refusals})

@@ -178,15 +178,17 @@ def test_bad_value_is_refused_by_name_logged_and_changes_nothing(flavour_dir, na
 
 
 @pytest.mark.parametrize("logging_on", [True, False])
-def test_step_that_is_not_a_multiple_of_10ms_is_refused(flavour_dir, logging_on):
+@pytest.mark.parametrize("size", [0.0, -0.01, math.nan, math.inf])
+def test_a_step_that_is_not_positive_and_finite_is_refused(flavour_dir, logging_on, size):
     instance = Instance(flavour_dir / "NACPG.fmu", START, logging_on=logging_on)
     instance.step()
     before = instance.get(*OUTPUTS)
     with pytest.raises(FMICallException, match="status 3" if instance.native else "discard"):
-        instance.slave.doStep(0.01, 0.015)
+        instance.slave.doStep(0.01, size)
     assert instance.get(*OUTPUTS) == before
     if logging_on or instance.native:  # a native FMU logs its errors even with logging off
-        assert any("0.015 s" in text and "not a whole multiple" in text for _, text in instance.messages)
+        assert any(f"communication step {size!r} s at t = 0.01 s is not a positive, finite duration" in text
+                   for _, text in instance.messages), instance.messages
     else:
         assert instance.messages == []
     instance.step(0.02)  # a good step still works

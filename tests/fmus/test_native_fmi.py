@@ -128,7 +128,8 @@ def test_a_refused_value_is_an_error_of_the_set_call_and_changes_nothing(fmu_dir
     (lambda i: i.slave.setReal([i.refs["alpha"]], [20.0]), "alpha cannot be set: it is fixed after initialization"),
     (lambda i: i.slave.setString([i.refs["scheme"]], ["paper"]), "scheme cannot be set: it is fixed"),
     (lambda i: i.slave.enterInitializationMode(), "called in step complete"),
-    (lambda i: i.slave.doStep(0.1, 0.015), "communication step 0.015 s at t = 0.1 s is not a whole multiple"),
+    (lambda i: i.slave.doStep(0.1, 0.0), "communication step 0.0 s at t = 0.1 s is not a positive, finite"),
+    (lambda i: i.slave.doStep(0.1, -0.01), "communication step -0.01 s at t = 0.1 s is not a positive, finite"),
     (lambda i: i.slave.doStep(0.11, 0.01), "currentCommunicationPoint = 0.11 s, but the instance is at"),
     (lambda i: i.slave.getDirectionalDerivative([i.refs["theta_1"]], [i.refs["A_1"]], [1.0]), "not supported"),
 ])

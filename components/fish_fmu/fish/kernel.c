@@ -240,21 +240,38 @@ int fish_outputs(const double *p, const double *state, const double *cmd, double
     return status;
 }
 
+/* One classical RK4 step of size h with cmd held. */
+static int rk4_step(const double *p, double *state, const double *cmd, double h) {
+    double k1[STATE_SIZE], k2[STATE_SIZE], k3[STATE_SIZE], k4[STATE_SIZE], trial[STATE_SIZE];
+    int status = dynamics(p, state, cmd, k1, NULL);
+    for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k1[i];
+    status |= dynamics(p, trial, cmd, k2, NULL);
+    for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k2[i];
+    status |= dynamics(p, trial, cmd, k3, NULL);
+    for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + h * k3[i];
+    status |= dynamics(p, trial, cmd, k4, NULL);
+    for (int i = 0; i < STATE_SIZE; ++i)
+        state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    return status;
+}
+
 /* steps x substeps classical RK4 steps of size h with cmd held, then the outputs at the end. */
 int fish_advance(const double *p, double *state, const double *cmd, double h, int steps,
                  int substeps, double *out) {
-    double k1[STATE_SIZE], k2[STATE_SIZE], k3[STATE_SIZE], k4[STATE_SIZE], trial[STATE_SIZE];
     int status = 0;
-    for (int n = 0; n < steps * substeps; ++n) {
-        status |= dynamics(p, state, cmd, k1, NULL);
-        for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k1[i];
-        status |= dynamics(p, trial, cmd, k2, NULL);
-        for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + 0.5 * h * k2[i];
-        status |= dynamics(p, trial, cmd, k3, NULL);
-        for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + h * k3[i];
-        status |= dynamics(p, trial, cmd, k4, NULL);
-        for (int i = 0; i < STATE_SIZE; ++i)
-            state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    for (int n = 0; n < steps * substeps; ++n) status |= rk4_step(p, state, cmd, h);
+    return status | fish_outputs(p, state, cmd, out);
+}
+
+/* `duration` seconds with cmd held, as fish.model.integrate: whole RK4 sub-steps of h first, then
+ * the rest in one shortened sub-step (a duration under h is a single step of it); a ratio within
+ * FISH_WHOLE_TOLERANCE of a whole number of sub-steps is that number. Then the outputs at the end. */
+int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h,
+                   double *out) {
+    const double whole = floor(duration / h + FISH_WHOLE_TOLERANCE), rest = duration - whole * h;
+    int status = 0;
+    for (double n = 0.0; n < whole; n += 1.0) status |= rk4_step(p, state, cmd, h);
+    if (whole == 0.0) status |= rk4_step(p, state, cmd, duration);
+    else if (rest > FISH_WHOLE_TOLERANCE * h) status |= rk4_step(p, state, cmd, rest);
     return status | fish_outputs(p, state, cmd, out);
 }

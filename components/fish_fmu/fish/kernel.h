@@ -1,6 +1,6 @@
 /* The fish kernel's interface (kernel.c), shared by kernel.c itself and by the native FMU model
  * (native/fish.c), so the declarations and sizes cannot drift from the definitions. ctypes
- * (fish/kernel.py) declares the same four functions on its side.
+ * (fish/kernel.py) declares the same five functions on its side.
  *
  * p is the packed parameter array of fish.bodies.Layout.packed(); state and deriv hold
  * FISH_STATE_SIZE values, cmd FISH_JOINTS, extra FISH_EXTRA_SIZE, out FISH_OUTPUT_SIZE. Each
@@ -15,11 +15,14 @@
 #define FISH_EXTRA_SIZE 10 /* torques[4], power, dissipation, kinetic energy, momentum[3] */
 #define FISH_OUTPUT_SIZE 21 /* fish.model.OUTPUT_NAMES */
 #define FISH_MAX_POINTS 64 /* force points: strips + surge drag + fin */
+#define FISH_WHOLE_TOLERANCE 1e-9 /* fish.model.WHOLE_TOLERANCE: a duration/h this close to n is n sub-steps */
 
 int fish_rhs(const double *p, const double *state, const double *cmd, double *deriv);
 int fish_evaluate(const double *p, const double *state, const double *cmd, double *deriv, double *extra);
 int fish_outputs(const double *p, const double *state, const double *cmd, double *out);
 int fish_advance(const double *p, double *state, const double *cmd, double h, int steps, int substeps,
                  double *out);
+int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h,
+                   double *out);
 
 #endif

@@ -101,8 +101,9 @@ def _open(path: Path, origin: str, compile_seconds: float = 0.0) -> Kernel:
     library.fish_evaluate.argtypes = (pointer,) * 5
     library.fish_outputs.argtypes = (pointer,) * 4
     library.fish_advance.argtypes = (pointer, pointer, pointer, real, integer, integer, pointer)
+    library.fish_integrate.argtypes = (pointer, pointer, pointer, real, real, pointer)
     for function in (library.fish_rhs, library.fish_evaluate, library.fish_outputs,
-                     library.fish_advance):
+                     library.fish_advance, library.fish_integrate):
         function.restype = integer
     return Kernel(library, path, origin, compile_seconds)
 

@@ -12,6 +12,7 @@ simulations use :mod:`fish.kernel`, which computes the same quantities in C.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -227,16 +228,45 @@ def rhs(layout: Layout, state: np.ndarray, command: np.ndarray) -> np.ndarray:
     return evaluate(layout, state, command).derivative
 
 
+WHOLE_TOLERANCE = 1e-9
+"""A duration within this many sub-steps of a whole number of them is that number (kernel.h's
+FISH_WHOLE_TOLERANCE): 15 ms in 2.5 ms sub-steps is 6, not 5 and a remainder of rounding."""
+
+
+def rk4(layout: Layout, state: np.ndarray, command: np.ndarray, h: float) -> np.ndarray:
+    """One classical RK4 step of ``h`` seconds, command held."""
+    k1 = rhs(layout, state, command)
+    k2 = rhs(layout, state + h / 2 * k1, command)
+    k3 = rhs(layout, state + h / 2 * k2, command)
+    k4 = rhs(layout, state + h * k3, command)
+    return state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def rk4_step(layout: Layout, state: np.ndarray, command: np.ndarray, step: float,
              substeps: int) -> np.ndarray:
     """Advance ``state`` by ``step`` seconds in ``substeps`` classical RK4 steps, command held."""
     h = step / substeps
     for _ in range(substeps):
-        k1 = rhs(layout, state, command)
-        k2 = rhs(layout, state + h / 2 * k1, command)
-        k3 = rhs(layout, state + h / 2 * k2, command)
-        k4 = rhs(layout, state + h * k3, command)
-        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        state = rk4(layout, state, command, h)
+    return state
+
+
+def substeps(duration: float, h: float) -> list[float]:
+    """The RK4 sub-steps that make ``duration``: whole sub-steps of ``h`` first, then the rest in
+    one shortened sub-step; a duration under ``h`` is a single step of it (kernel.c's
+    fish_integrate)."""
+    whole = math.floor(duration / h + WHOLE_TOLERANCE)
+    rest = duration - whole * h
+    if whole == 0:
+        return [duration]
+    return [h] * whole + ([rest] if rest > WHOLE_TOLERANCE * h else [])
+
+
+def integrate(layout: Layout, state: np.ndarray, command: np.ndarray, duration: float,
+              h: float) -> np.ndarray:
+    """Advance ``state`` by ``duration`` seconds in the sub-steps of :func:`substeps`, command held."""
+    for size in substeps(duration, h):
+        state = rk4(layout, state, command, size)
     return state
 
 

@@ -1,4 +1,4 @@
-"""The fish advanced in whole communication steps, by the C kernel or the numpy reference.
+"""The fish advanced in whole base steps or to any time, by the C kernel or the numpy reference.
 
 A swimmer owns its state, the command held over a step and the outputs at the last
 communication point (named by :data:`fish.model.OUTPUT_NAMES`). Both implementations expose
@@ -69,6 +69,12 @@ class Swimmer:
         """Integrate ``steps`` communication steps with the command held, then update outputs."""
         raise NotImplementedError
 
+    def integrate(self, duration: float) -> None:
+        """Integrate ``duration`` seconds with the command held, in RK4 sub-steps of
+        ``step / substeps`` and a last, shorter one (:func:`fish.model.substeps`), then update
+        the outputs."""
+        raise NotImplementedError
+
     @property
     def state(self) -> np.ndarray:
         """A copy of the state (see :data:`fish.bodies.STATE_SIZE`)."""
@@ -112,6 +118,15 @@ class CompiledSwimmer(Swimmer):
         else:
             status = self.kernel.library.fish_advance(
                 *self._call_arguments, self.step / self.substeps, steps, self.substeps, self._output_address)
+        self._keep_or_restore(status)
+
+    def integrate(self, duration: float) -> None:
+        ctypes.memmove(self._saved_state, self._state, ctypes.sizeof(self._state))
+        self._keep_or_restore(self.kernel.library.fish_integrate(
+            *self._call_arguments, duration, self.step / self.substeps, self._output_address))
+
+    def _keep_or_restore(self, status: int) -> None:
+        """After a kernel call from the saved state: keep it, or put the saved state back and fail."""
         if status != 0:  # the step did not happen: the state is as it was
             ctypes.memmove(self._state, self._saved_state, ctypes.sizeof(self._state))
             self.refresh()
@@ -147,6 +162,11 @@ class ReferenceSwimmer(Swimmer):
         command = np.array(self.command, dtype=float)
         self._state = model.rk4_step(self.layout, self._state, command, steps * self.step,
                                      steps * self.substeps)
+        self.refresh()
+
+    def integrate(self, duration: float) -> None:
+        command = np.array(self.command, dtype=float)
+        self._state = model.integrate(self.layout, self._state, command, duration, self.step / self.substeps)
         self.refresh()
 
     @property

@@ -4,7 +4,8 @@
  * parameters, validation rules and messages (fish/parameters.py), the same packed layout
  * (fish/bodies.py, every expression in the same order), the same command limits (fish/servo.py)
  * and the same kernel (fish/kernel.c, its own translation unit, called as fish/swimmer.py's
- * CompiledSwimmer calls it: 4 RK4 sub-steps of 2.5 ms per 10 ms base step).
+ * CompiledSwimmer calls it: 4 RK4 sub-steps of 2.5 ms per 10 ms base step, and fish_integrate
+ * for a step that is not a whole multiple of it).
  *
  * struct model is plain data: a byte copy of it is a complete, independent FMU state.
  */
@@ -455,18 +456,33 @@ model_status model_initialize(model *m, char *why, size_t size) {
     return hold(m, held, output, clamped, why, size);
 }
 
-/* RoboticFish.advance: hold the limited commands, then CompiledSwimmer.advance(count), i.e. one
- * fish_advance of count x 4 RK4 sub-steps of 2.5 ms. A kernel failure refuses the step and
- * changes nothing (the Python swimmer would keep its half-advanced state). */
-model_status model_step(model *m, int count, char *why, size_t size) {
+/* Hold the limited commands, run `integrate` on a copy of the state, and keep it unless the
+ * kernel fails (then the step is refused and nothing changes; the Python swimmer puts its state
+ * back the same way). */
+static model_status advance_held(model *m, double duration, int count, char *why, size_t size) {
     double held[FISH_JOINTS], state[FISH_STATE_SIZE], output[FISH_OUTPUT_SIZE];
     int clamped = limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT],
                                 held);
+    const double h = MODEL_BASE_STEP / SUBSTEPS;
     memcpy(state, m->state, sizeof state);
-    if (fish_advance(m->packed, state, held, MODEL_BASE_STEP / SUBSTEPS, count, SUBSTEPS, output) != 0) {
+    if ((count > 0 ? fish_advance(m->packed, state, held, h, count, SUBSTEPS, output)
+                   : fish_integrate(m->packed, state, held, duration, h, output)) != 0) {
         snprintf(why, size, "%s; the step is refused", KERNEL_FAILED);
         return MODEL_DISCARD;
     }
     memcpy(m->state, state, sizeof state);
     return hold(m, held, output, clamped, why, size);
+}
+
+/* RoboticFish.advance: CompiledSwimmer.advance(count), i.e. one fish_advance of count x 4 RK4
+ * sub-steps of 2.5 ms. */
+model_status model_step(model *m, int count, char *why, size_t size) {
+    return advance_held(m, 0.0, count, why, size);
+}
+
+/* RoboticFish.advance_partial: CompiledSwimmer.integrate(duration), i.e. fish_integrate; the
+ * fish is continuous, so the ticks inside the step do not matter. */
+model_status model_step_partial(model *m, int ticks, double duration, char *why, size_t size) {
+    (void)ticks;
+    return advance_held(m, duration, 0, why, size);
 }

@@ -162,6 +162,13 @@ cpg_complex cpg_coupling(const cpg_graph *graph, int i, double phase_i, const cp
 }
 
 /* -- oscillators ----------------------------------------------------------------------------------- */
+/* CpgSlave.advance_partial: a sampled-data controller runs the ticks that fall in the step and
+ * holds its outputs in between, whatever the step's duration. */
+model_status model_step_partial(model *m, int ticks, double duration, char *why, size_t size) {
+    (void)duration;
+    return ticks > 0 ? model_step(m, ticks, why, size) : MODEL_OK;
+}
+
 void cpg_clock(cpg_oscillators *osc, int count) {
     osc->steps += count;
     osc->time = (double)osc->steps * MODEL_BASE_STEP;
