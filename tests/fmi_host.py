@@ -94,8 +94,7 @@ class Instance:
             self.set(name, value)
             if self.initialized:
                 with pytest.raises(FMICallException, match="discard"):
-                    self.step()
-                self.time -= 0.01  # that step did not happen
+                    self.step()  # refused: the host's time stays where it was
         errors = [text for status, text in self.messages[logged:] if status == Fmi2Status.Error]
         assert errors, f"{name} = {value!r} was not refused with a logged error"
         return errors[0]

@@ -39,7 +39,8 @@ class RoboticFish(CheckedSlave):
 
     Each 10 ms base step integrates the multi-body hydrodynamics with 4 RK4 sub-steps of 2.5 ms,
     the commands held; a communication step that is not a whole multiple of 10 ms integrates to
-    its end in whole 2.5 ms sub-steps and a last, shorter one (:func:`fish.model.integrate`). Commands beyond the servo limits (``servo.angle_limit`` per joint, then
+    its end in whole 2.5 ms sub-steps and a last, shorter one (:func:`fish.model.integrate`).
+    Commands beyond the servo limits (``servo.angle_limit`` per joint, then
     ``servo.summed_angle_limit`` on their sum, by scaling all four) are clamped, and the first
     clamping is logged as a warning; NaN or infinite commands are refused. tau and power are
     those at the end of the step under the command held during it. Parameters are ``fixed``:

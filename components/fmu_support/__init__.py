@@ -18,10 +18,11 @@ fmi2Discard arrives either way.
 
 It also completes the model description pythonfmu writes: units, minimum and maximum on each
 Real (pythonfmu's ``Real`` takes only a start value; a Real without a unit is dimensionless and
-declares ``1``), every start, minimum and maximum written as Python's ``repr`` (the shortest text
-that reads back to the same float; pythonfmu's 16 digits need not), UnitDefinitions with each unit's BaseUnit (its SI exponents, so that hosts can
-convert), and ``ModelStructure/InitialUnknowns``, which pythonfmu 0.7.0 leaves out and ``fmpy
-validate`` requires.
+declares ``1``), every start, minimum and maximum written as Python's ``repr`` (the shortest
+text that reads back to the same float; pythonfmu's 16 digits need not), UnitDefinitions with
+each unit's BaseUnit (its SI exponents, so that hosts can convert), and
+``ModelStructure/InitialUnknowns``, which pythonfmu 0.7.0 leaves out and ``fmpy validate``
+requires.
 
 This package is shipped inside each FMU as a project file; the model packages stay free of FMI.
 """

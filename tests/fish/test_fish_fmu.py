@@ -169,14 +169,16 @@ def test_invalid_parameters_are_refused_by_name_and_value(fmu_path):
     fish.close()
 
 
-def test_a_step_that_is_not_a_multiple_of_10_ms_is_refused(fish):
+@pytest.mark.parametrize("size", [0.0, -0.015, math.nan])
+def test_a_step_that_is_not_positive_and_finite_is_refused(fish, size):
     command(fish, GAIT(0.0))
     before = fish.get(*OUTPUTS)
     with pytest.raises(FMICallException) as caught:
-        fish.slave.doStep(0.0, 0.015)
+        fish.slave.doStep(0.0, size)
     assert caught.value.status == (fmi2Error if fish.native else fmi2Discard)
     assert fish.get(*OUTPUTS) == before
-    assert "communication step 0.015 s" in errors(fish)
+    assert f"communication step {size!r} s at t = 0.0 s is not a positive, finite duration" in errors(fish)
+    fish.step(0.015)  # one and a half base steps: taken
     fish.step(0.02)  # two base steps in one call
     assert fish.get("x") != before[:1]
 

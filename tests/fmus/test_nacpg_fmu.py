@@ -91,8 +91,8 @@ def test_model_description_declares_units_ranges_and_the_10ms_step(flavour_dir):
     variables = {v.name: v for v in instance.description.modelVariables}
     assert instance.description.defaultExperiment.stepSize == "0.01" or \
         float(instance.description.defaultExperiment.stepSize) == 0.01
-    assert (variables["omega"].unit, variables["omega"].max) == ("rad/s", "50")
-    assert (variables["A_1"].unit, variables["theta_4"].unit, variables["h_a_2"].min) == ("rad", "rad", "-1")
+    assert (variables["omega"].unit, variables["omega"].max) == ("rad/s", "50.0")
+    assert (variables["A_1"].unit, variables["theta_4"].unit, variables["h_a_2"].min) == ("rad", "rad", "-1.0")
     assert [v.name for v in instance.description.modelVariables if v.causality == "input"] == [
         "omega", *[f"A_{k}" for k in JOINTS], *[f"b_{k}" for k in JOINTS], *[f"h_a_{k}" for k in JOINTS],
         "dphi_1", "dphi_2", "dphi_3"]
