@@ -145,7 +145,7 @@ _FMI3_COSIMULATION = (("needsExecutionTool", "false"), ("canBeInstantiatedOnlyOn
                       ("providesIntermediateUpdate", "false"), ("mightReturnEarlyFromDoStep", "false"),
                       ("canReturnEarlyAfterIntermediateUpdate", "false"), ("hasEventMode", "false"),
                       ("providesEvaluateDiscreteStates", "false"))
-"""What fmi3_wrapper.c provides: FMU state, any whole multiple of the base step, nothing else."""
+"""What fmi3_wrapper.c provides: FMU state, any positive communication step, nothing else."""
 _FMI3_ROOT = ("modelName", "description", "author", "version", "copyright", "license", "generationDateAndTime",
               "variableNamingConvention")
 """The attributes of the model description that FMI 3.0 keeps as they are."""

@@ -409,10 +409,11 @@ static double tick_time(const fmu_instance *self, long long tick) {
 }
 
 /* How many ticks not yet run fall in a step of `size` from the instance's time: those k with
- * tick_time(k) <= time + size + TIME_TOLERANCE, counted from the tick index, not summed. */
-static long long ticks_due(const fmu_instance *self, double size) {
-    double last = floor((self->time + size + TIME_TOLERANCE - self->start_time) / MODEL_BASE_STEP);
-    return last > (double)self->steps ? (long long)last - self->steps : 0;
+ * tick_time(k) <= time + size + TIME_TOLERANCE, from the tick index, not summed (a double: a
+ * huge step's count may not fit an integer). */
+static double ticks_due(const fmu_instance *self, double size) {
+    const double last = floor((self->time + size + TIME_TOLERANCE - self->start_time) / MODEL_BASE_STEP);
+    return last > (double)self->steps ? last - (double)self->steps : 0.0;
 }
 
 /* Log a model's refusal (FMU_DISCARD) or warning (the call is OK, see model.h). */
@@ -464,8 +465,9 @@ fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, d
         return fmu_refuse(self, function, "currentCommunicationPoint = %s s, but the instance is at t = %s s; the "
                           "step is refused", at, time);
     }
-    const long long count = base_steps_in(size), due = ticks_due(self, size), before = self->steps;
-    const int whole = count > 0 && count == due;
+    const long long count = base_steps_in(size), before = self->steps;
+    const double due = ticks_due(self, size);
+    const int whole = count > 0 && (double)count == due;
     if (!whole && due > INT_MAX) {
         char step[40];
         format_real(size, step, sizeof step);

@@ -66,6 +66,10 @@ TIME_TOLERANCE = 1e-3
 the step): far below a step, far above rounding; fmu_core.c's TIME_TOLERANCE."""
 
 
+MAX_PARTIAL_TICKS = 2**31 - 1
+"""The most ticks a step that is not a whole multiple may hold (the C models count them in an int)."""
+
+
 def steps_in(step_size: float, base_step: float) -> int | None:
     """How many base steps make ``step_size``; ``None`` unless it is a whole, positive multiple."""
     if not (math.isfinite(step_size) and step_size > 0.0):
@@ -195,6 +199,11 @@ class CheckedSlave(Fmi2Slave):
             return self._refuse_step(current_time, step_size)
         count = 1 if step_size == self.base_step else steps_in(step_size, self.base_step)
         due = max(0, math.floor((self.time + step_size + tolerance - self.start_time) / self.base_step) - self.ticks)
+        if count != due and due > MAX_PARTIAL_TICKS:
+            self.log(f"communication step {step_size!r} s holds more than {MAX_PARTIAL_TICKS} base steps and is not "
+                     f"a whole multiple of the {self.base_step:g} s base step; the step is refused",
+                     status=Fmi2Status.error)
+            return False
         try:
             done = self.advance(count) if count == due else self.advance_partial(due, step_size)
         except Exception:  # noqa: BLE001 - an exception here would reach pythonfmu

@@ -166,6 +166,33 @@ def test_kernel_step_equals_the_reference_step():
         assert np.array(compiled.output[:]) == pytest.approx(reference.output, rel=1e-11, abs=1e-12)
 
 
+@pytest.mark.parametrize("duration, expected", [
+    (0.01, [0.0025] * 4), (0.015, [0.0025] * 6), (0.001, [0.001]), (1e-12, [1e-12]),
+    (0.0065, [0.0025, 0.0025, 0.0065 - 0.005]), (0.0025 * (1 - 1e-12), [0.0025])])
+def test_a_duration_is_whole_substeps_then_one_shortened(duration, expected):
+    assert model.substeps(duration, 0.0025) == pytest.approx(expected, rel=1e-15, abs=0.0)
+    assert math.fsum(model.substeps(duration, 0.0025)) == pytest.approx(duration, rel=1e-11)
+
+
+@given(duration=st.floats(min_value=1e-12, max_value=0.05))
+@settings(max_examples=20)
+def test_kernel_integrate_equals_the_reference_and_a_whole_step_equals_advance(duration):
+    compiled, reference, whole = make_swimmer(DEFAULT), ReferenceSwimmer(DEFAULT), make_swimmer(DEFAULT)
+    state, command = next(random_states(1, seed=2))
+    for swimmer in (compiled, reference, whole):
+        swimmer.reset(state)
+        swimmer.command[:] = command
+    compiled.integrate(duration)
+    reference.integrate(duration)
+    assert compiled.state == pytest.approx(reference.state, rel=1e-12, abs=1e-12)
+    assert np.array(compiled.output[:]) == pytest.approx(reference.output, rel=1e-11, abs=1e-12)
+    compiled.reset(state)
+    compiled.command[:] = command
+    compiled.integrate(0.02)
+    whole.advance(2)  # the same sub-steps, bit for bit
+    assert compiled.state.tolist() == whole.state.tolist() and compiled.output[:] == whole.output[:]
+
+
 def test_kernel_is_cached_by_source_hash(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     first = kernel.locate_kernel()

@@ -15,7 +15,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
-from fmi_host import Instance, Instance3
+from fmi_host import FMICallException, Instance, Instance3
 from fmpy import extract, simulate_fmu
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -305,3 +305,18 @@ def test_any_sequence_of_steps_keeps_the_tick_count_and_native_equals_python(fmu
     for instance in instances:
         assert not [text for status, text in instance.messages if status >= Fmi2Status.Error]
         instance.close()
+
+
+@pytest.mark.parametrize("flavour", FLAVOURS)
+def test_a_step_of_more_ticks_than_an_int_holds_is_refused_unless_a_whole_multiple(fmu_dir, folders, flavour):
+    instance = open_instance(fmu_dir, folders, flavour, "NACPG")
+    before = instance.get(*outputs_of(instance))
+    with pytest.raises(FMICallException, match="status 3" if instance.native else "discard"):
+        instance.slave.doStep(0.0, 3e7 + 0.005)  # 3e9 ticks
+    errors = [text for status, text in instance.messages if status >= Fmi2Status.Error]
+    assert len(errors) == 1 and errors[0].endswith(
+        "communication step 30000000.005 s holds more than 2147483647 base steps and is not a whole multiple of the "
+        "0.01 s base step; the step is refused"), errors
+    assert instance.get(*outputs_of(instance)) == before
+    instance.step(0.015)  # the instance goes on
+    instance.close()
