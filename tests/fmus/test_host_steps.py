@@ -309,14 +309,17 @@ def test_any_sequence_of_steps_keeps_the_tick_count_and_native_equals_python(fmu
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_a_step_of_more_ticks_than_an_int_holds_is_refused_unless_a_whole_multiple(fmu_dir, folders, flavour):
+    """From t = 2 ms, a step of 3e7 s + 6 ms holds 3e9 ticks and ends 8 ms after the last."""
     instance = open_instance(fmu_dir, folders, flavour, "NACPG")
+    instance.step(0.002)
     before = instance.get(*outputs_of(instance))
     with pytest.raises(FMICallException, match="status 3" if instance.native else "discard"):
-        instance.slave.doStep(0.0, 3e7 + 0.005)  # 3e9 ticks
+        instance.slave.doStep(instance.time, 3e7 + 0.006)
     errors = [text for status, text in instance.messages if status >= Fmi2Status.Error]
     assert len(errors) == 1 and errors[0].endswith(
-        "communication step 30000000.005 s holds more than 2147483647 base steps and is not a whole multiple of the "
+        "communication step 30000000.006 s holds more than 2147483647 base steps and is not a whole multiple of the "
         "0.01 s base step; the step is refused"), errors
     assert instance.get(*outputs_of(instance)) == before
-    instance.step(0.015)  # the instance goes on
+    instance.step(0.018)  # the instance goes on, and ticks at 20 ms
+    assert instance.get(*outputs_of(instance)) != before
     instance.close()
