@@ -235,6 +235,18 @@ def test_fmpy_simulate_fmu_runs_every_fmu_alone(fmu_dir, flavour, name, options)
         assert len(result) == 2001
 
 
+@pytest.mark.parametrize("flavour", FLAVOURS)
+@pytest.mark.parametrize("name", NAMES)
+def test_every_fmu_declares_variable_steps_and_keeps_its_10ms_experiment(fmu_dir, flavour, name):
+    with zipfile.ZipFile(fmu_path(fmu_dir, flavour, name)) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    cosim = root.find("CoSimulation")
+    assert cosim.get("canHandleVariableCommunicationStepSize") == "true"
+    assert float(root.find("DefaultExperiment").get("stepSize")) == float(BASE)
+    if flavour == "fmi3":
+        assert float(cosim.get("fixedInternalStepSize")) == float(BASE)
+
+
 def declared_reals(fmu: Path) -> list[ElementTree.Element]:
     """The Float64 (FMI 3.0) or Real (FMI 2.0) elements of ``fmu``'s model description, each
     with its variable's name in ``name``."""
