@@ -335,3 +335,26 @@ def test_a_step_of_more_ticks_than_an_int_holds_is_refused_unless_a_whole_multip
     instance.step(0.018)  # the instance goes on, and ticks at 20 ms
     assert instance.get(*outputs_of(instance)) != before
     instance.close()
+
+
+@pytest.mark.parametrize("flavour", FLAVOURS)
+@pytest.mark.parametrize("name", ("NACPG", "RoboticFish"))
+def test_a_state_saved_between_ticks_restores_the_time_and_the_tick_count(fmu_dir, folders, flavour, name):
+    """Saved at t = 5 ms, between two ticks: restored, the same steps give the same outputs."""
+    instance = open_instance(fmu_dir, folders, flavour, name, start={DRIVEN[name]: 0.3})
+    names, (save, restore) = outputs_of(instance), (getattr(instance.slave, call) for call in instance.STATE_CALLS[::3])
+    instance.step(0.005)
+    saved, saved_at = save(), instance.time
+
+    def go_on() -> list[list[float]]:
+        rows = []
+        for size in (0.01, 0.0035, 0.0215):
+            instance.step(size)
+            rows.append(instance.get(*names))
+        return rows
+
+    first = go_on()
+    restore(saved)
+    instance.time = saved_at
+    assert go_on() == first
+    instance.close()
