@@ -91,8 +91,8 @@ def test_model_description_declares_units_ranges_and_the_10ms_step(flavour_dir):
     variables = {v.name: v for v in instance.description.modelVariables}
     assert instance.description.defaultExperiment.stepSize == "0.01" or \
         float(instance.description.defaultExperiment.stepSize) == 0.01
-    assert (variables["omega"].unit, variables["omega"].max) == ("rad/s", "50")
-    assert (variables["A_1"].unit, variables["theta_4"].unit, variables["h_a_2"].min) == ("rad", "rad", "-1")
+    assert (variables["omega"].unit, variables["omega"].max) == ("rad/s", "50.0")
+    assert (variables["A_1"].unit, variables["theta_4"].unit, variables["h_a_2"].min) == ("rad", "rad", "-1.0")
     assert [v.name for v in instance.description.modelVariables if v.causality == "input"] == [
         "omega", *[f"A_{k}" for k in JOINTS], *[f"b_{k}" for k in JOINTS], *[f"h_a_{k}" for k in JOINTS],
         "dphi_1", "dphi_2", "dphi_3"]
@@ -178,15 +178,17 @@ def test_bad_value_is_refused_by_name_logged_and_changes_nothing(flavour_dir, na
 
 
 @pytest.mark.parametrize("logging_on", [True, False])
-def test_step_that_is_not_a_multiple_of_10ms_is_refused(flavour_dir, logging_on):
+@pytest.mark.parametrize("size", [0.0, -0.01, math.nan, math.inf])
+def test_a_step_that_is_not_positive_and_finite_is_refused(flavour_dir, logging_on, size):
     instance = Instance(flavour_dir / "NACPG.fmu", START, logging_on=logging_on)
     instance.step()
     before = instance.get(*OUTPUTS)
     with pytest.raises(FMICallException, match="status 3" if instance.native else "discard"):
-        instance.slave.doStep(0.01, 0.015)
+        instance.slave.doStep(0.01, size)
     assert instance.get(*OUTPUTS) == before
     if logging_on or instance.native:  # a native FMU logs its errors even with logging off
-        assert any("0.015 s" in text and "not a whole multiple" in text for _, text in instance.messages)
+        assert any(f"communication step {size!r} s at t = 0.01 s is not a positive, finite duration" in text
+                   for _, text in instance.messages), instance.messages
     else:
         assert instance.messages == []
     instance.step(0.02)  # a good step still works
