@@ -30,6 +30,12 @@ model_status model_set_real(model *m, unsigned int vr, double value, int running
 
 double model_get_real(const model *m, unsigned int vr) { return vr < VARIABLE_COUNT ? m->value[vr] : 0.0; }
 
+/* Nothing beyond the Reals, which the wrapper checks. */
+model_status model_check(const model *m, char *why, size_t size) {
+    (void)m, (void)why, (void)size;
+    return MODEL_OK;
+}
+
 model_status model_initialize(model *m, char *why, size_t size) {
     (void)m, (void)why, (void)size;
     return MODEL_OK;

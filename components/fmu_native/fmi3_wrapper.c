@@ -50,7 +50,7 @@ static int flag_at(const void *values, size_t i) { return ((const fmi3Boolean *)
 
 /* Whether a call's nValues fits its nValueReferences: every variable is a scalar. */
 static int scalars(const fmu_instance *self, const char *function, size_t nValueReferences, size_t nValues) {
-    if (!self) return 0;
+    if (!fmu_checked_call(self, function, NULL, 0)) return 0;
     if (nValues == nValueReferences) return 1;
     fmu_refuse(self, function, "nValues = %zu for %zu value references; every variable of %s is a scalar", nValues,
                nValueReferences, MODEL_IDENTIFIER);

@@ -20,6 +20,8 @@ static const char *const LOG_CATEGORIES[] = {"logAll", "logStatusWarning", "logS
 #define LOG_CATEGORY_COUNT (sizeof LOG_CATEGORIES / sizeof LOG_CATEGORIES[0])
 #define MESSAGE_SIZE 1024 /* a model writes its reason into a buffer of this size (not zeroed: hot path) */
 #define STATE_MAGIC 0x4e434653u /* "NCFS" */
+#define INSTANCE_MAGIC 0x4e434649u /* "NCFI": fmu_instance.magic of a live instance */
+#define MAX_STEPS (1LL << 53) /* a state's step count: exact as a double, far beyond any run */
 #define TIME_TOLERANCE (1e-3 * MODEL_BASE_STEP)
 /* How far a host's communication point may stray from the instance's time (float sums of the
  * step): far below a step, far above rounding. */
@@ -61,13 +63,16 @@ fmu_status fmu_refuse(const fmu_instance *self, const char *function, const char
     return FMU_ERROR;
 }
 
+/* Whether `self` is an instance that fmu_free has not released. */
+static int is_instance(const fmu_instance *self) { return self && self->magic == INSTANCE_MAGIC; }
+
 fmu_status fmu_unsupported(const fmu_instance *self, const char *function, const char *capability) {
-    if (!self) return FMU_ERROR;
+    if (!is_instance(self)) return FMU_ERROR;
     return fmu_refuse(self, function, "not supported (the model description declares %s)", capability);
 }
 
 int fmu_checked_call(const fmu_instance *self, const char *function, const void *array, size_t count) {
-    if (!self) return 0;
+    if (!is_instance(self)) return 0;
     if (count > 0 && !array) {
         fmu_refuse(self, function, "%zu values but a null array", count);
         return 0;
@@ -141,6 +146,7 @@ fmu_instance *fmu_instantiate(const fmu_api *api, const void *host, const char *
         api->release(host, self);
         return NULL;
     }
+    self->magic = INSTANCE_MAGIC;
     memcpy(self->host, host, api->host_size);
     strcpy(self->name, name);
     self->logging_on = logging_on;
@@ -150,7 +156,8 @@ fmu_instance *fmu_instantiate(const fmu_api *api, const void *host, const char *
 }
 
 void fmu_free(fmu_instance *self) {
-    if (!self) return;
+    if (!is_instance(self)) return;
+    self->magic = 0; /* a second free, or a call after this one, finds no instance */
     const fmu_api *api = self->api;
     void *host = self->host;
     api->release(host, self->model);
@@ -175,7 +182,7 @@ fmu_status fmu_set_debug_logging(fmu_instance *self, const char *function, int l
 }
 
 static int in_phase(const fmu_instance *self, const char *function, fmu_phase expected) {
-    if (!self) return 0;
+    if (!is_instance(self)) return 0;
     if (self->phase == expected) return 1;
     fmu_refuse(self, function, "called in %s; it belongs in %s", self->api->phase_names[self->phase],
                self->api->phase_names[expected]);
@@ -210,7 +217,7 @@ fmu_status fmu_exit_initialization(fmu_instance *self, const char *function) {
 }
 
 fmu_status fmu_terminate(fmu_instance *self, const char *function) {
-    if (!self) return FMU_ERROR;
+    if (!is_instance(self)) return FMU_ERROR;
     if (self->phase != PHASE_STEP_COMPLETE && self->phase != PHASE_INITIALIZATION)
         return fmu_refuse(self, function, "called in %s", self->api->phase_names[self->phase]);
     self->phase = PHASE_TERMINATED;
@@ -218,7 +225,7 @@ fmu_status fmu_terminate(fmu_instance *self, const char *function) {
 }
 
 fmu_status fmu_reset(fmu_instance *self) {
-    if (!self) return FMU_ERROR;
+    if (!is_instance(self)) return FMU_ERROR;
     start_over(self);
     return FMU_OK;
 }
@@ -448,8 +455,62 @@ static void save(const fmu_instance *self, state_header *state) {
 /* Whether `state` was saved by this FMU (same build, same model layout). */
 static int is_our_state(const state_header *state) {
     return state->magic == STATE_MAGIC && state->model_bytes == model_size() &&
-           strncmp(state->guid, MODEL_GUID, sizeof state->guid) == 0 && state->phase >= PHASE_INSTANTIATED &&
-           state->phase <= PHASE_TERMINATED;
+           strncmp(state->guid, MODEL_GUID, sizeof state->guid) == 0;
+}
+
+/* Why the header of a state of this FMU is not one fmu_get_state saves, or NULL. */
+static const char *header_problem(const state_header *state, char *why, size_t size) {
+    char shown[40];
+    if (!(state->phase >= PHASE_INSTANTIATED && state->phase <= PHASE_TERMINATED))
+        snprintf(why, size, "phase = %d is not a phase", (int)state->phase);
+    else if (!isfinite(state->start_time)) {
+        format_real(state->start_time, shown, sizeof shown);
+        snprintf(why, size, "startTime = %s is not a finite time", shown);
+    } else if (state->steps < 0 || state->steps > MAX_STEPS)
+        snprintf(why, size, "steps = %lld is not a step count in [0, 2**53]", state->steps);
+    else if (state->steps > 0 && state->phase != PHASE_STEP_COMPLETE && state->phase != PHASE_TERMINATED)
+        snprintf(why, size, "steps = %lld before initialization has ended", state->steps);
+    else return NULL;
+    return why;
+}
+
+/* Why `candidate`'s Float64 variables are not values a set call would accept (finite, in the
+ * declared min/max; the independent variable is the instance's), or NULL. */
+static const char *value_problem(const model *candidate, char *why, size_t size) {
+    for (unsigned int i = 0; i < VARIABLE_COUNT; ++i) {
+        const variable_info *variable = &MODEL_VARIABLES[i];
+        if (variable->type != TYPE_FLOAT64 || variable->causality == CAUSALITY_INDEPENDENT) continue;
+        const double value = model_get_real(candidate, variable->vr);
+        char bound[MESSAGE_SIZE / 2], shown[40];
+        if (!isfinite(value)) snprintf(bound, sizeof bound, "not finite");
+        else if (variable->has_min && value < variable->min) bound_message(bound, sizeof bound, ">=", variable);
+        else if (variable->has_max && value > variable->max) bound_message(bound, sizeof bound, "<=", variable);
+        else continue;
+        format_real(value, shown, sizeof shown);
+        snprintf(why, size, "%s = %s: %s", variable->name, shown, bound);
+        return why;
+    }
+    return NULL;
+}
+
+/* Whether `state` (its header) with `model_bytes` (the model after it, which may be anywhere in
+ * memory) is a state this FMU could have saved; refused with a log line if not. The candidate
+ * model is checked in the instance's backup, which no call keeps anything in. */
+static int acceptable_state(fmu_instance *self, const char *function, const state_header *state,
+                            const void *model_bytes) {
+    char why[MESSAGE_SIZE];
+    const char *problem = NULL;
+    why[0] = '\0';
+    if (!is_our_state(state)) {
+        fmu_refuse(self, function, "the state was not saved by this FMU");
+        return 0;
+    }
+    memcpy(self->backup, model_bytes, model_size());
+    problem = header_problem(state, why, sizeof why);
+    if (!problem) problem = value_problem(self->backup, why, sizeof why);
+    if (!problem && model_check(self->backup, why, sizeof why) == MODEL_OK) return 1;
+    fmu_refuse(self, function, "the state is refused, nothing changed: %s", problem ? problem : why);
+    return 0;
 }
 
 fmu_status fmu_get_state(fmu_instance *self, const char *function, void **state) {
@@ -464,7 +525,7 @@ fmu_status fmu_get_state(fmu_instance *self, const char *function, void **state)
 fmu_status fmu_set_state(fmu_instance *self, const char *function, const void *state) {
     const state_header *saved = state;
     if (!fmu_checked_call(self, function, state, 1)) return FMU_ERROR;
-    if (!is_our_state(saved)) return fmu_refuse(self, function, "the state was not saved by this FMU");
+    if (!acceptable_state(self, function, saved, saved + 1)) return FMU_ERROR;
     self->phase = saved->phase;
     self->start_time = saved->start_time;
     self->steps = saved->steps;
@@ -502,6 +563,7 @@ fmu_status fmu_deserialize_state(fmu_instance *self, const char *function, const
         return fmu_refuse(self, function, "%zu bytes given; a state of this FMU has %zu", size, state_size());
     memcpy(&header, bytes, sizeof header);
     if (!is_our_state(&header)) return fmu_refuse(self, function, "the bytes are not a state saved by this FMU");
+    if (!acceptable_state(self, function, &header, (const unsigned char *)bytes + sizeof header)) return FMU_ERROR;
     void *copy = *state ? *state : self->api->allocate(self->host, state_size());
     if (!copy) return fmu_refuse(self, function, "out of memory");
     memcpy(copy, bytes, size);

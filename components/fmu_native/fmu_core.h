@@ -14,7 +14,13 @@
  *     is not a whole multiple of the base step, or a communication point that is not the
  *     instance's time, is refused;
  *   - FMU state: struct model is plain data, so a saved state is a byte copy (get/set, and
- *     serialization, which is the same bytes behind a header).
+ *     serialization, which is the same bytes behind a header). A state handed back (set, or
+ *     deserialize) is checked as a set call is before it is accepted: its header (this build,
+ *     a phase, a finite start time, a step count on the grid), every Float64 variable's value
+ *     (finite, declared min/max) and model_check; a refused state is an error naming the field
+ *     and the value, and the instance stays as it was;
+ *   - a freed instance: fmu_free clears the instance's magic before releasing it, so that a
+ *     second free or a call on it is refused, as long as the host has not reused that memory.
  * Errors and warnings are always logged (a host that switched logging off still hears why a
  * call failed); informational messages only with logging on. A wrapper adds only what its
  * version's API differs in: signatures, the host's callbacks, and the names its messages use.
@@ -46,6 +52,7 @@ typedef struct {
 } fmu_api;
 
 typedef struct {
+    unsigned int magic; /* set while the instance lives; cleared by fmu_free */
     const fmu_api *api;
     void *host;
     char *name;
@@ -66,6 +73,7 @@ fmu_instance *fmu_instantiate(const fmu_api *api, const void *host, const char *
 /* Log why `function` made no instance. */
 void fmu_refuse_instance(const fmu_api *api, const void *host, const char *function, const char *name,
                          const char *problem);
+/* Release the instance; NULL, or an instance already freed (see the magic above), is ignored. */
 void fmu_free(fmu_instance *self);
 
 /* Log at `status` (FMU_OK only with logging on). */
@@ -74,7 +82,7 @@ void fmu_log(const fmu_instance *self, fmu_status status, const char *format, ..
 fmu_status fmu_refuse(const fmu_instance *self, const char *function, const char *format, ...);
 /* FMU_ERROR for a function the model description does not offer; `capability` says where. */
 fmu_status fmu_unsupported(const fmu_instance *self, const char *function, const char *capability);
-/* Whether `self` is an instance and `array` holds `count` values (refused with a log line if not). */
+/* Whether `self` is a live instance and `array` holds `count` values (refused with a log line if not). */
 int fmu_checked_call(const fmu_instance *self, const char *function, const void *array, size_t count);
 
 fmu_status fmu_set_debug_logging(fmu_instance *self, const char *function, int logging_on, size_t count,

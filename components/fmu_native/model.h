@@ -10,7 +10,8 @@
  * when it refuses.
  *
  * Every function that can refuse writes a sentence into `why` (at most `size` bytes, including
- * the terminating 0), naming no variable: the wrapper prefixes the name and the value.
+ * the terminating 0), naming no variable: the wrapper prefixes the name and the value (model_check,
+ * which has no single variable, names its own).
  */
 #ifndef NACPG_COSIM_MODEL_H
 #define NACPG_COSIM_MODEL_H
@@ -52,6 +53,15 @@ model_status model_set_string(model *m, unsigned int vr, const char *value, int 
 double model_get_real(const model *m, unsigned int vr);
 int model_get_boolean(const model *m, unsigned int vr);
 const char *model_get_string(const model *m, unsigned int vr);
+
+/* Whether `m`, a model restored from an FMU state (fmi2SetFMUstate, fmi2DeSerializeFMUstate and
+ * FMI 3.0's), is one the setters and steps could have made: MODEL_OK, or MODEL_ERROR with `why`
+ * naming the field and its value. The wrapper has already found every Float64 variable finite
+ * and within its declared min/max (through model_get_real); this adds what only the model knows:
+ * enumerations, booleans 0/1, open intervals, rules between parameters, and the internal fields a
+ * step reads (indices, divisors, values derived from the parameters), so that no state it accepts
+ * can crash a getter or a step. It must not change `m`. */
+model_status model_check(const model *m, char *why, size_t size);
 
 /* Leave initialization: build the running model from the values set so far. MODEL_WARNING
  * (with `why`) is logged at warning level and the call returns OK: it tells the user something

@@ -318,6 +318,7 @@ static int limit_command(const double *command, double angle_limit, double summe
 /* -- the swimmer (fish.swimmer.CompiledSwimmer) ------------------------------------------------- */
 
 static const char KERNEL_FAILED[] = "the fish kernel failed (too many strip points or a singular mass matrix)";
+static const char NOT_FINITE[] = "the swimmer's state or outputs would not be finite"; /* only from a restored state */
 
 /* Swimmer.set_parameters + CompiledSwimmer.reset: layout and initial state of the parameters,
  * zero held command, outputs refreshed. Returns the kernel's status (0: fine). */
@@ -429,6 +430,48 @@ double model_get_real(const model *m, unsigned int vr) {
     return index >= 0 ? m->parameter[index] : 0.0;
 }
 
+/* Whether values[0..count-1] are all finite. */
+static int all_finite(const double *values, int count) {
+    for (int k = 0; k < count; ++k)
+        if (!isfinite(values[k])) return 0;
+    return 1;
+}
+
+/* The parameters' rules (rule_violation, cross_check) as the setters apply them, the layout that
+ * of the parameters (the kernel indexes arrays by it), a finite swimmer, a held command within
+ * the servo's angle limit, a 0/1 flag. */
+model_status model_check(const model *m, char *why, size_t size) {
+    double packed[PACKED_SIZE];
+    for (int i = 0; i < PARAMETER_COUNT; ++i) {
+        const char *reason = rule_violation(PARAMETERS[i].rule, m->parameter[i]);
+        if (reason) {
+            char value[40] = "nan";
+            if (isfinite(m->parameter[i])) format_repr(m->parameter[i], value, sizeof value);
+            for (unsigned int v = 0; v < VARIABLE_COUNT; ++v)
+                if (MODEL_VARIABLES[v].vr == PARAMETERS[i].vr) snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[v].name, value, reason);
+            return MODEL_ERROR;
+        }
+    }
+    if (cross_check(m->parameter, -1, why, size)) return MODEL_ERROR;
+    build_layout(m->parameter, packed);
+    if (memcmp(packed, m->packed, sizeof packed) != 0) {
+        snprintf(why, size, "the body layout is not that of the parameters");
+        return MODEL_ERROR;
+    }
+    int held_inside = all_finite(m->held, FISH_JOINTS);
+    for (int k = 0; k < FISH_JOINTS; ++k) held_inside &= fabs(m->held[k]) <= m->parameter[SERVO_ANGLE_LIMIT];
+    if (!all_finite(m->state, FISH_STATE_SIZE) || !all_finite(m->output, FISH_OUTPUT_SIZE) ||
+        !all_finite(m->command, FISH_JOINTS) || !held_inside) {
+        snprintf(why, size, "the swimmer's state, outputs or held command are not finite or not within the servo limit");
+        return MODEL_ERROR;
+    }
+    if (m->clamping_logged != 0 && m->clamping_logged != 1) {
+        snprintf(why, size, "clamping_logged = %d is not a Boolean (0 or 1)", m->clamping_logged);
+        return MODEL_ERROR;
+    }
+    return MODEL_OK;
+}
+
 /* RoboticFish._apply_commands' end: keep the held command and the new outputs; the first clamping
  * is a warning (logged once). */
 static model_status hold(model *m, const double *held, const double *output, int clamped, char *why, size_t size) {
@@ -452,6 +495,10 @@ model_status model_initialize(model *m, char *why, size_t size) {
         snprintf(why, size, "%s", KERNEL_FAILED);
         return MODEL_ERROR;
     }
+    if (!all_finite(output, FISH_OUTPUT_SIZE)) {
+        snprintf(why, size, "%s", NOT_FINITE);
+        return MODEL_ERROR;
+    }
     return hold(m, held, output, clamped, why, size);
 }
 
@@ -463,8 +510,9 @@ model_status model_step(model *m, int count, char *why, size_t size) {
     int clamped = limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT],
                                 held);
     memcpy(state, m->state, sizeof state);
-    if (fish_advance(m->packed, state, held, MODEL_BASE_STEP / SUBSTEPS, count, SUBSTEPS, output) != 0) {
-        snprintf(why, size, "%s; the step is refused", KERNEL_FAILED);
+    const int failed = fish_advance(m->packed, state, held, MODEL_BASE_STEP / SUBSTEPS, count, SUBSTEPS, output);
+    if (failed || !all_finite(state, FISH_STATE_SIZE) || !all_finite(output, FISH_OUTPUT_SIZE)) {
+        snprintf(why, size, "%s; the step is refused", failed ? KERNEL_FAILED : NOT_FINITE);
         return MODEL_DISCARD;
     }
     memcpy(m->state, state, sizeof state);

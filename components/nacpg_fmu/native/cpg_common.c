@@ -256,3 +256,70 @@ cpg_stored cpg_store(double value[], int (*find)(unsigned int vr, cpg_slot *slot
 void cpg_lag_phases(const double value[], double phases[CPG_JOINTS]) {
     cpg_phases_from_lags(&value[CPG_V_DPHI], phases);
 }
+
+/* -- checks of a restored state -------------------------------------------------------------------- */
+int cpg_all_finite(const double *values, int count) {
+    for (int k = 0; k < count; k++) {
+        if (!isfinite(values[k])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+int cpg_check_values(const double value[], int (*find)(unsigned int vr, cpg_slot *slot), char *why, size_t size) {
+    char reason[200];
+    cpg_slot s;
+    for (unsigned int i = 0; i < VARIABLE_COUNT; i++) {
+        const variable_info *variable = &MODEL_VARIABLES[i];
+        if (find(variable->vr, &s) && cpg_problem(s.range, value[s.index], reason, sizeof reason)) {
+            snprintf(why, size, "%s = %.17g %s", variable->name, value[s.index], reason);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Whether two graphs have the same edges and pairs (compared field by field: no padding). */
+static int same_graph(const cpg_graph *a, const cpg_graph *b) {
+    if (a->pair_count != b->pair_count) {
+        return 0;
+    }
+    for (int i = 0; i < CPG_JOINTS; i++) {
+        const cpg_neighbours *n = &a->neighbours[i], *m = &b->neighbours[i];
+        if (n->count != m->count) {
+            return 0;
+        }
+        for (int k = 0; k < n->count; k++) {
+            if (n->j[k] != m->j[k] || n->weight[k] != m->weight[k]) {
+                return 0;
+            }
+        }
+    }
+    for (int k = 0; k < a->pair_count; k++) {
+        const cpg_pair *p = &a->pairs[k], *q = &b->pairs[k];
+        if (p->i != q->i || p->j != q->j || p->w_ij != q->w_ij || p->w_ji != q->w_ji) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+int cpg_check_oscillators(const cpg_oscillators *osc, int fully_connected, double weight, char *why, size_t size) {
+    cpg_graph expected;
+    cpg_graph_build(&expected, fully_connected, weight);
+    if (!same_graph(&osc->graph, &expected)) {
+        snprintf(why, size, "the coupling graph is not the %s of h = %.17g", fully_connected ? "fully_connected" : "chain",
+                 weight);
+    } else if (!cpg_all_finite(osc->x, CPG_JOINTS) || !cpg_all_finite(osc->y, CPG_JOINTS) ||
+               !cpg_all_finite(osc->theta, CPG_JOINTS)) {
+        snprintf(why, size, "the oscillator state (x, y, theta) is not finite");
+    } else if (osc->steps < 0 || (long long)osc->steps > (1LL << 53) ||
+               osc->time != (double)osc->steps * MODEL_BASE_STEP) {
+        snprintf(why, size, "the oscillators' clock (steps = %ld, time = %.17g s) is not a step count", osc->steps,
+                 osc->time);
+    } else {
+        return 0;
+    }
+    return 1;
+}

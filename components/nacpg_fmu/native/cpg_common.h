@@ -136,4 +136,18 @@ cpg_stored cpg_store(double value[], int (*find)(unsigned int vr, cpg_slot *slot
 /* The lags dphi_1..dphi_3 as set phases (CoupledOscillators.set_lags; the lags stored are valid). */
 void cpg_lag_phases(const double value[], double phases[CPG_JOINTS]);
 
+/* -- checks of a restored state (model.h's model_check) ------------------------------------------- */
+
+/* Whether every value in values[0..count-1] is finite. */
+int cpg_all_finite(const double *values, int count);
+
+/* The setters' rule (cpg_problem) for every real input and parameter that `find` stores in
+ * value[]: 0, or 1 with "name = value reason" in `why`. */
+int cpg_check_values(const double value[], int (*find)(unsigned int vr, cpg_slot *slot), char *why, size_t size);
+
+/* Whether `osc` is what the oscillators' own code leaves: its graph that of cpg_graph_build with
+ * these arguments, a finite state and theta, a clock of a whole, non-negative step count. 0, or
+ * 1 with the field in `why`. */
+int cpg_check_oscillators(const cpg_oscillators *osc, int fully_connected, double weight, char *why, size_t size);
+
 #endif

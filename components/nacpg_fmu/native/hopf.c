@@ -105,6 +105,23 @@ double model_get_real(const model *m, unsigned int vr) {
     return value;
 }
 
+model_status model_check(const model *m, char *why, size_t size) {
+    double phase[CPG_JOINTS];
+    if (cpg_check_values(m->value, cpg_shared_slot, why, size) ||
+        cpg_check_oscillators(&m->osc, 0, m->value[CPG_V_H], why, size)) {
+        return MODEL_ERROR;
+    }
+    cpg_lag_phases(m->value, phase);
+    for (int i = 0; i < CPG_JOINTS; i++) {
+        if (m->omega[i] != m->value[CPG_V_OMEGA] || m->amplitude[i] != m->value[CPG_V_A + i] ||
+            m->phase[i] != phase[i]) {
+            snprintf(why, size, "oscillator %d's omega, amplitude or phase is not that of the set values", i + 1);
+            return MODEL_ERROR;
+        }
+    }
+    return MODEL_OK;
+}
+
 /* CpgSlave.exit_initialization_mode */
 model_status model_initialize(model *m, char *why, size_t size) {
     (void)why;

@@ -527,6 +527,64 @@ const char *model_get_string(const model *m, unsigned int vr) {
     return vr == VR_topology ? TOPOLOGIES[m->topology] : "";
 }
 
+/* Whether each transition is one shaping.Transition leaves: finite, with a non-negative duration
+ * and elapsed time (advance divides by the duration), and moving a flag. */
+static int transitions_valid(const model *m) {
+    for (int kind = 0; kind < SHAPED; kind++) {
+        for (int i = 0; i < CPG_JOINTS; i++) {
+            const transition *t = &m->shaped[kind][i];
+            const double fields[] = {t->value, t->speed, t->target, t->start, t->start_speed, t->duration,
+                                     t->elapsed};
+            if (!cpg_all_finite(fields, sizeof fields / sizeof fields[0]) || t->duration < 0.0 || t->elapsed < 0.0 ||
+                (m->moving[kind][i] != 0 && m->moving[kind][i] != 1)) {
+                return 0;
+            }
+        }
+    }
+    return 1;
+}
+
+/* Whether the per-oscillator values are those the setters leave: omega and the asymmetry as
+ * stored, zeta = 1 -+ h (never 0: eq. (3) divides by it), the rest finite. */
+static int oscillators_valid(const model *m) {
+    const double *finite[] = {m->cf, m->in_weight, m->rate_x, m->rate_y, m->radius, m->psi};
+    for (int k = 0; k < (int)(sizeof finite / sizeof finite[0]); k++) {
+        if (!cpg_all_finite(finite[k], CPG_JOINTS)) {
+            return 0;
+        }
+    }
+    for (int i = 0; i < CPG_JOINTS; i++) {
+        const double h = m->asymmetry[i];
+        if (m->omega[i] != m->value[CPG_V_OMEGA] || h != m->value[V_HA + i] ||
+            (m->zeta[i] != 1.0 - h && m->zeta[i] != 1.0 + h) || m->radius[i] < 0.0) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+model_status model_check(const model *m, char *why, size_t size) {
+    if (m->scheme != PRECISE && m->scheme != PAPER) {
+        snprintf(why, size, "scheme = %d is not 0 ('precise') or 1 ('paper')", m->scheme);
+    } else if (m->topology != CHAIN && m->topology != FULLY_CONNECTED) {
+        snprintf(why, size, "topology = %d is not 0 ('chain') or 1 ('fully_connected')", m->topology);
+    } else if (m->start_from_rest != 0 && m->start_from_rest != 1) {
+        snprintf(why, size, "start_from_rest = %d is not a Boolean (0 or 1)", m->start_from_rest);
+    } else if (cpg_check_values(m->value, real_slot, why, size) ||
+               cpg_check_oscillators(&m->osc, m->topology == FULLY_CONNECTED, m->value[CPG_V_H], why, size)) {
+        return MODEL_ERROR;
+    } else if (m->decay != exp(-2.0 * m->value[CPG_V_ALPHA] * MODEL_BASE_STEP)) {
+        snprintf(why, size, "decay = %.17g is not exp(-2 alpha dt) of alpha = %.17g", m->decay, m->value[CPG_V_ALPHA]);
+    } else if (!transitions_valid(m)) {
+        snprintf(why, size, "a shaped input's transition is not finite, not moving 0/1, or runs backwards");
+    } else if (!oscillators_valid(m)) {
+        snprintf(why, size, "an oscillator's omega, asymmetry, zeta or rates are not those of the set values");
+    } else {
+        return MODEL_OK;
+    }
+    return MODEL_ERROR;
+}
+
 /* CpgSlave.exit_initialization_mode */
 model_status model_initialize(model *m, char *why, size_t size) {
     (void)why;
@@ -537,8 +595,7 @@ model_status model_initialize(model *m, char *why, size_t size) {
 
 /* CpgSlave.advance: CoupledOscillators.step, then theta */
 model_status model_step(model *m, int count, char *why, size_t size) {
-    (void)why;
-    (void)size;
+    const model before = *m;
     for (int k = 0; k < count; k++) {
         if (m->scheme == PRECISE) {
             step_precise(m);
@@ -546,7 +603,14 @@ model_status model_step(model *m, int count, char *why, size_t size) {
             step_paper(m);
         }
     }
-    cpg_clock(&m->osc, count);
     read_theta(m);
+    if (!cpg_all_finite(m->osc.x, CPG_JOINTS) || !cpg_all_finite(m->osc.y, CPG_JOINTS) ||
+        !cpg_all_finite(m->osc.theta, CPG_JOINTS)) { /* as HopfCPG's: no inf or NaN reaches a connected FMU */
+        *m = before;
+        snprintf(why, size, "the NA-CPG diverges (its state would not be finite) in the step from t = %g s; it "
+                 "stays at its last finite state and the step is refused", m->osc.time);
+        return MODEL_DISCARD;
+    }
+    cpg_clock(&m->osc, count);
     return MODEL_OK;
 }
