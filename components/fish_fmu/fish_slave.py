@@ -93,7 +93,7 @@ class RoboticFish(CheckedSlave):
             raise ValueError(str(error)) from None
         self._params = params
 
-    def exit_initialization_mode(self):
+    def initialize(self) -> None:
         self._initialized = True
         self._apply_commands()
         self._swimmer.refresh()

@@ -10,7 +10,13 @@ built on :class:`CheckedSlave` (tests/fmus/test_nacpg_fmu.py refuses forty value
   refusals again and returns False (fmi2Discard) without stepping. The host gets its non-OK
   status there, and can set good values and step again;
 * a communication step that is not a whole multiple of :attr:`base_step` is refused the same way;
-* an unexpected error inside a step is logged with its traceback and refuses the step.
+* an unexpected error inside a step is logged with its traceback and refuses the step;
+* the call order is tracked as the native FMUs track it (:attr:`CheckedSlave.phase`): a step
+  outside step-complete mode (before initialization ends, after terminate) is refused with
+  fmi2Discard and a log line; a misplaced enter/exit initialization or terminate is logged at
+  fmi2Error and does nothing (pythonfmu returns fmi2OK for it: it cannot say otherwise);
+* setting an output, a value reference that is not a variable, or one of another type, is
+  refused as a refused value is, never as an exception (pythonfmu's own set_real would raise).
 
 pythonfmu forwards log messages only when the instance was created with logging on; the
 fmi2Discard arrives either way.
@@ -32,7 +38,7 @@ from collections.abc import Callable
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 BASE_UNITS = {"kg": {"kg": 1}, "m": {"m": 1}, "s": {"s": 1}, "rad": {"rad": 1},
@@ -58,6 +64,13 @@ def base_unit(unit: str) -> dict[str, int]:
     return {base: exponent for base, exponent in exponents.items() if exponent}
 
 
+INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED = (
+    "instantiated", "initialization mode", "step complete", "terminated")
+"""The phases of an instance, named as the native FMUs' FMI 2.0 messages name them."""
+SETTABLE = (Fmi2Causality.parameter, Fmi2Causality.input)
+"""The causalities a host may set (pythonfmu registers no setter for the others)."""
+
+
 def steps_in(step_size: float, base_step: float) -> int | None:
     """How many base steps make ``step_size``; ``None`` unless it is a whole, positive multiple."""
     if not (math.isfinite(step_size) and step_size > 0.0):
@@ -73,7 +86,8 @@ class CheckedSlave(Fmi2Slave):
 
     Subclasses register variables with :meth:`register_real`, giving a getter and an optional
     setter that raises ValueError (naming what is wrong) before it changes anything, and
-    implement :meth:`advance`, which runs a whole number of base steps.
+    implement :meth:`advance`, which runs a whole number of base steps, and :meth:`initialize`,
+    what leaving initialization mode does. The FMI calls that change the phase are this class's.
     """
 
     base_step: float = 0.01
@@ -85,6 +99,8 @@ class CheckedSlave(Fmi2Slave):
         """unit, min and max of each registered Real, by name."""
         self.refusals: list[str] = []
         """Values refused since the last step, reported and cleared by the next ``do_step``."""
+        self.phase = INSTANTIATED
+        """Where the instance is in the call order; a saved FMU state keeps it."""
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's model description, with units, ranges and InitialUnknowns added."""
@@ -158,7 +174,68 @@ class CheckedSlave(Fmi2Slave):
         self.log(message, status=Fmi2Status.error)
         self.refusals.append(message)
 
+    def _in_phase(self, function: str, *expected: str) -> bool:
+        """Whether the instance is in one of ``expected``; logs why ``function`` is refused if not."""
+        if self.phase in expected:
+            return True
+        self.log(f"{function}: called in {self.phase}; it belongs in {' or '.join(expected)}",
+                 status=Fmi2Status.error)
+        return False
+
+    def enter_initialization_mode(self) -> None:
+        if self._in_phase("fmi2EnterInitializationMode", INSTANTIATED):
+            self.phase = INITIALIZATION
+
+    def exit_initialization_mode(self) -> None:
+        if not self._in_phase("fmi2ExitInitializationMode", INITIALIZATION):
+            return
+        try:
+            self.initialize()
+        except Exception:  # noqa: BLE001 - an exception here would reach pythonfmu
+            self.log(f"fmi2ExitInitializationMode failed; the instance stays in initialization mode:\n"
+                     f"{traceback.format_exc()}", status=Fmi2Status.error)
+            return
+        self.phase = STEP_COMPLETE
+
+    def terminate(self) -> None:
+        if self._in_phase("fmi2Terminate", INITIALIZATION, STEP_COMPLETE):
+            self.phase = TERMINATED
+
+    def initialize(self) -> None:
+        """Build the running model from the values set so far (fmi2ExitInitializationMode)."""
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._set_values("fmi2SetReal", Real, vrs, values)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._set_values("fmi2SetInteger", Integer, vrs, values)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._set_values("fmi2SetBoolean", Boolean, vrs, values)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._set_values("fmi2SetString", String, vrs, values)
+
+    def _set_values(self, function: str, kind: type, vrs: list[int], values: list[Any]) -> None:
+        """pythonfmu's setters, with what they would raise refused instead (see :meth:`refuse`)."""
+        for vr, value in zip(vrs, values):
+            variable = self.vars.get(vr)
+            if variable is None or not isinstance(variable, kind):
+                found = "not a variable" if variable is None else f"{variable.name}, not a {kind.__name__}"
+                self.refuse(f"{function}: value reference {vr} is {found}")
+            elif variable.causality not in SETTABLE or variable.setter is None:
+                self.refuse(f"{function}: {variable.name} cannot be set: it is not an input or a parameter")
+            elif self.phase == TERMINATED:
+                self.refuse(f"{function}: {variable.name} cannot be set: the instance is terminated")
+            else:
+                try:
+                    variable.setter(value)
+                except Exception as error:  # noqa: BLE001 - nothing may escape to pythonfmu
+                    self.refuse(f"{variable.name} = {value!r} refused, nothing changed: {error}")
+
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if not self._in_phase("fmi2DoStep", STEP_COMPLETE):
+            return False
         count = 1 if step_size == self.base_step else steps_in(step_size, self.base_step)
         if count is None or self.refusals:
             return self._refuse_step(current_time, step_size, count)
@@ -195,7 +272,11 @@ class CheckedSlave(Fmi2Slave):
     # fmi2GetFMUstate / fmi2SetFMUstate (the FMUs are built with canGetAndSetFMUstate): pythonfmu
     # keeps what _get_fmu_state returns as the state and hands it back to _set_fmu_state.
     def _get_fmu_state(self) -> Any:
-        return self.snapshot()
+        return {"phase": self.phase, "slave": self.snapshot()}
 
     def _set_fmu_state(self, state: Any) -> None:
-        self.restore(state)
+        try:
+            self.restore(state["slave"])
+            self.phase = state["phase"]
+        except Exception:  # noqa: BLE001 - an exception here would reach pythonfmu
+            self.log(f"fmi2SetFMUstate failed:\n{traceback.format_exc()}", status=Fmi2Status.error)

@@ -144,7 +144,7 @@ class CpgSlave(CheckedSlave):
         self.model = self.make_model()
         self.theta = self.model.theta
 
-    def exit_initialization_mode(self) -> None:
+    def initialize(self) -> None:
         self.rebuild()
         self.running = True
 
