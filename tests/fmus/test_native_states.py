@@ -11,11 +11,16 @@ from __future__ import annotations
 
 import ctypes
 import math
+import shutil
 import struct
+import subprocess
+from pathlib import Path
 
+import fmpy
 import pytest
 from fmi_host import FMICallException, Instance, Instance3
 from fmpy import extract
+from test_native_hosts import MEMCHECK
 
 from nacpg_cosim.orchestration.errors import Fmi2Status
 
@@ -190,3 +195,39 @@ def test_a_crafted_state_handed_to_set_is_refused_too(fmu_dir, folders, version)
     assert "scheme = 9 is not 0" in instance.messages[logged][1]
     free(state)
     instance.step()
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None or shutil.which("gcc") is None,
+                    reason="needs valgrind and a C compiler")
+def test_memcheck_finds_no_error_while_states_are_checked(fmu_dir, tmp_path):
+    """A plain C host (native_host/state_host.c) hands the FMI 3.0 NACPG a real state and two
+    crafted ones under valgrind's memcheck: the crafted are refused, the real one steps on, and
+    memcheck finds nothing."""
+    folder = extract(str(fmu_path(fmu_dir, "3.0", "NACPG")))
+    folders = {"NACPG": folder}
+    instance = instance_of(fmu_dir, folders, "3.0", "NACPG", {"A_1": 0.3})
+    for _ in range(20):
+        instance.step()
+    states = {"real": state_bytes(instance),
+              "scheme": crafted(fmu_dir, folders, "3.0", "NACPG", {"scheme": "precise"}, {"scheme": "paper"}, 4,
+                                struct.pack("<i", 7)),
+              "nan": crafted(fmu_dir, folders, "3.0", "NACPG", {"A_1": 0.2}, {"A_1": 0.3}, 8, NAN)}
+    for name, data in states.items():
+        (tmp_path / name).write_bytes(data)
+    saved_at = instance.time
+    instance.step()  # what the host's step from the real state must give
+    host = tmp_path / "state_host"
+    subprocess.run(["gcc", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                    "-o", str(host), str(Path(__file__).with_name("native_host") / "state_host.c"), "-ldl"],
+                   check=True)
+    library = Path(folder) / "binaries" / "x86_64-linux" / "NACPG.so"
+    result = subprocess.run([*MEMCHECK, str(host), str(library), instance.description.guid,
+                             str(Path(folder) / "resources") + "/", repr(saved_at),
+                             str(instance.refs["theta_1"]), *(str(tmp_path / name) for name in states)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-4000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr
+    real, scheme, nan = (line.split() for line in result.stdout.splitlines())
+    assert real[:3] == ["0", "0", "0"] and float(real[3]) == instance.get("theta_1")[0]
+    assert scheme[0] == nan[0] == "3"
+    assert "scheme = 7 is not 0" in result.stderr and "A_1 = nan: not finite" in result.stderr
