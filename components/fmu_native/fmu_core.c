@@ -458,8 +458,8 @@ static int is_our_state(const state_header *state) {
            strncmp(state->guid, MODEL_GUID, sizeof state->guid) == 0;
 }
 
-/* Why the header of a state of this FMU is not one fmu_get_state saves, or NULL. */
-static const char *header_problem(const state_header *state, char *why, size_t size) {
+/* Whether the header of a state of this FMU is not one fmu_get_state saves: 1 with `why`, or 0. */
+static int header_problem(const state_header *state, char *why, size_t size) {
     char shown[40];
     if (!(state->phase >= PHASE_INSTANTIATED && state->phase <= PHASE_TERMINATED))
         snprintf(why, size, "phase = %d is not a phase", (int)state->phase);
@@ -470,13 +470,13 @@ static const char *header_problem(const state_header *state, char *why, size_t s
         snprintf(why, size, "steps = %lld is not a step count in [0, 2**53]", state->steps);
     else if (state->steps > 0 && state->phase != PHASE_STEP_COMPLETE && state->phase != PHASE_TERMINATED)
         snprintf(why, size, "steps = %lld before initialization has ended", state->steps);
-    else return NULL;
-    return why;
+    else return 0;
+    return 1;
 }
 
-/* Why `candidate`'s Float64 variables are not values a set call would accept (finite, in the
- * declared min/max; the independent variable is the instance's), or NULL. */
-static const char *value_problem(const model *candidate, char *why, size_t size) {
+/* Whether one of `candidate`'s Float64 variables is a value no set call accepts (not finite,
+ * outside the declared min/max; the independent variable is the instance's): 1 with `why`, or 0. */
+static int value_problem(const model *candidate, char *why, size_t size) {
     for (unsigned int i = 0; i < VARIABLE_COUNT; ++i) {
         const variable_info *variable = &MODEL_VARIABLES[i];
         if (variable->type != TYPE_FLOAT64 || variable->causality == CAUSALITY_INDEPENDENT) continue;
@@ -488,9 +488,9 @@ static const char *value_problem(const model *candidate, char *why, size_t size)
         else continue;
         format_real(value, shown, sizeof shown);
         snprintf(why, size, "%s = %s: %s", variable->name, shown, bound);
-        return why;
+        return 1;
     }
-    return NULL;
+    return 0;
 }
 
 /* Whether `state` (its header) with `model_bytes` (the model after it, which may be anywhere in
@@ -499,17 +499,16 @@ static const char *value_problem(const model *candidate, char *why, size_t size)
 static int acceptable_state(fmu_instance *self, const char *function, const state_header *state,
                             const void *model_bytes) {
     char why[MESSAGE_SIZE];
-    const char *problem = NULL;
     why[0] = '\0';
     if (!is_our_state(state)) {
         fmu_refuse(self, function, "the state was not saved by this FMU");
         return 0;
     }
     memcpy(self->backup, model_bytes, model_size());
-    problem = header_problem(state, why, sizeof why);
-    if (!problem) problem = value_problem(self->backup, why, sizeof why);
-    if (!problem && model_check(self->backup, why, sizeof why) == MODEL_OK) return 1;
-    fmu_refuse(self, function, "the state is refused, nothing changed: %s", problem ? problem : why);
+    if (!header_problem(state, why, sizeof why) && !value_problem(self->backup, why, sizeof why) &&
+        model_check(self->backup, why, sizeof why) == MODEL_OK)
+        return 1;
+    fmu_refuse(self, function, "the state is refused, nothing changed: %s", why);
     return 0;
 }
 

@@ -448,7 +448,8 @@ model_status model_check(const model *m, char *why, size_t size) {
             char value[40] = "nan";
             if (isfinite(m->parameter[i])) format_repr(m->parameter[i], value, sizeof value);
             for (unsigned int v = 0; v < VARIABLE_COUNT; ++v)
-                if (MODEL_VARIABLES[v].vr == PARAMETERS[i].vr) snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[v].name, value, reason);
+                if (MODEL_VARIABLES[v].vr == PARAMETERS[i].vr)
+                    snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[v].name, value, reason);
             return MODEL_ERROR;
         }
     }
@@ -462,7 +463,8 @@ model_status model_check(const model *m, char *why, size_t size) {
     for (int k = 0; k < FISH_JOINTS; ++k) held_inside &= fabs(m->held[k]) <= m->parameter[SERVO_ANGLE_LIMIT];
     if (!all_finite(m->state, FISH_STATE_SIZE) || !all_finite(m->output, FISH_OUTPUT_SIZE) ||
         !all_finite(m->command, FISH_JOINTS) || !held_inside) {
-        snprintf(why, size, "the swimmer's state, outputs or held command are not finite or not within the servo limit");
+        snprintf(why, size, "the swimmer's state, outputs or held command are not finite, or the command not within "
+                 "the servo's angle limit");
         return MODEL_ERROR;
     }
     if (m->clamping_logged != 0 && m->clamping_logged != 1) {

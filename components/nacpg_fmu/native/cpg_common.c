@@ -309,8 +309,8 @@ int cpg_check_oscillators(const cpg_oscillators *osc, int fully_connected, doubl
     cpg_graph expected;
     cpg_graph_build(&expected, fully_connected, weight);
     if (!same_graph(&osc->graph, &expected)) {
-        snprintf(why, size, "the coupling graph is not the %s of h = %.17g", fully_connected ? "fully_connected" : "chain",
-                 weight);
+        snprintf(why, size, "the coupling graph is not the %s of h = %.17g",
+                 fully_connected ? "fully_connected" : "chain", weight);
     } else if (!cpg_all_finite(osc->x, CPG_JOINTS) || !cpg_all_finite(osc->y, CPG_JOINTS) ||
                !cpg_all_finite(osc->theta, CPG_JOINTS)) {
         snprintf(why, size, "the oscillator state (x, y, theta) is not finite");
