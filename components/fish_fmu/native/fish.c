@@ -437,6 +437,16 @@ static int all_finite(const double *values, int count) {
     return 1;
 }
 
+/* 0 if values[0..count-1] are all finite, else 1 with "name[k] = value is not finite" in `why`. */
+static int not_finite(const char *name, const double *values, int count, char *why, size_t size) {
+    for (int k = 0; k < count; ++k) {
+        if (isfinite(values[k])) continue;
+        snprintf(why, size, "%s[%d] = %g is not finite", name, k, values[k]);
+        return 1;
+    }
+    return 0;
+}
+
 /* The parameters' rules (rule_violation, cross_check) as the setters apply them, the layout that
  * of the parameters (the kernel indexes arrays by it), a finite swimmer, a held command within
  * the servo's angle limit, a 0/1 flag. */
@@ -455,17 +465,21 @@ model_status model_check(const model *m, char *why, size_t size) {
     }
     if (cross_check(m->parameter, -1, why, size)) return MODEL_ERROR;
     build_layout(m->parameter, packed);
-    if (memcmp(packed, m->packed, sizeof packed) != 0) {
-        snprintf(why, size, "the body layout is not that of the parameters");
-        return MODEL_ERROR;
+    for (int k = 0; k < PACKED_SIZE; ++k) {
+        if (memcmp(&packed[k], &m->packed[k], sizeof packed[k]) != 0) { /* bit for bit: the kernel indexes by some */
+            snprintf(why, size, "the body layout has packed[%d] = %g where the parameters give %g", k, m->packed[k],
+                     packed[k]);
+            return MODEL_ERROR;
+        }
     }
-    int held_inside = all_finite(m->held, FISH_JOINTS);
-    for (int k = 0; k < FISH_JOINTS; ++k) held_inside &= fabs(m->held[k]) <= m->parameter[SERVO_ANGLE_LIMIT];
-    if (!all_finite(m->state, FISH_STATE_SIZE) || !all_finite(m->output, FISH_OUTPUT_SIZE) ||
-        !all_finite(m->command, FISH_JOINTS) || !held_inside) {
-        snprintf(why, size, "the swimmer's state, outputs or held command are not finite, or the command not within "
-                 "the servo's angle limit");
+    if (not_finite("state", m->state, FISH_STATE_SIZE, why, size) ||
+        not_finite("output", m->output, FISH_OUTPUT_SIZE, why, size))
         return MODEL_ERROR;
+    for (int k = 0; k < FISH_JOINTS; ++k) {
+        if (!(fabs(m->held[k]) <= m->parameter[SERVO_ANGLE_LIMIT])) {
+            snprintf(why, size, "the held command of joint %d = %g is beyond servo.angle_limit", k + 1, m->held[k]);
+            return MODEL_ERROR;
+        }
     }
     if (m->clamping_logged != 0 && m->clamping_logged != 1) {
         snprintf(why, size, "clamping_logged = %d is not a Boolean (0 or 1)", m->clamping_logged);

@@ -267,6 +267,16 @@ int cpg_all_finite(const double *values, int count) {
     return 1;
 }
 
+int cpg_not_finite(const char *name, const double *values, int count, char *why, size_t size) {
+    for (int k = 0; k < count; k++) {
+        if (!isfinite(values[k])) {
+            snprintf(why, size, "%s_%d = %g is not finite", name, k + 1, values[k]);
+            return 1;
+        }
+    }
+    return 0;
+}
+
 int cpg_check_values(const double value[], int (*find)(unsigned int vr, cpg_slot *slot), char *why, size_t size) {
     char reason[200];
     cpg_slot s;
@@ -311,9 +321,10 @@ int cpg_check_oscillators(const cpg_oscillators *osc, int fully_connected, doubl
     if (!same_graph(&osc->graph, &expected)) {
         snprintf(why, size, "the coupling graph is not the %s of h = %.17g",
                  fully_connected ? "fully_connected" : "chain", weight);
-    } else if (!cpg_all_finite(osc->x, CPG_JOINTS) || !cpg_all_finite(osc->y, CPG_JOINTS) ||
-               !cpg_all_finite(osc->theta, CPG_JOINTS)) {
-        snprintf(why, size, "the oscillator state (x, y, theta) is not finite");
+    } else if (cpg_not_finite("x", osc->x, CPG_JOINTS, why, size) ||
+               cpg_not_finite("y", osc->y, CPG_JOINTS, why, size) ||
+               cpg_not_finite("theta", osc->theta, CPG_JOINTS, why, size)) {
+        return 1;
     } else if (osc->steps < 0 || (long long)osc->steps > (1LL << 53) ||
                osc->time != (double)osc->steps * MODEL_BASE_STEP) {
         snprintf(why, size, "the oscillators' clock (steps = %ld, time = %.17g s) is not a step count", osc->steps,

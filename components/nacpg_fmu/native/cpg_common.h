@@ -141,6 +141,10 @@ void cpg_lag_phases(const double value[], double phases[CPG_JOINTS]);
 /* Whether every value in values[0..count-1] is finite. */
 int cpg_all_finite(const double *values, int count);
 
+/* 0 if every value in values[0..count-1] is finite, else 1 with "name_k = value is not finite"
+ * (k from 1) in `why`. */
+int cpg_not_finite(const char *name, const double *values, int count, char *why, size_t size);
+
 /* The setters' rule (cpg_problem) for every real input and parameter that `find` stores in
  * value[]: 0, or 1 with "name = value reason" in `why`. */
 int cpg_check_values(const double value[], int (*find)(unsigned int vr, cpg_slot *slot), char *why, size_t size);

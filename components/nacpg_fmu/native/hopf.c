@@ -115,7 +115,8 @@ model_status model_check(const model *m, char *why, size_t size) {
     for (int i = 0; i < CPG_JOINTS; i++) {
         if (m->omega[i] != m->value[CPG_V_OMEGA] || m->amplitude[i] != m->value[CPG_V_A + i] ||
             m->phase[i] != phase[i]) {
-            snprintf(why, size, "oscillator %d's omega, amplitude or phase is not that of the set values", i + 1);
+            snprintf(why, size, "oscillator %d has omega = %g, amplitude = %g, phase = %g, not those of the set "
+                     "omega, A_%d and lags", i + 1, m->omega[i], m->amplitude[i], m->phase[i], i + 1);
             return MODEL_ERROR;
         }
     }

@@ -527,40 +527,64 @@ const char *model_get_string(const model *m, unsigned int vr) {
     return vr == VR_topology ? TOPOLOGIES[m->topology] : "";
 }
 
-/* Whether each transition is one shaping.Transition leaves: finite, with a non-negative duration
- * and elapsed time (advance divides by the duration), and moving a flag. */
-static int transitions_valid(const model *m) {
+static const char *const SHAPED_NAMES[SHAPED] = {"amplitude", "offset", "phase"};
+
+/* Whether a transition is not one shaping.Transition leaves: each field finite, the duration and
+ * elapsed time not negative (advance divides by the duration), moving a flag. 1 with `why`. */
+static int transition_problem(const model *m, char *why, size_t size) {
+    static const char *const FIELDS[] = {"value", "speed", "target", "start", "start_speed", "duration", "elapsed"};
     for (int kind = 0; kind < SHAPED; kind++) {
         for (int i = 0; i < CPG_JOINTS; i++) {
             const transition *t = &m->shaped[kind][i];
             const double fields[] = {t->value, t->speed, t->target, t->start, t->start_speed, t->duration,
                                      t->elapsed};
-            if (!cpg_all_finite(fields, sizeof fields / sizeof fields[0]) || t->duration < 0.0 || t->elapsed < 0.0 ||
-                (m->moving[kind][i] != 0 && m->moving[kind][i] != 1)) {
-                return 0;
+            for (int f = 0; f < (int)(sizeof fields / sizeof fields[0]); f++) {
+                if (!isfinite(fields[f]) || (f >= 5 && fields[f] < 0.0)) { /* 5, 6: duration, elapsed */
+                    snprintf(why, size, "the %s transition of joint %d has %s = %g, %s", SHAPED_NAMES[kind], i + 1,
+                             FIELDS[f], fields[f], isfinite(fields[f]) ? "negative" : "not finite");
+                    return 1;
+                }
+            }
+            if (m->moving[kind][i] != 0 && m->moving[kind][i] != 1) {
+                snprintf(why, size, "the %s transition of joint %d has moving = %d, not 0 or 1", SHAPED_NAMES[kind],
+                         i + 1, m->moving[kind][i]);
+                return 1;
             }
         }
     }
-    return 1;
+    return 0;
 }
 
-/* Whether the per-oscillator values are those the setters leave: omega and the asymmetry as
- * stored, zeta = 1 -+ h (never 0: eq. (3) divides by it), the rest finite. */
-static int oscillators_valid(const model *m) {
-    const double *finite[] = {m->cf, m->in_weight, m->rate_x, m->rate_y, m->radius, m->psi};
-    for (int k = 0; k < (int)(sizeof finite / sizeof finite[0]); k++) {
-        if (!cpg_all_finite(finite[k], CPG_JOINTS)) {
-            return 0;
-        }
+/* Whether the per-oscillator values are not those the setters leave: omega and the asymmetry as
+ * stored, zeta = 1 -+ h (never 0: eq. (3) divides by it), a radius >= 0, the rest finite. 1 with
+ * `why`. */
+static int oscillator_problem(const model *m, char *why, size_t size) {
+    if (cpg_not_finite("cf", m->cf, CPG_JOINTS, why, size) ||
+        cpg_not_finite("in_weight", m->in_weight, CPG_JOINTS, why, size) ||
+        cpg_not_finite("rate_x", m->rate_x, CPG_JOINTS, why, size) ||
+        cpg_not_finite("rate_y", m->rate_y, CPG_JOINTS, why, size) ||
+        cpg_not_finite("radius", m->radius, CPG_JOINTS, why, size) ||
+        cpg_not_finite("psi", m->psi, CPG_JOINTS, why, size)) {
+        return 1;
     }
     for (int i = 0; i < CPG_JOINTS; i++) {
         const double h = m->asymmetry[i];
-        if (m->omega[i] != m->value[CPG_V_OMEGA] || h != m->value[V_HA + i] ||
-            (m->zeta[i] != 1.0 - h && m->zeta[i] != 1.0 + h) || m->radius[i] < 0.0) {
-            return 0;
+        if (m->omega[i] != m->value[CPG_V_OMEGA]) {
+            snprintf(why, size, "oscillator %d has omega = %g, not the input's %g", i + 1, m->omega[i],
+                     m->value[CPG_V_OMEGA]);
+        } else if (h != m->value[V_HA + i]) {
+            snprintf(why, size, "oscillator %d has asymmetry %g, not h_a_%d = %g", i + 1, h, i + 1,
+                     m->value[V_HA + i]);
+        } else if (m->zeta[i] != 1.0 - h && m->zeta[i] != 1.0 + h) {
+            snprintf(why, size, "zeta_%d = %g is neither 1 - h_a_%d nor 1 + h_a_%d", i + 1, m->zeta[i], i + 1, i + 1);
+        } else if (m->radius[i] < 0.0) {
+            snprintf(why, size, "radius_%d = %g is negative", i + 1, m->radius[i]);
+        } else {
+            continue;
         }
+        return 1;
     }
-    return 1;
+    return 0;
 }
 
 model_status model_check(const model *m, char *why, size_t size) {
@@ -575,10 +599,8 @@ model_status model_check(const model *m, char *why, size_t size) {
         return MODEL_ERROR;
     } else if (m->decay != exp(-2.0 * m->value[CPG_V_ALPHA] * MODEL_BASE_STEP)) {
         snprintf(why, size, "decay = %.17g is not exp(-2 alpha dt) of alpha = %.17g", m->decay, m->value[CPG_V_ALPHA]);
-    } else if (!transitions_valid(m)) {
-        snprintf(why, size, "a shaped input's transition is not finite, not moving 0/1, or runs backwards");
-    } else if (!oscillators_valid(m)) {
-        snprintf(why, size, "an oscillator's omega, asymmetry, zeta or rates are not those of the set values");
+    } else if (transition_problem(m, why, size) || oscillator_problem(m, why, size)) {
+        return MODEL_ERROR;
     } else {
         return MODEL_OK;
     }
