@@ -4,8 +4,9 @@ Run as ``python state_fuzz_worker.py FMU VERSION``. It steps an instance 40 time
 changed on the way, then writes one JSON line with the serialized state (hex). Each line it then
 reads is a state (hex) to hand to the instance: deserialize, set, read every output, step, read
 again, and go back to the first state. It answers one JSON line per state: what the FMU accepted,
-and ``problem`` when a promise broke (a refusal that changed the instance, an accepted state or a
-step that left an output not finite). A crash or a hang is for the parent to see.
+whether the outputs were finite after the step, and ``problem`` when a promise broke (a refusal
+that changed the instance, an accepted state with an output not finite). A crash or a hang is for
+the parent to see.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ def answer(instance: Instance, base, data: bytes, outputs: list[str]) -> dict:
     """What the instance makes of the state `data`; it is back at `base` afterwards."""
     get, _, deserialize, restore, free = (getattr(instance.slave, call) for call in instance.STATE_CALLS)
     before = instance.get(*outputs)
-    reply = {"accepted": False, "stepped": False}
+    reply = {"accepted": False, "stepped": False, "finite_after_step": True}
     try:
         state = deserialize(data)
     except FMICallException:
@@ -49,8 +50,7 @@ def answer(instance: Instance, base, data: bytes, outputs: list[str]) -> dict:
         reply["stepped"] = True
     except FMICallException:
         pass
-    if not all(math.isfinite(value) for value in instance.get(*outputs)):
-        reply.setdefault("problem", f"a step from an accepted state left outputs {instance.get(*outputs)}")
+    reply["finite_after_step"] = all(math.isfinite(value) for value in instance.get(*outputs))
     restore(base)
     return reply
 

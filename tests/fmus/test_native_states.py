@@ -232,25 +232,3 @@ def test_memcheck_finds_no_error_while_states_are_checked(fmu_dir, tmp_path):
     assert scheme[0] == nan[0] == "3"
     assert "scheme = 7 is not 0" in result.stderr and "A_1 = nan: not finite" in result.stderr
 
-
-def test_a_finite_state_that_would_diverge_is_accepted_and_its_step_discarded(fmu_dir, folders, version):
-    """x_1 = -1e308 and y_1 = 1e308 are finite, so a state holding them passes every check; the
-    paper scheme's next step would make them NaN (inf - inf in eq. (3)), so that step is
-    fmi2Discard and the instance stays at its last finite state, as HopfCPG's diverging steps do."""
-    instance = instance_of(fmu_dir, folders, version, "NACPG", {"scheme": "paper"})
-    for _ in range(10):
-        instance.step()
-    data = state_bytes(instance)
-    for name, value in (("x_1", -1e308), ("y_1", 1e308)):
-        at = data.index(struct.pack("<d", instance.get(name)[0]))
-        data = data[:at] + struct.pack("<d", value) + data[at + 8:]
-    state = getattr(instance.slave, instance.STATE_CALLS[2])(data)
-    getattr(instance.slave, instance.STATE_CALLS[3])(state)
-    names = [v.name for v in instance.description.modelVariables if v.causality == "output"]
-    before = instance.get(*names)
-    assert before[names.index("x_1")] == -1e308
-    logged = len(instance.messages)
-    with pytest.raises(FMICallException, match="discard"):
-        instance.step()
-    assert "the NA-CPG diverges (its state would not be finite)" in instance.messages[logged][1]
-    assert instance.get(*names) == before

@@ -2,8 +2,11 @@
 state, mutated (bytes flipped; a field overwritten with NaN, infinities, huge or negative values;
 truncated or extended), is handed to an instance in a child process (state_fuzz_worker.py), so that
 a crash fails the test instead of ending pytest. Whatever the bytes: no crash, an answer within
-10 s, a refused state leaves the instance as it was, and an accepted one leaves every output finite
-before and after the step that follows (which succeeds or is refused cleanly)."""
+10 s, a refused state leaves the instance as it was, an accepted one leaves every output finite,
+and the step that follows succeeds or is refused cleanly, its outputs readable. HopfCPG also
+refuses a step that would leave its state not finite, so its outputs stay finite after it; NACPG
+and RoboticFish step as their Python references do, and a finite state far off any run (x_1 =
+-1e308) may step to NaN there (components/fmu_native/README.md)."""
 
 from __future__ import annotations
 
@@ -31,6 +34,8 @@ class Worker:
 
     def __init__(self, fmu: Path, version: str) -> None:
         self.command = [sys.executable, str(WORKER), str(fmu), version]
+        self.guards_steps = fmu.stem == "HopfCPG"
+        """Whether the FMU refuses a step that would leave its state not finite."""
         self.process: subprocess.Popen | None = None
         self.base = self._start()
 
@@ -104,7 +109,7 @@ def worker(request, fmu_dir):
 
 def test_the_unchanged_state_is_accepted_and_steps(worker):
     """The fuzzing starts from a state the FMU takes: the mutations test the checks, not a refusal."""
-    assert worker.ask(worker.base) == {"accepted": True, "stepped": True}
+    assert worker.ask(worker.base) == {"accepted": True, "stepped": True, "finite_after_step": True}
 
 
 @settings(max_examples=EXAMPLES, suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -113,3 +118,4 @@ def test_the_unchanged_state_is_accepted_and_steps(worker):
 def test_a_mutated_state_never_crashes_hangs_or_lets_non_finite_outputs_in(worker, data):
     reply = worker.ask(data.draw(mutations(worker.base)))
     assert "problem" not in reply, reply["problem"]
+    assert reply["finite_after_step"] or not worker.guards_steps, "a step from an accepted state left NaN or inf"

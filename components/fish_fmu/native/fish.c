@@ -318,7 +318,6 @@ static int limit_command(const double *command, double angle_limit, double summe
 /* -- the swimmer (fish.swimmer.CompiledSwimmer) ------------------------------------------------- */
 
 static const char KERNEL_FAILED[] = "the fish kernel failed (too many strip points or a singular mass matrix)";
-static const char NOT_FINITE[] = "the swimmer's state or outputs would not be finite"; /* only from a restored state */
 
 /* Swimmer.set_parameters + CompiledSwimmer.reset: layout and initial state of the parameters,
  * zero held command, outputs refreshed. Returns the kernel's status (0: fine). */
@@ -430,13 +429,6 @@ double model_get_real(const model *m, unsigned int vr) {
     return index >= 0 ? m->parameter[index] : 0.0;
 }
 
-/* Whether values[0..count-1] are all finite. */
-static int all_finite(const double *values, int count) {
-    for (int k = 0; k < count; ++k)
-        if (!isfinite(values[k])) return 0;
-    return 1;
-}
-
 /* 0 if values[0..count-1] are all finite, else 1 with "name[k] = value is not finite" in `why`. */
 static int not_finite(const char *name, const double *values, int count, char *why, size_t size) {
     for (int k = 0; k < count; ++k) {
@@ -511,10 +503,6 @@ model_status model_initialize(model *m, char *why, size_t size) {
         snprintf(why, size, "%s", KERNEL_FAILED);
         return MODEL_ERROR;
     }
-    if (!all_finite(output, FISH_OUTPUT_SIZE)) {
-        snprintf(why, size, "%s", NOT_FINITE);
-        return MODEL_ERROR;
-    }
     return hold(m, held, output, clamped, why, size);
 }
 
@@ -526,9 +514,8 @@ model_status model_step(model *m, int count, char *why, size_t size) {
     int clamped = limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT],
                                 held);
     memcpy(state, m->state, sizeof state);
-    const int failed = fish_advance(m->packed, state, held, MODEL_BASE_STEP / SUBSTEPS, count, SUBSTEPS, output);
-    if (failed || !all_finite(state, FISH_STATE_SIZE) || !all_finite(output, FISH_OUTPUT_SIZE)) {
-        snprintf(why, size, "%s; the step is refused", failed ? KERNEL_FAILED : NOT_FINITE);
+    if (fish_advance(m->packed, state, held, MODEL_BASE_STEP / SUBSTEPS, count, SUBSTEPS, output) != 0) {
+        snprintf(why, size, "%s; the step is refused", KERNEL_FAILED);
         return MODEL_DISCARD;
     }
     memcpy(m->state, state, sizeof state);

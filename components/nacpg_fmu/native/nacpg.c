@@ -617,7 +617,8 @@ model_status model_initialize(model *m, char *why, size_t size) {
 
 /* CpgSlave.advance: CoupledOscillators.step, then theta */
 model_status model_step(model *m, int count, char *why, size_t size) {
-    const model before = *m;
+    (void)why;
+    (void)size;
     for (int k = 0; k < count; k++) {
         if (m->scheme == PRECISE) {
             step_precise(m);
@@ -625,14 +626,7 @@ model_status model_step(model *m, int count, char *why, size_t size) {
             step_paper(m);
         }
     }
-    read_theta(m);
-    if (!cpg_all_finite(m->osc.x, CPG_JOINTS) || !cpg_all_finite(m->osc.y, CPG_JOINTS) ||
-        !cpg_all_finite(m->osc.theta, CPG_JOINTS)) { /* as HopfCPG's: no inf or NaN reaches a connected FMU */
-        *m = before;
-        snprintf(why, size, "the NA-CPG diverges (its state would not be finite) in the step from t = %g s; it "
-                 "stays at its last finite state and the step is refused", m->osc.time);
-        return MODEL_DISCARD;
-    }
     cpg_clock(&m->osc, count);
+    read_theta(m);
     return MODEL_OK;
 }
