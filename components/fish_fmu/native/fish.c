@@ -430,6 +430,57 @@ double model_get_real(const model *m, unsigned int vr) {
     return index >= 0 ? m->parameter[index] : 0.0;
 }
 
+/* 0 if values[0..count-1] are all finite, else 1 with "name[k] = value is not finite" in `why`. */
+static int not_finite(const char *name, const double *values, int count, char *why, size_t size) {
+    for (int k = 0; k < count; ++k) {
+        if (isfinite(values[k])) continue;
+        snprintf(why, size, "%s[%d] = %g is not finite", name, k, values[k]);
+        return 1;
+    }
+    return 0;
+}
+
+/* The parameters' rules (rule_violation, cross_check) as the setters apply them, the layout that
+ * of the parameters (the kernel indexes arrays by it), a finite swimmer, a held command within
+ * the servo's angle limit, a 0/1 flag. */
+model_status model_check(const model *m, char *why, size_t size) {
+    double packed[PACKED_SIZE];
+    for (int i = 0; i < PARAMETER_COUNT; ++i) {
+        const char *reason = rule_violation(PARAMETERS[i].rule, m->parameter[i]);
+        if (reason) {
+            char value[40] = "nan";
+            if (isfinite(m->parameter[i])) format_repr(m->parameter[i], value, sizeof value);
+            for (unsigned int v = 0; v < VARIABLE_COUNT; ++v)
+                if (MODEL_VARIABLES[v].vr == PARAMETERS[i].vr)
+                    snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[v].name, value, reason);
+            return MODEL_ERROR;
+        }
+    }
+    if (cross_check(m->parameter, -1, why, size)) return MODEL_ERROR;
+    build_layout(m->parameter, packed);
+    for (int k = 0; k < PACKED_SIZE; ++k) {
+        if (memcmp(&packed[k], &m->packed[k], sizeof packed[k]) != 0) { /* bit for bit: the kernel indexes by some */
+            snprintf(why, size, "the body layout has packed[%d] = %g where the parameters give %g", k, m->packed[k],
+                     packed[k]);
+            return MODEL_ERROR;
+        }
+    }
+    if (not_finite("state", m->state, FISH_STATE_SIZE, why, size) ||
+        not_finite("output", m->output, FISH_OUTPUT_SIZE, why, size))
+        return MODEL_ERROR;
+    for (int k = 0; k < FISH_JOINTS; ++k) {
+        if (!(fabs(m->held[k]) <= m->parameter[SERVO_ANGLE_LIMIT])) {
+            snprintf(why, size, "the held command of joint %d = %g is beyond servo.angle_limit", k + 1, m->held[k]);
+            return MODEL_ERROR;
+        }
+    }
+    if (m->clamping_logged != 0 && m->clamping_logged != 1) {
+        snprintf(why, size, "clamping_logged = %d is not a Boolean (0 or 1)", m->clamping_logged);
+        return MODEL_ERROR;
+    }
+    return MODEL_OK;
+}
+
 /* RoboticFish._apply_commands' end: keep the held command and the new outputs; the first clamping
  * is a warning (logged once). */
 static model_status hold(model *m, const double *held, const double *output, int clamped, char *why, size_t size) {
