@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from cpg_measures import DT, amplitude_error, downward_crossings, record, upward_crossings
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from nacpg_cosim.nacpg import (
@@ -398,6 +398,11 @@ event = st.tuples(st.integers(0, 599), st.sampled_from(sorted(KINDS)), st.intege
 
 
 @given(st.lists(event, max_size=40), st.sampled_from(["precise", "paper"]))
+# a lag move at omega = 46 rad/s, then omega drops to 1 while the set phase still moves at the
+# old pace: with h_a = 0.84 the fast half turns at 51 rad/s, past a CF that left out the set
+# phase's speed, and the clamps threw joint 3 off its cycle (1.0503 x A)
+@example([((0, "asymmetry", 3), 0.84375), ((0, "lag", 2), 1.0), ((0, "omega", 0), 46.0),
+          ((302, "lag", 2), 5.0), ((312, "omega", 0), 1.0)], "precise")
 def test_random_drastic_schedules_stay_finite_and_bounded(events, scheme):
     model = generator(scheme, amplitude=deg(20))
     amplitude_max, offset_max = [deg(20)] * 4, [0.0] * 4

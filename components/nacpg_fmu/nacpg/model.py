@@ -54,9 +54,9 @@ def constraint(omega: float, asymmetry: float, dt: float, gain: float = 1.0, pul
     """CF(omega) of eqs. (4)/(12): the largest change of x' or y' allowed in one step.
 
     The paper fits CF to the largest x' and y' seen at each frequency. On the unit cycle these
-    peak at the fastest turn rate s = (omega + pull) / (1 - |h_a|), where ``pull`` = sum_j h_ij
-    is the most the coupling can add to the phase speed (``tests/nacpg/test_nacpg_model.py`` measures
-    the peak). The steady
+    peak at the fastest turn rate s = (omega + pull) / (1 - |h_a|), where ``pull`` is the most
+    the coupling (sum_j h_ij) and a moving set phase (its speed) add to the phase speed
+    (``tests/nacpg/test_nacpg_model.py`` measures the peak). The steady
     derivative turns by about s^2 dt per step and jumps by less than s where zeta switches, so
     CF = gain * s * (1 + s dt) never touches the steady cycle, while it bounds off-cycle
     transients (where alpha (1 - r^2) alone can reach tens per step) to the scale of the rhythm.
@@ -301,9 +301,18 @@ class NACPG(CoupledOscillators):
             transition.retarget(value, rate)
             self._moving.add(transition)
 
-    def _update_constraint(self, i: int) -> None:
+    def _update_constraint(self, i: int, phase_speed: float = 0.0, offset_speed: float = 0.0) -> None:
+        """CF of oscillator i, allowing for set-phase and offset speeds up to the given ones.
+
+        A moving set phase carries the oscillator along, so its speed adds to the fastest turn
+        as the coupling does (after omega drops, a transition begun at the old omega can outrun
+        omega itself), and a moving offset adds its speed to y'. A retarget can drop either
+        speed at once, so the step that does it passes the speeds from before.
+        """
+        phase = max(phase_speed, abs(self._pha[i].speed))
+        offset = max(offset_speed, abs(self._off[i].speed))
         self._cf[i] = constraint(self._omega[i], self._asymmetry[i], self.dt, self.settings.cf_gain,
-                                 self._pull[i])
+                                 self._pull[i] + phase) + offset
 
     # -- state -----------------------------------------------------------------------------
     @property
@@ -427,11 +436,14 @@ class PreciseNACPG(NACPG):
             self._sync()
 
     def _advance_transitions(self) -> None:
+        before = [(abs(phase.speed), abs(offset.speed)) for phase, offset in zip(self._pha, self._off)]
         for transition in list(self._moving):
             transition.advance(self.dt)
             if not transition.active:
                 self._moving.discard(transition)
         self._sync()
+        for i, (phase_speed, offset_speed) in enumerate(before):
+            self._update_constraint(i, phase_speed, offset_speed)
 
     def _step(self) -> None:
         # The hot loop of the FMU: plain floats, locals, no per-oscillator calls on the cycle.

@@ -132,9 +132,11 @@ static double turn_rate(const model *m, int i) {
 }
 
 /* NACPG._update_constraint */
-static void update_constraint(model *m, int i) {
+static void update_constraint(model *m, int i, double phase_speed, double offset_speed) {
+    const double phase = cpg_max(phase_speed, fabs(m->shaped[PHA][i].speed));
+    const double offset = cpg_max(offset_speed, fabs(m->shaped[OFF][i].speed));
     m->cf[i] = constraint(m->omega[i], m->asymmetry[i], MODEL_BASE_STEP, m->value[V_CF_GAIN],
-                          m->in_weight[i]);
+                          m->in_weight[i] + phase) + offset;
 }
 
 /* NACPG._rebase */
@@ -152,7 +154,7 @@ static void rebase(model *m, int i, double rate_before) {
         m->rate_x[i] = turn.re;
         m->rate_y[i] = turn.im + m->shaped[OFF][i].speed;
     }
-    update_constraint(m, i);
+    update_constraint(m, i, 0.0, 0.0);
 }
 
 /* NACPG._retarget */
@@ -312,12 +314,20 @@ static void clamped(const model *m, int i, double *rate_x, double *rate_y) {
 
 /* NACPG._advance_transitions */
 static void advance_transitions(model *m) {
+    double phase_speed[CPG_JOINTS], offset_speed[CPG_JOINTS];
+    for (int i = 0; i < CPG_JOINTS; i++) {
+        phase_speed[i] = fabs(m->shaped[PHA][i].speed);
+        offset_speed[i] = fabs(m->shaped[OFF][i].speed);
+    }
     for (int kind = 0; kind < SHAPED; kind++) {
         for (int i = 0; i < CPG_JOINTS; i++) {
             if (m->moving[kind][i]) {
                 m->moving[kind][i] = advance(&m->shaped[kind][i], MODEL_BASE_STEP);
             }
         }
+    }
+    for (int i = 0; i < CPG_JOINTS; i++) {
+        update_constraint(m, i, phase_speed[i], offset_speed[i]);
     }
 }
 
