@@ -403,6 +403,10 @@ event = st.tuples(st.integers(0, 599), st.sampled_from(sorted(KINDS)), st.intege
 # phase's speed, and the clamps threw joint 3 off its cycle (1.0503 x A)
 @example([((0, "asymmetry", 3), 0.84375), ((0, "lag", 2), 1.0), ((0, "omega", 0), 46.0),
           ((302, "lag", 2), 5.0), ((312, "omega", 0), 1.0)], "precise")
+# the same, the lag reversed just after omega dropped: its transition restarts from rest, and the
+# speed it had must stay allowed for that step (1.0854 x A when CF took only the new speed)
+@example([((0, "asymmetry", 3), -0.93), ((0, "omega", 0), 37.0), ((300, "lag", 2), -0.7),
+          ((305, "omega", 0), 0.9), ((306, "lag", 2), 0.0)], "precise")
 def test_random_drastic_schedules_stay_finite_and_bounded(events, scheme):
     model = generator(scheme, amplitude=deg(20))
     amplitude_max, offset_max = [deg(20)] * 4, [0.0] * 4
@@ -431,7 +435,11 @@ def test_random_drastic_schedules_stay_finite_and_bounded(events, scheme):
     theta = np.array(theta)
     assert np.all(np.isfinite(theta))
     if scheme == "precise":  # the paper scheme's amplitude error exceeds 5 % by design
-        assert np.all(np.abs(theta) <= 1.05 * np.array(amplitude_max) * (1 + np.array(offset_max)) + 1e-12)
+        # on its cycle a joint never passes A (1 + |b|); only a CF clamp can throw it off, and
+        # the clamp must not bind on what the inputs' own transitions do (before the fix: 1.0503)
+        bound = np.array(amplitude_max) * (1 + np.array(offset_max))
+        worst = np.max(np.abs(theta) / bound)
+        assert np.all(np.abs(theta) <= 1.001 * bound + 1e-12), f"worst |theta| / bound {worst:.4f}"
 
 
 # -- transitions ---------------------------------------------------------------------------------
