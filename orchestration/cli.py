@@ -220,10 +220,12 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
             mark_ended(folder, system, "failed", f"initialization failed: {error}")
             return EXIT_FAILED
         _simulate(execution, outcome)
-        with DeferredInterrupt():  # a first Ctrl-C lets the results be written
+        with DeferredInterrupt() as deferred:  # the CSV's last rows, a few thousand at most
             recording.finish()
-            summary = write_results(execution, folder, recording, plans, outcome,
-                                    clock.perf_counter() - started, plugin_files=not args.no_animation)
+        if deferred.pending and outcome.status == "completed":
+            outcome.status = "interrupted"
+        summary = write_results(execution, folder, recording, plans, outcome, clock.perf_counter() - started,
+                                plugin_files=not args.no_animation, animation_seconds=args.animation_seconds)
     except OSError as error:
         message = f"writing the results in {folder} failed: {error}"
         print(f"orchestrate run: {message}", file=sys.stderr)
@@ -422,6 +424,13 @@ def _count(text: str) -> int:
     return count
 
 
+def _seconds(text: str) -> float:
+    seconds = float(text)
+    if not 0.0 < seconds < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a number of seconds > 0, got {text}")
+    return seconds
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="orchestrate", description="Build and run the NA-CPG / robotic fish co-simulation."
@@ -451,6 +460,9 @@ def make_parser() -> argparse.ArgumentParser:
                           "results/<name>, with --set results/<name>-set-<digest of the values>)")
     run.add_argument("--no-animation", action="store_true",
                      help="write no animation (swim.gif and swim.mp4 of each fish in the system)")
+    run.add_argument("--animation-seconds", type=_seconds, metavar="S",
+                     help="the animations show the run's last S seconds, in real time (default: the "
+                          "last minute; a shorter run is shown whole)")
     run.set_defaults(handler=_run)
 
     sweep = commands.add_parser("sweep", parents=[common],

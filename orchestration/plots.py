@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from nacpg_cosim.orchestration.observers import replacing
+
 FILES = ("joint_angles.png", "path.png", "speeds.png", "outputs.png")
 """Every plot :func:`write_plots` may write."""
 JOINT = re.compile(r"^theta_\d+$")
@@ -36,13 +38,19 @@ def _figure(title: str, xlabel: str, ylabel: str):
     return figure, axes
 
 
+def _save(figure, path: Path) -> None:
+    """``figure`` as ``path``, whole or not at all (an interrupt leaves no half a PNG)."""
+    with replacing(path, binary=True) as handle:
+        figure.savefig(handle, format="png", dpi=110)
+
+
 def _time_plot(path: Path, title: str, ylabel: str, time: np.ndarray,
                columns: Mapping[str, np.ndarray], scale: float = 1.0) -> Path:
     figure, axes = _figure(title, "time [s]", ylabel)
     for name, values in columns.items():
         axes.plot(time, values * scale, label=name, linewidth=1.0)
     axes.legend(fontsize="small", ncols=2)
-    figure.savefig(path, dpi=110)
+    _save(figure, path)
     return path
 
 
@@ -63,7 +71,7 @@ def write_plots(arrays: Mapping[str, np.ndarray], folder: Path) -> list[Path]:
             axes.plot(columns[f"{component}.x"], columns[f"{component}.y"], label=component)
         axes.set_aspect("equal", adjustable="datalim")
         axes.legend(fontsize="small")
-        figure.savefig(folder / "path.png", dpi=110)
+        _save(figure, folder / "path.png")
         written.append(folder / "path.png")
     speeds = {k: v for k, v in columns.items() if _split(k)[1] in SPEEDS}
     for component in components:
@@ -112,7 +120,7 @@ def sweep_plot(path: Path, names: list[str], points: np.ndarray, metrics: Mappin
             axes.set_xlabel(name)
             axes.set_ylabel(label)
             axes.grid(True, alpha=0.3)
-    figure.savefig(path, dpi=110)
+    _save(figure, path)
     return path
 
 
@@ -125,5 +133,5 @@ def pareto_plot(path: Path, names: tuple[str, str], up: np.ndarray, down: np.nda
     axes.plot(down[front][order], up[front][order], color="tab:red", marker="o", markersize=4,
               drawstyle="steps-post", label=f"non-dominated ({int(front.sum())})")
     axes.legend(fontsize="small")
-    figure.savefig(path, dpi=110)
+    _save(figure, path)
     return path

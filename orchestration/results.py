@@ -24,7 +24,7 @@ from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.observers import CsvStream, TimeSeriesRecorder, read_csv_columns, replacing
 from nacpg_cosim.orchestration.plots import FILES as PLOT_FILES
 from nacpg_cosim.orchestration.plots import write_plots
-from nacpg_cosim.orchestration.summaries import Plan, summarize, write_files
+from nacpg_cosim.orchestration.summaries import Plan, file_patterns, summarize, write_files
 from nacpg_cosim.orchestration.system import System
 
 RUN_FILES = ("timeseries.csv", "summary.json", *PLOT_FILES)
@@ -83,18 +83,40 @@ class Recording:
 
 
 def write_results(execution, folder: Path, recording: Recording, plans: list[Plan],
-                  outcome: RunOutcome, total_wall: float, plugin_files: bool = True) -> dict:
-    """Write the plots, the plug-ins' files (``plugin_files``: the animations) and the summary,
+                  outcome: RunOutcome, total_wall: float, plugin_files: bool = True,
+                  animation_seconds: float | None = None) -> dict:
+    """Write the metrics, the plots, the plug-ins' files (``plugin_files``: the animations, of
+    the last ``animation_seconds`` of the run, None: the plug-ins' default) and the summary,
     from the finished ``recording``, and return the summary; called once, after the run ended
-    however it ended."""
+    however it ended.
+
+    After an interrupt, during the run or here, the summary is written at once (status
+    ``interrupted``, with the metrics if they were done, and a note on what was left): a phase
+    stops where it is, and keeps what is whole (each plot is whole or absent, an animation's GIF
+    holds the frames drawn, its MP4 is removed)."""
     system = execution.system
     columns = recording.timeseries.names
     rows = recording.timeseries.rows_recorded
-    arrays = recording.summary_inputs.arrays() if recording.summary_inputs else {}
-    metrics = summarize(system, plans, arrays, outcome.notes) if arrays else {}
-    plots = write_plots(read_csv_columns(recording.path, rows, PLOTTED_ROWS), folder) if rows > 1 else []
-    if plugin_files and arrays:
-        plots += write_files(system, plans, arrays, folder, outcome.notes)
+    metrics: dict = {}
+    files: list[Path] = []
+    phase = "metrics"
+    try:
+        arrays = recording.summary_inputs.arrays() if recording.summary_inputs else {}
+        metrics = summarize(system, plans, arrays, outcome.notes) if arrays else {}
+        if outcome.status == "interrupted":
+            outcome.notes.append("interrupted: the plots and animations were not written")
+        else:
+            phase = "plots"
+            files += write_plots(read_csv_columns(recording.path, rows, PLOTTED_ROWS), folder) if rows > 1 else []
+            if plugin_files and arrays:
+                phase = "animations"
+                files += write_files(system, plans, arrays, folder, outcome.notes, animation_seconds)
+    except KeyboardInterrupt:
+        outcome.status = "interrupted"
+        outcome.notes.append(f"interrupted while writing the {phase}: the files listed are whole "
+                             "(an animation's GIF ends where it was interrupted; its MP4 is not written)")
+        patterns = PLOT_FILES + file_patterns([plan.plugin for plan in plans])
+        files = sorted({path for pattern in patterns for path in folder.glob(pattern)})
     summary = {
         "scenario": system.scenario.name,
         "source": str(system.scenario.source) if system.scenario.source else None,
@@ -114,9 +136,12 @@ def write_results(execution, folder: Path, recording: Recording, plans: list[Pla
         "real_time_factor": execution.real_time_factor if execution.step_count else None,
         "metrics": metrics,
         "notes": outcome.notes,
-        "files": ["timeseries.csv", *(p.name for p in plots)],
+        "files": ["timeseries.csv", *(p.name for p in files)],
     }
-    _write_summary(folder, summary)
+    from nacpg_cosim.orchestration.execution import DeferredInterrupt
+
+    with DeferredInterrupt():  # a last Ctrl-C cannot leave the summary saying running
+        _write_summary(folder, summary)
     return summary
 
 

@@ -61,6 +61,9 @@ class RunData:
     """The times of the scenario's events [s]."""
     start_values: Mapping[str, float | str]
     """The start values the scenario gives the component's parameters, by variable name."""
+    animation_seconds: float | None = None
+    """How many seconds at the end of the run an animation shows (None: the plug-in's default;
+    ``orchestrate run --animation-seconds``)."""
 
 
 class SummaryPlugin(Protocol):
@@ -106,14 +109,15 @@ class Plan:
         """The recorded columns this plan reads (``component.variable``)."""
         return tuple(f"{c}.{v}" for c, v in self.request.variables.values())
 
-    def data(self, system: System, arrays: Mapping[str, np.ndarray]) -> RunData:
+    def data(self, system: System, arrays: Mapping[str, np.ndarray],
+             animation_seconds: float | None = None) -> RunData:
         """The plug-in's view of the recorded ``arrays`` (``time`` and ``component.variable`` keys)."""
         spec = system.components[self.request.component]
         recorded = {role: arrays[f"{c}.{v}"] for role, (c, v) in self.request.variables.items()
                     if f"{c}.{v}" in arrays}
         starts = {a.variable.name: a.value for a in spec.start if a.variable.causality == "parameter"}
         events = tuple(system.start_time + e.step * system.step_size for e in system.events)
-        return RunData(arrays["time"], recorded, events, starts)
+        return RunData(arrays["time"], recorded, events, starts, animation_seconds)
 
 
 def plan_summaries(system: System, plugins: Sequence[SummaryPlugin]) -> tuple[System, list[Plan]]:
@@ -156,14 +160,16 @@ def lines(plans: Sequence[Plan], entries: Mapping[str, Sequence[dict]]) -> list[
 
 
 def write_files(system: System, plans: Sequence[Plan], arrays: Mapping[str, np.ndarray],
-                folder: Path, notes: list[str]) -> list[Path]:
-    """The plug-ins' own files of the run (animations), written into ``folder``; a plug-in that
-    fails is a note in ``notes``."""
+                folder: Path, notes: list[str], animation_seconds: float | None = None) -> list[Path]:
+    """The plug-ins' own files of the run (animations of its last ``animation_seconds``, None:
+    each plug-in's default), written into ``folder``; a plug-in that fails is a note in
+    ``notes``."""
     written = []
     for plan in plans:
         alone = sum(other.plugin is plan.plugin for other in plans) == 1
         try:
-            written += plan.plugin.write_files(plan.request, plan.data(system, arrays), folder, alone)
+            written += plan.plugin.write_files(plan.request, plan.data(system, arrays, animation_seconds),
+                                             folder, alone)
         except Exception as error:  # as in summarize
             notes.append(_failure(plan, "write_files", error))
     return written

@@ -174,3 +174,62 @@ def test_cached_glyphs_write_the_ink_of_pils_own_text():
     ImageDraw.Draw(drawn).text((6, 0), text, fill=1, font=captions.font)
     ink, expected = np.count_nonzero(np.asarray(cached)), np.count_nonzero(np.asarray(drawn))
     assert expected > 400 and abs(ink - expected) <= 0.01 * expected  # a clipped comma loses 2 of its 3
+
+
+def test_the_last_seconds_draw_the_same_pictures_as_the_whole_animation():
+    """A bounded animation reads only the rows its frames need, and draws what the whole run's
+    animation shows at those times, pixel for pixel (the trail, camera and captions included)."""
+    swim = swim_of(PAPER_INITIAL_AMPLITUDES, 7.0)
+    whole = animation.swim_frames(swim)
+    last = list(animation.iter_swim_frames(swim, last_seconds=1.5))
+    assert len(whole) == 175 and len(last) == 37  # floor(1.5 * 25) frames, the last ones
+    for frame, expected in zip(last, whole[-37:]):
+        np.testing.assert_array_equal(np.asarray(frame), np.asarray(expected))
+    assert len(list(animation.iter_swim_frames(swim, last_seconds=60.0))) == 175  # shorter: all of it
+
+
+def distinct_frames(count: int, size=(40, 30)):
+    """Palette frames of :data:`animation.PALETTE`, each with a block in another place."""
+    for index in range(count):
+        frame = Image.new("P", size, animation.WATER)
+        frame.putpalette(animation.PALETTE)
+        frame.paste(animation.BODY, (index % size[0], 5, index % size[0] + 3, 12))
+        yield frame
+
+
+def test_the_gif_is_written_frame_by_frame_holding_at_most_one(tmp_path):
+    """The writer keeps no reference to a frame once the next one differs: drawing 200 frames holds
+    one or two at any time; the GIF still decodes to every frame given, repeats merged."""
+    import weakref
+
+    given, alive = [], []
+    with animation.GifWriter(tmp_path / "a.gif") as gif:
+        for index, frame in enumerate(distinct_frames(200)):
+            given.append(np.asarray(frame.convert("RGB")))
+            for _ in range(1 + (index == 50)):  # frame 50 twice: one frame of 80 ms
+                gif.add(frame)
+            alive.append(weakref.ref(frame))
+            del frame
+            alive = [ref for ref in alive if ref() is not None]
+            assert len(alive) <= 1
+    with Image.open(tmp_path / "a.gif") as decoded:
+        assert decoded.n_frames == 200
+        durations = []
+        for index in range(200):
+            decoded.seek(index)
+            durations.append(decoded.info["duration"])
+            np.testing.assert_array_equal(np.asarray(decoded.convert("RGB")), given[index])
+    assert durations == [40] * 50 + [80] + [40] * 149
+
+
+def test_an_interrupted_animation_leaves_a_gif_of_the_frames_drawn_and_no_mp4(tmp_path, monkeypatch):
+    def interrupted():
+        yield from distinct_frames(30)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        animation.write_animation(tmp_path / "swim", interrupted())
+    with Image.open(tmp_path / "swim.gif") as gif:
+        assert gif.n_frames == 30
+    assert not (tmp_path / "swim.mp4").exists()
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["swim.gif"]

@@ -23,16 +23,18 @@ angles negated) draws the mirrored picture below the caption.
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import math
 import shutil
 import subprocess
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import GifImagePlugin, Image, ImageDraw, ImageFont
 
 from . import metrics
 from .bodies import JOINT_COUNT
@@ -56,6 +58,9 @@ SCENE_SIZE = (400, 221)
 axis lies along the middle of a row of pixels and draws symmetric."""
 CAPTION_LINE_HEIGHT = 16
 """[px]"""
+LAST_SECONDS = 60.0
+"""A run's animation shows its last minute, in real time (a longer run's first part is left
+out: the file and the time to write it stay bounded; ``orchestrate run --animation-seconds``)."""
 
 RECORDED_OUTPUTS = ("x", "y", "psi", *(f"theta_{k}" for k in range(1, JOINT_COUNT + 1)))
 """The fish outputs an animation needs: the head pose and the joint angles."""
@@ -159,6 +164,12 @@ class Swim:
             raise ValueError(f"{len(time)} time samples but {wrong} values")
         return cls(time, *(np.asarray(arrays[key], dtype=float) for key in ("x", "y", "psi")), theta,
                    as_geometry(body), name, velocity)
+
+    def since(self, row: int) -> Swim:
+        """The swim from ``row`` on."""
+        velocity = None if self.velocity is None else self.velocity[row:]
+        return Swim(self.time[row:], self.x[row:], self.y[row:], self.psi[row:], self.theta[row:],
+                    self.geometry, self.name, velocity)
 
     def mirrored(self) -> Swim:
         """The same swim reflected in the x axis: y, psi and the joint angles negated."""
@@ -322,13 +333,12 @@ Caption = Callable[[int], Sequence[str]]
 """Frame index to the caption's lines."""
 
 
-def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
-                  caption_lines: int = 1) -> list[Image.Image]:
-    """Palette frames with the views side by side, each under its caption."""
+def iter_frames(views: Sequence[SwimView], captions: Sequence[Caption],
+                caption_lines: int = 1) -> Iterator[Image.Image]:
+    """Palette frames with the views side by side, each under its caption, drawn one at a time."""
     header = caption_lines * CAPTION_LINE_HEIGHT + 4
     width = sum(view.size[0] for view in views)
     height = header + max(view.size[1] for view in views)
-    frames = []
     for frame in range(len(views[0].rows)):
         image = Image.new("P", (width, height), CAPTION)
         image.putpalette(PALETTE)
@@ -341,26 +351,54 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
             if left:
                 draw.line([left, 0, left, height - 1], fill=SEPARATOR)
             left += view.size[0]
-        frames.append(image)
-    return frames
+        yield image
+
+
+def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
+                  caption_lines: int = 1) -> list[Image.Image]:
+    """:func:`iter_frames` as a list (for a few frames: a run's animation streams them)."""
+    return list(iter_frames(views, captions, caption_lines))
+
+
+def iter_swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
+                     swing_point_offset: float = 0.0, swing_frame: str = "world",
+                     last_seconds: float | None = None) -> Iterator[Image.Image]:
+    """The frames of one swim, or of several side by side at the same times (as many frames as
+    the shortest lasts), drawn one at a time; ``last_seconds``: only the frames of that many
+    seconds at the end (the frames keep their times). Each caption gives the swim's name, the
+    time, its speed over the last ``speed_window`` seconds (pass the gait period to average the
+    wiggle out) and, for a swim with velocities, its V_range over that window in ``swing_frame``
+    (``"world"``: "V_range"; ``"head"``: "head sway", as the head's IMU reads it) taken
+    ``swing_point_offset`` metres ahead of the head's centre of mass (see
+    :func:`fish.metrics.head_point_offset`).
+
+    Only the rows the frames show and the :func:`history` before them are read, so the cost
+    and the memory are those of the frames drawn, whatever the swim's length."""
+    swims = [swims] if isinstance(swims, Swim) else list(swims)
+    all_rows = [frame_rows(swim.time, fps) for swim in swims]
+    count = min(len(rows) for rows in all_rows)
+    shown = count if last_seconds is None else min(count, max(1, math.floor(last_seconds * fps + 1e-9)))
+    views, captions = [], []
+    for swim, rows in zip(swims, all_rows):
+        rows = rows[count - shown:count]
+        first = int(np.searchsorted(swim.time, swim.time[rows[0]] - history(speed_window)))
+        swim, rows = swim.since(first), rows - first
+        views.append(SwimView(swim, rows, camera_window=speed_window))
+        captions.append(_caption(swim, rows, speed_window, swing_point_offset, swing_frame))
+    del all_rows
+    yield from iter_frames(views, captions, caption_lines=2)
+
+
+def history(speed_window: float) -> float:
+    """Seconds before a frame that its picture depends on: the trail, and the camera's, the
+    speed's and V_range's window, with a second to spare [s]."""
+    return TRAIL_SECONDS + speed_window + 1.0
 
 
 def swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
                 swing_point_offset: float = 0.0, swing_frame: str = "world") -> list[Image.Image]:
-    """The frames of one swim, or of several side by side at the same times (as many frames as
-    the shortest lasts). Each caption gives the swim's name, the time, its speed over the last
-    ``speed_window`` seconds (pass the gait period to average the wiggle out) and, for a swim
-    with velocities, its V_range over that window in ``swing_frame`` (``"world"``: "V_range";
-    ``"head"``: "head sway", as the head's IMU reads it) taken ``swing_point_offset`` metres
-    ahead of the head's centre of mass (see :func:`fish.metrics.head_point_offset`)."""
-    swims = [swims] if isinstance(swims, Swim) else list(swims)
-    count = min(len(frame_rows(swim.time, fps)) for swim in swims)
-    views, captions = [], []
-    for swim in swims:
-        rows = frame_rows(swim.time, fps)[:count]
-        views.append(SwimView(swim, rows, camera_window=speed_window))
-        captions.append(_caption(swim, rows, speed_window, swing_point_offset, swing_frame))
-    return render_frames(views, captions, caption_lines=2)
+    """:func:`iter_swim_frames` as a list (for short swims: ``cpg-rl evaluate``'s gaits)."""
+    return list(iter_swim_frames(swims, fps, speed_window, swing_point_offset, swing_frame))
 
 
 SWING_CAPTIONS = {"world": "V_range", "head": "head sway"}
@@ -384,10 +422,78 @@ def _caption(swim: Swim, rows: np.ndarray, window: float, swing_point_offset: fl
     return caption
 
 
-def write_gif(path: Path, frames: Sequence[Image.Image], fps: float = FPS) -> Path:
-    """An endlessly looping GIF at ``fps`` (its durations are whole centiseconds: 25 fps is 40 ms)."""
-    frames[0].save(path, save_all=True, append_images=list(frames[1:]), duration=round(1000 / fps),
-                   loop=0, optimize=False)
+class GifWriter:
+    """An endlessly looping GIF at ``fps``, written a frame at a time (its durations are whole
+    centiseconds: 25 fps is 40 ms). It holds one frame, the last given: a frame equal to it
+    lengthens it instead (as PIL's ``save_all`` merges repeats), and each other frame is stored as
+    the box where it differs from the one before. Every write is of whole frames, and
+    :meth:`close` ends the file: the GIF is valid up to the last frame given, however the
+    writing stops (an interrupt included)."""
+
+    def __init__(self, path: Path, fps: float = FPS) -> None:
+        self.path = path
+        self.frame_ms = round(1000 / fps)
+        self.frames = 0
+        """Frames written or held (repeats merged)."""
+        self._file = open(path, "wb")  # noqa: SIM115 (closed by close)
+        self._held: tuple[Image.Image, np.ndarray, tuple[int, int, int, int] | None] | None = None
+        self._held_ms = 0
+        self._previous: np.ndarray | None = None
+
+    def __enter__(self) -> GifWriter:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def add(self, frame: Image.Image) -> None:
+        """Append ``frame`` (a palette image of :data:`PALETTE`, the first one's size)."""
+        pixels = np.asarray(frame)
+        if self._held is not None and np.array_equal(pixels, self._held[1]):
+            self._held_ms += self.frame_ms
+            return
+        self._write_held()
+        box = None if self._previous is None else _changed_box(self._previous, pixels)
+        self._held, self._held_ms = (frame, pixels, box), self.frame_ms
+        self.frames += 1
+
+    def _write_held(self) -> None:
+        if self._held is None:
+            return
+        frame, pixels, box = self._held
+        parts = []
+        if box is None:  # the first frame: the file's header, then the whole picture
+            parts += GifImagePlugin.getheader(frame, info={"loop": 0, "duration": self._held_ms})[0]
+            parts += GifImagePlugin.getdata(frame, duration=self._held_ms, loop=0)
+        else:
+            parts += GifImagePlugin.getdata(frame.crop(box), offset=box[:2], duration=self._held_ms)
+        self._file.write(b"".join(parts))
+        self._previous, self._held = pixels, None
+
+    def close(self) -> None:
+        """Write the frame held and the trailer, and close the file; once."""
+        if self._file.closed:
+            return
+        try:
+            self._write_held()
+            self._file.write(b";")
+        finally:
+            self._file.close()
+
+
+def _changed_box(before: np.ndarray, after: np.ndarray) -> tuple[int, int, int, int]:
+    """(left, top, right, bottom) of the pixels that differ (one pixel if none do)."""
+    rows, columns = np.nonzero(before != after)
+    if len(rows) == 0:
+        return 0, 0, 1, 1
+    return int(columns.min()), int(rows.min()), int(columns.max()) + 1, int(rows.max()) + 1
+
+
+def write_gif(path: Path, frames: Iterable[Image.Image], fps: float = FPS) -> Path:
+    """The ``frames`` as an endlessly looping GIF at ``fps`` (:class:`GifWriter`: streamed)."""
+    with GifWriter(path, fps) as gif:
+        for frame in frames:
+            gif.add(frame)
     return path
 
 
@@ -406,43 +512,72 @@ def video_encoder() -> str | None:
         return None
 
 
-def write_mp4(path: Path, gif: Path, fps: float = FPS) -> Path | None:
-    """The GIF ``gif`` as an H.264 MP4 at ``fps`` through ffmpeg (:func:`video_encoder`; it reads
-    the GIF faster than Python hands it frames); None, logged, when there is no encoder."""
-    encoder = video_encoder()
-    if encoder is None:
-        logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", path)
-        return None
-    command = [encoder, "-y", "-loglevel", "error", "-i", str(gif), "-c:v", "libx264", "-preset", "superfast",
-               "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-r", str(fps),
+def _start_mp4(encoder: str, path: Path, size: tuple[int, int], fps: float) -> subprocess.Popen:
+    """ffmpeg reading RGB frames of ``size`` on its standard input and writing them as an H.264
+    MP4 at ``fps``; in a process group of its own, so that a Ctrl-C reaches this process only
+    (which then stops it)."""
+    command = [encoder, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{size[0]}x{size[1]}", "-r", str(fps), "-i", "pipe:0", "-c:v", "libx264",
+               "-preset", "superfast", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
                "-movflags", "+faststart", str(path)]
-    result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        raise RuntimeError(f"{encoder} failed writing {path}: {result.stderr.strip()}")
-    return path
+    return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, process_group=0)
 
 
-def write_animation(stem: Path, frames: Sequence[Image.Image], fps: float = FPS,
+def write_animation(stem: Path, frames: Iterable[Image.Image], fps: float = FPS,
                     mp4: bool = True) -> list[Path]:
-    """``stem``.gif, and ``stem``.mp4 where an encoder is available; the paths written."""
-    gif = write_gif(stem.with_suffix(".gif"), frames, fps)
-    video = write_mp4(stem.with_suffix(".mp4"), gif, fps) if mp4 else None
-    return [gif, video] if video else [gif]
+    """``stem``.gif, and ``stem``.mp4 where an encoder is found (:func:`video_encoder`), from
+    ``frames`` as they come: each goes to the GIF (:class:`GifWriter`) and to ffmpeg's pipe, and
+    none is held. On an interrupt or an error the GIF is closed whole, with the frames given so
+    far, and the MP4 is removed (an MP4 is readable only once finished). Returns the paths
+    written."""
+    gif_path, mp4_path = stem.with_suffix(".gif"), stem.with_suffix(".mp4")
+    encoder = video_encoder() if mp4 else None
+    if mp4 and encoder is None:
+        logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", mp4_path)
+    video = None
+    try:
+        with GifWriter(gif_path, fps) as gif:
+            for frame in frames:
+                gif.add(frame)
+                if encoder is not None:
+                    video = video or _start_mp4(encoder, mp4_path, frame.size, fps)
+                    video.stdin.write(frame.convert("RGB").tobytes())
+        if video is None:
+            return [gif_path]
+        video.stdin.close()
+        error = video.stderr.read().decode(errors="replace").strip()
+        if video.wait() != 0:
+            raise RuntimeError(f"{encoder} failed writing {mp4_path}: {error}")
+        return [gif_path, mp4_path]
+    except BaseException:
+        if video is not None:
+            video.kill()
+            video.wait()
+            mp4_path.unlink(missing_ok=True)
+        raise
+    finally:
+        if video is not None:
+            with contextlib.suppress(BrokenPipeError):  # ffmpeg stopped: what it was sent is lost
+                video.stdin.close()
+            video.stderr.close()
 
 
 def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np.ndarray],
                          body: BodyGeometry | FishParameters, *, speed_window: float = 1.0,
-                         mp4: bool = True, name: str = "swim") -> list[Path]:
-    """``folder``/swim.gif (and swim.mp4) of a recorded run: ``arrays`` holds the fish's
-    :data:`RECORDED_OUTPUTS` sampled at ``time``; ``body`` is its geometry or parameters."""
-    frames = swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window)
+                         mp4: bool = True, name: str = "swim",
+                         last_seconds: float | None = LAST_SECONDS) -> list[Path]:
+    """``folder``/swim.gif (and swim.mp4) of a recorded run, its last ``last_seconds`` (None:
+    all of it) in real time: ``arrays`` holds the fish's :data:`RECORDED_OUTPUTS` sampled at
+    ``time``; ``body`` is its geometry or parameters."""
+    frames = iter_swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window,
+                              last_seconds=last_seconds)
     return write_animation(Path(folder) / name, frames, mp4=mp4)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m nacpg_cosim.fish.animation OUT``: swim a sinusoidal gait with the pure model and animate it."""
     import argparse
-    import math
 
     from .simulation import simulate, sinusoidal_gait
 

@@ -119,9 +119,10 @@ class SwimSummary:
                 f"V_range {entry['lateral_velocity_swing']:.3f} m/s")
 
     def write_files(self, request, data, folder: Path, alone: bool) -> list[Path]:
-        """swim.gif (and swim.mp4 where ffmpeg is found) of the fish, in real time; nothing if the
+        """swim.gif (and swim.mp4 where ffmpeg is found) of the fish, in real time, the run's last
+        ``data.animation_seconds`` (default :data:`fish.animation.LAST_SECONDS`); nothing if the
         pose or the joint angles were not recorded or the run is a single row."""
-        from .animation import RECORDED_OUTPUTS, write_swim_animation
+        from .animation import LAST_SECONDS, RECORDED_OUTPUTS, write_swim_animation
 
         if len(data.time) < 2 or any(name not in data.arrays for name in RECORDED_OUTPUTS):
             return []
@@ -132,4 +133,6 @@ class SwimSummary:
         frequency = data.arrays.get(FREQUENCY)
         period = 2 * math.pi / frequency[-1] if frequency is not None and frequency[-1] > 0 else 1.0
         name = ANIMATION if alone else f"{ANIMATION}-{request.component}"
-        return write_swim_animation(folder, data.time, data.arrays, params, speed_window=period, name=name)
+        seconds = LAST_SECONDS if data.animation_seconds is None else data.animation_seconds
+        return write_swim_animation(folder, data.time, data.arrays, params, speed_window=period, name=name,
+                                    last_seconds=seconds)
