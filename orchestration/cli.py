@@ -208,7 +208,7 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
         return EXIT_FAILED
     recording = None
     try:
-        recording = Recording(execution, folder, columns, plans)
+        recording = Recording(execution, folder, columns, plans, args.animation_seconds)
         try:
             execution.initialize()
         except ConfigError as error:
@@ -225,7 +225,7 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
         if deferred.pending and outcome.status == "completed":
             outcome.status = "interrupted"
         summary = write_results(execution, folder, recording, plans, outcome, clock.perf_counter() - started,
-                                plugin_files=not args.no_animation, animation_seconds=args.animation_seconds)
+                                plugin_files=not args.no_animation)
     except OSError as error:
         message = f"writing the results in {folder} failed: {error}"
         print(f"orchestrate run: {message}", file=sys.stderr)

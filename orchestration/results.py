@@ -24,7 +24,7 @@ from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.observers import CsvStream, TimeSeriesRecorder, read_csv_columns, replacing
 from nacpg_cosim.orchestration.plots import FILES as PLOT_FILES
 from nacpg_cosim.orchestration.plots import write_plots
-from nacpg_cosim.orchestration.summaries import Plan, file_patterns, summarize, write_files
+from nacpg_cosim.orchestration.summaries import Plan, Summaries, file_patterns
 from nacpg_cosim.orchestration.system import System
 
 RUN_FILES = ("timeseries.csv", "summary.json", *PLOT_FILES)
@@ -52,11 +52,13 @@ class RunOutcome:
 
 class Recording:
     """What ``orchestrate run`` records of an execution (before it is initialized):
-    ``columns`` streamed into ``folder``/timeseries.csv, and in memory what the summary
-    ``plans`` read (:mod:`nacpg_cosim.orchestration.summaries`). :meth:`finish` writes the
-    last rows and closes the file."""
+    ``columns`` streamed into ``folder``/timeseries.csv, and what the summary ``plans`` read
+    streamed to their summarizers (:class:`~nacpg_cosim.orchestration.summaries.Summaries`,
+    told ``animation_seconds``), so that memory does not grow with the run. :meth:`finish`
+    writes the last rows and closes the file."""
 
-    def __init__(self, execution, folder: Path, columns: list[str], plans: list[Plan]) -> None:
+    def __init__(self, execution, folder: Path, columns: list[str], plans: list[Plan],
+                 animation_seconds: float | None = None) -> None:
         outputs = {f"{c}.{v.name}": (c, v) for c, v in execution.system.outputs}
         self.path = folder / "timeseries.csv"
         self._file = open(self.path, "wb", buffering=0)  # noqa: SIM115 (closed by finish)
@@ -68,8 +70,18 @@ class Recording:
             raise
         self.timeseries = execution.add_recorder([outputs[name] for name in columns], sink=stream)
         read = dict.fromkeys(name for plan in plans for name in plan.columns)
+        self.summaries = Summaries(execution.system, plans, animation_seconds) if plans else None
         self.summary_inputs: TimeSeriesRecorder | None = execution.add_recorder(
-            [outputs[name] for name in read if name in outputs]) if plans else None
+            [outputs[name] for name in read if name in outputs], sink=self._summarize) if plans else None
+
+    def _summarize(self, recorder: TimeSeriesRecorder) -> None:
+        """Hand the summarizers the rows ``recorder`` holds, whole: a Ctrl-C meanwhile is raised after."""
+        from nacpg_cosim.orchestration.execution import DeferredInterrupt
+
+        with DeferredInterrupt() as deferred:
+            self.summaries.add(recorder.arrays())
+        if deferred.pending:
+            raise KeyboardInterrupt
 
     def finish(self) -> None:
         """Write the rows still held and close timeseries.csv (also after a failed write);
@@ -80,15 +92,15 @@ class Recording:
             self.timeseries.flush()
         finally:
             self._file.close()
+        if self.summary_inputs is not None:
+            self.summary_inputs.flush()
 
 
 def write_results(execution, folder: Path, recording: Recording, plans: list[Plan],
-                  outcome: RunOutcome, total_wall: float, plugin_files: bool = True,
-                  animation_seconds: float | None = None) -> dict:
-    """Write the metrics, the plots, the plug-ins' files (``plugin_files``: the animations, of
-    the last ``animation_seconds`` of the run, None: the plug-ins' default) and the summary,
-    from the finished ``recording``, and return the summary; called once, after the run ended
-    however it ended.
+                  outcome: RunOutcome, total_wall: float, plugin_files: bool = True) -> dict:
+    """Write the metrics, the plots, the plug-ins' files (``plugin_files``: the animations) and
+    the summary, from the finished ``recording``, and return the summary; called once, after
+    the run ended however it ended.
 
     After an interrupt, during the run or here, the summary is written at once (status
     ``interrupted``, with the metrics if they were done, and a note on what was left): a phase
@@ -101,16 +113,15 @@ def write_results(execution, folder: Path, recording: Recording, plans: list[Pla
     files: list[Path] = []
     phase = "metrics"
     try:
-        arrays = recording.summary_inputs.arrays() if recording.summary_inputs else {}
-        metrics = summarize(system, plans, arrays, outcome.notes) if arrays else {}
+        metrics = recording.summaries.entries(outcome.notes) if recording.summaries else {}
         if outcome.status == "interrupted":
             outcome.notes.append("interrupted: the plots and animations were not written")
         else:
             phase = "plots"
             files += write_plots(read_csv_columns(recording.path, rows, PLOTTED_ROWS), folder) if rows > 1 else []
-            if plugin_files and arrays:
+            if plugin_files and recording.summaries:
                 phase = "animations"
-                files += write_files(system, plans, arrays, folder, outcome.notes, animation_seconds)
+                files += recording.summaries.write_files(folder, outcome.notes)
     except KeyboardInterrupt:
         outcome.status = "interrupted"
         outcome.notes.append(f"interrupted while writing the {phase}: the files listed are whole "

@@ -2,11 +2,14 @@
 
 The master knows no model. Like libcosim's observers, a plug-in looks at the resolved system and
 says which components it applies to and which variables it needs (:meth:`SummaryPlugin.requests`);
-the master records those besides the scenario's outputs and, after the run, hands the plug-in
-the recorded arrays, the event times and the start values (:class:`RunData`); the plug-in returns
-the summary's entries for that component (:meth:`SummaryPlugin.summarize`) and, when asked, writes
-files of its own such as an animation (:meth:`SummaryPlugin.write_files`). A plug-in that raises
-is a note in the summary (and a logged traceback): the run's other results are written all the same.
+the master records those besides the scenario's outputs and, before the run, asks the plug-in
+for a :class:`Summarizer` of each component, told the event times and the start values
+(:class:`RunInfo`). The summarizer is handed the recorded rows as the run goes, a few thousand at
+a time, so it keeps what it needs and no more (memory need not grow with the run's length); after
+the run it gives the summary's entries for that component (:meth:`Summarizer.entries`) and, when
+asked, writes files of its own such as an animation (:meth:`Summarizer.write_files`). A plug-in
+that raises is a note in the summary (and a logged traceback), and is not called again: the run's
+other results are written all the same.
 
 Plug-ins are found through the entry-point group :data:`ENTRY_POINT_GROUP` (:func:`installed`):
 a package declares, in its ``pyproject.toml``::
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -50,13 +54,9 @@ class Request:
 
 
 @dataclass(frozen=True)
-class RunData:
-    """What the master hands a plug-in after the run, for one :class:`Request`."""
+class RunInfo:
+    """What the master tells a plug-in of a run before it starts, for one :class:`Request`."""
 
-    time: np.ndarray
-    """The recorded times [s]."""
-    arrays: Mapping[str, np.ndarray]
-    """The recorded values of the request's variables, by role (a role not recorded is missing)."""
     event_times: tuple[float, ...]
     """The times of the scenario's events [s]."""
     start_values: Mapping[str, float | str]
@@ -64,6 +64,22 @@ class RunData:
     animation_seconds: float | None = None
     """How many seconds at the end of the run an animation shows (None: the plug-in's default;
     ``orchestrate run --animation-seconds``)."""
+
+
+class Summarizer(Protocol):
+    """What a plug-in keeps of one component's run as it goes (:meth:`SummaryPlugin.start`)."""
+
+    def add(self, time: np.ndarray, arrays: Mapping[str, np.ndarray]) -> None:
+        """The next recorded rows, after those added before: their times [s] and the request's
+        variables by role (a role not recorded is missing). The arrays are the caller's to reuse."""
+
+    def entries(self) -> tuple[list[dict], list[str]]:
+        """The entries (dicts with ``from``, ``to`` and the plug-in's ``entry_names``) of the rows
+        added, and notes on what is missing."""
+
+    def write_files(self, folder: Path, alone: bool) -> list[Path]:
+        """Write the plug-in's files of the run into ``folder`` (``alone``: the only component it
+        summarizes, so file names need not name it); return their paths."""
 
 
 class SummaryPlugin(Protocol):
@@ -74,21 +90,17 @@ class SummaryPlugin(Protocol):
     objectives: tuple[str, str] | None
     """The entry names a sweep's Pareto front trades off: (maximized, minimized), or None."""
     file_patterns: tuple[str, ...]
-    """Globs of the files :meth:`write_files` may write, removed from a results folder before a run."""
+    """Globs of the files :meth:`Summarizer.write_files` may write, removed from a results folder before a run."""
 
     def requests(self, system: System) -> Mapping[str, Mapping[str, tuple[str, str]]]:
         """For each component of ``system`` this plug-in summarizes, the variables it needs:
         ``{component: {role: (component, variable)}}`` (see :class:`Request`)."""
 
-    def summarize(self, request: Request, data: RunData) -> tuple[list[dict], list[str]]:
-        """The entries (dicts with ``from``, ``to`` and :attr:`entry_names`) and notes on what is missing."""
+    def start(self, request: Request, run: RunInfo) -> Summarizer:
+        """A summarizer of the request's component, before the run's first row."""
 
     def describe(self, entry: dict) -> str:
         """One line of text for ``entry`` (what ``orchestrate run`` prints after the component's name)."""
-
-    def write_files(self, request: Request, data: RunData, folder: Path, alone: bool) -> list[Path]:
-        """Write this plug-in's files of the run into ``folder`` (``alone``: the only component it
-        summarizes, so file names need not name it); return their paths."""
 
 
 def installed() -> tuple[SummaryPlugin, ...]:
@@ -109,15 +121,17 @@ class Plan:
         """The recorded columns this plan reads (``component.variable``)."""
         return tuple(f"{c}.{v}" for c, v in self.request.variables.values())
 
-    def data(self, system: System, arrays: Mapping[str, np.ndarray],
-             animation_seconds: float | None = None) -> RunData:
-        """The plug-in's view of the recorded ``arrays`` (``time`` and ``component.variable`` keys)."""
+    def start(self, system: System, animation_seconds: float | None = None) -> Summarizer:
+        """The plug-in's summarizer of this request's component in a run of ``system``."""
         spec = system.components[self.request.component]
-        recorded = {role: arrays[f"{c}.{v}"] for role, (c, v) in self.request.variables.items()
-                    if f"{c}.{v}" in arrays}
         starts = {a.variable.name: a.value for a in spec.start if a.variable.causality == "parameter"}
         events = tuple(system.start_time + e.step * system.step_size for e in system.events)
-        return RunData(arrays["time"], recorded, events, starts, animation_seconds)
+        return self.plugin.start(self.request, RunInfo(events, starts, animation_seconds))
+
+    def roles(self, arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The request's variables among the recorded ``arrays`` (``component.variable`` keys), by role."""
+        return {role: arrays[f"{c}.{v}"] for role, (c, v) in self.request.variables.items()
+                if f"{c}.{v}" in arrays}
 
 
 def plan_summaries(system: System, plugins: Sequence[SummaryPlugin]) -> tuple[System, list[Plan]]:
@@ -130,20 +144,80 @@ def plan_summaries(system: System, plugins: Sequence[SummaryPlugin]) -> tuple[Sy
     return dataclasses.replace(system, outputs=tuple(dict.fromkeys(outputs))), plans
 
 
+class Summaries:
+    """The summarizers of a run's ``plans``: :meth:`add` the rows as they are recorded, then the
+    :meth:`entries` and the files. A plug-in that raises is a note, and its summarizer is dropped."""
+
+    def __init__(self, system: System, plans: Sequence[Plan], animation_seconds: float | None = None) -> None:
+        self.plans = list(plans)
+        self._failures: list[str] = []
+        self._last_time = -math.inf
+        self._summarizers: list[Summarizer | None] = []
+        for plan in self.plans:
+            try:
+                self._summarizers.append(plan.start(system, animation_seconds))
+            except Exception as error:  # another package's code: the run goes on without it
+                self._failures.append(_failure(plan, "start", error))
+                self._summarizers.append(None)
+
+    def add(self, arrays: Mapping[str, np.ndarray]) -> None:
+        """The next recorded rows: ``time`` and ``component.variable`` keys; rows at or before
+        the last one added are left out (a recorder hands its rows again after an interrupt)."""
+        new = arrays["time"] > self._last_time
+        if not new.all():
+            arrays = {name: values[new] for name, values in arrays.items()}
+        if not len(arrays["time"]):
+            return
+        self._last_time = float(arrays["time"][-1])
+        for index, (plan, summarizer) in enumerate(zip(self.plans, self._summarizers)):
+            if summarizer is None:
+                continue
+            try:
+                summarizer.add(arrays["time"], plan.roles(arrays))
+            except Exception as error:  # as in __init__
+                self._failures.append(_failure(plan, "add", error))
+                self._summarizers[index] = None
+
+    def entries(self, notes: list[str]) -> dict[str, list[dict]]:
+        """The entries of every plan, ``{component: [entry, ...]}``; what is missing, and the
+        plug-ins that failed, are added to ``notes`` (``component: note``)."""
+        notes.extend(self._failures)
+        self._failures = []
+        entries: dict[str, list[dict]] = {}
+        for plan, summarizer in zip(self.plans, self._summarizers):
+            if summarizer is None:
+                continue
+            try:
+                found, missing = summarizer.entries()
+            except Exception as error:  # as in __init__
+                notes.append(_failure(plan, "entries", error))
+                continue
+            entries.setdefault(plan.request.component, []).extend(found)
+            notes.extend(f"{plan.request.component}: {note}" for note in missing)
+        return entries
+
+    def write_files(self, folder: Path, notes: list[str]) -> list[Path]:
+        """The plug-ins' own files of the run (animations), written into ``folder``; a plug-in
+        that fails is a note in ``notes``."""
+        written = []
+        for plan, summarizer in zip(self.plans, self._summarizers):
+            if summarizer is None:
+                continue
+            alone = sum(other.plugin is plan.plugin for other in self.plans) == 1
+            try:
+                written += summarizer.write_files(folder, alone)
+            except Exception as error:  # as in __init__
+                notes.append(_failure(plan, "write_files", error))
+        return written
+
+
 def summarize(system: System, plans: Sequence[Plan], arrays: Mapping[str, np.ndarray],
               notes: list[str]) -> dict[str, list[dict]]:
-    """The entries of every plan, ``{component: [entry, ...]}``, from the recorded ``arrays``;
-    what is missing is added to ``notes`` (``component: note``)."""
-    entries: dict[str, list[dict]] = {}
-    for plan in plans:
-        try:
-            found, missing = plan.plugin.summarize(plan.request, plan.data(system, arrays))
-        except Exception as error:  # another package's code: the run's results are written all the same
-            notes.append(_failure(plan, "summarize", error))
-            continue
-        entries.setdefault(plan.request.component, []).extend(found)
-        notes.extend(f"{plan.request.component}: {note}" for note in missing)
-    return entries
+    """The entries of every plan, ``{component: [entry, ...]}``, from the whole recorded ``arrays``
+    (a sweep's point); what is missing is added to ``notes`` (``component: note``)."""
+    run = Summaries(system, plans)
+    run.add(arrays)
+    return run.entries(notes)
 
 
 def _failure(plan: Plan, method: str, error: Exception) -> str:
@@ -157,22 +231,6 @@ def lines(plans: Sequence[Plan], entries: Mapping[str, Sequence[dict]]) -> list[
     """One line per entry of :func:`summarize`'s ``entries``: ``fish 5-10 s: 0.297 m/s, ...``."""
     return [f"{plan.request.component} {plan.plugin.describe(entry)}" for plan in plans
             for entry in entries.get(plan.request.component, ()) if set(plan.plugin.entry_names) <= entry.keys()]
-
-
-def write_files(system: System, plans: Sequence[Plan], arrays: Mapping[str, np.ndarray],
-                folder: Path, notes: list[str], animation_seconds: float | None = None) -> list[Path]:
-    """The plug-ins' own files of the run (animations of its last ``animation_seconds``, None:
-    each plug-in's default), written into ``folder``; a plug-in that fails is a note in
-    ``notes``."""
-    written = []
-    for plan in plans:
-        alone = sum(other.plugin is plan.plugin for other in plans) == 1
-        try:
-            written += plan.plugin.write_files(plan.request, plan.data(system, arrays, animation_seconds),
-                                             folder, alone)
-        except Exception as error:  # as in summarize
-            notes.append(_failure(plan, "write_files", error))
-    return written
 
 
 def file_patterns(plugins: Sequence[SummaryPlugin]) -> tuple[str, ...]:

@@ -39,7 +39,7 @@ GAIN = """\
 
 @dataclass(frozen=True)
 class InputSummary:
-    """A plug-in of another package: the mean input of each OrchGain, and its gain."""
+    """A plug-in of another package: the mean input of each OrchGain after the last event, and its gain."""
 
     entry_names: tuple[str, ...] = ("mean_input", "k")
     objectives: tuple[str, str] | None = None
@@ -50,17 +50,34 @@ class InputSummary:
                 if spec.model.model_name == "OrchGain"
                 for c in system.connections if c.target == name}
 
-    def summarize(self, request, data):
-        last = data.event_times[-1]
-        return [{"from": last, "to": float(data.time[-1]), "k": data.start_values["k"],
-                 "mean_input": float(np.mean(data.arrays["input"][data.time >= last]))}], ["a note"]
+    def start(self, request, run):
+        return MeanInput(request.component, run)
 
     def describe(self, entry):
         return f"mean input {entry['mean_input']:.4f}"
 
-    def write_files(self, request, data, folder, alone):
-        path = folder / f"inputs-{request.component}.txt"
-        path.write_text(f"{len(data.time)}\n")
+
+class MeanInput:
+    """InputSummary's summarizer: keeps a sum, a count and the batches' sizes."""
+
+    def __init__(self, component, run):
+        self.component, self.run = component, run
+        self.total, self.count, self.end, self.batches = 0.0, 0, None, []
+
+    def add(self, time, arrays):
+        after = time >= self.run.event_times[-1]
+        self.total += float(np.sum(arrays["input"][after]))
+        self.count += int(np.count_nonzero(after))
+        self.end = float(time[-1])
+        self.batches.append(len(time))
+
+    def entries(self):
+        return [{"from": self.run.event_times[-1], "to": self.end, "k": self.run.start_values["k"],
+                 "mean_input": self.total / self.count}], ["a note"]
+
+    def write_files(self, folder, alone):
+        path = folder / f"inputs-{self.component}.txt"
+        path.write_text(f"{sum(self.batches)}\n")
         return [path]
 
 
@@ -97,8 +114,10 @@ def test_orchestrate_run_takes_its_plugins_from_the_registry(tmp_path, fixture_f
 
 
 class BrokenSummary(InputSummary):
-    def summarize(self, request, data):
-        raise ZeroDivisionError("a bug of the plug-in")
+    def start(self, request, run):
+        summarizer = MeanInput(request.component, run)
+        summarizer.entries = lambda: 1 / 0
+        return summarizer
 
 
 def test_a_failing_plugin_is_a_note_and_the_results_are_written(tmp_path, fixture_fmus, monkeypatch):
@@ -107,8 +126,8 @@ def test_a_failing_plugin_is_a_note_and_the_results_are_written(tmp_path, fixtur
     assert cli.main(["run", str(write_scenario(tmp_path, GAIN, fixture_fmus)), "--results", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["metrics"]["g"][0]["k"] == 3.0  # the other plug-in's
-    assert summary["notes"][0] == ("g: the summary plug-in BrokenSummary.summarize failed: "
-                                   "ZeroDivisionError('a bug of the plug-in')")
+    assert summary["notes"][0] == ("g: the summary plug-in BrokenSummary.entries failed: "
+                                   "ZeroDivisionError('division by zero')")
     assert "timeseries.csv" in summary["files"] and (out / "inputs-g.txt").exists()
 
 
@@ -231,16 +250,22 @@ def test_the_name_check_sees_code_and_not_docstrings(tmp_path):
         ["NACPG", "fish", "omega", "omega"]
 
 
+def fish_entries(time, arrays, events=(), batch=4096):
+    """The fish plug-in's windows and notes of rows handed ``batch`` at a time."""
+    run = fish_summary.SwimSummary().start(summaries.Request("fish", {}), summaries.RunInfo(events, {}))
+    for start in range(0, len(time), batch):
+        run.add(time[start:start + batch], {name: values[start:start + batch] for name, values in arrays.items()})
+    return run.entries()
+
+
 def test_the_fish_metrics_period_follows_the_drivers_frequency():
     """A driver at 2 Hz gives windows of period 0.5 s: the plug-in reads the recorded omega."""
     time = np.linspace(0.0, 4.0, 401)
     arrays = {name: np.zeros_like(time) for name in fish_summary.RECORDED}
     arrays["x"] = 0.3 * time
     arrays["omega"] = np.full_like(time, 2 * math.tau)
-    data = summaries.RunData(time, arrays, (), {})
-    windows, notes = fish_summary.SwimSummary().summarize(summaries.Request("fish", {}), data)
+    windows, notes = fish_entries(time, arrays)
     assert notes == [] and windows[0]["period"] == pytest.approx(0.5)
     assert windows[0]["mean_speed"] == pytest.approx(0.3, rel=1e-9)
-    missing = fish_summary.SwimSummary().summarize(
-        summaries.Request("fish", {}), summaries.RunData(time, {"omega": arrays["omega"]}, (), {}))
+    missing = fish_entries(time, {"omega": arrays["omega"]})
     assert missing == ([], [f"not recorded: {', '.join(fish_summary.RECORDED)}; swimming metrics skipped"])

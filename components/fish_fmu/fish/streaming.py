@@ -74,6 +74,8 @@ class RunningWindow:
 
     def add(self, time: np.ndarray, columns: Mapping[str, np.ndarray]) -> None:
         """The next rows: ``time`` and :data:`COLUMNS` and ``theta``, after those added before."""
+        if not len(time):
+            return
         batch = {"time": np.asarray(time, dtype=float), "theta": np.asarray(columns["theta"], dtype=float),
                  **{name: np.asarray(columns[name], dtype=float) for name in COLUMNS}}
         self._rows = batch if not self._rows else {
@@ -125,16 +127,16 @@ class RunningWindow:
         tip = trailing_edge(self._layout, rows["x"], rows["y"], rows["psi"], rows["theta"])
         return np.column_stack(velocity), np.column_stack(tip)
 
-    def metrics(self) -> dict[str, float]:
-        """The window's period and metrics, from the rows added (the window ends at the last);
-        raises ValueError as :func:`summarize_arrays` does (too short, no movement)."""
-        if not self._rows and self._first is None:
+    def metrics(self, end: float | None = None) -> dict[str, float]:
+        """The window's entry: ``from`` (its settle time), ``to`` (``end``, default its last row),
+        ``period`` and the metrics, from the rows added; raises ValueError as
+        :func:`summarize_arrays` does (too short, no movement)."""
+        if not self.held_rows:
             raise ValueError("no samples in the window")
-        last = {name: float(values[-1]) for name, values in self._rows.items() if name != "theta"} \
-            if self.held_rows else None
-        end = last["time"] if last else self._folded_until
+        last = {name: float(values[-1]) for name, values in self._rows.items() if name != "theta"}
+        end = last["time"] if end is None else end
         settle = self._settle if self._settle is not None else self.start + min(self.settle_cap, (end - self.start) / 2)
-        omega = np.float64(last["omega"] if last else np.nan)
+        omega = np.float64(last["omega"])
         with np.errstate(divide="ignore", invalid="ignore"):
             recorded_period = float(2 * math.pi / omega)
             frequency = 1.0 / recorded_period
@@ -147,7 +149,7 @@ class RunningWindow:
             rows = {name: values[begin:] for name, values in rows.items()}
         elif not period > 0.0:
             raise ValueError(f"period = {period!r} must be > 0")
-        periods = math.floor((end - first["time"]) / period + 1e-9)
+        periods = math.floor((last["time"] - first["time"]) / period + 1e-9)
         if periods < 1:
             raise ValueError(f"less than one period of {period!r} s recorded after {settle!r} s")
         end_time = first["time"] + periods * period
@@ -156,7 +158,7 @@ class RunningWindow:
             raise ValueError("the gait period grew within the window past the rows held: no whole periods to measure")
         stop = int(np.searchsorted(rows["time"], before_end))
         window = {name: values[:stop + 1] for name, values in rows.items()}
-        return {"period": recorded_period, **self._from_ends(first, window, frequency)}
+        return {"from": settle, "to": end, "period": recorded_period, **self._from_ends(first, window, frequency)}
 
     def _from_ends(self, first: Mapping[str, float], window: Mapping[str, np.ndarray],
                    frequency: float) -> dict[str, float]:

@@ -8,11 +8,14 @@ inputs, which sets the gait period, whatever the scenario records.
 
 The run is cut at its event times into windows of constant commands; each window skips its first
 :data:`SETTLE` seconds (the transition) and is measured over whole gait periods, the period being
-2 pi / omega at the window's end. ``fish.metrics`` defines each metric once and
-``fish.simulation.summarize_arrays`` computes them all, for the orchestrator and the RL env
-alike. The Strouhal number places the fin's trailing edge from the head pose and joint angles.
+2 pi / omega at the window's end. ``fish.metrics`` defines each metric once;
+``fish.simulation.summarize_arrays`` computes them all from a window's arrays (the RL env), and
+:class:`fish.streaming.RunningWindow` the same figures as the rows come (here: memory bounded
+by a gait period, whatever the run's length). The Strouhal number places the fin's trailing
+edge from the head pose and joint angles. The animation shows the run's last
+:data:`ANIMATION_SECONDS`, so only those (and a few seconds before) are kept for it.
 
-This module needs numpy only; the animation (PIL) is imported when one is written.
+This module needs numpy and scipy only; the animation (PIL) is imported when one is written.
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import parameters, simulation
+from . import parameters, streaming
+from .streaming import RunningWindow
 
 MODEL_NAME = "RoboticFish"
 """The model name of the fish FMUs, whatever their flavour."""
@@ -39,16 +43,12 @@ WINDOW_METRICS = ("period", "mean_speed", "lateral_velocity_swing", "yaw_peak_to
 """What each window gives besides its bounds ``from`` and ``to``."""
 ANIMATION = "swim"
 """The animation's file stem: swim.gif and swim.mp4 (``swim-<component>`` beside other fish)."""
-
-
-def _window_metrics(params, time: np.ndarray, fish: Mapping[str, np.ndarray],
-                    period: float, settle: float) -> dict[str, float]:
-    arrays = {**fish, "theta": np.column_stack([fish[f"theta_{k}"] for k in range(1, 5)])}
-    summary = simulation.summarize_arrays(time, arrays, params, 1.0 / period, settle)
-    return {"mean_speed": summary.speed, "lateral_velocity_swing": summary.lateral_swing,
-            "yaw_peak_to_peak": summary.yaw_peak_to_peak, "strouhal_number": summary.strouhal,
-            "body_lengths_per_second": summary.body_lengths_per_second,
-            "cost_of_transport": summary.cost_of_transport}
+ANIMATION_SECONDS = 60.0
+"""A run's animation shows its last minute, in real time (a shorter run whole; ``orchestrate run
+--animation-seconds``): its file and the time to write it stay bounded, whatever the run's length."""
+ANIMATION_HISTORY = 5.0
+"""Seconds kept before the animation's first frame besides a gait period: what its first frames
+read before their time (the trail, :func:`fish.animation.history`)."""
 
 
 def fish_parameters(start_values: Mapping[str, float | str]) -> parameters.FishParameters:
@@ -85,54 +85,130 @@ class SwimSummary:
             found[name] = variables
         return found
 
-    def summarize(self, request, data) -> tuple[list[dict], list[str]]:
-        """The metrics of each window of the run, and notes on what is missing."""
-        if FREQUENCY not in data.arrays:
-            return [], ["no driving component with an omega: the gait period is unknown"]
-        missing = [name for name in RECORDED if name not in data.arrays]
-        if missing:
-            return [], [f"not recorded: {', '.join(missing)}; swimming metrics skipped"]
-        try:
-            params = fish_parameters(data.start_values)
-        except (AttributeError, ValueError) as error:
-            return [], [f"fish parameters unavailable ({error}); swimming metrics skipped"]
-        time = data.time
-        cuts = [time[0], *sorted(t for t in data.event_times if time[0] < t < time[-1]), time[-1]]
-        windows, notes = [], []
-        for start, end in zip(cuts[:-1], cuts[1:]):
-            chosen = (time >= start - 1e-9) & (time <= end + 1e-9)
-            fish = {name: data.arrays[name][chosen] for name in RECORDED}
-            settle = min(SETTLE, (end - start) / 2)
-            period = 2 * math.pi / data.arrays[FREQUENCY][chosen][-1]
-            try:
-                values = _window_metrics(params, time[chosen], fish, period, start + settle)
-            except ValueError as error:
-                notes.append(f"window {start:g}-{end:g} s: {error}")
-                continue
-            windows.append({"from": start + settle, "to": end, "period": period,
-                            **{k: float(v) for k, v in values.items()}})
-        return windows, notes
+    def start(self, request, run) -> SwimRun:
+        """The fish's :class:`SwimRun`: the metrics per window and the animation's rows."""
+        return SwimRun(request.component, run)
 
     def describe(self, entry: dict) -> str:
         """``5-10 s: 0.297 m/s, V_range 0.125 m/s``."""
         return (f"{entry['from']:g}-{entry['to']:g} s: {entry['mean_speed']:.3f} m/s, "
                 f"V_range {entry['lateral_velocity_swing']:.3f} m/s")
 
-    def write_files(self, request, data, folder: Path, alone: bool) -> list[Path]:
-        """swim.gif (and swim.mp4 where ffmpeg is found) of the fish, in real time, the run's last
-        ``data.animation_seconds`` (default :data:`fish.animation.LAST_SECONDS`); nothing if the
-        pose or the joint angles were not recorded or the run is a single row."""
-        from .animation import LAST_SECONDS, RECORDED_OUTPUTS, write_swim_animation
 
-        if len(data.time) < 2 or any(name not in data.arrays for name in RECORDED_OUTPUTS):
-            return []
+class SwimRun:
+    """One fish's run as it goes (``orchestration.summaries.Summarizer``): a
+    :class:`~fish.streaming.RunningWindow` per window between events, each closed at its event,
+    and the rows of the last :data:`ANIMATION_SECONDS` (and :data:`ANIMATION_HISTORY` and a
+    period) for the animation."""
+
+    def __init__(self, component: str, run) -> None:
+        self.component = component
+        self._run = run
+        self._animation_seconds = ANIMATION_SECONDS if run.animation_seconds is None else run.animation_seconds
+        self._problem: str | None = None
+        """Why there are no metrics, once known."""
         try:
-            params = fish_parameters(data.start_values)
-        except (AttributeError, ValueError):
+            self._params: parameters.FishParameters | None = fish_parameters(run.start_values)
+        except (AttributeError, ValueError) as error:
+            self._params, self._parameters_problem = None, error
+        self._cuts: list[float] = []
+        """The events after the first row, not yet reached."""
+        self._window: RunningWindow | None = None
+        self._entries: list[dict] = []
+        self._notes: list[str] = []
+        self._tail: dict[str, np.ndarray] = {}
+        self._longest_period = 0.0
+        self._checked = False
+        self._previous: dict[str, np.ndarray] | None = None
+        """The last row added, as one-row columns."""
+
+    def add(self, time: np.ndarray, arrays: Mapping[str, np.ndarray]) -> None:
+        """The next rows: metrics and the animation's tail."""
+        if not len(time):
+            return
+        if not self._checked:
+            self._check(float(time[0]), arrays)
+        self._keep_tail(time, arrays)
+        if self._problem is not None:
+            return
+        columns = {"time": np.asarray(time, dtype=float), **{name: arrays[name] for name in streaming.COLUMNS},
+                   "theta": np.column_stack([arrays[f"theta_{k}"] for k in range(1, 5)])}
+        if self._previous is not None:  # the last row before: an event's row starts the next window too
+            columns = {name: np.concatenate([self._previous[name], values]) for name, values in columns.items()}
+        time = columns["time"]
+        begin = 0 if self._previous is None else 1
+        while self._cuts and time[-1] > self._cuts[0] + 1e-9:  # the window ends at the event
+            cut = self._cuts.pop(0)
+            inside = int(np.searchsorted(time, cut + 1e-9, side="right"))
+            self._window.add(*_rows(columns, begin, inside))
+            self._close(cut)
+            begin = int(np.searchsorted(time, cut - 1e-9))
+            self._window = RunningWindow(self._params, cut, SETTLE)
+        self._window.add(*_rows(columns, begin, len(time)))
+        self._previous = {name: values[-1:].copy() for name, values in columns.items()}
+
+    def _check(self, first: float, arrays: Mapping[str, np.ndarray]) -> None:
+        self._checked = True
+        missing = [name for name in RECORDED if name not in arrays]
+        if FREQUENCY not in arrays:
+            self._problem = "no driving component with an omega: the gait period is unknown"
+        elif missing:
+            self._problem = f"not recorded: {', '.join(missing)}; swimming metrics skipped"
+        elif self._params is None:
+            self._problem = f"fish parameters unavailable ({self._parameters_problem}); swimming metrics skipped"
+        self._cuts = sorted(t for t in self._run.event_times if t > first)
+        if self._problem is None:
+            self._window = RunningWindow(self._params, first, SETTLE)
+
+    def _close(self, end: float) -> None:
+        try:
+            entry = self._window.metrics(end)
+        except ValueError as error:
+            self._notes.append(f"window {self._window.start:g}-{end:g} s: {error}")
+            return
+        self._entries.append({name: float(value) for name, value in entry.items()})
+
+    def _keep_tail(self, time: np.ndarray, arrays: Mapping[str, np.ndarray]) -> None:
+        """Keep the rows the animation reads: the last :data:`ANIMATION_SECONDS`, and
+        :data:`ANIMATION_HISTORY` and the longest gait period seen before them."""
+        batch = {"time": np.asarray(time, dtype=float), **{name: np.asarray(values) for name, values in arrays.items()}}
+        omega = batch.get(FREQUENCY)
+        if omega is not None and (omega > 0).any():
+            self._longest_period = max(self._longest_period, 2 * math.pi / float(omega[omega > 0].min()))
+        self._tail = batch if not self._tail else {
+            name: np.concatenate([self._tail[name], batch[name]]) for name in batch}
+        keep = self._animation_seconds + ANIMATION_HISTORY + self._longest_period
+        first = int(np.searchsorted(self._tail["time"], self._tail["time"][-1] - keep))
+        if first:
+            self._tail = {name: values[first:].copy() for name, values in self._tail.items()}
+
+    def entries(self) -> tuple[list[dict], list[str]]:
+        """The metrics of each window of the run, and notes on what is missing."""
+        if self._problem is not None:
+            return [], [self._problem]
+        if self._window is None:
+            return [], []
+        self._close(float(self._tail["time"][-1]))
+        self._window = None
+        return self._entries, self._notes
+
+    def write_files(self, folder: Path, alone: bool) -> list[Path]:
+        """swim.gif (and swim.mp4 where ffmpeg is found) of the fish, its last
+        :data:`ANIMATION_SECONDS` in real time; nothing if the pose or the joint angles were not
+        recorded or the run is a single row."""
+        from .animation import RECORDED_OUTPUTS, write_swim_animation
+
+        tail = self._tail
+        if len(tail.get("time", ())) < 2 or any(name not in tail for name in RECORDED_OUTPUTS) \
+                or self._params is None:
             return []
-        frequency = data.arrays.get(FREQUENCY)
+        frequency = tail.get(FREQUENCY)
         period = 2 * math.pi / frequency[-1] if frequency is not None and frequency[-1] > 0 else 1.0
-        name = ANIMATION if alone else f"{ANIMATION}-{request.component}"
-        seconds = LAST_SECONDS if data.animation_seconds is None else data.animation_seconds
-        return write_swim_animation(folder, data.time, data.arrays, params, speed_window=period, name=name,
-                                    last_seconds=seconds)
+        name = ANIMATION if alone else f"{ANIMATION}-{self.component}"
+        return write_swim_animation(folder, tail["time"], tail, self._params, speed_window=period, name=name,
+                                    last_seconds=self._animation_seconds)
+
+
+def _rows(columns: Mapping[str, np.ndarray], begin: int, end: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The times and the other columns of rows ``begin`` to ``end``."""
+    return columns["time"][begin:end], {name: values[begin:end] for name, values in columns.items()}
