@@ -112,3 +112,25 @@ def test_hull_points_keep_every_directions_extremes():
         assert np.ptp(hull @ direction) == np.ptp(points @ direction)
     line = np.column_stack([np.linspace(-1.0, 2.0, 50), np.zeros(50)])  # a straight swim: no hull
     assert sorted(streaming.hull_points(line)[:, 0].tolist()) == [-1.0, 2.0]
+
+
+def test_the_plugin_keeps_what_the_animation_of_the_last_seconds_reads(tmp_path):
+    """Its tail (the last seconds, ANIMATION_HISTORY and a period before) gives the GIF that the
+    whole arrays give, byte for byte; what it keeps does not grow with the run."""
+    from nacpg_cosim.fish import animation
+
+    time, arrays = recorded_swim()
+    run = fish_summary.SwimSummary().start(Request("fish", {}), RunInfo((), {}, animation_seconds=2.0))
+    kept = []
+    for start in range(0, len(time), 500):
+        run.add(time[start:start + 500], {name: values[start:start + 500] for name, values in arrays.items()})
+        kept.append(len(run._tail["time"]))
+    assert max(kept[4:]) <= 100 * (2.0 + fish_summary.ANIMATION_HISTORY + 1.25) + 500
+    (tmp_path / "streamed").mkdir()
+    assert run.write_files(tmp_path / "streamed", alone=True) == [tmp_path / "streamed" / "swim.gif",
+                                                                   tmp_path / "streamed" / "swim.mp4"] \
+        or not animation.video_encoder()
+    animation.write_swim_animation(tmp_path, time, arrays, PARAMS, speed_window=1.25, mp4=False, last_seconds=2.0)
+    assert (tmp_path / "streamed" / "swim.gif").read_bytes() == (tmp_path / "swim.gif").read_bytes()
+    for period in (0.5, 1.0, 4.0):  # the tail covers what the first frame reads
+        assert animation.history(period) <= fish_summary.ANIMATION_HISTORY + period

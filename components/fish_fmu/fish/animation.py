@@ -5,7 +5,8 @@ the head's centre of mass over the last :data:`TRAIL_SECONDS`, and a caption wit
 speed and, where the velocities were recorded, V_range. Playback is real time at :data:`FPS`
 frames per second: frame k shows the last recorded row at or before k / FPS seconds, so a run
 recorded at 100 Hz is decimated by 4 (a row recorded more coarsely is held, and the GIF stores
-the repeats as one longer frame), and the animation lasts as long as the run.
+the repeats as one longer frame), and the animation lasts as long as the run, or its last
+``last_seconds`` (``orchestrate run`` shows the last minute).
 
 **Camera.** It follows the fish (:func:`camera_centres`): its centre is the head's track averaged
 over the last gait period (or second), so the body stays large and centred while its sway, yaw
@@ -14,8 +15,10 @@ frame with the whole path was the other choice: a 20 s swim covers about 6 m, el
 lengths, and the tail's wave would be a few pixels wide in it. The view spans
 :data:`VIEW_BODY_LENGTHS` body lengths, whatever the fish's size.
 
-Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame): a 20 s run's
-500 frames draw in about half a second, and with the GIF and the MP4 cost about two
+Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame), one at a time
+(:func:`iter_swim_frames`), and written as they come (:func:`write_animation`: the GIF by
+:class:`GifWriter`, the MP4 through an ffmpeg pipe), so no frame is held: a 20 s run's 500
+frames draw in about half a second, and with the GIF and the MP4 cost about two
 (``benchmarks/bench_animation.py``). The view
 maps world y to rows symmetrically about the camera, so a mirrored swim (y, psi and the joint
 angles negated) draws the mirrored picture below the caption.
@@ -58,9 +61,6 @@ SCENE_SIZE = (400, 221)
 axis lies along the middle of a row of pixels and draws symmetric."""
 CAPTION_LINE_HEIGHT = 16
 """[px]"""
-LAST_SECONDS = 60.0
-"""A run's animation shows its last minute, in real time (a longer run's first part is left
-out: the file and the time to write it stay bounded; ``orchestrate run --animation-seconds``)."""
 
 RECORDED_OUTPUTS = ("x", "y", "psi", *(f"theta_{k}" for k in range(1, JOINT_COUNT + 1)))
 """The fish outputs an animation needs: the head pose and the joint angles."""
@@ -177,12 +177,16 @@ class Swim:
         return Swim(self.time, self.x, -self.y, -self.psi, -self.theta, self.geometry, self.name, velocity)
 
 
-def frame_rows(time: np.ndarray, fps: float = FPS) -> np.ndarray:
-    """Row shown in each frame: the last at or before t_0 + k / fps, for as many frames as the
-    recording lasts (at least one)."""
+def frame_rows(time: np.ndarray, fps: float = FPS, start: float | None = None) -> np.ndarray:
+    """Row shown in each frame: the last at or before ``start`` + k / fps (``start``: the first
+    time, or an earlier one, the run's, for a recording of its end: the frames keep the run's
+    times), for as many frames as the recording lasts from ``start`` (at least one), from the
+    first at or after the first time."""
     time = np.asarray(time, dtype=float)
-    count = max(1, int(np.floor((time[-1] - time[0]) * fps + 1e-9)))
-    frame_times = time[0] + np.arange(count) / fps
+    start = time[0] if start is None else start
+    count = max(1, int(np.floor((time[-1] - start) * fps + 1e-9)))
+    first = min(count - 1, max(0, math.ceil((time[0] - start) * fps - 1e-9)))
+    frame_times = start + np.arange(first, count) / fps
     return np.searchsorted(time, frame_times + 1e-9 * max(1.0, abs(time[-1])), side="right") - 1
 
 
@@ -362,10 +366,11 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
 
 def iter_swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
                      swing_point_offset: float = 0.0, swing_frame: str = "world",
-                     last_seconds: float | None = None) -> Iterator[Image.Image]:
+                     last_seconds: float | None = None, start: float | None = None) -> Iterator[Image.Image]:
     """The frames of one swim, or of several side by side at the same times (as many frames as
     the shortest lasts), drawn one at a time; ``last_seconds``: only the frames of that many
-    seconds at the end (the frames keep their times). Each caption gives the swim's name, the
+    seconds at the end (the frames keep their times; ``start``: the time of frame 0, see
+    :func:`frame_rows`). Each caption gives the swim's name, the
     time, its speed over the last ``speed_window`` seconds (pass the gait period to average the
     wiggle out) and, for a swim with velocities, its V_range over that window in ``swing_frame``
     (``"world"``: "V_range"; ``"head"``: "head sway", as the head's IMU reads it) taken
@@ -375,7 +380,7 @@ def iter_swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_windo
     Only the rows the frames show and the :func:`history` before them are read, so the cost
     and the memory are those of the frames drawn, whatever the swim's length."""
     swims = [swims] if isinstance(swims, Swim) else list(swims)
-    all_rows = [frame_rows(swim.time, fps) for swim in swims]
+    all_rows = [frame_rows(swim.time, fps, start) for swim in swims]
     count = min(len(rows) for rows in all_rows)
     shown = count if last_seconds is None else min(count, max(1, math.floor(last_seconds * fps + 1e-9)))
     views, captions = [], []
@@ -566,12 +571,13 @@ def write_animation(stem: Path, frames: Iterable[Image.Image], fps: float = FPS,
 def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np.ndarray],
                          body: BodyGeometry | FishParameters, *, speed_window: float = 1.0,
                          mp4: bool = True, name: str = "swim",
-                         last_seconds: float | None = LAST_SECONDS) -> list[Path]:
+                         last_seconds: float | None = None, start: float | None = None) -> list[Path]:
     """``folder``/swim.gif (and swim.mp4) of a recorded run, its last ``last_seconds`` (None:
     all of it) in real time: ``arrays`` holds the fish's :data:`RECORDED_OUTPUTS` sampled at
-    ``time``; ``body`` is its geometry or parameters."""
+    ``time`` (the end of a run that started at ``start``, if given); ``body`` is its geometry
+    or parameters."""
     frames = iter_swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window,
-                              last_seconds=last_seconds)
+                              last_seconds=last_seconds, start=start)
     return write_animation(Path(folder) / name, frames, mp4=mp4)
 
 

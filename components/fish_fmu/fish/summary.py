@@ -119,6 +119,8 @@ class SwimRun:
         self._tail: dict[str, np.ndarray] = {}
         self._longest_period = 0.0
         self._checked = False
+        self._start: float | None = None
+        """The run's first time: the animation's frames keep the run's times."""
         self._previous: dict[str, np.ndarray] | None = None
         """The last row added, as one-row columns."""
 
@@ -149,6 +151,7 @@ class SwimRun:
 
     def _check(self, first: float, arrays: Mapping[str, np.ndarray]) -> None:
         self._checked = True
+        self._start = first
         missing = [name for name in RECORDED if name not in arrays]
         if FREQUENCY not in arrays:
             self._problem = "no driving component with an omega: the gait period is unknown"
@@ -206,7 +209,7 @@ class SwimRun:
         period = 2 * math.pi / frequency[-1] if frequency is not None and frequency[-1] > 0 else 1.0
         name = ANIMATION if alone else f"{ANIMATION}-{self.component}"
         return write_swim_animation(folder, tail["time"], tail, self._params, speed_window=period, name=name,
-                                    last_seconds=self._animation_seconds)
+                                    last_seconds=self._animation_seconds, start=self._start)
 
 
 def _rows(columns: Mapping[str, np.ndarray], begin: int, end: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
