@@ -15,6 +15,10 @@ with :func:`os._exit` after flushing its output, its logging and, when it runs u
 its ``sys.modules``: every pythonfmu slave imports its runtime package, ``pythonfmu`` (or
 ``pythonfmu3``), into the host's interpreter. Nothing here imports fmpy: the command-line entry
 points use this module whether or not they load FMUs.
+
+A command interrupted by Ctrl-C or SIGTERM (status :data:`INTERRUPTED`) ends the same way, once
+it has written what it keeps: the interpreter's teardown (numpy, matplotlib, PIL, scipy) takes a
+second or more on a busy machine, and an interrupted command answers at once.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ from typing import NoReturn
 
 RUNTIMES = ("pythonfmu", "pythonfmu3")
 """The packages a pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) slave imports."""
+INTERRUPTED = (130, 143)
+"""The exit statuses of a command interrupted by SIGINT and by SIGTERM."""
 
 
 def pythonfmu_loaded() -> bool:
@@ -35,8 +41,9 @@ def pythonfmu_loaded() -> bool:
 
 
 def end_process(status: int) -> NoReturn:
-    """Exit with ``status``: without the interpreter's teardown if a pythonfmu FMU was loaded."""
-    if not pythonfmu_loaded():
+    """Exit with ``status``: without the interpreter's teardown if a pythonfmu FMU was loaded
+    or the status is one of :data:`INTERRUPTED`."""
+    if not pythonfmu_loaded() and status not in INTERRUPTED:
         sys.exit(status)
     _save_coverage()
     logging.shutdown()

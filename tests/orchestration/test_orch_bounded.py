@@ -135,8 +135,8 @@ class SlowMetrics:
         pass
 
     def entries(self):
-        os.kill(os.getpid(), signal.SIGINT)
         SlowMetrics.signalled = time.perf_counter()
+        os.kill(os.getpid(), signal.SIGINT)
         deadline = time.monotonic() + 30.0
         while time.monotonic() < deadline:
             sum(range(1000))
