@@ -76,8 +76,8 @@ class RunningWindow:
         """The next rows: ``time`` and :data:`COLUMNS` and ``theta``, after those added before."""
         if not len(time):
             return
-        batch = {"time": np.asarray(time, dtype=float), "theta": np.asarray(columns["theta"], dtype=float),
-                 **{name: np.asarray(columns[name], dtype=float) for name in COLUMNS}}
+        batch = {"time": np.array(time, dtype=float), "theta": np.array(columns["theta"], dtype=float),
+                 **{name: np.array(columns[name], dtype=float) for name in COLUMNS}}  # copies: the caller's to reuse
         self._rows = batch if not self._rows else {
             name: np.concatenate([self._rows[name], values]) for name, values in batch.items()}
         omega = batch["omega"][batch["omega"] > 0.0]

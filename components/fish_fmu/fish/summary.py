@@ -174,7 +174,7 @@ class SwimRun:
     def _keep_tail(self, time: np.ndarray, arrays: Mapping[str, np.ndarray]) -> None:
         """Keep the rows the animation reads: the last :data:`ANIMATION_SECONDS`, and
         :data:`ANIMATION_HISTORY` and the longest gait period seen before them."""
-        batch = {"time": np.asarray(time, dtype=float), **{name: np.asarray(values) for name, values in arrays.items()}}
+        batch = {"time": np.array(time, dtype=float), **{name: np.array(values) for name, values in arrays.items()}}
         omega = batch.get(FREQUENCY)
         if omega is not None and (omega > 0).any():
             self._longest_period = max(self._longest_period, 2 * math.pi / float(omega[omega > 0].min()))
@@ -189,10 +189,9 @@ class SwimRun:
         """The metrics of each window of the run, and notes on what is missing."""
         if self._problem is not None:
             return [], [self._problem]
-        if self._window is None:
-            return [], []
-        self._close(float(self._tail["time"][-1]))
-        self._window = None
+        if self._window is not None:  # the last window ends with the run
+            self._close(float(self._tail["time"][-1]))
+            self._window = None
         return self._entries, self._notes
 
     def write_files(self, folder: Path, alone: bool) -> list[Path]:
