@@ -2,6 +2,8 @@
 plug-in gives the swim metrics and the animation; orchestration/ names no model of the project."""
 
 import ast
+import contextlib
+import io
 import json
 import math
 import re
@@ -11,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from orch_fixtures import require_fish, write_scenario
 from PIL import Image
 
@@ -269,3 +273,34 @@ def test_the_fish_metrics_period_follows_the_drivers_frequency():
     assert windows[0]["mean_speed"] == pytest.approx(0.3, rel=1e-9)
     missing = fish_entries(time, {"omega": arrays["omega"]})
     assert missing == ([], [f"not recorded: {', '.join(fish_summary.RECORDED)}; swimming metrics skipped"])
+
+
+def test_animation_seconds_sets_how_much_of_the_run_the_animation_shows(tmp_path, fmu_dir):
+    require_fish()
+    scenario = write_scenario(tmp_path, FISH_RECORDING_ONE_JOINT, {})
+    out = tmp_path / "out"
+    assert cli.main(["run", str(scenario), "--results", str(out), "--fmu-dir", str(fmu_dir),
+                     "--animation-seconds", "0.5"]) == 0
+    with Image.open(out / "swim.gif") as gif:
+        assert gif.n_frames == 12  # the last floor(0.5 * 25) frames of the 2 s run
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["metrics"]["fish"] and "swim.gif" in summary["files"]
+
+
+@settings(max_examples=50)
+@given(seconds=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=6)))
+def test_animation_seconds_takes_a_positive_number_of_seconds(seconds):
+    text = str(seconds)
+    try:
+        expected = float(text)
+    except ValueError:
+        expected = None
+    arguments = ["run", "s.yaml", f"--animation-seconds={text}"]
+    if expected is not None and 0.0 < expected < math.inf:
+        assert cli.make_parser().parse_args(arguments).animation_seconds == expected
+        return
+    error = io.StringIO()
+    with pytest.raises(SystemExit) as exit_info, contextlib.redirect_stderr(error):
+        cli.make_parser().parse_args(arguments)
+    assert exit_info.value.code == 2
+    assert "argument --animation-seconds: " in error.getvalue()
