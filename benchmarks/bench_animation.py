@@ -3,8 +3,7 @@
 Swims the paper's initial gait for 20 s with the pure model (fish.simulation, the C kernel) and
 times, as medians of ``--repeats`` runs: drawing the 500 frames (fish.animation.swim_frames: the
 outline, the trail, the captions with speed and V_range), writing the GIF frame by frame
-(fish.animation.GifWriter), writing the GIF and the MP4 from the frames as they come
-(write_animation: the MP4 through an ffmpeg pipe, where ffmpeg or imageio-ffmpeg is there), and
+(fish.animation.GifWriter), converting it to MP4 (where ffmpeg or imageio-ffmpeg is there), and
 the whole of ``write_swim_animation``; then the
 side-by-side frames of two gaits (``cpg-rl evaluate``'s gaits.gif); and ``orchestrate run`` of
 scenarios/fish-initial-gait.yaml with and without ``--no-animation`` (the fish's summary plug-in
@@ -64,8 +63,8 @@ def main() -> None:
         frames = animation.swim_frames(swim)
         drawing = median_time(lambda: animation.swim_frames(swim), args.repeats)
         gif = median_time(lambda: animation.write_gif(out / "swim.gif", frames), args.repeats)
-        both = (median_time(lambda: animation.write_animation(out / "swim", frames), args.repeats)
-                if encoder else None)
+        mp4 = (median_time(lambda: animation.write_mp4(out / "swim.mp4", out / "swim.gif"), args.repeats)
+               if encoder else None)
         whole = median_time(lambda: animation.write_swim_animation(out, trajectory.time, arrays, params),
                             args.repeats)
         side_by_side = median_time(lambda: animation.swim_frames([swim, other], speed_window=1.0), args.repeats)
@@ -81,8 +80,8 @@ def main() -> None:
     print(f"simulating the run (C kernel)        {simulation:6.3f} s")
     print(f"drawing the frames                   {drawing:6.3f} s  ({1e3 * drawing / len(frames):.2f} ms/frame)")
     print(f"writing the GIF                      {gif:6.3f} s  ({sizes['swim.gif'] / 1e6:.2f} MB)")
-    print("GIF and MP4 (ffmpeg pipe, libx264)   " + (f"{both:6.3f} s  ({sizes['swim.mp4'] / 1e6:.2f} MB)"
-                                                    if both is not None else "  -     no encoder"))
+    print("GIF -> MP4 (ffmpeg, libx264)         " + (f"{mp4:6.3f} s  ({sizes['swim.mp4'] / 1e6:.2f} MB)"
+                                                    if mp4 is not None else "  -     no encoder"))
     print(f"write_swim_animation, all of it      {whole:6.3f} s  (goal <= {GOAL:g} s for 20 s: "
           f"{whole * 20.0 / args.seconds / GOAL:.2f} of it); {whole / simulation:.1f} x the simulation")
     print(f"two gaits side by side, frames only  {side_by_side:6.3f} s")

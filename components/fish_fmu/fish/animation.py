@@ -17,7 +17,7 @@ lengths, and the tail's wave would be a few pixels wide in it. The view spans
 
 Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame), one at a time
 (:func:`iter_swim_frames`), and written as they come (:func:`write_animation`: the GIF by
-:class:`GifWriter`, the MP4 through an ffmpeg pipe), so no frame is held: a 20 s run's 500
+:class:`GifWriter`, then the MP4 from it by ffmpeg), so no frame is held: a 20 s run's 500
 frames draw in about half a second, and with the GIF and the MP4 cost about two
 (``benchmarks/bench_animation.py``). The view
 maps world y to rows symmetrically about the camera, so a mirrored swim (y, psi and the joint
@@ -26,7 +26,6 @@ angles negated) draws the mirrored picture below the caption.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import shutil
@@ -488,10 +487,11 @@ class GifWriter:
 
 def _changed_box(before: np.ndarray, after: np.ndarray) -> tuple[int, int, int, int]:
     """(left, top, right, bottom) of the pixels that differ (one pixel if none do)."""
-    rows, columns = np.nonzero(before != after)
+    changed = before != after
+    rows, columns = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
     if len(rows) == 0:
         return 0, 0, 1, 1
-    return int(columns.min()), int(rows.min()), int(columns.max()) + 1, int(rows.max()) + 1
+    return int(columns[0]), int(rows[0]), int(columns[-1]) + 1, int(rows[-1]) + 1
 
 
 def write_gif(path: Path, frames: Iterable[Image.Image], fps: float = FPS) -> Path:
@@ -517,55 +517,37 @@ def video_encoder() -> str | None:
         return None
 
 
-def _start_mp4(encoder: str, path: Path, size: tuple[int, int], fps: float) -> subprocess.Popen:
-    """ffmpeg reading RGB frames of ``size`` on its standard input and writing them as an H.264
-    MP4 at ``fps``; in a process group of its own, so that a Ctrl-C reaches this process only
-    (which then stops it)."""
-    command = [encoder, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-               "-s", f"{size[0]}x{size[1]}", "-r", str(fps), "-i", "pipe:0", "-c:v", "libx264",
-               "-preset", "superfast", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
+def write_mp4(path: Path, gif: Path, fps: float = FPS) -> Path | None:
+    """The GIF ``gif`` as an H.264 MP4 at ``fps`` through ffmpeg (:func:`video_encoder`; it reads
+    the finished GIF faster than a pipe of frames from this process: 4.3-5.0 s against 7-10 s
+    for a 20 s run on the busy 2-core machine); None, logged, when there is no encoder. ffmpeg
+    runs in a process group of its own (a Ctrl-C reaches this process only); on an interrupt
+    it is stopped and the MP4 removed (an MP4 is readable only once finished)."""
+    encoder = video_encoder()
+    if encoder is None:
+        logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", path)
+        return None
+    command = [encoder, "-y", "-loglevel", "error", "-i", str(gif), "-c:v", "libx264", "-preset", "superfast",
+               "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-r", str(fps),
                "-movflags", "+faststart", str(path)]
-    return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, process_group=0)
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, process_group=0)
+    except BaseException:  # run() has killed ffmpeg
+        path.unlink(missing_ok=True)
+        raise
+    if result.returncode != 0:
+        raise RuntimeError(f"{encoder} failed writing {path}: {result.stderr.strip()}")
+    return path
 
 
 def write_animation(stem: Path, frames: Iterable[Image.Image], fps: float = FPS,
                     mp4: bool = True) -> list[Path]:
-    """``stem``.gif, and ``stem``.mp4 where an encoder is found (:func:`video_encoder`), from
-    ``frames`` as they come: each goes to the GIF (:class:`GifWriter`) and to ffmpeg's pipe, and
-    none is held. On an interrupt or an error the GIF is closed whole, with the frames given so
-    far, and the MP4 is removed (an MP4 is readable only once finished). Returns the paths
-    written."""
-    gif_path, mp4_path = stem.with_suffix(".gif"), stem.with_suffix(".mp4")
-    encoder = video_encoder() if mp4 else None
-    if mp4 and encoder is None:
-        logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", mp4_path)
-    video = None
-    try:
-        with GifWriter(gif_path, fps) as gif:
-            for frame in frames:
-                gif.add(frame)
-                if encoder is not None:
-                    video = video or _start_mp4(encoder, mp4_path, frame.size, fps)
-                    video.stdin.write(frame.convert("RGB").tobytes())
-        if video is None:
-            return [gif_path]
-        video.stdin.close()
-        error = video.stderr.read().decode(errors="replace").strip()
-        if video.wait() != 0:
-            raise RuntimeError(f"{encoder} failed writing {mp4_path}: {error}")
-        return [gif_path, mp4_path]
-    except BaseException:
-        if video is not None:
-            video.kill()
-            video.wait()
-            mp4_path.unlink(missing_ok=True)
-        raise
-    finally:
-        if video is not None:
-            with contextlib.suppress(BrokenPipeError):  # ffmpeg stopped: what it was sent is lost
-                video.stdin.close()
-            video.stderr.close()
+    """``stem``.gif from ``frames`` as they come (:class:`GifWriter`: none is held), then
+    ``stem``.mp4 from it where an encoder is found (:func:`write_mp4`). On an interrupt the GIF
+    is closed whole, with the frames given so far, and no MP4 is left. Returns the paths written."""
+    gif = write_gif(stem.with_suffix(".gif"), frames, fps)
+    video = write_mp4(stem.with_suffix(".mp4"), gif, fps) if mp4 else None
+    return [gif, video] if video else [gif]
 
 
 def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np.ndarray],
