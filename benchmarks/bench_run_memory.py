@@ -3,9 +3,12 @@
 Runs scenarios/fish-initial-gait.yaml (the fish at the paper's initial gait) with the default
 flags, or those given after ``--``, in a child process for each ``--stop-time`` and prints its
 peak resident memory (``os.wait4``'s ru_maxrss: the child's, or its own child's, ffmpeg's, if
-larger), its wall time and its exit status. The goal: a 2 h run peaks within 50 MB of a 20 s run
+larger), its wall time and its exit status. Linux counts in a child's ru_maxrss the memory of
+the process that started it (the parent's pages it ran on until its exec), so the figure is
+right only from a small parent such as this script: a test runs it, rather than starting the
+runs from its own large process. The goal: a 2 h run peaks within 50 MB of a 20 s run
 (``tests/orchestration/test_orch_bounded.py`` asserts it). A benchmark, not a test:
-``python benchmarks/bench_run_memory.py [--stop-time S ...] [-- --no-animation]``.
+``python benchmarks/bench_run_memory.py [--stop-time S ...] [--out DIR] [-- --no-animation]``.
 """
 
 from __future__ import annotations
@@ -38,11 +41,14 @@ def peak_of_run(stop_time: float, folder: Path, options: list[str]) -> tuple[flo
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop-time", type=float, nargs="+", default=[20.0, 7200.0], metavar="S")
+    parser.add_argument("--out", type=Path, metavar="DIR",
+                        help="the runs' results folders go in DIR/run-<stop time> (default: a temporary folder)")
     parser.add_argument("options", nargs="*", help="orchestrate run's options, after --")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as folder:
+    with tempfile.TemporaryDirectory() as temporary:
+        folder = args.out or Path(temporary)
         for stop_time in args.stop_time:
-            peak, wall, status = peak_of_run(stop_time, Path(folder) / f"run-{stop_time:g}", args.options)
+            peak, wall, status = peak_of_run(stop_time, folder / f"run-{stop_time:g}", args.options)
             print(f"--stop-time {stop_time:>6g} {' '.join(args.options) or '(default flags)'}: "
                   f"peak {peak:6.1f} MB, {wall:6.1f} s, exit {status}")
 

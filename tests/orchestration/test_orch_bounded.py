@@ -9,6 +9,7 @@ The interrupt tests measure the time from the signal to the exit and assert a ge
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -35,25 +36,24 @@ def run_child(fmu_dir: Path, out: Path, stop_time: float, *options: str) -> subp
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
-def peak_mb(child: subprocess.Popen) -> float:
-    """The child's peak resident memory [MB], once it has ended (exit 0 asserted)."""
-    _, status, usage = os.wait4(child.pid, 0)
-    child.returncode = os.waitstatus_to_exitcode(status)
-    assert child.returncode == 0, child.stderr.read()
-    child.stderr.close()
-    return usage.ru_maxrss / 1024
+BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "bench_run_memory.py"
+PEAK = re.compile(r"--stop-time +(\S+) .*: peak +([\d.]+) MB, +[\d.]+ s, exit (\d+)")
 
 
 def test_a_two_hour_run_peaks_within_50_mb_of_a_20_s_run(tmp_path, fmu_dir):
-    """Default flags: the animation (its last minute, 1500 frames), the plots and the metrics."""
+    """Default flags: the animation (its last minute, 1500 frames), the plots and the metrics.
+    The runs are started by benchmarks/bench_run_memory.py, a small process: a child's ru_maxrss
+    counts the memory of the process that started it, here pytest's."""
     require_fish()
-    short = peak_mb(run_child(fmu_dir, tmp_path / "short", 20.0))
-    long = peak_mb(run_child(fmu_dir, tmp_path / "long", 7200.0))
-    print(f"peak RSS: 20 s {short:.1f} MB, 7200 s {long:.1f} MB")
-    assert long - short < 50.0
-    summary = json.loads((tmp_path / "long" / "summary.json").read_text())
+    result = subprocess.run([sys.executable, str(BENCHMARK), "--stop-time", "20", "7200", "--out", str(tmp_path),
+                             "--", "--fmu-dir", str(fmu_dir)], capture_output=True, text=True, check=True)
+    print(result.stdout)
+    peaks = {float(time): (float(peak), int(status)) for time, peak, status in PEAK.findall(result.stdout)}
+    assert [status for _, status in peaks.values()] == [0, 0]
+    assert peaks[7200.0][0] - peaks[20.0][0] < 50.0
+    summary = json.loads((tmp_path / "run-7200" / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["metrics"]["fish"][0]["to"] == 7200.0
-    with Image.open(tmp_path / "long" / "swim.gif") as gif:
+    with Image.open(tmp_path / "run-7200" / "swim.gif") as gif:
         assert gif.n_frames == 60 * 25
 
 
