@@ -2,8 +2,9 @@
 
 Swims the paper's initial gait for 20 s with the pure model (fish.simulation, the C kernel) and
 times, as medians of ``--repeats`` runs: drawing the 500 frames (fish.animation.swim_frames: the
-outline, the trail, the captions with speed and V_range), writing the GIF, converting it to MP4
-(where ffmpeg or imageio-ffmpeg is there), and the whole of ``write_swim_animation``; then the
+outline, the trail, the captions with speed and V_range), writing the GIF frame by frame
+(fish.animation.GifWriter), converting it to MP4 (where ffmpeg or imageio-ffmpeg is there), and
+the whole of ``write_swim_animation``; then the
 side-by-side frames of two gaits (``cpg-rl evaluate``'s gaits.gif); and ``orchestrate run`` of
 scenarios/fish-initial-gait.yaml with and without ``--no-animation`` (the fish's summary plug-in
 writing swim.gif after the run), in this process. The goal: the whole at most 3 s on the

@@ -5,7 +5,8 @@ the head's centre of mass over the last :data:`TRAIL_SECONDS`, and a caption wit
 speed and, where the velocities were recorded, V_range. Playback is real time at :data:`FPS`
 frames per second: frame k shows the last recorded row at or before k / FPS seconds, so a run
 recorded at 100 Hz is decimated by 4 (a row recorded more coarsely is held, and the GIF stores
-the repeats as one longer frame), and the animation lasts as long as the run.
+the repeats as one longer frame), and the animation lasts as long as the run, or its last
+``last_seconds`` (``orchestrate run`` shows the last minute).
 
 **Camera.** It follows the fish (:func:`camera_centres`): its centre is the head's track averaged
 over the last gait period (or second), so the body stays large and centred while its sway, yaw
@@ -14,8 +15,10 @@ frame with the whole path was the other choice: a 20 s swim covers about 6 m, el
 lengths, and the tail's wave would be a few pixels wide in it. The view spans
 :data:`VIEW_BODY_LENGTHS` body lengths, whatever the fish's size.
 
-Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame): a 20 s run's
-500 frames draw in about half a second, and with the GIF and the MP4 cost about two
+Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame), one at a time
+(:func:`iter_swim_frames`), and written as they come (:func:`write_animation`: the GIF by
+:class:`GifWriter`, then the MP4 from it by ffmpeg), so no frame is held: a 20 s run's 500
+frames draw in about half a second, and with the GIF and the MP4 cost about two
 (``benchmarks/bench_animation.py``). The view
 maps world y to rows symmetrically about the camera, so a mirrored swim (y, psi and the joint
 angles negated) draws the mirrored picture below the caption.
@@ -24,15 +27,16 @@ angles negated) draws the mirrored picture below the caption.
 from __future__ import annotations
 
 import logging
+import math
 import shutil
 import subprocess
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import GifImagePlugin, Image, ImageDraw, ImageFont
 
 from . import metrics
 from .bodies import JOINT_COUNT
@@ -160,18 +164,28 @@ class Swim:
         return cls(time, *(np.asarray(arrays[key], dtype=float) for key in ("x", "y", "psi")), theta,
                    as_geometry(body), name, velocity)
 
+    def since(self, row: int) -> Swim:
+        """The swim from ``row`` on."""
+        velocity = None if self.velocity is None else self.velocity[row:]
+        return Swim(self.time[row:], self.x[row:], self.y[row:], self.psi[row:], self.theta[row:],
+                    self.geometry, self.name, velocity)
+
     def mirrored(self) -> Swim:
         """The same swim reflected in the x axis: y, psi and the joint angles negated."""
         velocity = None if self.velocity is None else self.velocity * [1.0, -1.0, -1.0]
         return Swim(self.time, self.x, -self.y, -self.psi, -self.theta, self.geometry, self.name, velocity)
 
 
-def frame_rows(time: np.ndarray, fps: float = FPS) -> np.ndarray:
-    """Row shown in each frame: the last at or before t_0 + k / fps, for as many frames as the
-    recording lasts (at least one)."""
+def frame_rows(time: np.ndarray, fps: float = FPS, start: float | None = None) -> np.ndarray:
+    """Row shown in each frame: the last at or before ``start`` + k / fps (``start``: the first
+    time, or an earlier one, the run's, for a recording of its end: the frames keep the run's
+    times), for as many frames as the recording lasts from ``start`` (at least one), from the
+    first at or after the first time."""
     time = np.asarray(time, dtype=float)
-    count = max(1, int(np.floor((time[-1] - time[0]) * fps + 1e-9)))
-    frame_times = time[0] + np.arange(count) / fps
+    start = time[0] if start is None else start
+    count = max(1, int(np.floor((time[-1] - start) * fps + 1e-9)))
+    first = min(count - 1, max(0, math.ceil((time[0] - start) * fps - 1e-9)))
+    frame_times = start + np.arange(first, count) / fps
     return np.searchsorted(time, frame_times + 1e-9 * max(1.0, abs(time[-1])), side="right") - 1
 
 
@@ -322,15 +336,14 @@ Caption = Callable[[int], Sequence[str]]
 """Frame index to the caption's lines."""
 
 
-def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
-                  caption_lines: int = 1) -> list[Image.Image]:
+def iter_frames(views: Sequence[SwimView], captions: Sequence[Caption],
+                caption_lines: int = 1) -> Iterator[Image.Image]:
     """Palette frames with the views side by side, each under its caption and clipped to its
-    own box."""
+    own box, drawn one at a time."""
     header = caption_lines * CAPTION_LINE_HEIGHT + 4
     width = sum(view.size[0] for view in views)
     height = header + max(view.size[1] for view in views)
     panels = [Image.new("P", view.size) for view in views]  # drawn apart: none spills into another
-    frames = []
     for frame in range(len(views[0].rows)):
         image = Image.new("P", (width, height), CAPTION)
         image.putpalette(PALETTE)
@@ -344,26 +357,55 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
             if left:
                 draw.line([left, 0, left, height - 1], fill=SEPARATOR)
             left += view.size[0]
-        frames.append(image)
-    return frames
+        yield image
+
+
+def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
+                  caption_lines: int = 1) -> list[Image.Image]:
+    """:func:`iter_frames` as a list (for a few frames: a run's animation streams them)."""
+    return list(iter_frames(views, captions, caption_lines))
+
+
+def iter_swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
+                     swing_point_offset: float = 0.0, swing_frame: str = "world",
+                     last_seconds: float | None = None, start: float | None = None) -> Iterator[Image.Image]:
+    """The frames of one swim, or of several side by side at the same times (as many frames as
+    the shortest lasts), drawn one at a time; ``last_seconds``: only the frames of that many
+    seconds at the end (the frames keep their times; ``start``: the time of frame 0, see
+    :func:`frame_rows`). Each caption gives the swim's name, the
+    time, its speed over the last ``speed_window`` seconds (pass the gait period to average the
+    wiggle out) and, for a swim with velocities, its V_range over that window in ``swing_frame``
+    (``"world"``: "V_range"; ``"head"``: "head sway", as the head's IMU reads it) taken
+    ``swing_point_offset`` metres ahead of the head's centre of mass (see
+    :func:`fish.metrics.head_point_offset`).
+
+    Only the rows the frames show and the :func:`history` before them are read, so the cost
+    and the memory are those of the frames drawn, whatever the swim's length."""
+    swims = [swims] if isinstance(swims, Swim) else list(swims)
+    all_rows = [frame_rows(swim.time, fps, start) for swim in swims]
+    count = min(len(rows) for rows in all_rows)
+    shown = count if last_seconds is None else min(count, max(1, math.floor(last_seconds * fps + 1e-9)))
+    views, captions = [], []
+    for swim, rows in zip(swims, all_rows):
+        rows = rows[count - shown:count]
+        first = int(np.searchsorted(swim.time, swim.time[rows[0]] - history(speed_window)))
+        swim, rows = swim.since(first), rows - first
+        views.append(SwimView(swim, rows, camera_window=speed_window))
+        captions.append(_caption(swim, rows, speed_window, swing_point_offset, swing_frame))
+    del all_rows
+    yield from iter_frames(views, captions, caption_lines=2)
+
+
+def history(speed_window: float) -> float:
+    """Seconds before a frame that its picture depends on: the trail, and the camera's, the
+    speed's and V_range's window, with a second to spare [s]."""
+    return TRAIL_SECONDS + speed_window + 1.0
 
 
 def swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
                 swing_point_offset: float = 0.0, swing_frame: str = "world") -> list[Image.Image]:
-    """The frames of one swim, or of several side by side at the same times (as many frames as
-    the shortest lasts). Each caption gives the swim's name, the time, its speed over the last
-    ``speed_window`` seconds (pass the gait period to average the wiggle out) and, for a swim
-    with velocities, its V_range over that window in ``swing_frame`` (``"world"``: "V_range";
-    ``"head"``: "head sway", as the head's IMU reads it) taken ``swing_point_offset`` metres
-    ahead of the head's centre of mass (see :func:`fish.metrics.head_point_offset`)."""
-    swims = [swims] if isinstance(swims, Swim) else list(swims)
-    count = min(len(frame_rows(swim.time, fps)) for swim in swims)
-    views, captions = [], []
-    for swim in swims:
-        rows = frame_rows(swim.time, fps)[:count]
-        views.append(SwimView(swim, rows, camera_window=speed_window))
-        captions.append(_caption(swim, rows, speed_window, swing_point_offset, swing_frame))
-    return render_frames(views, captions, caption_lines=2)
+    """:func:`iter_swim_frames` as a list (for short swims: ``cpg-rl evaluate``'s gaits)."""
+    return list(iter_swim_frames(swims, fps, speed_window, swing_point_offset, swing_frame))
 
 
 SWING_CAPTIONS = {"world": "V_range", "head": "head sway"}
@@ -387,10 +429,79 @@ def _caption(swim: Swim, rows: np.ndarray, window: float, swing_point_offset: fl
     return caption
 
 
-def write_gif(path: Path, frames: Sequence[Image.Image], fps: float = FPS) -> Path:
-    """An endlessly looping GIF at ``fps`` (its durations are whole centiseconds: 25 fps is 40 ms)."""
-    frames[0].save(path, save_all=True, append_images=list(frames[1:]), duration=round(1000 / fps),
-                   loop=0, optimize=False)
+class GifWriter:
+    """An endlessly looping GIF at ``fps``, written a frame at a time (its durations are whole
+    centiseconds: 25 fps is 40 ms). It holds one frame, the last given: a frame equal to it
+    lengthens it instead (as PIL's ``save_all`` merges repeats), and each other frame is stored as
+    the box where it differs from the one before. Every write is of whole frames, and
+    :meth:`close` ends the file: the GIF is valid up to the last frame given, however the
+    writing stops (an interrupt included)."""
+
+    def __init__(self, path: Path, fps: float = FPS) -> None:
+        self.path = path
+        self.frame_ms = round(1000 / fps)
+        self.frames = 0
+        """Frames written or held (repeats merged)."""
+        self._file = open(path, "wb")  # noqa: SIM115 (closed by close)
+        self._held: tuple[Image.Image, np.ndarray, tuple[int, int, int, int] | None] | None = None
+        self._held_ms = 0
+        self._previous: np.ndarray | None = None
+
+    def __enter__(self) -> GifWriter:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def add(self, frame: Image.Image) -> None:
+        """Append ``frame`` (a palette image of :data:`PALETTE`, the first one's size)."""
+        pixels = np.asarray(frame)
+        if self._held is not None and np.array_equal(pixels, self._held[1]):
+            self._held_ms += self.frame_ms
+            return
+        self._write_held()
+        box = None if self._previous is None else _changed_box(self._previous, pixels)
+        self._held, self._held_ms = (frame, pixels, box), self.frame_ms
+        self.frames += 1
+
+    def _write_held(self) -> None:
+        if self._held is None:
+            return
+        frame, pixels, box = self._held
+        parts = []
+        if box is None:  # the first frame: the file's header, then the whole picture
+            parts += GifImagePlugin.getheader(frame, info={"loop": 0, "duration": self._held_ms})[0]
+            parts += GifImagePlugin.getdata(frame, duration=self._held_ms, loop=0)
+        else:
+            parts += GifImagePlugin.getdata(frame.crop(box), offset=box[:2], duration=self._held_ms)
+        self._file.write(b"".join(parts))
+        self._previous, self._held = pixels, None
+
+    def close(self) -> None:
+        """Write the frame held and the trailer, and close the file; once."""
+        if self._file.closed:
+            return
+        try:
+            self._write_held()
+            self._file.write(b";")
+        finally:
+            self._file.close()
+
+
+def _changed_box(before: np.ndarray, after: np.ndarray) -> tuple[int, int, int, int]:
+    """(left, top, right, bottom) of the pixels that differ (one pixel if none do)."""
+    changed = before != after
+    rows, columns = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
+    if len(rows) == 0:
+        return 0, 0, 1, 1
+    return int(columns[0]), int(rows[0]), int(columns[-1]) + 1, int(rows[-1]) + 1
+
+
+def write_gif(path: Path, frames: Iterable[Image.Image], fps: float = FPS) -> Path:
+    """The ``frames`` as an endlessly looping GIF at ``fps`` (:class:`GifWriter`: streamed)."""
+    with GifWriter(path, fps) as gif:
+        for frame in frames:
+            gif.add(frame)
     return path
 
 
@@ -411,7 +522,10 @@ def video_encoder() -> str | None:
 
 def write_mp4(path: Path, gif: Path, fps: float = FPS) -> Path | None:
     """The GIF ``gif`` as an H.264 MP4 at ``fps`` through ffmpeg (:func:`video_encoder`; it reads
-    the GIF faster than Python hands it frames); None, logged, when there is no encoder."""
+    the finished GIF faster than a pipe of frames from this process: 4.3-5.0 s against 7-10 s
+    for a 20 s run on the busy 2-core machine); None, logged, when there is no encoder. ffmpeg
+    runs in a process group of its own (a Ctrl-C reaches this process only); on an interrupt
+    it is stopped and the MP4 removed (an MP4 is readable only once finished)."""
     encoder = video_encoder()
     if encoder is None:
         logger.info("no ffmpeg on PATH nor imageio-ffmpeg installed: %s not written", path)
@@ -419,15 +533,21 @@ def write_mp4(path: Path, gif: Path, fps: float = FPS) -> Path | None:
     command = [encoder, "-y", "-loglevel", "error", "-i", str(gif), "-c:v", "libx264", "-preset", "superfast",
                "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-r", str(fps),
                "-movflags", "+faststart", str(path)]
-    result = subprocess.run(command, capture_output=True, text=True)
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, process_group=0)
+    except BaseException:  # run() has killed ffmpeg
+        path.unlink(missing_ok=True)
+        raise
     if result.returncode != 0:
         raise RuntimeError(f"{encoder} failed writing {path}: {result.stderr.strip()}")
     return path
 
 
-def write_animation(stem: Path, frames: Sequence[Image.Image], fps: float = FPS,
+def write_animation(stem: Path, frames: Iterable[Image.Image], fps: float = FPS,
                     mp4: bool = True) -> list[Path]:
-    """``stem``.gif, and ``stem``.mp4 where an encoder is available; the paths written."""
+    """``stem``.gif from ``frames`` as they come (:class:`GifWriter`: none is held), then
+    ``stem``.mp4 from it where an encoder is found (:func:`write_mp4`). On an interrupt the GIF
+    is closed whole, with the frames given so far, and no MP4 is left. Returns the paths written."""
     gif = write_gif(stem.with_suffix(".gif"), frames, fps)
     video = write_mp4(stem.with_suffix(".mp4"), gif, fps) if mp4 else None
     return [gif, video] if video else [gif]
@@ -435,17 +555,20 @@ def write_animation(stem: Path, frames: Sequence[Image.Image], fps: float = FPS,
 
 def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np.ndarray],
                          body: BodyGeometry | FishParameters, *, speed_window: float = 1.0,
-                         mp4: bool = True, name: str = "swim") -> list[Path]:
-    """``folder``/swim.gif (and swim.mp4) of a recorded run: ``arrays`` holds the fish's
-    :data:`RECORDED_OUTPUTS` sampled at ``time``; ``body`` is its geometry or parameters."""
-    frames = swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window)
+                         mp4: bool = True, name: str = "swim",
+                         last_seconds: float | None = None, start: float | None = None) -> list[Path]:
+    """``folder``/swim.gif (and swim.mp4) of a recorded run, its last ``last_seconds`` (None:
+    all of it) in real time: ``arrays`` holds the fish's :data:`RECORDED_OUTPUTS` sampled at
+    ``time`` (the end of a run that started at ``start``, if given); ``body`` is its geometry
+    or parameters."""
+    frames = iter_swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window,
+                              last_seconds=last_seconds, start=start)
     return write_animation(Path(folder) / name, frames, mp4=mp4)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m nacpg_cosim.fish.animation OUT``: swim a sinusoidal gait with the pure model and animate it."""
     import argparse
-    import math
 
     from .simulation import simulate, sinusoidal_gait
 
