@@ -332,9 +332,9 @@ int cpg_check_oscillators(const cpg_oscillators *osc, int fully_connected, doubl
                cpg_not_finite("y", osc->y, CPG_JOINTS, why, size) ||
                cpg_not_finite("theta", osc->theta, CPG_JOINTS, why, size)) {
         return 1;
-    } else if (osc->steps < 0 || (long long)osc->steps > (1LL << 53) ||
+    } else if (osc->steps < 0 || osc->steps > (1LL << 53) ||
                osc->time != (double)osc->steps * MODEL_BASE_STEP) {
-        snprintf(why, size, "the oscillators' clock (steps = %ld, time = %.17g s) is not a step count", osc->steps,
+        snprintf(why, size, "the oscillators' clock (steps = %lld, time = %.17g s) is not a step count", osc->steps,
                  osc->time);
     } else {
         return 0;

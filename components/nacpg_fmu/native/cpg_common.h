@@ -86,7 +86,7 @@ cpg_complex cpg_coupling(const cpg_graph *graph, int i, double phase_i, const cp
 typedef struct {
     cpg_graph graph;
     double x[CPG_JOINTS], y[CPG_JOINTS];
-    long steps;
+    long long steps;
     double time;
     double theta[CPG_JOINTS]; /* CpgSlave.theta: read at rebuild and after each step */
 } cpg_oscillators;
