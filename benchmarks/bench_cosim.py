@@ -15,10 +15,12 @@ Prints, from one run of this script (the systems' runs interleaved, medians of t
   write (each cost the median of per-repeat differences of runs made back to back, or "within this
   machine's noise" when some difference is not positive);
 * reads of the native pair's variables by name (``execution.get``), through handles and through
-  one group of the ten outputs.
+  one group of the ten outputs;
+* with ``--against DIR``, the native pair built into DIR (an older build, say) interleaved with
+  the others, and the ratio of the two pairs' steps.
 
 Not a timed test; with the venv active (``. .venv/bin/activate``):
-``python benchmarks/bench_cosim.py [--fmu-dir build/fmus] [--repeats 5]``.
+``python benchmarks/bench_cosim.py [--fmu-dir build/fmus] [--repeats 5] [--against DIR]``.
 """
 
 from __future__ import annotations
@@ -136,8 +138,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--against", type=Path, help="a folder with another build's NACPG.fmu and RoboticFish.fmu")
     args = parser.parse_args()
     pairs = {NATIVE: args.fmu_dir, PYTHON: args.fmu_dir / "python"}
+    against = f"{NATIVE} from {args.against}" if args.against else None
     if not all((folder / f"{name}.fmu").exists() for folder in pairs.values() for name in ("NACPG", "RoboticFish")):
         build_all(args.fmu_dir)  # the per-user cache by default, as orchestrate run
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as scratch:
@@ -146,7 +150,7 @@ def main() -> None:
                                        [f"y_{k}" for k in range(1, 11)])
         print(f"empty FMUs (pythonfmu, then native) built in {time.perf_counter() - started:.2f} s")
         texts = {label: PAPER.format(stop=STOP_TIME, nacpg=folder / "NACPG.fmu", fish=folder / "RoboticFish.fmu")
-                 for label, folder in pairs.items()}
+                 for label, folder in {**pairs, **({against: args.against} if against else {})}.items()}
         texts[EMPTY_NATIVE] = EMPTY.format(stop=STOP_TIME, empty=empty)
         texts[EMPTY_PYTHON] = EMPTY.format(stop=STOP_TIME, empty=empty.parent / "python" / empty.name)
         systems = {label: resolve(parse_scenario(text)) for label, text in texts.items()}
@@ -164,14 +168,18 @@ def main() -> None:
         steps = next(iter(systems.values())).steps
         per_step = {key: statistics.median(values) / steps * 1e6 for key, values in samples.items()}
         print(f"{steps} steps of 10 ms ({STOP_TIME:g} s simulated), median of {args.repeats} runs")
-        print(f"{'system':<36}{'recording':>10}{'us/step':>10}{'RTF':>9}")
+        width = 2 + max(len(label) for label, _ in per_step)
+        print(f"{'system':<{width}}{'recording':>10}{'us/step':>10}{'RTF':>9}")
         for (label, record), micros in per_step.items():
-            print(f"{label:<36}{'on' if record else 'off':>10}{micros:>10.2f}{1e4 / micros:>9.0f}")
+            print(f"{label:<{width}}{'on' if record else 'off':>10}{micros:>10.2f}{1e4 / micros:>9.0f}")
         native, python = per_step[(NATIVE, True)], per_step[(PYTHON, True)]
         native_floor, python_floor = per_step[(EMPTY_NATIVE, True)], per_step[(EMPTY_PYTHON, True)]
         print(f"real-time factor {NATIVE}: {1e4 / native:.0f} (goal >= 1000)")
         print(f"{NATIVE} vs two empty native FMUs: {native / native_floor:.2f} x (goal <= 2.5)")
         print(f"{PYTHON} vs two empty pythonfmu FMUs: {python / python_floor:.2f} x (old goal <= 2)")
+        if against:
+            print(f"{NATIVE} against {against}: {native / per_step[(against, True)]:.3f} x the step "
+                  f"(recording off: {per_step[(NATIVE, False)] / per_step[(against, False)]:.3f} x)")
         print(f"native vs pythonfmu: {NATIVE} {python / native:.1f} x faster than {PYTHON}; "
               f"the empty native pair {python_floor / native_floor:.1f} x faster than the pythonfmu one")
         for label, values in bare.items():

@@ -223,7 +223,7 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
         print(f"orchestrate run: {error}", file=sys.stderr)
         mark_ended(folder, system, "failed", f"instantiation failed: {error}")
         return EXIT_FAILED
-    recording = None
+    recording, phase = None, "before the first step"
     try:
         recording = Recording(execution, folder, columns, plans, args.animation_seconds)
         try:
@@ -237,6 +237,7 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
             mark_ended(folder, system, "failed", f"initialization failed: {error}")
             return EXIT_FAILED
         _simulate(execution, outcome)
+        phase = "while writing the results"
         with DeferredInterrupt() as deferred:  # the CSV's last rows, a few thousand at most
             recording.finish()
         if deferred.pending and outcome.status == "completed":
@@ -249,9 +250,9 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
         mark_ended(folder, system, "failed", message)
         return EXIT_FAILED
     except KeyboardInterrupt:
-        print(f"orchestrate run: interrupted while writing the results in {folder}; "
-              "timeseries.csv ends on a whole row", file=sys.stderr)
-        mark_ended(folder, system, "interrupted", "interrupted while writing the results")
+        print(f"orchestrate run: interrupted {phase}; what was written is in {folder} (timeseries.csv "
+              "ends on a whole row)", file=sys.stderr)
+        mark_ended(folder, system, "interrupted", f"interrupted {phase}")
         return EXIT_INTERRUPTED
     finally:
         if recording is not None:

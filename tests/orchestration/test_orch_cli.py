@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 import zipfile
 from importlib import metadata
 from pathlib import Path
@@ -402,7 +403,7 @@ def test_an_interrupt_while_writing_leaves_whole_rows_and_a_summary_saying_so(tm
 
     monkeypatch.setattr(np, "savetxt", cut)
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 130
-    assert f"interrupted while writing the results in {out}" in capsys.readouterr().err
+    assert f"interrupted while writing the results; what was written is in {out}" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == [".orchestrate-run.lock", "notes.txt", "summary.json",
                                                      "timeseries.csv"]
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
@@ -442,17 +443,29 @@ def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, mo
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
 
 
-def test_a_sigterm_from_timeout_writes_the_results_so_far(tmp_path, fixture_fmus):
+def started_stepping(out: Path, process: subprocess.Popen, deadline: float = 120.0) -> None:
+    """Wait until ``process`` has written its first batch of rows (it is stepping), however slow
+    the machine is to start it."""
+    waited = time.monotonic()
+    table = out / "timeseries.csv"
+    while not (table.exists() and table.stat().st_size > 4096):
+        assert process.poll() is None and time.monotonic() - waited < deadline, "the run never started stepping"
+        time.sleep(0.05)
+
+
+def test_a_sigterm_while_stepping_writes_the_results_so_far(tmp_path, fixture_fmus):
     scenario = write_scenario(tmp_path, SCENARIO.replace("stop_time: 1.0", "stop_time: 100000"), fixture_fmus)
     out, temporary = tmp_path / "out", tmp_path / "tmp"
     temporary.mkdir()
     orchestrate = str(Path(sys.executable).parent / "orchestrate")
-    result = subprocess.run(["timeout", "--preserve-status", "-s", "TERM", "2", orchestrate, "run", str(scenario),
-                             "--results", str(out)], capture_output=True, text=True,
-                            env={**os.environ, "TMPDIR": str(temporary)})
-    assert result.returncode == 143, result.stderr
+    process = subprocess.Popen([orchestrate, "run", str(scenario), "--results", str(out)], stderr=subprocess.PIPE,
+                               text=True, env={**os.environ, "TMPDIR": str(temporary)})
+    started_stepping(out, process)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 143, stderr
     assert list(temporary.iterdir()) == []  # the extracted FMUs are removed
-    assert "orchestrate run: interrupted at t = " in result.stderr and "Traceback" not in result.stderr
+    assert "orchestrate run: interrupted at t = " in stderr and "Traceback" not in stderr
     summary = json.loads((out / "summary.json").read_text())
     _, table = read_csv(out / "timeseries.csv")
     assert summary["status"] == "interrupted" and table[-1, 0] == summary["end_time"] > 0
