@@ -24,6 +24,22 @@ from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
+SINE_GAIN = textwrap.dedent("""\
+    name: sine-gain
+    stop_time: 1.0
+    components:
+      src:
+        fmu: $OrchSine
+        start: {amplitude: 0.5, omega: 1 Hz}
+      g:
+        fmu: $OrchGain
+        start: {k: 3}
+    connections:
+      - src.y -> g.u
+    outputs: [src.y, g.y, g.integral]
+    """)
+"""A sine into a gain with an integral (the fixture FMUs OrchSine and OrchGain), 1 s: the scenario
+of the command line's tests (:func:`write_scenario` fills in the FMUs)."""
 
 ANNOTATIONS: dict[str, dict[str, dict[str, str]]] = {
     "OrchSine": {"amplitude": {"unit": "rad", "min": "0", "max": "100"},

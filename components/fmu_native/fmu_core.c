@@ -26,6 +26,11 @@ static const char *const LOG_CATEGORIES[] = {"logAll", "logStatusWarning", "logS
 #define TIME_TOLERANCE (1e-3 * MODEL_BASE_STEP)
 /* How far a host's communication point may stray from the instance's time (float sums of the
  * step): far below a step, far above rounding. */
+#define SNAP_TOLERANCE(tick) fmin(1e-12 * fmax(1.0, fabs(tick)), 1e-3 * TIME_TOLERANCE)
+/* How close a step's end must be to a tick to land on it: a few roundings of a float sum, far
+ * below TIME_TOLERANCE, so that the instance's time never strays from a host's by more than its
+ * own rounding (with TIME_TOLERANCE here, a 1e-5 s step left the instance 1e-5 s behind its host,
+ * and the next step's communication point a hair beyond the tolerance). */
 
 /* What fmu_get_state saves; the model's bytes follow. */
 typedef struct {
@@ -484,7 +489,7 @@ fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, d
     const fmu_status status = whole ? whole_steps(self, count) : partial_step(self, (int)due, size);
     const double end = self->time + size, tick = tick_time(self, self->steps);
     if (status == FMU_OK) /* on its tick, as a whole multiple lands, unless the step ends between ticks */
-        self->time = fabs(end - tick) <= TIME_TOLERANCE ? tick : end;
+        self->time = fabs(end - tick) <= SNAP_TOLERANCE(tick) ? tick : end;
     else if (self->steps != before) /* a long step refused midway keeps the chunks it ran */
         self->time = tick;
     return status;

@@ -11,7 +11,7 @@
  *     and the value (Python-repr style), and leaves the instance as it was, still usable; the
  *     values of one set call are all set, or none;
  *   - time: the model's ticks at start + n * MODEL_BASE_STEP, n counted in an integer, and the
- *     instance's time as a double, on its tick whenever it is within TIME_TOLERANCE of one; a
+ *     instance's time as a double, on its tick whenever it is within rounding of one; a
  *     whole multiple of the base step runs model_step, any other positive step model_step_partial
  *     with the ticks that fall in it; a step <= 0, NaN or infinite, or a communication point that
  *     is not the instance's time, is refused;

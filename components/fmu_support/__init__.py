@@ -72,6 +72,13 @@ TIME_TOLERANCE = 1e-3
 the step): far below a step, far above rounding; fmu_core.c's TIME_TOLERANCE."""
 
 
+def snap_tolerance(tick: float, tolerance: float) -> float:
+    """How close [s] a step's end must be to the tick ``tick`` [s] to land on it: a few roundings of
+    a float sum, far below the communication point's ``tolerance`` [s] (fmu_core.c's
+    SNAP_TOLERANCE), so that the instance's time follows its host's."""
+    return min(1e-12 * max(1.0, abs(tick)), 1e-3 * tolerance)
+
+
 MAX_PARTIAL_TICKS = 2**31 - 1
 """The most ticks a step that is not a whole multiple may hold (the C models count them in an int)."""
 
@@ -290,7 +297,7 @@ class CheckedSlave(Fmi2Slave):
         if done:
             self.ticks += due
             end, tick = self.time + step_size, self.start_time + self.ticks * self.base_step
-            self.time = tick if abs(end - tick) <= tolerance else end
+            self.time = tick if abs(end - tick) <= snap_tolerance(tick, tolerance) else end
         return done
 
     def _refuse_step(self, current_time: float, step_size: float) -> bool:

@@ -17,7 +17,7 @@ from xml.etree import ElementTree
 import pytest
 from fmi_host import FMICallException, Instance, Instance3
 from fmpy import extract, simulate_fmu
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from nacpg_cosim.orchestration.errors import Fmi2Status
@@ -300,6 +300,7 @@ STEP_SIZES = st.one_of(st.sampled_from([0.01, 0.02, 0.05, 0.1]),
 
 @settings(max_examples=max(settings.default.max_examples // 5, 1))
 @given(sizes=st.lists(STEP_SIZES, min_size=1, max_size=60))
+@example(sizes=[0.01, 0.01, 1e-05, 0.01, 0.01])  # a step of the point's tolerance: the time follows the host's
 def test_any_sequence_of_steps_keeps_the_tick_count_and_native_equals_python(fmu_dir, folders, reference, sizes):
     """After every step of a host that sums its time t, NACPG is at tick floor(t / 10 ms + tol)
     (its outputs are the reference run's there), in both flavours alike."""

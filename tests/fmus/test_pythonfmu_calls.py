@@ -57,7 +57,6 @@ def test_setting_an_output_is_a_refused_value_not_fatal(fmu_dir, name):
     with pytest.raises(FMICallException, match="discard"):
         instance.step()
     assert "refused after refused values" in errors_since(instance, logged)[-1]
-    instance.time -= 0.01  # that step did not happen
     instance.step()
     instance.close()
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from orch_fixtures import write_scenario
+from orch_fixtures import SINE_GAIN, write_scenario
 
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.config import load_scenario
@@ -22,20 +22,7 @@ from nacpg_cosim.orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
 
-SCENARIO = textwrap.dedent("""\
-    name: sine-gain
-    stop_time: 1.0
-    components:
-      src:
-        fmu: $OrchSine
-        start: {amplitude: 0.5, omega: 1 Hz}
-      g:
-        fmu: $OrchGain
-        start: {k: 3}
-    connections:
-      - src.y -> g.u
-    outputs: [src.y, g.y, g.integral]
-    """)
+SCENARIO = SINE_GAIN
 SCENARIOS = Path(__file__).parents[2] / "scenarios"
 
 

@@ -11,7 +11,6 @@ import signal
 import socket
 import subprocess
 import sys
-import textwrap
 import threading
 from contextlib import contextmanager
 from pathlib import Path
@@ -20,7 +19,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from orch_fixtures import write_scenario
+from orch_fixtures import SINE_GAIN, write_scenario
 
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.execution import Execution
@@ -30,20 +29,7 @@ pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
 FISH = str(ROOT / "scenarios" / "fish-initial-gait.yaml")
 ORCHESTRATE = str(Path(sys.executable).parent / "orchestrate")
-SCENARIO = textwrap.dedent("""\
-    name: sine-gain
-    stop_time: 1.0
-    components:
-      src:
-        fmu: $OrchSine
-        start: {amplitude: 0.5, omega: 1 Hz}
-      g:
-        fmu: $OrchGain
-        start: {k: 3}
-    connections:
-      - src.y -> g.u
-    outputs: [src.y, g.y]
-    """)
+SCENARIO = SINE_GAIN.replace(", g.integral]", "]")
 
 
 def rows(path: Path) -> list[list[str]]:
