@@ -8,7 +8,8 @@ the process that started it (the parent's pages it ran on until its exec), so th
 right only from a small parent such as this script: a test runs it, rather than starting the
 runs from its own large process. The goal: a 2 h run peaks within 50 MB of a 20 s run
 (``tests/orchestration/test_orch_bounded.py`` asserts it). A benchmark, not a test; with the
-venv active (``. .venv/bin/activate``): ``python benchmarks/bench_run_memory.py [--stop-time S ...] [--out DIR] [-- --no-animation]``.
+venv active (``. .venv/bin/activate``):
+``python benchmarks/bench_run_memory.py [--stop-time S ...] [--out DIR] [-- --no-animation]``.
 """
 
 from __future__ import annotations
