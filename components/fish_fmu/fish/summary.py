@@ -69,7 +69,10 @@ class SwimSummary:
     objectives: tuple[str, str] | None = ("mean_speed", "lateral_velocity_swing")
     """A sweep trades the mean speed (up) against V_range (down)."""
     entry_units: tuple[tuple[str, str], ...] = (("period", "s"), ("mean_speed", "m/s"),
-                                                ("lateral_velocity_swing", "m/s"), ("body_lengths_per_second", "1/s"))
+                                                ("lateral_velocity_swing", "m/s"), ("yaw_peak_to_peak", "rad"),
+                                                ("body_lengths_per_second", "1/s"))
+    """The SI unit of each entry that has one; the Strouhal number and the cost of transport are
+    dimensionless and print bare."""
     file_patterns: tuple[str, ...] = (f"{ANIMATION}*.gif", f"{ANIMATION}*.mp4")
 
     def requests(self, system) -> dict[str, dict[str, tuple[str, str]]]:
