@@ -343,6 +343,16 @@ static void bound_message(char *why, size_t size, const char *relation, const va
     snprintf(why, size, "must be %s %s%s%s", relation, bound, *variable->unit ? " " : "", variable->unit);
 }
 
+/* Whether `value` is one no set call of `variable` accepts (not finite, outside the declared
+ * min/max): 1 with `why`, or 0. What the model adds, it checks itself. */
+static int declared_problem(const variable_info *variable, double value, char *why, size_t size) {
+    if (!isfinite(value)) snprintf(why, size, "not finite");
+    else if (variable->has_min && value < variable->min) bound_message(why, size, ">=", variable);
+    else if (variable->has_max && value > variable->max) bound_message(why, size, "<=", variable);
+    else return 0;
+    return 1;
+}
+
 static fmu_status set_real(fmu_instance *self, const char *function, unsigned int vr, const void *values, size_t i,
                            int (*flag_at)(const void *values, size_t i)) {
     const variable_info *variable = typed_variable(self, function, vr, TYPE_FLOAT64);
@@ -351,12 +361,11 @@ static fmu_status set_real(fmu_instance *self, const char *function, unsigned in
     why[0] = '\0';
     (void)flag_at;
     if (!variable || !settable(self, function, variable)) return FMU_ERROR;
-    if (!isfinite(value)) snprintf(why, sizeof why, "not finite");
-    else if (variable->has_min && value < variable->min) bound_message(why, sizeof why, ">=", variable);
-    else if (variable->has_max && value > variable->max) bound_message(why, sizeof why, "<=", variable);
-    else if (value == model_get_real(self->model, vr)) return FMU_OK; /* hosts re-send unchanged inputs */
-    else if (model_set_real(self->model, vr, value, self->phase == PHASE_STEP_COMPLETE, why, sizeof why) == MODEL_OK)
-        return FMU_OK;
+    if (!declared_problem(variable, value, why, sizeof why)) {
+        if (value == model_get_real(self->model, vr)) return FMU_OK; /* hosts re-send unchanged inputs */
+        if (model_set_real(self->model, vr, value, self->phase == PHASE_STEP_COMPLETE, why, sizeof why) == MODEL_OK)
+            return FMU_OK;
+    }
     format_real(value, shown, sizeof shown);
     return refused_value(self, function, variable, shown, why);
 }
@@ -544,10 +553,7 @@ static int value_problem(const model *candidate, char *why, size_t size) {
         if (variable->type != TYPE_FLOAT64 || variable->causality == CAUSALITY_INDEPENDENT) continue;
         const double value = model_get_real(candidate, variable->vr);
         char bound[MESSAGE_SIZE / 2], shown[40];
-        if (!isfinite(value)) snprintf(bound, sizeof bound, "not finite");
-        else if (variable->has_min && value < variable->min) bound_message(bound, sizeof bound, ">=", variable);
-        else if (variable->has_max && value > variable->max) bound_message(bound, sizeof bound, "<=", variable);
-        else continue;
+        if (!declared_problem(variable, value, bound, sizeof bound)) continue;
         format_real(value, shown, sizeof shown);
         snprintf(why, size, "%s = %s: %s", variable->name, shown, bound);
         return 1;
