@@ -125,8 +125,8 @@ class CheckedSlave(Fmi2Slave):
         self.ticks = 0
         """Base ticks run since :attr:`start_time`, counted, never summed in floats."""
         self.time = 0.0
-        """The instance's time [s]: on the tick ``start_time + ticks * base_step`` whenever it is
-        within the tolerance of it, else between two ticks."""
+        """The instance's time [s]: on the tick ``start_time + ticks * base_step`` whenever a step
+        ends within rounding of it (:func:`snap_tolerance`), else the host's own sum."""
         self.phase = INSTANTIATED
         """Where the instance is in the call order; a saved FMU state keeps it."""
 

@@ -412,7 +412,17 @@ def test_a_second_run_into_a_folder_in_use_is_refused_naming_the_first(tmp_path,
     assert cli.main(["run", str(scenario), "--results", str(out)]) == 0
 
 
-def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, monkeypatch):
+@pytest.fixture(params=["default", "ignored"])
+def sigint(request):
+    """SIGINT's disposition: Python's, or ignored, as in a background job of a shell script
+    (``orchestrate run ... &``), where SIGTERM made a TypeError ('Handlers' object is not callable)."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if request.param == "ignored" else None
+    yield signal.getsignal(signal.SIGINT)
+    if previous is not None:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, monkeypatch, sigint):
     original = Execution.step
 
     def terminated(self, count=1):
@@ -426,8 +436,9 @@ def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, mo
     assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 143
     assert signal.getsignal(signal.SIGTERM) is handler
     _, table = read_csv(out / "timeseries.csv")
-    assert len(table) == 31 and table[-1, 0] == 0.3
+    assert len(table) == 31 and table[-1, 0] == 0.3  # stopped after the step in progress
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+    assert signal.getsignal(signal.SIGINT) is sigint
 
 
 def started_stepping(out: Path, process: subprocess.Popen, deadline: float = 120.0) -> None:

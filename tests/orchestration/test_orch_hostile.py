@@ -5,7 +5,6 @@ message, never a traceback or a hang."""
 from __future__ import annotations
 
 import csv
-import json
 import os
 import signal
 import socket
@@ -22,7 +21,6 @@ from hypothesis import strategies as st
 from orch_fixtures import SINE_GAIN, write_scenario
 
 from nacpg_cosim.orchestration import cli
-from nacpg_cosim.orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
 
@@ -35,31 +33,6 @@ SCENARIO = SINE_GAIN.replace(", g.integral]", "]")
 def rows(path: Path) -> list[list[str]]:
     with path.open(newline="") as table:
         return list(csv.reader(table))
-
-
-@pytest.fixture
-def sigint_ignored():
-    """SIGINT ignored, as in a background job of a shell script (``orchestrate run ... &``)."""
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    yield
-    signal.signal(signal.SIGINT, previous)
-
-
-def test_sigterm_stops_a_run_with_143_when_sigint_is_ignored(tmp_path, fixture_fmus, monkeypatch, sigint_ignored):
-    original = Execution.step
-
-    def terminated(self, count=1):
-        if self.step_count >= 30:
-            os.kill(os.getpid(), signal.SIGTERM)
-        original(self, count)
-
-    monkeypatch.setattr(Execution, "step", terminated)
-    out = tmp_path / "out"
-    assert cli.main(["run", str(write_scenario(tmp_path, SCENARIO, fixture_fmus)), "--results", str(out)]) == 143
-    table = rows(out / "timeseries.csv")
-    assert len(table) == 1 + 31 and float(table[-1][0]) == 0.3  # stopped after the step in progress
-    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
-    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 def test_sigterm_stops_a_background_sweep_with_143(fmu_dir, tmp_path):
