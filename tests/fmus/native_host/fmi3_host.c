@@ -9,23 +9,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "fmi3FunctionTypes.h"
+#include "fmi3_host_common.h"
 
 #define MAX_OUTPUTS 64
-
-static void on_log(fmi3InstanceEnvironment environment, fmi3Status status, fmi3String category, fmi3String message) {
-    (void)environment;
-    fprintf(stderr, "[%d %s] %s\n", (int)status, category, message);
-}
-
-static void *symbol(void *library, const char *name) {
-    void *found = dlsym(library, name);
-    if (!found) {
-        fprintf(stderr, "fmi3_host: %s is missing\n", name);
-        exit(1);
-    }
-    return found;
-}
 
 int main(int argc, char **argv) {
     if (argc < 8 || argc - 7 > MAX_OUTPUTS) {
@@ -37,14 +23,14 @@ int main(int argc, char **argv) {
         fprintf(stderr, "fmi3_host: %s\n", dlerror());
         return 1;
     }
-    fmi3InstantiateCoSimulationTYPE *instantiate = symbol(library, "fmi3InstantiateCoSimulation");
-    fmi3EnterInitializationModeTYPE *enter = symbol(library, "fmi3EnterInitializationMode");
-    fmi3ExitInitializationModeTYPE *leave = symbol(library, "fmi3ExitInitializationMode");
-    fmi3SetFloat64TYPE *set = symbol(library, "fmi3SetFloat64");
-    fmi3GetFloat64TYPE *get = symbol(library, "fmi3GetFloat64");
-    fmi3DoStepTYPE *step = symbol(library, "fmi3DoStep");
-    fmi3TerminateTYPE *terminate = symbol(library, "fmi3Terminate");
-    fmi3FreeInstanceTYPE *release = symbol(library, "fmi3FreeInstance");
+    fmi3InstantiateCoSimulationTYPE *instantiate = symbol(library, "fmi3_host", "fmi3InstantiateCoSimulation");
+    fmi3EnterInitializationModeTYPE *enter = symbol(library, "fmi3_host", "fmi3EnterInitializationMode");
+    fmi3ExitInitializationModeTYPE *leave = symbol(library, "fmi3_host", "fmi3ExitInitializationMode");
+    fmi3SetFloat64TYPE *set = symbol(library, "fmi3_host", "fmi3SetFloat64");
+    fmi3GetFloat64TYPE *get = symbol(library, "fmi3_host", "fmi3GetFloat64");
+    fmi3DoStepTYPE *step = symbol(library, "fmi3_host", "fmi3DoStep");
+    fmi3TerminateTYPE *terminate = symbol(library, "fmi3_host", "fmi3Terminate");
+    fmi3FreeInstanceTYPE *release = symbol(library, "fmi3_host", "fmi3FreeInstance");
     const long steps = strtol(argv[4], NULL, 10);
     const fmi3ValueReference input = (fmi3ValueReference)strtoul(argv[5], NULL, 10);
     const fmi3Float64 value = strtod(argv[6], NULL);

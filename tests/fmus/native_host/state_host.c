@@ -8,23 +8,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "fmi3FunctionTypes.h"
+#include "fmi3_host_common.h"
 
 #define MAX_STATE_BYTES (1 << 20)
-
-static void on_log(fmi3InstanceEnvironment environment, fmi3Status status, fmi3String category, fmi3String message) {
-    (void)environment;
-    fprintf(stderr, "[%d %s] %s\n", (int)status, category, message);
-}
-
-static void *symbol(void *library, const char *name) {
-    void *found = dlsym(library, name);
-    if (!found) {
-        fprintf(stderr, "state_host: %s is missing\n", name);
-        exit(1);
-    }
-    return found;
-}
 
 int main(int argc, char **argv) {
     static fmi3Byte bytes[MAX_STATE_BYTES];
@@ -37,15 +23,15 @@ int main(int argc, char **argv) {
         fprintf(stderr, "state_host: %s\n", dlerror());
         return 1;
     }
-    fmi3InstantiateCoSimulationTYPE *instantiate = symbol(library, "fmi3InstantiateCoSimulation");
-    fmi3EnterInitializationModeTYPE *enter = symbol(library, "fmi3EnterInitializationMode");
-    fmi3ExitInitializationModeTYPE *leave = symbol(library, "fmi3ExitInitializationMode");
-    fmi3DeserializeFMUStateTYPE *deserialize = symbol(library, "fmi3DeserializeFMUState");
-    fmi3SetFMUStateTYPE *restore = symbol(library, "fmi3SetFMUState");
-    fmi3FreeFMUStateTYPE *free_state = symbol(library, "fmi3FreeFMUState");
-    fmi3DoStepTYPE *step = symbol(library, "fmi3DoStep");
-    fmi3GetFloat64TYPE *get = symbol(library, "fmi3GetFloat64");
-    fmi3FreeInstanceTYPE *release = symbol(library, "fmi3FreeInstance");
+    fmi3InstantiateCoSimulationTYPE *instantiate = symbol(library, "state_host", "fmi3InstantiateCoSimulation");
+    fmi3EnterInitializationModeTYPE *enter = symbol(library, "state_host", "fmi3EnterInitializationMode");
+    fmi3ExitInitializationModeTYPE *leave = symbol(library, "state_host", "fmi3ExitInitializationMode");
+    fmi3DeserializeFMUStateTYPE *deserialize = symbol(library, "state_host", "fmi3DeserializeFMUState");
+    fmi3SetFMUStateTYPE *restore = symbol(library, "state_host", "fmi3SetFMUState");
+    fmi3FreeFMUStateTYPE *free_state = symbol(library, "state_host", "fmi3FreeFMUState");
+    fmi3DoStepTYPE *step = symbol(library, "state_host", "fmi3DoStep");
+    fmi3GetFloat64TYPE *get = symbol(library, "state_host", "fmi3GetFloat64");
+    fmi3FreeInstanceTYPE *release = symbol(library, "state_host", "fmi3FreeInstance");
     const fmi3Float64 time = strtod(argv[4], NULL);
     const fmi3ValueReference output = (fmi3ValueReference)strtoul(argv[5], NULL, 10);
     fmi3Instance instance = instantiate("states", argv[2], argv[3], fmi3False, fmi3False, fmi3False, fmi3False,
