@@ -9,7 +9,7 @@ variables) lives in one array, :attr:`FixedStepAlgorithm.signals`: each FMU's fm
 fmi3GetFloat64 writes straight into its slice, connections gather from it and observers copy
 from it. FMUs of either version connect to each other through it.
 
-Values of the other types (integers, Booleans, strings, Float32) live in :class:`~nacpg_cosim.orchestration.fmu.Port`
+Values of the other types (integers, Booleans, strings, Float32) live in :class:`~nacpg_cosim.orchestration.fmi.Port`
 buffers of their own type, one per FMU and type (:attr:`FixedStepAlgorithm.typed`), read when the
 FMU publishes and copied into the inputs they drive: only FMUs that have such recorded or connected
 variables pay for them.
@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nacpg_cosim.orchestration.errors import FmuCallError
-from nacpg_cosim.orchestration.fmu import FmuInstance, Port, Variable
+from nacpg_cosim.orchestration.fmi import FmuInstance, Port, Variable
 from nacpg_cosim.orchestration.system import Connection
 
 SCHEMES = ("jacobi", "gauss-seidel")

@@ -36,7 +36,7 @@ from nacpg_cosim.orchestration.config import (
     load_scenario,
 )
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, Fmi2Status, FmuCallError, Problem
-from nacpg_cosim.orchestration.fmu import FmuInstance, Variable
+from nacpg_cosim.orchestration.fmi import FmuInstance, Variable
 from nacpg_cosim.orchestration.handles import VariableGroup, VariableHandle, parse_settings
 from nacpg_cosim.orchestration.observers import Observer, TimeSeriesRecorder
 from nacpg_cosim.orchestration.scenario import ScenarioManager

@@ -27,7 +27,7 @@ from nacpg_cosim.orchestration.config import (
     span_problem,
 )
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.fmu import (
+from nacpg_cosim.orchestration.fmi import (
     FLOAT32_MAX,
     HEX_PREFIX,
     INTEGER_RANGES,

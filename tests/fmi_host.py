@@ -14,7 +14,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from nacpg_cosim.orchestration.errors import Fmi2Status
-from nacpg_cosim.orchestration.fmu import PYTHONFMU_MARKER, logging_callbacks
+from nacpg_cosim.orchestration.fmi import PYTHONFMU_MARKER, logging_callbacks
 
 __all__ = ["FMICallException", "Instance", "Instance3", "assert_bundled_copy_ran"]
 

@@ -275,7 +275,7 @@ BUNDLED_RUN = """
 import json, sys
 import nacpg_cosim.nacpg.model  # the host's model, imported before any FMU
 from nacpg_cosim.orchestration.errors import ConfigError
-from nacpg_cosim.orchestration.fmu import FmuModel
+from nacpg_cosim.orchestration.fmi import FmuModel
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 
 sys.path[:0] = sys.argv[3:]  # this test module and the helpers beside it (fmi_host)

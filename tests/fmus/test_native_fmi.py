@@ -17,7 +17,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from nacpg_cosim.orchestration.errors import Fmi2Status
-from nacpg_cosim.orchestration.fmu import logging_callbacks
+from nacpg_cosim.orchestration.fmi import logging_callbacks
 
 pytestmark = pytest.mark.integration
 

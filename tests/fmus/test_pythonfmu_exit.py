@@ -13,7 +13,7 @@ pytestmark = pytest.mark.integration
 
 EXITING = """
 import atexit, sys
-from nacpg_cosim.orchestration.fmu import FmuModel
+from nacpg_cosim.orchestration.fmi import FmuModel
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process, pythonfmu_loaded
 
 atexit.register(print, "teardown ran")

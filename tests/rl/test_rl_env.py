@@ -18,7 +18,7 @@ from rl_fixtures import TINY_ENV, deg, diverging_scenario
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from nacpg_cosim import rl  # noqa: F401  (registers the env)
-from nacpg_cosim.orchestration.fmu import instance_logger
+from nacpg_cosim.orchestration.fmi import instance_logger
 from nacpg_cosim.rl import LITERAL_READING
 from nacpg_cosim.rl import swim as swim_module
 from nacpg_cosim.rl.env import NOOP, NacpgFishEnv, action_meaning
