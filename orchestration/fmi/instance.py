@@ -10,9 +10,10 @@ Every FMI status above Warning becomes
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -48,6 +49,22 @@ HotCalls = tuple[Callable[[float, float], None], Callable[[str], PortCall]]
 above Warning raises FmuCallError."""
 _NO_INTERMEDIATE_UPDATE = fmi3IntermediateUpdateCallback()
 """A NULL intermediateUpdate: the FMU must not call it."""
+
+
+def _never(error: FMICallException) -> bool:
+    return False
+
+
+@contextlib.contextmanager
+def fmu_call_errors(tolerated: Callable[[FMICallException], bool] = _never) -> Iterator[None]:
+    """The one place where fmpy's FMICallException becomes FmuCallError: the function and the
+    status it returned (the master adds the component, the time and the log). A failure that
+    ``tolerated`` takes for none passes silently (a discarded step that ends the simulation)."""
+    try:
+        yield
+    except FMICallException as error:
+        if not tolerated(error):
+            raise FmuCallError(error.function, error.status) from error
 
 
 def _step_flags(interface: FmiInterface) -> tuple[tuple, ctypes.c_bool | None]:
@@ -100,11 +117,11 @@ def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInte
     """The same through fmpy's wrappers, which trace every call (``--fmi-logging``)."""
 
     def checked(function: str, *args) -> None:
-        try:
+        def ending_the_simulation(error: FMICallException) -> bool:
+            return function == interface.do_step and error.status == Fmi2Status.Discard and ended(*args[1:3])
+
+        with fmu_call_errors(ending_the_simulation):
             getattr(fmu, function)(*args)
-        except FMICallException as error:
-            if not (function == interface.do_step and error.status == Fmi2Status.Discard and ended(*args[1:3])):
-                raise FmuCallError(function, error.status) from error
 
     def port_call(function: str) -> PortCall:
         return lambda port: port.size and checked(function, component, *port.traced_arguments)
@@ -252,10 +269,8 @@ class FmuInstance:
     def _call(self, method: Callable, *args, **kwargs):
         if self._freed:  # the library may be unloaded: a call would crash the process
             raise CosimError(f"component '{self.name}': its FMU instance is freed")
-        try:
+        with fmu_call_errors():
             return method(*args, **kwargs)
-        except FMICallException as error:
-            raise FmuCallError(error.function, error.status) from error
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None) -> None:
         """fmi2SetupExperiment; FMI 3 takes the times in fmi3EnterInitializationMode."""
