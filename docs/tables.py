@@ -1,7 +1,8 @@
 """Write the FMU variable tables into the component READMEs, from the FMUs' model descriptions.
 
-The tables are what a host reads: the model description of each pythonfmu FMU (the native FMI
-2.0 and 3.0 builds take theirs from it, so one table serves every flavour). Each table sits
+The tables are what a host reads: the model description of each pythonfmu FMU, read by the
+master's :class:`~nacpg_cosim.orchestration.fmi.FmuModel` (the native FMI 2.0 and 3.0 builds take
+theirs from it, so one table serves every flavour). Each table sits
 between two markers in a README, ``<!-- BEGIN <table> (docs/tables.py) -->`` and
 ``<!-- END <table> -->``; everything between them is replaced.
 
@@ -21,7 +22,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmpy import read_model_description
+from nacpg_cosim.orchestration.fmi import INTEGER_RANGES, FmuModel, Variable
 
 REPOSITORY = Path(__file__).resolve().parent.parent
 
@@ -52,17 +53,16 @@ HEADER = ("| Name | Causality | Variability | Type | Unit | Start | Range | Desc
 def render(fmu: Path, causalities: tuple[str, ...]) -> str:
     """The Markdown table of the variables of ``fmu`` with these causalities, in their order."""
     rows = [HEADER]
-    for variable in read_model_description(fmu).modelVariables:
+    for variable in FmuModel(fmu).variables.values():
         if variable.causality not in causalities:
             continue
         cells = (variable.name, variable.causality, variable.variability, variable.type,
-                 variable.unit or "", _start(variable), _range(variable.min, variable.max),
-                 variable.description or "")
+                 variable.unit or "", _start(variable), _range(variable), variable.description or "")
         rows.append("| " + " | ".join(cells) + " |\n")
     return "".join(rows)
 
 
-def _start(variable) -> str:
+def _start(variable: Variable) -> str:
     if variable.start is None:
         return ""
     if variable.type == "String":
@@ -72,8 +72,12 @@ def _start(variable) -> str:
     return str(variable.start).lower()
 
 
-def _range(low: str | None, high: str | None) -> str:
-    """The declared minimum and maximum; the component README says which bounds are open."""
+def _range(variable: Variable) -> str:
+    """The declared minimum and maximum, without the limits an integer type has anyway; the
+    component README says which bounds are open."""
+    lowest, highest = INTEGER_RANGES.get(variable.type, (None, None))
+    low = None if variable.minimum == lowest else variable.minimum
+    high = None if variable.maximum == highest else variable.maximum
     if low is None and high is None:
         return ""
     if high is None:

@@ -9,8 +9,16 @@
 | ``interface`` | :class:`FmiInterface`: what differs between FMI 2.0 and 3.0 (names, arguments, platform) |
 | ``instance`` | :class:`FmuInstance`, one running slave, and its calls (the hot loop's go straight to C) |
 
-Every FMI status above Warning becomes :class:`~nacpg_cosim.orchestration.errors.FmuCallError`.
-FMI's camelCase stays inside this package.
+Every FMI status above Warning becomes :class:`~nacpg_cosim.orchestration.errors.FmuCallError`,
+through one funnel (:func:`~nacpg_cosim.orchestration.fmi.instance.fmu_call_errors`). FMI's
+camelCase stays inside this package.
+
+Of the rest of the installed package, only the native builder imports fmpy, in its
+``fmi_include_dir``, to find the FMI headers fmpy ships (nothing of fmpy runs there). Outside
+the installed package, ``benchmarks/bench_fish.py`` and ``benchmarks/bench_nacpg.py`` drive
+fmpy's FMU2Slave directly on purpose (they time the FMUs through raw fmpy, without the master),
+and the tests use fmpy as an independent host; ``docs/tables.py`` reads the model descriptions through
+:class:`FmuModel`. ``tests/orchestration/test_orch_fmi.py`` checks the installed code's imports.
 """
 
 from nacpg_cosim.orchestration.fmi.bundling import PYTHONFMU_MARKER, bundled_conflict

@@ -72,6 +72,8 @@ class Variable:
     """An array's shape, from its Dimension elements (empty for a scalar)."""
     max_size: int | None = None
     """A Binary's declared maxSize (the variable's or its type's): the most bytes it holds."""
+    description: str | None = None
+    """What the model description says it is."""
 
     @property
     def size(self) -> int:
@@ -146,6 +148,7 @@ def _variable(model_variable, max_sizes: dict[str, int]) -> Variable:
         if model_variable.type == "Enumeration" and declared is not None else (),
         shape=tuple(model_variable.shape or ()),
         max_size=max_sizes.get(model_variable.name),
+        description=model_variable.description,
     )
 
 
