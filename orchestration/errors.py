@@ -18,9 +18,10 @@ class ErrorCode(enum.Enum):
     """The master was used out of order (e.g. stepping before initializing)."""
 
 
-class Fmi2Status(enum.IntEnum):
-    """The status an FMI function returns (fmi2Status). fmi3Status has the same values for
-    the same meanings, without Pending: the master maps both onto this one enum."""
+class FmiStatus(enum.IntEnum):
+    """The status an FMI function returns, of either version: fmi2Status, and fmi3Status, which
+    has the same values for the same meanings, without Pending. (pythonfmu's own ``Fmi2Status``,
+    which the slaves log with, is another enum.)"""
 
     OK = 0
     Warning = 1
@@ -34,7 +35,7 @@ class Fmi2Status(enum.IntEnum):
     """An asynchronous doStep is still running (FMI 2 only; the master never asks for one)."""
 
     @classmethod
-    def of(cls, status: int) -> Fmi2Status | int:
+    def of(cls, status: int) -> FmiStatus | int:
         """``status`` as a member, or as it is if no FMI status has that value."""
         try:
             return cls(status)
@@ -103,7 +104,7 @@ class FmuCallError(CosimError):
         log: Sequence[str] = (),
     ) -> None:
         self.function = function
-        self.status: Fmi2Status | int = Fmi2Status.of(status)
+        self.status: FmiStatus | int = FmiStatus.of(status)
         """What it returned; an int only if that is no FMI status."""
         self.component = component
         self.time = time
@@ -114,7 +115,7 @@ class FmuCallError(CosimError):
     def status_name(self) -> str:
         """``fmi2Error``, ``fmi3Discard``, ...: the version is the function's."""
         status = self.status
-        return status.label(self.function) if isinstance(status, Fmi2Status) else str(status)
+        return status.label(self.function) if isinstance(status, FmiStatus) else str(status)
 
     def _message(self) -> str:
         who = f"component '{self.component}'" if self.component else "an FMU"

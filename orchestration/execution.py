@@ -35,7 +35,7 @@ from nacpg_cosim.orchestration.config import (
     VariableRef,
     load_scenario,
 )
-from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, Fmi2Status, FmuCallError, Problem
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, FmiStatus, FmuCallError, Problem
 from nacpg_cosim.orchestration.fmi import FmuInstance, Variable
 from nacpg_cosim.orchestration.handles import VariableGroup, VariableHandle, parse_settings
 from nacpg_cosim.orchestration.observers import Observer, TimeSeriesRecorder
@@ -341,9 +341,9 @@ class Execution:
                         raise KeyboardInterrupt
         except FmuCallError as error:
             self.failure = error
-            if error.status >= Fmi2Status.Error and error.component:
+            if error.status >= FmiStatus.Error and error.component:
                 self._errored.add(error.component)
-            if error.status >= Fmi2Status.Fatal and error.component:
+            if error.status >= FmiStatus.Fatal and error.component:
                 self._fatal.add(error.component)
             raise
         finally:

@@ -13,7 +13,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 from nacpg_cosim.orchestration.fmi import PYTHONFMU_MARKER, logging_callbacks
 
 __all__ = ["FMICallException", "Instance", "Instance3", "assert_bundled_copy_ran"]
@@ -95,7 +95,7 @@ class Instance:
             if self.initialized:
                 with pytest.raises(FMICallException, match="discard"):
                     self.step()  # refused: the host's time stays where it was
-        errors = [text for status, text in self.messages[logged:] if status == Fmi2Status.Error]
+        errors = [text for status, text in self.messages[logged:] if status == FmiStatus.Error]
         assert errors, f"{name} = {value!r} was not refused with a logged error"
         return errors[0]
 

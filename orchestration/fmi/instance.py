@@ -21,7 +21,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3InstanceEnvironment, fmi3IntermediateUpdateCallback
 
-from nacpg_cosim.orchestration.errors import CosimError, Fmi2Status, FmuCallError
+from nacpg_cosim.orchestration.errors import CosimError, FmiStatus, FmuCallError
 from nacpg_cosim.orchestration.fmi.interface import (
     FMI2,
     FMI2_PLATFORM,
@@ -92,7 +92,7 @@ def _direct_calls(library: ctypes.CDLL, component: int, interface: FmiInterface,
     """
     do_step_c = library[interface.do_step]
     handle, double = ctypes.c_void_p(component), ctypes.c_double
-    warning, discard = int(Fmi2Status.Warning), int(Fmi2Status.Discard)  # plain ints: compared every call
+    warning, discard = int(FmiStatus.Warning), int(FmiStatus.Discard)  # plain ints: compared every call
 
     def do_step(time: float, size: float) -> None:
         status = do_step_c(handle, double(time), double(size), *step_flags)
@@ -118,7 +118,7 @@ def _traced_calls(fmu: FMU2Slave | FMU3Slave, component: int, interface: FmiInte
 
     def checked(function: str, *args) -> None:
         def ending_the_simulation(error: FMICallException) -> bool:
-            return function == interface.do_step and error.status == Fmi2Status.Discard and ended(*args[1:3])
+            return function == interface.do_step and error.status == FmiStatus.Discard and ended(*args[1:3])
 
         with fmu_call_errors(ending_the_simulation):
             getattr(fmu, function)(*args)
@@ -154,7 +154,7 @@ class FmuInstance:
             instantiate(fmi_call_logger)
         except Exception as error:  # fmpy raises a plain Exception when instantiation fails
             function = "fmi3InstantiateCoSimulation" if self.interface is FMI3 else "fmi2Instantiate"
-            raise FmuCallError(function, Fmi2Status.Error, instance_name,
+            raise FmuCallError(function, FmiStatus.Error, instance_name,
                                log=[*self.log.recent(), str(error)]) from error
         self._component = self._fmu.component
         self._freed = False
@@ -200,7 +200,7 @@ class FmuInstance:
         fmi2LastSuccessfulTime. An FMU that cannot say is taken as failed, and so is one whose
         last log message is an error: pythonfmu says fmi2Terminated after every discarded step,
         also the steps its slaves refuse (they log why at fmi2Error)."""
-        if self.interface is not FMI2 or self.log.last_status >= Fmi2Status.Error:
+        if self.interface is not FMI2 or self.log.last_status >= FmiStatus.Error:
             return False
         try:
             if not self._fmu.getBooleanStatus(fmi2Terminated):
@@ -304,7 +304,7 @@ class FmuInstance:
         values = [convert(v) for v in value] if variable.shape else [convert(value)]
         self._call(getattr(self._fmu, f"set{accessor}"), [variable.value_reference], values)
         if self.log.errors > errors:
-            raise FmuCallError(f"{self.interface.prefix}Set{accessor}", Fmi2Status.Error, self.name,
+            raise FmuCallError(f"{self.interface.prefix}Set{accessor}", FmiStatus.Error, self.name,
                                log=self.log.recent(self.log.errors - errors))
 
     def get_value(self, variable: Variable) -> float | int | bool | str | bytes | list:

@@ -27,11 +27,11 @@ from fmpy.fmi3 import fmi3LogMessageCallback
 from fmpy.fmi3 import printLogMessage as print_fmi3_log_message
 from fmpy.logging import addLoggerProxy
 
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 
-LOG_LEVELS = {Fmi2Status.OK: logging.INFO, Fmi2Status.Warning: logging.WARNING,
-              Fmi2Status.Discard: logging.WARNING, Fmi2Status.Error: logging.ERROR,
-              Fmi2Status.Fatal: logging.CRITICAL, Fmi2Status.Pending: logging.INFO}
+LOG_LEVELS = {FmiStatus.OK: logging.INFO, FmiStatus.Warning: logging.WARNING,
+              FmiStatus.Discard: logging.WARNING, FmiStatus.Error: logging.ERROR,
+              FmiStatus.Fatal: logging.CRITICAL, FmiStatus.Pending: logging.INFO}
 """Python logging level of an FMU log message by its status (the same in FMI 2 and 3)."""
 LOG_KEPT = 20
 """How many recent log messages an instance keeps for error reports."""
@@ -122,15 +122,15 @@ class InstanceLog:
         """``[status] text`` of each recent message, most recent last."""
         self.errors = 0
         """How many messages the FMU has logged at Error or Fatal."""
-        self.last_status: int = Fmi2Status.OK
+        self.last_status: int = FmiStatus.OK
         self._logger = instance_logger(instance_name)
 
     def log_message(self, status: int, category: str, text: str) -> None:
         """Keep one FMU log message and pass it to Python logging."""
-        known = Fmi2Status.of(status)
-        self.messages.append(f"[{known.name if isinstance(known, Fmi2Status) else status}] {text}")
+        known = FmiStatus.of(status)
+        self.messages.append(f"[{known.name if isinstance(known, FmiStatus) else status}] {text}")
         self.last_status = status
-        if status >= Fmi2Status.Error:
+        if status >= FmiStatus.Error:
             self.errors += 1
         self._logger.log(LOG_LEVELS.get(known, logging.ERROR), "%s [%s] %s", self.instance_name, category, text)
 

@@ -28,7 +28,7 @@ from nacpg_cosim.fish.model import OUTPUT_NAMES
 from nacpg_cosim.fish.parameters import FishParameters, ParameterError, get_scalar, scalar_parameters, with_scalar
 from nacpg_cosim.fish.simulation import PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, sinusoidal_gait
 from nacpg_cosim.fish.swimmer import CompiledSwimmer, make_swimmer
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
@@ -94,7 +94,7 @@ def run_native(fmu, unzipped, changes, schedule):
             fish.set(name, angle)
         fish.step(count * 0.01)
         rows.append(fish.get(*OUTPUTS))
-    warnings = [text for status, text in fish.messages if status == Fmi2Status.Warning]
+    warnings = [text for status, text in fish.messages if status == FmiStatus.Warning]
     fish.close()
     return np.array(rows), warnings
 
@@ -239,7 +239,7 @@ def test_a_kernel_failure_discards_the_step_and_changes_nothing(native_fmu, unzi
     before = model_arrays(fish)
     with pytest.raises(FMICallException) as caught:
         fish.step()
-    assert caught.value.status == Fmi2Status.Discard
+    assert caught.value.status == FmiStatus.Discard
     after = model_arrays(fish)
     assert all(np.array_equal(before[name], after[name]) for name in MODEL_LAYOUT)
     assert any("the fish kernel failed" in text and "the step is refused" in text for _, text in fish.messages)

@@ -20,7 +20,7 @@ from fmpy import extract, simulate_fmu
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
@@ -79,7 +79,7 @@ def run(instance: Instance, name: str, size: Fraction, duration: Fraction = DURA
         drive(instance, name, k, size)
         instance.step(float(size))
         rows.append(instance.get(*names))
-    errors = [text for status, text in instance.messages if status >= Fmi2Status.Error]
+    errors = [text for status, text in instance.messages if status >= FmiStatus.Error]
     assert errors == [], errors
     instance.close()
     return rows
@@ -213,7 +213,7 @@ def test_a_host_that_sums_its_time_runs_50s_and_takes_its_tiny_last_step(fmu_dir
         if len(sizes) == 5000:
             before = instance.get(*names)
     after = instance.get(*names)
-    errors = [text for status, text in instance.messages if status >= Fmi2Status.Error]
+    errors = [text for status, text in instance.messages if status >= FmiStatus.Error]
     assert errors == [] and len(sizes) == 5001 and 0.0 < sizes[-1] < 1e-11, (errors, sizes[-1])
     if name in CPGS:
         assert after == before  # no tick in the last 1.4e-12 s
@@ -316,7 +316,7 @@ def test_any_sequence_of_steps_keeps_the_tick_count_and_native_equals_python(fmu
         tick = math.floor(instances[0].time / float(BASE) + float(TOLERANCE))
         assert rows[0] == rows[1] == reference[tick], (instances[0].time, tick)
     for instance in instances:
-        assert not [text for status, text in instance.messages if status >= Fmi2Status.Error]
+        assert not [text for status, text in instance.messages if status >= FmiStatus.Error]
         instance.close()
 
 
@@ -328,7 +328,7 @@ def test_a_step_of_more_ticks_than_an_int_holds_is_refused_unless_a_whole_multip
     before = instance.get(*outputs_of(instance))
     with pytest.raises(FMICallException, match="status 3" if instance.native else "discard"):
         instance.slave.doStep(instance.time, 3e7 + 0.006)
-    errors = [text for status, text in instance.messages if status >= Fmi2Status.Error]
+    errors = [text for status, text in instance.messages if status >= FmiStatus.Error]
     assert len(errors) == 1 and errors[0].endswith(
         "communication step 30000000.006 s holds more than 2147483647 base steps and is not a whole multiple of the "
         "0.01 s base step; the step is refused"), errors

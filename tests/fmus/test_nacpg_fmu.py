@@ -18,7 +18,7 @@ from fmpy.validation import validate_fmu
 import nacpg_cosim.nacpg.model
 from nacpg_cosim.components.build import COMPONENTS, build_component
 from nacpg_cosim.nacpg import NACPG, HopfCPG, NacpgSettings, chain, fully_connected, phases_from_lags
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
@@ -225,7 +225,7 @@ def test_unknown_scheme_and_topology_are_refused(flavour_dir):
             instance.set(name, value)
     instance.slave.exitInitializationMode()
     assert instance.slave.getString([instance.refs["scheme"], instance.refs["topology"]]) == [b"precise", b"chain"]
-    errors = [text for status, text in instance.messages if status == Fmi2Status.Error]
+    errors = [text for status, text in instance.messages if status == FmiStatus.Error]
     assert "scheme = 'rk4' refused" in errors[0]
     assert "topology = 'ring' refused" in errors[1] and "fully_connected" in errors[1]
 

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from test_nacpg_fmu import JOINTS, OUTPUTS, apply_to_model, model_like, model_outputs
 
 from nacpg_cosim.nacpg import RANGES, HopfCPG, chain, fully_connected, phases_from_lags
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
@@ -126,7 +126,7 @@ def run(instance: Instance, model, start: dict, schedule: list, sizes: list[floa
         if not advanced(model, count):
             with pytest.raises(FMICallException) as refused:
                 instance.step(size)
-            assert refused.value.status == Fmi2Status.Discard
+            assert refused.value.status == FmiStatus.Discard
             expected = (f"the Hopf CPG diverges (its state would not be finite) in the step from t = {model.time:g} s; "
                         "it stays at its last finite state and the step is refused")
             assert any(expected in text for _, text in instance.messages)

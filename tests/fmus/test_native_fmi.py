@@ -16,7 +16,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 from nacpg_cosim.orchestration.fmi import logging_callbacks
 
 pytestmark = pytest.mark.integration
@@ -146,7 +146,7 @@ def check_misuse(instance: Instance, twin: Instance, misuse, expected: str) -> N
     for _ in range(3):  # again and again: no crash, no state change
         with pytest.raises(FMICallException, match="status 3"):
             misuse(instance)
-    errors = [text for status, text in instance.messages if status == Fmi2Status.Error]
+    errors = [text for status, text in instance.messages if status == FmiStatus.Error]
     assert len(errors) == 3 and expected in errors[0], errors
     assert run(instance, 30, "A_2") == run(twin, 30, "A_2")
 

@@ -22,7 +22,7 @@ from fmi_host import FMICallException, Instance, Instance3
 from fmpy import extract
 from test_native_hosts import MEMCHECK
 
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
@@ -81,7 +81,7 @@ def check_refused(instance: Instance, data: bytes, expected: str) -> None:
     logged = len(instance.messages)
     with pytest.raises(FMICallException, match="status 3"):
         getattr(instance.slave, instance.STATE_CALLS[2])(data)
-    errors = [text for status, text in instance.messages[logged:] if status == Fmi2Status.Error]
+    errors = [text for status, text in instance.messages[logged:] if status == FmiStatus.Error]
     assert errors and "the state is refused, nothing changed" in errors[0] and expected in errors[0], errors
     assert instance.get(*names) == before
     instance.step()

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 from fmi_host import FMICallException, Instance
 
-from nacpg_cosim.orchestration.errors import Fmi2Status
+from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
@@ -22,7 +22,7 @@ def name(request) -> str:
 
 
 def errors_since(instance: Instance, logged: int) -> list[str]:
-    return [text for status, text in instance.messages[logged:] if status == Fmi2Status.Error]
+    return [text for status, text in instance.messages[logged:] if status == FmiStatus.Error]
 
 
 def test_a_step_before_initialization_ends_is_discarded_with_a_log_line(fmu_dir, name):

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from nacpg_cosim.orchestration.errors import Fmi2Status, FmuCallError
+from nacpg_cosim.orchestration.errors import FmiStatus, FmuCallError
 from nacpg_cosim.orchestration.fmi.instance import fmu_call_errors
 
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -33,7 +33,7 @@ def test_an_fmpy_call_failure_becomes_an_fmu_call_error_of_the_same_function_and
 
 def test_a_tolerated_failure_passes_and_any_other_is_raised():
     def ending(error: FMICallException) -> bool:
-        return error.status == Fmi2Status.Discard
+        return error.status == FmiStatus.Discard
 
     with fmu_call_errors(ending):
         raise FMICallException("fmi2DoStep", 2)

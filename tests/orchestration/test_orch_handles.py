@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from orch_fixtures import write_scenario
 
-from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Fmi2Status, FmuCallError
+from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmiStatus, FmuCallError
 from nacpg_cosim.orchestration.execution import Execution
 
 pytestmark = pytest.mark.integration
@@ -164,12 +164,12 @@ def test_a_recorder_added_during_the_run_records_from_then_on(execution):
 
 
 def test_the_status_enum_names_statuses_by_the_function_s_fmi_version():
-    assert FmuCallError("fmi2DoStep", 3).status is Fmi2Status.Error
+    assert FmuCallError("fmi2DoStep", 3).status is FmiStatus.Error
     assert FmuCallError("fmi3DoStep", 2, "fish", 0.25).args[0] == (
         "component 'fish': fmi3DoStep returned fmi3Discard at t = 0.25 s")
     assert FmuCallError("fmi2SetReal", 4).status_name == "fmi2Fatal"
     assert FmuCallError("fmi2SetReal", 9).status_name == "9"  # no FMI status: shown as it is
-    fmi2_values = [getattr(fmpy.fmi2, f"fmi2{status.name}") for status in Fmi2Status]
-    fmi3_values = [getattr(fmpy.fmi3, f"fmi3{status.name}") for status in Fmi2Status
-                   if status is not Fmi2Status.Pending]
-    assert fmi2_values == list(Fmi2Status) and fmi3_values == list(Fmi2Status)[:-1]
+    fmi2_values = [getattr(fmpy.fmi2, f"fmi2{status.name}") for status in FmiStatus]
+    fmi3_values = [getattr(fmpy.fmi3, f"fmi3{status.name}") for status in FmiStatus
+                   if status is not FmiStatus.Pending]
+    assert fmi2_values == list(FmiStatus) and fmi3_values == list(FmiStatus)[:-1]
