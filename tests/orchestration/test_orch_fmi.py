@@ -5,8 +5,10 @@ from pathlib import Path
 
 import pytest
 from fmpy.fmi1 import FMICallException
+from orch_fixtures import write_scenario
 
 from nacpg_cosim.orchestration.errors import FmiStatus, FmuCallError
+from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.fmi.instance import fmu_call_errors
 
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -41,6 +43,35 @@ def test_a_tolerated_failure_passes_and_any_other_is_raised():
         raise FMICallException("fmi2DoStep", 3)
     with pytest.raises(ValueError, match="not an FMI failure"), fmu_call_errors():
         raise ValueError("not an FMI failure")
+
+
+BRITTLE = """\
+stop_time: 1.0
+components:
+  src: {fmu: $OrchSine}
+  brittle: {fmu: $OrchFail, start: START}
+connections: [src.y -> brittle.u]
+"""
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(("start", "outcome"), [
+    ("{fail_at: 0.3}", "component 'brittle': fmi2DoStep returned fmi2Discard at t = 0.3 s; FMU log: "
+                       "[Error] simulated breakdown at t = 0.30 s"),
+    ("{end_at: 0.3}", ("brittle", 0.3)),
+])
+def test_a_traced_run_fails_and_ends_as_an_untraced_one(tmp_path, fixture_fmus, start, outcome):
+    """--fmi-logging's calls go through fmpy's wrappers and the funnel; the hot loop's do not."""
+    scenario = write_scenario(tmp_path, BRITTLE.replace("START", start), fixture_fmus)
+    for trace in ([], None):
+        with Execution.from_scenario(scenario, fmi_call_logger=None if trace is None else trace.append) as execution:
+            try:
+                execution.run()
+            except FmuCallError as error:
+                assert str(error) == outcome
+            else:
+                assert execution.ended_by == outcome and execution.time == 0.3
+        assert trace is None or sum(line.startswith("fmi2DoStep") for line in trace) == 2 * 31  # both, up to 0.3 s
 
 
 def fmpy_imports(path: Path) -> list[str]:
