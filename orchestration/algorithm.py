@@ -30,7 +30,7 @@ outputs are published when the master reaches the end of that step (after master
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -79,12 +79,13 @@ class Slot:
 class FixedStepAlgorithm:
     def __init__(self, instances: dict[str, FmuInstance], decimations: dict[str, int],
                  read: Sequence[tuple[str, Variable]], connections: Sequence[Connection],
-                 step_size: float, start_time: float, scheme: str = "jacobi",
+                 step_size: float, time: Callable[[int], float], scheme: str = "jacobi",
                  order: Sequence[str] | None = None) -> None:
         if scheme not in SCHEMES:
             raise ValueError(f"unknown scheme {scheme!r}; known: {SCHEMES}")
         self.step_size = step_size
-        self.start_time = start_time
+        self.time = time
+        """The time of a master step (:meth:`~nacpg_cosim.orchestration.system.System.time`)."""
         self.scheme = scheme
         order = list(order or instances)
         needed: dict[str, list[Variable]] = {name: [] for name in order}
@@ -165,10 +166,6 @@ class FixedStepAlgorithm:
         published = [s for s in self.slots if (phase + 1) % s.decimation == 0 and s.typed_outputs]
         return (fed, published) if fed or published else None
 
-    def time(self, step: int) -> float:
-        """The time of master step ``step``: integer steps, so it never drifts."""
-        return self.start_time + step * self.step_size
-
     def _located(self, error: FmuCallError, slot: Slot, step: int) -> FmuCallError:
         return error.located(slot.name, self.time(step), slot.instance.recent_log())
 
@@ -201,7 +198,7 @@ class FixedStepAlgorithm:
     def do_step(self, step: int) -> None:
         """Advance every FMU due at master step ``step`` from ``time(step)``."""
         stepping, fed, publishing, typed = self._due[step % len(self._due)]
-        time = self.start_time + step * self.step_size
+        time = self.time(step)
         slot = None
         try:
             if self.scheme == "jacobi":

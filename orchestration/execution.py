@@ -120,7 +120,7 @@ class Execution:
             raise
         self.algorithm = FixedStepAlgorithm(
             self.instances, {n: c.decimation for n, c in system.components.items()},
-            system.outputs, system.connections, system.step_size, system.start_time,
+            system.outputs, system.connections, system.step_size, system.time,
             system.scenario.algorithm, system.order)
         self.scenario_manager = ScenarioManager(system.events, self._apply)
         self._initialized = False
@@ -165,7 +165,7 @@ class Execution:
             algorithm.signals, [algorithm.index[(c, v.name)] + k for c, v in real for k in range(v.size)],
             [name for c, v in real for name in v.element_names(c)],
             capacity=system.steps // every + 1 if capacity is None else capacity,
-            start_time=system.start_time, step_size=system.step_size, decimation=every,
+            time=system.time, decimation=every,
             typed=[(name, port.values, first + k) for c, v, port, first in typed
                    for k, name in enumerate(v.element_names(c))],
             sink=sink, booleans=[name for c, v in pairs if v.kind == "Boolean"
@@ -195,11 +195,11 @@ class Execution:
     # --- time ------------------------------------------------------------------------------
     @property
     def time(self) -> float:
-        return self.algorithm.time(self.step_count)
+        return self.system.time(self.step_count)
 
     @property
     def stop_time(self) -> float:
-        return self.algorithm.time(self.system.steps)
+        return self.system.stop_time
 
     # --- lifecycle -------------------------------------------------------------------------
     def initialize(self, start: Sequence[Assignment] = ()) -> None:
@@ -325,14 +325,14 @@ class Execution:
         end_requests = self._end_requests
         try:
             with DeferredInterrupt() as interrupt:
-                start_time, step_size = algorithm.start_time, algorithm.step_size
+                time_of = self.system.time
                 for step in range(self.step_count, self.step_count + count):
                     manager.step_commencing(step)
                     algorithm.do_step(step)
                     if end_requests and self._end_reached(step):
                         break  # an FMU ended at this step's start (FMI 2: it discarded it): not counted
                     self.step_count = step + 1
-                    time = start_time + (step + 1) * step_size  # algorithm.time, inlined: every step
+                    time = time_of(step + 1)
                     for observer in observers:
                         observer.step_complete(step + 1, time)
                     if end_requests and self._end_reached(step + 1):

@@ -68,14 +68,15 @@ class TimeSeriesRecorder:
     or, for strings, its list)."""
 
     def __init__(self, signals: np.ndarray, indices: Sequence[int], names: Sequence[str],
-                 capacity: int, start_time: float, step_size: float,
+                 capacity: int, time: Callable[[np.ndarray], np.ndarray],
                  decimation: int = 1, typed: Sequence[tuple[str, np.ndarray | list, int]] = (),
                  sink: Callable[[TimeSeriesRecorder], None] | None = None,
                  booleans: Sequence[str] = (), order: Sequence[str] | None = None) -> None:
-        """``order`` lists the names in the order :attr:`names` and :meth:`arrays` give them
-        (default: the float64 ones, then the others). ``booleans`` names the Boolean variables
-        (FMI 2 keeps them in C ints). ``sink``, if
-        given, receives the recorder each time it holds :data:`STREAMED_ROWS` rows, which are
+        """``time`` gives the times of master step numbers (an array of them: the system's
+        :meth:`~nacpg_cosim.orchestration.system.System.time`). ``order`` lists the names in the
+        order :attr:`names` and :meth:`arrays` give them (default: the float64 ones, then the
+        others). ``booleans`` names the Boolean variables (FMI 2 keeps them in C ints). ``sink``,
+        if given, receives the recorder each time it holds :data:`STREAMED_ROWS` rows, which are
         then dropped (call :meth:`flush` for the last ones)."""
         self.names = tuple(order) if order is not None else tuple(names) + tuple(n for n, _, _ in typed)
         self._sink = sink
@@ -102,8 +103,7 @@ class TimeSeriesRecorder:
             group.allocate(rows)
         self._rows = 0
         self._streamed = 0
-        self._start_time = start_time
-        self._step_size = step_size
+        self._time = time
 
     def _record(self, step: int) -> None:
         if self._rows == len(self._steps):
@@ -152,7 +152,7 @@ class TimeSeriesRecorder:
     @property
     def time(self) -> np.ndarray:
         """Times of the recorded rows, from the integer step numbers."""
-        return self._start_time + self._steps[:self._rows] * self._step_size
+        return self._time(self._steps[:self._rows])
 
     def column(self, name: str) -> np.ndarray:
         """A view of the rows held of one recorded variable, in its own type (Booleans as

@@ -112,7 +112,7 @@ def system_structure(system: System, sources: dict[str, str]) -> ET.Element:
                  startConnector=connection.source_variable.name, endElement=connection.target,
                  endConnector=connection.target_variable.name)
     experiment = _sub(root, "ssd:DefaultExperiment", startTime=repr(system.start_time),
-                      stopTime=repr(system.start_time + system.steps * system.step_size))
+                      stopTime=repr(system.stop_time))
     algorithm = _sub(_osp_annotation(experiment), "osp:Algorithm")
     _sub(algorithm, "osp:FixedStepAlgorithm", baseStepSize=repr(system.step_size))
     return root

@@ -128,7 +128,7 @@ class Plan:
         """The plug-in's summarizer of this request's component in a run of ``system``."""
         spec = system.components[self.request.component]
         starts = {a.variable.name: a.value for a in spec.start if a.variable.causality == "parameter"}
-        events = tuple(system.start_time + e.step * system.step_size for e in system.events)
+        events = tuple(system.time(e.step) for e in system.events)
         return self.plugin.start(self.request, RunInfo(events, starts, animation_seconds))
 
     def roles(self, arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -306,8 +306,8 @@ def metric_units(system: System, plans: Sequence[Plan]) -> dict[str, str | None]
 
 
 def _window_suffixes(system: System) -> list[str]:
-    start, stop = system.start_time, system.start_time + system.steps * system.step_size
-    ends = sorted({start + e.step * system.step_size for e in system.events} - {start, stop}) + [stop]
+    start, stop = system.start_time, system.stop_time
+    ends = sorted({system.time(e.step) for e in system.events} - {start, stop}) + [stop]
     return [""] if len(ends) == 1 else [f"@{end:g}s" for end in ends]
 
 
@@ -600,7 +600,7 @@ def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary],
     definition = {
         "scenario": str(scenario.source),
         "scenario_sha256": hashlib.sha256(source.read_bytes()).hexdigest() if source else None,
-        "set": list(settings), "stop_time": system.start_time + system.steps * system.step_size,
+        "set": list(settings), "stop_time": system.stop_time,
         "vary": [v.text for v in varies], "method": method, "count": count if method != "grid" else None,
         "seed": seed if method != "grid" else None, "constraints": [c.text for c in constraints],
         "points": len(points), "columns": list(columns),

@@ -153,6 +153,16 @@ class System:
     def start_time(self) -> float:
         return self.scenario.start_time
 
+    @property
+    def stop_time(self) -> float:
+        """The time of the last master step's end: :meth:`time` of :attr:`steps`."""
+        return self.time(self.steps)
+
+    def time(self, step):
+        """The time of master step ``step`` (a step number, or an array of them): integer steps
+        from the start, so it never drifts; the one place a step's time is computed."""
+        return self.scenario.start_time + step * self.scenario.step_size
+
     def variable(self, ref: VariableRef | str) -> tuple[str, Variable]:
         """Look up ``component.variable``; raises ConfigError if it does not exist."""
         checker = _Checker(self.scenario)

@@ -242,8 +242,8 @@ class CutAfter(io.BytesIO):
 
 def test_a_write_cut_midway_leaves_the_csv_on_its_last_whole_row():
     signals = np.zeros(2)
-    recorder = TimeSeriesRecorder(signals, [0, 1], ["a.x", "a.y"], capacity=0, start_time=0.0,
-                                  step_size=0.25, sink=lambda rows: None)
+    recorder = TimeSeriesRecorder(signals, [0, 1], ["a.x", "a.y"], capacity=0,
+                                  time=lambda steps: 0.0 + steps * 0.25, sink=lambda rows: None)
     handle = CutAfter(limit=80)
     stream = CsvStream(handle, ["a.x", "a.y"])
     recorder.simulation_initialized(0, 0.0)
@@ -385,7 +385,8 @@ def test_values_of_every_type_are_recorded_and_written_exactly(single, signed, u
     """Float32, Int64, UInt64, Boolean and String columns, as the typed ports hold them."""
     floats, ints, uints = np.array([single], np.float32), np.array([signed], np.int64), np.array([unsigned], np.uint64)
     flags, texts = np.array([flag]), [text]
-    recorder = TimeSeriesRecorder(np.zeros(0), [], [], capacity=2, start_time=0.0, step_size=0.5,
+    recorder = TimeSeriesRecorder(np.zeros(0), [], [], capacity=2,
+                                  time=lambda steps: 0.0 + steps * 0.5,
                                   typed=[("f.s", floats, 0), ("f.i", ints, 0), ("f.u", uints, 0),
                                          ("f.b", flags, 0), ("f.t", texts, 0)], booleans=["f.b"])
     recorder.simulation_initialized(0, 0.0)
