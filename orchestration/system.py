@@ -12,6 +12,7 @@ import difflib
 import logging
 import math
 import re
+import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -127,6 +128,32 @@ class TimedAssignments:
     assignments: tuple[Assignment, ...]
 
 
+class LoadedModels:
+    """The FMUs one check loaded, each extracted into a temporary folder on first use, and who
+    holds them: a :class:`System` and every copy made of it with ``dataclasses.replace`` share
+    one, each copy holding it once. The folders are deleted when the last holder closes (or is
+    collected without closing), never while another copy may still instantiate them."""
+
+    def __init__(self, models: Iterable[FmuModel] = ()) -> None:
+        self._models = tuple(models)
+        self.holders = 0
+        """Systems holding these models and not closed."""
+
+    def __iter__(self):
+        return iter(self._models)
+
+    def hold(self) -> Callable[[], None]:
+        """Count one more holder; returns the release it calls once, when it closes."""
+        self.holders += 1
+        return self._release
+
+    def _release(self) -> None:
+        self.holders -= 1
+        if self.holders == 0:
+            for model in self._models:
+                model.close()
+
+
 @dataclass
 class System:
     """Everything the master needs, checked."""
@@ -143,7 +170,13 @@ class System:
     """Master steps between recorded rows."""
     order: tuple[str, ...]
     """Components in stepping order (Gauss-Seidel; Jacobi ignores it)."""
-    models: list[FmuModel] = field(default_factory=list, repr=False)
+    models: LoadedModels = field(default_factory=LoadedModels, repr=False, compare=False)
+    """The FMUs loaded, shared with every copy of this system."""
+
+    def __post_init__(self) -> None:
+        self._release = weakref.finalize(self, self.models.hold())
+        """Gives up this system's hold on :attr:`models` once: at :meth:`close`, or when it is
+        collected without closing (a copy replaced it)."""
 
     @property
     def step_size(self) -> float:
@@ -198,9 +231,9 @@ class System:
         return checker
 
     def close(self) -> None:
-        """Delete the FMUs' extracted folders."""
-        for model in self.models:
-            model.close()
+        """Give up this system's hold on its FMUs: the last system holding them (this one and
+        its copies) deletes their extracted folders. Closing twice does nothing more."""
+        self._release()
 
 
 def _ref(text: str) -> VariableRef:
@@ -718,5 +751,5 @@ def check(scenario: Scenario, locate: Locator | None = None) -> tuple[System, li
             record_every = 1
     system = System(scenario, components, tuple(connections), tuple(events), tuple(outputs),
                     steps, record_every, tuple(name for name in order if name in components),
-                    models)
+                    LoadedModels(models))
     return system, checker.problems
