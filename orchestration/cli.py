@@ -376,7 +376,7 @@ def _sweep_into(folder: Path, sweep, args: argparse.Namespace) -> int:
 
 def _typed(variable) -> str:
     """A recorded variable's type as ``validate`` lists it: ``Float64``, ``Float64[3x2]``."""
-    from nacpg_cosim.orchestration.system import shape_text
+    from nacpg_cosim.orchestration.values import shape_text
 
     return f"{variable.type}[{shape_text(variable.shape)}]" if variable.shape else variable.type
 

@@ -40,7 +40,8 @@ from nacpg_cosim.orchestration.fmu import FmuInstance, Variable
 from nacpg_cosim.orchestration.handles import VariableGroup, VariableHandle, parse_settings
 from nacpg_cosim.orchestration.observers import Observer, TimeSeriesRecorder
 from nacpg_cosim.orchestration.scenario import ScenarioManager
-from nacpg_cosim.orchestration.system import Assignment, Locator, System, on_grid, resolve
+from nacpg_cosim.orchestration.system import Locator, System, on_grid, resolve
+from nacpg_cosim.orchestration.values import Assignment
 
 logger = logging.getLogger(__name__)
 

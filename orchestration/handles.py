@@ -21,7 +21,7 @@ import numpy as np
 from nacpg_cosim.orchestration.config import Setting, VariableRef, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.fmu import Port, Variable
-from nacpg_cosim.orchestration.system import shape_text
+from nacpg_cosim.orchestration.values import shape_text
 
 if TYPE_CHECKING:
     from nacpg_cosim.orchestration.execution import Execution

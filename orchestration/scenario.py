@@ -10,7 +10,8 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 
-from nacpg_cosim.orchestration.system import Assignment, TimedAssignments
+from nacpg_cosim.orchestration.system import TimedAssignments
+from nacpg_cosim.orchestration.values import Assignment
 
 logger = logging.getLogger(__name__)
 

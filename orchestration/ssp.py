@@ -27,7 +27,8 @@ import zipfile
 from pathlib import Path
 
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.system import Assignment, System
+from nacpg_cosim.orchestration.system import System
+from nacpg_cosim.orchestration.values import Assignment
 
 NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

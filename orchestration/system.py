@@ -13,14 +13,13 @@ import logging
 import math
 import re
 import weakref
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from nacpg_cosim.orchestration.config import (
-    ArrayValue,
     Scenario,
     Setting,
     VariableRef,
@@ -28,16 +27,9 @@ from nacpg_cosim.orchestration.config import (
     span_problem,
 )
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.fmu import (
-    FLOAT32_MAX,
-    HEX_PREFIX,
-    INTEGER_RANGES,
-    FmuModel,
-    Variable,
-    bundled_conflict,
-    hex_text,
-)
-from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, shown
+from nacpg_cosim.orchestration.fmu import INTEGER_RANGES, FmuModel, Variable, bundled_conflict
+from nacpg_cosim.orchestration.units import dimensions_match
+from nacpg_cosim.orchestration.values import Assignment, ValueChecker, list_of, shape_text, with_article
 
 logger = logging.getLogger(__name__)
 
@@ -62,25 +54,6 @@ STAND_IN_STEP = 0.01
 
 _ELEMENT = re.compile(r"^(?P<array>.+)\[(?P<index>\s*\d+\s*(?:,\s*\d+\s*)*)\]$")
 """``name[i]`` or ``name[i,j,...]``: one element of an array, 0-based."""
-
-
-@dataclass(frozen=True)
-class Assignment:
-    """A checked value for one variable, in the FMU's own unit; an array's values as a tuple,
-    row-major."""
-
-    component: str
-    variable: Variable
-    value: float | int | bool | str | tuple
-    line: int | None = None
-    """Where the scenario file sets it, if it does."""
-
-    def __str__(self) -> str:
-        values = self.value if isinstance(self.value, tuple) else (self.value,)
-        shown_values = [f"{v:g}" if isinstance(v, float) else hex_text(v) if isinstance(v, bytes)
-                        else repr(v) for v in values]
-        value = f"[{', '.join(shown_values)}]" if isinstance(self.value, tuple) else shown_values[0]
-        return f"{self.component}.{self.variable.name} = {value}"
 
 
 @dataclass(frozen=True)
@@ -198,8 +171,7 @@ class System:
 
     def variable(self, ref: VariableRef | str) -> tuple[str, Variable]:
         """Look up ``component.variable``; raises ConfigError if it does not exist."""
-        checker = _Checker(self.scenario)
-        checker.components = self.components
+        checker = _StructureChecker(self.scenario, self.components)
         found = checker.lookup(ref if isinstance(ref, VariableRef) else _ref(ref))
         if found is None:
             raise ConfigError(checker.problems)
@@ -219,16 +191,14 @@ class System:
         """:meth:`assignments` for variables already looked up: (component, variable, setting)
         triples, as handles hold them; ConfigError lists every value that is wrong."""
         checker = self._checker()
-        found = [a for c, v, s in values if (a := checker.value(c, v, s, during_run))]
+        found = [a for c, v, s in values if (a := checker.values.value(c, v, s, during_run))]
         if checker.problems:
             raise ConfigError(checker.problems)
         return found
 
-    def _checker(self) -> _Checker:
-        checker = _Checker(self.scenario)
-        checker.components = self.components
-        checker.connected = {(c.target, c.target_variable.name) for c in self.connections}
-        return checker
+    def _checker(self) -> _StructureChecker:
+        return _StructureChecker(self.scenario, self.components,
+                                 {(c.target, c.target_variable.name) for c in self.connections})
 
     def close(self) -> None:
         """Give up this system's hold on its FMUs: the last system holding them (this one and
@@ -243,36 +213,8 @@ def _ref(text: str) -> VariableRef:
         raise ConfigError([Problem(str(error))]) from error
 
 
-def _fits_float32(value: float) -> bool:
-    """Whether ``value`` rounds to a finite Float32 (up to half a unit in the last place above
-    its largest)."""
-    with np.errstate(over="ignore"):
-        return bool(np.isfinite(np.float32(value)))
-
-
-def shape_text(shape: tuple[int, ...]) -> str:
-    """An array's shape as the messages and ``validate`` give it: ``3``, ``3x2``."""
-    return "x".join(map(str, shape))
-
-
 def _shaped(name: object, shape: tuple[int, ...]) -> str:
     return f"{name} is an array of shape {shape_text(shape)}" if shape else f"{name} is a scalar"
-
-
-def _list_of(shape: tuple[int, ...]) -> str:
-    """What a value of an array of ``shape`` is written as."""
-    if len(shape) == 1:
-        return f"a list of {shape[0]} values"
-    return f"nested lists of shape {shape_text(shape)} (rows first)"
-
-
-def _items(variable: Variable) -> str:
-    """An Enumeration's items as the scenario may give them: ``'Option 1' (1), ...``."""
-    return ", ".join(f"'{name}' ({value})" for name, value in variable.items)
-
-
-def _a(noun: str) -> str:
-    return f"{'an' if noun[0].lower() in 'aeiou' else 'a'} {noun}"
 
 
 def connection_problem(source: Variable, target: Variable) -> str | None:
@@ -280,8 +222,8 @@ def connection_problem(source: Variable, target: Variable) -> str | None:
     only without loss, between the same kinds (an Enumeration to an Enumeration, an integer
     to an integer type that holds its range, Float32 to Float32 or Float64, a Binary to a
     Binary that holds as many bytes)."""
-    refusal = (f"{_a(source.type)} output cannot drive {_a(target.type)} input without loss "
-               "(the master converts no values); connect ports of the same type")
+    refusal = (f"{with_article(source.type)} output cannot drive {with_article(target.type)} input "
+               "without loss (the master converts no values); connect ports of the same type")
     if source.kind != target.kind or (source.type == "Enumeration") != (target.type == "Enumeration"):
         return refusal
     if target.max_size is not None and (source.max_size is None or source.max_size > target.max_size):
@@ -302,15 +244,6 @@ def on_grid(time: float, start: float, step: float) -> int | None:
     count = (time - start) / step
     nearest = round(count)
     return nearest if abs(count - nearest) <= STEP_TOLERANCE * max(1.0, abs(count)) else None
-
-
-def _boolean(value: Quantity | str) -> bool | None:
-    """A Boolean from true/false (YAML's or as text), or 1/0; else None."""
-    if isinstance(value, str):
-        return {"true": True, "false": False}.get(value.strip().lower())
-    if value.unit is None and value.magnitude in (0.0, 1.0):
-        return value.magnitude == 1.0
-    return None
 
 
 def fmu_path(spec: str, scenario: Scenario, locate: Locator | None = None) -> Path:
@@ -345,14 +278,28 @@ def _name_hint(spec: str, locate: Locator | None) -> str:
         "; not a component name the locator knows either"
 
 
-class _Checker:
-    def __init__(self, scenario: Scenario) -> None:
+class _StructureChecker:
+    """The structure checks of a scenario against its FMUs (loading, DefaultExperiment, names,
+    connections, events, outputs, order), collecting every problem; values go to its
+    :attr:`values` checker, which reports into the same list."""
+
+    def __init__(self, scenario: Scenario, components: Mapping[str, ComponentSpec] | None = None,
+                 connected: Iterable[tuple[str, str]] = ()) -> None:
+        """
+        :param components: those loaded already (a resolved system's); else
+            :meth:`load_components` loads them.
+        :param connected: the (component, variable) inputs driven by connections, known already;
+            else :meth:`connections` finds them.
+        """
         self.scenario = scenario
         self.problems: list[Problem] = []
-        self.components: dict[str, ComponentSpec] = {}
-        self.connected: set[tuple[str, str]] = set()
+        self.components: dict[str, ComponentSpec] = dict(components or {})
+        self.connected: set[tuple[str, str]] = set(connected)
         self.stand_in = False
         """Whether a time stands in for one that could not be had (a problem already)."""
+        self.models = {name: spec.model for name, spec in self.components.items()}
+        """Each component's FMU, as :attr:`values` reads them."""
+        self.values = ValueChecker(self.problems, self.models, self.connected)
 
     def problem(self, message: str, line: int | None) -> None:
         self.problems.append(Problem(message, line))
@@ -397,127 +344,9 @@ class _Checker:
         if found is not None and found[2] is not None:
             self.problem(f"{setting.target}: FMI sets an array whole, by its value reference; "
                          f"give all of {found[0]}.{found[1].name}, "
-                         f"{_list_of(found[1].shape)}", setting.line or setting.target.line)
+                         f"{list_of(found[1].shape)}", setting.line or setting.target.line)
             return None
-        return None if found is None else self.value(*found[:2], setting, during_run)
-
-    def value(self, component: str, variable: Variable, setting: Setting,
-              during_run: bool) -> Assignment | None:
-        """``setting`` checked against ``component``'s ``variable`` (looked up already)."""
-        line = setting.line or setting.target.line
-        allowed = variable.settable_during_run if during_run else variable.settable_at_start
-        if variable.causality == "structuralParameter":
-            self.problem(f"{setting.target} is a structural parameter: arrays take their shapes "
-                         "from it, which the master fixes at the model description's start "
-                         "values (it does not use FMI 3.0's configuration mode)", line)
-            return None
-        if not allowed:
-            when = "during the run (only inputs and tunable parameters are)" if during_run \
-                else "(only inputs and parameters are)"
-            noun = variable.causality + (" variable" if variable.causality in ("independent", "local") else "")
-            self.problem(f"{setting.target} is {_a(variable.variability)} {noun} and "
-                         f"cannot be set {when}", line)
-            return None
-        if (component, variable.name) in self.connected:
-            if during_run:
-                self.problem(f"{setting.target} is driven by a connection; setting it has no effect",
-                             line)
-                return None
-            logger.warning("%s is driven by a connection, which replaces its start value at "
-                           "initialization", setting.target)
-        given = setting.value
-        if variable.shape:
-            empty = isinstance(given, ArrayValue) and not given.items and not variable.size
-            if not isinstance(given, ArrayValue) or (given.shape != variable.shape and not empty):
-                what = f"a list of shape {shape_text(given.shape)}" if isinstance(given, ArrayValue) \
-                    else "not a list"
-                self.problem(f"{setting.target} is an array of shape {shape_text(variable.shape)}; "
-                             f"{given} is {what}: give {_list_of(variable.shape)}", line)
-                return None
-            values = [self.scalar(name, component, variable, item, text, line) for name, item, text
-                      in zip(variable.element_names(component), given.items, given.texts)]
-            return None if None in values else Assignment(component, variable, tuple(values), line)
-        if isinstance(given, ArrayValue):
-            self.problem(f"{setting.target} is a scalar; {given} is a list", line)
-            return None
-        value = self.scalar(str(setting.target), component, variable, given, setting.text, line)
-        return None if value is None else Assignment(component, variable, value, line)
-
-    def scalar(self, target: str, component: str, variable: Variable, given: Quantity | str,
-               text: str | None, line: int | None) -> float | int | bool | str | None:
-        """One value (a scalar's, an array element's) checked against ``variable``'s type,
-        unit and range, in the FMU's unit; None after reporting what is wrong."""
-        if variable.kind == "Boolean":
-            value = _boolean(given)
-            if value is None:
-                self.problem(f"{target} is a Boolean; {given} is not true, false, 1 or 0", line)
-            return value
-        if variable.kind == "String":
-            if text is None:
-                self.problem(f"{target} is a String; {given} is a number (quote it "
-                             "to give it as text)", line)
-            return text
-        if variable.kind == "Binary":
-            return self.binary(target, variable, given, text, line)
-        items, item = dict(variable.items), (text or "").strip()
-        try:
-            value = items[item] if item in items else parse_quantity(given).to(
-                variable.unit, self.components[component].model.unit_definitions)
-        except UnitError as error:
-            legal = f" (nor one of its items: {_items(variable)})" if items else ""
-            self.problem(f"{target} = {given}: {error}{legal}", line)
-            return None
-        if variable.kind == "Real":
-            value = float(value)
-        if isinstance(value, float) and not math.isfinite(value):
-            self.problem(f"{target} = {given} is not finite", line)
-            return None
-        if variable.type == "Float32" and not _fits_float32(value):
-            self.problem(f"{target} = {shown(value)} is outside Float32's range "
-                         f"(-{FLOAT32_MAX:g} to {FLOAT32_MAX:g}): the FMU would hold an infinity",
-                         line)
-            return None
-        if variable.kind != "Real" and value != int(value):
-            self.problem(f"{target} is {_a(variable.type)}; {given} is not whole", line)
-            return None
-        if variable.kind != "Real":
-            value = int(value)  # exactly: 64-bit integers do not fit a float
-        if items and value not in items.values():
-            self.problem(f"{target} = {value} is not an item of its enumeration type; "
-                         f"its items: {_items(variable)}", line)
-            return None
-        unit = f" {variable.unit}" if variable.unit not in (None, "", "1") else ""  # "5 1" reads as two numbers
-        if variable.minimum is not None and value < variable.minimum:
-            self.problem(f"{target} = {shown(value)}{unit} is below its declared minimum "
-                         f"{shown(variable.minimum)}{unit}", line)
-            return None
-        if variable.maximum is not None and value > variable.maximum:
-            self.problem(f"{target} = {shown(value)}{unit} is above its declared maximum "
-                         f"{shown(variable.maximum)}{unit}", line)
-            return None
-        return value
-
-    def binary(self, target: str, variable: Variable, given: Quantity | str, text: str | None,
-               line: int | None) -> bytes | None:
-        """A Binary's bytes from hex text, ``0x`` then two digits a byte; None after reporting
-        what is wrong (YAML reads an unquoted 0x1f as a number)."""
-        digits = (text or "").strip()
-        if not digits.lower().startswith(HEX_PREFIX):
-            quoted = " (quote it: YAML reads an unquoted 0x... as a number)" if text is None else ""
-            self.problem(f"{target} is a Binary; {given} is not hex text "
-                         f"{HEX_PREFIX}0102ab...{quoted}", line)
-            return None
-        try:
-            data = bytes.fromhex(digits[len(HEX_PREFIX):])
-        except ValueError:
-            self.problem(f"{target} is a Binary; {text!r} is not {HEX_PREFIX} followed by two hex "
-                         "digits a byte", line)
-            return None
-        if variable.max_size is not None and len(data) > variable.max_size:
-            self.problem(f"{target} = {text} is {len(data)} bytes, more than its declared "
-                         f"maxSize {variable.max_size}", line)
-            return None
-        return data
+        return None if found is None else self.values.value(*found[:2], setting, during_run)
 
     def load_components(self, locate: Locator | None) -> list[FmuModel]:
         """Each component's FMU, read and extracted once for all the components that use it,
@@ -546,6 +375,7 @@ class _Checker:
                 continue
             self.components[config.name] = ComponentSpec(config.name, model, config.decimation,
                                                          ())
+            self.models[config.name] = model
         return loaded
 
     def default_experiment(self) -> None:
@@ -614,11 +444,11 @@ class _Checker:
             (s_comp, s_var, element), (t_comp, t_var, t_element) = source, target
             ok = self.shapes_fit(config, s_var, element, t_var, t_element)
             if s_var.causality != "output":
-                self.problem(f"connection from {config.source}, which is {_a(s_var.causality)}, "
+                self.problem(f"connection from {config.source}, which is {with_article(s_var.causality)}, "
                              "not an output", config.line)
                 ok = False
             if t_var.causality != "input":
-                self.problem(f"connection to {config.target}, which is {_a(t_var.causality)}, "
+                self.problem(f"connection to {config.target}, which is {with_article(t_var.causality)}, "
                              "not an input", config.line)
                 ok = False
             refused = connection_problem(s_var, t_var)
@@ -638,7 +468,7 @@ class _Checker:
             driven[key] = config.line
             if ok:
                 found.append(Connection(s_comp, s_var, t_comp, t_var, element))
-        self.connected = set(driven)
+        self.connected.update(driven)
         return found
 
     def shapes_fit(self, config, source: Variable, element: int | None, target: Variable,
@@ -722,7 +552,7 @@ def resolve(scenario: Scenario, locate: Locator | None = None) -> System:
 def check(scenario: Scenario, locate: Locator | None = None) -> tuple[System, list[Problem]]:
     """Every problem of ``scenario``, and the system made of its valid parts (close it);
     ``locate`` as for :func:`resolve`."""
-    checker = _Checker(scenario)
+    checker = _StructureChecker(scenario)
     models = checker.load_components(locate)
     checker.default_experiment()
     checker.steps_fit()
