@@ -81,6 +81,16 @@ class FixedStepAlgorithm:
                  read: Sequence[tuple[str, Variable]], connections: Sequence[Connection],
                  step_size: float, time: Callable[[int], float], scheme: str = "jacobi",
                  order: Sequence[str] | None = None) -> None:
+        """
+        :param instances: the FMU instances by component name.
+        :param decimations: each component's decimation (it steps every that many master steps).
+        :param read: the (component, variable) pairs read after each step (recorded).
+        :param connections: the outputs that drive inputs.
+        :param step_size: the master step [s].
+        :param time: the time of a master step (the system's :meth:`~nacpg_cosim.orchestration.system.System.time`).
+        :param scheme: one of :data:`SCHEMES` (the scenario's ``algorithm``).
+        :param order: the components in stepping order (default: as ``instances`` lists them).
+        """
         if scheme not in SCHEMES:
             raise ValueError(f"unknown scheme {scheme!r}; known: {SCHEMES}")
         self.step_size = step_size
@@ -88,75 +98,75 @@ class FixedStepAlgorithm:
         """The time of a master step (:meth:`~nacpg_cosim.orchestration.system.System.time`)."""
         self.scheme = scheme
         order = list(order or instances)
-        needed: dict[str, list[Variable]] = {name: [] for name in order}
-        for component, variable in list(read) + [(c.source, c.source_variable)
-                                                 for c in connections]:
-            if variable not in needed[component]:
-                needed[component].append(variable)
-        self.index: dict[tuple[str, str], int] = {}
+        needed = _needed(order, read, connections)
+        self.index: dict[tuple[str, str], int] = _signal_index(order, needed)
         """Where each float64 signal is in :attr:`signals` (an array's first element)."""
-        count = 0
-        for component in order:
-            for variable in needed[component]:
-                if variable.is_signal:
-                    self.index[(component, variable.name)] = count
-                    count += variable.size
-        self.signals = np.zeros(count)
+        self.signals = np.zeros(sum(v.size for variables in needed.values() for v in variables
+                                    if v.is_signal))
         self.typed: dict[tuple[str, str], tuple[Port, int]] = {}
         """Every other recorded or connected variable: its port and its position there (an
         array's first element)."""
-        self.slots: list[Slot] = []
-        offset = 0
         fast = [c for c in connections if c.source_variable.is_signal and c.target_variable.is_signal]
-        for component in order:
-            variables = [v for v in needed[component] if v.is_signal]
-            incoming = [c for c in fast if c.target == component]
-            instance = instances[component]
-            size = sum(v.size for v in variables)
-            slot = Slot(
-                name=component,
-                instance=instance,
-                decimation=decimations[component],
-                inputs=instance.port([c.target_variable.value_reference for c in incoming],
-                                     np.zeros(sum(c.target_variable.size for c in incoming)),
-                                     sizes=[c.target_variable.size for c in incoming]),
-                sources=np.array([self.index[(c.source, c.source_variable.name)] + position
-                                  for c in incoming for position in c.source_positions()],
-                                 dtype=np.intp),
-                outputs=instance.port([v.value_reference for v in variables],
-                                      self.signals[offset:offset + size],
-                                      sizes=[v.size for v in variables]),
-                step_size=decimations[component] * step_size,
-            )
-            for variable_type, group in _by_type(v for v in needed[component] if not v.is_signal):
-                port = instance.port([v.value_reference for v in group], variable_type=variable_type,
-                                     sizes=[v.size for v in group])
-                slot.typed_outputs.append(port)
-                position = 0
-                for variable in group:
-                    self.typed[(component, variable.name)] = (port, position)
-                    position += variable.size
-            self.slots.append(slot)
-            offset += size
+        self.slots: list[Slot] = [self._slot(component, instances[component], decimations[component],
+                                             needed[component], [c for c in fast if c.target == component])
+                                  for component in order]
         for slot in self.slots:
-            incoming = [c for c in connections if c.target == slot.name and c not in fast]
-            for variable_type, group in _by_type(c.target_variable for c in incoming):
-                sizes = [v.size for v in group]
-                port = slot.instance.port([v.value_reference for v in group], np.zeros(sum(sizes)),
-                                          variable_type, sizes)
-                sources = [(source_port, first + position)
-                           for v in group for c in incoming if c.target_variable == v
-                           for source_port, first in [self.typed[(c.source, c.source_variable.name)]]
-                           for position in c.source_positions()]
-                slot.typed_inputs.append((port, sources))
-        cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
-        self._due = [([s for s in self.slots if phase % s.decimation == 0],
-                      [s for s in self.slots if phase % s.decimation == 0 and s.inputs.size],
-                      [s for s in self.slots if (phase + 1) % s.decimation == 0],
-                      self._typed_due(phase))
-                     for phase in range(cycle)]
+            self._connect_typed_inputs(slot, [c for c in connections if c.target == slot.name and c not in fast])
+        self._due = self._plan_cycle()
         """Per phase of the cycle: the slots that step, those of them with connected inputs, and
         those whose step ends, in order; then what :meth:`_typed_due` says."""
+
+    def _slot(self, component: str, instance: FmuInstance, decimation: int, needed: list[Variable],
+              incoming: list[Connection]) -> Slot:
+        """One component's slot: its float64 connected inputs, its slice of the signals and
+        a port per type of its other needed variables (listed in :attr:`typed`)."""
+        variables = [v for v in needed if v.is_signal]
+        first = self.index[(component, variables[0].name)] if variables else 0
+        size = sum(v.size for v in variables)
+        slot = Slot(
+            name=component,
+            instance=instance,
+            decimation=decimation,
+            inputs=instance.port([c.target_variable.value_reference for c in incoming],
+                                 np.zeros(sum(c.target_variable.size for c in incoming)),
+                                 sizes=[c.target_variable.size for c in incoming]),
+            sources=np.array([self.index[(c.source, c.source_variable.name)] + position
+                              for c in incoming for position in c.source_positions()], dtype=np.intp),
+            outputs=instance.port([v.value_reference for v in variables], self.signals[first:first + size],
+                                  sizes=[v.size for v in variables]),
+            step_size=decimation * self.step_size,
+        )
+        for variable_type, group in _by_type(v for v in needed if not v.is_signal):
+            port = instance.port([v.value_reference for v in group], variable_type=variable_type,
+                                 sizes=[v.size for v in group])
+            slot.typed_outputs.append(port)
+            position = 0
+            for variable in group:
+                self.typed[(component, variable.name)] = (port, position)
+                position += variable.size
+        return slot
+
+    def _connect_typed_inputs(self, slot: Slot, incoming: list[Connection]) -> None:
+        """A port per type of ``slot``'s inputs driven by connections other than float64 to
+        float64, with the (port, position) of each of its values' source."""
+        for variable_type, group in _by_type(c.target_variable for c in incoming):
+            sizes = [v.size for v in group]
+            port = slot.instance.port([v.value_reference for v in group], np.zeros(sum(sizes)),
+                                      variable_type, sizes)
+            sources = [(source_port, first + position)
+                       for v in group for c in incoming if c.target_variable == v
+                       for source_port, first in [self.typed[(c.source, c.source_variable.name)]]
+                       for position in c.source_positions()]
+            slot.typed_inputs.append((port, sources))
+
+    def _plan_cycle(self) -> list[tuple[list[Slot], list[Slot], list[Slot], tuple | None]]:
+        """What each phase of the decimation cycle (the lcm of the decimations) does."""
+        cycle = math.lcm(*(slot.decimation for slot in self.slots)) if self.slots else 1
+        return [([s for s in self.slots if phase % s.decimation == 0],
+                 [s for s in self.slots if phase % s.decimation == 0 and s.inputs.size],
+                 [s for s in self.slots if (phase + 1) % s.decimation == 0],
+                 self._typed_due(phase))
+                for phase in range(cycle)]
 
     def _typed_due(self, phase: int) -> tuple[list[Slot], list[Slot]] | None:
         """Of the slots due at ``phase``, those that step with inputs of other types than float64
@@ -225,6 +235,28 @@ class FixedStepAlgorithm:
                         slot.publish_typed()
         except FmuCallError as error:
             raise self._located(error, slot, step) from error
+
+
+def _needed(order: Sequence[str], read: Sequence[tuple[str, Variable]],
+            connections: Sequence[Connection]) -> dict[str, list[Variable]]:
+    """Each component's variables the master reads: recorded, or the source of a connection."""
+    needed: dict[str, list[Variable]] = {name: [] for name in order}
+    for component, variable in list(read) + [(c.source, c.source_variable) for c in connections]:
+        if variable not in needed[component]:
+            needed[component].append(variable)
+    return needed
+
+
+def _signal_index(order: Sequence[str], needed: dict[str, list[Variable]]) -> dict[tuple[str, str], int]:
+    """Where each float64 variable's values start in the signals: component by component in
+    ``order``, an array taking as many places as it has elements."""
+    index, count = {}, 0
+    for component in order:
+        for variable in needed[component]:
+            if variable.is_signal:
+                index[(component, variable.name)] = count
+                count += variable.size
+    return index
 
 
 def _by_type(variables) -> list[tuple[str, list[Variable]]]:
