@@ -4,6 +4,9 @@ Call order, as libcosim's ``algorithm``: construct, :meth:`FixedStepAlgorithm.in
 the FMUs are in initialization mode), then :meth:`FixedStepAlgorithm.do_step` once per master
 step, numbered from 0.
 
+What the algorithm needs of an instance is the :class:`Slave` protocol: an FMU instance is one,
+and the unit tests (tests/orchestration/test_algorithm_unit.py) step fake ones, without FMUs.
+
 Every Real (FMI 2) or Float64 (FMI 3) value the master reads (connected outputs and recorded
 variables) lives in one array, :attr:`FixedStepAlgorithm.signals`: each FMU's fmi2GetReal or
 fmi3GetFloat64 writes straight into its slice, connections gather from it and observers copy
@@ -32,11 +35,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from nacpg_cosim.orchestration.errors import FmuCallError
-from nacpg_cosim.orchestration.fmu import FmuInstance, Port, Variable
+from nacpg_cosim.orchestration.fmu import Port, Variable
 from nacpg_cosim.orchestration.system import Connection
 
 SCHEMES = ("jacobi", "gauss-seidel")
@@ -47,7 +51,7 @@ class Slot:
     """One FMU as the algorithm sees it."""
 
     name: str
-    instance: FmuInstance
+    instance: Slave
     decimation: int
     inputs: Port
     """Connected inputs, written before each of this FMU's steps."""
@@ -76,13 +80,42 @@ class Slot:
             self.instance.write_port(port)
 
 
+class Slave(Protocol):
+    """What the algorithm needs of an instance: ports over its variables, reading and writing
+    them, stepping it and its recent log (for errors). :class:`~nacpg_cosim.orchestration.fmu.FmuInstance`
+    is one; the algorithm's unit tests use a pure Python one."""
+
+    def port(self, value_references: Sequence[int], values: np.ndarray | None = None,
+             variable_type: str | None = None, sizes: Sequence[int] | None = None) -> Port:
+        """A port over float64 ``values`` (a view into the signals), or over a buffer of its own
+        of ``variable_type``."""
+
+    def read(self, port: Port) -> None:
+        """Read a float64 port's values from the slave."""
+
+    def write(self, port: Port) -> None:
+        """Write a float64 port's values into the slave."""
+
+    def read_port(self, port: Port) -> None:
+        """Read a port of any type."""
+
+    def write_port(self, port: Port) -> None:
+        """Write a port of any type."""
+
+    def do_step(self, time: float, step_size: float) -> None:
+        """Step from ``time`` by ``step_size``; raises FmuCallError if the slave fails."""
+
+    def recent_log(self, count: int = 3) -> list[str]:
+        """The last log messages, most recent last."""
+
+
 class FixedStepAlgorithm:
-    def __init__(self, instances: dict[str, FmuInstance], decimations: dict[str, int],
+    def __init__(self, instances: dict[str, Slave], decimations: dict[str, int],
                  read: Sequence[tuple[str, Variable]], connections: Sequence[Connection],
                  step_size: float, time: Callable[[int], float], scheme: str = "jacobi",
                  order: Sequence[str] | None = None) -> None:
         """
-        :param instances: the FMU instances by component name.
+        :param instances: the slaves by component name.
         :param decimations: each component's decimation (it steps every that many master steps).
         :param read: the (component, variable) pairs read after each step (recorded).
         :param connections: the outputs that drive inputs.
@@ -116,7 +149,7 @@ class FixedStepAlgorithm:
         """Per phase of the cycle: the slots that step, those of them with connected inputs, and
         those whose step ends, in order; then what :meth:`_typed_due` says."""
 
-    def _slot(self, component: str, instance: FmuInstance, decimation: int, needed: list[Variable],
+    def _slot(self, component: str, instance: Slave, decimation: int, needed: list[Variable],
               incoming: list[Connection]) -> Slot:
         """One component's slot: its float64 connected inputs, its slice of the signals and
         a port per type of its other needed variables (listed in :attr:`typed`)."""
