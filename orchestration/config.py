@@ -489,19 +489,55 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     name = reader.get(top, "name", _name, "the scenario's name", 1,
                       default=source.stem if source else "scenario")
     before_times = len(reader.problems)
+    stop_time, step_size, start_time = _times(reader, top)
+    times_read = len(reader.problems) == before_times
+    algorithm = _algorithm(reader, top)
+    components, listed = _components(reader, top)
+    connections = _connections(reader, top)
+    events = _events(reader, top)
+    outputs = _outputs(reader, top)
+    order = None
+    if "order" in top:
+        order = tuple(str(item.value) for item in reader.sequence(top["order"], "order"))
+    results = reader.get(top, "results", Path, "a folder", 1)
+    output_interval = reader.get(top, "output_interval", _positive, "seconds", 1)
+    scenario = Scenario(name=name, stop_time=stop_time, components=components,
+                        step_size=step_size, start_time=start_time, connections=connections,
+                        events=events, outputs=outputs, output_interval=output_interval,
+                        results=results, algorithm=algorithm, order=order, source=source)
+    if reader.problems:
+        # Checked against its FMUs too when nothing they depend on is missing: the times, and
+        # every component (a connection to one left out would be a problem of its own).
+        whole = times_read and components and len(components) == listed
+        raise ConfigError(reader.problems, label, partial=scenario if whole else None)
+    return scenario
+
+
+def _times(reader: _Reader, top: dict[str, Located]) -> tuple[float | None, float | None, float | None]:
+    """The stop time, step size and start time, each None if not given (or not readable); a
+    span that cannot be run is a problem."""
     stop_time = reader.get(top, "stop_time", _number, "seconds", 1)
     step_size = reader.get(top, "step_size", _positive, "seconds", 1)
     start_time = reader.get(top, "start_time", _number, "seconds", 1)
     span = span_problem(start_time, stop_time, step_size) if stop_time is not None else None
     if span:
         reader.problem(span, top["stop_time"].line)
-    times_read = len(reader.problems) == before_times
+    return stop_time, step_size, start_time
+
+
+def _algorithm(reader: _Reader, top: dict[str, Located]) -> str:
+    """The scenario's algorithm, one of :data:`ALGORITHMS` (jacobi where it is not)."""
     algorithm = reader.get(top, "algorithm", str, "jacobi or gauss-seidel", 1, default="jacobi")
     if algorithm not in ALGORITHMS:
         reader.problem(f"algorithm '{algorithm}' is not one of {', '.join(ALGORITHMS)}",
                        top["algorithm"].line)
+        return "jacobi"
+    return algorithm
 
-    components = []
+
+def _components(reader: _Reader, top: dict[str, Located]) -> tuple[tuple[ComponentConfig, ...], int]:
+    """The components that read, and how many the file lists."""
+    components: list[ComponentConfig] = []
     components_node = top.get("components")
     if components_node is None:
         reader.problem("missing required key 'components'", 1)
@@ -524,7 +560,10 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
         elif fmu is not None:
             components.append(ComponentConfig(str(comp_name), fmu, start, decimation,
                                               comp_node.line))
+    return tuple(components), len(component_nodes)
 
+
+def _connections(reader: _Reader, top: dict[str, Located]) -> tuple[ConnectionConfig, ...]:
     connections = []
     for item in reader.sequence(top.get("connections"), "connections"):
         match = _CONNECTION.match(item.value) if isinstance(item.value, str) else None
@@ -538,7 +577,10 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
                                                 item.line))
         except ValueError as error:
             reader.problem(f"connection: {error}", item.line)
+    return tuple(connections)
 
+
+def _events(reader: _Reader, top: dict[str, Located]) -> tuple[EventConfig, ...]:
     events = []
     for item in reader.sequence(top.get("events"), "events"):
         body = reader.mapping(item, "an event")
@@ -549,34 +591,20 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
             reader.problem("missing required key 'set' in an event", item.line)
         if time is not None:
             events.append(EventConfig(time, settings, item.line))
+    return tuple(events)
 
-    outputs = None
-    if "outputs" in top:
-        outputs = []
-        for item in reader.sequence(top["outputs"], "outputs"):
-            try:
-                outputs.append(parse_variable_ref(item.value, item.line))
-            except ValueError as error:
-                reader.problem(f"outputs: {error}", item.line)
-        outputs = tuple(outputs)
 
-    order = None
-    if "order" in top:
-        order = tuple(str(item.value) for item in reader.sequence(top["order"], "order"))
-    results = reader.get(top, "results", Path, "a folder", 1)
-    output_interval = reader.get(top, "output_interval", _positive, "seconds", 1)
-
-    scenario = Scenario(name=name, stop_time=stop_time, components=tuple(components),
-                        step_size=step_size, start_time=start_time, connections=tuple(connections),
-                        events=tuple(events), outputs=outputs, output_interval=output_interval,
-                        results=results, algorithm=algorithm if algorithm in ALGORITHMS else "jacobi",
-                        order=order, source=source)
-    if reader.problems:
-        # Checked against its FMUs too when nothing they depend on is missing: the times, and
-        # every component (a connection to one left out would be a problem of its own).
-        whole = times_read and components and len(components) == len(component_nodes)
-        raise ConfigError(reader.problems, label, partial=scenario if whole else None)
-    return scenario
+def _outputs(reader: _Reader, top: dict[str, Located]) -> tuple[VariableRef, ...] | None:
+    """The variables to record; None (every output) if the file lists none."""
+    if "outputs" not in top:
+        return None
+    outputs = []
+    for item in reader.sequence(top["outputs"], "outputs"):
+        try:
+            outputs.append(parse_variable_ref(item.value, item.line))
+        except ValueError as error:
+            reader.problem(f"outputs: {error}", item.line)
+    return tuple(outputs)
 
 
 def load_scenario(path: str | Path) -> Scenario:
