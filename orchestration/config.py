@@ -413,14 +413,17 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _positive(value: Any) -> float:
-    number = _number(value)
+def _positive_seconds(value: Any) -> float:
+    """A duration above zero [s]: :func:`_seconds` of ``value``."""
+    number = _seconds(value)
     if not number > 0.0:
         raise ValueError(f"must be positive, got {value!r}")
     return number
 
 
-def _number(value: Any) -> float:
+def _seconds(value: Any) -> float:
+    """A time or duration in seconds from a number (taken as seconds) or a quantity with a time
+    unit (``500 ms``); raises ValueError or UnitError naming the value."""
     if isinstance(value, bool) or not isinstance(value, int | float | str):
         raise ValueError(f"expected a number, got {value!r}")
     number = float(parse_quantity(value).to("s"))
@@ -500,7 +503,7 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     if "order" in top:
         order = tuple(str(item.value) for item in reader.sequence(top["order"], "order"))
     results = reader.get(top, "results", Path, "a folder", 1)
-    output_interval = reader.get(top, "output_interval", _positive, "seconds", 1)
+    output_interval = reader.get(top, "output_interval", _positive_seconds, "seconds", 1)
     scenario = Scenario(name=name, stop_time=stop_time, components=components,
                         step_size=step_size, start_time=start_time, connections=connections,
                         events=events, outputs=outputs, output_interval=output_interval,
@@ -516,9 +519,9 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
 def _times(reader: _Reader, top: dict[str, Located]) -> tuple[float | None, float | None, float | None]:
     """The stop time, step size and start time, each None if not given (or not readable); a
     span that cannot be run is a problem."""
-    stop_time = reader.get(top, "stop_time", _number, "seconds", 1)
-    step_size = reader.get(top, "step_size", _positive, "seconds", 1)
-    start_time = reader.get(top, "start_time", _number, "seconds", 1)
+    stop_time = reader.get(top, "stop_time", _seconds, "seconds", 1)
+    step_size = reader.get(top, "step_size", _positive_seconds, "seconds", 1)
+    start_time = reader.get(top, "start_time", _seconds, "seconds", 1)
     span = span_problem(start_time, stop_time, step_size) if stop_time is not None else None
     if span:
         reader.problem(span, top["stop_time"].line)
@@ -585,7 +588,7 @@ def _events(reader: _Reader, top: dict[str, Located]) -> tuple[EventConfig, ...]
     for item in reader.sequence(top.get("events"), "events"):
         body = reader.mapping(item, "an event")
         reader.unknown_keys(body, EVENT_KEYS, "an event")
-        time = reader.get(body, "at", _number, "seconds", item.line, required=True)
+        time = reader.get(body, "at", _seconds, "seconds", item.line, required=True)
         settings = reader.settings(body.get("set"), "event")
         if "set" not in body:
             reader.problem("missing required key 'set' in an event", item.line)
