@@ -423,7 +423,7 @@ def _positive_seconds(value: Any) -> float:
 
 def _seconds(value: Any) -> float:
     """A time or duration in seconds from a number (taken as seconds) or a quantity with a time
-    unit (``500 ms``); raises ValueError or UnitError naming the value."""
+    unit (``500 ms``); raises ValueError (a UnitError for a unit that is not one of time) naming the value."""
     if isinstance(value, bool) or not isinstance(value, int | float | str):
         raise ValueError(f"expected a number, got {value!r}")
     number = float(parse_quantity(value).to("s"))
