@@ -39,11 +39,10 @@ from typing import Protocol
 
 import numpy as np
 
+from nacpg_cosim.orchestration.config import ALGORITHMS
 from nacpg_cosim.orchestration.errors import FmuCallError
 from nacpg_cosim.orchestration.fmu import Port, Variable
 from nacpg_cosim.orchestration.system import Connection
-
-SCHEMES = ("jacobi", "gauss-seidel")
 
 
 @dataclass
@@ -112,7 +111,7 @@ class Slave(Protocol):
 class FixedStepAlgorithm:
     def __init__(self, instances: dict[str, Slave], decimations: dict[str, int],
                  read: Sequence[tuple[str, Variable]], connections: Sequence[Connection],
-                 step_size: float, time: Callable[[int], float], scheme: str = "jacobi",
+                 step_size: float, time: Callable[[int], float], algorithm: str = "jacobi",
                  order: Sequence[str] | None = None) -> None:
         """
         :param instances: the slaves by component name.
@@ -121,15 +120,17 @@ class FixedStepAlgorithm:
         :param connections: the outputs that drive inputs.
         :param step_size: the master step [s].
         :param time: the time of a master step (the system's :meth:`~nacpg_cosim.orchestration.system.System.time`).
-        :param scheme: one of :data:`SCHEMES` (the scenario's ``algorithm``).
+        :param algorithm: how the slaves are coupled, one of
+            :data:`~nacpg_cosim.orchestration.config.ALGORITHMS` (the scenario's ``algorithm``).
         :param order: the components in stepping order (default: as ``instances`` lists them).
         """
-        if scheme not in SCHEMES:
-            raise ValueError(f"unknown scheme {scheme!r}; known: {SCHEMES}")
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {algorithm!r}; known: {ALGORITHMS}")
         self.step_size = step_size
         self.time = time
         """The time of a master step (:meth:`~nacpg_cosim.orchestration.system.System.time`)."""
-        self.scheme = scheme
+        self.algorithm = algorithm
+        """Jacobi or Gauss-Seidel: what the scenario's ``algorithm`` names."""
         order = list(order or instances)
         needed = _needed(order, read, connections)
         self.index: dict[tuple[str, str], int] = _signal_index(order, needed)
@@ -244,7 +245,7 @@ class FixedStepAlgorithm:
         time = self.time(step)
         slot = None
         try:
-            if self.scheme == "jacobi":
+            if self.algorithm == "jacobi":
                 for slot in fed:
                     self._feed(slot)
                 if typed:

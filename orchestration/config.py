@@ -41,6 +41,9 @@ from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.units import Quantity, UnitError, parse_quantity, starts_like_number
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
+"""The values of a scenario's ``algorithm``: how the master couples its FMUs at each step (see
+:mod:`nacpg_cosim.orchestration.algorithm`). "Algorithm" is this choice throughout the master;
+"scheme" is only the NA-CPG's integration scheme (its ``scheme`` parameter, precise or paper)."""
 MAX_STEPS = 10**9
 """Master steps a scenario may ask for: beyond, its step counts would not fit in memory."""
 MAX_CYCLE = 10**5

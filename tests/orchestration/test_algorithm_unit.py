@@ -83,7 +83,7 @@ class FakeSlave:
         return [f"{self.name} failed"][-count:]
 
 
-def loop(rules: dict[str, Callable[[float, int], float]], scheme: str = "jacobi",
+def loop(rules: dict[str, Callable[[float, int], float]], algorithm: str = "jacobi",
          order=None, decimations=None, starts=None) -> tuple[FixedStepAlgorithm, list]:
     """Two slaves, a and b, each one's y driving the other's u; initialized, outputs read and
     the calls so far forgotten, as the execution leaves them before the first step."""
@@ -91,16 +91,16 @@ def loop(rules: dict[str, Callable[[float, int], float]], scheme: str = "jacobi"
     slaves = {name: FakeSlave(name, calls, rule, (starts or {}).get(name, 0.0))
               for name, rule in rules.items()}
     connections = [Connection("a", Y, "b", U), Connection("b", Y, "a", U)]
-    algorithm = FixedStepAlgorithm(slaves, decimations or {"a": 1, "b": 1},
-                                   [("a", Y), ("b", Y)], connections, STEP, time_of, scheme, order)
-    algorithm.initialize()
-    algorithm.read_outputs()
+    master = FixedStepAlgorithm(slaves, decimations or {"a": 1, "b": 1},
+                                [("a", Y), ("b", Y)], connections, STEP, time_of, algorithm, order)
+    master.initialize()
+    master.read_outputs()
     calls.clear()
-    return algorithm, calls
+    return master, calls
 
 
-def signals(algorithm: FixedStepAlgorithm) -> dict[str, float]:
-    return {name: float(algorithm.signals[algorithm.index[(name, "y")]]) for name in ("a", "b")}
+def signals(master: FixedStepAlgorithm) -> dict[str, float]:
+    return {name: float(master.signals[master.index[(name, "y")]]) for name in ("a", "b")}
 
 
 PLUS_ONE, TIMES_TEN = (lambda u, steps: u + 1), (lambda u, steps: 10 * u)
@@ -114,49 +114,49 @@ def test_fake_slaves_are_slaves():
 
 
 def test_initialize_settles_inputs_on_the_initial_outputs():
-    algorithm, _ = loop({"a": PLUS_ONE, "b": TIMES_TEN}, starts={"a": 1.0, "b": 2.0})
-    assert signals(algorithm) == {"a": 1.0, "b": 2.0}
-    slaves = {slot.name: slot.instance for slot in algorithm.slots}
+    master, _ = loop({"a": PLUS_ONE, "b": TIMES_TEN}, starts={"a": 1.0, "b": 2.0})
+    assert signals(master) == {"a": 1.0, "b": 2.0}
+    slaves = {slot.name: slot.instance for slot in master.slots}
     assert slaves["a"].values[U.value_reference] == 2.0 and slaves["b"].values[U.value_reference] == 1.0
 
 
 def test_jacobi_feeds_all_then_steps_all_then_reads_all_from_the_outputs_before_the_step():
-    algorithm, calls = loop({"a": PLUS_ONE, "b": TIMES_TEN}, starts={"a": 1.0, "b": 2.0})
-    algorithm.do_step(0)
+    master, calls = loop({"a": PLUS_ONE, "b": TIMES_TEN}, starts={"a": 1.0, "b": 2.0})
+    master.do_step(0)
     assert calls == [("write", "a", 2.0), ("write", "b", 1.0),
                      ("step", "a", 1.0, 0.25, 2.0), ("step", "b", 1.0, 0.25, 1.0),
                      ("read", "a"), ("read", "b")]
-    assert signals(algorithm) == {"a": 3.0, "b": 10.0}
-    algorithm.do_step(1)
-    assert signals(algorithm) == {"a": 11.0, "b": 30.0}  # a: 10 + 1, b: 10 x 3
-    algorithm.do_step(2)
-    assert signals(algorithm) == {"a": 31.0, "b": 110.0}
+    assert signals(master) == {"a": 3.0, "b": 10.0}
+    master.do_step(1)
+    assert signals(master) == {"a": 11.0, "b": 30.0}  # a: 10 + 1, b: 10 x 3
+    master.do_step(2)
+    assert signals(master) == {"a": 31.0, "b": 110.0}
     assert [c[2] for c in calls if c[0] == "step"] == [1.0, 1.0, 1.25, 1.25, 1.5, 1.5]
 
 
 @pytest.mark.parametrize("order, after_two", [(["a", "b"], {"a": 31.0, "b": 310.0}),
                                               (["b", "a"], {"a": 111.0, "b": 110.0})])
 def test_gauss_seidel_steps_each_in_order_on_the_outputs_of_those_before_it(order, after_two):
-    algorithm, calls = loop({"a": PLUS_ONE, "b": TIMES_TEN}, "gauss-seidel", order,
+    master, calls = loop({"a": PLUS_ONE, "b": TIMES_TEN}, "gauss-seidel", order,
                             starts={"a": 1.0, "b": 2.0})
-    algorithm.do_step(0)
+    master.do_step(0)
     first, second = order
     assert [c[:2] for c in calls] == [("write", first), ("step", first), ("read", first),
                                       ("write", second), ("step", second), ("read", second)]
     seen = {c[1]: c[4] for c in calls if c[0] == "step"}
     assert seen == ({"a": 2.0, "b": 3.0} if first == "a" else {"b": 1.0, "a": 10.0})
-    algorithm.do_step(1)
-    assert signals(algorithm) == after_two
+    master.do_step(1)
+    assert signals(master) == after_two
 
 
 def test_a_decimated_slave_steps_every_k_master_steps_and_its_output_holds_until_its_step_ends():
-    algorithm, calls = loop({"a": PLUS_ONE, "b": TIMES_TEN}, decimations={"a": 1, "b": 3},
+    master, calls = loop({"a": PLUS_ONE, "b": TIMES_TEN}, decimations={"a": 1, "b": 3},
                             starts={"a": 1.0, "b": 2.0})
     history, read_b = [], []
     for step in range(7):
         calls_before = len(calls)
-        algorithm.do_step(step)
-        history.append(signals(algorithm))
+        master.do_step(step)
+        history.append(signals(master))
         read_b.append(("read", "b") in calls[calls_before:])
     assert [h["b"] for h in history] == [2.0, 2.0, 10.0, 10.0, 10.0, 30.0, 30.0]
     assert [h["a"] for h in history] == [3.0, 3.0, 3.0, 11.0, 11.0, 11.0, 31.0]
@@ -171,11 +171,11 @@ def test_a_failing_slave_raises_with_its_name_time_and_log():
             raise FmuCallError("fmi2DoStep", 3)
         return u
 
-    algorithm, _ = loop({"a": PLUS_ONE, "b": fail})
-    algorithm.do_step(0)
-    algorithm.do_step(1)
+    master, _ = loop({"a": PLUS_ONE, "b": fail})
+    master.do_step(0)
+    master.do_step(1)
     with pytest.raises(FmuCallError) as raised:
-        algorithm.do_step(2)
+        master.do_step(2)
     assert (raised.value.component, raised.value.time, raised.value.log) == ("b", 1.5, ("b failed",))
 
 
@@ -186,21 +186,21 @@ def published(steps_ended: int, decimation: int) -> int:
 
 
 @given(steps=st.integers(1, 40), k_a=st.integers(1, 6), k_b=st.integers(1, 6),
-       scheme=st.sampled_from(["jacobi", "gauss-seidel"]))
-def test_each_slave_steps_on_its_grid_and_sees_what_the_other_published(steps, k_a, k_b, scheme):
+       algorithm=st.sampled_from(["jacobi", "gauss-seidel"]))
+def test_each_slave_steps_on_its_grid_and_sees_what_the_other_published(steps, k_a, k_b, algorithm):
     """Each slave outputs how many steps it has taken. A slave of decimation k steps at master
     steps 0, k, 2k, ... from that step's time by k x h; what it sees of the other is the other's
     count published by the master step before (Jacobi, or Gauss-Seidel for a before b), or
     including this one (Gauss-Seidel, b after a)."""
     count = lambda u, taken: float(taken)  # noqa: E731
-    algorithm, calls = loop({"a": count, "b": count}, scheme, decimations={"a": k_a, "b": k_b})
+    master, calls = loop({"a": count, "b": count}, algorithm, decimations={"a": k_a, "b": k_b})
     for step in range(steps):
-        algorithm.do_step(step)
-        assert signals(algorithm) == {"a": published(step + 1, k_a), "b": published(step + 1, k_b)}
+        master.do_step(step)
+        assert signals(master) == {"a": published(step + 1, k_a), "b": published(step + 1, k_b)}
     stepped = {name: [c[2:] for c in calls if c[:2] == ("step", name)] for name in ("a", "b")}
     for name, k, other in (("a", k_a, k_b), ("b", k_b, k_a)):
         due = range(0, steps, k)
         assert [t for t, _, _ in stepped[name]] == [time_of(n) for n in due]
         assert {size for _, size, _ in stepped[name]} == {k * STEP}
-        ahead = scheme == "gauss-seidel" and name == "b"
+        ahead = algorithm == "gauss-seidel" and name == "b"
         assert [u for _, _, u in stepped[name]] == [published(n + ahead, other) for n in due]
