@@ -36,10 +36,10 @@ import numpy as np
 from empty_fmu import build_native_empty_fmu
 
 from nacpg_cosim.components.build import DEFAULT_OUT, build_all
-from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.observers import write_csv
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.orchestration.scenario_file import parse_scenario
 from nacpg_cosim.orchestration.system import resolve
 
 STOP_TIME = 20.0

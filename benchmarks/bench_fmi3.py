@@ -18,9 +18,9 @@ from pathlib import Path
 from bench_cosim import PAPER, STOP_TIME, timed_runs
 
 from nacpg_cosim.components.build import DEFAULT_OUT, build_all
-from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.orchestration.scenario_file import parse_scenario
 from nacpg_cosim.orchestration.system import resolve
 
 PAIRS = {"NACPG + RoboticFish (FMI 2.0)": ("NACPG", "RoboticFish"),

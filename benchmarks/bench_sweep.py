@@ -34,10 +34,10 @@ import time
 from pathlib import Path
 
 from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
-from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.summaries import installed, plan_summaries, summarize
 from nacpg_cosim.orchestration.sweep import (
     MAX_BATCH,

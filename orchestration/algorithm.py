@@ -39,9 +39,9 @@ from typing import Protocol
 
 import numpy as np
 
-from nacpg_cosim.orchestration.config import ALGORITHMS
 from nacpg_cosim.orchestration.errors import FmuCallError
 from nacpg_cosim.orchestration.fmu import Port, Variable
+from nacpg_cosim.orchestration.scenario_file import ALGORITHMS
 from nacpg_cosim.orchestration.system import Connection
 
 
@@ -121,7 +121,7 @@ class FixedStepAlgorithm:
         :param step_size: the master step [s].
         :param time: the time of a master step (the system's :meth:`~nacpg_cosim.orchestration.system.System.time`).
         :param algorithm: how the slaves are coupled, one of
-            :data:`~nacpg_cosim.orchestration.config.ALGORITHMS` (the scenario's ``algorithm``).
+            :data:`~nacpg_cosim.orchestration.scenario_file.ALGORITHMS` (the scenario's ``algorithm``).
         :param order: the components in stepping order (default: as ``instances`` lists them).
         """
         if algorithm not in ALGORITHMS:

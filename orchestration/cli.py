@@ -25,7 +25,6 @@ from pathlib import Path
 from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, BuiltinLocator, build_all
 from nacpg_cosim.orchestration import examples, summaries
-from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
     Recording,
@@ -35,6 +34,7 @@ from nacpg_cosim.orchestration.results import (
     prepare_folder,
     write_results,
 )
+from nacpg_cosim.orchestration.scenario_file import Setting, load_scenario, parse_assignment, span_problem
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 SET_DIGEST = 8

@@ -30,16 +30,16 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from nacpg_cosim.orchestration.algorithm import FixedStepAlgorithm
-from nacpg_cosim.orchestration.config import (
-    Scenario,
-    VariableRef,
-    load_scenario,
-)
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, ErrorCode, Fmi2Status, FmuCallError, Problem
 from nacpg_cosim.orchestration.events import ScenarioManager
 from nacpg_cosim.orchestration.fmu import FmuInstance, Variable
 from nacpg_cosim.orchestration.handles import VariableGroup, VariableHandle, parse_settings
 from nacpg_cosim.orchestration.observers import Observer, TimeSeriesRecorder
+from nacpg_cosim.orchestration.scenario_file import (
+    Scenario,
+    VariableRef,
+    load_scenario,
+)
 from nacpg_cosim.orchestration.system import Locator, System, on_grid, resolve
 from nacpg_cosim.orchestration.values import Assignment
 

@@ -18,9 +18,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from nacpg_cosim.orchestration.config import Setting, VariableRef, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
 from nacpg_cosim.orchestration.fmu import Port, Variable
+from nacpg_cosim.orchestration.scenario_file import Setting, VariableRef, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.values import shape_text
 
 if TYPE_CHECKING:

@@ -36,11 +36,11 @@ from typing import Protocol
 
 import numpy as np
 
-from nacpg_cosim.orchestration.config import Scenario, Setting, VariableRef, parse_variable_ref
 from nacpg_cosim.orchestration.engine import Engine, worker_cache
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, Problem
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.fmu import instance_logger
+from nacpg_cosim.orchestration.scenario_file import Scenario, Setting, VariableRef, parse_variable_ref
 from nacpg_cosim.orchestration.summaries import Plan, SummaryPlugin, plan_summaries, summarize
 from nacpg_cosim.orchestration.system import Locator, System, resolve
 from nacpg_cosim.orchestration.units import Quantity, UnitError, dimensions_match, parse_quantity, starts_like_number

@@ -19,15 +19,15 @@ from pathlib import Path
 
 import numpy as np
 
-from nacpg_cosim.orchestration.config import (
+from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.fmu import INTEGER_RANGES, FmuModel, Variable, bundled_conflict
+from nacpg_cosim.orchestration.scenario_file import (
     Scenario,
     Setting,
     VariableRef,
     parse_variable_ref,
     span_problem,
 )
-from nacpg_cosim.orchestration.errors import ConfigError, Problem
-from nacpg_cosim.orchestration.fmu import INTEGER_RANGES, FmuModel, Variable, bundled_conflict
 from nacpg_cosim.orchestration.units import dimensions_match
 from nacpg_cosim.orchestration.values import Assignment, ValueChecker, list_of, shape_text, with_article
 

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nacpg_cosim.orchestration.config import ArrayValue, Setting
 from nacpg_cosim.orchestration.errors import Problem
 from nacpg_cosim.orchestration.fmu import FLOAT32_MAX, HEX_PREFIX, FmuModel, Variable, hex_text
+from nacpg_cosim.orchestration.scenario_file import ArrayValue, Setting
 from nacpg_cosim.orchestration.units import Quantity, UnitError, parse_quantity, shown
 
 logger = logging.getLogger(__name__)

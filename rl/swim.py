@@ -22,11 +22,11 @@ import numpy as np
 from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
 from nacpg_cosim.fish import metrics
 from nacpg_cosim.orchestration import examples
-from nacpg_cosim.orchestration.config import load_scenario, parse_variable_ref
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.fmu import instance_logger
 from nacpg_cosim.orchestration.handles import VariableHandle
+from nacpg_cosim.orchestration.scenario_file import load_scenario, parse_variable_ref
 
 GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
 """The CPG inputs a gait sets, in order."""

@@ -27,8 +27,8 @@ from nacpg_cosim.components.build import (
     source_digest,
 )
 from nacpg_cosim.orchestration import system
-from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.errors import ConfigError
+from nacpg_cosim.orchestration.scenario_file import parse_scenario
 
 pytestmark = pytest.mark.integration
 

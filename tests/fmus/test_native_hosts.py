@@ -24,8 +24,8 @@ from fmi_host import Instance3
 from fmpy import extract, read_model_description
 from orch_fixtures import write_scenario
 
-from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.system import resolve
 
 pytestmark = pytest.mark.integration

@@ -31,7 +31,7 @@ from hypothesis import strategies as st
 from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, build_all, is_current
 from nacpg_cosim.orchestration import cli
-from nacpg_cosim.orchestration.config import load_scenario
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.scenarios import __path__ as scenario_folders
 
 pytestmark = pytest.mark.integration

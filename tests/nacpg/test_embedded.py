@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from test_nacpg_model import FIG8_END, FIG8_EVENTS, FIG8_START
 
 from nacpg_cosim.components import embedded
-from nacpg_cosim.orchestration.config import load_scenario
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.scenarios import __file__ as scenarios_init
 
 SCENARIO = Path(scenarios_init).parent / "paper-initial-gait.yaml"

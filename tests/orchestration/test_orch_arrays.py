@@ -12,10 +12,10 @@ from hypothesis import strategies as st
 from orch_fixtures import build_c_fixture, build_fmi3_fixture, write_scenario
 
 from nacpg_cosim.orchestration.cli import main
-from nacpg_cosim.orchestration.config import parse_array, parse_assignment, parse_scenario
 from nacpg_cosim.orchestration.errors import ConfigError
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.handles import parse_settings
+from nacpg_cosim.orchestration.scenario_file import parse_array, parse_assignment, parse_scenario
 from nacpg_cosim.orchestration.system import resolve
 
 pytestmark = pytest.mark.integration

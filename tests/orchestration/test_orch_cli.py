@@ -17,8 +17,8 @@ import pytest
 from orch_fixtures import SINE_GAIN, write_scenario
 
 from nacpg_cosim.orchestration import cli
-from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 
 pytestmark = pytest.mark.integration
 

@@ -10,8 +10,8 @@ from orch_fixtures import require_fish, write_scenario
 from orch_libcosim import run_ssp_with_libcosim, run_with_libcosim
 
 from nacpg_cosim.components.build import BuiltinLocator
-from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.ssp import export_ssp
 from nacpg_cosim.orchestration.system import resolve
 

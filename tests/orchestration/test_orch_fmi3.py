@@ -12,8 +12,8 @@ from orch_fixtures import build_fmi3_fixture, description_only_fmu, write_scenar
 
 from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.orchestration.cli import main
-from nacpg_cosim.orchestration.config import load_scenario, parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import load_scenario, parse_scenario
 from nacpg_cosim.orchestration.ssp import export_ssp
 from nacpg_cosim.orchestration.system import resolve
 

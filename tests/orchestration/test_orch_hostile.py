@@ -451,7 +451,7 @@ def test_any_table_text_reads_as_rows_or_named_problems(body, points):
 
 @given(name=st.text(min_size=1, max_size=20))
 def test_a_name_accepted_is_one_folder_inside_results(name):
-    from nacpg_cosim.orchestration.config import _name
+    from nacpg_cosim.orchestration.scenario_file import _name
 
     try:
         accepted = _name(name)

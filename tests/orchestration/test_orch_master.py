@@ -10,10 +10,10 @@ from hypothesis import strategies as st
 from orch_fixtures import FIXTURES, native_counter, write_scenario
 
 from nacpg_cosim.components.build import Component, build_component
-from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError, FmuCallError
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.fmu import FmuModel
+from nacpg_cosim.orchestration.scenario_file import Setting, load_scenario, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.system import resolve
 from nacpg_cosim.orchestration.units import UNITS, UnitError
 

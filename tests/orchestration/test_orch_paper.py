@@ -16,9 +16,9 @@ from orch_fixtures import require_fish
 
 from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.orchestration import cli
-from nacpg_cosim.orchestration.config import load_scenario, parse_assignment
 from nacpg_cosim.orchestration.errors import FmuCallError
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import load_scenario, parse_assignment
 
 pytestmark = pytest.mark.integration
 

@@ -339,7 +339,7 @@ UNIT_DEFINITIONS = """\
 def unit_starts(tmp_path, start: str):
     from orch_fixtures import description_only_fmu
 
-    from nacpg_cosim.orchestration.config import load_scenario
+    from nacpg_cosim.orchestration.scenario_file import load_scenario
     from nacpg_cosim.orchestration.system import check
 
     fmu = description_only_fmu(tmp_path, "Units3", "\n".join(

@@ -21,8 +21,8 @@ from PIL import Image
 from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.fish import summary as fish_summary
 from nacpg_cosim.orchestration import cli, summaries
-from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.system import resolve
 
 pytestmark = pytest.mark.integration

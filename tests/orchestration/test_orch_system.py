@@ -6,8 +6,8 @@ import gc
 import pytest
 from orch_fixtures import SINE_GAIN, write_scenario
 
-from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.system import resolve
 
 pytestmark = pytest.mark.integration

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nacpg_cosim.orchestration.config import parse_assignment, parse_value
+from nacpg_cosim.orchestration.scenario_file import parse_assignment, parse_value
 from nacpg_cosim.orchestration.units import (
     UNITS,
     Quantity,

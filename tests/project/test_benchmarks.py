@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from nacpg_cosim.components.build import BuiltinLocator
-from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
+from nacpg_cosim.orchestration.scenario_file import parse_scenario
 from nacpg_cosim.orchestration.system import resolve
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))

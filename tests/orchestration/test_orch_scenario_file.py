@@ -8,8 +8,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nacpg_cosim.orchestration.config import Scenario, VariableRef, parse_scenario
 from nacpg_cosim.orchestration.errors import ConfigError, ErrorCode
+from nacpg_cosim.orchestration.scenario_file import Scenario, VariableRef, parse_scenario
 
 PAPER_EXAMPLE = textwrap.dedent("""\
     name: paper-initial-gait
