@@ -25,7 +25,6 @@ from pathlib import Path
 from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, BuiltinLocator, build_all
 from nacpg_cosim.orchestration import examples, summaries
-from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
     Recording,
@@ -35,6 +34,7 @@ from nacpg_cosim.orchestration.results import (
     prepare_folder,
     write_results,
 )
+from nacpg_cosim.orchestration.scenario_file import Setting, load_scenario, parse_assignment, span_problem
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 SET_DIGEST = 8
@@ -376,7 +376,7 @@ def _sweep_into(folder: Path, sweep, args: argparse.Namespace) -> int:
 
 def _typed(variable) -> str:
     """A recorded variable's type as ``validate`` lists it: ``Float64``, ``Float64[3x2]``."""
-    from nacpg_cosim.orchestration.system import shape_text
+    from nacpg_cosim.orchestration.values import shape_text
 
     return f"{variable.type}[{shape_text(variable.shape)}]" if variable.shape else variable.type
 
