@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from empty_fmu import build_native_empty_fmu
 
-from nacpg_cosim.components.build import DEFAULT_OUT, build_all
+from nacpg_cosim.components.build import build_all, fmu_folder
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.observers import write_csv
@@ -136,10 +136,11 @@ def bench_reads(execution: Execution, calls: int = 20000) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--fmu-dir", type=Path)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--against", type=Path, help="a folder with another build's NACPG.fmu and RoboticFish.fmu")
     args = parser.parse_args()
+    args.fmu_dir = fmu_folder(args.fmu_dir)  # the per-user cache by default, as orchestrate run
     pairs = {NATIVE: args.fmu_dir, PYTHON: args.fmu_dir / "python"}
     against = f"{NATIVE} from {args.against}" if args.against else None
     if not all((folder / f"{name}.fmu").exists() for folder in pairs.values() for name in ("NACPG", "RoboticFish")):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from bench_cosim import PAPER, STOP_TIME, timed_runs
 
-from nacpg_cosim.components.build import DEFAULT_OUT, build_all
+from nacpg_cosim.components.build import build_all, fmu_folder
 from nacpg_cosim.orchestration.config import parse_scenario
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
@@ -32,9 +32,10 @@ REFERENCE = next(iter(PAIRS))
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--fmu-dir", type=Path)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
+    args.fmu_dir = fmu_folder(args.fmu_dir)  # the per-user cache by default, as orchestrate run
     if not all((args.fmu_dir / f"{name}.fmu").exists() for pair in PAIRS.values() for name in pair):
         build_all(args.fmu_dir)  # the per-user cache by default, as orchestrate run
     executions = {}

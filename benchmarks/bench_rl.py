@@ -31,7 +31,7 @@ from pathlib import Path
 
 import yaml
 
-from nacpg_cosim.components.build import DEFAULT_OUT
+from nacpg_cosim.components.build import fmu_folder
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 from nacpg_cosim.rl.baseline import PARALLEL_METHODS, run_baseline
@@ -134,8 +134,9 @@ def main() -> None:
                         help="also run the baselines on 1 and this many engine workers (> 1)")
     parser.add_argument("--baseline-budget", type=float, default=7627.0,
                         help="simulated seconds per baseline (default: one DQN run's)")
-    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--fmu-dir", type=Path)
     args = parser.parse_args()
+    args.fmu_dir = fmu_folder(args.fmu_dir)  # the per-user cache by default, as orchestrate run
     flavours = FLAVOURS if args.flavour == "both" else (args.flavour,)
     with tempfile.TemporaryDirectory(prefix="bench_rl_") as scratch:
         walls = {flavour: bench_flavour(flavour, args, Path(scratch)) for flavour in flavours}

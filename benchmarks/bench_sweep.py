@@ -33,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
+from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.orchestration.config import load_scenario
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.execution import Execution
@@ -58,7 +58,7 @@ MACHINES = 50
 
 
 def lhs_sweep(system, count: int, seed: int):
-    return define_sweep(system, BuiltinLocator(DEFAULT_OUT, build_missing=False), [parse_vary(v) for v in VARY], "lhs",
+    return define_sweep(system, BuiltinLocator(build_missing=False), [parse_vary(v) for v in VARY], "lhs",
                         count, seed, [parse_constraint(CONSTRAINT)], plugins=installed())
 
 

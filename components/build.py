@@ -14,7 +14,7 @@
   The native flavours take their model descriptions from this one, so they are interchangeable.
 
 A built-in component's name is its FMU's path under the output folder (by default the per-user
-cache, :data:`DEFAULT_OUT`) without ``.fmu``; scenarios
+cache, :func:`cache_dir`) without ``.fmu``; scenarios
 refer to them by it (``fmu: NACPG``, ``fmu: python/NACPG``, ``fmu: fmi3/NACPG``). Each FMU carries a digest of the
 sources it was built from (``resources/sources.sha256``): :func:`is_current` tells a stale build.
 
@@ -31,6 +31,7 @@ import contextlib
 import dataclasses
 import errno
 import fcntl
+import functools
 import hashlib
 import logging
 import os
@@ -148,17 +149,22 @@ def source_digest(component: Component) -> str:
     return digest.hexdigest()
 
 
+@functools.cache
 def cache_dir() -> Path:
     """The per-user cache of the built-in FMUs (``~/.cache/nacpg-cosim/fmus/<key>`` on Linux): one
     folder for each state of the sources, keyed by their digests, so neither the working directory
-    nor another version of the package matters."""
+    nor another version of the package matters. Where ``orchestrate run`` and the Python API look
+    for the built-in FMUs, and build them on demand, when no folder is given (a ``None`` folder).
+
+    Hashing the sources reads them all, so it is done on the first call, not at import, and once
+    per process."""
     key = hashlib.sha256(" ".join(source_digest(component) for component in COMPONENTS.values()).encode())
     return Path(platformdirs.user_cache_dir("nacpg-cosim")) / "fmus" / key.hexdigest()[:16]
 
 
-DEFAULT_OUT = cache_dir()
-"""Where ``orchestrate run`` and the Python API look for the built-in FMUs, and build them on
-demand, when no folder is given."""
+def fmu_folder(fmu_dir: str | Path | None) -> Path:
+    """``fmu_dir`` as a path, :func:`cache_dir` if it is None."""
+    return cache_dir() if fmu_dir is None else Path(fmu_dir)
 EXPORT_DIR = Path("build") / "fmus"
 """Where ``orchestrate build`` writes when no folder is given: in the working directory, the FMUs
 to drop into other tools."""
@@ -170,10 +176,14 @@ class BuiltinLocator:
     (:data:`COMPONENTS`) gives its FMU in ``fmu_dir``, built there first when missing or built
     from other sources (unless ``build_missing`` is False); any other spec gives None. What
     ``orchestrate``, ``cpg-rl``, the RL env and the benchmarks pass to ``resolve``. A native FMU
-    it builds has this machine's binary only (``orchestrate build`` makes the FMUs for others)."""
+    it builds has this machine's binary only (``orchestrate build`` makes the FMUs for others).
+    ``fmu_dir`` None is :func:`cache_dir`, resolved when the locator is made."""
 
-    fmu_dir: Path = DEFAULT_OUT
+    fmu_dir: Path | None = None
     build_missing: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "fmu_dir", fmu_folder(self.fmu_dir))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -354,11 +364,11 @@ def _run_checked(command: list[str], component: Component, stage: str, cwd: str,
         logger.info("%s %s: %s", stage, component.name, result.stdout.strip())
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None,
+def build_all(out_dir: Path | None = None, names: list[str] | None = None,
               platforms: tuple[str, ...] | None = None) -> list[Path]:
-    """Build the named components (all by default) and return the FMU paths; the native ones with
-    a binary for each of ``platforms`` (names of :func:`native.known_platforms`; by default every
-    platform whose compiler is installed)."""
+    """Build the named components (all by default) into ``out_dir`` (by default :func:`cache_dir`)
+    and return the FMU paths; the native ones with a binary for each of ``platforms`` (names of
+    :func:`native.known_platforms`; by default every platform whose compiler is installed)."""
     selected = names or list(COMPONENTS)
     unknown = [name for name in selected if name not in COMPONENTS]
     if unknown:
@@ -369,7 +379,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None,
     chosen = _platforms(platforms)
     # python twins first: a native build then finds its twin current instead of building it again
     ordered = sorted(selected, key=lambda name: not name.startswith("python/"))
-    out = Path(out_dir)
+    out = fmu_folder(out_dir)
     before = {name: _identity(out / f"{name}.fmu") for name in ordered}  # before waiting for the lock
     with build_lock(out):
         built = {name: _build_unless_built_meanwhile(COMPONENTS[name], out, before[name], chosen) for name in ordered}

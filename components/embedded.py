@@ -182,10 +182,11 @@ class FirmwareRun:
                 f"instructions (fewest / mean / most, QEMU -icount)")
 
 
-def nacpg_description(fmu_dir: Path = build.DEFAULT_OUT) -> ElementTree.Element:
-    """NACPG's FMI 2.0 model description, from its pythonfmu build (built if missing), which
-    the native FMUs take theirs from."""
-    fmu = build.build_all(Path(fmu_dir), ["python/NACPG"])[0]
+def nacpg_description(fmu_dir: Path | None = None) -> ElementTree.Element:
+    """NACPG's FMI 2.0 model description, from its pythonfmu build in ``fmu_dir`` (by default
+    :func:`~nacpg_cosim.components.build.cache_dir`; built if missing), which the native FMUs
+    take theirs from."""
+    fmu = build.build_all(fmu_dir, ["python/NACPG"])[0]
     with zipfile.ZipFile(fmu) as archive:
         return ElementTree.fromstring(archive.read("modelDescription.xml"))
 
@@ -481,13 +482,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="set NAME to VALUE before the step from TIME s (a multiple of 10 ms), repeatable")
     parser.add_argument("--stack", type=int, default=DEFAULT_STACK, help="stack bytes (default: %(default)s)")
     parser.add_argument("--run", action="store_true", help="run it under qemu-system-arm and print theta per tick")
-    parser.add_argument("--fmu-dir", default=str(build.DEFAULT_OUT),
-                        help="where NACPG's pythonfmu build is (or goes), for its model description")
+    parser.add_argument("--fmu-dir", type=Path,
+                        help="where NACPG's pythonfmu build is (or goes), for its model description "
+                             "(default: the per-user cache)")
     args = parser.parse_args(argv)
     ticks = round(args.seconds / BASE_STEP)
     schedule = Schedule(ticks, tuple(args.start), tuple(Setting(round(t / BASE_STEP), n, v) for t, n, v in args.at))
     try:
-        firmware = build_firmware(schedule, Path(args.out), nacpg_description(Path(args.fmu_dir)), args.stack)
+        firmware = build_firmware(schedule, Path(args.out), nacpg_description(args.fmu_dir), args.stack)
         print(firmware.report())
         if args.run:
             run = run_firmware(firmware.elf)

@@ -125,13 +125,13 @@ def _between(text: str, begin: str, end: str) -> str:
 
 def built_fmus() -> dict[str, Path]:
     """The FMU of each table, built into the per-user cache unless a current one is there."""
-    from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, build_component, is_current
+    from nacpg_cosim.components.build import COMPONENTS, build_component, cache_dir, is_current
 
     fmus = {}
     for key in sorted({table.fmu for table in TABLES}):
-        fmu = DEFAULT_OUT / f"{key}.fmu"
+        fmu = cache_dir() / f"{key}.fmu"
         if not is_current(COMPONENTS[key], fmu):
-            fmu = build_component(COMPONENTS[key], DEFAULT_OUT)
+            fmu = build_component(COMPONENTS[key], cache_dir())
         fmus[key] = fmu
     return fmus
 

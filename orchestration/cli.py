@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 from nacpg_cosim.components import native
-from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, BuiltinLocator, build_all
+from nacpg_cosim.components.build import COMPONENTS, EXPORT_DIR, BuiltinLocator, build_all, fmu_folder
 from nacpg_cosim.orchestration import examples, summaries
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
@@ -43,6 +43,8 @@ PROGRESS_UPDATES = 200
 """The progress bar is updated this many times per run."""
 PARETO_LINES = 10
 """Non-dominated points a sweep prints (pareto.csv has them all)."""
+CACHE_HINT = "~/.cache/nacpg-cosim/fmus/<digest of the sources> on Linux"
+"""Where the per-user cache is, as the help says it (resolving it hashes every source)."""
 
 logger = logging.getLogger(__name__)
 
@@ -134,7 +136,7 @@ def _system(args: argparse.Namespace):
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
                                        settings.values())
-    system, found = check(scenario, BuiltinLocator(Path(args.fmu_dir)))
+    system, found = check(scenario, BuiltinLocator(args.fmu_dir))
     loadable = not any(model.platform_problem() for model in system.models)
     if found and system.components and loadable:  # also ask the FMUs which start values they refuse
         try:
@@ -300,7 +302,7 @@ def _define_sweep(args: argparse.Namespace):
     method = "random" if args.random else "lhs" if args.lhs else "grid"
     try:
         # the workers find the FMUs this process built (or found current) when it checked the scenario
-        sweep = define_sweep(system, BuiltinLocator(Path(args.fmu_dir).resolve(), build_missing=False), varies,
+        sweep = define_sweep(system, BuiltinLocator(fmu_folder(args.fmu_dir).resolve(), build_missing=False), varies,
                              method, args.random or args.lhs, args.seed, constraints, args.set or (),
                              summaries.installed())
         folder = Path(args.out) if args.out else Path("results") / f"{system.scenario.name}-sweep"
@@ -446,9 +448,9 @@ def _example(args: argparse.Namespace) -> int:
 
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario YAML file")
-    parser.add_argument("--fmu-dir", default=str(DEFAULT_OUT),
+    parser.add_argument("--fmu-dir", type=Path,
                         help="where built-in components' FMUs are, built there when missing or stale "
-                             "(default: the per-user cache %(default)s)")
+                             f"(default: the per-user cache, {CACHE_HINT})")
     parser.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
                         help="start value, with an optional unit (10 deg, 1 Hz); repeatable "
                              "(default: the scenario's start values)")
@@ -486,7 +488,7 @@ def make_parser() -> argparse.ArgumentParser:
     build = commands.add_parser("build", parents=[common], help="build the project's FMUs")
     build.add_argument("--out", default=str(EXPORT_DIR),
                        help="output folder (default: %(default)s here; run and validate look in the per-user "
-                            f"cache {DEFAULT_OUT} unless --fmu-dir says otherwise)")
+                            f"cache, {CACHE_HINT}, unless --fmu-dir says otherwise)")
     build.add_argument("--platforms", metavar="NAMES",
                        help="the native FMUs' binaries, comma-separated, of " + ", ".join(native.known_platforms()) +
                             " (default: every platform whose compiler is installed; the others are named on stderr)")

@@ -11,7 +11,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from nacpg_cosim.components.build import DEFAULT_OUT
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.rl.prior import breaks_prior_more, step_gait
 from nacpg_cosim.rl.render import render_pose
@@ -162,7 +161,7 @@ class NacpgFishEnv(gym.Env):
     | `prior` | bool | True | refuse an action that breaks A_1 <= ... <= A_4, dphi >= 0 |
     | `fish_values` | dict | {} | start values of the fish, SI, e.g. `{"head.mass": 1.69}` |
     | `scenario` | path | scenarios/fish-initial-gait.yaml | the co-simulated system (`cpg` drives `fish`) |
-    | `fmu_dir` | path | the per-user cache | where the FMUs are (`nacpg_cosim.components.build.DEFAULT_OUT`) |
+    | `fmu_dir` | path | None: the per-user cache | where the FMUs are (`nacpg_cosim.components.build.cache_dir()`) |
     | `report_wall_time` | bool | False | put `cosim_wall_time` in the info |
     | `render_mode` | str | None | `"rgb_array"` |
 
@@ -197,7 +196,7 @@ class NacpgFishEnv(gym.Env):
                  reference_parameters: tuple[float, ...] = PAPER_INITIAL_GAIT, prior: bool = True,
                  fish_values: dict[str, float] | None = None,
                  scenario: str | Path = DEFAULT_SCENARIO,
-                 fmu_dir: str | Path = DEFAULT_OUT, report_wall_time: bool = False,
+                 fmu_dir: str | Path | None = None, report_wall_time: bool = False,
                  render_mode: str | None = None) -> None:
         given = {"parameter_low": parameter_low, "parameter_high": parameter_high, "settle_time": settle_time,
                  "warmup_time": warmup_time, "measure_periods": measure_periods,
@@ -240,7 +239,7 @@ class NacpgFishEnv(gym.Env):
             high=np.array([high_deg] * len(GAIT_VARIABLES) + [SPEED_BOUND], dtype=np.float32),
             dtype=np.float32)
 
-        self.swim = FishSwim(scenario, Path(fmu_dir), fish_values)
+        self.swim = FishSwim(scenario, fmu_dir, fish_values)
         self.cosim_failures = 0
         """Episodes ended by a co-simulation failure."""
         self.reference_measurement: GaitMeasurement | None = None

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
+from nacpg_cosim.components.build import BuiltinLocator, fmu_folder
 from nacpg_cosim.fish import metrics
 from nacpg_cosim.orchestration import examples
 from nacpg_cosim.orchestration.config import load_scenario, parse_variable_ref
@@ -142,12 +142,13 @@ def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float,
 class FishSwim:
     """One co-simulation of the CPG and the fish, restarted per gait without re-extraction."""
 
-    def __init__(self, scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: Path = DEFAULT_OUT,
+    def __init__(self, scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: str | Path | None = None,
                  fish_values: Mapping[str, float] | None = None) -> None:
         """
         :param scenario: a scenario file whose ``cpg`` component (NACPG or HopfCPG) drives
             ``fish`` (RoboticFish); its outputs are replaced by what the metrics read.
-        :param fmu_dir: where the built-in FMUs are (built there if missing).
+        :param fmu_dir: where the built-in FMUs are (built there if missing); None, the
+            per-user cache (:func:`~nacpg_cosim.components.build.cache_dir`).
         :param fish_values: start values of the fish set at every restart, SI units, e.g.
             ``{"head.width": 0.081}`` for a slimmer head (over the scenario's own).
         """
@@ -157,7 +158,7 @@ class FishSwim:
         self._scenario = dataclasses.replace(
             loaded, stop_time=SWIM_LENGTH,
             outputs=tuple(parse_variable_ref(f"{FISH}.{name}") for name in MEASURED))
-        self._fmu_dir = Path(fmu_dir)
+        self._fmu_dir = fmu_folder(fmu_dir)
         self.simulated_time = 0.0
         """Seconds simulated over every swim of this object [s]."""
         self.wall_time = 0.0

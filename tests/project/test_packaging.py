@@ -64,13 +64,13 @@ def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind,
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
     env.update(XDG_CACHE_HOME=str(tmp_path / "cache"), MPLBACKEND="Agg")
     found = json.loads(run([python, "-c", "import json; from nacpg_cosim.components import build; "
-                                          "print(json.dumps([str(build.COMPONENTS_DIR), build.DEFAULT_OUT.name]))"],
+                                          "print(json.dumps([str(build.COMPONENTS_DIR), build.cache_dir().name]))"],
                            here, env))
     bundled_names = run([python, "-c", "import importlib.util as util; print([name for name in ('nacpg', 'fish', "
                                        "'fmu_support', 'orchestration', 'rl') if util.find_spec(name)])"], here, env)
     assert bundled_names.strip() == "[]"  # one package, nacpg_cosim: no installed module has an FMU's names
     assert Path(found[0]).is_relative_to(site)  # the installed sources, not the checkout's
-    assert found[1] == build.DEFAULT_OUT.name  # the same digests as the checkout's sources
+    assert found[1] == build.cache_dir().name  # the same digests as the checkout's sources
 
     built = run([scripts / "orchestrate", "build"], here, env).split()  # into ./build/fmus, for other tools
     assert sorted(built) == sorted(str(Path("build") / "fmus" / f"{name}.fmu") for name in build.COMPONENTS)
