@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from nacpg_cosim.components.build import open_lock
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.locks import open_lock
 from nacpg_cosim.orchestration.observers import CsvStream, TimeSeriesRecorder, read_csv_columns, replacing
 from nacpg_cosim.orchestration.plots import FILES as PLOT_FILES
 from nacpg_cosim.orchestration.plots import write_plots
