@@ -22,9 +22,10 @@ import warnings
 from importlib import metadata
 from pathlib import Path
 
+from nacpg_cosim import scenarios
 from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, EXPORT_DIR, BuiltinLocator, build_all, fmu_folder
-from nacpg_cosim.orchestration import examples, summaries
+from nacpg_cosim.orchestration import summaries
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
@@ -425,11 +426,11 @@ def _export_ssp(args: argparse.Namespace) -> int:
 
 def _example(args: argparse.Namespace) -> int:
     if args.name is None:
-        for name in examples.names():
-            print(f"{name:<20} {examples.summary(name)}".rstrip())
+        for name in scenarios.names():
+            print(f"{name:<20} {scenarios.summary(name)}".rstrip())
         return EXIT_OK
     try:
-        source = examples.example(args.name)
+        source = scenarios.example(args.name)
     except KeyError as error:
         print(f"orchestrate example: {error.args[0]}", file=sys.stderr)
         return EXIT_INVALID

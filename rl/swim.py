@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from nacpg_cosim import scenarios
 from nacpg_cosim.components.build import BuiltinLocator, fmu_folder
 from nacpg_cosim.fish import metrics
-from nacpg_cosim.orchestration import examples
 from nacpg_cosim.orchestration.config import load_scenario, parse_variable_ref
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.orchestration.execution import Execution
@@ -32,7 +32,7 @@ GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
 """The CPG inputs a gait sets, in order."""
 PAPER_INITIAL_GAIT = tuple(math.radians(d) for d in (10, 15, 20, 25, 30, 15, 15))
 """The paper's initial gait (section 4.2) [rad]."""
-DEFAULT_SCENARIO = examples.example("fish-initial-gait")
+DEFAULT_SCENARIO = scenarios.example("fish-initial-gait")
 """NACPG.fmu driving RoboticFish.fmu at 1 Hz; any scenario with a ``cpg`` and a ``fish`` works."""
 CPG, FISH = "cpg", "fish"
 MEASURED = ("x", "y", "psi", "vx", "vy", "r", "u", "theta_1", "theta_2", "theta_3", "theta_4")

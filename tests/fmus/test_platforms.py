@@ -32,7 +32,7 @@ from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, build_all, is_current
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.config import load_scenario
-from nacpg_cosim.orchestration.scenarios import __path__ as scenario_folders
+from nacpg_cosim.scenarios import __path__ as scenario_folders
 
 pytestmark = pytest.mark.integration
 

@@ -25,7 +25,7 @@ from test_nacpg_model import FIG8_END, FIG8_EVENTS, FIG8_START
 
 from nacpg_cosim.components import embedded
 from nacpg_cosim.orchestration.config import load_scenario
-from nacpg_cosim.orchestration.scenarios import __file__ as scenarios_init
+from nacpg_cosim.scenarios import __file__ as scenarios_init
 
 SCENARIO = Path(scenarios_init).parent / "paper-initial-gait.yaml"
 THETA = ("theta_1", "theta_2", "theta_3", "theta_4")

@@ -389,7 +389,7 @@ def test_a_sweep_on_a_full_disk_is_one_message_and_a_rerun_completes_it(fmu_dir,
 
 
 def test_the_examples_are_listed_with_whole_first_sentences(capsys):
-    from nacpg_cosim.orchestration import examples
+    from nacpg_cosim import scenarios as examples
 
     assert cli.main(["example"]) == 0
     listed = capsys.readouterr().out.splitlines()
