@@ -14,9 +14,7 @@ import contextlib
 import hashlib
 import logging
 import shutil
-import signal
 import sys
-import threading
 import time as clock
 import warnings
 from importlib import metadata
@@ -26,6 +24,14 @@ from nacpg_cosim import scenarios
 from nacpg_cosim.components import native
 from nacpg_cosim.components.build import COMPONENTS, EXPORT_DIR, BuiltinLocator, build_all, fmu_folder
 from nacpg_cosim.orchestration import summaries
+from nacpg_cosim.orchestration.commands import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_INVALID,
+    EXIT_OK,
+    cannot_write,
+    run_command,
+)
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem
 from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
@@ -37,7 +43,6 @@ from nacpg_cosim.orchestration.results import (
     write_results,
 )
 
-EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 SET_DIGEST = 8
 """Hex digits of the --set digest in a default results folder's name."""
 PROGRESS_UPDATES = 200
@@ -76,16 +81,10 @@ def _build(args: argparse.Namespace) -> int:
         print(f"orchestrate build: {error}", file=sys.stderr)
         return EXIT_FAILED
     except OSError as error:
-        return _cannot_write("build", args.out, error)
+        return cannot_write("orchestrate build", args.out, error)
     for fmu in built:
         print(fmu)
     return EXIT_OK
-
-
-def _cannot_write(command: str, path: str | Path, error: OSError) -> int:
-    """Report that ``command`` cannot write ``path`` (an option's folder or file: a usage problem)."""
-    print(f"orchestrate {command}: cannot write {path}: {error.strerror or error}", file=sys.stderr)
-    return EXIT_INVALID
 
 
 def _print_problems(error: ConfigError) -> int:
@@ -417,7 +416,7 @@ def _export_ssp(args: argparse.Namespace) -> int:
     except ConfigError as error:
         return _print_problems(error)
     except OSError as error:
-        return _cannot_write("export-ssp", args.out, error)
+        return cannot_write("orchestrate export-ssp", args.out, error)
     finally:
         system.close()
     print(args.out)
@@ -442,7 +441,7 @@ def _example(args: argparse.Namespace) -> int:
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(source, target)
     except OSError as error:
-        return _cannot_write("example", target, error)
+        return cannot_write("orchestrate example", target, error)
     print(target)
     return EXIT_OK
 
@@ -554,31 +553,6 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class TerminateAsInterrupt:
-    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C, by
-    :func:`~nacpg_cosim.orchestration.execution.interrupt`, whatever SIGINT's disposition (in the
-    main thread only)."""
-
-    def __init__(self) -> None:
-        self.received = False
-        self._previous = None
-
-    def __enter__(self) -> TerminateAsInterrupt:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, self._handle)
-        return self
-
-    def _handle(self, _signum, frame) -> None:
-        from nacpg_cosim.orchestration.execution import interrupt
-
-        self.received = True
-        interrupt(frame)
-
-    def __exit__(self, *exc_info) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
-
-
 def _unit_hint(argv: list[str], extra: list[str]) -> str:
     """A hint for a unit the shell split from its value (``--vary cpg.omega=0.8,1,1.2 Hz``
     unquoted), when the first stray argument reads as a unit after an option's value."""
@@ -601,11 +575,7 @@ def main(argv: list[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}{_unit_hint(argv, extra)}")
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    with TerminateAsInterrupt() as terminate:
-        status = args.handler(args)
-    return EXIT_TERMINATED if terminate.received and status == EXIT_INTERRUPTED else status
+    return run_command(args.handler, args)
 
 
 def console() -> None:
