@@ -13,17 +13,13 @@ import argparse
 import contextlib
 import hashlib
 import logging
-import shutil
 import sys
 import time as clock
 import warnings
 from importlib import metadata
 from pathlib import Path
 
-from nacpg_cosim import scenarios
-from nacpg_cosim.components import native
-from nacpg_cosim.components.build import COMPONENTS, EXPORT_DIR, BuiltinLocator, build_all, fmu_folder
-from nacpg_cosim.orchestration import summaries
+from nacpg_cosim.orchestration import builtin, summaries
 from nacpg_cosim.orchestration.commands import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -49,42 +45,8 @@ PROGRESS_UPDATES = 200
 """The progress bar is updated this many times per run."""
 PARETO_LINES = 10
 """Non-dominated points a sweep prints (pareto.csv has them all)."""
-CACHE_HINT = "~/.cache/nacpg-cosim/fmus/<digest of the sources> on Linux"
-"""Where the per-user cache is, as the help says it (resolving it hashes every source)."""
 
 logger = logging.getLogger(__name__)
-
-
-def _build(args: argparse.Namespace) -> int:
-    available, skipped = native.available_platforms()
-    named = args.platforms is not None
-    asked = [name.strip() for name in args.platforms.split(",") if name.strip()] if named else available
-    problems = [f"--platforms names no platform; known: {', '.join(native.known_platforms())}"] if not asked else []
-    unknown = [name for name in args.component if name not in COMPONENTS]
-    if unknown:
-        problems.append(f"unknown component(s) {', '.join(unknown)}; known: {', '.join(COMPONENTS)}")
-    known = native.known_platforms()
-    unknown = [name for name in asked if name not in known]
-    if unknown:
-        problems.append(f"unknown platform(s) {', '.join(unknown)}; known: {', '.join(known)}")
-    problems += [f"cannot build for {name}: {skipped[name]}" for name in asked if name in skipped]
-    if problems:
-        for problem in problems:
-            print(f"orchestrate build: {problem}", file=sys.stderr)
-        return EXIT_INVALID
-    if not named:
-        for name, reason in skipped.items():
-            print(f"orchestrate build: skipping platform {name}: {reason}", file=sys.stderr)
-    try:
-        built = build_all(Path(args.out), args.component or None, tuple(asked))
-    except RuntimeError as error:  # a compiler or pythonfmu failed; its output says why
-        print(f"orchestrate build: {error}", file=sys.stderr)
-        return EXIT_FAILED
-    except OSError as error:
-        return cannot_write("orchestrate build", args.out, error)
-    for fmu in built:
-        print(fmu)
-    return EXIT_OK
 
 
 def _print_problems(error: ConfigError) -> int:
@@ -136,7 +98,7 @@ def _system(args: argparse.Namespace):
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
                                        settings.values())
-    system, found = check(scenario, BuiltinLocator(args.fmu_dir))
+    system, found = check(scenario, builtin.locator(args.fmu_dir))
     loadable = not any(model.platform_problem() for model in system.models)
     if found and system.components and loadable:  # also ask the FMUs which start values they refuse
         try:
@@ -302,7 +264,7 @@ def _define_sweep(args: argparse.Namespace):
     method = "random" if args.random else "lhs" if args.lhs else "grid"
     try:
         # the workers find the FMUs this process built (or found current) when it checked the scenario
-        sweep = define_sweep(system, BuiltinLocator(fmu_folder(args.fmu_dir).resolve(), build_missing=False), varies,
+        sweep = define_sweep(system, builtin.locator(args.fmu_dir, build_missing=False), varies,
                              method, args.random or args.lhs, args.seed, constraints, args.set or (),
                              summaries.installed())
         folder = Path(args.out) if args.out else Path("results") / f"{system.scenario.name}-sweep"
@@ -423,34 +385,11 @@ def _export_ssp(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _example(args: argparse.Namespace) -> int:
-    if args.name is None:
-        for name in scenarios.names():
-            print(f"{name:<20} {scenarios.summary(name)}".rstrip())
-        return EXIT_OK
-    try:
-        source = scenarios.example(args.name)
-    except KeyError as error:
-        print(f"orchestrate example: {error.args[0]}", file=sys.stderr)
-        return EXIT_INVALID
-    target = Path(args.out) / source.name
-    if target.exists():
-        print(f"orchestrate example: {target} exists; remove it or copy elsewhere with --out", file=sys.stderr)
-        return EXIT_INVALID
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(source, target)
-    except OSError as error:
-        return cannot_write("orchestrate example", target, error)
-    print(target)
-    return EXIT_OK
-
-
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario YAML file")
     parser.add_argument("--fmu-dir", type=Path,
                         help="where built-in components' FMUs are, built there when missing or stale "
-                             f"(default: the per-user cache, {CACHE_HINT})")
+                             f"(default: the per-user cache, {builtin.CACHE_HINT})")
     parser.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
                         help="start value, with an optional unit (10 deg, 1 Hz); repeatable "
                              "(default: the scenario's start values)")
@@ -486,15 +425,8 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", parents=[common], help="build the project's FMUs")
-    build.add_argument("--out", default=str(EXPORT_DIR),
-                       help="output folder (default: %(default)s here; run and validate look in the per-user "
-                            f"cache, {CACHE_HINT}, unless --fmu-dir says otherwise)")
-    build.add_argument("--platforms", metavar="NAMES",
-                       help="the native FMUs' binaries, comma-separated, of " + ", ".join(native.known_platforms()) +
-                            " (default: every platform whose compiler is installed; the others are named on stderr)")
-    build.add_argument("component", nargs="*",
-                       help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
-    build.set_defaults(handler=_build)
+    builtin.add_build_arguments(build)
+    build.set_defaults(handler=builtin.build)
 
     run = commands.add_parser("run", parents=[common], help="run a scenario; write timeseries.csv, summary.json, "
                                           "plots and (with a fish) swim.gif")
@@ -549,7 +481,7 @@ def make_parser() -> argparse.ArgumentParser:
                                   help="list the example scenarios, or copy one out to run or edit")
     example.add_argument("name", nargs="?", help="the example to copy (default: list them)")
     example.add_argument("--out", default=".", metavar="DIR", help="where to copy it (default: here)")
-    example.set_defaults(handler=_example)
+    example.set_defaults(handler=builtin.example)
     return parser
 
 
