@@ -1,7 +1,8 @@
 """``cpg-rl``: train the paper's DQN, evaluate it, tune online with it, and run the baselines.
 
-Exit status: 0 done; 1 the co-simulation failed outside an episode; 2 invalid arguments,
-configuration or run folder (the message says which); 130 Ctrl-C.
+Exit status, as ``orchestrate``'s (:mod:`nacpg_cosim.orchestration.commands`): 0 done; 1 the
+co-simulation failed outside an episode; 2 invalid arguments, configuration or run folder (the
+message says which); 130 Ctrl-C, 143 SIGTERM (handled as Ctrl-C: what was written is kept).
 """
 
 from __future__ import annotations
@@ -9,14 +10,15 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import functools
 import json
-import logging
 import sys
 import typing
 from importlib import metadata
 from pathlib import Path
 
 from nacpg_cosim.fish.parameters import field_docstrings
+from nacpg_cosim.orchestration.commands import EXIT_FAILED, EXIT_INTERRUPTED, run_command
 from nacpg_cosim.orchestration.errors import ConfigError, CosimError
 from nacpg_cosim.rl import missing_extra
 from nacpg_cosim.rl.config import (
@@ -28,8 +30,6 @@ from nacpg_cosim.rl.config import (
     swing_name,
 )
 from nacpg_cosim.rl.progress import Progress
-
-EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
 
 def _env_argument(text: str) -> tuple[str, object]:
@@ -184,9 +184,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="replace the run already in --out (its files only: any other file "
                             "there is refused); without it a non-empty --out is refused")
     _add_engine_options(train)
+    train.set_defaults(handler=_train)
 
     evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
     evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    evaluate.set_defaults(handler=_evaluate)
 
     optimize = commands.add_parser("optimize", help="the greedy agent tunes during one long swim, "
                                                     "learning with --gradient-steps")
@@ -203,6 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
                                "of the agent after each action, on the training's replay buffer and the "
                                "swim's transitions (1 is training's rate); default 0, the network as "
                                "trained (learning measured no better, docs/fig9.md)")
+    optimize.set_defaults(handler=_optimize)
 
     baseline = commands.add_parser("baseline", help="random search, CMA-ES and Powell, same reward")
     baseline.add_argument("--method", choices=("random", "cma", "powell", "all"), default="all",
@@ -222,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     baseline.add_argument("--env", type=_env_argument, action="append", default=[],
                           help=f"{env_help}; default none, the env's defaults")
     _add_engine_options(baseline)
+    baseline.set_defaults(handler=_baseline)
     return parser
 
 
@@ -351,20 +355,14 @@ def _baseline(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"train": _train, "evaluate": _evaluate, "optimize": _optimize, "baseline": _baseline}
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+def _run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """The command, its errors turned into exit statuses: bad input is the parser's error (2)."""
     try:
         missing = missing_extra()
         if missing:
             raise RunError(f"cpg-rl {args.command} needs the rl extra, which is not installed "
                            f"(no {', '.join(missing)}): pip install \"nacpg-cosim[rl]\"")
-        return COMMANDS[args.command](args)
+        return args.handler(args)
     except (RunError, ConfigError) as error:
         parser.error(str(error))
     except CosimError as error:
@@ -373,7 +371,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cpg-rl: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return run_command(functools.partial(_run, parser), args)
 
 
 def console() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -29,6 +30,16 @@ def flavour_dir(request, fmu_dir) -> Path:
     """The folder of one flavour's NACPG.fmu, HopfCPG.fmu and RoboticFish.fmu: a test that takes
     it runs on both."""
     return fmu_dir if request.param == "native" else fmu_dir / "python"
+
+
+@pytest.fixture(params=["default", "ignored"])
+def sigint(request):
+    """SIGINT's disposition: Python's, or ignored, as in a background job of a shell script
+    (``orchestrate run ... &``), where SIGTERM made a TypeError ('Handlers' object is not callable)."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if request.param == "ignored" else None
+    yield signal.getsignal(signal.SIGINT)
+    if previous is not None:
+        signal.signal(signal.SIGINT, previous)
 
 
 _SESSION: dict[str, int] = {}

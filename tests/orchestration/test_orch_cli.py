@@ -412,16 +412,6 @@ def test_a_second_run_into_a_folder_in_use_is_refused_naming_the_first(tmp_path,
     assert cli.main(["run", str(scenario), "--results", str(out)]) == 0
 
 
-@pytest.fixture(params=["default", "ignored"])
-def sigint(request):
-    """SIGINT's disposition: Python's, or ignored, as in a background job of a shell script
-    (``orchestrate run ... &``), where SIGTERM made a TypeError ('Handlers' object is not callable)."""
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if request.param == "ignored" else None
-    yield signal.getsignal(signal.SIGINT)
-    if previous is not None:
-        signal.signal(signal.SIGINT, previous)
-
-
 def test_sigterm_is_handled_as_ctrl_c_with_status_143(tmp_path, fixture_fmus, monkeypatch, sigint):
     original = Execution.step
 
