@@ -7,7 +7,8 @@
   the reverse;
 - the model code (the ``nacpg`` and ``fish`` packages) imports no FMI or Gym library;
 - fmpy is imported only by the master's FMI module(s), ``orchestration/fmu.py`` or the
-  ``orchestration/fmi/`` package, and by the builder for the FMI C headers fmpy ships.
+  ``nacpg_cosim.orchestration.fmi`` package it is becoming, and by the builder for the FMI C
+  headers fmpy ships.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ WIRED = (f"{PROJECT}.components", f"{PROJECT}.scenarios")
 MODELS = tuple(f"{PROJECT}.{name}" for name in ("fish", "nacpg"))
 NOT_IN_MODELS = ("fmpy", "pythonfmu", "pythonfmu3", "gymnasium", "stable_baselines3")
 FMPY_USERS = (f"{MASTER}.fmu", f"{MASTER}.fmi")
-"""The master's FMI module(s): fmu.py, or the fmi/ package it becomes."""
+"""The master's FMI module(s): fmu.py, or the ``fmi`` package it is becoming."""
 FMPY_HEADERS = f"{PROJECT}.components.native"
 """The builder, which compiles the native FMUs against the FMI headers fmpy ships (and runs
 nothing of fmpy)."""
