@@ -39,15 +39,9 @@ from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 from nacpg_cosim.orchestration.summaries import installed, plan_summaries, summarize
-from nacpg_cosim.orchestration.sweep import (
-    MAX_BATCH,
-    TABLE,
-    define_sweep,
-    parse_constraint,
-    parse_vary,
-    read_table,
-    run_sweep,
-)
+from nacpg_cosim.orchestration.sweep import define_sweep, parse_constraint, parse_vary, run_sweep
+from nacpg_cosim.orchestration.sweep.run import MAX_BATCH, read_table
+from nacpg_cosim.orchestration.sweep.table import TABLE
 from nacpg_cosim.orchestration.system import resolve
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fish-initial-gait.yaml"

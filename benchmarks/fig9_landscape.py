@@ -43,7 +43,7 @@ import numpy as np
 
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
-from nacpg_cosim.orchestration.sweep import pareto_front
+from nacpg_cosim.orchestration.sweep.run import pareto_front
 from nacpg_cosim.rl.baseline import METHODS, SEARCHES, BudgetSpent, GaitObjective, nominal_training_budget
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.landscape import Fish, ScoredGaits, fish_values, measure_gaits, measure_on_engine

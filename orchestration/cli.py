@@ -244,7 +244,8 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
 def _define_sweep(args: argparse.Namespace):
     """The checked sweep and its folder; raises ConfigError listing every problem: the command
     line's, the scenario's and the sweep's."""
-    from nacpg_cosim.orchestration.sweep import NOTHING_VARIED, define_sweep, parse_constraint, parse_vary
+    from nacpg_cosim.orchestration.sweep import define_sweep, parse_constraint, parse_vary
+    from nacpg_cosim.orchestration.sweep.options import NOTHING_VARIED
 
     problems: list[Problem] = []
     varies, constraints = [], []

@@ -209,7 +209,7 @@ def test_a_constraint_at_a_grid_value_compares_it_as_equal(fmu_dir, tmp_path, co
 
 @given(low=st.floats(-720, 720), span=st.floats(1e-3, 720), count=st.integers(2, 50))
 def test_grid_ends_and_constraints_in_degrees_agree(low, span, count):
-    from nacpg_cosim.orchestration.sweep import compare
+    from nacpg_cosim.orchestration.sweep.space import compare
     from nacpg_cosim.orchestration.units import Quantity
 
     high = low + span
@@ -440,7 +440,7 @@ def test_an_fmu_warning_from_a_sweep_worker_names_its_point(fmu_dir, tmp_path):
 
 @given(body=st.text(max_size=400), points=st.integers(1, 50))
 def test_any_table_text_reads_as_rows_or_named_problems(body, points):
-    from nacpg_cosim.orchestration.sweep import read_rows
+    from nacpg_cosim.orchestration.sweep.table import read_rows
 
     header = ["index", "cpg.A_1", "status"]
     text = "index,cpg.A_1,status\n" + body

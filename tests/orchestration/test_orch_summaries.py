@@ -233,7 +233,8 @@ def code_names(path: Path) -> list[tuple[int, str]]:
     return found
 
 
-@pytest.mark.parametrize("path", sorted(ORCHESTRATION.glob("*.py")), ids=lambda path: path.name)
+@pytest.mark.parametrize("path", sorted(ORCHESTRATION.rglob("*.py")),
+                         ids=lambda path: str(path.relative_to(ORCHESTRATION)))
 def test_the_master_names_no_component_of_the_project(path):
     named = [(line, text) for line, text in code_names(path)
              if FORBIDDEN.search(text) or text in ("cpg", "fish")]

@@ -22,16 +22,10 @@ from orch_fixtures import write_scenario
 
 from nacpg_cosim.fish.summary import WINDOW_METRICS
 from nacpg_cosim.orchestration import cli
-from nacpg_cosim.orchestration.sweep import (
-    Axis,
-    CheckedConstraint,
-    SweepTable,
-    latin_hypercube,
-    pareto_front,
-    parse_constraint,
-    parse_vary,
-    sample,
-)
+from nacpg_cosim.orchestration.sweep import parse_constraint, parse_vary
+from nacpg_cosim.orchestration.sweep.run import pareto_front
+from nacpg_cosim.orchestration.sweep.space import Axis, CheckedConstraint, latin_hypercube, sample
+from nacpg_cosim.orchestration.sweep.table import SweepTable
 from nacpg_cosim.orchestration.units import Quantity
 
 pytestmark = pytest.mark.integration
