@@ -32,6 +32,7 @@ import dataclasses
 import fcntl
 import functools
 import hashlib
+import importlib.util
 import logging
 import os
 import shutil
@@ -52,7 +53,8 @@ from nacpg_cosim.orchestration.locks import open_lock
 logger = logging.getLogger(__name__)
 
 COMPONENTS_DIR = Path(resources.files("nacpg_cosim.components"))
-"""The repository's ``components/``, installed as ``nacpg_cosim.components``."""
+"""The repository's ``components/``, installed as ``nacpg_cosim.components``: the slaves, the C
+sources and ``fmu_support``, as data."""
 DIGEST_ENTRY = "resources/sources.sha256"
 LOCK_FILE = ".build.lock"
 """The lock file of an output folder (see :func:`build_lock`)."""
@@ -98,24 +100,31 @@ def _support() -> Path:
     return COMPONENTS_DIR / "fmu_support"
 
 
+def model_package(name: str) -> Path:
+    """The folder of the pure model package ``nacpg_cosim.<name>`` (``nacpg``, ``fish``), which an
+    FMU bundles under its own name: installed once, as that package, and found without importing it."""
+    return Path(importlib.util.find_spec(f"nacpg_cosim.{name}").submodule_search_locations[0])
+
+
 def _cpg(name: str, script: str, model: str, *shared: Path) -> Component:
     folder = COMPONENTS_DIR / "nacpg_fmu"
     sources = (*(folder / "native" / file for file in (model, "cpg_common.c", "cpg_common.h")), *shared)
-    return Component(name, folder / script, (folder / "nacpg", folder / "cpg_slave.py", _support()),
+    return Component(name, folder / script, (model_package("nacpg"), folder / "cpg_slave.py", _support()),
                      handles_state=True, native_sources=sources)
 
 
 _FISH = COMPONENTS_DIR / "fish_fmu"
+_FISH_MODEL = model_package("fish")
 _NATIVE = (
     _cpg("NACPG", "nacpg_slave.py", "nacpg.c"),
     _cpg("HopfCPG", "hopf_slave.py", "hopf.c", native.REALS_ONLY),
     Component(
         "RoboticFish",
         _FISH / "fish_slave.py",
-        (_FISH / "fish", _support()),
+        (_FISH_MODEL, _support()),
         handles_state=True,
         prepare=("-m", "fish.kernel", "fish"),
-        native_sources=(_FISH / "native" / "fish.c", _FISH / "fish" / "kernel.c", _FISH / "fish" / "kernel.h",
+        native_sources=(_FISH / "native" / "fish.c", _FISH_MODEL / "kernel.c", _FISH_MODEL / "kernel.h",
                         native.REALS_ONLY),
     ),
 )

@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 import sysconfig
+import zipfile
 from importlib import metadata
 from pathlib import Path
 
@@ -44,6 +45,21 @@ def dist(tmp_path_factory) -> dict[str, Path]:
 
 def test_the_metadata_passes_twine_check(dist):
     run([sys.executable, "-m", "twine", "check", "--strict", *dist.values()])
+
+
+def test_the_wheel_holds_every_source_once_and_the_models_as_packages(dist):
+    with zipfile.ZipFile(dist["wheel"]) as wheel:
+        files = {name: wheel.read(name) for name in wheel.namelist() if name.startswith("nacpg_cosim/")}
+    tracked = run(["git", "ls-files", "components", "orchestration", "rl", "scenarios"], ROOT).split()
+    shipped = [path for path in tracked if not path.endswith(".md") or path.endswith("embedded/README.md")]
+    copies = {path: [name for name, data in files.items() if Path(name).name == Path(path).name
+                     and data == (ROOT / path).read_bytes()] for path in shipped}
+    assert {path: found for path, found in copies.items() if len(found) != 1} == {}  # each exactly once
+    assert len(files) == len(shipped)  # and nothing else
+    assert copies["components/nacpg_fmu/nacpg/model.py"] == ["nacpg_cosim/nacpg/model.py"]
+    assert copies["components/fish_fmu/fish/kernel.c"] == ["nacpg_cosim/fish/kernel.c"]
+    assert copies["components/fmu_support/__init__.py"] == ["nacpg_cosim/components/fmu_support/__init__.py"]
+    assert copies["scenarios/paper-initial-gait.yaml"] == ["nacpg_cosim/scenarios/paper-initial-gait.yaml"]
 
 
 @pytest.mark.parametrize("kind", ["wheel", "sdist"])
