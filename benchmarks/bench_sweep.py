@@ -33,21 +33,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
+from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.orchestration.summaries import installed, plan_summaries, summarize
-from nacpg_cosim.orchestration.sweep import (
-    MAX_BATCH,
-    TABLE,
-    define_sweep,
-    parse_constraint,
-    parse_vary,
-    read_table,
-    run_sweep,
-)
+from nacpg_cosim.orchestration.sweep import define_sweep, parse_constraint, parse_vary, run_sweep
+from nacpg_cosim.orchestration.sweep.run import MAX_BATCH, read_table
+from nacpg_cosim.orchestration.sweep.table import TABLE
 from nacpg_cosim.orchestration.system import resolve
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fish-initial-gait.yaml"
@@ -58,7 +52,7 @@ MACHINES = 50
 
 
 def lhs_sweep(system, count: int, seed: int):
-    return define_sweep(system, BuiltinLocator(DEFAULT_OUT, build_missing=False), [parse_vary(v) for v in VARY], "lhs",
+    return define_sweep(system, BuiltinLocator(build_missing=False), [parse_vary(v) for v in VARY], "lhs",
                         count, seed, [parse_constraint(CONSTRAINT)], plugins=installed())
 
 

@@ -14,7 +14,7 @@
   The native flavours take their model descriptions from this one, so they are interchangeable.
 
 A built-in component's name is its FMU's path under the output folder (by default the per-user
-cache, :data:`DEFAULT_OUT`) without ``.fmu``; scenarios
+cache, :func:`cache_dir`) without ``.fmu``; scenarios
 refer to them by it (``fmu: NACPG``, ``fmu: python/NACPG``, ``fmu: fmi3/NACPG``). Each FMU carries a digest of the
 sources it was built from (``resources/sources.sha256``): :func:`is_current` tells a stale build.
 
@@ -29,13 +29,13 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import errno
 import fcntl
+import functools
 import hashlib
+import importlib.util
 import logging
 import os
 import shutil
-import stat
 import subprocess
 import sys
 import tempfile
@@ -44,16 +44,17 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import IO
 
 import platformdirs
 
 from nacpg_cosim.components import native
+from nacpg_cosim.orchestration.locks import open_lock
 
 logger = logging.getLogger(__name__)
 
 COMPONENTS_DIR = Path(resources.files("nacpg_cosim.components"))
-"""The repository's ``components/``, installed as ``nacpg_cosim.components``."""
+"""The repository's ``components/``, installed as ``nacpg_cosim.components``: the slaves, the C
+sources and ``fmu_support``, as data."""
 DIGEST_ENTRY = "resources/sources.sha256"
 LOCK_FILE = ".build.lock"
 """The lock file of an output folder (see :func:`build_lock`)."""
@@ -99,24 +100,31 @@ def _support() -> Path:
     return COMPONENTS_DIR / "fmu_support"
 
 
+def model_package(name: str) -> Path:
+    """The folder of the pure model package ``nacpg_cosim.<name>`` (``nacpg``, ``fish``), which an
+    FMU bundles under its own name: installed once, as that package, and found without importing it."""
+    return Path(importlib.util.find_spec(f"nacpg_cosim.{name}").submodule_search_locations[0])
+
+
 def _cpg(name: str, script: str, model: str, *shared: Path) -> Component:
     folder = COMPONENTS_DIR / "nacpg_fmu"
     sources = (*(folder / "native" / file for file in (model, "cpg_common.c", "cpg_common.h")), *shared)
-    return Component(name, folder / script, (folder / "nacpg", folder / "cpg_slave.py", _support()),
+    return Component(name, folder / script, (model_package("nacpg"), folder / "cpg_slave.py", _support()),
                      handles_state=True, native_sources=sources)
 
 
 _FISH = COMPONENTS_DIR / "fish_fmu"
+_FISH_MODEL = model_package("fish")
 _NATIVE = (
     _cpg("NACPG", "nacpg_slave.py", "nacpg.c"),
     _cpg("HopfCPG", "hopf_slave.py", "hopf.c", native.REALS_ONLY),
     Component(
         "RoboticFish",
         _FISH / "fish_slave.py",
-        (_FISH / "fish", _support()),
+        (_FISH_MODEL, _support()),
         handles_state=True,
         prepare=("-m", "fish.kernel", "fish"),
-        native_sources=(_FISH / "native" / "fish.c", _FISH / "fish" / "kernel.c", _FISH / "fish" / "kernel.h",
+        native_sources=(_FISH / "native" / "fish.c", _FISH_MODEL / "kernel.c", _FISH_MODEL / "kernel.h",
                         native.REALS_ONLY),
     ),
 )
@@ -148,17 +156,22 @@ def source_digest(component: Component) -> str:
     return digest.hexdigest()
 
 
+@functools.cache
 def cache_dir() -> Path:
     """The per-user cache of the built-in FMUs (``~/.cache/nacpg-cosim/fmus/<key>`` on Linux): one
     folder for each state of the sources, keyed by their digests, so neither the working directory
-    nor another version of the package matters."""
+    nor another version of the package matters. Where ``orchestrate run`` and the Python API look
+    for the built-in FMUs, and build them on demand, when no folder is given (a ``None`` folder).
+
+    Hashing the sources reads them all, so it is done on the first call, not at import, and once
+    per process."""
     key = hashlib.sha256(" ".join(source_digest(component) for component in COMPONENTS.values()).encode())
     return Path(platformdirs.user_cache_dir("nacpg-cosim")) / "fmus" / key.hexdigest()[:16]
 
 
-DEFAULT_OUT = cache_dir()
-"""Where ``orchestrate run`` and the Python API look for the built-in FMUs, and build them on
-demand, when no folder is given."""
+def fmu_folder(fmu_dir: str | Path | None) -> Path:
+    """``fmu_dir`` as a path, :func:`cache_dir` if it is None."""
+    return cache_dir() if fmu_dir is None else Path(fmu_dir)
 EXPORT_DIR = Path("build") / "fmus"
 """Where ``orchestrate build`` writes when no folder is given: in the working directory, the FMUs
 to drop into other tools."""
@@ -170,10 +183,14 @@ class BuiltinLocator:
     (:data:`COMPONENTS`) gives its FMU in ``fmu_dir``, built there first when missing or built
     from other sources (unless ``build_missing`` is False); any other spec gives None. What
     ``orchestrate``, ``cpg-rl``, the RL env and the benchmarks pass to ``resolve``. A native FMU
-    it builds has this machine's binary only (``orchestrate build`` makes the FMUs for others)."""
+    it builds has this machine's binary only (``orchestrate build`` makes the FMUs for others).
+    ``fmu_dir`` None is :func:`cache_dir`, resolved when the locator is made."""
 
-    fmu_dir: Path = DEFAULT_OUT
+    fmu_dir: Path | None = None
     build_missing: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "fmu_dir", fmu_folder(self.fmu_dir))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -212,32 +229,6 @@ def is_current(component: Component, fmu: Path, platforms: tuple[str, ...] | Non
         return True
     built = native.binary_platforms(fmu, component.fmi_version)
     return built == set(platforms) if platforms else native.host_platform() in built
-
-
-class UnsafeLockFile(OSError):
-    """A lock file that is a symbolic link, has other hard links or is not a regular file: it
-    is never used (locking it would write what it points to)."""
-
-
-def open_lock(path: Path) -> IO[str]:
-    """``path`` opened read-write, to ``flock`` and to name its holder in, created if missing;
-    raises :class:`UnsafeLockFile` if it is a symbolic link (never followed), a hard link to
-    another file or not a regular file (a FIFO or a device is never read)."""
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, 0o644)
-    except OSError as error:
-        if error.errno != errno.ELOOP:
-            raise
-        raise UnsafeLockFile(errno.ELOOP, f"its lock file {path.name} is a symbolic link: remove it",
-                             str(path)) from None
-    info = os.fstat(fd)
-    what = "not a regular file" if not stat.S_ISREG(info.st_mode) else \
-        "a hard link to another file" if info.st_nlink != 1 else None
-    if what:
-        os.close(fd)
-        raise UnsafeLockFile(errno.EPERM, f"its lock file {path.name} is {what}: remove it", str(path))
-    os.set_blocking(fd, True)
-    return os.fdopen(fd, "r+", encoding="utf-8")
 
 
 @contextlib.contextmanager
@@ -354,11 +345,11 @@ def _run_checked(command: list[str], component: Component, stage: str, cwd: str,
         logger.info("%s %s: %s", stage, component.name, result.stdout.strip())
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None,
+def build_all(out_dir: Path | None = None, names: list[str] | None = None,
               platforms: tuple[str, ...] | None = None) -> list[Path]:
-    """Build the named components (all by default) and return the FMU paths; the native ones with
-    a binary for each of ``platforms`` (names of :func:`native.known_platforms`; by default every
-    platform whose compiler is installed)."""
+    """Build the named components (all by default) into ``out_dir`` (by default :func:`cache_dir`)
+    and return the FMU paths; the native ones with a binary for each of ``platforms`` (names of
+    :func:`native.known_platforms`; by default every platform whose compiler is installed)."""
     selected = names or list(COMPONENTS)
     unknown = [name for name in selected if name not in COMPONENTS]
     if unknown:
@@ -369,7 +360,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None,
     chosen = _platforms(platforms)
     # python twins first: a native build then finds its twin current instead of building it again
     ordered = sorted(selected, key=lambda name: not name.startswith("python/"))
-    out = Path(out_dir)
+    out = fmu_folder(out_dir)
     before = {name: _identity(out / f"{name}.fmu") for name in ordered}  # before waiting for the lock
     with build_lock(out):
         built = {name: _build_unless_built_meanwhile(COMPONENTS[name], out, before[name], chosen) for name in ordered}

@@ -13,18 +13,21 @@ import argparse
 import contextlib
 import hashlib
 import logging
-import shutil
-import signal
 import sys
-import threading
 import time as clock
 import warnings
 from importlib import metadata
 from pathlib import Path
 
-from nacpg_cosim.components import native
-from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, BuiltinLocator, build_all
-from nacpg_cosim.orchestration import examples, summaries
+from nacpg_cosim.orchestration import builtin, summaries
+from nacpg_cosim.orchestration.commands import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_INVALID,
+    EXIT_OK,
+    cannot_write,
+    run_command,
+)
 from nacpg_cosim.orchestration.errors import ConfigError, FmuCallError, Problem
 from nacpg_cosim.orchestration.results import (
     Recording,
@@ -36,7 +39,6 @@ from nacpg_cosim.orchestration.results import (
 )
 from nacpg_cosim.orchestration.scenario_file import Setting, load_scenario, parse_assignment, span_problem
 
-EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 SET_DIGEST = 8
 """Hex digits of the --set digest in a default results folder's name."""
 PROGRESS_UPDATES = 200
@@ -45,44 +47,6 @@ PARETO_LINES = 10
 """Non-dominated points a sweep prints (pareto.csv has them all)."""
 
 logger = logging.getLogger(__name__)
-
-
-def _build(args: argparse.Namespace) -> int:
-    available, skipped = native.available_platforms()
-    named = args.platforms is not None
-    asked = [name.strip() for name in args.platforms.split(",") if name.strip()] if named else available
-    problems = [f"--platforms names no platform; known: {', '.join(native.known_platforms())}"] if not asked else []
-    unknown = [name for name in args.component if name not in COMPONENTS]
-    if unknown:
-        problems.append(f"unknown component(s) {', '.join(unknown)}; known: {', '.join(COMPONENTS)}")
-    known = native.known_platforms()
-    unknown = [name for name in asked if name not in known]
-    if unknown:
-        problems.append(f"unknown platform(s) {', '.join(unknown)}; known: {', '.join(known)}")
-    problems += [f"cannot build for {name}: {skipped[name]}" for name in asked if name in skipped]
-    if problems:
-        for problem in problems:
-            print(f"orchestrate build: {problem}", file=sys.stderr)
-        return EXIT_INVALID
-    if not named:
-        for name, reason in skipped.items():
-            print(f"orchestrate build: skipping platform {name}: {reason}", file=sys.stderr)
-    try:
-        built = build_all(Path(args.out), args.component or None, tuple(asked))
-    except RuntimeError as error:  # a compiler or pythonfmu failed; its output says why
-        print(f"orchestrate build: {error}", file=sys.stderr)
-        return EXIT_FAILED
-    except OSError as error:
-        return _cannot_write("build", args.out, error)
-    for fmu in built:
-        print(fmu)
-    return EXIT_OK
-
-
-def _cannot_write(command: str, path: str | Path, error: OSError) -> int:
-    """Report that ``command`` cannot write ``path`` (an option's folder or file: a usage problem)."""
-    print(f"orchestrate {command}: cannot write {path}: {error.strerror or error}", file=sys.stderr)
-    return EXIT_INVALID
 
 
 def _print_problems(error: ConfigError) -> int:
@@ -134,7 +98,7 @@ def _system(args: argparse.Namespace):
     results = getattr(args, "results", None)
     scenario = scenario.with_overrides(args.stop_time, Path(results) if results else None,
                                        settings.values())
-    system, found = check(scenario, BuiltinLocator(Path(args.fmu_dir)))
+    system, found = check(scenario, builtin.locator(args.fmu_dir))
     loadable = not any(model.platform_problem() for model in system.models)
     if found and system.components and loadable:  # also ask the FMUs which start values they refuse
         try:
@@ -280,7 +244,8 @@ def _run_into(folder: Path, system, plugins, args: argparse.Namespace, started: 
 def _define_sweep(args: argparse.Namespace):
     """The checked sweep and its folder; raises ConfigError listing every problem: the command
     line's, the scenario's and the sweep's."""
-    from nacpg_cosim.orchestration.sweep import NOTHING_VARIED, define_sweep, parse_constraint, parse_vary
+    from nacpg_cosim.orchestration.sweep import define_sweep, parse_constraint, parse_vary
+    from nacpg_cosim.orchestration.sweep.options import NOTHING_VARIED
 
     problems: list[Problem] = []
     varies, constraints = [], []
@@ -300,7 +265,7 @@ def _define_sweep(args: argparse.Namespace):
     method = "random" if args.random else "lhs" if args.lhs else "grid"
     try:
         # the workers find the FMUs this process built (or found current) when it checked the scenario
-        sweep = define_sweep(system, BuiltinLocator(Path(args.fmu_dir).resolve(), build_missing=False), varies,
+        sweep = define_sweep(system, builtin.locator(args.fmu_dir, build_missing=False), varies,
                              method, args.random or args.lhs, args.seed, constraints, args.set or (),
                              summaries.installed())
         folder = Path(args.out) if args.out else Path("results") / f"{system.scenario.name}-sweep"
@@ -414,41 +379,18 @@ def _export_ssp(args: argparse.Namespace) -> int:
     except ConfigError as error:
         return _print_problems(error)
     except OSError as error:
-        return _cannot_write("export-ssp", args.out, error)
+        return cannot_write("orchestrate export-ssp", args.out, error)
     finally:
         system.close()
     print(args.out)
     return EXIT_OK
 
 
-def _example(args: argparse.Namespace) -> int:
-    if args.name is None:
-        for name in examples.names():
-            print(f"{name:<20} {examples.summary(name)}".rstrip())
-        return EXIT_OK
-    try:
-        source = examples.example(args.name)
-    except KeyError as error:
-        print(f"orchestrate example: {error.args[0]}", file=sys.stderr)
-        return EXIT_INVALID
-    target = Path(args.out) / source.name
-    if target.exists():
-        print(f"orchestrate example: {target} exists; remove it or copy elsewhere with --out", file=sys.stderr)
-        return EXIT_INVALID
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(source, target)
-    except OSError as error:
-        return _cannot_write("example", target, error)
-    print(target)
-    return EXIT_OK
-
-
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario YAML file")
-    parser.add_argument("--fmu-dir", default=str(DEFAULT_OUT),
+    parser.add_argument("--fmu-dir", type=Path,
                         help="where built-in components' FMUs are, built there when missing or stale "
-                             "(default: the per-user cache %(default)s)")
+                             f"(default: the per-user cache, {builtin.CACHE_HINT})")
     parser.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
                         help="start value, with an optional unit (10 deg, 1 Hz); repeatable "
                              "(default: the scenario's start values)")
@@ -484,15 +426,8 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", parents=[common], help="build the project's FMUs")
-    build.add_argument("--out", default=str(EXPORT_DIR),
-                       help="output folder (default: %(default)s here; run and validate look in the per-user "
-                            f"cache {DEFAULT_OUT} unless --fmu-dir says otherwise)")
-    build.add_argument("--platforms", metavar="NAMES",
-                       help="the native FMUs' binaries, comma-separated, of " + ", ".join(native.known_platforms()) +
-                            " (default: every platform whose compiler is installed; the others are named on stderr)")
-    build.add_argument("component", nargs="*",
-                       help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
-    build.set_defaults(handler=_build)
+    builtin.add_build_arguments(build)
+    build.set_defaults(handler=builtin.build)
 
     run = commands.add_parser("run", parents=[common], help="run a scenario; write timeseries.csv, summary.json, "
                                           "plots and (with a fish) swim.gif")
@@ -547,33 +482,8 @@ def make_parser() -> argparse.ArgumentParser:
                                   help="list the example scenarios, or copy one out to run or edit")
     example.add_argument("name", nargs="?", help="the example to copy (default: list them)")
     example.add_argument("--out", default=".", metavar="DIR", help="where to copy it (default: here)")
-    example.set_defaults(handler=_example)
+    example.set_defaults(handler=builtin.example)
     return parser
-
-
-class TerminateAsInterrupt:
-    """Within the block, SIGTERM (``timeout``, ``kill``, a CI's cancel) is handled as Ctrl-C, by
-    :func:`~nacpg_cosim.orchestration.execution.interrupt`, whatever SIGINT's disposition (in the
-    main thread only)."""
-
-    def __init__(self) -> None:
-        self.received = False
-        self._previous = None
-
-    def __enter__(self) -> TerminateAsInterrupt:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, self._handle)
-        return self
-
-    def _handle(self, _signum, frame) -> None:
-        from nacpg_cosim.orchestration.execution import interrupt
-
-        self.received = True
-        interrupt(frame)
-
-    def __exit__(self, *exc_info) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
 
 
 def _unit_hint(argv: list[str], extra: list[str]) -> str:
@@ -598,11 +508,7 @@ def main(argv: list[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}{_unit_hint(argv, extra)}")
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    with TerminateAsInterrupt() as terminate:
-        status = args.handler(args)
-    return EXIT_TERMINATED if terminate.received and status == EXIT_INTERRUPTED else status
+    return run_command(args.handler, args)
 
 
 def console() -> None:

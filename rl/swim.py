@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from nacpg_cosim.components.build import DEFAULT_OUT, BuiltinLocator
+from nacpg_cosim import scenarios
+from nacpg_cosim.components.build import BuiltinLocator, fmu_folder
 from nacpg_cosim.fish import metrics
-from nacpg_cosim.orchestration import examples
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.fmi import instance_logger
@@ -32,7 +32,7 @@ GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
 """The CPG inputs a gait sets, in order."""
 PAPER_INITIAL_GAIT = tuple(math.radians(d) for d in (10, 15, 20, 25, 30, 15, 15))
 """The paper's initial gait (section 4.2) [rad]."""
-DEFAULT_SCENARIO = examples.example("fish-initial-gait")
+DEFAULT_SCENARIO = scenarios.example("fish-initial-gait")
 """NACPG.fmu driving RoboticFish.fmu at 1 Hz; any scenario with a ``cpg`` and a ``fish`` works."""
 CPG, FISH = "cpg", "fish"
 MEASURED = ("x", "y", "psi", "vx", "vy", "r", "u", "theta_1", "theta_2", "theta_3", "theta_4")
@@ -142,12 +142,13 @@ def measure_gait(time: np.ndarray, fish: dict[str, np.ndarray], period: float,
 class FishSwim:
     """One co-simulation of the CPG and the fish, restarted per gait without re-extraction."""
 
-    def __init__(self, scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: Path = DEFAULT_OUT,
+    def __init__(self, scenario: str | Path = DEFAULT_SCENARIO, fmu_dir: str | Path | None = None,
                  fish_values: Mapping[str, float] | None = None) -> None:
         """
         :param scenario: a scenario file whose ``cpg`` component (NACPG or HopfCPG) drives
             ``fish`` (RoboticFish); its outputs are replaced by what the metrics read.
-        :param fmu_dir: where the built-in FMUs are (built there if missing).
+        :param fmu_dir: where the built-in FMUs are (built there if missing); None, the
+            per-user cache (:func:`~nacpg_cosim.components.build.cache_dir`).
         :param fish_values: start values of the fish set at every restart, SI units, e.g.
             ``{"head.width": 0.081}`` for a slimmer head (over the scenario's own).
         """
@@ -157,7 +158,7 @@ class FishSwim:
         self._scenario = dataclasses.replace(
             loaded, stop_time=SWIM_LENGTH,
             outputs=tuple(parse_variable_ref(f"{FISH}.{name}") for name in MEASURED))
-        self._fmu_dir = Path(fmu_dir)
+        self._fmu_dir = fmu_folder(fmu_dir)
         self.simulated_time = 0.0
         """Seconds simulated over every swim of this object [s]."""
         self.wall_time = 0.0

@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 import sysconfig
+import zipfile
 from importlib import metadata
 from pathlib import Path
 
@@ -46,6 +47,21 @@ def test_the_metadata_passes_twine_check(dist):
     run([sys.executable, "-m", "twine", "check", "--strict", *dist.values()])
 
 
+def test_the_wheel_holds_every_source_once_and_the_models_as_packages(dist):
+    with zipfile.ZipFile(dist["wheel"]) as wheel:
+        files = {name: wheel.read(name) for name in wheel.namelist() if name.startswith("nacpg_cosim/")}
+    tracked = run(["git", "ls-files", "components", "orchestration", "rl", "scenarios"], ROOT).split()
+    shipped = [path for path in tracked if not path.endswith(".md") or path.endswith("embedded/README.md")]
+    copies = {path: [name for name, data in files.items() if Path(name).name == Path(path).name
+                     and data == (ROOT / path).read_bytes()] for path in shipped}
+    assert {path: found for path, found in copies.items() if len(found) != 1} == {}  # each exactly once
+    assert len(files) == len(shipped)  # and nothing else
+    assert copies["components/nacpg_fmu/nacpg/model.py"] == ["nacpg_cosim/nacpg/model.py"]
+    assert copies["components/fish_fmu/fish/kernel.c"] == ["nacpg_cosim/fish/kernel.c"]
+    assert copies["components/fmu_support/__init__.py"] == ["nacpg_cosim/components/fmu_support/__init__.py"]
+    assert copies["scenarios/paper-initial-gait.yaml"] == ["nacpg_cosim/scenarios/paper-initial-gait.yaml"]
+
+
 @pytest.mark.parametrize("kind", ["wheel", "sdist"])
 def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind, dist, tmp_path):
     venv = tmp_path / "venv"
@@ -64,13 +80,13 @@ def test_the_installed_package_builds_runs_and_trains_from_an_empty_folder(kind,
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
     env.update(XDG_CACHE_HOME=str(tmp_path / "cache"), MPLBACKEND="Agg")
     found = json.loads(run([python, "-c", "import json; from nacpg_cosim.components import build; "
-                                          "print(json.dumps([str(build.COMPONENTS_DIR), build.DEFAULT_OUT.name]))"],
+                                          "print(json.dumps([str(build.COMPONENTS_DIR), build.cache_dir().name]))"],
                            here, env))
     bundled_names = run([python, "-c", "import importlib.util as util; print([name for name in ('nacpg', 'fish', "
                                        "'fmu_support', 'orchestration', 'rl') if util.find_spec(name)])"], here, env)
     assert bundled_names.strip() == "[]"  # one package, nacpg_cosim: no installed module has an FMU's names
     assert Path(found[0]).is_relative_to(site)  # the installed sources, not the checkout's
-    assert found[1] == build.DEFAULT_OUT.name  # the same digests as the checkout's sources
+    assert found[1] == build.cache_dir().name  # the same digests as the checkout's sources
 
     built = run([scripts / "orchestrate", "build"], here, env).split()  # into ./build/fmus, for other tools
     assert sorted(built) == sorted(str(Path("build") / "fmus" / f"{name}.fmu") for name in build.COMPONENTS)
