@@ -1,7 +1,5 @@
-"""The FMI package's boundary: the one funnel from fmpy's exception to ours, the one importer of fmpy."""
-
-import ast
-from pathlib import Path
+"""The FMI package's boundary: the one funnel from fmpy's exception to ours (the one importer of
+fmpy is checked with the other boundaries, tests/project/test_boundaries.py)."""
 
 import pytest
 from fmpy.fmi1 import FMICallException
@@ -10,11 +8,6 @@ from orch_fixtures import write_scenario
 from nacpg_cosim.orchestration.errors import FmiStatus, FmuCallError
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.fmi.instance import fmu_call_errors
-
-REPOSITORY = Path(__file__).resolve().parents[2]
-INSTALLED = ("orchestration", "rl", "components")
-"""The folders of the installed package nacpg_cosim (pyproject.toml's package-dir)."""
-FMI_PACKAGE = REPOSITORY / "orchestration" / "fmi"
 
 
 @pytest.mark.parametrize(("function", "status", "message"), [
@@ -73,27 +66,3 @@ def test_a_traced_run_fails_and_ends_as_an_untraced_one(tmp_path, fixture_fmus, 
                 assert execution.ended_by == outcome and execution.time == 0.3
         assert trace is None or sum(line.startswith("fmi2DoStep") for line in trace) == 2 * 31  # both, up to 0.3 s
 
-
-def fmpy_imports(path: Path) -> list[str]:
-    """Each import of fmpy in the module ``path``, as the name of the function it sits in ("" at
-    module level)."""
-    found = []
-
-    def visit(node: ast.AST, function: str) -> None:
-        for child in ast.iter_child_nodes(node):
-            names = ([alias.name for alias in child.names] if isinstance(child, ast.Import)
-                     else [child.module or ""] if isinstance(child, ast.ImportFrom) and not child.level else [])
-            if any(name == "fmpy" or name.startswith("fmpy.") for name in names):
-                found.append(function)
-            visit(child, child.name if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef) else function)
-
-    visit(ast.parse(path.read_text()), "")
-    return found
-
-
-def test_of_the_installed_code_only_the_fmi_package_imports_fmpy_and_the_builder_only_for_its_headers():
-    modules = [path for folder in INSTALLED for path in (REPOSITORY / folder).rglob("*.py")]
-    outside = [function for path in modules if not path.is_relative_to(FMI_PACKAGE) for function in fmpy_imports(path)]
-    inside = {path.name for path in modules if path.is_relative_to(FMI_PACKAGE) and fmpy_imports(path)}
-    assert outside == ["fmi_include_dir"]  # the native builder finds the FMI headers fmpy ships
-    assert {"description.py", "instance.py", "logs.py"} <= inside

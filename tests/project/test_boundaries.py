@@ -6,9 +6,8 @@
   built-in components (and imports no model or RL itself); so rl sits on orchestration, never
   the reverse;
 - the model code (the ``nacpg`` and ``fish`` packages) imports no FMI or Gym library;
-- fmpy is imported only by the master's FMI module(s), ``orchestration/fmu.py`` or the
-  ``nacpg_cosim.orchestration.fmi`` package it is becoming, and by the builder for the FMI C
-  headers fmpy ships.
+- fmpy is imported only by the master's FMI package, ``nacpg_cosim.orchestration.fmi``, and by
+  the builder for the FMI C headers fmpy ships.
 """
 
 from __future__ import annotations
@@ -27,8 +26,8 @@ WIRED = (f"{PROJECT}.components", f"{PROJECT}.scenarios")
 """What WIRING imports of the project."""
 MODELS = tuple(f"{PROJECT}.{name}" for name in ("fish", "nacpg"))
 NOT_IN_MODELS = ("fmpy", "pythonfmu", "pythonfmu3", "gymnasium", "stable_baselines3")
-FMPY_USERS = (f"{MASTER}.fmu", f"{MASTER}.fmi")
-"""The master's FMI module(s): fmu.py, or the ``fmi`` package it is becoming."""
+FMPY_USERS = f"{MASTER}.fmi"
+"""The master's FMI package."""
 FMPY_HEADERS = f"{PROJECT}.components.native"
 """The builder, which compiles the native FMUs against the FMI headers fmpy ships (and runs
 nothing of fmpy)."""
@@ -65,7 +64,7 @@ def crossing(module: str, names: tuple[str, ...]) -> str | None:
     if within(module, MODELS) and any_within(NOT_IN_MODELS):
         return "model code imports no FMI or Gym library"
     if any_within("fmpy") and not within(module, FMPY_USERS) and module != FMPY_HEADERS:
-        return f"fmpy is imported only in {' or '.join(FMPY_USERS)}"
+        return f"fmpy is imported only in {FMPY_USERS}"
     return None
 
 
@@ -109,6 +108,7 @@ def test_the_wiring_is_the_master_s_one_importer_of_the_project_and_small(instal
     (f"{MASTER}.system", "from fmpy import extract\n",
      f"{MASTER}.system, line 1: from fmpy import extract: fmpy is imported only"),
     (f"{PROJECT}.rl.swim", "import fmpy.fmi2\n", f"{PROJECT}.rl.swim, line 1: import fmpy.fmi2: fmpy"),
+    (f"{MASTER}.fmu", "from fmpy import extract\n", f"{MASTER}.fmu, line 1: from fmpy import extract: fmpy"),
 ])
 def test_a_crossing_fails_naming_the_module_and_the_import(module, source, message):
     found = violations(module, ast.parse(source))
@@ -116,8 +116,7 @@ def test_a_crossing_fails_naming_the_module_and_the_import(module, source, messa
 
 
 @pytest.mark.parametrize("module, source", [
-    (f"{MASTER}.fmi.calls", "from fmpy.fmi2 import fmi2OK\n"),
-    (f"{MASTER}.fmu", "from fmpy import extract\n"),
+    (f"{MASTER}.fmi.instance", "from fmpy.fmi2 import fmi2OK\n"),
     (WIRING, "from nacpg_cosim.components.build import BuiltinLocator\nfrom nacpg_cosim import scenarios\n"),
     (f"{PROJECT}.rl.env", "from nacpg_cosim.orchestration.execution import Execution\n"),
     (f"{PROJECT}.components.build", "from nacpg_cosim.orchestration.locks import open_lock\n"),
