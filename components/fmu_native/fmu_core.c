@@ -89,26 +89,27 @@ int fmu_checked_call(const fmu_instance *self, const char *function, const void 
 
 double fmu_time(const fmu_instance *self) { return self->time; }
 
-/* `value` as Python's repr writes it: the fewest digits that read back to it, positional for
- * exponents -4..15 ("60.0", "0.015"), else in exponent form ("1e-05"). */
-static void format_real(double value, char *text, size_t size) {
-    int digits = 1;
-    while (digits < 17) {
-        snprintf(text, size, "%.*e", digits - 1, value);
-        if (!isfinite(value) || strtod(text, NULL) == value) break;
-        ++digits;
-    }
+/* model.h: Python's repr of `value`, the fewest digits that read back to it ("60.0", "0.015",
+ * "1e-05", "1.2345678901234568e+16", "nan", "-inf"). */
+void format_real(double value, char *text, size_t size) {
     if (!isfinite(value)) {
         snprintf(text, size, "%s", isnan(value) ? "nan" : value > 0 ? "inf" : "-inf");
         return;
     }
-    const int exponent = atoi(strchr(text, 'e') + 1);
-    if (exponent < -4 || exponent >= 16) {
-        snprintf(text, size, "%.*g", digits, value);
+    char digits[40];
+    int precision = 1;
+    for (; precision < 17; ++precision) {
+        snprintf(digits, sizeof digits, "%.*e", precision - 1, value);
+        if (strtod(digits, NULL) == value) break;
+    }
+    snprintf(digits, sizeof digits, "%.*e", precision - 1, value);
+    const int exponent = atoi(strchr(digits, 'e') + 1);
+    if (exponent < -4 || exponent >= 16) { /* repr's exponent form: the digits as %e writes them */
+        snprintf(text, size, "%s", digits);
         return;
     }
-    snprintf(text, size, "%.*f", digits - 1 - exponent > 0 ? digits - 1 - exponent : 0, value);
-    if (!strchr(text, '.')) strncat(text, ".0", size - strlen(text) - 1);
+    const int decimals = precision - 1 - exponent;
+    snprintf(text, size, "%.*f%s", decimals > 0 ? decimals : 0, value, decimals > 0 ? "" : ".0");
 }
 
 /* -- instance and call order ---------------------------------------------------------------------- */

@@ -79,4 +79,8 @@ model_status model_step(model *m, int count, char *why, size_t size);
  * with its inputs held. Statuses as model_step's. */
 model_status model_step_partial(model *m, int ticks, double duration, char *why, size_t size);
 
+/* Offered to the model by the core (fmu_core.c): `value` as Python's repr writes it, so that the
+ * messages quote numbers as the Python models' do. At most `size` bytes, the terminating 0 included. */
+void format_real(double value, char *text, size_t size);
+
 #endif

@@ -157,7 +157,8 @@ def test_hopf_fmu_gives_the_pure_models_outputs_and_refuses_the_step_it_diverges
 
 BAD_VALUES = [("A_2", -0.1, "must be >= 0"), ("h_a_1", 1.0, "must be < 1"), ("h_a_4", -1.0, "must be > -1"),
               ("omega", 0.0, "must be > 0"), ("omega", 51.0, "must be <= 50"), ("b_3", math.nan, "not finite"),
-              ("dphi_2", math.inf, "not finite")]
+              ("dphi_2", math.inf, "not finite"),
+              ("omega", 1.2345678901234567e16, "must be <= 50")]  # quoted as repr: 1.2345678901234568e+16
 
 
 @pytest.mark.parametrize("name, value, reason", BAD_VALUES)

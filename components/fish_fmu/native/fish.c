@@ -11,7 +11,6 @@
  */
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "kernel.h"
@@ -123,32 +122,12 @@ size_t model_size(void) { return sizeof(struct model); }
 
 /* -- messages ----------------------------------------------------------------------------------- */
 
-/* Python's repr(value) of a finite float: the shortest digits that read back the same, in
- * positional notation for exponents -4..15, else as 1e-05 / 1.5e+16. The messages quote values
- * the way the Python slave does. */
-static void format_repr(double value, char *out, size_t size) {
-    char digits[40];
-    int precision = 1;
-    for (; precision < 17; ++precision) {
-        snprintf(digits, sizeof digits, "%.*e", precision - 1, value);
-        if (strtod(digits, NULL) == value) break;
-    }
-    snprintf(digits, sizeof digits, "%.*e", precision - 1, value);
-    int exponent = atoi(strchr(digits, 'e') + 1);
-    if (exponent < -4 || exponent >= 16) {
-        snprintf(out, size, "%s", digits);
-    } else {
-        int decimals = precision - 1 - exponent;
-        snprintf(out, size, "%.*f%s", decimals > 0 ? decimals : 0, value, decimals > 0 ? "" : ".0");
-    }
-}
-
 /* repr() of a list of four floats, appended to `out`. */
 static void append_list(char *out, size_t size, const double *values) {
     size_t used = strlen(out);
     for (int k = 0; k < FISH_JOINTS && used + 1 < size; ++k) {
         char number[40];
-        format_repr(values[k], number, sizeof number);
+        format_real(values[k], number, sizeof number);
         snprintf(out + used, size - used, "%s%s%s", k == 0 ? "[" : ", ", number, k == FISH_JOINTS - 1 ? "]" : "");
         used = strlen(out);
     }
@@ -367,14 +346,14 @@ static const char *rule_violation(rule which, double value) {
 static int cross_check(const double *q, int changed, char *why, size_t size) {
     char value[40], length[40], named[80] = "";
     if (!(q[HEAD_JOINT_OFFSET] < q[HEAD_LENGTH])) {
-        format_repr(q[HEAD_JOINT_OFFSET], value, sizeof value);
-        format_repr(q[HEAD_LENGTH], length, sizeof length);
+        format_real(q[HEAD_JOINT_OFFSET], value, sizeof value);
+        format_real(q[HEAD_LENGTH], length, sizeof length);
         if (changed != HEAD_JOINT_OFFSET) snprintf(named, sizeof named, "head.joint_offset = %s ", value);
         snprintf(why, size, "%smust be shorter than head.length = %s", named, length);
         return 1;
     }
     if (!(q[SERVO_SUMMED_ANGLE_LIMIT] <= 4 * q[SERVO_ANGLE_LIMIT])) {
-        format_repr(q[SERVO_SUMMED_ANGLE_LIMIT], value, sizeof value);
+        format_real(q[SERVO_SUMMED_ANGLE_LIMIT], value, sizeof value);
         if (changed != SERVO_SUMMED_ANGLE_LIMIT) snprintf(named, sizeof named, "servo.summed_angle_limit = %s ", value);
         snprintf(why, size, "%sexceeds four times servo.angle_limit", named);
         return 1;
@@ -448,8 +427,8 @@ model_status model_check(const model *m, char *why, size_t size) {
     for (int i = 0; i < PARAMETER_COUNT; ++i) {
         const char *reason = rule_violation(PARAMETERS[i].rule, m->parameter[i]);
         if (reason) {
-            char value[40] = "nan";
-            if (isfinite(m->parameter[i])) format_repr(m->parameter[i], value, sizeof value);
+            char value[40];
+            format_real(m->parameter[i], value, sizeof value);
             for (unsigned int v = 0; v < VARIABLE_COUNT; ++v)
                 if (MODEL_VARIABLES[v].vr == PARAMETERS[i].vr)
                     snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[v].name, value, reason);
