@@ -4,7 +4,7 @@ The firmware is NACPG.fmu's C model (``nacpg_fmu/native/nacpg.c`` and ``cpg_comm
 files, behind ``fmu_native/model.h``) without FMI, stepped from a 10 ms SysTick interrupt, with
 its own startup code, vector table and linker script for QEMU's ``mps2-an386`` board and
 semihosting for output and exit. :func:`build_firmware` compiles it with ``arm-none-eabi-gcc``:
-the model's ``variables.h`` comes from NACPG's model description as in the FMU build
+the model's ``variables.h`` and ``variables.c`` come from NACPG's model description as in the FMU build
 (:func:`~nacpg_cosim.components.native.variable_sources`), and the settings to apply (a
 :class:`Schedule`, SI units) become ``schedule.h``. :func:`run_firmware` runs it under
 ``qemu-system-arm`` and reads theta_1..theta_4 of every tick back bit for bit.
@@ -301,8 +301,8 @@ def build_firmware(schedule: Schedule, out_dir: Path, description: ElementTree.E
     out.mkdir(parents=True, exist_ok=True)
     generated = out / "generated"
     generated.mkdir(exist_ok=True)
-    header = native.variable_sources(description, description.get("guid"))["variables.h"]
-    (generated / "variables.h").write_text(header)
+    for name, text in native.variable_sources(description, description.get("guid")).items():
+        (generated / name).write_text(text)  # the table holds the start values and ranges the model reads
     includes = [f"-I{folder}" for folder in (generated, *INCLUDE_DIRS)]
     with tempfile.TemporaryDirectory(prefix="probe-", dir=out) as probe:
         model_bytes = _model_bytes(Path(probe), includes)
@@ -311,7 +311,8 @@ def build_firmware(schedule: Schedule, out_dir: Path, description: ElementTree.E
     for old in (*out.glob("*.su"), *out.glob("*.ci")):
         old.unlink()
     _run([COMPILER, *CFLAGS, *includes, *LDFLAGS, f"-Wl,--defsym=STACK_SIZE={stack}", f"-Wl,-Map={out / 'nacpg.map'}",
-          "-o", str(elf), *map(str, (*FIRMWARE_SOURCES, *MODEL_SOURCES)), "-lm"], "compiling the firmware", cwd=out)
+          "-o", str(elf), *map(str, (*FIRMWARE_SOURCES, *MODEL_SOURCES, generated / "variables.c")), "-lm"],
+         "compiling the firmware", cwd=out)
     berkeley = _run(["arm-none-eabi-size", str(elf)], "reading the sizes").stdout.splitlines()[1].split()
     sizes = dict(zip(("text", "data", "bss"), map(int, berkeley[:3])))
     frames, calls = _call_graph(out)

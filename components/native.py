@@ -90,26 +90,53 @@ def time_reference(description: ElementTree.Element) -> int:
     return 1 + max(int(v.get("valueReference")) for v in description.find("ModelVariables"))
 
 
+def _c_string(text: str) -> str:
+    """``text`` as a C string literal."""
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _starts(kind: ElementTree.Element) -> tuple[str, str]:
+    """The C ``start`` and ``start_string`` of a variable's type element: a Real's start (a
+    Boolean's as 1.0 or 0.0), a String's text; 0.0 and NULL where the description has none."""
+    start = kind.get("start")
+    if start is None:
+        return "0.0", "NULL"
+    if kind.tag == "String":
+        return "0.0", _c_string(start)
+    if kind.tag == "Boolean":
+        return ("1.0" if start in ("true", "1") else "0.0"), "NULL"
+    return f"{float(start)!r}", "NULL"
+
+
 def variable_sources(description: ElementTree.Element, guid: str, fmi_version: str = "2.0") -> dict[str, str]:
     """``variables.h`` and ``variables.c`` for the model ``description`` (an FMI 2.0
-    modelDescription root); for FMI 3.0 the table also has the independent variable ``time``."""
+    modelDescription root); for FMI 3.0 the table also has the independent variable ``time``.
+
+    The table is every fact of a variable the C needs (type, causality, variability, declared
+    range, unit, start value), and ``MODEL_VARIABLES[vr]`` is the row of value reference ``vr``,
+    so that the C models read their start values and bounds there instead of keeping copies."""
     identifier = description.find("CoSimulation").get("modelIdentifier")
     rows, defines = [], []
     variables = description.find("ModelVariables").findall("ScalarVariable")
-    for variable in variables:
+    for index, variable in enumerate(variables):
         name, reference = variable.get("name"), int(variable.get("valueReference"))
+        if reference != index:
+            raise ValueError(f"{identifier}: variable {name!r} has value reference {reference}, not {index}: "
+                             "the variable table is indexed by value reference, counted from 0 in order")
         kind = next(child for child in variable if child.tag in _TYPES)
         bounds = [kind.get("min"), kind.get("max")]
         low, high = (f"{float(bound)!r}" if bound is not None else "0.0" for bound in bounds)
         has_low, has_high = (int(bound is not None) for bound in bounds)
         causality = _CAUSALITIES[variable.get("causality", "local")]
         variability = _VARIABILITIES[variable.get("variability", "continuous")]
-        rows.append(f'    {{{reference}u, "{name}", {_TYPES[kind.tag]}, {causality}, {variability}, '
-                    f'{has_low}, {has_high}, {low}, {high}, "{kind.get("unit", "")}"}},')
+        start, start_string = _starts(kind)
+        rows.append(f'    {{{reference}u, {_c_string(name)}, {_TYPES[kind.tag]}, {causality}, {variability}, '
+                    f'{has_low}, {has_high}, {low}, {high}, {_c_string(kind.get("unit", ""))}, {start}, '
+                    f'{start_string}}},')
         defines.append(f"#define VR_{c_name(name)} {reference}u")
     if fmi_version == "3.0":  # last: the rows of the others stay at their value references' indices
         rows.append(f'    {{{time_reference(description)}u, "{TIME}", TYPE_FLOAT64, CAUSALITY_INDEPENDENT, '
-                    'VARIABILITY_CONTINUOUS, 0, 0, 0.0, 0.0, "s"},')
+                    'VARIABILITY_CONTINUOUS, 0, 0, 0.0, 0.0, "s", 0.0, NULL},')
     guard = f"NACPG_COSIM_{identifier.upper()}_VARIABLES_H"
     header = "\n".join([
         f"/* Generated from {identifier}'s model description by {GENERATION_TOOL}; do not edit. */",

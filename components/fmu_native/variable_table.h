@@ -1,6 +1,11 @@
-/* The variable table each native FMU is generated with (variables.c): what the wrapper checks. */
+/* The variable table each native FMU is generated with (variables.c) from its model description:
+ * what the wrapper checks every call against, and the start values and declared ranges the model
+ * reads, so that no C file keeps a copy of them. MODEL_VARIABLES[vr] is the row of value
+ * reference vr (the generator refuses a description whose references are not 0, 1, ... in order). */
 #ifndef NACPG_COSIM_VARIABLE_TABLE_H
 #define NACPG_COSIM_VARIABLE_TABLE_H
+
+#include <stddef.h>
 
 /* FMI 3.0's variable types; FMI 2.0's Real is TYPE_FLOAT64 and its Integer TYPE_INT32, so one
  * table (the same value references) serves both wrappers. */
@@ -21,6 +26,8 @@ typedef struct {
     int has_min, has_max;
     double min, max; /* declared range of a Float64, checked by the wrapper */
     const char *unit; /* of a Float64, "" if none */
+    double start; /* of a Float64, or a Boolean's as 1.0 or 0.0; 0.0 if none */
+    const char *start_string; /* of a String, NULL if none */
 } variable_info;
 
 #endif

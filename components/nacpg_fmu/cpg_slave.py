@@ -106,6 +106,11 @@ class CpgSlave(CheckedSlave):
             self.add_input(f"A_{k + 1}", "amplitude", math.radians(10.0),
                            lambda v, k=k: self.model.set_amplitude(k, v), f"amplitude of joint {k + 1}")
 
+    def add_oscillator_parameters(self, alpha: float) -> None:
+        """alpha, starting at ``alpha``, and h, which both rhythm generators take."""
+        self.add_parameter("alpha", alpha, "learning rate", "1/s")
+        self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)
+
     def add_outputs(self, state: str) -> None:
         """theta_k, x_k and y_k for every joint; ``state`` ends the description of x and y."""
         for k in range(JOINTS):

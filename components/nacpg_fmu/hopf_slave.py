@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
+from cpg_slave import JOINTS, CpgSlave
 from nacpg.graph import phases_from_lags
+from nacpg.hopf import ALPHA
 from nacpg.hopf import HopfCPG as HopfModel
 from pythonfmu.enums import Fmi2Status
 
@@ -24,8 +25,7 @@ class HopfCPG(CpgSlave):
         super().__init__(**kwargs)
         self.add_rhythm_inputs()
         self.add_lag_inputs()
-        self.add_parameter("alpha", 30.0, "learning rate", "1/s")
-        self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)
+        self.add_oscillator_parameters(ALPHA)
         self.rebuild()
         self.add_outputs("not normalised (theta = y) [rad]")
 

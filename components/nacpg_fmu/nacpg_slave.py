@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
+from cpg_slave import JOINTS, CpgSlave
 from nacpg.graph import Graph, chain, fully_connected, phases_from_lags
 from nacpg.model import NACPG as NacpgModel
 from nacpg.model import SCHEMES, NacpgSettings
@@ -32,8 +32,7 @@ class NACPG(CpgSlave):
                            lambda v, k=k: self.model.set_asymmetry(k, v), f"asymmetry of joint {k + 1}")
         self.add_lag_inputs()
         defaults = NacpgSettings()
-        self.add_parameter("alpha", defaults.alpha, "learning rate", "1/s")
-        self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)
+        self.add_oscillator_parameters(defaults.alpha)
         self.add_parameter("cf_gain", defaults.cf_gain, "scale of the constraint function")
         self.add_parameter("amplitude_rate", defaults.amplitude_rate, "peak A' of a transition per omega A")
         self.add_parameter("offset_rate", defaults.offset_rate, "peak b' of a transition per omega")

@@ -78,6 +78,20 @@ def test_same_interface_as_the_pythonfmu_flavour(fmu_dir, name):
     assert native.guid != python.guid
 
 
+def test_every_input_and_parameter_starts_at_its_declared_start_value(fmu_dir, name):
+    """The C models keep no copy of the start values: they read them from the variable table
+    generated from the model description, so an instance starts at what the description says."""
+    instance = Instance(fmu_dir / f"{name}.fmu", initialize=False)
+    getters = {"Real": instance.slave.getReal, "Boolean": instance.slave.getBoolean,
+               "String": instance.slave.getString}
+    declared = {"Real": float, "Boolean": lambda text: text == "true", "String": str.encode}
+    started = [(v.name, getters[v.type]([v.valueReference])[0], declared[v.type](v.start))
+               for v in instance.description.modelVariables if v.start is not None]
+    instance.slave.freeInstance()
+    assert len(started) >= 10  # HopfCPG: omega, A_k, dphi_k, alpha, h
+    assert [(name, value) for name, value, _ in started] == [(name, start) for name, _, start in started]
+
+
 def test_the_binary_needs_no_python(fmu_dir, name):
     with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as archive:
         binaries = [entry for entry in archive.namelist() if entry.startswith("binaries/")]

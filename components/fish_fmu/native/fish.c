@@ -46,55 +46,54 @@ enum {
 /* parameters._positive, _non_negative, _finite, _angle. */
 typedef enum { POSITIVE, NON_NEGATIVE, FINITE, ANGLE } rule;
 
+/* A parameter's start value is the variable table's (FishParameters' default, through the model
+ * description); its rule is what the description cannot state. */
 typedef struct {
     unsigned int vr;
-    double start; /* the FishParameters default */
-    rule rule;    /* parameters._RULES for this name */
+    rule rule; /* parameters._RULES for this name */
 } parameter_info;
 
-#define DEGREES (PI / 180.0) /* math.radians(x) is x * (pi / 180) */
-
 static const parameter_info PARAMETERS[PARAMETER_COUNT] = {
-    [FLUID_DENSITY] = {VR_fluid_density, 1000.0, POSITIVE},
-    [HEAD_LENGTH] = {VR_head_length, 0.25, POSITIVE},
-    [HEAD_WIDTH] = {VR_head_width, 0.09, POSITIVE},
-    [HEAD_HEIGHT] = {VR_head_height, 0.12, POSITIVE},
-    [HEAD_MASS] = {VR_head_mass, 1.41, POSITIVE},
-    [HEAD_JOINT_OFFSET] = {VR_head_joint_offset, 0.125, POSITIVE},
-    [HEAD_SURGE_ADDED_MASS_RATIO] = {VR_head_surge_added_mass_ratio, 0.10, NON_NEGATIVE},
-    [HEAD_SWAY_ADDED_MASS_COEFFICIENT] = {VR_head_sway_added_mass_coefficient, 0.75, NON_NEGATIVE},
-    [HEAD_YAW_ADDED_MASS_COEFFICIENT] = {VR_head_yaw_added_mass_coefficient, 0.5, NON_NEGATIVE},
-    [LINK_LENGTH + 0] = {VR_link_1_length, 0.065, POSITIVE},
-    [LINK_LENGTH + 1] = {VR_link_2_length, 0.065, POSITIVE},
-    [LINK_LENGTH + 2] = {VR_link_3_length, 0.060, POSITIVE},
-    [LINK_LENGTH + 3] = {VR_link_4_length, 0.050, POSITIVE},
-    [LINK_HEIGHT + 0] = {VR_link_1_height, 0.100, POSITIVE},
-    [LINK_HEIGHT + 1] = {VR_link_2_height, 0.085, POSITIVE},
-    [LINK_HEIGHT + 2] = {VR_link_3_height, 0.065, POSITIVE},
-    [LINK_HEIGHT + 3] = {VR_link_4_height, 0.045, POSITIVE},
-    [LINK_WIDTH + 0] = {VR_link_1_width, 0.060, POSITIVE},
-    [LINK_WIDTH + 1] = {VR_link_2_width, 0.050, POSITIVE},
-    [LINK_WIDTH + 2] = {VR_link_3_width, 0.040, POSITIVE},
-    [LINK_WIDTH + 3] = {VR_link_4_width, 0.025, POSITIVE},
-    [FIN_SPAN] = {VR_fin_span, 0.15, POSITIVE},
-    [FIN_AREA] = {VR_fin_area, 0.0065, POSITIVE},
-    [FIN_MASS] = {VR_fin_mass, 0.015, POSITIVE},
-    [FIN_ADDED_MASS_COEFFICIENT] = {VR_fin_added_mass_coefficient, 0.8, NON_NEGATIVE},
-    [FIN_LIFT_SLOPE] = {VR_fin_lift_slope, 1.2, NON_NEGATIVE},
-    [FIN_DRAG_MINIMUM] = {VR_fin_drag_minimum, 0.03, NON_NEGATIVE},
-    [FIN_DRAG_CROSSFLOW] = {VR_fin_drag_crossflow, 1.3, NON_NEGATIVE},
-    [DRAG_SURGE_COEFFICIENT] = {VR_drag_surge_coefficient, 0.99, NON_NEGATIVE},
-    [DRAG_NORMAL_COEFFICIENT] = {VR_drag_normal_coefficient, 1.0, NON_NEGATIVE},
-    [DRAG_FRICTION_COEFFICIENT] = {VR_drag_friction_coefficient, 0.01, NON_NEGATIVE},
-    [DRAG_LINEAR_DAMPING] = {VR_drag_linear_damping, 0.02, NON_NEGATIVE},
-    [SERVO_NATURAL_FREQUENCY] = {VR_servo_natural_frequency, 60.0, POSITIVE},
-    [SERVO_RATE_LIMIT] = {VR_servo_rate_limit, 10.5, POSITIVE},
-    [SERVO_ANGLE_LIMIT] = {VR_servo_angle_limit, 60.0 * DEGREES, ANGLE},
-    [SERVO_SUMMED_ANGLE_LIMIT] = {VR_servo_summed_angle_limit, 90.0 * DEGREES, ANGLE},
-    [INITIAL_X] = {VR_initial_x, 0.0, FINITE},
-    [INITIAL_Y] = {VR_initial_y, 0.0, FINITE},
-    [INITIAL_PSI] = {VR_initial_psi, 0.0, FINITE},
-    [INITIAL_SURGE_SPEED] = {VR_initial_surge_speed, 0.0, FINITE},
+    [FLUID_DENSITY] = {VR_fluid_density, POSITIVE},
+    [HEAD_LENGTH] = {VR_head_length, POSITIVE},
+    [HEAD_WIDTH] = {VR_head_width, POSITIVE},
+    [HEAD_HEIGHT] = {VR_head_height, POSITIVE},
+    [HEAD_MASS] = {VR_head_mass, POSITIVE},
+    [HEAD_JOINT_OFFSET] = {VR_head_joint_offset, POSITIVE},
+    [HEAD_SURGE_ADDED_MASS_RATIO] = {VR_head_surge_added_mass_ratio, NON_NEGATIVE},
+    [HEAD_SWAY_ADDED_MASS_COEFFICIENT] = {VR_head_sway_added_mass_coefficient, NON_NEGATIVE},
+    [HEAD_YAW_ADDED_MASS_COEFFICIENT] = {VR_head_yaw_added_mass_coefficient, NON_NEGATIVE},
+    [LINK_LENGTH + 0] = {VR_link_1_length, POSITIVE},
+    [LINK_LENGTH + 1] = {VR_link_2_length, POSITIVE},
+    [LINK_LENGTH + 2] = {VR_link_3_length, POSITIVE},
+    [LINK_LENGTH + 3] = {VR_link_4_length, POSITIVE},
+    [LINK_HEIGHT + 0] = {VR_link_1_height, POSITIVE},
+    [LINK_HEIGHT + 1] = {VR_link_2_height, POSITIVE},
+    [LINK_HEIGHT + 2] = {VR_link_3_height, POSITIVE},
+    [LINK_HEIGHT + 3] = {VR_link_4_height, POSITIVE},
+    [LINK_WIDTH + 0] = {VR_link_1_width, POSITIVE},
+    [LINK_WIDTH + 1] = {VR_link_2_width, POSITIVE},
+    [LINK_WIDTH + 2] = {VR_link_3_width, POSITIVE},
+    [LINK_WIDTH + 3] = {VR_link_4_width, POSITIVE},
+    [FIN_SPAN] = {VR_fin_span, POSITIVE},
+    [FIN_AREA] = {VR_fin_area, POSITIVE},
+    [FIN_MASS] = {VR_fin_mass, POSITIVE},
+    [FIN_ADDED_MASS_COEFFICIENT] = {VR_fin_added_mass_coefficient, NON_NEGATIVE},
+    [FIN_LIFT_SLOPE] = {VR_fin_lift_slope, NON_NEGATIVE},
+    [FIN_DRAG_MINIMUM] = {VR_fin_drag_minimum, NON_NEGATIVE},
+    [FIN_DRAG_CROSSFLOW] = {VR_fin_drag_crossflow, NON_NEGATIVE},
+    [DRAG_SURGE_COEFFICIENT] = {VR_drag_surge_coefficient, NON_NEGATIVE},
+    [DRAG_NORMAL_COEFFICIENT] = {VR_drag_normal_coefficient, NON_NEGATIVE},
+    [DRAG_FRICTION_COEFFICIENT] = {VR_drag_friction_coefficient, NON_NEGATIVE},
+    [DRAG_LINEAR_DAMPING] = {VR_drag_linear_damping, NON_NEGATIVE},
+    [SERVO_NATURAL_FREQUENCY] = {VR_servo_natural_frequency, POSITIVE},
+    [SERVO_RATE_LIMIT] = {VR_servo_rate_limit, POSITIVE},
+    [SERVO_ANGLE_LIMIT] = {VR_servo_angle_limit, ANGLE},
+    [SERVO_SUMMED_ANGLE_LIMIT] = {VR_servo_summed_angle_limit, ANGLE},
+    [INITIAL_X] = {VR_initial_x, FINITE},
+    [INITIAL_Y] = {VR_initial_y, FINITE},
+    [INITIAL_PSI] = {VR_initial_psi, FINITE},
+    [INITIAL_SURGE_SPEED] = {VR_initial_surge_speed, FINITE},
 };
 
 static const unsigned int INPUTS[FISH_JOINTS] = {VR_theta_cmd_1, VR_theta_cmd_2, VR_theta_cmd_3, VR_theta_cmd_4};
@@ -308,10 +307,11 @@ static int restart(model *m) {
     return fish_outputs(m->packed, m->state, m->held, m->output);
 }
 
-/* RoboticFish.__init__: default parameters, zero commands, outputs at the initial state. */
+/* RoboticFish.__init__: parameters and commands at their start values (the variable table's),
+ * outputs at the initial state. */
 void model_defaults(model *m) {
-    for (int i = 0; i < PARAMETER_COUNT; ++i) m->parameter[i] = PARAMETERS[i].start;
-    for (int k = 0; k < FISH_JOINTS; ++k) m->command[k] = 0.0;
+    for (int i = 0; i < PARAMETER_COUNT; ++i) m->parameter[i] = MODEL_VARIABLES[PARAMETERS[i].vr].start;
+    for (int k = 0; k < FISH_JOINTS; ++k) m->command[k] = MODEL_VARIABLES[INPUTS[k]].start;
     m->clamping_logged = 0;
     (void)restart(m); /* the defaults are a valid fish */
 }
@@ -429,9 +429,7 @@ model_status model_check(const model *m, char *why, size_t size) {
         if (reason) {
             char value[40];
             format_real(m->parameter[i], value, sizeof value);
-            for (unsigned int v = 0; v < VARIABLE_COUNT; ++v)
-                if (MODEL_VARIABLES[v].vr == PARAMETERS[i].vr)
-                    snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[v].name, value, reason);
+            snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[PARAMETERS[i].vr].name, value, reason);
             return MODEL_ERROR;
         }
     }

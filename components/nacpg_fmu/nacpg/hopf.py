@@ -16,6 +16,9 @@ from .graph import Graph
 from .limits import check
 from .model import TWO_PI, CoupledOscillators, _per
 
+ALPHA = 30.0
+"""The learning rate alpha of eq. (1) by default [1/s]."""
+
 
 class HopfCPG(CoupledOscillators):
     """Coupled Hopf oscillators of eq. (1) with the NA-CPG's interface (no offset, no asymmetry)."""
@@ -24,7 +27,7 @@ class HopfCPG(CoupledOscillators):
         self,
         graph: Graph,
         *,
-        alpha: float = 30.0,
+        alpha: float = ALPHA,
         dt: float = 0.01,
         omega: float = TWO_PI,
         amplitude: Sequence[float] | float = 1.0,

@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "model.h"
 
@@ -75,32 +76,17 @@ double cpg_max(double a, double b) { return b > a ? b : a; }
 
 double cpg_min(double a, double b) { return b < a ? b : a; }
 
-/* -- ranges -------------------------------------------------------------------------------------- */
-typedef struct {
-    double low, high;
-    int low_open, high_open;
-    const char *unit_suffix; /* Range._unit_suffix */
-} range_info;
-
-static const range_info RANGES[] = {
-    [CPG_RANGE_OMEGA] = {0.0, 50.0, 1, 0, " rad/s"},
-    [CPG_RANGE_AMPLITUDE] = {0.0, CPG_PI, 0, 0, " rad"},
-    [CPG_RANGE_OFFSET] = {-1.0, 1.0, 0, 0, ""},
-    [CPG_RANGE_ASYMMETRY] = {-1.0, 1.0, 1, 1, ""},
-    [CPG_RANGE_PHASE] = {-INFINITY, INFINITY, 0, 0, " rad"},
-    [CPG_RANGE_LAG] = {-2 * CPG_PI, 2 * CPG_PI, 0, 0, " rad"},
-    [CPG_RANGE_POSITIVE] = {0.0, INFINITY, 1, 0, ""},
-    [CPG_RANGE_NON_NEGATIVE] = {0.0, INFINITY, 0, 0, ""},
-};
-
-int cpg_problem(cpg_range range, double value, char *why, size_t size) {
-    const range_info *r = &RANGES[range];
-    if (!isfinite(value)) {
-        snprintf(why, size, "is not finite");
-    } else if (value < r->low || (r->low_open && value == r->low)) {
-        snprintf(why, size, "must be %s %g%s", r->low_open ? ">" : ">=", r->low, r->unit_suffix);
-    } else if (value > r->high || (r->high_open && value == r->high)) {
-        snprintf(why, size, "must be %s %g%s", r->high_open ? "<" : "<=", r->high, r->unit_suffix);
+/* -- open ends ----------------------------------------------------------------------------------- */
+int cpg_problem(unsigned int vr, const cpg_slot *s, double value, char *why, size_t size) {
+    const variable_info *variable = &MODEL_VARIABLES[vr];
+    /* Range._unit_suffix: an input's range has its variable's unit ("1", a ratio's, is none), a
+     * parameter's (POSITIVE) none */
+    const char *unit = s->input == CPG_PARAMETER || strcmp(variable->unit, "1") == 0 ? "" : variable->unit;
+    const char *space = *unit ? " " : "";
+    if (s->ends != CPG_CLOSED && variable->has_min && value == variable->min) {
+        snprintf(why, size, "must be > %g%s%s", variable->min, space, unit);
+    } else if (s->ends == CPG_OPEN && variable->has_max && value == variable->max) {
+        snprintf(why, size, "must be < %g%s%s", variable->max, space, unit);
     } else {
         return 0;
     }
@@ -204,44 +190,41 @@ int cpg_find(const unsigned int *vrs, int count, unsigned int vr) {
     return -1;
 }
 
-static int slot(cpg_slot *s, int index, cpg_input input, int joint, cpg_range range) {
+static int slot(cpg_slot *s, int index, cpg_input input, int joint, cpg_ends ends) {
     s->index = index;
     s->input = input;
     s->joint = joint;
-    s->range = range;
+    s->ends = ends;
     return 1;
 }
 
 int cpg_shared_slot(unsigned int vr, cpg_slot *s) {
     int k;
     if (vr == VR_omega) {
-        return slot(s, CPG_V_OMEGA, CPG_OMEGA, 0, CPG_RANGE_OMEGA);
+        return slot(s, CPG_V_OMEGA, CPG_OMEGA, 0, CPG_OPEN_BELOW);
     }
     if ((k = cpg_find(A_VR, CPG_JOINTS, vr)) >= 0) {
-        return slot(s, CPG_V_A + k, CPG_AMPLITUDE, k, CPG_RANGE_AMPLITUDE);
+        return slot(s, CPG_V_A + k, CPG_AMPLITUDE, k, CPG_CLOSED);
     }
     if ((k = cpg_find(DPHI_VR, CPG_LAGS, vr)) >= 0) {
-        return slot(s, CPG_V_DPHI + k, CPG_LAG, k, CPG_RANGE_LAG);
+        return slot(s, CPG_V_DPHI + k, CPG_LAG, k, CPG_CLOSED);
     }
     if (vr == VR_alpha) {
-        return slot(s, CPG_V_ALPHA, CPG_PARAMETER, 0, CPG_RANGE_POSITIVE);
+        return slot(s, CPG_V_ALPHA, CPG_PARAMETER, 0, CPG_OPEN_BELOW);
     }
     if (vr == VR_h) {
-        return slot(s, CPG_V_H, CPG_PARAMETER, 0, CPG_RANGE_NON_NEGATIVE);
+        return slot(s, CPG_V_H, CPG_PARAMETER, 0, CPG_CLOSED);
     }
     return 0;
 }
 
-void cpg_shared_defaults(double value[]) {
-    value[CPG_V_OMEGA] = 2 * CPG_PI;
-    for (int k = 0; k < CPG_JOINTS; k++) {
-        value[CPG_V_A + k] = 10.0 * (CPG_PI / 180.0); /* math.radians(10.0) */
+void cpg_starts(double value[], int (*find)(unsigned int vr, cpg_slot *slot)) {
+    cpg_slot s;
+    for (unsigned int i = 0; i < VARIABLE_COUNT; i++) {
+        if (find(MODEL_VARIABLES[i].vr, &s)) {
+            value[s.index] = MODEL_VARIABLES[i].start;
+        }
     }
-    for (int k = 0; k < CPG_LAGS; k++) {
-        value[CPG_V_DPHI + k] = 0.0;
-    }
-    value[CPG_V_ALPHA] = 30.0;
-    value[CPG_V_H] = 2.0;
 }
 
 cpg_stored cpg_store(double value[], int (*find)(unsigned int vr, cpg_slot *slot), unsigned int vr, double v,
@@ -253,7 +236,7 @@ cpg_stored cpg_store(double value[], int (*find)(unsigned int vr, cpg_slot *slot
     if (v == value[s->index]) { /* hosts re-send unchanged inputs every step */
         return CPG_UNCHANGED;
     }
-    if (cpg_problem(s->range, v, why, size)) {
+    if (cpg_problem(vr, s, v, why, size)) {
         return CPG_REFUSED;
     }
     value[s->index] = v;
@@ -289,7 +272,7 @@ int cpg_check_values(const double value[], int (*find)(unsigned int vr, cpg_slot
     cpg_slot s;
     for (unsigned int i = 0; i < VARIABLE_COUNT; i++) {
         const variable_info *variable = &MODEL_VARIABLES[i];
-        if (find(variable->vr, &s) && cpg_problem(s.range, value[s.index], reason, sizeof reason)) {
+        if (find(variable->vr, &s) && cpg_problem(variable->vr, &s, value[s.index], reason, sizeof reason)) {
             snprintf(why, size, "%s = %.17g %s", variable->name, value[s.index], reason);
             return 1;
         }

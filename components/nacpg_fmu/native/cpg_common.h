@@ -1,7 +1,9 @@
-/* What NACPG.fmu and HopfCPG.fmu share: CPython 3.11's complex and float arithmetic, the input
- * ranges of nacpg.limits, the graphs of nacpg.graph, the coupled oscillators' common state and
- * the values CpgSlave (cpg_slave.py) stores. Every function mirrors the Python one it names, in
- * the same operation order, so that both models reproduce their Python references bit for bit.
+/* What NACPG.fmu and HopfCPG.fmu share: CPython 3.11's complex and float arithmetic, the open
+ * ends of nacpg.limits' ranges, the graphs of nacpg.graph, the coupled oscillators' common state
+ * and the values CpgSlave (cpg_slave.py) stores. Every function mirrors the Python one it names,
+ * in the same operation order, so that both models reproduce their Python references bit for bit.
+ * The start values and declared ranges are the variable table's (variables.c, generated from the
+ * model description), not copies.
  */
 #ifndef NACPG_COSIM_CPG_COMMON_H
 #define NACPG_COSIM_CPG_COMMON_H
@@ -35,20 +37,14 @@ double cpg_mod(double a, double b); /* a % b (float_rem) */
 double cpg_max(double a, double b); /* max(a, b): b only if b > a */
 double cpg_min(double a, double b); /* min(a, b): b only if b < a */
 
-/* -- nacpg.limits.RANGES, and cpg_slave's POSITIVE and NON_NEGATIVE ------------------------------ */
+/* -- the open ends of nacpg.limits.RANGES and cpg_slave's POSITIVE ------------------------------ */
+/* A model description's min and max are inclusive, and the wrapper checks them (and finiteness)
+ * before a setter runs; what it cannot state is which ends are open. */
 typedef enum {
-    CPG_RANGE_OMEGA,
-    CPG_RANGE_AMPLITUDE,
-    CPG_RANGE_OFFSET,
-    CPG_RANGE_ASYMMETRY,
-    CPG_RANGE_PHASE,
-    CPG_RANGE_LAG,
-    CPG_RANGE_POSITIVE,
-    CPG_RANGE_NON_NEGATIVE
-} cpg_range;
-
-/* Range.problem: 0 for a valid value, else 1 with the reason in `why`. */
-int cpg_problem(cpg_range range, double value, char *why, size_t size);
+    CPG_CLOSED,     /* amplitude, offset, lag; cpg_slave.NON_NEGATIVE */
+    CPG_OPEN_BELOW, /* omega > 0; cpg_slave.POSITIVE */
+    CPG_OPEN        /* asymmetry, in (-1, 1) */
+} cpg_ends;
 
 /* -- nacpg.graph and the graph-derived lists of CoupledOscillators and NACPG --------------------- */
 typedef struct {
@@ -113,8 +109,12 @@ typedef struct {
     int index;       /* in the model's value array */
     cpg_input input; /* which model setter it reaches while running */
     int joint;       /* 0-based joint (or lag) of a per-joint input */
-    cpg_range range;
+    cpg_ends ends;   /* of its declared range */
 } cpg_slot;
+
+/* Range.problem for a value within the declared range of variable vr (stored at `slot`): 0, or 1
+ * with the reason in `why` if it is an open end. */
+int cpg_problem(unsigned int vr, const cpg_slot *slot, double value, char *why, size_t size);
 
 /* The index of vr in vrs[0..count-1], or -1. */
 int cpg_find(const unsigned int *vrs, int count, unsigned int vr);
@@ -122,8 +122,8 @@ int cpg_find(const unsigned int *vrs, int count, unsigned int vr);
 /* omega, A_k, dphi_k, alpha or h: 1 and *slot when vr is one of them. */
 int cpg_shared_slot(unsigned int vr, cpg_slot *slot);
 
-/* Their start values (CpgSlave.add_rhythm_inputs, add_lag_inputs; alpha 30, h 2). */
-void cpg_shared_defaults(double value[]);
+/* Every real input and parameter that `find` stores in value[] at its start value (the table's). */
+void cpg_starts(double value[], int (*find)(unsigned int vr, cpg_slot *slot));
 
 /* CheckedSlave.register_real's setter with CpgSlave's checks: find vr's slot with `find` (0 if
  * vr is not a real input or parameter), check v and store it. What the model does next: nothing

@@ -76,8 +76,9 @@ static void step(model *m) {
 /* -- model.h ------------------------------------------------------------------------------------- */
 size_t model_size(void) { return sizeof(struct model); }
 
+/* hopf_slave.HopfCPG.__init__: every variable at its start value (the variable table's). */
 void model_defaults(model *m) {
-    cpg_shared_defaults(m->value);
+    cpg_starts(m->value, cpg_shared_slot);
     rebuild(m);
 }
 

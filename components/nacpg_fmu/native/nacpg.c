@@ -422,22 +422,6 @@ static void step_paper(model *m) {
 /* -- model.h ------------------------------------------------------------------------------------- */
 size_t model_size(void) { return sizeof(struct model); }
 
-void model_defaults(model *m) {
-    cpg_shared_defaults(m->value);
-    for (int k = 0; k < CPG_JOINTS; k++) {
-        m->value[V_B + k] = 0.0;
-        m->value[V_HA + k] = 0.0;
-    }
-    m->value[V_CF_GAIN] = 1.0; /* NacpgSettings' defaults */
-    m->value[V_AMPLITUDE_RATE] = 0.5;
-    m->value[V_OFFSET_RATE] = 0.2;
-    m->value[V_PHASE_RATE] = 0.2;
-    m->scheme = PRECISE;
-    m->topology = CHAIN;
-    m->start_from_rest = 1;
-    rebuild(m);
-}
-
 static const unsigned int B_VR[CPG_JOINTS] = {VR_b_1, VR_b_2, VR_b_3, VR_b_4};
 static const unsigned int HA_VR[CPG_JOINTS] = {VR_h_a_1, VR_h_a_2, VR_h_a_3, VR_h_a_4};
 static const unsigned int RATE_VR[] = {VR_cf_gain, VR_amplitude_rate, VR_offset_rate, VR_phase_rate};
@@ -451,20 +435,39 @@ static int real_slot(unsigned int vr, cpg_slot *s) {
     if ((k = cpg_find(B_VR, CPG_JOINTS, vr)) >= 0) {
         s->index = V_B + k;
         s->input = CPG_OFFSET;
-        s->range = CPG_RANGE_OFFSET;
+        s->ends = CPG_CLOSED;
     } else if ((k = cpg_find(HA_VR, CPG_JOINTS, vr)) >= 0) {
         s->index = V_HA + k;
         s->input = CPG_ASYMMETRY;
-        s->range = CPG_RANGE_ASYMMETRY;
+        s->ends = CPG_OPEN;
     } else if ((k = cpg_find(RATE_VR, 4, vr)) >= 0) {
         s->index = V_CF_GAIN + k;
         s->input = CPG_PARAMETER;
-        s->range = CPG_RANGE_POSITIVE;
+        s->ends = CPG_OPEN_BELOW;
     } else {
         return 0;
     }
     s->joint = k;
     return 1;
+}
+
+/* The index of `value` in a String parameter's two `choices`, or -1. */
+static int choice(const char *const choices[2], const char *value) {
+    for (int k = 0; k < 2; k++) {
+        if (value != NULL && strcmp(value, choices[k]) == 0) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+/* nacpg_slave.NACPG.__init__: every variable at its start value (the variable table's). */
+void model_defaults(model *m) {
+    cpg_starts(m->value, real_slot);
+    m->scheme = choice(SCHEMES, MODEL_VARIABLES[VR_scheme].start_string);
+    m->topology = choice(TOPOLOGIES, MODEL_VARIABLES[VR_topology].start_string);
+    m->start_from_rest = MODEL_VARIABLES[VR_start_from_rest].start != 0.0;
+    rebuild(m);
 }
 
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size) {
@@ -508,15 +511,14 @@ model_status model_set_string(model *m, unsigned int vr, const char *value, int 
         snprintf(why, size, "is not a String parameter");
         return MODEL_ERROR;
     }
-    for (int k = 0; k < 2; k++) {
-        if (value != NULL && strcmp(value, choices[k]) == 0) {
-            *chosen = k;
-            rebuild(m);
-            return MODEL_OK;
-        }
+    const int k = choice(choices, value);
+    if (k < 0) {
+        snprintf(why, size, "choose one of ('%s', '%s')", choices[0], choices[1]); /* the tuple's repr */
+        return MODEL_ERROR;
     }
-    snprintf(why, size, "choose one of ('%s', '%s')", choices[0], choices[1]); /* the tuple's repr */
-    return MODEL_ERROR;
+    *chosen = k;
+    rebuild(m);
+    return MODEL_OK;
 }
 
 double model_get_real(const model *m, unsigned int vr) {
