@@ -35,7 +35,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from nacpg_cosim.components.build import COMPONENTS, COMPONENTS_DIR, build_component
-from nacpg_cosim.components.native import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
+from nacpg_cosim.components.native_build import find_compiler, fmi_include_dir, platform_folder, shared_library_suffix
 from nacpg_cosim.fish import kernel, model
 from nacpg_cosim.fish.bodies import STATE_SIZE, build_layout, initial_state
 from nacpg_cosim.fish.parameters import FishParameters

@@ -13,7 +13,7 @@ import hashlib
 from pathlib import Path
 
 from nacpg_cosim.components.build import DIGEST_ENTRY, Component, build_component
-from nacpg_cosim.components.native import REALS_ONLY, build_native
+from nacpg_cosim.components.native_build import REALS_ONLY, build_native
 
 EMPTY_MODEL = Path(__file__).resolve().parent / "empty_model.c"
 

@@ -3,7 +3,7 @@
 - **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``): the component's C model behind
   the FMI 2.0 wrapper of ``components/fmu_native``, compiled here for every platform whose compiler
   is installed (x86_64 Linux, x86_64 Windows, aarch64 Linux), with its sources inside
-  (:mod:`nacpg_cosim.components.native`). No Python in the FMU or needed by the host: the FMUs to drop
+  (:mod:`nacpg_cosim.components.native_build`). No Python in the FMU or needed by the host: the FMUs to drop
   into other tools, and the default of every scenario.
 - **native FMI 3.0** (``fmi3/NACPG.fmu``, ...): the same C model and the same core behind the
   FMI 3.0 co-simulation wrapper, with the same variables (and value references) and the same
@@ -48,7 +48,7 @@ from typing import IO
 
 import platformdirs
 
-from nacpg_cosim.components import native
+from nacpg_cosim.components import native_build
 
 logger = logging.getLogger(__name__)
 
@@ -109,7 +109,7 @@ def _cpg(name: str, script: str, model: str, *shared: Path) -> Component:
 _FISH = COMPONENTS_DIR / "fish_fmu"
 _NATIVE = (
     _cpg("NACPG", "nacpg_slave.py", "nacpg.c"),
-    _cpg("HopfCPG", "hopf_slave.py", "hopf.c", native.REALS_ONLY),
+    _cpg("HopfCPG", "hopf_slave.py", "hopf.c", native_build.REALS_ONLY),
     Component(
         "RoboticFish",
         _FISH / "fish_slave.py",
@@ -117,7 +117,7 @@ _NATIVE = (
         handles_state=True,
         prepare=("-m", "fish.kernel", "fish"),
         native_sources=(_FISH / "native" / "fish.c", _FISH / "fish" / "kernel.c", _FISH / "fish" / "kernel.h",
-                        native.REALS_ONLY),
+                        native_build.REALS_ONLY),
     ),
 )
 COMPONENTS: dict[str, Component] = {
@@ -140,9 +140,9 @@ def source_digest(component: Component) -> str:
                 digest.update(str(path.relative_to(root.parent)).encode())
                 digest.update(path.read_bytes())
     if component.native_sources:
-        flags = (flag for platform in native.PLATFORMS.values() for flag in (platform.name, *platform.link_flags))
-        digest.update(" ".join((f"FMI {component.fmi_version}", *native.CFLAGS, *flags)).encode())
-        for path in (*native.wrapper_sources(component.fmi_version), *component.native_sources):
+        flags = (flag for platform in native_build.PLATFORMS.values() for flag in (platform.name, *platform.link_flags))
+        digest.update(" ".join((f"FMI {component.fmi_version}", *native_build.CFLAGS, *flags)).encode())
+        for path in (*native_build.wrapper_sources(component.fmi_version), *component.native_sources):
             digest.update(path.name.encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()
@@ -192,7 +192,7 @@ class BuiltinLocator:
             raise LookupError(f"built-in component {spec} is {state} ({path}); run `orchestrate build`")
         logger.info("%s is %s: building it into %s", spec, state, self.fmu_dir)
         try:
-            build_all(Path(self.fmu_dir), [spec], (native.host_platform(),))  # what runs here, soonest
+            build_all(Path(self.fmu_dir), [spec], (native_build.host_platform(),))  # what runs here, soonest
         except (RuntimeError, OSError) as error:
             raise LookupError(f"built-in component {spec} is {state} ({path}) and building it "
                               f"failed: {str(error).strip().splitlines()[-1]}") from error
@@ -210,8 +210,8 @@ def is_current(component: Component, fmu: Path, platforms: tuple[str, ...] | Non
         return False
     if not component.native_sources:
         return True
-    built = native.binary_platforms(fmu, component.fmi_version)
-    return built == set(platforms) if platforms else native.host_platform() in built
+    built = native_build.binary_platforms(fmu, component.fmi_version)
+    return built == set(platforms) if platforms else native_build.host_platform() in built
 
 
 class UnsafeLockFile(OSError):
@@ -279,7 +279,7 @@ def build_component(component: Component, out_dir: Path, platforms: tuple[str, .
 
 def _platforms(platforms: tuple[str, ...] | None) -> tuple[str, ...]:
     """The platforms asked for, by default every platform whose compiler is installed."""
-    return tuple(platforms) if platforms else tuple(native.available_platforms()[0])
+    return tuple(platforms) if platforms else tuple(native_build.available_platforms()[0])
 
 
 def _build_unless_built_meanwhile(component: Component, out_dir: Path, before: tuple[int, int] | None,
@@ -300,7 +300,7 @@ def _build_locked(component: Component, out_dir: Path, platforms: tuple[str, ...
         if not is_current(twin, python_fmu):
             _build_locked(twin, out_dir, platforms)
         fmu = out_dir / f"{component.key}.fmu"
-        native.build_native(python_fmu, component.native_sources, source_digest(component), fmu, DIGEST_ENTRY,
+        native_build.build_native(python_fmu, component.native_sources, source_digest(component), fmu, DIGEST_ENTRY,
                             component.fmi_version, platforms)
         logger.info("built %s", fmu)
         return fmu
@@ -357,15 +357,15 @@ def _run_checked(command: list[str], component: Component, stage: str, cwd: str,
 def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None,
               platforms: tuple[str, ...] | None = None) -> list[Path]:
     """Build the named components (all by default) and return the FMU paths; the native ones with
-    a binary for each of ``platforms`` (names of :func:`native.known_platforms`; by default every
+    a binary for each of ``platforms`` (names of :func:`native_build.known_platforms`; by default every
     platform whose compiler is installed)."""
     selected = names or list(COMPONENTS)
     unknown = [name for name in selected if name not in COMPONENTS]
     if unknown:
         raise KeyError(f"unknown component(s) {unknown}; known: {sorted(COMPONENTS)}")
-    unknown = [name for name in platforms or () if name not in native.known_platforms()]
+    unknown = [name for name in platforms or () if name not in native_build.known_platforms()]
     if unknown:
-        raise KeyError(f"unknown platform(s) {unknown}; known: {list(native.known_platforms())}")
+        raise KeyError(f"unknown platform(s) {unknown}; known: {list(native_build.known_platforms())}")
     chosen = _platforms(platforms)
     # python twins first: a native build then finds its twin current instead of building it again
     ordered = sorted(selected, key=lambda name: not name.startswith("python/"))

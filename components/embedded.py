@@ -5,7 +5,7 @@ files, behind ``fmu_native/model.h``) without FMI, stepped from a 10 ms SysTick 
 its own startup code, vector table and linker script for QEMU's ``mps2-an386`` board and
 semihosting for output and exit. :func:`build_firmware` compiles it with ``arm-none-eabi-gcc``:
 the model's ``variables.h`` and ``variables.c`` come from NACPG's model description as in the FMU build
-(:func:`~nacpg_cosim.components.native.variable_sources`), and the settings to apply (a
+(:func:`~nacpg_cosim.components.native_build.variable_sources`), and the settings to apply (a
 :class:`Schedule`, SI units) become ``schedule.h``. :func:`run_firmware` runs it under
 ``qemu-system-arm`` and reads theta_1..theta_4 of every tick back bit for bit.
 

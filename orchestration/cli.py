@@ -22,7 +22,7 @@ import warnings
 from importlib import metadata
 from pathlib import Path
 
-from nacpg_cosim.components import native
+from nacpg_cosim.components import native_build as native
 from nacpg_cosim.components.build import COMPONENTS, DEFAULT_OUT, EXPORT_DIR, BuiltinLocator, build_all
 from nacpg_cosim.orchestration import examples, summaries
 from nacpg_cosim.orchestration.config import Setting, load_scenario, parse_assignment, span_problem

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
-from nacpg_cosim.components import native
+from nacpg_cosim.components import native_build
 from nacpg_cosim.components.build import COMPONENTS, Component, build_component
 
 FIXTURES = Path(__file__).parent / "fixtures"
@@ -131,7 +131,7 @@ def native_counter(folder: Path, once_per_process: bool) -> Path:
     """OrchCounter built natively into ``folder`` (its C model counts steps in a global variable),
     declaring canBeInstantiatedOnlyOncePerProcess as ``once_per_process`` says."""
     component = Component("OrchCounter", FIXTURES / "orch_counter.py",
-                          native_sources=(FIXTURES / "orch_counter.c", native.REALS_ONLY))
+                          native_sources=(FIXTURES / "orch_counter.c", native_build.REALS_ONLY))
     fmu = build_component(component, folder)
     flag = "true" if once_per_process else "false"
     edit_description(fmu, lambda root: root.find("CoSimulation").set("canBeInstantiatedOnlyOncePerProcess", flag))
@@ -180,9 +180,14 @@ the modelDescription.xml."""
 
 def build_c_fixture(name: str) -> Path:
     """The C fixture FMU ``name``, compiled as the project's native FMUs are
-    (:func:`nacpg_cosim.components.native.compile_binary`, FMI 3.0), into a cache folder keyed by
+    (:func:`nacpg_cosim.components.native_build.compile_binary`, FMI 3.0), into a cache folder keyed by
     its sources; skips the test if there is no C compiler."""
-    from nacpg_cosim.components.native import NativeBuildError, compile_binary, platform_folder, shared_library_suffix
+    from nacpg_cosim.components.native_build import (
+        NativeBuildError,
+        compile_binary,
+        platform_folder,
+        shared_library_suffix,
+    )
 
     folder = FIXTURES / C_FIXTURES[name]
     digest = hashlib.sha256()

@@ -28,7 +28,7 @@ from fmpy import read_model_description
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from nacpg_cosim.components import native
+from nacpg_cosim.components import native_build
 from nacpg_cosim.components.build import COMPONENTS, build_all, is_current
 from nacpg_cosim.orchestration import cli
 from nacpg_cosim.orchestration.config import load_scenario
@@ -70,42 +70,43 @@ def binary_format(data: bytes) -> str:
 
 
 def test_every_native_fmu_lists_exactly_the_platforms_built_in_their_formats(fmu_dir):
-    built, _ = native.available_platforms()
+    built, _ = native_build.available_platforms()
     for key in NATIVE_KEYS:
         component = COMPONENTS[key]
         with zipfile.ZipFile(fmu_dir / f"{key}.fmu") as archive:
             binaries = sorted(name for name in archive.namelist() if name.startswith("binaries/"))
-            expected = sorted(f"binaries/{native.PLATFORMS[name].folder(component.fmi_version)}/"
-                              f"{component.name}{native.PLATFORMS[name].suffix}" for name in built)
+            expected = sorted(f"binaries/{native_build.PLATFORMS[name].folder(component.fmi_version)}/"
+                              f"{component.name}{native_build.PLATFORMS[name].suffix}" for name in built)
             assert binaries == expected, key
             for name in built:
-                platform = native.PLATFORMS[name]
+                platform = native_build.PLATFORMS[name]
                 entry = f"binaries/{platform.folder(component.fmi_version)}/{component.name}{platform.suffix}"
                 assert binary_format(archive.read(entry)) == name, (key, entry)
 
 
 def test_the_folders_follow_the_standard_and_fmpy():
     """FMI 2.0 names no ARM platform: aarch64 takes FMI 3.0's tuple there too (Reference FMUs, fmpy)."""
-    assert [native.PLATFORMS[name].folder("2.0") for name in native.PLATFORMS] == ["linux64", "win64", "aarch64-linux"]
-    assert [native.PLATFORMS[name].folder("3.0") for name in native.PLATFORMS] == list(native.PLATFORMS)
+    platforms = native_build.PLATFORMS
+    assert [platforms[name].folder("2.0") for name in platforms] == ["linux64", "win64", "aarch64-linux"]
+    assert [platforms[name].folder("3.0") for name in platforms] == list(platforms)
 
 
 def test_a_machine_of_no_listed_platform_builds_its_own_binary(monkeypatch):
     """macOS, say: its cc builds the one binary, in fmpy's folders, beside no cross-compiled one."""
-    monkeypatch.setattr(native, "host_platform", lambda: "aarch64-darwin")
-    assert (native.platform_folder("2.0"), native.platform_folder("3.0")) == ("darwin64", "aarch64-darwin")
-    assert native.shared_library_suffix() == ".dylib"
-    assert list(native.known_platforms()) == [*native.PLATFORMS, "aarch64-darwin"]
-    assert native.known_platforms()["x86_64-linux"].compiler() == shutil.which("x86_64-linux-gnu-gcc")
+    monkeypatch.setattr(native_build, "host_platform", lambda: "aarch64-darwin")
+    assert (native_build.platform_folder("2.0"), native_build.platform_folder("3.0")) == ("darwin64", "aarch64-darwin")
+    assert native_build.shared_library_suffix() == ".dylib"
+    assert list(native_build.known_platforms()) == [*native_build.PLATFORMS, "aarch64-darwin"]
+    assert native_build.known_platforms()["x86_64-linux"].compiler() == shutil.which("x86_64-linux-gnu-gcc")
 
 
 def test_the_windows_dlls_export_fmi_and_import_only_the_system(fmu_dir, tmp_path):
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
-    if objdump is None or "x86_64-windows" not in native.available_platforms()[0]:
+    if objdump is None or "x86_64-windows" not in native_build.available_platforms()[0]:
         pytest.skip("no mingw-w64 toolchain")
     for key in ("NACPG", "fmi3/NACPG", "RoboticFish", "fmi3/RoboticFish"):
         prefix = "fmi2" if COMPONENTS[key].fmi_version == "2.0" else "fmi3"
-        folder = native.PLATFORMS["x86_64-windows"].folder(COMPONENTS[key].fmi_version)
+        folder = native_build.PLATFORMS["x86_64-windows"].folder(COMPONENTS[key].fmi_version)
         name = COMPONENTS[key].name
         with zipfile.ZipFile(fmu_dir / f"{key}.fmu") as archive:
             dll = tmp_path / f"{name}.dll"
@@ -122,8 +123,8 @@ def test_the_windows_dlls_export_fmi_and_import_only_the_system(fmu_dir, tmp_pat
 
 def without_compiler(monkeypatch, name: str) -> None:
     """Make ``name``'s cross-compiler a program this machine lacks."""
-    missing = dataclasses.replace(native.PLATFORMS[name], cross_compiler="no-such-cross-gcc")
-    monkeypatch.setitem(native.PLATFORMS, name, missing)
+    missing = dataclasses.replace(native_build.PLATFORMS[name], cross_compiler="no-such-cross-gcc")
+    monkeypatch.setitem(native_build.PLATFORMS, name, missing)
 
 
 def test_build_skips_platforms_without_a_compiler_and_says_why(fmu_dir, tmp_path, monkeypatch, capsys):
@@ -132,8 +133,8 @@ def test_build_skips_platforms_without_a_compiler_and_says_why(fmu_dir, tmp_path
     assert cli.main(["build", "--out", str(tmp_path), "NACPG"]) == 0
     err = capsys.readouterr().err
     assert "orchestrate build: skipping platform aarch64-linux: compiler not found (no-such-cross-gcc)" in err
-    assert native.binary_platforms(tmp_path / "NACPG.fmu", "2.0") == set(native.available_platforms()[0])
-    assert "aarch64-linux" not in native.binary_platforms(tmp_path / "NACPG.fmu", "2.0")
+    assert native_build.binary_platforms(tmp_path / "NACPG.fmu", "2.0") == set(native_build.available_platforms()[0])
+    assert "aarch64-linux" not in native_build.binary_platforms(tmp_path / "NACPG.fmu", "2.0")
 
 
 def test_build_refuses_platforms_it_cannot_build_naming_every_problem(tmp_path, monkeypatch, capsys):
@@ -147,11 +148,12 @@ def test_build_refuses_platforms_it_cannot_build_naming_every_problem(tmp_path, 
     assert not any(tmp_path.iterdir())
 
 
-@given(st.lists(st.sampled_from([*native.PLATFORMS, "x86_64-darwin", "win64", "", " ", "arm"]), min_size=1, max_size=5))
+@given(st.lists(st.sampled_from([*native_build.PLATFORMS, "x86_64-darwin", "win64", "", " ", "arm"]), min_size=1,
+                max_size=5))
 @settings(max_examples=60)
 def test_platforms_with_an_unknown_name_are_refused_naming_each(names):
     """Any --platforms text that names an unknown platform (or none) builds nothing and says which."""
-    unknown = [name.strip() for name in names if name.strip() and name.strip() not in native.PLATFORMS]
+    unknown = [name.strip() for name in names if name.strip() and name.strip() not in native_build.PLATFORMS]
     assume(unknown or not any(name.strip() for name in names))
     with tempfile.TemporaryDirectory() as out, contextlib.redirect_stderr(io.StringIO()) as err:
         assert cli.main(["build", "--out", out, "--platforms", ",".join(names)]) == 2
@@ -164,19 +166,19 @@ def test_platforms_with_an_unknown_name_are_refused_naming_each(names):
 
 
 def test_platforms_builds_those_only_and_the_cache_never_serves_fewer(fmu_dir, tmp_path, capsys):
-    host = native.host_platform()
+    host = native_build.host_platform()
     shutil.copytree(fmu_dir / "python", tmp_path / "python")
     assert cli.main(["build", "--out", str(tmp_path), "--platforms", host, "fmi3/HopfCPG"]) == 0
     assert capsys.readouterr().err == ""  # nothing skipped: the platforms were named
     fmu, component = tmp_path / "fmi3" / "HopfCPG.fmu", COMPONENTS["fmi3/HopfCPG"]
-    assert native.binary_platforms(fmu, "3.0") == {host}
+    assert native_build.binary_platforms(fmu, "3.0") == {host}
     assert is_current(component, fmu)  # enough to run here
-    others = tuple(name for name in native.available_platforms()[0] if name != host)
+    others = tuple(name for name in native_build.available_platforms()[0] if name != host)
     if not others:
         pytest.skip("no cross-compiler installed")
     assert not is_current(component, fmu, (host, *others))
     build_all(tmp_path, ["fmi3/HopfCPG"], (host, *others))
-    assert native.binary_platforms(fmu, "3.0") == {host, *others}
+    assert native_build.binary_platforms(fmu, "3.0") == {host, *others}
     assert not is_current(component, fmu, (host,))  # an FMU holds exactly the platforms asked for
 
 
@@ -184,7 +186,7 @@ def test_platforms_builds_those_only_and_the_cache_never_serves_fewer(fmu_dir, t
 
 def require(platform: str) -> None:
     """Skip unless this machine can compile for ``platform`` and run its programs."""
-    if platform not in native.available_platforms()[0]:
+    if platform not in native_build.available_platforms()[0]:
         pytest.skip(f"no compiler for {platform}")
     runner = RUNNERS[platform]
     if runner and shutil.which(runner[0]) is None:
@@ -226,11 +228,11 @@ def run_on(platform: str, program: Path, arguments: list[str], wine_prefix: Path
 def compile_program(platform: str, source: Path, folder: Path) -> Path:
     """``source`` compiled for ``platform`` into ``folder``, with the project's flags."""
     folder.mkdir(parents=True, exist_ok=True)
-    chosen = native.PLATFORMS[platform]
+    chosen = native_build.PLATFORMS[platform]
     program = folder / (source.stem + (".exe" if chosen.suffix == ".dll" else ""))
     libraries = ["-lm"] if chosen.suffix == ".dll" else ["-lm", "-ldl"]
-    subprocess.run([chosen.compiler(), *native.PORTABLE_FLAGS, "-Wall", "-Wextra", "-Werror",
-                    *(flag for flag in chosen.link_flags if flag != "-fPIC"), f"-I{native.fmi_include_dir()}",
+    subprocess.run([chosen.compiler(), *native_build.PORTABLE_FLAGS, "-Wall", "-Wextra", "-Werror",
+                    *(flag for flag in chosen.link_flags if flag != "-fPIC"), f"-I{native_build.fmi_include_dir()}",
                     "-o", str(program), str(source), *libraries], check=True)
     return program
 
@@ -279,7 +281,7 @@ def platform_runs(fmu_dir, tmp_path_factory, wine_prefix):
     def run(platform: str, fmi_version: str) -> np.ndarray:
         if (platform, fmi_version) not in runs:
             require(platform)
-            chosen = native.PLATFORMS[platform]
+            chosen = native_build.PLATFORMS[platform]
             folder = tmp_path_factory.mktemp(f"{platform}-fmi{fmi_version[0]}")
             for name in ("NACPG", "RoboticFish"):
                 with zipfile.ZipFile(fmu_dir / f"{fmu_key(name, fmi_version)}.fmu") as archive:

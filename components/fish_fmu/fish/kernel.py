@@ -36,8 +36,8 @@ SOURCE = Path(__file__).with_name("kernel.c")
 HEADER = SOURCE.with_name("kernel.h")
 PORTABLE_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off")
 """The project's one set of C code-generation flags, for the kernel and for every native FMU of
-every platform (``nacpg_cosim.components.native`` takes them from here, since this package also
-travels alone inside the pythonfmu FMU): no -ffast-math, no fused multiply-add, no -march, so
+every platform (``nacpg_cosim.components.native_build`` takes them from here, since this package
+also travels alone inside the pythonfmu FMU): no -ffast-math, no fused multiply-add, no -march, so
 each platform computes the same IEEE operations and the binary runs on any machine of its kind."""
 FLAGS = (*PORTABLE_FLAGS, "-fPIC", "-shared")
 """The kernel's: the portable flags, as a shared library for ctypes."""
