@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from cpg_slave import JOINTS, CpgSlave
 from nacpg.graph import Graph, chain, fully_connected, phases_from_lags
+from nacpg.model import INTEGRATION_SCHEMES, NacpgSettings
 from nacpg.model import NACPG as NacpgModel
-from nacpg.model import SCHEMES, NacpgSettings
 
 TOPOLOGIES = {"chain": chain, "fully_connected": fully_connected}
 
@@ -37,7 +37,7 @@ class NACPG(CpgSlave):
         self.add_parameter("amplitude_rate", defaults.amplitude_rate, "peak A' of a transition per omega A")
         self.add_parameter("offset_rate", defaults.offset_rate, "peak b' of a transition per omega")
         self.add_parameter("phase_rate", defaults.phase_rate, "peak set-phase speed per omega")
-        self.add_string_parameter("scheme", defaults.scheme, SCHEMES, '"precise" or "paper"')
+        self.add_string_parameter("scheme", defaults.scheme, INTEGRATION_SCHEMES, '"precise" or "paper"')
         self.add_boolean_parameter("start_from_rest", True,
                                    "precise scheme: the amplitudes rise from 0, so every theta starts at 0 "
                                    "(the paper scheme starts on its cycle)")

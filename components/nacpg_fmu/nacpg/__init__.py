@@ -7,8 +7,8 @@ from .graph import Graph, chain, from_matrix, fully_connected, phases_from_lags
 from .hopf import HopfCPG
 from .limits import AMPLITUDE_MAX, OMEGA_MAX, RANGES
 from .model import (
+    INTEGRATION_SCHEMES,
     NACPG,
-    SCHEMES,
     NacpgSettings,
     PaperNACPG,
     PreciseNACPG,
@@ -18,8 +18,8 @@ from .model import (
 )
 
 __all__ = [
-    "AMPLITUDE_MAX", "Graph", "HopfCPG", "NACPG", "NacpgSettings", "OMEGA_MAX", "PaperNACPG", "PreciseNACPG",
-    "RANGES", "SCHEMES",
+    "AMPLITUDE_MAX", "Graph", "HopfCPG", "INTEGRATION_SCHEMES", "NACPG", "NacpgSettings", "OMEGA_MAX", "PaperNACPG",
+    "PreciseNACPG", "RANGES",
     "angle_from_phase", "chain", "constraint", "from_matrix", "fully_connected", "phase_from_angle",
     "phases_from_lags",
 ]

@@ -102,8 +102,8 @@ class NacpgSettings:
     """Precise scheme: peak speed of a set-phase transition, per unit of omega."""
 
     def __post_init__(self) -> None:
-        if self.scheme not in SCHEME_TYPES:
-            raise ValueError(f"scheme = {self.scheme!r} is not one of {SCHEMES}")
+        if self.scheme not in INTEGRATION_SCHEME_TYPES:
+            raise ValueError(f"scheme = {self.scheme!r} is not one of {INTEGRATION_SCHEMES}")
         for name in ("alpha", "dt", "cf_gain", "amplitude_rate", "offset_rate", "phase_rate"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -188,7 +188,7 @@ class NACPG(CoupledOscillators):
 
     def __new__(cls, graph: Graph | None = None, settings: NacpgSettings | None = None, **inputs):
         if cls is NACPG:
-            cls = SCHEME_TYPES[(settings or NacpgSettings()).scheme]
+            cls = INTEGRATION_SCHEME_TYPES[(settings or NacpgSettings()).scheme]
         return super().__new__(cls)
 
     def __init__(
@@ -569,9 +569,9 @@ class PaperNACPG(NACPG):
 
 
 
-SCHEME_TYPES: dict[str, type[NACPG]] = {cls.scheme: cls for cls in (PreciseNACPG, PaperNACPG)}
+INTEGRATION_SCHEME_TYPES: dict[str, type[NACPG]] = {cls.scheme: cls for cls in (PreciseNACPG, PaperNACPG)}
 """The NA-CPG class of each integration scheme, by name."""
-SCHEMES = tuple(SCHEME_TYPES)
+INTEGRATION_SCHEMES = tuple(INTEGRATION_SCHEME_TYPES)
 """The scheme names, the default first."""
 
 

@@ -8,9 +8,9 @@
 #include "cpg_common.h"
 #include "model.h"
 
-enum { PRECISE, PAPER };        /* nacpg.model.SCHEMES */
+enum { PRECISE, PAPER };        /* nacpg.model.INTEGRATION_SCHEMES */
 enum { CHAIN, FULLY_CONNECTED }; /* nacpg_slave.TOPOLOGIES */
-static const char *const SCHEMES[] = {"precise", "paper"};
+static const char *const INTEGRATION_SCHEMES[] = {"precise", "paper"};
 static const char *const TOPOLOGIES[] = {"chain", "fully_connected"};
 
 #define MIN_DURATION 0.05 /* shaping.MIN_DURATION */
@@ -464,7 +464,7 @@ static int choice(const char *const choices[2], const char *value) {
 /* nacpg_slave.NACPG.__init__: every variable at its start value (the variable table's). */
 void model_defaults(model *m) {
     cpg_starts(m->value, real_slot);
-    m->scheme = choice(SCHEMES, MODEL_VARIABLES[VR_scheme].start_string);
+    m->scheme = choice(INTEGRATION_SCHEMES, MODEL_VARIABLES[VR_scheme].start_string);
     m->topology = choice(TOPOLOGIES, MODEL_VARIABLES[VR_topology].start_string);
     m->start_from_rest = MODEL_VARIABLES[VR_start_from_rest].start != 0.0;
     rebuild(m);
@@ -505,7 +505,7 @@ model_status model_set_boolean(model *m, unsigned int vr, int value, int running
 model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why,
                               size_t size) {
     (void)running; /* fixed: the wrapper refuses it while running */
-    const char *const *choices = vr == VR_scheme ? SCHEMES : TOPOLOGIES;
+    const char *const *choices = vr == VR_scheme ? INTEGRATION_SCHEMES : TOPOLOGIES;
     int *chosen = vr == VR_scheme ? &m->scheme : &m->topology;
     if (vr != VR_scheme && vr != VR_topology) {
         snprintf(why, size, "is not a String parameter");
@@ -534,7 +534,7 @@ int model_get_boolean(const model *m, unsigned int vr) { return vr == VR_start_f
 
 const char *model_get_string(const model *m, unsigned int vr) {
     if (vr == VR_scheme) {
-        return SCHEMES[m->scheme];
+        return INTEGRATION_SCHEMES[m->scheme];
     }
     return vr == VR_topology ? TOPOLOGIES[m->topology] : "";
 }
