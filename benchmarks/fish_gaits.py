@@ -8,7 +8,7 @@ whole periods from 5 to 10 s. With the venv active (``. .venv/bin/activate``):
 from __future__ import annotations
 
 from nacpg_cosim.fish.parameters import FishParameters
-from nacpg_cosim.fish.simulation import degrees, simulate, sinusoidal_gait, summarize
+from nacpg_cosim.fish.simulation import radians_from_degrees, simulate, sinusoidal_gait, summarize
 
 GAITS = (  # amplitudes [deg], phase lags [deg], the model page's speed and swing [m/s]
     ((10, 15, 20, 25), (30, 15, 15), 0.300, 0.127),
@@ -21,7 +21,7 @@ def main() -> None:
     params = FishParameters()
 
     def summary(amplitudes, lags, frequency, head_point="centre_of_mass"):
-        gait = sinusoidal_gait(degrees(amplitudes), degrees(lags), frequency)
+        gait = sinusoidal_gait(radians_from_degrees(amplitudes), radians_from_degrees(lags), frequency)
         return summarize(simulate(gait, 10.0, params), params, frequency, head_point=head_point)
 
     print("| A [deg] | dphi [deg] | speed [m/s] (page) | BL/s | swing [m/s] (page) | yaw p-p [deg] "

@@ -20,7 +20,7 @@ from nacpg_cosim.fish.parameters import FishParameters
 from nacpg_cosim.fish.simulation import (
     PAPER_INITIAL_AMPLITUDES,
     PAPER_INITIAL_PHASE_LAGS,
-    degrees,
+    radians_from_degrees,
     simulate,
     sinusoidal_gait,
     summarize,
@@ -40,7 +40,7 @@ def paper_gait(frequency=1.0):
 
 @cache
 def swim(amplitudes_deg=(10, 15, 20, 25), lags_deg=(30, 15, 15), frequency=1.0, duration=10.0):
-    gait = sinusoidal_gait(degrees(amplitudes_deg), degrees(lags_deg), frequency)
+    gait = sinusoidal_gait(radians_from_degrees(amplitudes_deg), radians_from_degrees(lags_deg), frequency)
     return simulate(gait, duration, DEFAULT)
 
 
@@ -78,7 +78,7 @@ def test_symmetric_gait_has_no_mean_yaw_drift_over_20_s():
     assert np.ptp(psi[500:]) > 0.3
     # A tail bent by 5 degrees on joint 4 does turn the fish: the check can see a drift.
     bent = simulate(sinusoidal_gait(PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, 1.0,
-                                    offsets=degrees([0, 0, 0, 5])), 20.0, DEFAULT)
+                                    offsets=radians_from_degrees([0, 0, 0, 5])), 20.0, DEFAULT)
     bent_means = bent["psi"][500:2000].reshape(15, 100).mean(axis=1)
     assert abs(bent_means[-1] - bent_means[0]) > 0.5
 

@@ -79,14 +79,14 @@ def sinusoidal_gait(amplitudes: Sequence[float], phase_lags: Sequence[float], fr
     return command
 
 
-def degrees(values: Sequence[float]) -> list[float]:
+def radians_from_degrees(values: Sequence[float]) -> list[float]:
     """Degrees to radians, for gaits written as in the paper."""
     return [math.radians(v) for v in values]
 
 
-PAPER_INITIAL_AMPLITUDES = tuple(degrees([10, 15, 20, 25]))
+PAPER_INITIAL_AMPLITUDES = tuple(radians_from_degrees([10, 15, 20, 25]))
 """The paper's initial gait: joint amplitudes [rad]."""
-PAPER_INITIAL_PHASE_LAGS = tuple(degrees([30, 15, 15]))
+PAPER_INITIAL_PHASE_LAGS = tuple(radians_from_degrees([30, 15, 15]))
 """The paper's initial gait: phase lags between neighbouring joints [rad]."""
 
 
