@@ -4,7 +4,8 @@
  *
  * p is the packed parameter array of fish.bodies.Layout.packed(); state and deriv hold
  * FISH_STATE_SIZE values, cmd FISH_JOINTS, extra FISH_EXTRA_SIZE, out FISH_OUTPUT_SIZE. Each
- * returns 0, or nonzero for a layout with too many strip points or a singular mass matrix.
+ * returns 0, or nonzero for a layout with too many strip points or strips not listed body by body
+ * (as fish.bodies.build_layout lists them), or a singular mass matrix.
  */
 #ifndef NACPG_COSIM_FISH_KERNEL_H
 #define NACPG_COSIM_FISH_KERNEL_H

@@ -1,4 +1,5 @@
-/* RoboticFish without Python: the model behind fmu_native/model.h, for the generic FMI 2.0 wrapper.
+/* RoboticFish without Python: the model behind fmu_native/model.h, under the FMI 2.0 and FMI 3.0
+ * wrappers (fmu_core.c).
  *
  * It reproduces components/fish_fmu/fish_slave.py (the pythonfmu slave) bit for bit: the same
  * parameters, validation rules and messages (fish/parameters.py), the same packed layout

@@ -342,7 +342,7 @@ static int any_moving(const model *m) {
     return 0;
 }
 
-/* NACPG._step_precise */
+/* PreciseNACPG._step */
 static void step_precise(model *m) {
     if (any_moving(m)) {
         advance_transitions(m);
@@ -391,7 +391,7 @@ static void step_precise(model *m) {
     }
 }
 
-/* NACPG._step_paper */
+/* PaperNACPG._step */
 static void step_paper(model *m) {
     const double dt = MODEL_BASE_STEP, alpha = m->value[CPG_V_ALPHA];
     cpg_complex u[CPG_JOINTS], rotated[CPG_JOINTS];
