@@ -36,7 +36,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from nacpg_cosim.components import build, native
+from nacpg_cosim.components import build, native_build
 
 FIRMWARE_DIR = build.COMPONENTS_DIR / "nacpg_fmu" / "embedded"
 MODEL_DIR = build.COMPONENTS_DIR / "nacpg_fmu" / "native"
@@ -44,13 +44,13 @@ MODEL_SOURCES = (MODEL_DIR / "nacpg.c", MODEL_DIR / "cpg_common.c")
 """NACPG.fmu's C model: the files the FMU compiles, not copies."""
 FIRMWARE_SOURCES = tuple(FIRMWARE_DIR / name for name in ("firmware.c", "startup.c", "semihosting.c", "format.c"))
 LINKER_SCRIPT = FIRMWARE_DIR / "mps2_an386.ld"
-INCLUDE_DIRS = (FIRMWARE_DIR, MODEL_DIR, native.NATIVE_DIR)
+INCLUDE_DIRS = (FIRMWARE_DIR, MODEL_DIR, native_build.NATIVE_DIR)
 COMPILER = "arm-none-eabi-gcc"
 QEMU = "qemu-system-arm"
 TARGET_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16")
 """The Cortex-M4F (STM32F4-class): Thumb-2, the single-precision FPU, floats passed in its registers."""
 _HOST_ONLY = {"-fPIC", "-shared", "-fvisibility=hidden"}
-CFLAGS = (*TARGET_FLAGS, *(flag for flag in native.CFLAGS if flag not in _HOST_ONLY),
+CFLAGS = (*TARGET_FLAGS, *(flag for flag in native_build.CFLAGS if flag not in _HOST_ONLY),
           "-ffunction-sections", "-fdata-sections", "-fstack-usage", "-fcallgraph-info=su")
 """The native FMUs' flags where they apply (no fused multiply-add, no fast-math), for the target."""
 LDFLAGS = ("-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections", f"-T{LINKER_SCRIPT}")
@@ -198,7 +198,7 @@ def schedule_header(description: ElementTree.Element, schedule: Schedule, model_
                     reload: int = SYSTICK_RELOAD) -> str:
     """``schedule.h``: the schedule as the firmware's data, its events in tick order."""
     def row(tick: int, name: str, value: float) -> str:
-        return f"    {{{tick}u, VR_{native.c_name(name)}, {_c_double(value)}}}, /* {name} = {value!r} */"
+        return f"    {{{tick}u, VR_{native_build.c_name(name)}, {_c_double(value)}}}, /* {name} = {value!r} */"
 
     events = sorted(schedule.events, key=lambda event: event.tick)
     end = "    {END_OF_SETTINGS, 0u, 0.0},"
@@ -301,7 +301,7 @@ def build_firmware(schedule: Schedule, out_dir: Path, description: ElementTree.E
     out.mkdir(parents=True, exist_ok=True)
     generated = out / "generated"
     generated.mkdir(exist_ok=True)
-    for name, text in native.variable_sources(description, description.get("guid")).items():
+    for name, text in native_build.variable_sources(description, description.get("guid")).items():
         (generated / name).write_text(text)  # the table holds the start values and ranges the model reads
     includes = [f"-I{folder}" for folder in (generated, *INCLUDE_DIRS)]
     with tempfile.TemporaryDirectory(prefix="probe-", dir=out) as probe:
