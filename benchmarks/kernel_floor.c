@@ -25,8 +25,8 @@
 #define WARM_UP 200
 #define MAX_PACKED 512
 
-static void logger(fmi2ComponentEnvironment environment, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
+static void logger(fmi2ComponentEnvironment environment, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
     (void)environment, (void)category;
     if (status != fmi2OK) fprintf(stderr, "%s: %s\n", name, message); /* the format is the escaped text */
 }

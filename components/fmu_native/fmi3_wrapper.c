@@ -79,8 +79,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
                                          const fmi3ValueReference requiredIntermediateVariables[],
                                          size_t nRequiredIntermediateVariables,
-                                         fmi3InstanceEnvironment instanceEnvironment,
-                                         fmi3LogMessageCallback logMessage,
+                                         fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate) {
     const host_callbacks host = {instanceEnvironment, logMessage};
     const char *function = "fmi3InstantiateCoSimulation";
@@ -146,11 +145,11 @@ fmi3Status fmi3Reset(fmi3Instance instance) { return (fmi3Status)fmu_reset(insta
 /* -- values: Float64, Boolean and String ---------------------------------------------------------- */
 
 /* A getter or setter whose values the core handles as they are: nValues checked here. */
-#define SCALARS(Name, Values, core)                                                                            \
-    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference valueReferences[],                  \
-                          size_t nValueReferences, Values values[], size_t nValues) {                         \
-        if (!scalars(instance, "fmi3" #Name, nValueReferences, nValues)) return fmi3Error;                    \
-        return (fmi3Status)core(instance, "fmi3" #Name, valueReferences, nValueReferences, values);           \
+#define SCALARS(Name, Values, core)                                                                                   \
+    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                          Values values[], size_t nValues) {                                                          \
+        if (!scalars(instance, "fmi3" #Name, nValueReferences, nValues)) return fmi3Error;                            \
+        return (fmi3Status)core(instance, "fmi3" #Name, valueReferences, nValueReferences, values);                   \
     }
 
 SCALARS(GetFloat64, fmi3Float64, fmu_get_float64)
@@ -158,8 +157,8 @@ SCALARS(GetString, fmi3String, fmu_get_string)
 SCALARS(SetFloat64, const fmi3Float64, fmu_set_float64)
 SCALARS(SetString, const fmi3String, fmu_set_string)
 
-fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                          size_t nValueReferences, fmi3Boolean values[], size_t nValues) {
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Boolean values[], size_t nValues) {
     fmu_instance *self = instance;
     const char *function = "fmi3GetBoolean";
     if (!scalars(self, function, nValueReferences, nValues) ||
@@ -169,8 +168,8 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
     return fmi3OK;
 }
 
-fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                          size_t nValueReferences, const fmi3Boolean values[], size_t nValues) {
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Boolean values[], size_t nValues) {
     const char *function = "fmi3SetBoolean";
     if (!scalars(instance, function, nValueReferences, nValues)) return fmi3Error;
     return (fmi3Status)fmu_set_boolean(instance, function, valueReferences, nValueReferences, values, flag_at);
@@ -179,13 +178,13 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
 /* -- values of the types without variables ---------------------------------------------------------- */
 
 /* The getter and setter of `Type` (variable_type `type`) with FMI 3.0's signatures. */
-#define NO_VARIABLES_OF(Type, type)                                                                             \
-    fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],                \
-                             size_t nValueReferences, fmi3##Type values[], size_t nValues) {                   \
+#define NO_VARIABLES_OF(Type, type)                                                                               \
+    fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],                   \
+                             size_t nValueReferences, fmi3##Type values[], size_t nValues) {                      \
         return no_variables(instance, "fmi3Get" #Type, type, valueReferences, nValueReferences, values, nValues); \
-    }                                                                                                           \
-    fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],                \
-                             size_t nValueReferences, const fmi3##Type values[], size_t nValues) {             \
+    }                                                                                                             \
+    fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],                   \
+                             size_t nValueReferences, const fmi3##Type values[], size_t nValues) {                \
         return no_variables(instance, "fmi3Set" #Type, type, valueReferences, nValueReferences, values, nValues); \
     }
 
@@ -230,16 +229,15 @@ FMU_STATE_FUNCTIONS(fmi3Status, fmi3Instance, fmi3FMUState, fmi3Byte, fmi3GetFMU
 
 /* -- stepping ------------------------------------------------------------------------------------------ */
 
-fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
-                      fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn,
-                      fmi3Float64 *lastSuccessfulTime) {
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
+                      fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
+                      fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     fmu_instance *self = instance;
     const char *function = "fmi3DoStep";
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!fmu_checked_call(self, function, eventHandlingNeeded, 1) ||
-        !fmu_checked_call(self, function, terminateSimulation, 1) || !fmu_checked_call(self, function, earlyReturn, 1) ||
-        !fmu_checked_call(self, function, lastSuccessfulTime, 1))
+        !fmu_checked_call(self, function, terminateSimulation, 1) ||
+        !fmu_checked_call(self, function, earlyReturn, 1) || !fmu_checked_call(self, function, lastSuccessfulTime, 1))
         return fmi3Error;
     const fmu_status status = fmu_do_step(self, function, currentCommunicationPoint, communicationStepSize);
     *eventHandlingNeeded = false; /* no event mode */
@@ -304,13 +302,13 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 }
 
 /* The directional and the adjoint derivatives share one signature. */
-#define NO_DERIVATIVES(Name, capability)                                                                       \
-    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,       \
-                          const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],        \
-                          size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {                     \
-        (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed;                \
-        (void)sensitivity, (void)nSensitivity;                                                                \
-        return unsupported(instance, "fmi3" #Name, capability);                                               \
+#define NO_DERIVATIVES(Name, capability)                                                                             \
+    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,              \
+                          const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, \
+                          fmi3Float64 sensitivity[], size_t nSensitivity) {                                          \
+        (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed;                       \
+        (void)sensitivity, (void)nSensitivity;                                                                       \
+        return unsupported(instance, "fmi3" #Name, capability);                                                      \
     }
 
 NO_DERIVATIVES(GetDirectionalDerivative, "no providesDirectionalDerivatives")
@@ -324,17 +322,17 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
 }
 
 /* The clock functions with one or two array parameters after the value references. */
-#define NO_CLOCKS_1(Name, First)                                                                               \
-    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference valueReferences[],                  \
-                          size_t nValueReferences, First first[]) {                                           \
-        (void)valueReferences, (void)nValueReferences, (void)first;                                           \
-        return unsupported(instance, "fmi3" #Name, NO_CLOCKS);                                                \
+#define NO_CLOCKS_1(Name, First)                                                                                      \
+    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                          First first[]) {                                                                            \
+        (void)valueReferences, (void)nValueReferences, (void)first;                                                   \
+        return unsupported(instance, "fmi3" #Name, NO_CLOCKS);                                                        \
     }
-#define NO_CLOCKS_2(Name, First, Second)                                                                       \
-    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference valueReferences[],                  \
-                          size_t nValueReferences, First first[], Second second[]) {                          \
-        (void)valueReferences, (void)nValueReferences, (void)first, (void)second;                             \
-        return unsupported(instance, "fmi3" #Name, NO_CLOCKS);                                                \
+#define NO_CLOCKS_2(Name, First, Second)                                                                              \
+    fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                          First first[], Second second[]) {                                                           \
+        (void)valueReferences, (void)nValueReferences, (void)first, (void)second;                                     \
+        return unsupported(instance, "fmi3" #Name, NO_CLOCKS);                                                        \
     }
 
 NO_CLOCKS_2(GetIntervalDecimal, fmi3Float64, fmi3IntervalQualifier)
@@ -376,10 +374,10 @@ fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
 }
 
 /* The Model Exchange functions that take an array of `Element` (states, derivatives, indicators). */
-#define NO_MODEL_EXCHANGE_ARRAY(Name, Element)                                                                  \
-    fmi3Status fmi3##Name(fmi3Instance instance, Element values[], size_t nValues) {                          \
-        (void)values, (void)nValues;                                                                          \
-        return unsupported(instance, "fmi3" #Name, CO_SIMULATION_ONLY);                                       \
+#define NO_MODEL_EXCHANGE_ARRAY(Name, Element)                                       \
+    fmi3Status fmi3##Name(fmi3Instance instance, Element values[], size_t nValues) { \
+        (void)values, (void)nValues;                                                 \
+        return unsupported(instance, "fmi3" #Name, CO_SIMULATION_ONLY);              \
     }
 
 NO_MODEL_EXCHANGE_ARRAY(SetContinuousStates, const fmi3Float64)

@@ -10,10 +10,10 @@
 #include <string.h>
 
 static const char *const TYPE_NAMES[TYPE_COUNT] = {
-    [TYPE_FLOAT64] = "Float64", [TYPE_FLOAT32] = "Float32", [TYPE_INT8] = "Int8", [TYPE_UINT8] = "UInt8",
-    [TYPE_INT16] = "Int16", [TYPE_UINT16] = "UInt16", [TYPE_INT32] = "Int32", [TYPE_UINT32] = "UInt32",
-    [TYPE_INT64] = "Int64", [TYPE_UINT64] = "UInt64", [TYPE_BOOLEAN] = "Boolean", [TYPE_STRING] = "String",
-    [TYPE_BINARY] = "Binary", [TYPE_CLOCK] = "Clock"};
+    [TYPE_FLOAT64] = "Float64", [TYPE_FLOAT32] = "Float32", [TYPE_INT8] = "Int8",       [TYPE_UINT8] = "UInt8",
+    [TYPE_INT16] = "Int16",     [TYPE_UINT16] = "UInt16",   [TYPE_INT32] = "Int32",     [TYPE_UINT32] = "UInt32",
+    [TYPE_INT64] = "Int64",     [TYPE_UINT64] = "UInt64",   [TYPE_BOOLEAN] = "Boolean", [TYPE_STRING] = "String",
+    [TYPE_BINARY] = "Binary",   [TYPE_CLOCK] = "Clock"};
 static const char *const LOG_CATEGORIES[] = {"logAll", "logStatusWarning", "logStatusDiscard", "logStatusError",
                                              "logStatusFatal"};
 /* The model description's log categories; a message goes under that of its status (FMU_OK's
@@ -277,8 +277,7 @@ static int settable(const fmu_instance *self, const char *function, const variab
         variable->causality == CAUSALITY_LOCAL || variable->causality == CAUSALITY_INDEPENDENT ||
         variable->variability == VARIABILITY_CONSTANT)
         why = "it is not an input or a parameter";
-    else if (self->phase == PHASE_TERMINATED)
-        why = "the instance is terminated";
+    else if (self->phase == PHASE_TERMINATED) why = "the instance is terminated";
     else if (self->phase == PHASE_STEP_COMPLETE && variable->causality == CAUSALITY_PARAMETER &&
              variable->variability != VARIABILITY_TUNABLE)
         why = "it is fixed after initialization";
@@ -326,8 +325,7 @@ typedef fmu_status (*value_setter)(fmu_instance *self, const char *function, uns
 /* Set every value, or none: a refused value puts back what the earlier ones of the call changed. */
 static fmu_status set_all(fmu_instance *self, const char *function, const unsigned int vr[], size_t nvr,
                           const void *values, value_setter set, int (*flag_at)(const void *values, size_t i)) {
-    if (!fmu_checked_call(self, function, vr, nvr) || !fmu_checked_call(self, function, values, nvr))
-        return FMU_ERROR;
+    if (!fmu_checked_call(self, function, vr, nvr) || !fmu_checked_call(self, function, values, nvr)) return FMU_ERROR;
     if (nvr > 1) memcpy(self->backup, self->model, model_size());
     for (size_t i = 0; i < nvr; ++i) {
         if (set(self, function, vr[i], values, i, flag_at) == FMU_OK) continue;
@@ -371,8 +369,8 @@ static fmu_status set_real(fmu_instance *self, const char *function, unsigned in
     return refused_value(self, function, variable, shown, why);
 }
 
-static fmu_status set_boolean(fmu_instance *self, const char *function, unsigned int vr, const void *values,
-                              size_t i, int (*flag_at)(const void *values, size_t i)) {
+static fmu_status set_boolean(fmu_instance *self, const char *function, unsigned int vr, const void *values, size_t i,
+                              int (*flag_at)(const void *values, size_t i)) {
     const variable_info *variable = typed_variable(self, function, vr, TYPE_BOOLEAN);
     char why[MESSAGE_SIZE];
     why[0] = '\0';
@@ -384,8 +382,8 @@ static fmu_status set_boolean(fmu_instance *self, const char *function, unsigned
     return refused_value(self, function, variable, flag ? "true" : "false", why);
 }
 
-static fmu_status set_string(fmu_instance *self, const char *function, unsigned int vr, const void *values,
-                             size_t i, int (*flag_at)(const void *values, size_t i)) {
+static fmu_status set_string(fmu_instance *self, const char *function, unsigned int vr, const void *values, size_t i,
+                             int (*flag_at)(const void *values, size_t i)) {
     const variable_info *variable = typed_variable(self, function, vr, TYPE_STRING);
     const char *text = ((const char *const *)values)[i];
     char why[MESSAGE_SIZE], shown[MESSAGE_SIZE / 2];
@@ -482,10 +480,14 @@ fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, d
         format_real(point, at, sizeof at);
         format_real(self->time, time, sizeof time);
         if (!positive)
-            return fmu_refuse(self, function, "communication step %s s at t = %s s is not a positive, finite "
-                              "duration; the step is refused", step, at);
-        return fmu_refuse(self, function, "currentCommunicationPoint = %s s, but the instance is at t = %s s; the "
-                          "step is refused", at, time);
+            return fmu_refuse(self, function,
+                              "communication step %s s at t = %s s is not a positive, finite "
+                              "duration; the step is refused",
+                              step, at);
+        return fmu_refuse(self, function,
+                          "currentCommunicationPoint = %s s, but the instance is at t = %s s; the "
+                          "step is refused",
+                          at, time);
     }
     const long long count = base_steps_in(size), before = self->steps;
     const double due = ticks_due(self, size);
@@ -493,15 +495,16 @@ fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, d
     if (!whole && due > INT_MAX) {
         char step[40];
         format_real(size, step, sizeof step);
-        return fmu_refuse(self, function, "communication step %s s holds more than %d base steps and is not a whole "
-                          "multiple of the %g s base step; the step is refused", step, INT_MAX, MODEL_BASE_STEP);
+        return fmu_refuse(self, function,
+                          "communication step %s s holds more than %d base steps and is not a whole "
+                          "multiple of the %g s base step; the step is refused",
+                          step, INT_MAX, MODEL_BASE_STEP);
     }
     const fmu_status status = whole ? whole_steps(self, count) : partial_step(self, (int)due, size);
     const double end = self->time + size, tick = tick_time(self, self->steps);
     if (status == FMU_OK) /* on its tick, as a whole multiple lands, unless the step ends between ticks */
         self->time = fabs(end - tick) <= SNAP_TOLERANCE(tick) ? tick : end;
-    else if (self->steps != before) /* a long step refused midway keeps the chunks it ran */
-        self->time = tick;
+    else if (self->steps != before) /* a long step refused midway keeps the chunks it ran */ self->time = tick;
     return status;
 }
 
@@ -609,8 +612,7 @@ fmu_status fmu_free_state(fmu_instance *self, const char *function, void **state
     return FMU_OK;
 }
 
-fmu_status fmu_serialized_state_size(const fmu_instance *self, const char *function, const void *state,
-                                     size_t *size) {
+fmu_status fmu_serialized_state_size(const fmu_instance *self, const char *function, const void *state, size_t *size) {
     if (!fmu_checked_call(self, function, state, 1) || !fmu_checked_call(self, function, size, 1)) return FMU_ERROR;
     *size = state_size();
     return FMU_OK;

@@ -128,8 +128,7 @@ fmu_status fmu_do_step(fmu_instance *self, const char *function, double point, d
 fmu_status fmu_get_state(fmu_instance *self, const char *function, void **state);
 fmu_status fmu_set_state(fmu_instance *self, const char *function, const void *state);
 fmu_status fmu_free_state(fmu_instance *self, const char *function, void **state);
-fmu_status fmu_serialized_state_size(const fmu_instance *self, const char *function, const void *state,
-                                     size_t *size);
+fmu_status fmu_serialized_state_size(const fmu_instance *self, const char *function, const void *state, size_t *size);
 fmu_status fmu_serialize_state(const fmu_instance *self, const char *function, const void *state, void *bytes,
                                size_t size);
 fmu_status fmu_deserialize_state(fmu_instance *self, const char *function, const void *bytes, size_t size,
@@ -137,18 +136,18 @@ fmu_status fmu_deserialize_state(fmu_instance *self, const char *function, const
 
 /* A wrapper's six FMU-state functions, with its version's types and function names: each hands
  * its call to the core under its own name. */
-#define FMU_STATE_FUNCTIONS(Status, Instance, State, Byte, Get, Set, Free, Size, Serialize, Deserialize)          \
-    Status Get(Instance instance, State *state) { return (Status)fmu_get_state(instance, #Get, state); }         \
-    Status Set(Instance instance, State state) { return (Status)fmu_set_state(instance, #Set, state); }          \
-    Status Free(Instance instance, State *state) { return (Status)fmu_free_state(instance, #Free, state); }      \
-    Status Size(Instance instance, State state, size_t *size) {                                                   \
-        return (Status)fmu_serialized_state_size(instance, #Size, state, size);                                   \
-    }                                                                                                             \
-    Status Serialize(Instance instance, State state, Byte bytes[], size_t size) {                                 \
-        return (Status)fmu_serialize_state(instance, #Serialize, state, bytes, size);                             \
-    }                                                                                                             \
-    Status Deserialize(Instance instance, const Byte bytes[], size_t size, State *state) {                        \
-        return (Status)fmu_deserialize_state(instance, #Deserialize, bytes, size, state);                         \
+#define FMU_STATE_FUNCTIONS(Status, Instance, State, Byte, Get, Set, Free, Size, Serialize, Deserialize)    \
+    Status Get(Instance instance, State *state) { return (Status)fmu_get_state(instance, #Get, state); }    \
+    Status Set(Instance instance, State state) { return (Status)fmu_set_state(instance, #Set, state); }     \
+    Status Free(Instance instance, State *state) { return (Status)fmu_free_state(instance, #Free, state); } \
+    Status Size(Instance instance, State state, size_t *size) {                                             \
+        return (Status)fmu_serialized_state_size(instance, #Size, state, size);                             \
+    }                                                                                                       \
+    Status Serialize(Instance instance, State state, Byte bytes[], size_t size) {                           \
+        return (Status)fmu_serialize_state(instance, #Serialize, state, bytes, size);                       \
+    }                                                                                                       \
+    Status Deserialize(Instance instance, const Byte bytes[], size_t size, State *state) {                  \
+        return (Status)fmu_deserialize_state(instance, #Deserialize, bytes, size, state);                   \
     }
 
 #endif

@@ -46,8 +46,7 @@ void model_defaults(model *m);
  * unchanged. */
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size);
 model_status model_set_boolean(model *m, unsigned int vr, int value, int running, char *why, size_t size);
-model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why,
-                              size_t size);
+model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why, size_t size);
 
 /* Read one variable. Strings point to storage that lives as long as the model or longer. */
 double model_get_real(const model *m, unsigned int vr);

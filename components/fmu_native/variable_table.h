@@ -9,13 +9,38 @@
 
 /* FMI 3.0's variable types; FMI 2.0's Real is TYPE_FLOAT64 and its Integer TYPE_INT32, so one
  * table (the same value references) serves both wrappers. */
-typedef enum { TYPE_FLOAT64, TYPE_FLOAT32, TYPE_INT8, TYPE_UINT8, TYPE_INT16, TYPE_UINT16, TYPE_INT32,
-               TYPE_UINT32, TYPE_INT64, TYPE_UINT64, TYPE_BOOLEAN, TYPE_STRING, TYPE_BINARY, TYPE_CLOCK,
-               TYPE_COUNT } variable_type;
-typedef enum { CAUSALITY_PARAMETER, CAUSALITY_CALCULATED_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT,
-               CAUSALITY_LOCAL, CAUSALITY_INDEPENDENT } variable_causality;
-typedef enum { VARIABILITY_CONSTANT, VARIABILITY_FIXED, VARIABILITY_TUNABLE, VARIABILITY_DISCRETE,
-               VARIABILITY_CONTINUOUS } variable_variability;
+typedef enum {
+    TYPE_FLOAT64,
+    TYPE_FLOAT32,
+    TYPE_INT8,
+    TYPE_UINT8,
+    TYPE_INT16,
+    TYPE_UINT16,
+    TYPE_INT32,
+    TYPE_UINT32,
+    TYPE_INT64,
+    TYPE_UINT64,
+    TYPE_BOOLEAN,
+    TYPE_STRING,
+    TYPE_BINARY,
+    TYPE_CLOCK,
+    TYPE_COUNT
+} variable_type;
+typedef enum {
+    CAUSALITY_PARAMETER,
+    CAUSALITY_CALCULATED_PARAMETER,
+    CAUSALITY_INPUT,
+    CAUSALITY_OUTPUT,
+    CAUSALITY_LOCAL,
+    CAUSALITY_INDEPENDENT
+} variable_causality;
+typedef enum {
+    VARIABILITY_CONSTANT,
+    VARIABILITY_FIXED,
+    VARIABILITY_TUNABLE,
+    VARIABILITY_DISCRETE,
+    VARIABILITY_CONTINUOUS
+} variable_variability;
 
 typedef struct {
     unsigned int vr;

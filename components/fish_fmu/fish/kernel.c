@@ -28,15 +28,27 @@
 #define MAX_POINTS FISH_MAX_POINTS
 
 enum { JOINT_DISTANCE, CENTROID_OFFSET, MASS, INERTIA, M11, M22, M66, BODY_STRIDE };
-enum { SURGE_DRAG, FIN_PRESSURE, FIN_LIFT_SLOPE, FIN_DRAG_MINIMUM, FIN_DRAG_CROSSFLOW,
-       FIN_FORCE_OFFSET, FIN_FLOW_OFFSET, SERVO_NATURAL_FREQUENCY, SERVO_RATE_LIMIT, SCALARS };
+enum {
+    SURGE_DRAG,
+    FIN_PRESSURE,
+    FIN_LIFT_SLOPE,
+    FIN_DRAG_MINIMUM,
+    FIN_DRAG_CROSSFLOW,
+    FIN_FORCE_OFFSET,
+    FIN_FLOW_OFFSET,
+    SERVO_NATURAL_FREQUENCY,
+    SERVO_RATE_LIMIT,
+    SCALARS
+};
 enum { STRIP_BODY, STRIP_OFFSET, STRIP_NORMAL, STRIP_FRICTION, STRIP_DAMPING, STRIP_STRIDE };
 
 #define BODY(p, b, field) ((p)[1 + BODY_STRIDE * (b) + (field)])
 #define SCALAR(p, field) ((p)[1 + BODY_STRIDE * BODIES + (field)])
 #define STRIP(p, i, field) ((p)[1 + BODY_STRIDE * BODIES + SCALARS + STRIP_STRIDE * (i) + (field)])
 
-typedef struct { double x, y; } vec;
+typedef struct {
+    double x, y;
+} vec;
 
 static vec add(vec a, vec b) { return (vec){a.x + b.x, a.y + b.y}; }
 static vec scale(double k, vec a) { return (vec){k * a.x, k * a.y}; }
@@ -50,7 +62,9 @@ typedef struct {
     double munk, rotary, omega, alpha_bias;
 } body_state;
 
-typedef struct { vec at, velocity, force; } point_force;
+typedef struct {
+    vec at, velocity, force;
+} point_force;
 
 /* d(acceleration of a point at arm r from the head)/d(q_ddot) applied to q_ddot. */
 static vec jacobian_times(vec arm, const double *qdd) {
@@ -76,8 +90,7 @@ static vec fin_force(const double *p, vec flow, vec e, vec n) {
     double along = -dot(flow, e), across = dot(flow, n);
     /* C_L |U|^2 = 2 C_Lmax across along; lift is along -perp(U_hat). */
     double lift = SCALAR(p, FIN_LIFT_SLOPE) * 2.0 * across * along / speed;
-    double drag = SCALAR(p, FIN_DRAG_MINIMUM) * speed
-                + SCALAR(p, FIN_DRAG_CROSSFLOW) * across * across / speed;
+    double drag = SCALAR(p, FIN_DRAG_MINIMUM) * speed + SCALAR(p, FIN_DRAG_CROSSFLOW) * across * across / speed;
     vec force = add(scale(lift, (vec){flow.y, -flow.x}), scale(drag, flow));
     return scale(SCALAR(p, FIN_PRESSURE), force);
 }
@@ -202,16 +215,21 @@ static void head_equation(const body_chain *chain, vec head, symmetric3 *a, doub
         const body_state *body = &chain->bodies[b];
         vec r = add(body->centroid, scale(-1.0, head));
         vec mj2 = matrix_times(body, perp(r)); /* M times the psi column of J */
-        a->a00 += body->mxx; a->a01 += body->mxy; a->a11 += body->myy;
-        a->a02 += mj2.x; a->a12 += mj2.y;
+        a->a00 += body->mxx;
+        a->a01 += body->mxy;
+        a->a11 += body->myy;
+        a->a02 += mj2.x;
+        a->a12 += mj2.y;
         a->a22 += dot(perp(r), mj2) + body->rotary;
         vec load = add(body->gamma, scale(-1.0, matrix_times(body, body->bias)));
-        f[0] += load.x; f[1] += load.y;
+        f[0] += load.x;
+        f[1] += load.y;
         f[2] += dot(perp(r), load) - body->rotary * body->alpha_bias - body->munk;
     }
     for (int i = 0; i < chain->count; ++i) {
         const point_force *point = &chain->points[i];
-        f[0] += point->force.x; f[1] += point->force.y;
+        f[0] += point->force.x;
+        f[1] += point->force.y;
         f[2] += cross(add(point->at, scale(-1.0, head)), point->force);
     }
 }
@@ -272,7 +290,8 @@ static double kinetic_energy(const body_chain *chain, double momentum[3]) {
         const body_state *body = &chain->bodies[b];
         vec impulse = matrix_times(body, body->velocity);
         kinetic += 0.5 * dot(body->velocity, impulse) + 0.5 * body->rotary * body->omega * body->omega;
-        momentum[0] += impulse.x; momentum[1] += impulse.y;
+        momentum[0] += impulse.x;
+        momentum[1] += impulse.y;
         momentum[2] += cross(body->centroid, impulse) + body->rotary * body->omega;
     }
     return kinetic;
@@ -293,8 +312,12 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
     head_equation(&chain, head, &a, f);
     if (solve_head(&a, f, qdd) != 0) return -1;
 
-    deriv[0] = s[3]; deriv[1] = s[4]; deriv[2] = s[5];
-    deriv[3] = qdd[0]; deriv[4] = qdd[1]; deriv[5] = qdd[2];
+    deriv[0] = s[3];
+    deriv[1] = s[4];
+    deriv[2] = s[5];
+    deriv[3] = qdd[0];
+    deriv[4] = qdd[1];
+    deriv[5] = qdd[2];
     for (int k = 0; k < JOINTS; ++k) {
         deriv[6 + k] = s[6 + JOINTS + k];
         deriv[6 + JOINTS + k] = thdd[k];
@@ -304,7 +327,8 @@ static int dynamics(const double *p, const double *s, const double *cmd, double 
     deriv[7 + 2 * JOINTS] = dissipation(&chain);
     if (!extra) return 0;
     for (int k = 0; k < JOINTS; ++k) extra[k] = torques[k];
-    extra[4] = power; extra[5] = deriv[7 + 2 * JOINTS];
+    extra[4] = power;
+    extra[5] = deriv[7 + 2 * JOINTS];
     extra[6] = kinetic_energy(&chain, &extra[7]);
     return 0;
 }
@@ -331,8 +355,11 @@ int fish_outputs(const double *p, const double *state, const double *cmd, double
         out[8 + k] = state[6 + k];
         out[8 + JOINTS + k] = extra[k];
     }
-    out[16] = extra[4]; out[17] = extra[5]; out[18] = extra[6];
-    out[19] = state[6 + 2 * JOINTS]; out[20] = state[7 + 2 * JOINTS];
+    out[16] = extra[4];
+    out[17] = extra[5];
+    out[18] = extra[6];
+    out[19] = state[6 + 2 * JOINTS];
+    out[20] = state[7 + 2 * JOINTS];
     return status;
 }
 
@@ -346,14 +373,12 @@ static int rk4_step(const double *p, double *state, const double *cmd, double h)
     status |= dynamics(p, trial, cmd, k3, NULL);
     for (int i = 0; i < STATE_SIZE; ++i) trial[i] = state[i] + h * k3[i];
     status |= dynamics(p, trial, cmd, k4, NULL);
-    for (int i = 0; i < STATE_SIZE; ++i)
-        state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    for (int i = 0; i < STATE_SIZE; ++i) state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     return status;
 }
 
 /* steps x substeps classical RK4 steps of size h with cmd held, then the outputs at the end. */
-int fish_advance(const double *p, double *state, const double *cmd, double h, int steps,
-                 int substeps, double *out) {
+int fish_advance(const double *p, double *state, const double *cmd, double h, int steps, int substeps, double *out) {
     int status = 0;
     for (int n = 0; n < steps * substeps; ++n) status |= rk4_step(p, state, cmd, h);
     return status | fish_outputs(p, state, cmd, out);
@@ -362,8 +387,7 @@ int fish_advance(const double *p, double *state, const double *cmd, double h, in
 /* `duration` seconds with cmd held, as fish.model.integrate: whole RK4 sub-steps of h first, then
  * the rest in one shortened sub-step (a duration under h is a single step of it); a ratio within
  * FISH_WHOLE_TOLERANCE of a whole number of sub-steps is that number. Then the outputs at the end. */
-int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h,
-                   double *out) {
+int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h, double *out) {
     const double whole = floor(duration / h + FISH_WHOLE_TOLERANCE), rest = duration - whole * h;
     int status = 0;
     for (double n = 0.0; n < whole; n += 1.0) status |= rk4_step(p, state, cmd, h);

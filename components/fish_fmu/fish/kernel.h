@@ -21,9 +21,7 @@
 int fish_rhs(const double *p, const double *state, const double *cmd, double *deriv);
 int fish_evaluate(const double *p, const double *state, const double *cmd, double *deriv, double *extra);
 int fish_outputs(const double *p, const double *state, const double *cmd, double *out);
-int fish_advance(const double *p, double *state, const double *cmd, double h, int steps, int substeps,
-                 double *out);
-int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h,
-                   double *out);
+int fish_advance(const double *p, double *state, const double *cmd, double h, int steps, int substeps, double *out);
+int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h, double *out);
 
 #endif

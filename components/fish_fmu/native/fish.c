@@ -33,14 +33,37 @@ const double MODEL_BASE_STEP = 0.01;
 
 /* Indices into struct model's parameter array, in FishParameters' field order. */
 enum {
-    FLUID_DENSITY, HEAD_LENGTH, HEAD_WIDTH, HEAD_HEIGHT, HEAD_MASS, HEAD_JOINT_OFFSET,
-    HEAD_SURGE_ADDED_MASS_RATIO, HEAD_SWAY_ADDED_MASS_COEFFICIENT, HEAD_YAW_ADDED_MASS_COEFFICIENT,
-    LINK_LENGTH, LINK_HEIGHT = LINK_LENGTH + FISH_JOINTS, LINK_WIDTH = LINK_HEIGHT + FISH_JOINTS,
-    FIN_SPAN = LINK_WIDTH + FISH_JOINTS, FIN_AREA, FIN_MASS, FIN_ADDED_MASS_COEFFICIENT, FIN_LIFT_SLOPE,
-    FIN_DRAG_MINIMUM, FIN_DRAG_CROSSFLOW,
-    DRAG_SURGE_COEFFICIENT, DRAG_NORMAL_COEFFICIENT, DRAG_FRICTION_COEFFICIENT, DRAG_LINEAR_DAMPING,
-    SERVO_NATURAL_FREQUENCY, SERVO_RATE_LIMIT, SERVO_ANGLE_LIMIT, SERVO_SUMMED_ANGLE_LIMIT,
-    INITIAL_X, INITIAL_Y, INITIAL_PSI, INITIAL_SURGE_SPEED,
+    FLUID_DENSITY,
+    HEAD_LENGTH,
+    HEAD_WIDTH,
+    HEAD_HEIGHT,
+    HEAD_MASS,
+    HEAD_JOINT_OFFSET,
+    HEAD_SURGE_ADDED_MASS_RATIO,
+    HEAD_SWAY_ADDED_MASS_COEFFICIENT,
+    HEAD_YAW_ADDED_MASS_COEFFICIENT,
+    LINK_LENGTH,
+    LINK_HEIGHT = LINK_LENGTH + FISH_JOINTS,
+    LINK_WIDTH = LINK_HEIGHT + FISH_JOINTS,
+    FIN_SPAN = LINK_WIDTH + FISH_JOINTS,
+    FIN_AREA,
+    FIN_MASS,
+    FIN_ADDED_MASS_COEFFICIENT,
+    FIN_LIFT_SLOPE,
+    FIN_DRAG_MINIMUM,
+    FIN_DRAG_CROSSFLOW,
+    DRAG_SURGE_COEFFICIENT,
+    DRAG_NORMAL_COEFFICIENT,
+    DRAG_FRICTION_COEFFICIENT,
+    DRAG_LINEAR_DAMPING,
+    SERVO_NATURAL_FREQUENCY,
+    SERVO_RATE_LIMIT,
+    SERVO_ANGLE_LIMIT,
+    SERVO_SUMMED_ANGLE_LIMIT,
+    INITIAL_X,
+    INITIAL_Y,
+    INITIAL_PSI,
+    INITIAL_SURGE_SPEED,
     PARAMETER_COUNT
 };
 
@@ -100,11 +123,16 @@ static const parameter_info PARAMETERS[PARAMETER_COUNT] = {
 static const unsigned int INPUTS[FISH_JOINTS] = {VR_theta_cmd_1, VR_theta_cmd_2, VR_theta_cmd_3, VR_theta_cmd_4};
 
 /* fish_slave.OUTPUTS: each FMU output and its index in fish.model.OUTPUT_NAMES. */
-static const struct { unsigned int vr; int index; } OUTPUTS[] = {
-    {VR_x, 0}, {VR_y, 1}, {VR_psi, 2}, {VR_vx, 3}, {VR_vy, 4}, {VR_r, 5}, {VR_u, 6}, {VR_v, 7},
-    {VR_theta_1, 8}, {VR_theta_2, 9}, {VR_theta_3, 10}, {VR_theta_4, 11},
-    {VR_tau_1, 12}, {VR_tau_2, 13}, {VR_tau_3, 14}, {VR_tau_4, 15},
-    {VR_power, 16}, {VR_energy, 19} /* shaft_energy */,
+static const struct {
+    unsigned int vr;
+    int index;
+} OUTPUTS[] = {
+    {VR_x, 0},       {VR_y, 1},        {VR_psi, 2},
+    {VR_vx, 3},      {VR_vy, 4},       {VR_r, 5},
+    {VR_u, 6},       {VR_v, 7},        {VR_theta_1, 8},
+    {VR_theta_2, 9}, {VR_theta_3, 10}, {VR_theta_4, 11},
+    {VR_tau_1, 12},  {VR_tau_2, 13},   {VR_tau_3, 14},
+    {VR_tau_4, 15},  {VR_power, 16},   {VR_energy, 19} /* shaft_energy */,
 };
 #define OUTPUT_COUNT (sizeof OUTPUTS / sizeof OUTPUTS[0])
 
@@ -170,15 +198,15 @@ static double ellipse_perimeter(double width, double height) {
 }
 
 /* bodies._strip_rows: `points` rows of STRIP_FIELDS into `rows`; returns the row after them. */
-static double *strip_rows(const double *q, int body, double start, double end, int points, double height,
-                          double width, int ellipsoid, int skin_friction, double *rows) {
+static double *strip_rows(const double *q, int body, double start, double end, int points, double height, double width,
+                          int ellipsoid, int skin_friction, double *rows) {
     double nodes[4], weights[4];
     gauss_legendre(points, nodes, weights);
     double half = (end - start) / 2;
     double rho = q[FLUID_DENSITY];
     double normal = 0.5 * rho * q[DRAG_NORMAL_COEFFICIENT] * height;
-    double friction = !skin_friction ? 0.0
-                                     : 0.5 * rho * q[DRAG_FRICTION_COEFFICIENT] * ellipse_perimeter(width, height);
+    double friction =
+        !skin_friction ? 0.0 : 0.5 * rho * q[DRAG_FRICTION_COEFFICIENT] * ellipse_perimeter(width, height);
     for (int i = 0; i < points; ++i, rows += STRIP_FIELDS) {
         double node = nodes[i], weight = weights[i];
         double section = ellipsoid ? sqrt(1.0 - node * node) : 1.0;
@@ -207,8 +235,8 @@ static void build_layout(const double *q, double *packed) {
     double fin_m22 = q[FIN_ADDED_MASS_COEFFICIENT] * rho * PI * (chord * chord) / 4 * span;
     double head_section = rho * PI * (H * H) / 4;
 
-    double joint_distance[FISH_BODIES], centroid_offset[FISH_BODIES], mass[FISH_BODIES],
-        inertia[FISH_BODIES], m11[FISH_BODIES], m22[FISH_BODIES], m66[FISH_BODIES];
+    double joint_distance[FISH_BODIES], centroid_offset[FISH_BODIES], mass[FISH_BODIES], inertia[FISH_BODIES],
+        m11[FISH_BODIES], m22[FISH_BODIES], m66[FISH_BODIES];
     joint_distance[0] = q[HEAD_JOINT_OFFSET];
     centroid_offset[0] = 0.0;
     mass[0] = m_head;
@@ -476,8 +504,8 @@ static model_status hold(model *m, const double *held, const double *output, int
  * first clamping is a warning. */
 model_status model_initialize(model *m, char *why, size_t size) {
     double held[FISH_JOINTS], output[FISH_OUTPUT_SIZE];
-    int clamped = limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT],
-                                held);
+    int clamped =
+        limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT], held);
     if (fish_outputs(m->packed, m->state, held, output) != 0) {
         snprintf(why, size, "%s", KERNEL_FAILED);
         return MODEL_ERROR;
@@ -490,8 +518,8 @@ model_status model_initialize(model *m, char *why, size_t size) {
  * back the same way). */
 static model_status advance_held(model *m, double duration, int count, char *why, size_t size) {
     double held[FISH_JOINTS], state[FISH_STATE_SIZE], output[FISH_OUTPUT_SIZE];
-    int clamped = limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT],
-                                held);
+    int clamped =
+        limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT], held);
     const double h = MODEL_BASE_STEP / SUBSTEPS;
     memcpy(state, m->state, sizeof state);
     if ((count > 0 ? fish_advance(m->packed, state, held, h, count, SUBSTEPS, output)
@@ -505,9 +533,7 @@ static model_status advance_held(model *m, double duration, int count, char *why
 
 /* RoboticFish.advance: CompiledSwimmer.advance(count), i.e. one fish_advance of count x 4 RK4
  * sub-steps of 2.5 ms. */
-model_status model_step(model *m, int count, char *why, size_t size) {
-    return advance_held(m, 0.0, count, why, size);
-}
+model_status model_step(model *m, int count, char *why, size_t size) { return advance_held(m, 0.0, count, why, size); }
 
 /* RoboticFish.advance_partial: CompiledSwimmer.integrate(duration), i.e. fish_integrate; the
  * fish is continuous, so the ticks inside the step do not matter. */

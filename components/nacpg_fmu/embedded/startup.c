@@ -28,7 +28,10 @@ __attribute__((section(".vectors"), used)) static void (*const VECTORS[16])(void
     fault_handler, /* MemManage */
     fault_handler, /* BusFault */
     fault_handler, /* UsageFault */
-    0, 0, 0, 0,
+    0,
+    0,
+    0,
+    0,
     fault_handler, /* SVCall */
     fault_handler, /* DebugMonitor */
     0,

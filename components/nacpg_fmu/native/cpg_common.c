@@ -131,8 +131,7 @@ void cpg_phases_from_lags(const double lags[CPG_LAGS], double phases[CPG_JOINTS]
     }
 }
 
-void cpg_rotate(const double phase[CPG_JOINTS], const cpg_complex state[CPG_JOINTS],
-                cpg_complex rotated[CPG_JOINTS]) {
+void cpg_rotate(const double phase[CPG_JOINTS], const cpg_complex state[CPG_JOINTS], cpg_complex rotated[CPG_JOINTS]) {
     for (int k = 0; k < CPG_JOINTS; k++) {
         rotated[k] = cpg_mul(cpg_exp(cpg_minus_j_times(phase[k])), state[k]);
     }
@@ -315,8 +314,7 @@ int cpg_check_oscillators(const cpg_oscillators *osc, int fully_connected, doubl
                cpg_not_finite("y", osc->y, CPG_JOINTS, why, size) ||
                cpg_not_finite("theta", osc->theta, CPG_JOINTS, why, size)) {
         return 1;
-    } else if (osc->steps < 0 || osc->steps > (1LL << 53) ||
-               osc->time != (double)osc->steps * MODEL_BASE_STEP) {
+    } else if (osc->steps < 0 || osc->steps > (1LL << 53) || osc->time != (double)osc->steps * MODEL_BASE_STEP) {
         snprintf(why, size, "the oscillators' clock (steps = %lld, time = %.17g s) is not a step count", osc->steps,
                  osc->time);
     } else {

@@ -73,8 +73,7 @@ void cpg_graph_build(cpg_graph *graph, int fully_connected, double weight);
 void cpg_phases_from_lags(const double lags[CPG_LAGS], double phases[CPG_JOINTS]);
 
 /* The coupling of eqs. (1)/(2): rotated[k] = cmath.exp(-1j * phase[k]) * state[k] ... */
-void cpg_rotate(const double phase[CPG_JOINTS], const cpg_complex state[CPG_JOINTS],
-                cpg_complex rotated[CPG_JOINTS]);
+void cpg_rotate(const double phase[CPG_JOINTS], const cpg_complex state[CPG_JOINTS], cpg_complex rotated[CPG_JOINTS]);
 /* ... and cmath.exp(1j * phase_i) * sum(w * rotated[j] for j, w in neighbours[i]). */
 cpg_complex cpg_coupling(const cpg_graph *graph, int i, double phase_i, const cpg_complex rotated[CPG_JOINTS]);
 

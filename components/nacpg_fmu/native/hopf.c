@@ -116,8 +116,10 @@ model_status model_check(const model *m, char *why, size_t size) {
     for (int i = 0; i < CPG_JOINTS; i++) {
         if (m->omega[i] != m->value[CPG_V_OMEGA] || m->amplitude[i] != m->value[CPG_V_A + i] ||
             m->phase[i] != phase[i]) {
-            snprintf(why, size, "oscillator %d has omega = %g, amplitude = %g, phase = %g, not those of the set "
-                     "omega, A_%d and lags", i + 1, m->omega[i], m->amplitude[i], m->phase[i], i + 1);
+            snprintf(why, size,
+                     "oscillator %d has omega = %g, amplitude = %g, phase = %g, not those of the set "
+                     "omega, A_%d and lags",
+                     i + 1, m->omega[i], m->amplitude[i], m->phase[i], i + 1);
             return MODEL_ERROR;
         }
     }
@@ -141,8 +143,10 @@ model_status model_step(model *m, int count, char *why, size_t size) {
     }
     if (diverged(m)) {
         m->osc = before;
-        snprintf(why, size, "the Hopf CPG diverges (its state would not be finite) in the step from t = %g s; it "
-                 "stays at its last finite state and the step is refused", m->osc.time);
+        snprintf(why, size,
+                 "the Hopf CPG diverges (its state would not be finite) in the step from t = %g s; it "
+                 "stays at its last finite state and the step is refused",
+                 m->osc.time);
         return MODEL_DISCARD;
     }
     cpg_clock(&m->osc, count);

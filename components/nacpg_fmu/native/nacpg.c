@@ -87,8 +87,7 @@ static int advance(transition *t, double dt) {
     const double s3 = s2 * s;
     const double start = t->start, scaled_speed = t->start_speed * duration, target = t->target;
     t->value = (2 * s3 - 3 * s2 + 1) * start + (s3 - 2 * s2 + s) * scaled_speed + (3 * s2 - 2 * s3) * target;
-    t->speed = ((6 * s2 - 6 * s) * start + (3 * s2 - 4 * s + 1) * scaled_speed + (6 * s - 6 * s2) * target) /
-               duration;
+    t->speed = ((6 * s2 - 6 * s) * start + (3 * s2 - 4 * s + 1) * scaled_speed + (6 * s - 6 * s2) * target) / duration;
     return t->elapsed < t->duration;
 }
 
@@ -135,8 +134,8 @@ static double turn_rate(const model *m, int i) {
 static void update_constraint(model *m, int i, double phase_speed, double offset_speed) {
     const double phase = cpg_max(phase_speed, fabs(m->shaped[PHA][i].speed));
     const double offset = cpg_max(offset_speed, fabs(m->shaped[OFF][i].speed));
-    m->cf[i] = constraint(m->omega[i], m->asymmetry[i], MODEL_BASE_STEP, m->value[V_CF_GAIN],
-                          m->in_weight[i] + phase) + offset;
+    m->cf[i] = constraint(m->omega[i], m->asymmetry[i], MODEL_BASE_STEP, m->value[V_CF_GAIN], m->in_weight[i] + phase) +
+               offset;
 }
 
 /* NACPG._rebase */
@@ -473,11 +472,8 @@ void model_defaults(model *m) {
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size) {
     cpg_slot s;
     switch (cpg_store(m->value, real_slot, vr, value, running, &s, why, size)) {
-    case CPG_REFUSED:
-        return MODEL_ERROR;
-    case CPG_REBUILD:
-        rebuild(m);
-        break;
+    case CPG_REFUSED: return MODEL_ERROR;
+    case CPG_REBUILD: rebuild(m); break;
     case CPG_APPLY: /* the model setters, which accept what the range did */
         if (s.input == CPG_OMEGA) set_omega(m, value);
         else if (s.input == CPG_AMPLITUDE) set_amplitude(m, s.joint, value);
@@ -485,8 +481,7 @@ model_status model_set_real(model *m, unsigned int vr, double value, int running
         else if (s.input == CPG_ASYMMETRY) set_asymmetry(m, s.joint, value);
         else if (s.input == CPG_LAG) set_lags(m);
         break; /* CPG_PARAMETER is fixed: the wrapper refuses it while running */
-    case CPG_UNCHANGED:
-        break;
+    case CPG_UNCHANGED: break;
     }
     return MODEL_OK;
 }
@@ -502,8 +497,7 @@ model_status model_set_boolean(model *m, unsigned int vr, int value, int running
     return MODEL_OK;
 }
 
-model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why,
-                              size_t size) {
+model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why, size_t size) {
     (void)running; /* fixed: the wrapper refuses it while running */
     const char *const *choices = vr == VR_scheme ? INTEGRATION_SCHEMES : TOPOLOGIES;
     int *chosen = vr == VR_scheme ? &m->scheme : &m->topology;
@@ -548,8 +542,7 @@ static int transition_problem(const model *m, char *why, size_t size) {
     for (int kind = 0; kind < SHAPED; kind++) {
         for (int i = 0; i < CPG_JOINTS; i++) {
             const transition *t = &m->shaped[kind][i];
-            const double fields[] = {t->value, t->speed, t->target, t->start, t->start_speed, t->duration,
-                                     t->elapsed};
+            const double fields[] = {t->value, t->speed, t->target, t->start, t->start_speed, t->duration, t->elapsed};
             for (int f = 0; f < (int)(sizeof fields / sizeof fields[0]); f++) {
                 if (!isfinite(fields[f]) || (f >= 5 && fields[f] < 0.0)) { /* 5, 6: duration, elapsed */
                     snprintf(why, size, "the %s transition of joint %d has %s = %g, %s", SHAPED_NAMES[kind], i + 1,
@@ -585,8 +578,7 @@ static int oscillator_problem(const model *m, char *why, size_t size) {
             snprintf(why, size, "oscillator %d has omega = %g, not the input's %g", i + 1, m->omega[i],
                      m->value[CPG_V_OMEGA]);
         } else if (h != m->value[V_HA + i]) {
-            snprintf(why, size, "oscillator %d has asymmetry %g, not h_a_%d = %g", i + 1, h, i + 1,
-                     m->value[V_HA + i]);
+            snprintf(why, size, "oscillator %d has asymmetry %g, not h_a_%d = %g", i + 1, h, i + 1, m->value[V_HA + i]);
         } else if (m->zeta[i] != 1.0 - h && m->zeta[i] != 1.0 + h) {
             snprintf(why, size, "zeta_%d = %g is neither 1 - h_a_%d nor 1 + h_a_%d", i + 1, m->zeta[i], i + 1, i + 1);
         } else if (m->radius[i] < 0.0) {

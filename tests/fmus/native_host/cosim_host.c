@@ -149,8 +149,8 @@ int main(int argc, char **argv) {
     if (cosim_execution_set_string_initial_value(execution, cpg2->index, reference(cpg2, "scheme"), "paper") < 0 ||
         cosim_execution_set_string_initial_value(execution, cpg2->index, reference(cpg2, "topology"),
                                                  "fully_connected") < 0 ||
-        cosim_execution_set_boolean_initial_value(execution, cpg2->index, reference(cpg2, "start_from_rest"),
-                                                  false) < 0)
+        cosim_execution_set_boolean_initial_value(execution, cpg2->index, reference(cpg2, "start_from_rest"), false) <
+            0)
         fail("setting a String or Boolean initial value");
     drive(execution, cpg, fish);
     drive(execution, hopf, fish2);
@@ -159,7 +159,8 @@ int main(int argc, char **argv) {
     if (!observer || cosim_execution_add_observer(execution, observer) < 0) fail("adding the observer");
     printf("step");
     for (int i = 0; i < slave_count; ++i)
-        for (int j = 0; j < slaves[i].output_count; ++j) printf(",%s.%s", slaves[i].name, name_of(&slaves[i], slaves[i].outputs[j]));
+        for (int j = 0; j < slaves[i].output_count; ++j)
+            printf(",%s.%s", slaves[i].name, name_of(&slaves[i], slaves[i].outputs[j]));
     printf("\n");
     double values[MAX_VARIABLES];
     for (long n = 1; n <= steps; ++n) {

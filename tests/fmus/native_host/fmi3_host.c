@@ -39,8 +39,8 @@ int main(int argc, char **argv) {
     for (size_t i = 0; i < outputs; ++i) references[i] = (fmi3ValueReference)strtoul(argv[7 + i], NULL, 10);
     fmi3Instance instances[2];
     for (int k = 0; k < 2; ++k) {
-        instances[k] = instantiate(k ? "second" : "first", argv[2], argv[3], fmi3False, fmi3False, fmi3False,
-                                   fmi3False, NULL, 0, NULL, on_log, NULL);
+        instances[k] = instantiate(k ? "second" : "first", argv[2], argv[3], fmi3False, fmi3False, fmi3False, fmi3False,
+                                   NULL, 0, NULL, on_log, NULL);
         if (!instances[k] || enter(instances[k], fmi3False, 0.0, 0.0, fmi3False, 0.0) != fmi3OK ||
             (k == 1 && set(instances[k], &input, 1, &value, 1) != fmi3OK) || leave(instances[k]) != fmi3OK) {
             fprintf(stderr, "fmi3_host: initializing instance %d failed\n", k);

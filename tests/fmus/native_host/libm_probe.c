@@ -37,15 +37,15 @@ int main(int argc, char **argv) {
             const double x = spread(-40.0, 40.0, k, count), y = spread(-3.0, 5.0, (k * 7919) % count, count);
             double value = 0.0;
             switch (f) {
-                case 0: value = sin(x); break;
-                case 1: value = cos(x); break;
-                case 2: value = exp(spread(-40.0, 5.0, k, count)); break;
-                case 3: value = log(spread(1e-9, 100.0, k + 1, count)); break;
-                case 4: value = atan2(y, x); break;
-                case 5: value = hypot(x, y); break;
-                case 6: value = fmod(x, 6.283185307179586); break;
-                case 7: value = remainder(x, 6.283185307179586); break;
-                case 8: value = sqrt(fabs(x)); break;
+            case 0: value = sin(x); break;
+            case 1: value = cos(x); break;
+            case 2: value = exp(spread(-40.0, 5.0, k, count)); break;
+            case 3: value = log(spread(1e-9, 100.0, k + 1, count)); break;
+            case 4: value = atan2(y, x); break;
+            case 5: value = hypot(x, y); break;
+            case 6: value = fmod(x, 6.283185307179586); break;
+            case 7: value = remainder(x, 6.283185307179586); break;
+            case 8: value = sqrt(fabs(x)); break;
             }
             print_bits(value);
         }

@@ -108,8 +108,7 @@ static void fmi2_log(fmi2ComponentEnvironment environment, fmi2String name, fmi2
     va_end(arguments);
 }
 
-static void fmi3_log(fmi3InstanceEnvironment environment, fmi3Status status, fmi3String category,
-                     fmi3String message) {
+static void fmi3_log(fmi3InstanceEnvironment environment, fmi3Status status, fmi3String category, fmi3String message) {
     (void)environment;
     fprintf(stderr, "[%d %s] %s\n", (int)status, category, message);
 }
@@ -154,8 +153,8 @@ static fmu start(int version, void *library, const char *name, const char *token
     } else {
         fmi3InstantiateCoSimulationTYPE *instantiate = symbol(library, "fmi3", "InstantiateCoSimulation");
         fmi3EnterInitializationModeTYPE *enter = symbol(library, "fmi3", "EnterInitializationMode");
-        unit.instance = instantiate(name, token, NULL, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0, NULL,
-                                    fmi3_log, NULL);
+        unit.instance =
+            instantiate(name, token, NULL, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0, NULL, fmi3_log, NULL);
         failed = !unit.instance || enter(unit.instance, fmi3False, 0.0, 0.0, fmi3False, 0.0) != fmi3OK;
     }
     if (failed) fail("initializing", name);

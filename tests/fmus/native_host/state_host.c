@@ -34,8 +34,8 @@ int main(int argc, char **argv) {
     fmi3FreeInstanceTYPE *release = symbol(library, "state_host", "fmi3FreeInstance");
     const fmi3Float64 time = strtod(argv[4], NULL);
     const fmi3ValueReference output = (fmi3ValueReference)strtoul(argv[5], NULL, 10);
-    fmi3Instance instance = instantiate("states", argv[2], argv[3], fmi3False, fmi3False, fmi3False, fmi3False,
-                                        NULL, 0, NULL, on_log, NULL);
+    fmi3Instance instance = instantiate("states", argv[2], argv[3], fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0,
+                                        NULL, on_log, NULL);
     if (!instance || enter(instance, fmi3False, 0.0, 0.0, fmi3False, 0.0) != fmi3OK || leave(instance) != fmi3OK) {
         fprintf(stderr, "state_host: initializing the instance failed\n");
         return 1;
