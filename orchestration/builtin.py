@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from nacpg_cosim import scenarios
-from nacpg_cosim.components import native
+from nacpg_cosim.components import native_build
 from nacpg_cosim.components.build import COMPONENTS, EXPORT_DIR, BuiltinLocator, build_all, fmu_folder
 from nacpg_cosim.orchestration.commands import EXIT_FAILED, EXIT_INVALID, EXIT_OK, cannot_write
 
@@ -43,7 +43,7 @@ def add_build_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output folder (default: %(default)s here; run and validate look in the per-user "
                              f"cache, {CACHE_HINT}, unless --fmu-dir says otherwise)")
     parser.add_argument("--platforms", metavar="NAMES",
-                        help="the native FMUs' binaries, comma-separated, of " + ", ".join(native.known_platforms()) +
+                        help=f"the native FMUs' binaries, comma-separated, of {', '.join(native_build.known_platforms())}"
                              " (default: every platform whose compiler is installed; the others are named on stderr)")
     parser.add_argument("component", nargs="*",
                         help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
@@ -52,14 +52,14 @@ def add_build_arguments(parser: argparse.ArgumentParser) -> None:
 def build(args: argparse.Namespace) -> int:
     """``orchestrate build``: every problem of the command line at once (status 2), else the
     FMUs' paths."""
-    available, skipped = native.available_platforms()
+    available, skipped = native_build.available_platforms()
     named = args.platforms is not None
     asked = [name.strip() for name in args.platforms.split(",") if name.strip()] if named else available
-    problems = [f"--platforms names no platform; known: {', '.join(native.known_platforms())}"] if not asked else []
+    known = native_build.known_platforms()
+    problems = [] if asked else [f"--platforms names no platform; known: {', '.join(known)}"]
     unknown = [name for name in args.component if name not in COMPONENTS]
     if unknown:
         problems.append(f"unknown component(s) {', '.join(unknown)}; known: {', '.join(COMPONENTS)}")
-    known = native.known_platforms()
     unknown = [name for name in asked if name not in known]
     if unknown:
         problems.append(f"unknown platform(s) {', '.join(unknown)}; known: {', '.join(known)}")

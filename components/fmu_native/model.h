@@ -46,8 +46,7 @@ void model_defaults(model *m);
  * unchanged. */
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size);
 model_status model_set_boolean(model *m, unsigned int vr, int value, int running, char *why, size_t size);
-model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why,
-                              size_t size);
+model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why, size_t size);
 
 /* Read one variable. Strings point to storage that lives as long as the model or longer. */
 double model_get_real(const model *m, unsigned int vr);
@@ -78,5 +77,9 @@ model_status model_step(model *m, int count, char *why, size_t size);
  * its `ticks` updates and holds its outputs in between; a continuous one integrates `duration`
  * with its inputs held. Statuses as model_step's. */
 model_status model_step_partial(model *m, int ticks, double duration, char *why, size_t size);
+
+/* Offered to the model by the core (fmu_core.c): `value` as Python's repr writes it, so that the
+ * messages quote numbers as the Python models' do. At most `size` bytes, the terminating 0 included. */
+void format_real(double value, char *text, size_t size);
 
 #endif

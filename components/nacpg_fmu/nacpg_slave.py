@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from cpg_slave import JOINTS, NON_NEGATIVE, CpgSlave
+from cpg_slave import JOINTS, CpgSlave
 from nacpg.graph import Graph, chain, fully_connected, phases_from_lags
+from nacpg.model import INTEGRATION_SCHEMES, NacpgSettings
 from nacpg.model import NACPG as NacpgModel
-from nacpg.model import SCHEMES, NacpgSettings
 
 TOPOLOGIES = {"chain": chain, "fully_connected": fully_connected}
 
@@ -32,13 +32,12 @@ class NACPG(CpgSlave):
                            lambda v, k=k: self.model.set_asymmetry(k, v), f"asymmetry of joint {k + 1}")
         self.add_lag_inputs()
         defaults = NacpgSettings()
-        self.add_parameter("alpha", defaults.alpha, "learning rate", "1/s")
-        self.add_parameter("h", 2.0, "coupling weight between neighbouring joints", "1/s", NON_NEGATIVE)
+        self.add_oscillator_parameters(defaults.alpha)
         self.add_parameter("cf_gain", defaults.cf_gain, "scale of the constraint function")
         self.add_parameter("amplitude_rate", defaults.amplitude_rate, "peak A' of a transition per omega A")
         self.add_parameter("offset_rate", defaults.offset_rate, "peak b' of a transition per omega")
         self.add_parameter("phase_rate", defaults.phase_rate, "peak set-phase speed per omega")
-        self.add_string_parameter("scheme", defaults.scheme, SCHEMES, '"precise" or "paper"')
+        self.add_string_parameter("scheme", defaults.scheme, INTEGRATION_SCHEMES, '"precise" or "paper"')
         self.add_boolean_parameter("start_from_rest", True,
                                    "precise scheme: the amplitudes rise from 0, so every theta starts at 0 "
                                    "(the paper scheme starts on its cycle)")

@@ -28,7 +28,7 @@ MODELS = tuple(f"{PROJECT}.{name}" for name in ("fish", "nacpg"))
 NOT_IN_MODELS = ("fmpy", "pythonfmu", "pythonfmu3", "gymnasium", "stable_baselines3")
 FMPY_USERS = f"{MASTER}.fmi"
 """The master's FMI package."""
-FMPY_HEADERS = f"{PROJECT}.components.native"
+FMPY_HEADERS = f"{PROJECT}.components.native_build"
 """The builder, which compiles the native FMUs against the FMI headers fmpy ships (and runs
 nothing of fmpy)."""
 

@@ -4,7 +4,8 @@
  *
  * p is the packed parameter array of fish.bodies.Layout.packed(); state and deriv hold
  * FISH_STATE_SIZE values, cmd FISH_JOINTS, extra FISH_EXTRA_SIZE, out FISH_OUTPUT_SIZE. Each
- * returns 0, or nonzero for a layout with too many strip points or a singular mass matrix.
+ * returns 0, or nonzero for a layout with too many strip points or strips not listed body by body
+ * (as fish.bodies.build_layout lists them), or a singular mass matrix.
  */
 #ifndef NACPG_COSIM_FISH_KERNEL_H
 #define NACPG_COSIM_FISH_KERNEL_H
@@ -20,9 +21,7 @@
 int fish_rhs(const double *p, const double *state, const double *cmd, double *deriv);
 int fish_evaluate(const double *p, const double *state, const double *cmd, double *deriv, double *extra);
 int fish_outputs(const double *p, const double *state, const double *cmd, double *out);
-int fish_advance(const double *p, double *state, const double *cmd, double h, int steps, int substeps,
-                 double *out);
-int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h,
-                   double *out);
+int fish_advance(const double *p, double *state, const double *cmd, double h, int steps, int substeps, double *out);
+int fish_integrate(const double *p, double *state, const double *cmd, double duration, double h, double *out);
 
 #endif

@@ -1,4 +1,5 @@
-/* RoboticFish without Python: the model behind fmu_native/model.h, for the generic FMI 2.0 wrapper.
+/* RoboticFish without Python: the model behind fmu_native/model.h, under the FMI 2.0 and FMI 3.0
+ * wrappers (fmu_core.c).
  *
  * It reproduces components/fish_fmu/fish_slave.py (the pythonfmu slave) bit for bit: the same
  * parameters, validation rules and messages (fish/parameters.py), the same packed layout
@@ -11,7 +12,6 @@
  */
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "kernel.h"
@@ -33,79 +33,106 @@ const double MODEL_BASE_STEP = 0.01;
 
 /* Indices into struct model's parameter array, in FishParameters' field order. */
 enum {
-    FLUID_DENSITY, HEAD_LENGTH, HEAD_WIDTH, HEAD_HEIGHT, HEAD_MASS, HEAD_JOINT_OFFSET,
-    HEAD_SURGE_ADDED_MASS_RATIO, HEAD_SWAY_ADDED_MASS_COEFFICIENT, HEAD_YAW_ADDED_MASS_COEFFICIENT,
-    LINK_LENGTH, LINK_HEIGHT = LINK_LENGTH + FISH_JOINTS, LINK_WIDTH = LINK_HEIGHT + FISH_JOINTS,
-    FIN_SPAN = LINK_WIDTH + FISH_JOINTS, FIN_AREA, FIN_MASS, FIN_ADDED_MASS_COEFFICIENT, FIN_LIFT_SLOPE,
-    FIN_DRAG_MINIMUM, FIN_DRAG_CROSSFLOW,
-    DRAG_SURGE_COEFFICIENT, DRAG_NORMAL_COEFFICIENT, DRAG_FRICTION_COEFFICIENT, DRAG_LINEAR_DAMPING,
-    SERVO_NATURAL_FREQUENCY, SERVO_RATE_LIMIT, SERVO_ANGLE_LIMIT, SERVO_SUMMED_ANGLE_LIMIT,
-    INITIAL_X, INITIAL_Y, INITIAL_PSI, INITIAL_SURGE_SPEED,
+    FLUID_DENSITY,
+    HEAD_LENGTH,
+    HEAD_WIDTH,
+    HEAD_HEIGHT,
+    HEAD_MASS,
+    HEAD_JOINT_OFFSET,
+    HEAD_SURGE_ADDED_MASS_RATIO,
+    HEAD_SWAY_ADDED_MASS_COEFFICIENT,
+    HEAD_YAW_ADDED_MASS_COEFFICIENT,
+    LINK_LENGTH,
+    LINK_HEIGHT = LINK_LENGTH + FISH_JOINTS,
+    LINK_WIDTH = LINK_HEIGHT + FISH_JOINTS,
+    FIN_SPAN = LINK_WIDTH + FISH_JOINTS,
+    FIN_AREA,
+    FIN_MASS,
+    FIN_ADDED_MASS_COEFFICIENT,
+    FIN_LIFT_SLOPE,
+    FIN_DRAG_MINIMUM,
+    FIN_DRAG_CROSSFLOW,
+    DRAG_SURGE_COEFFICIENT,
+    DRAG_NORMAL_COEFFICIENT,
+    DRAG_FRICTION_COEFFICIENT,
+    DRAG_LINEAR_DAMPING,
+    SERVO_NATURAL_FREQUENCY,
+    SERVO_RATE_LIMIT,
+    SERVO_ANGLE_LIMIT,
+    SERVO_SUMMED_ANGLE_LIMIT,
+    INITIAL_X,
+    INITIAL_Y,
+    INITIAL_PSI,
+    INITIAL_SURGE_SPEED,
     PARAMETER_COUNT
 };
 
 /* parameters._positive, _non_negative, _finite, _angle. */
 typedef enum { POSITIVE, NON_NEGATIVE, FINITE, ANGLE } rule;
 
+/* A parameter's start value is the variable table's (FishParameters' default, through the model
+ * description); its rule is what the description cannot state. */
 typedef struct {
     unsigned int vr;
-    double start; /* the FishParameters default */
-    rule rule;    /* parameters._RULES for this name */
+    rule rule; /* parameters._RULES for this name */
 } parameter_info;
 
-#define DEGREES (PI / 180.0) /* math.radians(x) is x * (pi / 180) */
-
 static const parameter_info PARAMETERS[PARAMETER_COUNT] = {
-    [FLUID_DENSITY] = {VR_fluid_density, 1000.0, POSITIVE},
-    [HEAD_LENGTH] = {VR_head_length, 0.25, POSITIVE},
-    [HEAD_WIDTH] = {VR_head_width, 0.09, POSITIVE},
-    [HEAD_HEIGHT] = {VR_head_height, 0.12, POSITIVE},
-    [HEAD_MASS] = {VR_head_mass, 1.41, POSITIVE},
-    [HEAD_JOINT_OFFSET] = {VR_head_joint_offset, 0.125, POSITIVE},
-    [HEAD_SURGE_ADDED_MASS_RATIO] = {VR_head_surge_added_mass_ratio, 0.10, NON_NEGATIVE},
-    [HEAD_SWAY_ADDED_MASS_COEFFICIENT] = {VR_head_sway_added_mass_coefficient, 0.75, NON_NEGATIVE},
-    [HEAD_YAW_ADDED_MASS_COEFFICIENT] = {VR_head_yaw_added_mass_coefficient, 0.5, NON_NEGATIVE},
-    [LINK_LENGTH + 0] = {VR_link_1_length, 0.065, POSITIVE},
-    [LINK_LENGTH + 1] = {VR_link_2_length, 0.065, POSITIVE},
-    [LINK_LENGTH + 2] = {VR_link_3_length, 0.060, POSITIVE},
-    [LINK_LENGTH + 3] = {VR_link_4_length, 0.050, POSITIVE},
-    [LINK_HEIGHT + 0] = {VR_link_1_height, 0.100, POSITIVE},
-    [LINK_HEIGHT + 1] = {VR_link_2_height, 0.085, POSITIVE},
-    [LINK_HEIGHT + 2] = {VR_link_3_height, 0.065, POSITIVE},
-    [LINK_HEIGHT + 3] = {VR_link_4_height, 0.045, POSITIVE},
-    [LINK_WIDTH + 0] = {VR_link_1_width, 0.060, POSITIVE},
-    [LINK_WIDTH + 1] = {VR_link_2_width, 0.050, POSITIVE},
-    [LINK_WIDTH + 2] = {VR_link_3_width, 0.040, POSITIVE},
-    [LINK_WIDTH + 3] = {VR_link_4_width, 0.025, POSITIVE},
-    [FIN_SPAN] = {VR_fin_span, 0.15, POSITIVE},
-    [FIN_AREA] = {VR_fin_area, 0.0065, POSITIVE},
-    [FIN_MASS] = {VR_fin_mass, 0.015, POSITIVE},
-    [FIN_ADDED_MASS_COEFFICIENT] = {VR_fin_added_mass_coefficient, 0.8, NON_NEGATIVE},
-    [FIN_LIFT_SLOPE] = {VR_fin_lift_slope, 1.2, NON_NEGATIVE},
-    [FIN_DRAG_MINIMUM] = {VR_fin_drag_minimum, 0.03, NON_NEGATIVE},
-    [FIN_DRAG_CROSSFLOW] = {VR_fin_drag_crossflow, 1.3, NON_NEGATIVE},
-    [DRAG_SURGE_COEFFICIENT] = {VR_drag_surge_coefficient, 0.99, NON_NEGATIVE},
-    [DRAG_NORMAL_COEFFICIENT] = {VR_drag_normal_coefficient, 1.0, NON_NEGATIVE},
-    [DRAG_FRICTION_COEFFICIENT] = {VR_drag_friction_coefficient, 0.01, NON_NEGATIVE},
-    [DRAG_LINEAR_DAMPING] = {VR_drag_linear_damping, 0.02, NON_NEGATIVE},
-    [SERVO_NATURAL_FREQUENCY] = {VR_servo_natural_frequency, 60.0, POSITIVE},
-    [SERVO_RATE_LIMIT] = {VR_servo_rate_limit, 10.5, POSITIVE},
-    [SERVO_ANGLE_LIMIT] = {VR_servo_angle_limit, 60.0 * DEGREES, ANGLE},
-    [SERVO_SUMMED_ANGLE_LIMIT] = {VR_servo_summed_angle_limit, 90.0 * DEGREES, ANGLE},
-    [INITIAL_X] = {VR_initial_x, 0.0, FINITE},
-    [INITIAL_Y] = {VR_initial_y, 0.0, FINITE},
-    [INITIAL_PSI] = {VR_initial_psi, 0.0, FINITE},
-    [INITIAL_SURGE_SPEED] = {VR_initial_surge_speed, 0.0, FINITE},
+    [FLUID_DENSITY] = {VR_fluid_density, POSITIVE},
+    [HEAD_LENGTH] = {VR_head_length, POSITIVE},
+    [HEAD_WIDTH] = {VR_head_width, POSITIVE},
+    [HEAD_HEIGHT] = {VR_head_height, POSITIVE},
+    [HEAD_MASS] = {VR_head_mass, POSITIVE},
+    [HEAD_JOINT_OFFSET] = {VR_head_joint_offset, POSITIVE},
+    [HEAD_SURGE_ADDED_MASS_RATIO] = {VR_head_surge_added_mass_ratio, NON_NEGATIVE},
+    [HEAD_SWAY_ADDED_MASS_COEFFICIENT] = {VR_head_sway_added_mass_coefficient, NON_NEGATIVE},
+    [HEAD_YAW_ADDED_MASS_COEFFICIENT] = {VR_head_yaw_added_mass_coefficient, NON_NEGATIVE},
+    [LINK_LENGTH + 0] = {VR_link_1_length, POSITIVE},
+    [LINK_LENGTH + 1] = {VR_link_2_length, POSITIVE},
+    [LINK_LENGTH + 2] = {VR_link_3_length, POSITIVE},
+    [LINK_LENGTH + 3] = {VR_link_4_length, POSITIVE},
+    [LINK_HEIGHT + 0] = {VR_link_1_height, POSITIVE},
+    [LINK_HEIGHT + 1] = {VR_link_2_height, POSITIVE},
+    [LINK_HEIGHT + 2] = {VR_link_3_height, POSITIVE},
+    [LINK_HEIGHT + 3] = {VR_link_4_height, POSITIVE},
+    [LINK_WIDTH + 0] = {VR_link_1_width, POSITIVE},
+    [LINK_WIDTH + 1] = {VR_link_2_width, POSITIVE},
+    [LINK_WIDTH + 2] = {VR_link_3_width, POSITIVE},
+    [LINK_WIDTH + 3] = {VR_link_4_width, POSITIVE},
+    [FIN_SPAN] = {VR_fin_span, POSITIVE},
+    [FIN_AREA] = {VR_fin_area, POSITIVE},
+    [FIN_MASS] = {VR_fin_mass, POSITIVE},
+    [FIN_ADDED_MASS_COEFFICIENT] = {VR_fin_added_mass_coefficient, NON_NEGATIVE},
+    [FIN_LIFT_SLOPE] = {VR_fin_lift_slope, NON_NEGATIVE},
+    [FIN_DRAG_MINIMUM] = {VR_fin_drag_minimum, NON_NEGATIVE},
+    [FIN_DRAG_CROSSFLOW] = {VR_fin_drag_crossflow, NON_NEGATIVE},
+    [DRAG_SURGE_COEFFICIENT] = {VR_drag_surge_coefficient, NON_NEGATIVE},
+    [DRAG_NORMAL_COEFFICIENT] = {VR_drag_normal_coefficient, NON_NEGATIVE},
+    [DRAG_FRICTION_COEFFICIENT] = {VR_drag_friction_coefficient, NON_NEGATIVE},
+    [DRAG_LINEAR_DAMPING] = {VR_drag_linear_damping, NON_NEGATIVE},
+    [SERVO_NATURAL_FREQUENCY] = {VR_servo_natural_frequency, POSITIVE},
+    [SERVO_RATE_LIMIT] = {VR_servo_rate_limit, POSITIVE},
+    [SERVO_ANGLE_LIMIT] = {VR_servo_angle_limit, ANGLE},
+    [SERVO_SUMMED_ANGLE_LIMIT] = {VR_servo_summed_angle_limit, ANGLE},
+    [INITIAL_X] = {VR_initial_x, FINITE},
+    [INITIAL_Y] = {VR_initial_y, FINITE},
+    [INITIAL_PSI] = {VR_initial_psi, FINITE},
+    [INITIAL_SURGE_SPEED] = {VR_initial_surge_speed, FINITE},
 };
 
 static const unsigned int INPUTS[FISH_JOINTS] = {VR_theta_cmd_1, VR_theta_cmd_2, VR_theta_cmd_3, VR_theta_cmd_4};
 
 /* fish_slave.OUTPUTS: each FMU output and its index in fish.model.OUTPUT_NAMES. */
-static const struct { unsigned int vr; int index; } OUTPUTS[] = {
-    {VR_x, 0}, {VR_y, 1}, {VR_psi, 2}, {VR_vx, 3}, {VR_vy, 4}, {VR_r, 5}, {VR_u, 6}, {VR_v, 7},
-    {VR_theta_1, 8}, {VR_theta_2, 9}, {VR_theta_3, 10}, {VR_theta_4, 11},
-    {VR_tau_1, 12}, {VR_tau_2, 13}, {VR_tau_3, 14}, {VR_tau_4, 15},
-    {VR_power, 16}, {VR_energy, 19} /* shaft_energy */,
+static const struct {
+    unsigned int vr;
+    int index;
+} OUTPUTS[] = {
+    {VR_x, 0},       {VR_y, 1},        {VR_psi, 2},
+    {VR_vx, 3},      {VR_vy, 4},       {VR_r, 5},
+    {VR_u, 6},       {VR_v, 7},        {VR_theta_1, 8},
+    {VR_theta_2, 9}, {VR_theta_3, 10}, {VR_theta_4, 11},
+    {VR_tau_1, 12},  {VR_tau_2, 13},   {VR_tau_3, 14},
+    {VR_tau_4, 15},  {VR_power, 16},   {VR_energy, 19} /* shaft_energy */,
 };
 #define OUTPUT_COUNT (sizeof OUTPUTS / sizeof OUTPUTS[0])
 
@@ -123,32 +150,12 @@ size_t model_size(void) { return sizeof(struct model); }
 
 /* -- messages ----------------------------------------------------------------------------------- */
 
-/* Python's repr(value) of a finite float: the shortest digits that read back the same, in
- * positional notation for exponents -4..15, else as 1e-05 / 1.5e+16. The messages quote values
- * the way the Python slave does. */
-static void format_repr(double value, char *out, size_t size) {
-    char digits[40];
-    int precision = 1;
-    for (; precision < 17; ++precision) {
-        snprintf(digits, sizeof digits, "%.*e", precision - 1, value);
-        if (strtod(digits, NULL) == value) break;
-    }
-    snprintf(digits, sizeof digits, "%.*e", precision - 1, value);
-    int exponent = atoi(strchr(digits, 'e') + 1);
-    if (exponent < -4 || exponent >= 16) {
-        snprintf(out, size, "%s", digits);
-    } else {
-        int decimals = precision - 1 - exponent;
-        snprintf(out, size, "%.*f%s", decimals > 0 ? decimals : 0, value, decimals > 0 ? "" : ".0");
-    }
-}
-
 /* repr() of a list of four floats, appended to `out`. */
 static void append_list(char *out, size_t size, const double *values) {
     size_t used = strlen(out);
     for (int k = 0; k < FISH_JOINTS && used + 1 < size; ++k) {
         char number[40];
-        format_repr(values[k], number, sizeof number);
+        format_real(values[k], number, sizeof number);
         snprintf(out + used, size - used, "%s%s%s", k == 0 ? "[" : ", ", number, k == FISH_JOINTS - 1 ? "]" : "");
         used = strlen(out);
     }
@@ -191,15 +198,15 @@ static double ellipse_perimeter(double width, double height) {
 }
 
 /* bodies._strip_rows: `points` rows of STRIP_FIELDS into `rows`; returns the row after them. */
-static double *strip_rows(const double *q, int body, double start, double end, int points, double height,
-                          double width, int ellipsoid, int skin_friction, double *rows) {
+static double *strip_rows(const double *q, int body, double start, double end, int points, double height, double width,
+                          int ellipsoid, int skin_friction, double *rows) {
     double nodes[4], weights[4];
     gauss_legendre(points, nodes, weights);
     double half = (end - start) / 2;
     double rho = q[FLUID_DENSITY];
     double normal = 0.5 * rho * q[DRAG_NORMAL_COEFFICIENT] * height;
-    double friction = !skin_friction ? 0.0
-                                     : 0.5 * rho * q[DRAG_FRICTION_COEFFICIENT] * ellipse_perimeter(width, height);
+    double friction =
+        !skin_friction ? 0.0 : 0.5 * rho * q[DRAG_FRICTION_COEFFICIENT] * ellipse_perimeter(width, height);
     for (int i = 0; i < points; ++i, rows += STRIP_FIELDS) {
         double node = nodes[i], weight = weights[i];
         double section = ellipsoid ? sqrt(1.0 - node * node) : 1.0;
@@ -228,8 +235,8 @@ static void build_layout(const double *q, double *packed) {
     double fin_m22 = q[FIN_ADDED_MASS_COEFFICIENT] * rho * PI * (chord * chord) / 4 * span;
     double head_section = rho * PI * (H * H) / 4;
 
-    double joint_distance[FISH_BODIES], centroid_offset[FISH_BODIES], mass[FISH_BODIES],
-        inertia[FISH_BODIES], m11[FISH_BODIES], m22[FISH_BODIES], m66[FISH_BODIES];
+    double joint_distance[FISH_BODIES], centroid_offset[FISH_BODIES], mass[FISH_BODIES], inertia[FISH_BODIES],
+        m11[FISH_BODIES], m22[FISH_BODIES], m66[FISH_BODIES];
     joint_distance[0] = q[HEAD_JOINT_OFFSET];
     centroid_offset[0] = 0.0;
     mass[0] = m_head;
@@ -329,10 +336,11 @@ static int restart(model *m) {
     return fish_outputs(m->packed, m->state, m->held, m->output);
 }
 
-/* RoboticFish.__init__: default parameters, zero commands, outputs at the initial state. */
+/* RoboticFish.__init__: parameters and commands at their start values (the variable table's),
+ * outputs at the initial state. */
 void model_defaults(model *m) {
-    for (int i = 0; i < PARAMETER_COUNT; ++i) m->parameter[i] = PARAMETERS[i].start;
-    for (int k = 0; k < FISH_JOINTS; ++k) m->command[k] = 0.0;
+    for (int i = 0; i < PARAMETER_COUNT; ++i) m->parameter[i] = MODEL_VARIABLES[PARAMETERS[i].vr].start;
+    for (int k = 0; k < FISH_JOINTS; ++k) m->command[k] = MODEL_VARIABLES[INPUTS[k]].start;
     m->clamping_logged = 0;
     (void)restart(m); /* the defaults are a valid fish */
 }
@@ -367,14 +375,14 @@ static const char *rule_violation(rule which, double value) {
 static int cross_check(const double *q, int changed, char *why, size_t size) {
     char value[40], length[40], named[80] = "";
     if (!(q[HEAD_JOINT_OFFSET] < q[HEAD_LENGTH])) {
-        format_repr(q[HEAD_JOINT_OFFSET], value, sizeof value);
-        format_repr(q[HEAD_LENGTH], length, sizeof length);
+        format_real(q[HEAD_JOINT_OFFSET], value, sizeof value);
+        format_real(q[HEAD_LENGTH], length, sizeof length);
         if (changed != HEAD_JOINT_OFFSET) snprintf(named, sizeof named, "head.joint_offset = %s ", value);
         snprintf(why, size, "%smust be shorter than head.length = %s", named, length);
         return 1;
     }
     if (!(q[SERVO_SUMMED_ANGLE_LIMIT] <= 4 * q[SERVO_ANGLE_LIMIT])) {
-        format_repr(q[SERVO_SUMMED_ANGLE_LIMIT], value, sizeof value);
+        format_real(q[SERVO_SUMMED_ANGLE_LIMIT], value, sizeof value);
         if (changed != SERVO_SUMMED_ANGLE_LIMIT) snprintf(named, sizeof named, "servo.summed_angle_limit = %s ", value);
         snprintf(why, size, "%sexceeds four times servo.angle_limit", named);
         return 1;
@@ -448,11 +456,9 @@ model_status model_check(const model *m, char *why, size_t size) {
     for (int i = 0; i < PARAMETER_COUNT; ++i) {
         const char *reason = rule_violation(PARAMETERS[i].rule, m->parameter[i]);
         if (reason) {
-            char value[40] = "nan";
-            if (isfinite(m->parameter[i])) format_repr(m->parameter[i], value, sizeof value);
-            for (unsigned int v = 0; v < VARIABLE_COUNT; ++v)
-                if (MODEL_VARIABLES[v].vr == PARAMETERS[i].vr)
-                    snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[v].name, value, reason);
+            char value[40];
+            format_real(m->parameter[i], value, sizeof value);
+            snprintf(why, size, "%s = %s %s", MODEL_VARIABLES[PARAMETERS[i].vr].name, value, reason);
             return MODEL_ERROR;
         }
     }
@@ -498,8 +504,8 @@ static model_status hold(model *m, const double *held, const double *output, int
  * first clamping is a warning. */
 model_status model_initialize(model *m, char *why, size_t size) {
     double held[FISH_JOINTS], output[FISH_OUTPUT_SIZE];
-    int clamped = limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT],
-                                held);
+    int clamped =
+        limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT], held);
     if (fish_outputs(m->packed, m->state, held, output) != 0) {
         snprintf(why, size, "%s", KERNEL_FAILED);
         return MODEL_ERROR;
@@ -512,8 +518,8 @@ model_status model_initialize(model *m, char *why, size_t size) {
  * back the same way). */
 static model_status advance_held(model *m, double duration, int count, char *why, size_t size) {
     double held[FISH_JOINTS], state[FISH_STATE_SIZE], output[FISH_OUTPUT_SIZE];
-    int clamped = limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT],
-                                held);
+    int clamped =
+        limit_command(m->command, m->parameter[SERVO_ANGLE_LIMIT], m->parameter[SERVO_SUMMED_ANGLE_LIMIT], held);
     const double h = MODEL_BASE_STEP / SUBSTEPS;
     memcpy(state, m->state, sizeof state);
     if ((count > 0 ? fish_advance(m->packed, state, held, h, count, SUBSTEPS, output)
@@ -527,9 +533,7 @@ static model_status advance_held(model *m, double duration, int count, char *why
 
 /* RoboticFish.advance: CompiledSwimmer.advance(count), i.e. one fish_advance of count x 4 RK4
  * sub-steps of 2.5 ms. */
-model_status model_step(model *m, int count, char *why, size_t size) {
-    return advance_held(m, 0.0, count, why, size);
-}
+model_status model_step(model *m, int count, char *why, size_t size) { return advance_held(m, 0.0, count, why, size); }
 
 /* RoboticFish.advance_partial: CompiledSwimmer.integrate(duration), i.e. fish_integrate; the
  * fish is continuous, so the ticks inside the step do not matter. */

@@ -8,9 +8,9 @@
 #include "cpg_common.h"
 #include "model.h"
 
-enum { PRECISE, PAPER };        /* nacpg.model.SCHEMES */
+enum { PRECISE, PAPER };        /* nacpg.model.INTEGRATION_SCHEMES */
 enum { CHAIN, FULLY_CONNECTED }; /* nacpg_slave.TOPOLOGIES */
-static const char *const SCHEMES[] = {"precise", "paper"};
+static const char *const INTEGRATION_SCHEMES[] = {"precise", "paper"};
 static const char *const TOPOLOGIES[] = {"chain", "fully_connected"};
 
 #define MIN_DURATION 0.05 /* shaping.MIN_DURATION */
@@ -87,8 +87,7 @@ static int advance(transition *t, double dt) {
     const double s3 = s2 * s;
     const double start = t->start, scaled_speed = t->start_speed * duration, target = t->target;
     t->value = (2 * s3 - 3 * s2 + 1) * start + (s3 - 2 * s2 + s) * scaled_speed + (3 * s2 - 2 * s3) * target;
-    t->speed = ((6 * s2 - 6 * s) * start + (3 * s2 - 4 * s + 1) * scaled_speed + (6 * s - 6 * s2) * target) /
-               duration;
+    t->speed = ((6 * s2 - 6 * s) * start + (3 * s2 - 4 * s + 1) * scaled_speed + (6 * s - 6 * s2) * target) / duration;
     return t->elapsed < t->duration;
 }
 
@@ -135,8 +134,8 @@ static double turn_rate(const model *m, int i) {
 static void update_constraint(model *m, int i, double phase_speed, double offset_speed) {
     const double phase = cpg_max(phase_speed, fabs(m->shaped[PHA][i].speed));
     const double offset = cpg_max(offset_speed, fabs(m->shaped[OFF][i].speed));
-    m->cf[i] = constraint(m->omega[i], m->asymmetry[i], MODEL_BASE_STEP, m->value[V_CF_GAIN],
-                          m->in_weight[i] + phase) + offset;
+    m->cf[i] = constraint(m->omega[i], m->asymmetry[i], MODEL_BASE_STEP, m->value[V_CF_GAIN], m->in_weight[i] + phase) +
+               offset;
 }
 
 /* NACPG._rebase */
@@ -342,7 +341,7 @@ static int any_moving(const model *m) {
     return 0;
 }
 
-/* NACPG._step_precise */
+/* PreciseNACPG._step */
 static void step_precise(model *m) {
     if (any_moving(m)) {
         advance_transitions(m);
@@ -391,7 +390,7 @@ static void step_precise(model *m) {
     }
 }
 
-/* NACPG._step_paper */
+/* PaperNACPG._step */
 static void step_paper(model *m) {
     const double dt = MODEL_BASE_STEP, alpha = m->value[CPG_V_ALPHA];
     cpg_complex u[CPG_JOINTS], rotated[CPG_JOINTS];
@@ -422,22 +421,6 @@ static void step_paper(model *m) {
 /* -- model.h ------------------------------------------------------------------------------------- */
 size_t model_size(void) { return sizeof(struct model); }
 
-void model_defaults(model *m) {
-    cpg_shared_defaults(m->value);
-    for (int k = 0; k < CPG_JOINTS; k++) {
-        m->value[V_B + k] = 0.0;
-        m->value[V_HA + k] = 0.0;
-    }
-    m->value[V_CF_GAIN] = 1.0; /* NacpgSettings' defaults */
-    m->value[V_AMPLITUDE_RATE] = 0.5;
-    m->value[V_OFFSET_RATE] = 0.2;
-    m->value[V_PHASE_RATE] = 0.2;
-    m->scheme = PRECISE;
-    m->topology = CHAIN;
-    m->start_from_rest = 1;
-    rebuild(m);
-}
-
 static const unsigned int B_VR[CPG_JOINTS] = {VR_b_1, VR_b_2, VR_b_3, VR_b_4};
 static const unsigned int HA_VR[CPG_JOINTS] = {VR_h_a_1, VR_h_a_2, VR_h_a_3, VR_h_a_4};
 static const unsigned int RATE_VR[] = {VR_cf_gain, VR_amplitude_rate, VR_offset_rate, VR_phase_rate};
@@ -451,15 +434,15 @@ static int real_slot(unsigned int vr, cpg_slot *s) {
     if ((k = cpg_find(B_VR, CPG_JOINTS, vr)) >= 0) {
         s->index = V_B + k;
         s->input = CPG_OFFSET;
-        s->range = CPG_RANGE_OFFSET;
+        s->ends = CPG_CLOSED;
     } else if ((k = cpg_find(HA_VR, CPG_JOINTS, vr)) >= 0) {
         s->index = V_HA + k;
         s->input = CPG_ASYMMETRY;
-        s->range = CPG_RANGE_ASYMMETRY;
+        s->ends = CPG_OPEN;
     } else if ((k = cpg_find(RATE_VR, 4, vr)) >= 0) {
         s->index = V_CF_GAIN + k;
         s->input = CPG_PARAMETER;
-        s->range = CPG_RANGE_POSITIVE;
+        s->ends = CPG_OPEN_BELOW;
     } else {
         return 0;
     }
@@ -467,14 +450,30 @@ static int real_slot(unsigned int vr, cpg_slot *s) {
     return 1;
 }
 
+/* The index of `value` in a String parameter's two `choices`, or -1. */
+static int choice(const char *const choices[2], const char *value) {
+    for (int k = 0; k < 2; k++) {
+        if (value != NULL && strcmp(value, choices[k]) == 0) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+/* nacpg_slave.NACPG.__init__: every variable at its start value (the variable table's). */
+void model_defaults(model *m) {
+    cpg_starts(m->value, real_slot);
+    m->scheme = choice(INTEGRATION_SCHEMES, MODEL_VARIABLES[VR_scheme].start_string);
+    m->topology = choice(TOPOLOGIES, MODEL_VARIABLES[VR_topology].start_string);
+    m->start_from_rest = MODEL_VARIABLES[VR_start_from_rest].start != 0.0;
+    rebuild(m);
+}
+
 model_status model_set_real(model *m, unsigned int vr, double value, int running, char *why, size_t size) {
     cpg_slot s;
     switch (cpg_store(m->value, real_slot, vr, value, running, &s, why, size)) {
-    case CPG_REFUSED:
-        return MODEL_ERROR;
-    case CPG_REBUILD:
-        rebuild(m);
-        break;
+    case CPG_REFUSED: return MODEL_ERROR;
+    case CPG_REBUILD: rebuild(m); break;
     case CPG_APPLY: /* the model setters, which accept what the range did */
         if (s.input == CPG_OMEGA) set_omega(m, value);
         else if (s.input == CPG_AMPLITUDE) set_amplitude(m, s.joint, value);
@@ -482,8 +481,7 @@ model_status model_set_real(model *m, unsigned int vr, double value, int running
         else if (s.input == CPG_ASYMMETRY) set_asymmetry(m, s.joint, value);
         else if (s.input == CPG_LAG) set_lags(m);
         break; /* CPG_PARAMETER is fixed: the wrapper refuses it while running */
-    case CPG_UNCHANGED:
-        break;
+    case CPG_UNCHANGED: break;
     }
     return MODEL_OK;
 }
@@ -499,24 +497,22 @@ model_status model_set_boolean(model *m, unsigned int vr, int value, int running
     return MODEL_OK;
 }
 
-model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why,
-                              size_t size) {
+model_status model_set_string(model *m, unsigned int vr, const char *value, int running, char *why, size_t size) {
     (void)running; /* fixed: the wrapper refuses it while running */
-    const char *const *choices = vr == VR_scheme ? SCHEMES : TOPOLOGIES;
+    const char *const *choices = vr == VR_scheme ? INTEGRATION_SCHEMES : TOPOLOGIES;
     int *chosen = vr == VR_scheme ? &m->scheme : &m->topology;
     if (vr != VR_scheme && vr != VR_topology) {
         snprintf(why, size, "is not a String parameter");
         return MODEL_ERROR;
     }
-    for (int k = 0; k < 2; k++) {
-        if (value != NULL && strcmp(value, choices[k]) == 0) {
-            *chosen = k;
-            rebuild(m);
-            return MODEL_OK;
-        }
+    const int k = choice(choices, value);
+    if (k < 0) {
+        snprintf(why, size, "choose one of ('%s', '%s')", choices[0], choices[1]); /* the tuple's repr */
+        return MODEL_ERROR;
     }
-    snprintf(why, size, "choose one of ('%s', '%s')", choices[0], choices[1]); /* the tuple's repr */
-    return MODEL_ERROR;
+    *chosen = k;
+    rebuild(m);
+    return MODEL_OK;
 }
 
 double model_get_real(const model *m, unsigned int vr) {
@@ -532,7 +528,7 @@ int model_get_boolean(const model *m, unsigned int vr) { return vr == VR_start_f
 
 const char *model_get_string(const model *m, unsigned int vr) {
     if (vr == VR_scheme) {
-        return SCHEMES[m->scheme];
+        return INTEGRATION_SCHEMES[m->scheme];
     }
     return vr == VR_topology ? TOPOLOGIES[m->topology] : "";
 }
@@ -546,8 +542,7 @@ static int transition_problem(const model *m, char *why, size_t size) {
     for (int kind = 0; kind < SHAPED; kind++) {
         for (int i = 0; i < CPG_JOINTS; i++) {
             const transition *t = &m->shaped[kind][i];
-            const double fields[] = {t->value, t->speed, t->target, t->start, t->start_speed, t->duration,
-                                     t->elapsed};
+            const double fields[] = {t->value, t->speed, t->target, t->start, t->start_speed, t->duration, t->elapsed};
             for (int f = 0; f < (int)(sizeof fields / sizeof fields[0]); f++) {
                 if (!isfinite(fields[f]) || (f >= 5 && fields[f] < 0.0)) { /* 5, 6: duration, elapsed */
                     snprintf(why, size, "the %s transition of joint %d has %s = %g, %s", SHAPED_NAMES[kind], i + 1,
@@ -583,8 +578,7 @@ static int oscillator_problem(const model *m, char *why, size_t size) {
             snprintf(why, size, "oscillator %d has omega = %g, not the input's %g", i + 1, m->omega[i],
                      m->value[CPG_V_OMEGA]);
         } else if (h != m->value[V_HA + i]) {
-            snprintf(why, size, "oscillator %d has asymmetry %g, not h_a_%d = %g", i + 1, h, i + 1,
-                     m->value[V_HA + i]);
+            snprintf(why, size, "oscillator %d has asymmetry %g, not h_a_%d = %g", i + 1, h, i + 1, m->value[V_HA + i]);
         } else if (m->zeta[i] != 1.0 - h && m->zeta[i] != 1.0 + h) {
             snprintf(why, size, "zeta_%d = %g is neither 1 - h_a_%d nor 1 + h_a_%d", i + 1, m->zeta[i], i + 1, i + 1);
         } else if (m->radius[i] < 0.0) {
