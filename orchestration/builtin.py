@@ -42,8 +42,9 @@ def add_build_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=str(EXPORT_DIR),
                         help="output folder (default: %(default)s here; run and validate look in the per-user "
                              f"cache, {CACHE_HINT}, unless --fmu-dir says otherwise)")
+    platforms = ", ".join(native_build.known_platforms())
     parser.add_argument("--platforms", metavar="NAMES",
-                        help=f"the native FMUs' binaries, comma-separated, of {', '.join(native_build.known_platforms())}"
+                        help=f"the native FMUs' binaries, comma-separated, of {platforms}"
                              " (default: every platform whose compiler is installed; the others are named on stderr)")
     parser.add_argument("component", nargs="*",
                         help=f"components to build, of {', '.join(COMPONENTS)} (default: all)")
