@@ -8,7 +8,7 @@ Markdown table), ``checkpoint/`` (model, replay buffer and run state, every
 
 Reading order: :mod:`nacpg_cosim.rl.config` (the configuration), :mod:`nacpg_cosim.rl.factory` (the envs),
 :mod:`nacpg_cosim.rl.wrappers` (the reset to the best gait), :mod:`nacpg_cosim.rl.gait`, then this module (the agent,
-the per-episode log, the loop), :mod:`nacpg_cosim.rl.checkpoint` and :mod:`nacpg_cosim.rl.plots`.
+the callbacks of each step, the loop), :mod:`nacpg_cosim.rl.checkpoint` and :mod:`nacpg_cosim.rl.plots`.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from stable_baselines3 import DQN
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, StopTrainingOnMaxEpisodes
 from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -64,15 +64,41 @@ def make_agent(config: TrainConfig, env: VecEnv) -> DQN:
         seed=config.seed, device="cpu", verbose=0)
 
 
-class TrainingLog(BaseCallback):
-    """Per episode: a CSV row, TensorBoard charts, the best gait shared by every env, and
-    checkpoints; stops training after ``config.episodes`` episodes."""
+class ShareBest(BaseCallback):
+    """At each step where an episode ended: adopt the best of every env's best gait into the
+    run state, and give it to every env (their resets start on it)."""
+
+    def __init__(self, state: RunState) -> None:
+        super().__init__()
+        self.state = state
+
+    def _on_step(self) -> bool:
+        if not np.any(self.locals["dones"]):
+            return True
+        env = self.training_env
+        rewards = env.get_attr("best_reward")
+        best = int(np.argmax(rewards))
+        if rewards[best] > self.state.best_reward:
+            parameters = env.get_attr("best_parameters", [best])[0]
+            measurement = env.get_attr("best_measurement", [best])[0]
+            self.state.best_reward = float(rewards[best])
+            self.state.best_parameters_deg = parameters_by_name(parameters)
+            self.state.best_speed = measurement.speed
+            self.state.best_lateral_swing = measurement.lateral_swing
+            if env.num_envs > 1:
+                env.env_method("remember_best", parameters, rewards[best], measurement)
+        return True
+
+
+class EpisodeLog(BaseCallback):
+    """Per episode, up to ``config.episodes``: the run state's counters, a row of
+    ``episodes.csv``, the TensorBoard charts and a progress line; the configuration as a
+    Markdown table in TensorBoard at the start."""
 
     def __init__(self, config: TrainConfig, run_dir: Path, state: RunState,
                  progress: Progress) -> None:
         super().__init__()
-        self._config, self._run_dir, self.state = config, run_dir, state
-        self._progress = progress
+        self._config, self.state, self._progress = config, state, progress
         self._returns: np.ndarray | None = None
         self._lengths: np.ndarray | None = None
         self._started = time.perf_counter()
@@ -95,25 +121,10 @@ class TrainingLog(BaseCallback):
         self._returns += rewards
         self._lengths += 1
         for index in np.flatnonzero(dones):
+            if self.state.episodes >= self._config.episodes:  # ended with the last one counted
+                break
             self._episode_done(index, infos[index])
-            if self.state.episodes >= self._config.episodes:
-                return False
         return True
-
-    def _share_best(self) -> None:
-        """Adopt the best of every env's best, and give it to every env (their resets use it)."""
-        env = self.training_env
-        rewards = env.get_attr("best_reward")
-        best = int(np.argmax(rewards))
-        if rewards[best] > self.state.best_reward:
-            parameters = env.get_attr("best_parameters", [best])[0]
-            measurement = env.get_attr("best_measurement", [best])[0]
-            self.state.best_reward = float(rewards[best])
-            self.state.best_parameters_deg = parameters_by_name(parameters)
-            self.state.best_speed = measurement.speed
-            self.state.best_lateral_swing = measurement.lateral_swing
-            if env.num_envs > 1:
-                env.env_method("remember_best", parameters, rewards[best], measurement)
 
     def _episode_done(self, index: int, info: dict) -> None:
         state = self.state
@@ -127,7 +138,6 @@ class TrainingLog(BaseCallback):
             state.cosim_failures += 1
             logger.warning("episode %d: co-simulation failure (%d so far): %s", state.episodes,
                            state.cosim_failures, info["cosim_error"])
-        self._share_best()
         episodic_return, length = float(self._returns[index]), int(self._lengths[index])
         self._returns[index], self._lengths[index] = 0.0, 0
         self._writer.writerow((state.episodes, state.timesteps, episodic_return,
@@ -144,14 +154,51 @@ class TrainingLog(BaseCallback):
                            ("charts/SPS", state.timesteps / max(state.wall_time, 1e-9))):
             self.logger.record(tag, value)
         self.logger.dump(step=state.episodes)
-        if state.episodes % self._config.checkpoint_every == 0:
-            save_checkpoint(self.model, self._run_dir, state)
         self._progress(lambda: f"episode {state.episodes}/{self._config.episodes}, "
                                f"{state.wall_time:.0f} s: best reward {state.best_reward:.3f} at "
                                f"{state.best_parameters_deg} deg")
 
     def _on_training_end(self) -> None:
         self._csv.close()
+
+
+class EpisodeCheckpoint(BaseCallback):
+    """The checkpoint (:func:`save_checkpoint`: model, replay buffer, run state, swapped in
+    whole) each time the episodes counted pass a multiple of ``every``.
+
+    SB3's ``CheckpointCallback`` counts env steps, and episodes end early (too slow, a failed
+    co-simulation); it also writes each checkpoint beside the last as pickles, where a resume
+    needs one checkpoint, replaced atomically, of data only (:mod:`nacpg_cosim.rl.checkpoint`).
+    """
+
+    def __init__(self, run_dir: Path, state: RunState, every: int) -> None:
+        super().__init__()
+        self._run_dir, self._state, self._every = run_dir, state, every
+        self._saved = state.episodes // every
+
+    def _on_step(self) -> bool:
+        if self._state.episodes // self._every > self._saved:
+            self._saved = self._state.episodes // self._every
+            save_checkpoint(self.model, self._run_dir, self._state)
+        return True
+
+
+class StopAfterEpisodes(StopTrainingOnMaxEpisodes):
+    """SB3's stop after ``max_episodes`` episodes, counted over all the envs together, as
+    ``--episodes`` counts them (SB3 counts ``max_episodes`` per env)."""
+
+    def _init_callback(self) -> None:
+        self._total_max_episodes = self.max_episodes
+
+
+def training_callbacks(config: TrainConfig, run_dir: Path, state: RunState, remaining: int,
+                       progress: Progress) -> CallbackList:
+    """What runs after each env step, in this order: the best gait shared, the episode's log
+    (which reads it), the checkpoint (of the episodes logged), and the stop after
+    ``remaining`` episodes."""
+    return CallbackList([ShareBest(state), EpisodeLog(config, run_dir, state, progress),
+                         EpisodeCheckpoint(run_dir, state, config.checkpoint_every),
+                         StopAfterEpisodes(remaining)])
 
 
 OF_THE_AGENT = ("evaluation.json", "speed_curves.png", "gaits.gif", "optimize.csv",
@@ -245,14 +292,15 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, force: bool 
             state = RunState()
             model = make_agent(config, env)
         model.set_logger(configure(str(run_dir / "tensorboard"), ["tensorboard"]))
-        log = TrainingLog(config, run_dir, state, progress or Progress(quiet=True))
         remaining = config.episodes - state.episodes
         if remaining > 0:
+            callbacks = training_callbacks(config, run_dir, state, remaining,
+                                           progress or Progress(quiet=True))
             max_steps = remaining * episode_steps(config.env_kwargs) + 1
-            model.learn(max_steps, callback=log, reset_num_timesteps=not resume,
+            model.learn(max_steps, callback=callbacks, reset_num_timesteps=not resume,
                         log_interval=None)
-        save_checkpoint(model, run_dir, log.state)
+        save_checkpoint(model, run_dir, state)
     finally:
         env.close()
     plot_training_curve(run_dir)
-    return TrainResult(run_dir, log.state)
+    return TrainResult(run_dir, state)
