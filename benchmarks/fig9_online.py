@@ -32,8 +32,9 @@ from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 from nacpg_cosim.rl.baseline import nominal_training_budget, run_baseline
 from nacpg_cosim.rl.config import TrainConfig
-from nacpg_cosim.rl.evaluate import load_run, optimize_online
+from nacpg_cosim.rl.evaluate import load_run
 from nacpg_cosim.rl.factory import make_env
+from nacpg_cosim.rl.online import optimize_online
 
 HEAD_MASS, SURGE_DRAG, NORMAL_DRAG = 1.41, 0.99, 1.0
 """The default fish's (components/fish_fmu/README.md)."""

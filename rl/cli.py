@@ -293,7 +293,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _optimize(args: argparse.Namespace) -> int:
-    from nacpg_cosim.rl.evaluate import optimize_online, summarise_rows
+    from nacpg_cosim.rl.online import optimize_online, summarise_rows
 
     rows = optimize_online(args.agent, args.actions, dict(args.fish), args.gradient_steps)
     config = TrainConfig.load(args.agent / "config.json")

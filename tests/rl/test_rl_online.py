@@ -15,8 +15,8 @@ from stable_baselines3.common.logger import configure
 from nacpg_cosim.rl import cli
 from nacpg_cosim.rl.checkpoint import CHECKPOINT
 from nacpg_cosim.rl.config import RunError, TrainConfig
-from nacpg_cosim.rl.evaluate import learn_online, optimize_online, trained_agent
 from nacpg_cosim.rl.factory import make_env
+from nacpg_cosim.rl.online import learn_online, optimize_online, trained_agent
 from nacpg_cosim.rl.train import train
 
 pytestmark = pytest.mark.integration
