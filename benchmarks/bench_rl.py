@@ -3,8 +3,9 @@
 Prints, from one run of this script, for each flavour of the FMUs (``--flavour``: the native C
 FMUs of the default scenario, the pythonfmu ones, or both, pythonfmu first):
 
-* the wall time of the default training (180 episodes of 30 actions; goal: at most 5 minutes
-  on this 2-core machine), its env steps per second, and the co-simulation's real-time factor
+* the wall time of the default training (180 episodes of 30 actions, then the final polish of
+  its best gait; goal: at most 120 s on this 2-core machine), the polish's part of it, its env
+  steps per second, and the co-simulation's real-time factor
   and share of the wall time;
 * the env alone under random actions: steps per second;
 * with ``--n-envs N`` (N > 1), the same training over N SB3 SubprocVecEnv workers, and its
@@ -55,16 +56,23 @@ def python_scenario(folder: Path) -> Path:
 
 
 def bench_training(config: TrainConfig, label: str) -> float:
-    """Train in a temporary folder; print and return the wall time [s]."""
+    """Train in a temporary folder; print and return the wall time [s], the final polish
+    included (printed apart: the training before it is the one without it, bit for bit)."""
     with tempfile.TemporaryDirectory() as folder:
         started = time.perf_counter()
-        state = train(config, Path(folder) / "run").state
+        result = train(config, Path(folder) / "run")
         wall = time.perf_counter() - started
+    state, polish = result.state, result.polish
     print(f"{label}: {state.episodes} episodes, {state.timesteps} env steps in {wall:.1f} s "
-          f"({state.timesteps / wall:.0f} steps/s; goal <= 300 s); co-simulation "
+          f"({state.timesteps / wall:.0f} steps/s; goal <= 120 s); co-simulation "
           f"{state.simulated_time:.0f} s simulated in {state.cosim_wall_time:.1f} s of wall time "
           f"(real-time factor {state.simulated_time / state.cosim_wall_time:.0f}, "
           f"{100 * state.cosim_wall_time / wall:.0f} % of the wall time, summed over envs)")
+    if polish is not None:
+        print(f"{label}: of which the final polish ({config.polish_rounds} moves at most): "
+              f"{polish.moves} moves, {polish.swims} gaits swum from rest, "
+              f"{polish.simulated_time:.0f} s simulated in {polish.wall_time:.1f} s; the training "
+              f"without it {wall - polish.wall_time:.1f} s")
     return wall
 
 

@@ -16,6 +16,14 @@ the literal reading, seed 0):
 first trains the default there (``cpg-rl train --seeds``) for each seed it lacks:
 
     python benchmarks/fig9_dqn.py --seeds 10-29 --out results/dqn-v1 [--workers 2]
+
+Trainings, polishes and swims run on the engine (``--workers``). After the table come the
+distribution of the changes (min, 5th percentile, median) and the count of runs slower than the
+initial gait or with more head-frame sway. ``--polish`` measures each default run's training
+best after the final polish, as ``cpg-rl train`` now makes it (``rl.polish.polish_run``), without
+changing the folders: the figures of the polish from run folders trained before it, e.g.
+
+    python benchmarks/fig9_dqn.py --seeds 100-199 --out results/dqn-v1-before --polish
 """
 
 from __future__ import annotations
@@ -26,11 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
+from nacpg_cosim.orchestration.engine import Engine
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
 from nacpg_cosim.rl.cli import seed_list
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.gait import gait_from_names
-from nacpg_cosim.rl.landscape import Fish, measure_gaits
+from nacpg_cosim.rl.landscape import Fish, measure_on_engine
+from nacpg_cosim.rl.polish import polish_run
 from nacpg_cosim.rl.seeds import seed_dir, train_seeds
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, SwingDefinition
 
@@ -41,9 +51,23 @@ THIN_MARGIN = 2.0
 """A speed gain below this [%] is counted as thin."""
 
 
-def best_gait(run_dir: Path) -> tuple[np.ndarray, list[float]]:
-    degrees = json.loads((run_dir / "best_parameters.json").read_text())["parameters_deg"]
+def gait_by_degrees(degrees: dict[str, float]) -> tuple[np.ndarray, list[float]]:
     return gait_from_names(degrees), [round(v, 1) for v in degrees.values()]
+
+
+def best_gait(run_dir: Path) -> tuple[np.ndarray, list[float]]:
+    return gait_by_degrees(json.loads((run_dir / "best_parameters.json").read_text())["parameters_deg"])
+
+
+def print_distribution(default: np.ndarray) -> None:
+    """Of the default runs' changes [%]: min, 5th percentile and median of each column, and the
+    count of runs slower than the initial gait, or with more head-frame sway."""
+    for name, column in zip(COLUMNS, default.T):
+        low, fifth, median = np.min(column), np.percentile(column, 5), np.median(column)
+        print(f"{name}: min {low:+.1f} %, 5th percentile {fifth:+.1f} %, median {median:+.1f} %")
+    slower, swaying = np.sum(default[:, 0] <= 0), np.sum(default[:, 1] >= 0)
+    print(f"slower than the initial gait: {slower} of {len(default)}; with more head-frame sway: "
+          f"{swaying} of {len(default)}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,7 +80,11 @@ def main(argv: list[str] | None = None) -> int:
                         help="with --out: the runs OUT/seed-S of these seeds (0-4, 0,2,5 or 0-2,7), "
                              "the default trained for each one missing")
     parser.add_argument("--out", type=Path, metavar="DIR", help="the folder of --seeds")
-    parser.add_argument("--workers", type=int, default=2, help="trainings at once, with --seeds")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="engine workers: trainings, polishes and swims at once")
+    parser.add_argument("--polish", action="store_true",
+                        help="measure each default run's training best after the final polish, "
+                             "as cpg-rl train makes it now (the folders are not changed)")
     args = parser.parse_args(argv)
     if bool(args.seeds) != (args.out is not None):
         parser.error("--seeds and --out go together")
@@ -70,11 +98,16 @@ def main(argv: list[str] | None = None) -> int:
     runs = ([(run, "default") for run in args.runs + seed_runs]
             + [(run, "literal") for run in args.literal])
     gaits = [best_gait(run) for run, _ in runs]
-    swim = FISH.swim()
-    try:
-        rows = measure_gaits(swim, FISH, [np.array(PAPER_INITIAL_GAIT)] + [g for g, _ in gaits])
-    finally:
-        swim.close()
+    with Engine(workers=args.workers) as engine:
+        if args.polish:
+            defaults = [index for index, (_, reading) in enumerate(runs) if reading == "default"]
+            polished = dict(engine.map(polish_run, [runs[index][0] for index in defaults]))
+            for position, index in enumerate(defaults):
+                gaits[index] = gait_by_degrees(polished[position].summary()["best"]["parameters_deg"])
+            moves = [polished[position].moves for position in range(len(defaults))]
+            print(f"polished: {sum(m > 0 for m in moves)} of {len(defaults)} default runs moved "
+                  f"(at most {max(moves, default=0)} moves)\n")
+        rows = measure_on_engine(engine, FISH, [np.array(PAPER_INITIAL_GAIT)] + [g for g, _ in gaits])
     initial, changes = rows[0], 100 * (rows[1:] / rows[0] - 1.0)
     print(f"initial gait: {initial[0]:.3f} m/s, head-frame sway {initial[1]:.4f} m/s, "
           f"world-frame swing {initial[2]:.4f} m/s (centre of mass)\n")
@@ -93,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         thin = np.sum(default[:, 0] < THIN_MARGIN)
         print(f"\nfaster with less head-frame sway: {both} of {len(default)} default runs; "
               f"less than {THIN_MARGIN:g} % faster: {thin}")
+        print_distribution(default)
     return 0
 
 

@@ -226,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from nacpg_cosim.rl.polish import compare_with_initial
     from nacpg_cosim.rl.train import train
 
     given = given_config(args)
@@ -258,6 +259,11 @@ def _train(args: argparse.Namespace) -> int:
           f"({state.best_speed:.4f} m/s, {swing_name(config.env_id, config.env_kwargs)} "
           f"{state.best_lateral_swing:.4f} m/s) -> "
           f"{result.run_dir}")
+    if result.polish is not None:
+        line, warning = compare_with_initial(result.polish, swing_name(config.env_id, config.env_kwargs))
+        print(line)
+        if warning is not None:
+            print(warning, file=sys.stderr)
     return 0
 
 

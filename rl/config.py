@@ -100,6 +100,8 @@ class TrainConfig:
     """Episodes between checkpoints of the model, the replay buffer and the run state."""
     n_envs: int = 1
     """Envs stepped in parallel; above 1 they run in SB3 SubprocVecEnv worker processes."""
+    polish_rounds: int = 50
+    """Moves of the final greedy polish of the best gait by the agent's actions, swum from rest; 0: none."""
     env_kwargs: dict = field(default_factory=dict, metadata={"option": "--env"})
     """Arguments of the env (step sizes [rad], times [s], reward weights, max_episode_steps, ...)."""
 
@@ -129,6 +131,8 @@ class TrainConfig:
             problems.append(f"gamma = {self.gamma!r} must be in [0, 1]")
         if not self.learning_rate > 0:
             problems.append(f"learning_rate = {self.learning_rate!r} must be > 0")
+        if self.polish_rounds < 0:
+            problems.append(f"polish_rounds = {self.polish_rounds!r} must be >= 0")
         if self.learning_starts < 0:
             problems.append(f"learning_starts = {self.learning_starts!r} must be >= 0")
         if self.env_id not in ENV_IDS:

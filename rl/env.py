@@ -385,16 +385,22 @@ class NacpgFishEnv(gym.Env):
         info["cosim_error"] = str(error)
         return info
 
-    def _stepped(self, action: int) -> tuple[np.ndarray, bool]:
-        """The gait after ``action``, and whether the prior rule refused it."""
+    def action_gait(self, action: int, gait: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The gait ``action`` makes of ``gait`` [rad] (clipped to the bounds), and whether the
+        prior rule refused it (then ``gait`` unchanged); nothing is swum."""
+        gait = np.asarray(gait, dtype=float)
         if action == NOOP:
-            return self._parameters.copy(), False
+            return gait.copy(), False
         index, sign = action // 2, 1.0 if action % 2 == 0 else -1.0
         change = sign * self._steps[index]
-        free = step_gait(self._parameters, index, change, self._low, self._high, prior=False)
-        if self._prior and breaks_prior_more(free, self._parameters):
-            return self._parameters.copy(), True
+        free = step_gait(gait, index, change, self._low, self._high, prior=False)
+        if self._prior and breaks_prior_more(free, gait):
+            return gait.copy(), True
         return free, False
+
+    def _stepped(self, action: int) -> tuple[np.ndarray, bool]:
+        """The gait after ``action``, and whether the prior rule refused it."""
+        return self.action_gait(action, self._parameters)
 
     def moves_gait(self, action: int) -> bool:
         """Whether ``action`` would change the gait now (it is not the no-op, not clipped away

@@ -46,6 +46,7 @@ from nacpg_cosim.rl.config import RunError, TrainConfig, make_run_folder
 from nacpg_cosim.rl.factory import check_env, episode_steps, make_vec_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.plots import plot_training_curve
+from nacpg_cosim.rl.polish import Polish, polish_best
 from nacpg_cosim.rl.progress import Progress
 from nacpg_cosim.rl.swim import GaitMeasurement
 
@@ -256,6 +257,10 @@ def claim_run_folder(run_dir: Path, force: bool) -> None:
 class TrainResult:
     run_dir: Path
     state: RunState
+    """The training's, as its last checkpoint keeps it."""
+    polish: Polish | None
+    """The final polish of the training's best gait, and the initial gait, from rest (None if
+    the training measured no gait)."""
 
 
 def train(config: TrainConfig, run_dir: Path, resume: bool = False, force: bool = False,
@@ -302,5 +307,19 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, force: bool 
         save_checkpoint(model, run_dir, state)
     finally:
         env.close()
+    polish = None
+    if state.best_parameters_deg is not None:
+        polish = polish_best(config, state.best_parameters_deg)
+        write_polished(run_dir, state, polish)
     plot_training_curve(run_dir)
-    return TrainResult(run_dir, state)
+    return TrainResult(run_dir, state, polish)
+
+
+def write_polished(run_dir: Path, state: RunState, polish: Polish) -> None:
+    """``best_parameters.json`` of a run that ended: the polished gait, its reward, speed and
+    swing from rest, with the training's best gait and the polish beside them."""
+    (run_dir / "best_parameters.json").write_text(json.dumps({
+        **polish.best.summary(), "episodes": state.episodes,
+        "training": {"parameters_deg": state.best_parameters_deg, "reward": state.best_reward,
+                     "speed": state.best_speed, "lateral_swing": state.best_lateral_swing},
+        "polish": polish.summary()}, indent=1))

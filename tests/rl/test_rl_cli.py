@@ -51,6 +51,7 @@ def trained_run(fmu_dir, tmp_path_factory):
     (["train", "--env-id", "CartPole-v1"], "env_id = 'CartPole-v1' is not an env of this package"),
     (["train", "--gamma", "1.5"], "gamma = 1.5 must be in [0, 1]"),
     (["train", "--learning-starts", "-1"], "learning_starts = -1 must be >= 0"),
+    (["train", "--polish-rounds", "-1"], "polish_rounds = -1 must be >= 0"),
     (["train", "--env", "max_episode_steps=0"], "max_episode_steps = 0 must be an integer >= 1"),
     (["evaluate", "no-such-run"], "not a training configuration"),
     (["optimize"], "--agent"),

@@ -57,7 +57,8 @@ def test_same_seed_same_curve_and_the_run_folder(fmu_dir, tmp_path):
     assert [row["episode"] for row in first] == ["1", "2", "3", "4"]
     run_dir = runs[0].run_dir
     best = json.loads((run_dir / "best_parameters.json").read_text())
-    assert best["reward"] == pytest.approx(runs[0].state.best_reward)
+    assert best["training"]["reward"] == pytest.approx(runs[0].state.best_reward)
+    assert best["reward"] == runs[0].polish.best.reward >= runs[0].polish.start.reward
     assert set(best["parameters_deg"]) == {"A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2",
                                            "dphi_3"}
     assert (run_dir / "training_curve.png").stat().st_size > 0
@@ -80,7 +81,11 @@ BEFORE_THE_SPLIT = {
         final_speed=[0.2916992582386171, 0.2995992740287405, 0.2738008472708362,
                      0.2738008472708362],
         gait=[10.0, 15.0, 20.0, 20.0, 25.0, 15.0, 20.0], speed=0.2916992582386171,
-        lateral_swing=0.11655871803838769, simulated_time=28.0),
+        lateral_swing=0.11655871803838769,
+        polished=dict(gait=[0.0, 0.0, 0.0, 0.0, 25.0, 15.0, 20.0],
+                      reward=0.0, speed=0.0,
+                      lateral_swing=0.0),
+        simulated_time=28.0),
     "tiny, seed 7, two SubprocVecEnv envs": dict(
         config={"seed": 7, "n_envs": 2},
         returns=[10.717337526551644, 9.877471210431262, 7.8233178471064875, 6.314916045074792],
@@ -88,7 +93,11 @@ BEFORE_THE_SPLIT = {
         final_speed=[0.29112863158980923, 0.29851004020051614, 0.24991933282752182,
                      0.24831185603174732],
         gait=[10.0, 15.0, 20.0, 25.0, 35.0, 20.0, 15.0], speed=0.29112863158980923,
-        lateral_swing=0.11812724481365787, simulated_time=30.0),
+        lateral_swing=0.11812724481365787,
+        polished=dict(gait=[60.0, 60.0, 60.0, 60.0, 10.0, 45.0, 45.0],
+                      reward=25.75815101792461, speed=0.48248656086821606,
+                      lateral_swing=0.20800505265763142),
+        simulated_time=30.0),
     "tiny, seed 5, 4 episodes then resumed to 7": dict(
         config={"seed": 5}, resume_to=7,
         returns=[11.593822121620178, 15.956153154373169, 13.693074226379395, 14.49167537689209,
@@ -99,6 +108,9 @@ BEFORE_THE_SPLIT = {
                      0.29162170827526335],
         gait=[15.0, 15.0, 20.0, 25.0, 40.0, 20.0, 25.0], speed=0.30750804325561737,
         lateral_swing=0.12368165092037484,
+        polished=dict(gait=[60.0, 60.0, 60.0, 60.0, 10.0, 45.0, 45.0],
+                      reward=25.75815101792461, speed=0.48248656086821606,
+                      lateral_swing=0.20800505265763142),
         # 51.5 before: the resume spent a reset (2 s here) that SB3 then threw away
         simulated_time=49.5),
     "default env and DQN, seed 0, 8 episodes": dict(
@@ -112,7 +124,11 @@ BEFORE_THE_SPLIT = {
                      0.4117843063587777, 0.37647901506950465, 0.4178231112243664,
                      0.4867144251482604, 0.40561163190092997],
         gait=[30.0, 25.0, 35.0, 20.0, 40.0, 25.0, 60.0], speed=0.4349018037858806,
-        lateral_swing=0.2318138139472862, simulated_time=1023.0),
+        lateral_swing=0.2318138139472862,
+        polished=dict(gait=[60.0, 60.0, 60.0, 60.0, 40.0, 25.0, 60.0],
+                      reward=30.75030438036204, speed=0.49743052481178607,
+                      lateral_swing=0.18737121022543746),
+        simulated_time=1023.0),
 }
 
 
@@ -121,8 +137,11 @@ def test_training_curves_and_gaits_are_those_of_the_code_before_the_change(case,
                                                                            tmp_path):
     """Moving the best-gait memory into a wrapper, the time limit into TimeLimit, splitting
     rl/train.py, and the paper reading of v1 (run here with the literal reading's arguments)
-    changed no result: every episode's return, best reward and speed, and the best gait, to the
-    last digit (the numbers of the unchanged code, above)."""
+    changed no result: every episode's return, best reward and speed, and the training's best
+    gait, to the last digit (the numbers of the unchanged code, above). The final polish
+    (``polish_rounds``, issue 25) changed the best gait on purpose: ``polished`` pins what it
+    makes of the training's best, measured from rest (in the tiny env, 1 s from rest is still
+    the start-up, so the polish climbs towards other gaits than in the default env)."""
     overrides = dict(case["config"])
     env_kwargs = overrides.pop("env_kwargs", None)
     config = tiny_config(fmu_dir, **overrides)
@@ -138,10 +157,15 @@ def test_training_curves_and_gaits_are_those_of_the_code_before_the_change(case,
     assert [float(row["best_reward"]) for row in rows] == case["best"]
     assert [float(row["final_speed"]) for row in rows] == case["final_speed"]
     best = json.loads((result.run_dir / "best_parameters.json").read_text())
-    assert list(best["parameters_deg"].values()) == case["gait"]
-    assert (best["reward"], best["speed"], best["lateral_swing"]) == (
+    training = best["training"]
+    assert list(training["parameters_deg"].values()) == case["gait"]
+    assert (training["reward"], training["speed"], training["lateral_swing"]) == (
         case["best"][-1], case["speed"], case["lateral_swing"])
     assert result.state.simulated_time == case["simulated_time"]
+    polished = case["polished"]
+    assert list(best["parameters_deg"].values()) == polished["gait"]
+    assert (best["reward"], best["speed"], best["lateral_swing"]) == (
+        polished["reward"], polished["speed"], polished["lateral_swing"])
 
 
 def test_a_config_json_of_before_the_time_limit_wrapper_loads_and_a_bad_one_is_named(tmp_path):
