@@ -100,16 +100,22 @@ def measure_from_rest(env: gym.Env, gait: np.ndarray | None) -> MeasuredGait:
     return MeasuredGait(info["parameters"], reward, info["speed"], info["lateral_swing"])
 
 
+def gait_key(gait: np.ndarray) -> tuple[float, ...]:
+    """Equal for gaits equal to 1e-9 rad: two actions that cancel (+A_1, -A_1) leave rounding
+    in the last digits, and that gait is the one they started from."""
+    return tuple(np.round(np.asarray(gait, dtype=float), 9) + 0.0)
+
+
 def neighbours(fish, gait: np.ndarray, depth: int) -> list[np.ndarray]:
     """The distinct gaits, other than ``gait``, that ``depth`` moving actions of ``fish`` (the
     unwrapped env) in a row make of it, the prior rule refusing at each action as in training."""
-    found: dict[bytes, np.ndarray] = {}
+    found: dict[tuple[float, ...], np.ndarray] = {}
     layer = [np.asarray(gait, dtype=float)]
     for _ in range(depth):
         layer = [fish.action_gait(action, g)[0] for g in layer for action in range(NOOP)]
         for g in layer:
-            found.setdefault(g.tobytes(), g)
-    found.pop(np.asarray(gait, dtype=float).tobytes(), None)
+            found.setdefault(gait_key(g), g)
+    found.pop(gait_key(gait), None)
     return list(found.values())
 
 
@@ -122,14 +128,14 @@ def polish_gait(env: gym.Env, gait: np.ndarray, rounds: int, depth: int = 2) -> 
     initial = measure_from_rest(env, None)
     best = measure_from_rest(env, gait)
     start, swims, moves = best, 2, 0
-    tried: set[bytes] = {best.parameters.tobytes()}
+    tried = {gait_key(best.parameters)}
     while moves < rounds:
         better = None
         for reach in range(1, depth + 1):
             candidates = [g for g in neighbours(fish, best.parameters, reach)
-                          if g.tobytes() not in tried]
+                          if gait_key(g) not in tried]
             measured = [measure_from_rest(env, g) for g in candidates]
-            tried.update(g.tobytes() for g in candidates)
+            tried.update(gait_key(g) for g in candidates)
             swims += len(measured)
             better = max(measured, key=lambda m: m.reward, default=None)
             if better is not None and better.reward > best.reward:

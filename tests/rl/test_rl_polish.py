@@ -13,7 +13,14 @@ from rl_fixtures import deg, env_args
 
 from nacpg_cosim.rl import cli
 from nacpg_cosim.rl.factory import make_env
-from nacpg_cosim.rl.polish import MeasuredGait, Polish, compare_with_initial, neighbours, polish_gait
+from nacpg_cosim.rl.polish import (
+    MeasuredGait,
+    Polish,
+    compare_with_initial,
+    gait_key,
+    neighbours,
+    polish_gait,
+)
 from nacpg_cosim.rl.prior import follows_prior
 
 TRAPPED = deg(20, 20, 20, 55, 45, 60, 25)
@@ -61,6 +68,10 @@ def test_neighbours_are_the_gaits_of_one_or_two_actions_under_the_prior_rule(env
     assert any(np.allclose(g, raised_a2_a3) for g in two)
     # refused: +A_1, +/-A_2, -A_3; +dphi_2 is at the 60 deg bound: of 14 actions 9 move
     assert len(one) == 9 and {g.tobytes() for g in one} <= {g.tobytes() for g in two}
+    # two actions that cancel come back to the start but for rounding: neither it nor a
+    # gait twice
+    assert not any(np.allclose(g, TRAPPED, rtol=0, atol=1e-9) for g in two)
+    assert len({gait_key(g) for g in two}) == len(two)
 
 
 def test_the_polish_climbs_out_of_a_gait_no_single_action_improves(env):
