@@ -59,6 +59,15 @@ def best_gait(run_dir: Path) -> tuple[np.ndarray, list[float]]:
     return gait_by_degrees(json.loads((run_dir / "best_parameters.json").read_text())["parameters_deg"])
 
 
+def finished(run_dir: Path) -> bool:
+    """Whether the run's best gait is of all its episodes (a checkpoint's is of those so far)."""
+    try:
+        best = json.loads((run_dir / "best_parameters.json").read_text())
+        return best["episodes"] >= TrainConfig.load(run_dir / "config.json").episodes
+    except (OSError, ValueError, KeyError):
+        return False
+
+
 def print_distribution(default: np.ndarray) -> None:
     """Of the default runs' changes [%]: min, 5th percentile and median of each column, and the
     count of runs slower than the initial gait, or with more head-frame sway."""
@@ -91,8 +100,11 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.runs or args.seeds):
         parser.error("give run folders, or --seeds with --out")
     seed_runs = [seed_dir(args.out, seed) for seed in args.seeds]
-    missing = [seed for seed, run in zip(args.seeds, seed_runs)
-               if not (run / "best_parameters.json").exists()]
+    cut_short = [run.name for run in seed_runs if run.exists() and not finished(run)]
+    if cut_short:
+        parser.error(f"{', '.join(cut_short)} in {args.out}: trainings cut short; remove them to "
+                     "train them again, or finish each with cpg-rl train --resume RUN_DIR")
+    missing = [seed for seed, run in zip(args.seeds, seed_runs) if not run.exists()]
     if missing:
         train_seeds(TrainConfig(), missing, args.out, args.workers)
     runs = ([(run, "default") for run in args.runs + seed_runs]
