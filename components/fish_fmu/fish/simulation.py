@@ -91,7 +91,7 @@ PAPER_INITIAL_PHASE_LAGS = tuple(radians_from_degrees([30, 15, 15]))
 
 
 @dataclass(frozen=True)
-class SwimSummary:
+class SwimMetrics:
     """The metrics of :mod:`fish.metrics` for one trajectory."""
 
     speed: float
@@ -109,7 +109,7 @@ class SwimSummary:
 
 
 def summarize(trajectory: Trajectory, params: FishParameters, frequency: float,
-              settle: float = 5.0, head_point: str = "centre_of_mass") -> SwimSummary:
+              settle: float = 5.0, head_point: str = "centre_of_mass") -> SwimMetrics:
     """All swimming metrics over whole gait periods after ``settle`` seconds."""
     return summarize_arrays(trajectory.time, {**{name: trajectory[name] for name in ("x", "y", "psi", "vx", "vy", "r")},
                                               "theta": trajectory.theta, "energy": trajectory["shaft_energy"]},
@@ -117,7 +117,7 @@ def summarize(trajectory: Trajectory, params: FishParameters, frequency: float,
 
 
 def summarize_arrays(time: np.ndarray, arrays: Mapping[str, np.ndarray], params: FishParameters,
-                     frequency: float, settle: float = 5.0, head_point: str = "centre_of_mass") -> SwimSummary:
+                     frequency: float, settle: float = 5.0, head_point: str = "centre_of_mass") -> SwimMetrics:
     """:func:`summarize` from recorded arrays: ``x``, ``y``, ``psi``, ``vx``, ``vy``, ``r``,
     ``theta`` (n x 4 joint angles) and ``energy`` (shaft work), as the FMU outputs them."""
     x, y, psi = arrays["x"], arrays["y"], arrays["psi"]
@@ -125,7 +125,7 @@ def summarize_arrays(time: np.ndarray, arrays: Mapping[str, np.ndarray], params:
     speed = metrics.mean_speed(time, x, y, period, settle)
     offset = metrics.head_point_offset(head_point, params.head_length, params.head_joint_offset)
     tip = trailing_edge(build_layout(params), x, y, psi, arrays["theta"])
-    return SwimSummary(
+    return SwimMetrics(
         speed=speed,
         lateral_swing=metrics.lateral_velocity_swing(
             time, x, y, psi, arrays["vx"], arrays["vy"], arrays["r"], period, settle, offset),
