@@ -54,9 +54,9 @@ def main() -> None:
     simulation = time.perf_counter() - start
     arrays = {name: trajectory[name] for name in animation.RECORDED_OUTPUTS + animation.VELOCITY_OUTPUTS}
     swim = animation.Swim.from_arrays(trajectory.time, arrays, params)
-    optimised = simulate(sinusoidal_gait([math.radians(a) for a in (15, 29, 34, 57)],
+    optimized = simulate(sinusoidal_gait([math.radians(a) for a in (15, 29, 34, 57)],
                                          [math.radians(a) for a in (55, 59, 60)], 1.0), args.seconds, params)
-    other = animation.Swim.from_arrays(optimised.time, {name: optimised[name] for name in arrays}, params)
+    other = animation.Swim.from_arrays(optimized.time, {name: optimized[name] for name in arrays}, params)
     encoder = animation.video_encoder()
 
     with tempfile.TemporaryDirectory() as folder:

@@ -12,7 +12,7 @@ from pythonfmu.enums import Fmi2Status
 class HopfCPG(CpgSlave):
     """Original Hopf CPG over a chain of 4 oscillators, explicit Euler every 10 ms.
 
-    It is not normalised: theta_k = y_k, and it oscillates, converges slowly or diverges where
+    It is not normalized: theta_k = y_k, and it oscillates, converges slowly or diverges where
     the paper's Fig. 2 says. A step in which its state would stop being finite is refused
     (fmi2Discard) with a logged message, and the state and outputs stay at the last finite ones:
     no inf or NaN ever reaches a connected FMU. Bad values and steps are refused as in NACPG.fmu.
@@ -27,7 +27,7 @@ class HopfCPG(CpgSlave):
         self.add_lag_inputs()
         self.add_oscillator_parameters(ALPHA)
         self.rebuild()
-        self.add_outputs("not normalised (theta = y) [rad]")
+        self.add_outputs("not normalized (theta = y) [rad]")
 
     def make_model(self) -> HopfModel:
         v = self.values

@@ -1,4 +1,4 @@
-"""NACPG.fmu: the normalised asymmetric CPG driving 4 joints (FMI 2.0 co-simulation)."""
+"""NACPG.fmu: the normalized asymmetric CPG driving 4 joints (FMI 2.0 co-simulation)."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ class NACPG(CpgSlave):
         self.add_string_parameter("topology", "chain", tuple(TOPOLOGIES),
                                   '"chain" (Fig. 3) or "fully_connected" (Fig. 4), every edge weighing h')
         self.rebuild()
-        self.add_outputs("normalised")
+        self.add_outputs("normalized")
 
     def graph(self) -> Graph:
         return TOPOLOGIES[self.topology](JOINTS, self.values["h"])

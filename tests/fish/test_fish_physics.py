@@ -135,7 +135,7 @@ def test_swing_depends_on_the_head_point_as_on_the_model_page():
     assert swings == pytest.approx([0.13, 0.41, 0.54], rel=0.05)
 
 
-def test_optimised_gaits_beat_the_initial_one_on_speed_and_swing():
+def test_optimized_gaits_beat_the_initial_one_on_speed_and_swing():
     initial = summarize(swim(), DEFAULT, 1.0)
     for amplitudes, lags, page_speed, page_swing in (((15, 29, 34, 57), (55, 59, 60), 0.307, 0.082),
                                                      ((16, 28, 38, 52), (59, 60, 60), 0.318, 0.088)):

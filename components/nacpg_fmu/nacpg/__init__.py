@@ -1,4 +1,4 @@
-"""NA-CPG rhythm generators: the normalised asymmetric CPG and the original Hopf CPG.
+"""NA-CPG rhythm generators: the normalized asymmetric CPG and the original Hopf CPG.
 
 Pure Python (numpy only for analysis helpers); the FMU slaves in components/nacpg_fmu adapt it.
 """

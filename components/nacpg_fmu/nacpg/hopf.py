@@ -1,7 +1,7 @@
 """The original Hopf-based CPG of eq. (1): the baseline the NA-CPG is measured against.
 
 z_i' = [alpha (A_i^2 - r_i^2) + j omega_i] z_i + sum_j h_ij R(dbeta_ij) z_j, explicit Euler,
-output theta_i = y_i. The amplitude is not normalised, so the radial stiffness alpha A^2 grows
+output theta_i = y_i. The amplitude is not normalized, so the radial stiffness alpha A^2 grows
 with A: large alpha and A oscillate or diverge, small ones converge slowly, and a drastic change
 of A or omega spikes or diverges (Fig. 2). Nothing here prevents that; it is what it shows.
 """
@@ -51,7 +51,7 @@ class HopfCPG(CoupledOscillators):
 
     @property
     def theta(self) -> list[float]:
-        """Joint angles theta_i = y_i [rad] (eq. 1 is not normalised)."""
+        """Joint angles theta_i = y_i [rad] (eq. 1 is not normalized)."""
         return list(self.y)
 
     @property

@@ -1,6 +1,6 @@
 """The NA-CPG rhythm generator (paper sections 2.2-2.4), in pure Python.
 
-Oscillator i has a normalised state z_i = x_i + j y_i on a unit limit cycle centred at (0, b_i);
+Oscillator i has a normalized state z_i = x_i + j y_i on a unit limit cycle centred at (0, b_i);
 its output is the joint angle theta_i = A_i * y_i (eq. 6, as we read the paper's garbled extraction). Two
 integration schemes, one class each, share the inputs, the coupling graph and the constraint
 function (docs/nacpg.md writes the equations out); ``NACPG(graph, settings)`` builds the class that
@@ -129,9 +129,9 @@ class CoupledOscillators:
         for i, j, weight in graph.edges:
             self._neighbours[i].append((j, weight))
         self.x = [0.0] * graph.size
-        """Normalised state x_i."""
+        """Normalized state x_i."""
         self.y = [0.0] * graph.size
-        """Normalised state y_i (with the offset); theta_i = A_i y_i."""
+        """Normalized state y_i (with the offset); theta_i = A_i y_i."""
 
     @property
     def theta(self) -> list[float]:
@@ -172,7 +172,7 @@ class CoupledOscillators:
 
 
 class NACPG(CoupledOscillators):
-    """Normalised asymmetric CPG over any coupling graph (eqs. 2-12).
+    """Normalized asymmetric CPG over any coupling graph (eqs. 2-12).
 
     Per oscillator inputs: omega_i [rad/s], A_i [rad], b_i [-] (offset ratio: theta is centred
     at A_i b_i), h_a,i [-] (asymmetry, |h_a| < 1) and the set phase. The generator starts on its
