@@ -186,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_engine_options(train)
     train.set_defaults(handler=_train)
 
-    evaluate = commands.add_parser("evaluate", help="initial vs optimised gait (Fig. 9(b))")
+    evaluate = commands.add_parser("evaluate", help="initial vs optimized gait (Fig. 9(b))")
     evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     evaluate.set_defaults(handler=_evaluate)
 
@@ -303,11 +303,11 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _optimize(args: argparse.Namespace) -> int:
-    from nacpg_cosim.rl.online import optimize_online, summarise_rows
+    from nacpg_cosim.rl.online import optimize_online, summarize_rows
 
     rows = optimize_online(args.agent, args.actions, dict(args.fish), args.gradient_steps)
     config = TrainConfig.load(args.agent / "config.json")
-    print(summarise_rows(rows, swing_name(config.env_id, config.env_kwargs)))
+    print(summarize_rows(rows, swing_name(config.env_id, config.env_kwargs)))
     print(f"-> {args.agent / 'optimize.csv'}")
     return 0
 

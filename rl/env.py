@@ -115,7 +115,7 @@ class NacpgFishEnv(gym.Env):
     The fish starts from rest on `options["parameters"]` (rad) when `reset` is given them, else
     on `initial_parameters`: a reset is a function of its options alone (the env keeps no
     memory across episodes, and draws nothing at random). The paper's reset, on the best gait
-    measured so far, is the optimiser's memory: :class:`nacpg_cosim.rl.wrappers.ResetToBestGait` passes it
+    measured so far, is the optimizer's memory: :class:`nacpg_cosim.rl.wrappers.ResetToBestGait` passes it
     as these options. It swims `warmup_time` seconds, then the first speed is measured like a
     step's. The co-simulation restarts by fmi2Reset: the FMUs are neither extracted nor
     instantiated again.

@@ -1,4 +1,4 @@
-"""After training: compare the initial and optimised gaits (Fig. 9(b)), with ``gaits.gif`` of
+"""After training: compare the initial and optimized gaits (Fig. 9(b)), with ``gaits.gif`` of
 both swimming; the online tuning is :mod:`nacpg_cosim.rl.online`."""
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ def plot_speed_curves(evaluations: list[GaitEvaluation], swing: str, path: Path)
                   label=f"{e.name}: {e.speed:.3f} m/s, {swing} {e.lateral_swing:.3f} m/s")
     axes.set_xlabel("time [s]")
     axes.set_ylabel("forward speed u [m/s]")
-    axes.set_title("Initial and optimised gaits (Fig. 9(b))")
+    axes.set_title("Initial and optimized gaits (Fig. 9(b))")
     axes.legend(fontsize=7)
     figure.tight_layout()
     figure.savefig(path, dpi=120)

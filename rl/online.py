@@ -114,7 +114,7 @@ def optimize_online(run_dir: Path, actions: int, fish_values: dict[str, float] |
     return rows
 
 
-def summarise_rows(rows: list[dict], swing: str) -> str:
+def summarize_rows(rows: list[dict], swing: str) -> str:
     best = max(rows, key=lambda row: row["reward"])
     degrees = [round(v, 1) for k, v in best.items() if k.startswith(("A_", "dphi_"))]
     return (f"start reward {rows[0]['reward']:.3f}, last {rows[-1]['reward']:.3f}, best "

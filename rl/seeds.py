@@ -84,7 +84,7 @@ def best_baseline(path: Path) -> tuple[str, float]:
     return best["name"], best["reward"]
 
 
-def summarise(results: list[SeedResult]) -> dict[str, dict[str, float]]:
+def summarize(results: list[SeedResult]) -> dict[str, dict[str, float]]:
     """``{"mean": {column: value}, "std": ..., "min": ..., "max": ...}`` over the seeds."""
     columns = [f.name for f in dataclasses.fields(SeedResult) if f.name != "seed"]
     values = np.array([[getattr(r, c) for c in columns] for r in results], dtype=float)
@@ -153,7 +153,7 @@ def train_seeds(config: TrainConfig, seeds: list[int], out: Path, workers: int |
     if reference is not None:
         for result in results:
             result.ratio = result.reward / reference[1]
-    summary = summarise(results)
+    summary = summarize(results)
     write_seeds(out, results, summary)
     (out / "seeds.json").write_text(json.dumps({
         "config": dataclasses.asdict(config) | {"seed": None}, "seeds": seeds,

@@ -1,6 +1,6 @@
 """The co-simulated fish as gaits in, measurements out: the part of the env that knows the FMUs.
 
-A *gait* is the 7 NA-CPG parameters the optimisers tune, in rad, in :data:`GAIT_VARIABLES`
+A *gait* is the 7 NA-CPG parameters the optimizers tune, in rad, in :data:`GAIT_VARIABLES`
 order: the amplitudes A_1..A_4 of the tail joints and the phase lags dphi_1..dphi_3 between
 them. :class:`FishSwim` runs one co-simulation (NACPG.fmu driving RoboticFish.fmu through the
 orchestrator), restarts it cheaply with ``Execution.reset`` and measures a gait over whole
@@ -67,7 +67,7 @@ class _FirstOnly(logging.Filter):
 @functools.cache
 def _log_clamping_once() -> None:
     """The fish warns after each reset that the servo limits clamped a command; a swim resets it
-    every episode, and an optimiser's large amplitudes are clamped all the time: once per process
+    every episode, and an optimizer's large amplitudes are clamped all the time: once per process
     says it all (a training printed 61 of them)."""
     instance_logger(FISH).addFilter(_FirstOnly(CLAMPING))
 

@@ -1,4 +1,4 @@
-"""The optimiser's memory around ``nacpg/FishSwim-v1``: the paper's reset to the best gait."""
+"""The optimizer's memory around ``nacpg/FishSwim-v1``: the paper's reset to the best gait."""
 
 from __future__ import annotations
 

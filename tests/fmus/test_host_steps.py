@@ -40,7 +40,7 @@ DURATION = Fraction("1.2")
 """Length of the single-FMU runs [s]."""
 FISH_TOLERANCE = {"x": 1e-6, "y": 1e-7, "psi": 2e-6, "theta_2": 1e-6}
 """The fish alone at 1 ms host steps against 10 ms over 1.2 s [m, rad]: RK4 steps of 1 ms against
-2.5 ms (measured 4.5e-7 m, 2.1e-8 m, 7.5e-7 rad, 5.4e-7 rad; components/fish_fmu/README.md)."""
+2.5 ms (measured 4.5e-7 m, 2.1e-8 m, 7.5e-7 rad, 5.4e-7 rad; components/fmu_native/README.md)."""
 
 
 def fmu_path(fmu_dir: Path, flavour: str, name: str) -> Path:

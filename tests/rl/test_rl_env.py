@@ -156,7 +156,7 @@ def test_the_wrapper_resets_to_the_best_gait_measured_so_far(make):
     assert rewards[0] > first["reward"]  # +10 deg on A_1 swims faster: the best moved
     assert env.best_reward == max(first["reward"], *rewards)
     best = env.best_parameters.copy()
-    observation, _ = env.reset(seed=1)  # a seeded reset keeps the optimiser's memory
+    observation, _ = env.reset(seed=1)  # a seeded reset keeps the optimizer's memory
     np.testing.assert_allclose(observation[:7], np.degrees(best), atol=1e-4)
     observation, _ = env.reset(options={"parameters": PAPER_INITIAL_GAIT})  # options win
     np.testing.assert_allclose(observation[:7], np.degrees(PAPER_INITIAL_GAIT), atol=1e-4)

@@ -1,4 +1,4 @@
-"""`cpg-rl evaluate` writes gaits.gif: the initial and the optimised gait swimming side by side
+"""`cpg-rl evaluate` writes gaits.gif: the initial and the optimized gait swimming side by side
 from rest, at real time, on a short training run."""
 
 from __future__ import annotations
