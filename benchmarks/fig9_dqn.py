@@ -24,6 +24,9 @@ best after the final polish, as ``cpg-rl train`` now makes it (``rl.polish.polis
 changing the folders: the figures of the polish from run folders trained before it, e.g.
 
     python benchmarks/fig9_dqn.py --seeds 100-199 --out results/dqn-v1-before --polish
+
+``--before-polish`` measures the training's own best of runs trained with the polish (what the
+default made before it), so that one training per seed gives both sides.
 """
 
 from __future__ import annotations
@@ -55,8 +58,10 @@ def gait_by_degrees(degrees: dict[str, float]) -> tuple[np.ndarray, list[float]]
     return gait_from_names(degrees), [round(v, 1) for v in degrees.values()]
 
 
-def best_gait(run_dir: Path) -> tuple[np.ndarray, list[float]]:
-    return gait_by_degrees(json.loads((run_dir / "best_parameters.json").read_text())["parameters_deg"])
+def best_gait(run_dir: Path, training: bool = False) -> tuple[np.ndarray, list[float]]:
+    """The run's best gait; with ``training``, the training's own best (before the final polish)."""
+    best = json.loads((run_dir / "best_parameters.json").read_text())
+    return gait_by_degrees((best.get("training", best) if training else best)["parameters_deg"])
 
 
 def finished(run_dir: Path) -> bool:
@@ -94,7 +99,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--polish", action="store_true",
                         help="measure each default run's training best after the final polish, "
                              "as cpg-rl train makes it now (the folders are not changed)")
+    parser.add_argument("--before-polish", action="store_true",
+                        help="measure each run's training best, before the final polish (the gait "
+                             "cpg-rl train made before it polished, for runs trained with the polish)")
     args = parser.parse_args(argv)
+    if args.polish and args.before_polish:
+        parser.error("--polish and --before-polish exclude each other")
     if bool(args.seeds) != (args.out is not None):
         parser.error("--seeds and --out go together")
     if not (args.runs or args.seeds):
@@ -109,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         train_seeds(TrainConfig(), missing, args.out, args.workers)
     runs = ([(run, "default") for run in args.runs + seed_runs]
             + [(run, "literal") for run in args.literal])
-    gaits = [best_gait(run) for run, _ in runs]
+    gaits = [best_gait(run, training=args.before_polish) for run, _ in runs]
     with Engine(workers=args.workers) as engine:
         if args.polish:
             defaults = [index for index, (_, reading) in enumerate(runs) if reading == "default"]
