@@ -43,7 +43,7 @@ from nacpg_cosim.rl.cli import seed_list
 from nacpg_cosim.rl.config import TrainConfig
 from nacpg_cosim.rl.gait import gait_from_names
 from nacpg_cosim.rl.landscape import Fish, measure_on_engine
-from nacpg_cosim.rl.polish import polish_run
+from nacpg_cosim.rl.polish import polish_run, training_best_deg
 from nacpg_cosim.rl.seeds import seed_dir, train_seeds
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT, SwingDefinition
 
@@ -60,8 +60,9 @@ def gait_by_degrees(degrees: dict[str, float]) -> tuple[np.ndarray, list[float]]
 
 def best_gait(run_dir: Path, training: bool = False) -> tuple[np.ndarray, list[float]]:
     """The run's best gait; with ``training``, the training's own best (before the final polish)."""
-    best = json.loads((run_dir / "best_parameters.json").read_text())
-    return gait_by_degrees((best.get("training", best) if training else best)["parameters_deg"])
+    if training:
+        return gait_by_degrees(training_best_deg(run_dir))
+    return gait_by_degrees(json.loads((run_dir / "best_parameters.json").read_text())["parameters_deg"])
 
 
 def finished(run_dir: Path) -> bool:

@@ -157,11 +157,17 @@ def polish_best(config: TrainConfig, best_parameters_deg: dict[str, float]) -> P
         env.close()
 
 
+def training_best_deg(run_dir: Path) -> dict[str, float]:
+    """The training's own best gait of a run (``{"A_1": deg, ...}``): ``best_parameters.json``'s
+    ``training`` gait, which the final polish keeps beside its own, or its gait if the run was not
+    polished."""
+    best = json.loads((run_dir / "best_parameters.json").read_text())
+    return best.get("training", best)["parameters_deg"]
+
+
 def polish_run(run_dir: Path) -> Polish:
     """The polish ``cpg-rl train`` makes of the run's training best (``best_parameters.json``'s
     ``training`` gait, or its gait if the run was not polished), with the run's configuration
     (a config.json of before the polish polishes as the default does); the folder is not
     changed. An engine task (``benchmarks/fig9_dqn.py --polish``)."""
-    config = TrainConfig.load(run_dir / "config.json")
-    best = json.loads((run_dir / "best_parameters.json").read_text())
-    return polish_best(config, best.get("training", best)["parameters_deg"])
+    return polish_best(TrainConfig.load(run_dir / "config.json"), training_best_deg(run_dir))

@@ -3,6 +3,7 @@ compares the best gait with the initial one."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -20,6 +21,7 @@ from nacpg_cosim.rl.polish import (
     gait_key,
     neighbours,
     polish_gait,
+    training_best_deg,
 )
 from nacpg_cosim.rl.prior import follows_prior
 
@@ -96,3 +98,12 @@ def test_train_ends_with_the_comparison_and_warns_on_stderr(fmu_dir, tmp_path, c
     assert "head sway" in last and "moves from reward" in last
     warned = "warning: the best gait is" in captured.err
     assert warned == ("slower" in captured.err or "more head sway" in captured.err)
+
+
+def test_the_training_best_is_the_one_kept_beside_the_polished_gait(tmp_path):
+    training, polished = {"A_1": 20.0}, {"A_1": 22.5}
+    (tmp_path / "best_parameters.json").write_text(json.dumps({"parameters_deg": polished,
+                                                               "training": {"parameters_deg": training}}))
+    assert training_best_deg(tmp_path) == training
+    (tmp_path / "best_parameters.json").write_text(json.dumps({"parameters_deg": training}))
+    assert training_best_deg(tmp_path) == training
