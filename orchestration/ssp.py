@@ -14,20 +14,27 @@ SSP 1.0 names no FMI version: an FMI 3.0 FMU is a component of the same type,
 start values ``ssv:Integer`` (SSP 1.0 has no sized types). libcosim reads FMI 2.0 FMUs only:
 :func:`export_ssp` warns when the package holds an FMI 3.0 one.
 
-The master step goes into the DefaultExperiment as an OSP ``FixedStepAlgorithm`` annotation and a
-decimated component gets an OSP ``StepSizeHint`` (libcosim reads both). SSP has no timed events:
-they are left out, and :func:`export_ssp` says so. SSP 1.0 has no arrays either: a system that
-sets, connects or records an FMI 3.0 array is refused.
+Names are SSP identifiers (OMSimulator refuses others): the scenario's own name is kept in the
+description. The start and stop times are the DefaultExperiment's; the master step goes there as
+an OSP ``FixedStepAlgorithm`` annotation (libcosim reads it) and into the system as an OpenModelica
+``FixedStepMaster`` annotation (OMSimulator reads it), and a decimated component gets an OSP
+``StepSizeHint``. Connectors carry their FMU variable's unit, defined in the SSD's Units by its SI
+exponents. SSP has no timed events: they are left out, and both :func:`export_ssp`'s warning and
+the file's description say so. SSP 1.0 has no arrays either: a system that sets, connects or
+records an FMI 3.0 array is refused.
 """
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
 from nacpg_cosim.orchestration.errors import ConfigError, Problem
+from nacpg_cosim.orchestration.fmi import FmuModel, Variable
 from nacpg_cosim.orchestration.system import System
+from nacpg_cosim.orchestration.units import SI_EXPONENTS
 from nacpg_cosim.orchestration.values import Assignment
 
 NAMESPACES = {
@@ -35,8 +42,10 @@ NAMESPACES = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
+OMS_ANNOTATION = "org.openmodelica"
 START_VALUES = "resources/start.ssv"
 
 for _prefix, _uri in NAMESPACES.items():
@@ -69,16 +78,58 @@ def _parameter_set(parent: ET.Element, assignments: list[Assignment], prefixed: 
         _value_element(parameter, assignment)
 
 
-def _osp_annotation(parent: ET.Element) -> ET.Element:
+def _annotation(parent: ET.Element, kind: str = OSP_ANNOTATION) -> ET.Element:
     annotations = _sub(parent, "ssd:Annotations")
-    return _sub(annotations, "ssc:Annotation", type=OSP_ANNOTATION)
+    return _sub(annotations, "ssc:Annotation", type=kind)
+
+
+def identifier(name: str) -> str:
+    """``name`` as an SSP identifier, ``[A-Za-z_][A-Za-z0-9_]*``: each other character an
+    underscore (``paper-initial-gait`` -> ``paper_initial_gait``)."""
+    text = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return text if re.match(r"^[A-Za-z_]", text) else f"_{text}"
+
+
+def description(system: System) -> str:
+    """The scenario's own name, and what of it the package leaves out."""
+    text = f"the system of the scenario {system.scenario.name!r}, exported by orchestrate"
+    if system.events:
+        text += (f"; its {len(system.events)} timed event(s) are not in the package (SSP 1.0 has no "
+                 "timed events)")
+    return text
+
+
+def _unit(model: FmuModel, unit: str | None) -> tuple[float, float, tuple[int, ...]] | None:
+    """The SI definition of one of ``model``'s units, (factor, offset, exponents), if it has one."""
+    return None if unit is None else model.unit_definitions.to_si(unit)
+
+
+def _units(parent: ET.Element, definitions: dict[str, tuple[float, float, tuple[int, ...]]]) -> None:
+    units = _sub(parent, "ssd:Units")
+    for name, (factor, offset, exponents) in definitions.items():
+        attributes = {key: str(power) for key, power in zip(SI_EXPONENTS, exponents) if power}
+        if factor != 1.0:
+            attributes["factor"] = repr(factor)
+        if offset != 0.0:
+            attributes["offset"] = repr(offset)
+        _sub(_sub(units, "ssc:Unit", name=name), "ssc:BaseUnit", **attributes)
+
+
+def _connector(connectors: ET.Element, variable: Variable, unit: str | None) -> None:
+    connector = _sub(connectors, "ssd:Connector", name=variable.name,
+                     kind=variable.causality if variable.causality in (
+                         "input", "output", "parameter") else "output")
+    # Real, Integer (Enumerations too), Boolean, String
+    _sub(connector, f"ssc:{variable.kind}", **({"unit": unit} if unit else {}))
 
 
 def system_structure(system: System, sources: dict[str, str]) -> ET.Element:
     """The SSD document; ``sources`` maps each component to its FMU inside the package."""
     scenario = system.scenario
-    root = ET.Element(_tag("ssd:SystemStructureDescription"), name=scenario.name, version="1.0")
-    top = _sub(root, "ssd:System", name=scenario.name)
+    name, text = identifier(scenario.name), description(system)
+    root = ET.Element(_tag("ssd:SystemStructureDescription"), name=name, version="1.0",
+                      description=text)
+    top = _sub(root, "ssd:System", name=name, description=text)
     if any(spec.start for spec in system.components.values()):
         bindings = _sub(top, "ssd:ParameterBindings")
         _sub(bindings, "ssd:ParameterBinding", source=START_VALUES)
@@ -89,22 +140,24 @@ def system_structure(system: System, sources: dict[str, str]) -> ET.Element:
         exposed[connection.target].append(connection.target_variable)
     for component, variable in system.outputs:
         exposed[component].append(variable)
+    units: dict[str, tuple[float, float, tuple[int, ...]]] = {}
     for name, spec in system.components.items():
         element = _sub(elements, "ssd:Component", name=name, source=sources[name],
                        type="application/x-fmu-sharedlibrary")
         connectors = _sub(element, "ssd:Connectors")
         for variable in dict.fromkeys(exposed[name]):
-            connector = _sub(connectors, "ssd:Connector", name=variable.name,
-                             kind=variable.causality if variable.causality in (
-                                 "input", "output", "parameter") else "output")
-            _sub(connector, f"ssc:{variable.kind}")  # Real, Integer (Enumerations too), Boolean, String
+            definition = _unit(spec.model, variable.unit)
+            if definition is not None and units.setdefault(variable.unit, definition) == definition:
+                _connector(connectors, variable, variable.unit)
+            else:  # a unit without SI definition, or defined otherwise by another FMU
+                _connector(connectors, variable, None)
         if spec.start:
             binding = _sub(_sub(element, "ssd:ParameterBindings"), "ssd:ParameterBinding")
             values = _sub(_sub(binding, "ssd:ParameterValues"), "ssv:ParameterSet",
                           version="1.0", name="start")
             _parameter_set(values, list(spec.start), prefixed=False)
         if spec.decimation > 1:
-            _sub(_osp_annotation(element), "osp:StepSizeHint",
+            _sub(_annotation(element), "osp:StepSizeHint",
                  value=repr(spec.decimation * system.step_size))
     if system.connections:
         connections = _sub(top, "ssd:Connections")
@@ -112,9 +165,13 @@ def system_structure(system: System, sources: dict[str, str]) -> ET.Element:
             _sub(connections, "ssd:Connection", startElement=connection.source,
                  startConnector=connection.source_variable.name, endElement=connection.target,
                  endConnector=connection.target_variable.name)
+    oms = _sub(_sub(_annotation(top, OMS_ANNOTATION), "oms:Annotations"), "oms:SimulationInformation")
+    _sub(oms, "oms:FixedStepMaster", description="oms-ma", stepSize=repr(system.step_size))
+    if units:
+        _units(root, units)
     experiment = _sub(root, "ssd:DefaultExperiment", startTime=repr(system.start_time),
                       stopTime=repr(system.stop_time))
-    algorithm = _sub(_osp_annotation(experiment), "osp:Algorithm")
+    algorithm = _sub(_annotation(experiment), "osp:Algorithm")
     _sub(algorithm, "osp:FixedStepAlgorithm", baseStepSize=repr(system.step_size))
     return root
 
