@@ -387,7 +387,7 @@ def _export_ssp(args: argparse.Namespace) -> int:
 
 
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario YAML file")
+    parser.add_argument("scenario", type=Path, help="scenario YAML file, or an SSP system (.ssp, .ssd)")
     parser.add_argument("--fmu-dir", type=Path,
                         help="where built-in components' FMUs are, built there when missing or stale "
                              f"(default: the per-user cache, {builtin.CACHE_HINT})")

@@ -20,6 +20,13 @@ This is the CLI boundary: nothing past it sees YAML. The format::
     outputs: [cpg.theta_1, fish.x]   # leave out to record every output
     output_interval: 0.01    # s, a multiple of step_size (default: every step)
     results: results/paper-initial-gait   # relative to the working directory
+
+or, on an SSP system (an .ssp or .ssd, relative to this file), events, outputs, start values and
+times on top of its own::
+
+    system: plant.ssp
+    components:
+      cpg: {start: {A_4: 20 deg}}   # start values only: the system gives the FMUs
 """
 
 from __future__ import annotations
@@ -474,7 +481,7 @@ def span_problem(start_time: float | None, stop_time: float, step_size: float | 
     return None
 
 
-TOP_KEYS = ("name", "stop_time", "step_size", "start_time", "algorithm", "order", "components",
+TOP_KEYS = ("name", "system", "stop_time", "step_size", "start_time", "algorithm", "order", "components",
             "connections", "events", "outputs", "output_interval", "results")
 COMPONENT_KEYS = ("fmu", "start", "decimation")
 EVENT_KEYS = ("at", "set")
@@ -498,7 +505,8 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     stop_time, step_size, start_time = _times(reader, top)
     times_read = len(reader.problems) == before_times
     algorithm = _algorithm(reader, top)
-    components, listed = _components(reader, top)
+    system = reader.get(top, "system", str, "an .ssp or .ssd file", 1)
+    components, listed = _components(reader, top, system is not None)
     connections = _connections(reader, top)
     events = _events(reader, top)
     outputs = _outputs(reader, top)
@@ -511,6 +519,10 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
                         step_size=step_size, start_time=start_time, connections=connections,
                         events=events, outputs=outputs, output_interval=output_interval,
                         results=results, algorithm=algorithm, order=order, source=source)
+    if system is not None:
+        on_system = _on_system(reader, scenario, system, top["system"].line)
+        scenario = on_system or scenario
+        components, listed = (on_system.components, len(on_system.components)) if on_system else ((), 1)
     if reader.problems:
         # Checked against its FMUs too when nothing they depend on is missing: the times, and
         # every component (a connection to one left out would be a problem of its own).
@@ -541,11 +553,13 @@ def _algorithm(reader: _Reader, top: dict[str, Located]) -> str:
     return algorithm
 
 
-def _components(reader: _Reader, top: dict[str, Located]) -> tuple[tuple[ComponentConfig, ...], int]:
-    """The components that read, and how many the file lists."""
+def _components(reader: _Reader, top: dict[str, Located],
+                on_system: bool = False) -> tuple[tuple[ComponentConfig, ...], int]:
+    """The components that read, and how many the file lists; ``on_system``: start values for
+    the components of the scenario's ``system``."""
     components: list[ComponentConfig] = []
     components_node = top.get("components")
-    if components_node is None:
+    if components_node is None and not on_system:
         reader.problem("missing required key 'components'", 1)
     component_nodes = reader.mapping(components_node, "components")
     for comp_name, comp_node in component_nodes.items():
@@ -553,9 +567,10 @@ def _components(reader: _Reader, top: dict[str, Located]) -> tuple[tuple[Compone
             reader.problem(f"component name '{comp_name}' is not an identifier", comp_node.line)
             continue
         body = reader.mapping(comp_node, f"component '{comp_name}'")
-        reader.unknown_keys(body, COMPONENT_KEYS, f"component '{comp_name}'")
+        reader.unknown_keys(body, ("start",) if on_system else COMPONENT_KEYS,
+                            f"component '{comp_name}' (of the system)" if on_system else f"component '{comp_name}'")
         fmu = reader.get(body, "fmu", str, "a built-in name or a path", comp_node.line,
-                         required=True)
+                         required=not on_system, default="" if on_system else None)
         start = reader.settings(body.get("start"), f"start of '{comp_name}'", str(comp_name))
         decimation = reader.get(body, "decimation", _decimation, "steps", comp_node.line,
                                 default=1)
@@ -567,6 +582,39 @@ def _components(reader: _Reader, top: dict[str, Located]) -> tuple[tuple[Compone
             components.append(ComponentConfig(str(comp_name), fmu, start, decimation,
                                               comp_node.line))
     return tuple(components), len(component_nodes)
+
+
+def _on_system(reader: _Reader, scenario: Scenario, system: str, line: int) -> Scenario | None:
+    """``scenario`` (a file naming a ``system``) on that SSP system: its components with the
+    file's start values after their own, its connections and then the file's, its times where
+    the file gives none; None if the system cannot be read (its problems are the ``system``
+    line's)."""
+    from nacpg_cosim.orchestration.ssp_import import load_ssp
+
+    path = Path(system).expanduser()
+    if not path.is_absolute() and scenario.source is not None:
+        path = scenario.source.parent / path
+    if path.suffix.lower() not in SSP_SUFFIXES:
+        reader.problem(f"'system': {system} is not an .ssp or .ssd file", line)
+        return None
+    try:
+        base = load_ssp(path)
+    except ConfigError as error:
+        for problem in error.problems:
+            where = f" (line {problem.line} of its SSD)" if problem.line else ""
+            reader.problem(f"system {system}: {problem.message}{where}", line)
+        return None
+    extra = {config.name: config for config in scenario.components}
+    names = [c.name for c in base.components]
+    for name, config in extra.items():
+        if name not in names:
+            reader.problem(f"component '{name}' is not one of the system's ({', '.join(names)})", config.line)
+    components = tuple(dataclasses.replace(c, start=c.start + (extra[c.name].start if c.name in extra else ()))
+                       for c in base.components)
+    return dataclasses.replace(
+        scenario, components=components, connections=base.connections + scenario.connections,
+        **{key: getattr(base, key) for key in ("stop_time", "step_size", "start_time")
+           if getattr(scenario, key) is None})
 
 
 def _connections(reader: _Reader, top: dict[str, Located]) -> tuple[ConnectionConfig, ...]:
@@ -613,11 +661,20 @@ def _outputs(reader: _Reader, top: dict[str, Located]) -> tuple[VariableRef, ...
     return tuple(outputs)
 
 
+SSP_SUFFIXES = (".ssp", ".ssd")
+"""The files read as an SSP system rather than as YAML."""
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario file; raises :class:`ConfigError` listing every problem."""
+    """Read a scenario file, or an SSP system (an ``.ssp`` package or an ``.ssd``); raises
+    :class:`ConfigError` listing every problem."""
     path = Path(path)
+    if path.suffix.lower() in SSP_SUFFIXES:
+        from nacpg_cosim.orchestration.ssp_import import load_ssp
+
+        return load_ssp(path)
     try:
-        data = _read_file(path, MAX_SCENARIO_BYTES)
+        data = read_file(path, MAX_SCENARIO_BYTES)
     except OSError as error:
         raise ConfigError([Problem(f"cannot read the scenario: {error.strerror}")],
                           str(path)) from error
@@ -630,7 +687,7 @@ def load_scenario(path: str | Path) -> Scenario:
     return parse_scenario(text, path)
 
 
-def _read_file(path: Path, limit: int) -> bytes:
+def read_file(path: Path, limit: int) -> bytes:
     """A regular file's bytes, at most ``limit``; raises OSError (with a ``strerror`` saying
     why) for anything else: a FIFO, a device such as /dev/zero, a folder, a larger file."""
     fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)  # a FIFO would block the open

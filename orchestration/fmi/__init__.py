@@ -22,7 +22,7 @@ and the tests use fmpy as an independent host; ``docs/tables.py`` reads the mode
 """
 
 from nacpg_cosim.orchestration.fmi.bundling import PYTHONFMU_MARKER, bundled_conflict
-from nacpg_cosim.orchestration.fmi.description import FLOAT32_MAX, INTEGER_RANGES, FmuModel, Variable
+from nacpg_cosim.orchestration.fmi.description import FLOAT32_MAX, INTEGER_RANGES, FmuModel, Variable, leaves_folder
 from nacpg_cosim.orchestration.fmi.instance import FmuInstance
 from nacpg_cosim.orchestration.fmi.interface import FMI2, FMI3, FmiInterface
 from nacpg_cosim.orchestration.fmi.logs import instance_logger, logging_callbacks
@@ -31,5 +31,5 @@ from nacpg_cosim.orchestration.fmi.ports import HEX_PREFIX, BinaryPort, Port, St
 __all__ = [
     "FLOAT32_MAX", "FMI2", "FMI3", "HEX_PREFIX", "INTEGER_RANGES", "PYTHONFMU_MARKER", "BinaryPort", "FmiInterface",
     "FmuInstance", "FmuModel", "Port", "StringPort", "Variable", "bundled_conflict", "hex_text", "instance_logger",
-    "logging_callbacks",
+    "leaves_folder", "logging_callbacks",
 ]

@@ -194,7 +194,7 @@ class FmuModel:
             description = read_model_description(str(self.path), validate=False)
         except Exception as error:  # fmpy raises plain exceptions for unreadable archives
             raise ConfigError([Problem(f"{self.path}: cannot read the FMU: {error}")]) from error
-        illegal = [name for name in self._archive_names() if _leaves_folder(name)]
+        illegal = [name for name in self._archive_names() if leaves_folder(name)]
         if illegal:
             raise ConfigError([Problem(f"{self.path}: illegal path in the archive: {name!r} (absolute, or "
                                        "leaving the FMU's folder); the FMU is refused, nothing is extracted")
@@ -294,8 +294,8 @@ class FmuModel:
             self._unzip_dir = None
 
 
-def _leaves_folder(name: str) -> bool:
-    """Whether the archive entry ``name`` would be extracted outside the FMU's folder: an absolute
+def leaves_folder(name: str) -> bool:
+    """Whether the archive entry ``name`` would be extracted outside its folder (an FMU's, an SSP's): an absolute
     path (``/x``, ``C:x``, ``\\x``) or one with a ``..`` part, with either slash."""
     path = PurePosixPath(name.replace("\\", "/"))
     return path.is_absolute() or ".." in path.parts or (len(name) > 1 and name[1] == ":")
