@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import atexit
 import math
+import re
 import shutil
 import tempfile
 import zipfile
@@ -60,17 +61,18 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
       "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
+_NO_CONVERSION = "transformations on connections", " (the master converts no values)"
 REFUSED = {
-    "ssd:ParameterMapping": "parameter mappings",
-    "ssd:SignalDictionaries": "signal dictionaries",
-    "ssd:SignalDictionaryReference": "signal dictionaries",
-    "ssd:System": "nested systems",
-    "ssc:LinearTransformation": "transformations on connections (the master converts no values)",
-    "ssc:BooleanMappingTransformation": "transformations on connections (the master converts no values)",
-    "ssc:IntegerMappingTransformation": "transformations on connections (the master converts no values)",
-    "ssc:EnumerationMappingTransformation": "transformations on connections (the master converts no values)",
+    "ssd:ParameterMapping": ("parameter mappings", ""),
+    "ssd:SignalDictionaries": ("signal dictionaries", ""),
+    "ssd:SignalDictionaryReference": ("signal dictionaries", ""),
+    "ssd:System": ("nested systems", ""),
+    "ssc:LinearTransformation": _NO_CONVERSION,
+    "ssc:BooleanMappingTransformation": _NO_CONVERSION,
+    "ssc:IntegerMappingTransformation": _NO_CONVERSION,
+    "ssc:EnumerationMappingTransformation": _NO_CONVERSION,
 }
-"""Elements whose meaning the importer would lose, refused wherever they are, with what they are."""
+"""Elements whose meaning the importer would lose, refused wherever they are: what they are, and why."""
 _XML = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
                        remove_comments=True, remove_pis=True)
 UnitDefinition = tuple[float, float, tuple[int, ...]]
@@ -87,13 +89,17 @@ def _prefixed(element: etree._Element) -> str:
 def parse_xml(data: bytes, what: str) -> etree._Element:
     """The root of the document ``data`` (``what`` names it); ConfigError if it is not
     well-formed or has a DOCTYPE, which SSP documents never need."""
-    try:
+    refusal = ConfigError([Problem(f"{what}: a DOCTYPE is not accepted (it declares entities, which could "
+                                   "expand without bound or read local files); SSP needs none", 1)])
+    root_start = re.search(rb"<[A-Za-z_]", data)
+    if b"<!DOCTYPE" in data[:root_start.start() if root_start else len(data)]:  # before lxml sees it
+        raise refusal
+    try:  # and in an encoding that hides it from the search, lxml expands no entity either
         tree = etree.fromstring(data, _XML).getroottree()
     except etree.XMLSyntaxError as error:
         raise ConfigError([Problem(f"{what}: malformed XML: {error.msg}", error.lineno)]) from None
     if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
-        raise ConfigError([Problem(f"{what}: a DOCTYPE is not accepted (it declares entities, which "
-                                   "could expand without bound or read local files); SSP needs none", 1)])
+        raise refusal
     return tree.getroot()
 
 
@@ -216,9 +222,9 @@ class _SspReader:
         if system is None:
             raise ConfigError([Problem(f"{SSD}: no ssd:System", root.sourceline)])
         for element in system.iter(etree.Element):
-            what = REFUSED.get(_prefixed(element))
-            if what and element is not system:
-                self.problem(f"{_prefixed(element)}: {what} are not supported", element)
+            refused = REFUSED.get(_prefixed(element))
+            if refused and element is not system:
+                self.problem(f"{_prefixed(element)}: {refused[0]} are not supported{refused[1]}", element)
         for connector in system.iterfind("ssd:Connectors/ssd:Connector", NS):
             self.problem(f"ssd:Connector {connector.get('name')!r} of the system: the system's own connectors "
                          "are not supported; connect components to each other", connector)
