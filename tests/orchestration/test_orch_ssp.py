@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import re
 import textwrap
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from lxml import etree
 
 from nacpg_cosim.orchestration import cli
@@ -317,3 +320,68 @@ def test_export_then_import_runs_every_shipped_scenario_the_same_bit_for_bit(tmp
     assert len(runs[0]["time"]) == 201
     imported = load_scenario(package)  # the times from the DefaultExperiment and the step annotations
     assert (imported.start_time, imported.stop_time, imported.step_size) == (0.0, 2.0, 0.01)
+
+
+@given(st.text(max_size=40))
+def test_an_exported_name_is_an_ssp_identifier_and_an_identifier_stays_as_it_is(name):
+    from nacpg_cosim.orchestration.ssp import identifier
+
+    made = identifier(name)
+    assert re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", made) and identifier(made) == made
+    assert len(made) in (len(name), len(name) + 1)
+
+
+@pytest.fixture(scope="module")
+def beside(tmp_path_factory, fixture_fmus) -> Path:
+    """A folder with the sine and the gain FMUs under resources/, for .ssd files beside them."""
+    folder = tmp_path_factory.mktemp("beside")
+    (folder / "resources").mkdir()
+    for name in ("OrchSine", "OrchGain"):
+        (folder / "resources" / f"{name}.fmu").write_bytes(fixture_fmus[name].read_bytes())
+    return folder
+
+
+ANGULAR = {"amplitude": ["rad", "deg"], "omega": ["rad/s", "deg/s", "rpm"]}
+"""The sine's parameters, and the project's units of their dimension."""
+
+
+@given(st.sampled_from(sorted(ANGULAR)).flatmap(lambda name: st.tuples(st.just(name), st.sampled_from(ANGULAR[name]))),
+       st.floats(-1e6, 1e6, allow_nan=False))
+def test_a_parameter_in_an_ssp_unit_gets_the_value_a_scenario_file_gives_it_in_that_unit(beside, parameter, value):
+    """The SSD defines the unit by its SI exponents and factor, as SSP does; the scenario file
+    knows it by name: both give the FMU the same double."""
+    from nacpg_cosim.orchestration.scenario_file import load_scenario
+    from nacpg_cosim.orchestration.units import DIMENSIONS, SI_EXPONENTS, UNITS, parse_quantity
+
+    name, unit = parameter
+    factor, dimension = UNITS[unit]
+    exponents = " ".join(f'{key}="{power}"' for key, power in zip(SI_EXPONENTS, DIMENSIONS[dimension]) if power)
+    binding = f"""
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
+        <ssv:Parameter name="src.{name}"><ssv:Real value="{value!r}" unit="u"/></ssv:Parameter>
+      </ssv:Parameters></ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"""
+    text = handmade_ssd(binding).replace('<ssd:Units>', f'<ssd:Units>\n    <ssc:Unit name="u"><ssc:BaseUnit '
+                                         f'{exponents} factor="{factor!r}"/></ssc:Unit>')
+    (beside / "SystemStructure.ssd").write_text(text)
+    [setting] = next(c for c in load_scenario(beside / "SystemStructure.ssd").components if c.name == "src").start
+    declared = {"amplitude": "rad", "omega": "rad/s"}[name]
+    assert setting.value.magnitude == parse_quantity(f"{value!r} {unit}").to(declared)
+
+
+def test_a_parameter_in_ssps_hz_is_not_the_projects_angular_hz(beside, capsys):
+    """SSP defines units by their SI exponents: its Hz is 1/s, and an angular frequency in rad/s
+    is not in it (a scenario file's Hz is 2 pi rad/s)."""
+    binding = """
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
+        <ssv:Parameter name="src.omega"><ssv:Real value="1" unit="Hz"/></ssv:Parameter>
+        <ssv:Parameter name="src.amplitude"><ssv:Real value="1" unit="parsec"/></ssv:Parameter>
+      </ssv:Parameters></ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"""
+    (beside / "SystemStructure.ssd").write_text(handmade_ssd(binding))
+    assert cli.main(["validate", str(beside / "SystemStructure.ssd")]) == 2
+    err = capsys.readouterr().err
+    assert "parameter 'src.omega': unit 'Hz' does not fit the variable's unit 'rad/s'" in err
+    assert "parameter 'src.amplitude': unit 'parsec' is neither in the SSD's ssd:Units nor one of the FMU's" in err
