@@ -213,14 +213,14 @@ class _SspReader:
         self.problems.append(Problem(message, element.sourceline if element is not None else None))
 
     def scenario(self) -> Scenario:
-        data = self.files.read(SSD if self.files.archive else self.files.path.name)
-        root = parse_xml(data, SSD)
+        name = SSD if self.files.archive else self.files.path.name
+        root = parse_xml(self.files.read(name), name)
         if _prefixed(root) != "ssd:SystemStructureDescription":
-            raise ConfigError([Problem(f"{SSD}: the root is {_prefixed(root)}, not ssd:SystemStructureDescription",
+            raise ConfigError([Problem(f"{name}: the root is {_prefixed(root)}, not ssd:SystemStructureDescription",
                                        root.sourceline)])
         system = root.find("ssd:System", NS)
         if system is None:
-            raise ConfigError([Problem(f"{SSD}: no ssd:System", root.sourceline)])
+            raise ConfigError([Problem(f"{name}: no ssd:System", root.sourceline)])
         for element in system.iter(etree.Element):
             refused = REFUSED.get(_prefixed(element))
             if refused and element is not system:
