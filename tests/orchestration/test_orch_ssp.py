@@ -385,3 +385,28 @@ def test_a_parameter_in_ssps_hz_is_not_the_projects_angular_hz(beside, capsys):
     err = capsys.readouterr().err
     assert "parameter 'src.omega': unit 'Hz' does not fit the variable's unit 'rad/s'" in err
     assert "parameter 'src.amplitude': unit 'parsec' is neither in the SSD's ssd:Units nor one of the FMU's" in err
+
+
+def test_an_export_without_start_values_runs_as_is_in_fmpy_and_libcosim(tmp_path, fixture_fmus):
+    """What fmpy's simulate_ssp runs of a package without being given a parameter set: the
+    same trajectory, when the system sets no start value (fmpy applies none of the file's)."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from orch_fixtures import write_scenario
+    from orch_libcosim import run_ssp_with_libcosim
+
+    from nacpg_cosim.orchestration.execution import Execution
+    from nacpg_cosim.orchestration.ssp import export_ssp
+
+    scenario = write_scenario(tmp_path, "stop_time: 0.5\ncomponents: {src: {fmu: $OrchSine}, g: {fmu: $OrchGain}}\n"
+                                        "connections: [src.y -> g.u]\n", fixture_fmus)
+    package = tmp_path / "s.ssp"
+    with Execution.from_scenario(scenario) as execution:
+        assert export_ssp(execution.system, package) == []
+        execution.run()
+        ours = execution.recorder.arrays()
+        libcosim = run_ssp_with_libcosim(package, execution.system)
+    fmpy = simulate_ssp(str(package), stop_time=0.5, step_size=0.01)
+    for name in ("src.y", "g.y"):  # libcosim's time is whole nanoseconds, fmpy's a sum of steps: a last bit apart
+        np.testing.assert_allclose(libcosim[name], ours[name][1:], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(fmpy[name][:50], ours[name][1:51], rtol=0, atol=1e-12)
+    assert ours["g.y"][10] == 2 * ours["src.y"][9] != 0
