@@ -522,7 +522,8 @@ def parse_scenario(text: str, source: Path | None = None) -> Scenario:
     if system is not None:
         on_system = _on_system(reader, scenario, system, top["system"].line)
         scenario = on_system or scenario
-        components, listed = (on_system.components, len(on_system.components)) if on_system else ((), 1)
+        components = on_system.components if on_system else ()  # without the system, nothing to check
+        listed = len(components)
     if reader.problems:
         # Checked against its FMUs too when nothing they depend on is missing: the times, and
         # every component (a connection to one left out would be a problem of its own).

@@ -150,13 +150,15 @@ class _Files:
         target = self._extracted / name
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
-            with self.archive.open(name) as member, open(target, "xb") as out:
+            partial = target.with_name(target.name + ".part")
+            with self.archive.open(name) as member, open(partial, "xb") as out:
                 copied = 0
                 while chunk := member.read(2**20):
                     copied += len(chunk)
                     if copied > MAX_MEMBER_BYTES:
                         raise OSError(f"it is larger than {MAX_MEMBER_BYTES // 2**30} GiB")
                     out.write(chunk)
+            partial.rename(target)  # whole, or not there: a member cut short is never used
         return target
 
 
