@@ -410,3 +410,18 @@ def test_an_export_without_start_values_runs_as_is_in_fmpy_and_libcosim(tmp_path
         np.testing.assert_allclose(libcosim[name], ours[name][1:], rtol=0, atol=1e-12)
         np.testing.assert_allclose(fmpy[name][:50], ours[name][1:51], rtol=0, atol=1e-12)
     assert ours["g.y"][10] == 2 * ours["src.y"][9] != 0
+
+
+def test_validate_reads_a_packages_times_and_names_from_it(tmp_path, fixture_fmus, capsys):
+    """The stop time from the DefaultExperiment (0.5 s), the step from the FMUs' (0.01 s) where no
+    annotation gives one, the name from the system."""
+    package = write_package(tmp_path / "plant.ssp", {
+        "SystemStructure.ssd": handmade_ssd(SYSTEM_SSV, INLINE_GAIN), "resources/sine.ssv": SINE_SSV,
+        **{f"resources/{name}.fmu": fixture_fmus[name] for name in ("OrchSine", "OrchGain")}})
+    assert cli.main(["validate", str(package)]) == 0
+    assert capsys.readouterr().out.startswith(
+        "sine_gain: OK: 2 components, 1 connection, 0 events, 4 outputs, 50 steps of 0.01 s\n")
+    assert cli.main(["validate", str(package), "--set", "src.amplitude=2", "--stop-time", "0.2"]) == 0
+    assert "20 steps of 0.01 s" in capsys.readouterr().out  # --set and --stop-time on top, as on a file
+    assert cli.main(["validate", str(package), "--set", "src.amplitude=11"]) == 2
+    assert "the FMU refused the start value src.amplitude = 11" in capsys.readouterr().err
