@@ -75,3 +75,55 @@ def test_too_short_or_motionless_records_are_refused():
         metrics.mean_path_direction(still, 0 * still, 0 * still, 1.0)
     with pytest.raises(ValueError, match="period = 0"):
         metrics.whole_periods(still, 0.0)
+
+
+def circling_swim(radius, speed, centre, phase, left=True, duration=6.0):
+    """The head on a circle of ``radius`` about ``centre`` at ``speed`` from the angle ``phase``,
+    heading along it (counter-clockwise if ``left``)."""
+    t = np.arange(round(duration / STEP) + 1) * STEP
+    sense = 1.0 if left else -1.0
+    angle = phase + sense * speed / radius * t
+    x, y = centre[0] + radius * np.cos(angle), centre[1] + radius * np.sin(angle)
+    return t, x, y, angle + sense * math.pi / 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(radius=st.floats(0.05, 50.0), speed=st.floats(0.05, 1.0), phase=st.floats(-math.pi, math.pi),
+       centre=st.tuples(st.floats(-100.0, 100.0), st.floats(-100.0, 100.0)), left=st.booleans())
+def test_a_circle_gives_its_radius_centre_yaw_rate_and_speed(radius, speed, phase, centre, left):
+    """To 1e-6 relative, from an arc of a degree and a half (a 50 m circle at 0.05 m/s for 5 s)
+    to 16 turns (5 cm at 1 m/s), the path sampled every 10 ms."""
+    t, x, y, psi = circling_swim(radius, speed, centre, phase, left)
+    sense = 1.0 if left else -1.0
+    assert metrics.mean_yaw_rate(t, psi, 1.0, settle=1.0) == pytest.approx(sense * speed / radius, rel=1e-9)
+    curvature = metrics.path_curvature(t, x, y, psi, 1.0, settle=1.0)
+    assert curvature == pytest.approx(sense / radius, rel=1e-6)
+    assert metrics.turning_radius(curvature) == pytest.approx(radius, rel=1e-6)
+    assert metrics.path_speed(t, x, y, psi, 1.0, settle=1.0) == pytest.approx(speed, rel=1e-6)
+    A, B, C, _ = metrics.fit_circle(metrics.circle_moments(x - x[0], y - y[0]))
+    assert [x[0] - B / (2 * A), y[0] - C / (2 * A)] == pytest.approx(list(centre), abs=1e-6 * radius)
+
+
+def test_a_wrapped_heading_turns_as_the_unwrapped_one():
+    t, x, y, psi = circling_swim(0.2, 0.3, (0.0, 0.0), 0.0)
+    wrapped = np.angle(np.exp(1j * psi))
+    assert np.ptp(wrapped) < 2 * math.pi < metrics.turned_angle(t, psi, 1.0)
+    assert metrics.mean_yaw_rate(t, wrapped, 1.0) == pytest.approx(1.5, rel=1e-9)
+    assert metrics.path_speed(t, x, y, wrapped, 1.0) == pytest.approx(0.3, rel=1e-6)
+
+
+def test_a_straight_swim_has_no_curvature_and_its_mean_speed_along_the_path():
+    """A weaving straight swim: the fit is a line (curvature within rounding of 0), the turning
+    radius beyond 10^6 m, and the speed along the path the mean speed."""
+    t, x, y, vx, vy = weaving_swim(0.3, 0.7, 0.1, 1.0)
+    psi = np.full_like(t, 0.7) + 0.1 * np.sin(2 * math.pi * t)
+    assert metrics.mean_yaw_rate(t, psi, 1.0, settle=1.0) == pytest.approx(0.0, abs=1e-12)
+    curvature = metrics.path_curvature(t, x, y, psi, 1.0, settle=1.0)
+    assert abs(curvature) < 1e-6
+    assert metrics.turning_radius(curvature) > 1e6
+    assert metrics.turning_radius(0.0) == math.inf
+    assert metrics.path_speed(t, x, y, psi, 1.0, settle=1.0) == metrics.mean_speed(t, x, y, 1.0, settle=1.0)
+    line = metrics.fit_circle(metrics.circle_moments(np.linspace(0.0, 3.0, 50), np.linspace(1.0, -2.0, 50)))
+    assert abs(line[0]) < 1e-12  # A = 0: a line, B x + C y + D = 0
+    with pytest.raises(ValueError, match="fewer than three points"):
+        metrics.fit_circle(metrics.circle_moments([0.0, 1.0], [0.0, 1.0]))

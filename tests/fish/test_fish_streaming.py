@@ -21,14 +21,16 @@ from nacpg_cosim.orchestration.summaries import Request, RunInfo
 PARAMS = FishParameters()
 SECONDS = 30.0
 METRICS = ("mean_speed", "lateral_velocity_swing", "yaw_peak_to_peak", "strouhal_number",
-           "body_lengths_per_second", "cost_of_transport")
+           "body_lengths_per_second", "cost_of_transport", "yaw_rate", "path_curvature", "turning_radius", "path_speed")
 
 
 @cache
 def recorded_swim() -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """30 s at the paper's initial gait, as the plug-in's roles; omega 1 Hz, then 0.8 Hz from 12 s on
-    (a recorded driver's frequency; the metrics read it at each window's end)."""
-    trajectory = simulate(sinusoidal_gait(PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, 1.0), SECONDS, PARAMS)
+    """30 s at the paper's initial gait with the tail bent (a turn of 1.8 m radius to the
+    right), as the plug-in's roles; omega 1 Hz, then 0.8 Hz from 12 s on (a recorded driver's
+    frequency; the metrics read it at each window's end)."""
+    gait = sinusoidal_gait(PAPER_INITIAL_AMPLITUDES, PAPER_INITIAL_PHASE_LAGS, 1.0, offsets=(0.0, 0.0, 0.05, 0.1))
+    trajectory = simulate(gait, SECONDS, PARAMS)
     arrays = {name: trajectory[name] for name in fish_summary.RECORDED if name != "energy"}
     arrays["energy"] = trajectory["shaft_energy"]
     arrays["omega"] = np.where(trajectory.time < 12.0 - 1e-9, 2 * math.pi, 1.6 * math.pi)
@@ -55,7 +57,9 @@ def whole_array_windows(time, arrays, events) -> tuple[list[dict], list[str]]:
         windows.append({"from": start + settle, "to": end, "period": period, "mean_speed": found.speed,
                         "lateral_velocity_swing": found.lateral_swing, "yaw_peak_to_peak": found.yaw_peak_to_peak,
                         "strouhal_number": found.strouhal, "body_lengths_per_second": found.body_lengths_per_second,
-                        "cost_of_transport": found.cost_of_transport})
+                        "cost_of_transport": found.cost_of_transport, "yaw_rate": found.yaw_rate,
+                        "path_curvature": found.path_curvature, "turning_radius": found.turning_radius,
+                        "path_speed": found.path_speed})
     return windows, notes
 
 

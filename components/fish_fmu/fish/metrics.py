@@ -6,6 +6,13 @@ transient) and ending at the last sample that completes a period. The *mean path
 straight line through the head's centre of mass at the window's two ends: the direction of
 travel with the in-period wiggle averaged out. Time samples must be increasing; positions,
 velocities and angles are those of the head (the FMU's x, y, psi, vx, vy, r).
+
+The turning metrics read the heading unwrapped (the FMU's psi is an integrated state, never
+wrapped; a wrapped one is unwrapped first). Over whole periods the gait's own yaw cancels, so the
+heading's change is the angle the mean path turned. The head's path is fitted with a circle by
+Pratt's algebraic least squares (:func:`fit_circle`), which a straight line fits too, with a zero
+curvature: the curvature is the figure that is finite everywhere, its inverse the turning radius
+(infinite for a straight line).
 """
 
 from __future__ import annotations
@@ -166,3 +173,94 @@ def cost_of_transport(time: np.ndarray, x: np.ndarray, y: np.ndarray, shaft_ener
     if not distance > 0.0:
         raise ValueError("no distance travelled: cost of transport undefined")
     return float((work[-1] - work[0]) / (mass * GRAVITY * distance))
+
+
+def turned_angle(time: np.ndarray, psi: np.ndarray, period: float, settle: float = 0.0) -> float:
+    """The heading's change over whole periods, unwrapped [rad]: positive turning left."""
+    heading = np.unwrap(np.asarray(psi, dtype=float)[whole_periods(time, period, settle)])
+    return float(heading[-1] - heading[0])
+
+
+def mean_yaw_rate(time: np.ndarray, psi: np.ndarray, period: float, settle: float = 0.0) -> float:
+    """The heading's mean rate of change over whole periods [rad/s]: positive turning left."""
+    t = np.asarray(time)[whole_periods(time, period, settle)]
+    return turned_angle(time, psi, period, settle) / float(t[-1] - t[0])
+
+
+def circle_moments(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The 4 x 4 sums Z^T Z over the points, Z's rows being (x^2 + y^2, x, y, 1): all that
+    :func:`fit_circle` reads, and the sum of the parts' for a path split in parts."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    rows = np.column_stack([x * x + y * y, x, y, np.ones_like(x)])
+    return rows.T @ rows
+
+
+PRATT_CONSTRAINT = np.array([[0.0, 0.0, 0.0, -2.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [-2.0, 0.0, 0.0, 0.0]])
+"""N in a^T N a = B^2 + C^2 - 4 A D = 1, Pratt's normalization of the circle a = (A, B, C, D)."""
+
+
+def fit_circle(moments: np.ndarray) -> np.ndarray:
+    """Pratt's fit of the circle A (x^2 + y^2) + B x + C y + D = 0 to the points of
+    :func:`circle_moments`: the a = (A, B, C, D) with B^2 + C^2 - 4 A D = 1 that minimizes the
+    algebraic residual a^T M a, the eigenvector of M a = eta N a with a^T N a > 0 of least residual.
+
+    Its radius is 1 / (2 abs(A)) and its centre -(B, C) / (2 A); a straight line is A = 0.
+    Raises ValueError for fewer than three distinct points.
+    """
+    _, vectors = np.linalg.eig(np.linalg.solve(PRATT_CONSTRAINT, moments))
+    best, least = None, math.inf
+    for vector in np.real(vectors).T:
+        norm = vector @ PRATT_CONSTRAINT @ vector
+        if norm > 0.0:
+            vector = vector / math.sqrt(norm)
+            residual = vector @ moments @ vector
+            if residual < least:
+                best, least = vector, residual
+    if best is None or moments[3, 3] < 3:
+        raise ValueError("fewer than three points: no circle fit")
+    return best
+
+
+def signed_curvature(moments: np.ndarray, turned: float) -> float:
+    """The curvature of the circle fitted to :func:`circle_moments` [1/m], with the sign of the
+    angle ``turned`` (positive turning left); 0 for a straight path."""
+    return math.copysign(2.0 * abs(float(fit_circle(moments)[0])), turned)
+
+
+def path_curvature(time: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, period: float,
+                   settle: float = 0.0) -> float:
+    """The signed curvature of the head's path over whole periods [1/m]: the inverse of the
+    turning radius, positive turning left, 0 on a straight line. The points are taken relative
+    to the first (the fit's sums stay well conditioned however far the fish swam)."""
+    window = whole_periods(time, period, settle)
+    xs, ys = np.asarray(x, dtype=float)[window], np.asarray(y, dtype=float)[window]
+    return signed_curvature(circle_moments(xs - xs[0], ys - ys[0]), turned_angle(time, psi, period, settle))
+
+
+def turning_radius(curvature: float) -> float:
+    """1 / abs(curvature) [m]: infinite on a straight line."""
+    return math.inf if curvature == 0.0 else 1.0 / abs(curvature)
+
+
+def arc_length(chord: float, turned: float, curvature: float) -> float:
+    """The length of a circular arc [m] from its chord [m], the angle it turns [rad] and its
+    curvature [1/m]: the chord lengthened by (turned / 2) / sin(turned / 2) for half a turn or
+    less (a straight line's chord unchanged, whatever the curvature fitted), abs(turned) /
+    abs(curvature) beyond, where the chord no longer tells the length (none after a whole turn)."""
+    half = abs(turned) / 2
+    if half == 0.0:
+        return chord
+    if half <= math.pi / 2:
+        return chord * half / math.sin(half)
+    return abs(turned) / abs(curvature)
+
+
+def path_speed(time: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, period: float,
+               settle: float = 0.0) -> float:
+    """The speed along the head's path over whole periods [m/s]: its :func:`arc_length` per
+    second (:func:`mean_speed` on a straight swim, more than it when the fish turns)."""
+    t = np.asarray(time)[whole_periods(time, period, settle)]
+    elapsed = float(t[-1] - t[0])
+    chord = mean_speed(time, x, y, period, settle) * elapsed
+    return arc_length(chord, turned_angle(time, psi, period, settle),
+                      path_curvature(time, x, y, psi, period, settle)) / elapsed

@@ -106,6 +106,17 @@ class SwimMetrics:
     """[1/s]"""
     cost_of_transport: float
     """Shaft work per weight and distance [1]."""
+    yaw_rate: float
+    """The heading's mean rate of change, positive turning left [rad/s]."""
+    path_curvature: float
+    """The signed curvature of the head's path, the inverse of its turning radius [1/m]."""
+    path_speed: float
+    """The speed along the head's path [m/s]."""
+
+    @property
+    def turning_radius(self) -> float:
+        """[m], infinite on a straight line."""
+        return metrics.turning_radius(self.path_curvature)
 
 
 def summarize(trajectory: Trajectory, params: FishParameters, frequency: float,
@@ -135,4 +146,7 @@ def summarize_arrays(time: np.ndarray, arrays: Mapping[str, np.ndarray], params:
         body_lengths_per_second=metrics.body_lengths_per_second(speed, params.body_length),
         cost_of_transport=metrics.cost_of_transport(time, x, y, arrays["energy"], params.total_mass,
                                                     period, settle),
+        yaw_rate=metrics.mean_yaw_rate(time, psi, period, settle),
+        path_curvature=metrics.path_curvature(time, x, y, psi, period, settle),
+        path_speed=metrics.path_speed(time, x, y, psi, period, settle),
     )

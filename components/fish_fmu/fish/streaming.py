@@ -3,8 +3,10 @@
 :func:`fish.simulation.summarize_arrays` reads a window's whole arrays. A run of hours cannot keep
 them, and none of its metrics needs them: over the window of whole periods (:func:`fish.metrics.whole_periods`)
 they read the first and the last row (the speed, the mean path, the cost of transport), the
-range of the heading (the yaw), and the extents, across the mean path, of two point sets: the
-head's velocity (V_range) and the fin's trailing edge (the Strouhal number's excursion). The
+range of the heading (the yaw), the sums the circle fit of the head's path reads
+(:func:`fish.metrics.circle_moments`, relative to the first row), and the extents, across the
+mean path, of two point sets: the head's velocity (V_range) and the fin's trailing edge (the
+Strouhal number's excursion). The heading is unwrapped as the rows come. The
 mean path is known only at the end, so :class:`RunningWindow` keeps each point set's convex
 hull, on which every direction's extent lies. It folds a row into these once no end of the
 window can come before it, and holds the rows after that: the last gait period (the longest
@@ -64,6 +66,9 @@ class RunningWindow:
         self._folded_until = -math.inf
         """The time of the last row folded."""
         self._psi_range = (math.inf, -math.inf)
+        self._last_psi: float | None = None
+        """The last row's heading, unwrapped: the next rows continue from it."""
+        self._moments = np.zeros((4, 4))
         self._velocity_hull = np.empty((0, 2))
         self._tip_hull = np.empty((0, 2))
 
@@ -78,6 +83,9 @@ class RunningWindow:
             return
         batch = {"time": np.array(time, dtype=float), "theta": np.array(columns["theta"], dtype=float),
                  **{name: np.array(columns[name], dtype=float) for name in COLUMNS}}  # copies: the caller's to reuse
+        before = [] if self._last_psi is None else [self._last_psi]
+        batch["psi"] = np.unwrap(np.concatenate([before, batch["psi"]]))[len(before):]
+        self._last_psi = float(batch["psi"][-1])
         self._rows = batch if not self._rows else {
             name: np.concatenate([self._rows[name], values]) for name, values in batch.items()}
         omega = batch["omega"][batch["omega"] > 0.0]
@@ -112,8 +120,9 @@ class RunningWindow:
         return taken
 
     def _include(self, rows: Mapping[str, np.ndarray]) -> None:
-        """Fold ``rows`` into the heading's range and the point sets' hulls."""
+        """Fold ``rows`` into the heading's range, the circle fit's sums and the point sets' hulls."""
         velocity, tip = self._point_sets(rows)
+        self._moments += metrics.circle_moments(rows["x"] - self._first["x"], rows["y"] - self._first["y"])
         self._psi_range = (min(self._psi_range[0], float(rows["psi"].min())),
                            max(self._psi_range[1], float(rows["psi"].max())))
         self._velocity_hull = hull_points(np.concatenate([self._velocity_hull, velocity]))
@@ -178,10 +187,17 @@ class RunningWindow:
         distance = speed * elapsed
         if not distance > 0.0:
             raise ValueError("no distance travelled: cost of transport undefined")
+        turned = final["psi"] - first["psi"]
+        curvature = metrics.signed_curvature(
+            self._moments + metrics.circle_moments(window["x"] - first["x"], window["y"] - first["y"]), turned)
         return {"mean_speed": speed,
                 "lateral_velocity_swing": float(np.ptp(velocity[:, 0] * normal[0] + velocity[:, 1] * normal[1])),
                 "yaw_peak_to_peak": yaw,
                 "strouhal_number": metrics.strouhal_number(frequency, excursion, speed),
                 "body_lengths_per_second": metrics.body_lengths_per_second(speed, self.params.body_length),
                 "cost_of_transport": float((final["energy"] - first["energy"])
-                                           / (self.params.total_mass * metrics.GRAVITY * distance))}
+                                           / (self.params.total_mass * metrics.GRAVITY * distance)),
+                "yaw_rate": turned / elapsed,
+                "path_curvature": curvature,
+                "turning_radius": metrics.turning_radius(curvature),
+                "path_speed": metrics.arc_length(length, turned, curvature) / elapsed}

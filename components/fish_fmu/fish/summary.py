@@ -39,7 +39,8 @@ FREQUENCY = "omega"
 SETTLE = 5.0
 """Seconds skipped at the start of each window, at most half the window [s]."""
 WINDOW_METRICS = ("period", "mean_speed", "lateral_velocity_swing", "yaw_peak_to_peak", "strouhal_number",
-                  "body_lengths_per_second", "cost_of_transport")
+                  "body_lengths_per_second", "cost_of_transport", "yaw_rate", "path_curvature", "turning_radius",
+                  "path_speed")
 """What each window gives besides its bounds ``from`` and ``to``."""
 ANIMATION = "swim"
 """The animation's file stem: swim.gif and swim.mp4 (``swim-<component>`` beside other fish)."""
@@ -70,7 +71,9 @@ class SwimSummary:
     """A sweep trades the mean speed (up) against V_range (down)."""
     entry_units: tuple[tuple[str, str], ...] = (("period", "s"), ("mean_speed", "m/s"),
                                                 ("lateral_velocity_swing", "m/s"), ("yaw_peak_to_peak", "rad"),
-                                                ("body_lengths_per_second", "1/s"))
+                                                ("body_lengths_per_second", "1/s"), ("yaw_rate", "rad/s"),
+                                                ("path_curvature", "1/m"), ("turning_radius", "m"),
+                                                ("path_speed", "m/s"))
     """The SI unit of each entry that has one; the Strouhal number and the cost of transport are
     dimensionless and print bare."""
     file_patterns: tuple[str, ...] = (f"{ANIMATION}*.gif", f"{ANIMATION}*.mp4")
