@@ -20,8 +20,12 @@ LITERAL_READING = {"swing_frame": "world", "swing_scale": 1.0, "speed_floor": 0.
 at the centre of mass, a and b on it raw, termination only on a negative speed, every action
 taken."""
 ENTRY_POINT = "nacpg_cosim.rl.env:NacpgFishEnv"
-ENV_IDS = ("nacpg/FishSwim-v0", "nacpg/FishSwim-v1")
-"""The registered envs, oldest first."""
+GAIT_ENV_IDS = ("nacpg/FishSwim-v0", "nacpg/FishSwim-v1")
+"""The envs that tune a gait, oldest first: their runs have a best gait, polished and evaluated."""
+HEADING_ENV_ID = "nacpg/FishHeading-v0"
+"""The env that steers the fish to a commanded heading (:mod:`nacpg_cosim.rl.heading`)."""
+ENV_IDS = (*GAIT_ENV_IDS, HEADING_ENV_ID)
+"""The registered envs."""
 
 
 def missing_extra() -> list[str]:
@@ -35,3 +39,4 @@ if "gymnasium" not in missing_extra():
     register(id="nacpg/FishSwim-v1", entry_point=ENTRY_POINT, max_episode_steps=30)
     register(id="nacpg/FishSwim-v0", entry_point=ENTRY_POINT, max_episode_steps=30,
              kwargs=LITERAL_READING)
+    register(id=HEADING_ENV_ID, entry_point="nacpg_cosim.rl.heading:FishHeadingEnv", max_episode_steps=30)

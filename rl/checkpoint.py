@@ -89,7 +89,8 @@ def save_checkpoint(model: DQN, run_dir: Path, state: RunState) -> None:
         current.rename(old)
     new.rename(current)
     shutil.rmtree(old, ignore_errors=True)
-    write_best(run_dir, state)
+    if state.best_parameters_deg is not None:  # a heading run has no best gait
+        write_best(run_dir, state)
 
 
 def save_replay_buffer(buffer: ReplayBuffer, path: Path) -> None:

@@ -27,6 +27,7 @@ from nacpg_cosim.rl.config import (
     TrainConfig,
     env_arguments,
     make_run_folder,
+    require_gait_run,
     swing_name,
 )
 from nacpg_cosim.rl.progress import Progress
@@ -257,11 +258,11 @@ def _train(args: argparse.Namespace) -> int:
         result = train(config, args.out or Path("results") / f"dqn-seed{config.seed}",
                        force=args.force, progress=Progress(args.quiet))
     state = result.state
+    best = (f"; best reward {state.best_reward:.3f} at {state.best_parameters_deg} deg "
+            f"({state.best_speed:.4f} m/s, {swing_name(config.env_id, config.env_kwargs)} "
+            f"{state.best_lateral_swing:.4f} m/s)") if state.best_parameters_deg is not None else ""
     print(f"{state.episodes} episodes, {state.timesteps} steps, {state.wall_time:.1f} s, "
-          f"{state.simulated_time:.0f} s simulated, {state.cosim_failures} co-sim failures; "
-          f"best reward {state.best_reward:.3f} at {state.best_parameters_deg} deg "
-          f"({state.best_speed:.4f} m/s, {swing_name(config.env_id, config.env_kwargs)} "
-          f"{state.best_lateral_swing:.4f} m/s) -> "
+          f"{state.simulated_time:.0f} s simulated, {state.cosim_failures} co-sim failures{best} -> "
           f"{result.run_dir}")
     if result.polish is not None:
         line, warning = compare_with_initial(result.polish, swing_name(config.env_id, config.env_kwargs))
@@ -281,6 +282,7 @@ def _train_seeds(args: argparse.Namespace, given: dict) -> int:
     if excluded:
         raise RunError(f"--seeds excludes {', '.join(excluded)}")
     config = TrainConfig(**given)
+    require_gait_run(config, "--seeds")
     out = args.out or Path("results") / "dqn-seeds"
     for seed in args.seeds:  # here, before any training, rather than in each worker's
         claim_run_folder(seed_dir(out, seed), args.force)

@@ -13,7 +13,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nacpg_cosim.rl import ENV_IDS, LITERAL_READING
+from nacpg_cosim.rl import ENV_IDS, GAIT_ENV_IDS, LITERAL_READING
 
 UNRECORDED_ENV_ID = "nacpg/FishSwim-v0"
 """The env of a config.json that does not name one: it was written before ``env_id`` was kept,
@@ -45,13 +45,23 @@ def make_run_folder(folder: Path) -> None:
         raise RunError(f"the folder {folder} cannot be written: {error.strerror or error}") from None
 
 
-def env_arguments() -> list[str]:
-    """The keys of ``TrainConfig.env_kwargs``: the env's arguments, and ``gym.make``'s
-    ``max_episode_steps``."""
-    from nacpg_cosim.rl.env import NacpgFishEnv  # gymnasium's: the rl extra
+def env_arguments(env_id: str = GAIT_ENV_IDS[-1]) -> list[str]:
+    """The keys of ``TrainConfig.env_kwargs`` for ``env_id``: the env's arguments, and
+    ``gym.make``'s ``max_episode_steps``."""
+    import gymnasium as gym  # the rl extra
+    from gymnasium.envs.registration import load_env_creator
 
-    return sorted((set(inspect.signature(NacpgFishEnv).parameters) - {"render_mode"})
+    env_class = load_env_creator(gym.spec(env_id).entry_point)
+    return sorted((set(inspect.signature(env_class).parameters) - {"render_mode"})
                   | {"max_episode_steps"})
+
+
+def require_gait_run(config: TrainConfig, what: str) -> None:
+    """Raise RunError naming ``what`` unless ``config`` trains a gait env (a run with a best gait)."""
+    if config.env_id not in GAIT_ENV_IDS:
+        raise RunError(f"{what}: a {config.env_id} run has no best gait, which this command reads "
+                       f"(of {', '.join(GAIT_ENV_IDS)} runs); benchmarks/heading_rl.py evaluates "
+                       "its agents")
 
 
 def swing_name(env_id: str, env_kwargs: dict) -> str:
@@ -71,7 +81,8 @@ class TrainConfig:
     """The paper's DQN (section 3.2) on ``nacpg/FishSwim-v1``, and how the run is kept."""
 
     env_id: str = "nacpg/FishSwim-v1"
-    """The registered env: nacpg/FishSwim-v1 (the paper reading) or nacpg/FishSwim-v0 (the literal one)."""
+    """The registered env: nacpg/FishSwim-v1 (the paper reading), nacpg/FishSwim-v0 (the literal
+    one), or nacpg/FishHeading-v0 (steer to a heading: no best gait, no polish)."""
     episodes: int = 180
     """Episodes to train: three times the paper's 60, which this fish's training has not converged by."""
     seed: int = 0
@@ -138,9 +149,10 @@ class TrainConfig:
         if self.env_id not in ENV_IDS:
             problems.append(f"env_id = {self.env_id!r} is not an env of this package; known: "
                             f"{', '.join(ENV_IDS)}")
-        known = env_arguments()
-        problems += [f"unknown env argument {name!r}; known: {', '.join(known)}"
-                     for name in self.env_kwargs if name not in known]
+        if self.env_id in ENV_IDS:
+            known = env_arguments(self.env_id)
+            problems += [f"unknown env argument {name!r}; known: {', '.join(known)}"
+                         for name in self.env_kwargs if name not in known]
         steps = self.env_kwargs.get("max_episode_steps", 1)
         if not (isinstance(steps, int) and steps >= 1):
             problems.append(f"max_episode_steps = {steps!r} must be an integer >= 1")

@@ -15,7 +15,14 @@ from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.rl.prior import breaks_prior_more, step_gait
 from nacpg_cosim.rl.render import render_pose
 from nacpg_cosim.rl.reward import NOT_SWIMMING_PENALTY, PAPER_INITIAL_SWING, SPEED_FLOOR_FRACTION, GaitReward
-from nacpg_cosim.rl.swim import DEFAULT_SCENARIO, GAIT_VARIABLES, PAPER_INITIAL_GAIT, FishSwim, GaitMeasurement
+from nacpg_cosim.rl.swim import (
+    DEFAULT_SCENARIO,
+    GAIT_VARIABLES,
+    PAPER_INITIAL_GAIT,
+    FishSwim,
+    GaitMeasurement,
+    SwimClock,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -36,7 +43,7 @@ def action_meaning(action: int) -> str:
     return ("+" if action % 2 == 0 else "-") + GAIT_VARIABLES[action // 2]
 
 
-class NacpgFishEnv(gym.Env):
+class NacpgFishEnv(SwimClock, gym.Env):
     """
     ## Description
     The NA-CPG (NACPG.fmu) drives the four tail joints of a planar robotic fish
@@ -300,16 +307,6 @@ class NacpgFishEnv(gym.Env):
     def parameter_bounds(self) -> tuple[float, float]:
         """The clip range of every parameter [rad]."""
         return self._low, self._high
-
-    @property
-    def simulated_time(self) -> float:
-        """Seconds simulated by this env, resets included [s]."""
-        return self.swim.simulated_time
-
-    @property
-    def cosim_wall_time(self) -> float:
-        """Wall-clock seconds this env spent in the co-simulation [s]."""
-        return self.swim.wall_time
 
     @property
     def step_duration(self) -> float:

@@ -13,7 +13,7 @@ import numpy as np
 from nacpg_cosim.fish import animation as fish_animation
 from nacpg_cosim.fish.outline import BodyGeometry
 from nacpg_cosim.rl.checkpoint import check_gait
-from nacpg_cosim.rl.config import RunError, TrainConfig, swing_name
+from nacpg_cosim.rl.config import RunError, TrainConfig, require_gait_run, swing_name
 from nacpg_cosim.rl.factory import make_env
 from nacpg_cosim.rl.gait import gait_from_names, parameters_by_name
 from nacpg_cosim.rl.swim import PAPER_INITIAL_GAIT
@@ -89,6 +89,7 @@ def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
     """The run's configuration and its best_parameters.json."""
     best_path = run_dir / "best_parameters.json"
     config = TrainConfig.load(run_dir / "config.json")
+    require_gait_run(config, str(run_dir))
     try:
         best = json.loads(best_path.read_text())
     except (OSError, json.JSONDecodeError) as error:

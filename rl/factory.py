@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium.wrappers import RescaleObservation
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from nacpg_cosim import rl  # noqa: F401  (registers nacpg/FishSwim-v1)
+from nacpg_cosim import rl  # registers the envs
 from nacpg_cosim.orchestration.errors import ConfigError
 from nacpg_cosim.rl.config import RunError, TrainConfig
 from nacpg_cosim.rl.wrappers import ResetToBestGait
@@ -39,6 +39,7 @@ def check_env(config: TrainConfig) -> None:
 
 
 def make_vec_env(config: TrainConfig) -> VecEnv:
-    """The training envs: ``n_envs`` of them, each resetting to its best gait."""
-    factories = [lambda: make_env(config.env_kwargs, env_id=config.env_id, reset_to_best=True)] * config.n_envs
+    """The training envs: ``n_envs`` of them, each resetting to its best gait (a gait env's)."""
+    tunes_gait = config.env_id in rl.GAIT_ENV_IDS
+    factories = [lambda: make_env(config.env_kwargs, env_id=config.env_id, reset_to_best=tunes_gait)] * config.n_envs
     return SubprocVecEnv(factories) if config.n_envs > 1 else DummyVecEnv(factories)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from nacpg_cosim.rl.checkpoint import read_episodes
 
 
@@ -19,8 +21,9 @@ def plot_training_curves(runs: dict[str, Path], path: Path, reference: tuple[str
         episodes = read_episodes(run_dir)
         axes.plot(episodes["episode"], episodes["mean_reward"], color=colour, lw=1,
                   label=f"{label}mean reward per action")
-        axes.plot(episodes["episode"], episodes["best_reward"], color=colour, ls="--",
-                  label=f"{label}best reward so far")
+        if np.isfinite(episodes["best_reward"]).any():  # a heading run has no best gait
+            axes.plot(episodes["episode"], episodes["best_reward"], color=colour, ls="--",
+                      label=f"{label}best reward so far")
     if reference is not None:
         axes.axhline(reference[1], color="black", lw=0.8, ls=":", label=reference[0])
     axes.set_xlabel("episode")

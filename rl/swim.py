@@ -30,6 +30,8 @@ from nacpg_cosim.orchestration.scenario_file import load_scenario, parse_variabl
 
 GAIT_VARIABLES = ("A_1", "A_2", "A_3", "A_4", "dphi_1", "dphi_2", "dphi_3")
 """The CPG inputs a gait sets, in order."""
+STEERING_VARIABLES = (*(f"b_{k}" for k in range(1, 5)), *(f"h_a_{k}" for k in range(1, 5)))
+"""The NA-CPG inputs that steer: the offset ratios b_1..b_4, then the asymmetries h_a_1..h_a_4."""
 PAPER_INITIAL_GAIT = tuple(math.radians(d) for d in (10, 15, 20, 25, 30, 15, 15))
 """The paper's initial gait (section 4.2) [rad]."""
 DEFAULT_SCENARIO = scenarios.example("fish-initial-gait")
@@ -173,6 +175,8 @@ class FishSwim:
         self._omega = execution.variable(f"{CPG}.omega")
         self._gait = execution.handles([f"{CPG}.{name}" for name in GAIT_VARIABLES])
         self._fish_handles: dict[str, VariableHandle] = {}
+        self._steering = None
+        """The NA-CPG's b and h_a, once steered (a HopfCPG has none)."""
         return execution
 
     @property
@@ -206,6 +210,13 @@ class FishSwim:
     def set_gait(self, gait: np.ndarray) -> None:
         """Change the gait now, mid-swim (the NA-CPG transitions smoothly) [rad]."""
         self._gait.set([float(value) for value in gait])
+
+    def set_steering(self, offset: float, asymmetry: float) -> None:
+        """Set the offset ratio b and the asymmetry h_a of every joint now, mid-swim (the
+        NA-CPG transitions smoothly); a restart sets them back to the scenario's."""
+        if self._steering is None:
+            self._steering = self._execution.handles([f"{CPG}.{name}" for name in STEERING_VARIABLES])
+        self._steering.set([float(offset)] * 4 + [float(asymmetry)] * 4)
 
     def swim(self, duration: float) -> None:
         """Swim on for ``duration`` seconds; an FMU failure raises FmuCallError."""
@@ -249,3 +260,20 @@ class FishSwim:
         if self._execution is not None:
             self._execution.close()
             self._execution = None
+
+
+class SwimClock:
+    """What an env over a :class:`FishSwim` (its ``swim``) has simulated and spent: the
+    training's episode log reads both."""
+
+    swim: FishSwim
+
+    @property
+    def simulated_time(self) -> float:
+        """Seconds simulated by this env, resets included [s]."""
+        return self.swim.simulated_time
+
+    @property
+    def cosim_wall_time(self) -> float:
+        """Wall-clock seconds this env spent in the co-simulation [s]."""
+        return self.swim.wall_time

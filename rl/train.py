@@ -29,6 +29,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, StopT
 from stable_baselines3.common.logger import TensorBoardOutputFormat, configure
 from stable_baselines3.common.vec_env import VecEnv
 
+from nacpg_cosim.rl import GAIT_ENV_IDS
 from nacpg_cosim.rl.checkpoint import (
     CHECKPOINT,
     EPISODE_COLUMNS,
@@ -155,9 +156,9 @@ class EpisodeLog(BaseCallback):
                            ("charts/SPS", state.timesteps / max(state.wall_time, 1e-9))):
             self.logger.record(tag, value)
         self.logger.dump(step=state.episodes)
-        self._progress(lambda: f"episode {state.episodes}/{self._config.episodes}, "
-                               f"{state.wall_time:.0f} s: best reward {state.best_reward:.3f} at "
-                               f"{state.best_parameters_deg} deg")
+        best = (f"best reward {state.best_reward:.3f} at {state.best_parameters_deg} deg"
+                if state.best_parameters_deg is not None else f"mean reward {episodic_return / length:.3f}")
+        self._progress(lambda: f"episode {state.episodes}/{self._config.episodes}, {state.wall_time:.0f} s: {best}")
 
     def _on_training_end(self) -> None:
         self._csv.close()
@@ -194,10 +195,11 @@ class StopAfterEpisodes(StopTrainingOnMaxEpisodes):
 
 def training_callbacks(config: TrainConfig, run_dir: Path, state: RunState, remaining: int,
                        progress: Progress) -> CallbackList:
-    """What runs after each env step, in this order: the best gait shared, the episode's log
-    (which reads it), the checkpoint (of the episodes logged), and the stop after
+    """What runs after each env step, in this order: the best gait shared (a gait env's), the
+    episode's log (which reads it), the checkpoint (of the episodes logged), and the stop after
     ``remaining`` episodes."""
-    return CallbackList([ShareBest(state), EpisodeLog(config, run_dir, state, progress),
+    shared = [ShareBest(state)] if config.env_id in GAIT_ENV_IDS else []
+    return CallbackList([*shared, EpisodeLog(config, run_dir, state, progress),
                          EpisodeCheckpoint(run_dir, state, config.checkpoint_every),
                          StopAfterEpisodes(remaining)])
 
