@@ -7,11 +7,12 @@ of the engine; a seed whose run folder holds a finished training is not trained 
 trained agent, greedy, and the zero-action baseline (b = h_a = 0 throughout: the fish swims
 straight on) then swim each held-out command (+30, -30, +90, -90 and 180 deg) for an episode
 from rest. Per command: the RMS heading error over the episode's steps (the heading averaged
-over each step's gait period, the start included), the time to within 5 deg
-(``heading.metrics``, on those headings), and the speed kept (the mean speed along the path
-over the straight gait's). It prints a table per seed, whether each seed beats the baseline's
-RMS error on every command, and writes docs/figures/heading-rl.png (the headings of every seed
-and of the baseline). With the venv active (``. .venv/bin/activate``):
+over each step's gait period, the start included) and over its last :data:`HOLD` seconds (how
+well the course is held), the time to within 5 deg (``heading.metrics``, on those headings), and
+the speed kept (the mean speed along the path over the straight gait's). It prints a table per
+seed, whether each seed beats the baseline's RMS error on every command, the seeds' figures per
+command together, and writes docs/figures/heading-rl.png (the headings of every seed and of the
+baseline). With the venv active (``. .venv/bin/activate``):
 
     python benchmarks/heading_rl.py [--seeds 0-4] [--episodes 150] [--workers 2] [--out results/heading-rl]
 """
@@ -42,6 +43,8 @@ FIGURE = ROOT / "docs" / "figures" / "heading-rl.png"
 COMMANDS_DEG = (30.0, -30.0, 90.0, -90.0, 180.0)
 """The held-out commands: training draws its commands uniformly, never these on purpose."""
 NOOP = 0
+HOLD = 10.0
+"""The last seconds of an episode over which the held course's RMS error is taken [s]."""
 
 
 def train_seed(out: Path, config: TrainConfig) -> float:
@@ -69,9 +72,12 @@ def swim_command(env, command: float, policy) -> dict[str, np.ndarray]:
 
 
 def figures(swum: dict[str, np.ndarray], command: float, reference_speed: float) -> dict[str, float]:
-    """RMS heading error [deg], time to within 5 deg [s], speed kept [%] of one episode."""
+    """RMS heading error [deg], over the last :data:`HOLD` seconds too, time to within 5 deg [s],
+    speed kept [%] of one episode."""
     commands = np.full_like(swum["time"], command)
     return {"rms": math.degrees(rms_heading_error(swum["time"], swum["heading"], commands)),
+            "hold": math.degrees(rms_heading_error(swum["time"], swum["heading"], commands,
+                                                   since=swum["time"][-1] - HOLD)),
             "within": time_to_within(swum["time"], swum["heading"], commands, since=0.0),
             "kept": 100 * float(np.mean(swum["speed"][1:])) / reference_speed}
 
@@ -91,16 +97,39 @@ def evaluate(run_dir: Path, config: TrainConfig) -> tuple[dict, dict]:
     return episodes, {key: figures(swum, math.radians(key[1]), reference) for key, swum in episodes.items()}
 
 
-def print_seed(seed: int, results: dict) -> bool:
-    """The seed's table; whether the agent's RMS error is below the baseline's on every command."""
-    print(f"\nseed {seed}: {'command':>8} | {'RMS error':>9} {'to 5 deg':>9} {'speed':>6} | "
-          f"{'baseline RMS':>12} {'to 5 deg':>9} {'speed':>6}")
-    print(f"{'':>8}{'deg':>8} | {'deg':>9} {'s':>9} {'%':>6} | {'deg':>12} {'s':>9} {'%':>6}")
-    for degrees in COMMANDS_DEG:
-        agent, baseline = results["agent", degrees], results["baseline", degrees]
-        print(f"{'':>8}{degrees:+8.0f} | {agent['rms']:9.1f} {agent['within']:9.1f} {agent['kept']:6.1f} | "
-              f"{baseline['rms']:12.1f} {baseline['within']:9.1f} {baseline['kept']:6.1f}")
+COLUMNS = (("rms", "RMS error", "deg"), ("hold", "last 10 s", "deg"), ("within", "to 5 deg", "s"),
+           ("kept", "speed", "%"))
+
+
+def print_table(title: str, rows: dict[float, tuple[dict, dict]]) -> None:
+    """A row per command: the agent's figures, then the baseline's."""
+    print(f"\n{title}")
+    print(f"{'command':>8} | " + " ".join(f"{name:>9}" for _, name, _ in COLUMNS) + " | baseline: "
+          + " ".join(f"{name:>9}" for _, name, _ in COLUMNS))
+    print(f"{'deg':>8} | " + " ".join(f"{unit:>9}" for *_, unit in COLUMNS) + " | " + " " * 10
+          + " ".join(f"{unit:>9}" for *_, unit in COLUMNS))
+    for degrees, (agent, baseline) in rows.items():
+        print(f"{degrees:+8.0f} | " + " ".join(f"{agent[key]:9.1f}" for key, *_ in COLUMNS) + " | " + " " * 10
+              + " ".join(f"{baseline[key]:9.1f}" for key, *_ in COLUMNS))
+
+
+def beats_baseline(results: dict) -> bool:
+    """Whether the agent's RMS error is below the baseline's on every command."""
     return all(results["agent", d]["rms"] < results["baseline", d]["rms"] for d in COMMANDS_DEG)
+
+
+def seeds_together(by_seed: dict[int, dict]) -> dict[float, tuple[dict, dict]]:
+    """Per command, over the seeds: the mean of each figure, the time to within 5 deg the median
+    (a seed that never gets there counts as infinite)."""
+    rows = {}
+    for degrees in COMMANDS_DEG:
+        sides = []
+        for name in ("agent", "baseline"):
+            figures_of = [results[name, degrees] for results in by_seed.values()]
+            sides.append({key: float(np.median([f[key] for f in figures_of]) if key == "within"
+                                     else np.mean([f[key] for f in figures_of])) for key, *_ in COLUMNS})
+        rows[degrees] = tuple(sides)
+    return rows
 
 
 def plot(episodes: dict[int, dict], path: Path) -> None:
@@ -145,10 +174,13 @@ def main() -> None:
         walls = dict(engine.map(partial(train_seed, args.out), configs))
     print(f"{len(configs)} trainings of {args.episodes} episodes on {args.workers} workers in "
           f"{time.perf_counter() - started:.0f} s (each {min(walls.values()):.0f}-{max(walls.values()):.0f} s)")
-    episodes, wins = {}, 0
+    episodes, by_seed = {}, {}
     for config in configs:
         episodes[config.seed], results = evaluate(args.out / f"seed-{config.seed}", config)
-        wins += print_seed(config.seed, results)
+        by_seed[config.seed] = results
+        print_table(f"seed {config.seed}", {d: (results["agent", d], results["baseline", d]) for d in COMMANDS_DEG})
+    print_table(f"{len(configs)} seeds: means (to 5 deg: the median)", seeds_together(by_seed))
+    wins = sum(map(beats_baseline, by_seed.values()))
     print(f"\nthe agent's RMS heading error is below the zero-action baseline's on every held-out command "
           f"for {wins} of {len(configs)} seeds")
     plot(episodes, args.figure)

@@ -81,8 +81,7 @@ class TrainConfig:
     """The paper's DQN (section 3.2) on ``nacpg/FishSwim-v1``, and how the run is kept."""
 
     env_id: str = "nacpg/FishSwim-v1"
-    """The registered env: nacpg/FishSwim-v1 (the paper reading), nacpg/FishSwim-v0 (the literal
-    one), or nacpg/FishHeading-v0 (steer to a heading: no best gait, no polish)."""
+    """The registered env: nacpg/FishSwim-v1 (the paper reading), v0 (the literal one), nacpg/FishHeading-v0."""
     episodes: int = 180
     """Episodes to train: three times the paper's 60, which this fish's training has not converged by."""
     seed: int = 0
