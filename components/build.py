@@ -1,8 +1,8 @@
 """Build the project's FMUs: of each component a native FMI 2.0, a native FMI 3.0 and a python flavour.
 
-- **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``): the component's C model behind
-  the FMI 2.0 wrapper of ``components/fmu_native``, compiled here for every platform whose compiler
-  is installed (x86_64 Linux, x86_64 Windows, aarch64 Linux), with its sources inside
+- **native** (``NACPG.fmu``, ``HopfCPG.fmu``, ``RoboticFish.fmu``, ``HeadingController.fmu``): the
+  component's C model behind the FMI 2.0 wrapper of ``components/fmu_native``, compiled here for every
+  platform whose compiler is installed (x86_64 Linux, x86_64 Windows, aarch64 Linux), with its sources inside
   (:mod:`nacpg_cosim.components.native_build`). No Python in the FMU or needed by the host: the FMUs to drop
   into other tools, and the default of every scenario.
 - **native FMI 3.0** (``fmi3/NACPG.fmu``, ...): the same C model and the same core behind the
@@ -115,6 +115,7 @@ def _cpg(name: str, script: str, model: str, *shared: Path) -> Component:
 
 _FISH = COMPONENTS_DIR / "fish_fmu"
 _FISH_MODEL = model_package("fish")
+_HEADING = COMPONENTS_DIR / "heading_fmu"
 _NATIVE = (
     _cpg("NACPG", "nacpg_slave.py", "nacpg.c"),
     _cpg("HopfCPG", "hopf_slave.py", "hopf.c", native_build.REALS_ONLY),
@@ -126,6 +127,13 @@ _NATIVE = (
         prepare=("-m", "fish.kernel", "fish"),
         native_sources=(_FISH / "native" / "fish.c", _FISH_MODEL / "kernel.c", _FISH_MODEL / "kernel.h",
                         native_build.REALS_ONLY),
+    ),
+    Component(
+        "HeadingController",
+        _HEADING / "heading_slave.py",
+        (model_package("heading"), _support()),
+        handles_state=True,
+        native_sources=(_HEADING / "native" / "heading.c", native_build.REALS_ONLY),
     ),
 )
 COMPONENTS: dict[str, Component] = {

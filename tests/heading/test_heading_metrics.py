@@ -57,7 +57,8 @@ def test_a_first_order_step_reaches_and_settles_in_the_band_at_tau_log_ratio(tar
 def test_overshoot_of_an_underdamped_second_order_step(target, zeta, natural, sign):
     t = np.arange(3001) * STEP
     damped = natural * math.sqrt(1 - zeta**2)
-    response = 1 - np.exp(-zeta * natural * t) * (np.cos(damped * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(damped * t))
+    decay = np.exp(-zeta * natural * t)
+    response = 1 - decay * (np.cos(damped * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(damped * t))
     psi, command = sign * target * response, np.full_like(t, sign * target)
     expected = target * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
     assert metrics.overshoot(t, psi, command) == pytest.approx(expected, rel=1e-3)

@@ -13,23 +13,10 @@ import math
 
 import numpy as np
 
+from .angles import wrap
+
 WITHIN = math.radians(5.0)
 """The default band of the step metrics [rad]: 5 deg."""
-
-
-def wrap(angle):
-    """``angle`` [rad] wrapped to (-pi, pi]: the same direction, the shortest way round.
-
-    Odd in ``angle`` bit for bit (``wrap(-a) == -wrap(a)`` but at odd multiples of pi, which go
-    to +pi), and ``angle`` itself when it is already in range, so that a mirrored error gives a
-    mirrored output. The controller's C model computes the same operations.
-    """
-    angle = np.asarray(angle, dtype=float)
-    turns = angle / (2 * np.pi)
-    nearest = np.copysign(np.floor(np.abs(turns) + 0.5), turns)
-    wrapped = np.where(np.abs(angle) <= np.pi, angle, angle - nearest * (2 * np.pi))
-    wrapped = np.where(wrapped <= -np.pi, wrapped + 2 * np.pi, wrapped)
-    return float(wrapped) if wrapped.ndim == 0 else wrapped
 
 
 def heading_error(psi, command) -> np.ndarray:
