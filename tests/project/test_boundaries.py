@@ -5,7 +5,7 @@
   scenarios or RL, but through one module, ``orchestration/builtin.py``, which wires the
   built-in components (and imports no model or RL itself); so rl sits on orchestration, never
   the reverse;
-- the model code (the ``nacpg`` and ``fish`` packages) imports no FMI or Gym library;
+- the model code (the ``nacpg``, ``fish`` and ``heading`` packages) imports no FMI or Gym library;
 - fmpy is imported only by the master's FMI package, ``nacpg_cosim.orchestration.fmi``, and by
   the builder for the FMI C headers fmpy ships.
 """
@@ -20,11 +20,11 @@ import pytest
 PROJECT = "nacpg_cosim"
 MASTER = f"{PROJECT}.orchestration"
 WIRING = f"{MASTER}.builtin"
-OF_THE_PROJECT = tuple(f"{PROJECT}.{name}" for name in ("components", "fish", "nacpg", "rl", "scenarios"))
+OF_THE_PROJECT = tuple(f"{PROJECT}.{name}" for name in ("components", "fish", "heading", "nacpg", "rl", "scenarios"))
 """What the generic master does not import (but through WIRING)."""
 WIRED = (f"{PROJECT}.components", f"{PROJECT}.scenarios")
 """What WIRING imports of the project."""
-MODELS = tuple(f"{PROJECT}.{name}" for name in ("fish", "nacpg"))
+MODELS = tuple(f"{PROJECT}.{name}" for name in ("fish", "heading", "nacpg"))
 NOT_IN_MODELS = ("fmpy", "pythonfmu", "pythonfmu3", "gymnasium", "stable_baselines3")
 FMPY_USERS = f"{MASTER}.fmi"
 """The master's FMI package."""
