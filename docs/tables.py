@@ -45,6 +45,8 @@ TABLES = (
     Table("HopfCPG variables", "python/HopfCPG", ("input", "parameter", "output"), "components/nacpg_fmu/README.md"),
     Table("RoboticFish variables", "python/RoboticFish", ("input", "output"), "components/fish_fmu/README.md"),
     Table("RoboticFish parameters", "python/RoboticFish", ("parameter",), "components/fish_fmu/README.md"),
+    Table("HeadingController variables", "python/HeadingController", ("input", "parameter", "output"),
+          "components/heading_fmu/README.md"),
 )
 HEADER = ("| Name | Causality | Variability | Type | Unit | Start | Range | Description |\n"
           "|---|---|---|---|---|---|---|---|\n")

@@ -23,7 +23,8 @@ PARAMETERS = (
     ("b_max", _DEFAULTS.b_max, "1", 0.0, 1.0, "limit of the law's output u, > 0"),
     *((f"w_{k}", _DEFAULTS.weights[k - 1], "1", -1.0, 1.0, f"share of u in the offset b_{k}")
       for k in range(1, JOINTS + 1)),
-    ("window", _DEFAULTS.window, "s", 0.01, 2.0, "the heading's averaging window, the gait period (whole 10 ms ticks)"),
+    ("window", _DEFAULTS.window, "s", 0.01, 2.0,
+     "the heading's averaging window, the gait period (rounded to whole 10 ms ticks)"),
     ("waypoints", 0.0, "1", 0.0, float(MAX_WAYPOINTS), "how many waypoints to follow, a whole number; 0: heading mode"),
     ("acceptance_radius", _COURSE.acceptance_radius, "m", 0.0, None,
      "a waypoint is reached within this distance of the head, > 0"),
@@ -84,7 +85,7 @@ class HeadingController(CheckedSlave):
                                description=f"offset ratio of joint {k + 1}, for the NA-CPG's b_{k + 1}")
         for name, unit, description in (
                 ("u", "1", "the law's output, within -b_max .. b_max"),
-                ("error", "rad", "heading error of the last tick: commanded heading - psi, wrapped to (-pi, pi]"),
+                ("error", "rad", "heading error of the last tick: heading_cmd - psi_mean, wrapped to (-pi, pi]"),
                 ("heading_cmd", "rad", "commanded heading of the last tick: psi_cmd, or towards the waypoint"),
                 ("integral", "1", "the integral term I"),
                 ("psi_mean", "rad", "heading averaged over the window at the last tick"),

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # fmi_host
 
 from fmi_host import FMICallException, Instance, Instance3  # noqa: E402
 
-DRIVEN = {"NACPG": "A_2", "HopfCPG": "A_1", "RoboticFish": "theta_cmd_2"}
+DRIVEN = {"NACPG": "A_2", "HopfCPG": "A_1", "RoboticFish": "theta_cmd_2", "HeadingController": "psi"}
 
 
 def answer(instance: Instance, base, data: bytes, outputs: list[str]) -> dict:

@@ -1,7 +1,8 @@
-"""Any host's communication step, on all 9 FMUs (NACPG, HopfCPG, RoboticFish x native FMI 2.0,
-native FMI 3.0, pythonfmu), and declared starts that read back bit for bit.
+"""Any host's communication step, on all 12 FMUs (NACPG, HopfCPG, RoboticFish, HeadingController x
+native FMI 2.0, native FMI 3.0, pythonfmu), and declared starts that read back bit for bit.
 
-The CPGs tick every 10 ms from the start time and hold their outputs in between; the fish
+The CPGs and the heading controller tick every 10 ms from the start time and hold their outputs
+in between; the fish
 integrates to every communication point in RK4 sub-steps of at most 2.5 ms, the last one
 shortened. Whole multiples of 10 ms run today's path. See components/fmu_native/README.md.
 """
@@ -24,14 +25,15 @@ from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
-NAMES = ("NACPG", "HopfCPG", "RoboticFish")
-CPGS = NAMES[:2]
+NAMES = ("NACPG", "HopfCPG", "RoboticFish", "HeadingController")
+SAMPLED = ("NACPG", "HopfCPG", "HeadingController")
+"""The sampled-data models: they tick every 10 ms and hold their outputs between."""
 FLAVOURS = ("fmi2", "fmi3", "python")
 BASE = Fraction("0.01")
 """The models' base step [s]."""
 TOLERANCE = Fraction(1, 1000)
 """fmu_core.c's TIME_TOLERANCE, in base steps."""
-DRIVEN = {"NACPG": "A_2", "HopfCPG": "A_1", "RoboticFish": "theta_cmd_2"}
+DRIVEN = {"NACPG": "A_2", "HopfCPG": "A_1", "RoboticFish": "theta_cmd_2", "HeadingController": "psi"}
 """An input of each that the runs change every CHANGE seconds."""
 CHANGE = Fraction("0.3")
 """A communication point of every host step below (1, 2.5, 10, 15 and 100 ms), so that every run
@@ -49,7 +51,7 @@ def fmu_path(fmu_dir: Path, flavour: str, name: str) -> Path:
 
 @pytest.fixture(scope="module")
 def folders(fmu_dir) -> dict[tuple[str, str], str]:
-    """Each of the 9 FMUs extracted once for the module, by (flavour, name)."""
+    """Each of the 12 FMUs extracted once for the module, by (flavour, name)."""
     return {(flavour, name): extract(str(fmu_path(fmu_dir, flavour, name))) for flavour in FLAVOURS
             for name in NAMES}
 
@@ -117,9 +119,9 @@ def test_a_whole_multiple_of_10ms_gives_the_10ms_results_bit_for_bit(runs, flavo
 
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
-@pytest.mark.parametrize("name", CPGS)
+@pytest.mark.parametrize("name", SAMPLED)
 @pytest.mark.parametrize("size", ["0.001", "0.0025", "0.015", "0.1"])
-def test_a_cpg_runs_every_tick_inside_a_step_and_holds_its_outputs_between(runs, flavour, name, size):
+def test_a_sampled_model_runs_every_tick_inside_a_step_and_holds_its_outputs_between(runs, flavour, name, size):
     """At every communication point the outputs are the 10 ms run's at the last tick passed:
     floor(t / 10 ms + tolerance)."""
     ours, base, step = runs(flavour, name, size), runs(flavour, name, "0.01"), Fraction(size)
@@ -215,7 +217,7 @@ def test_a_host_that_sums_its_time_runs_50s_and_takes_its_tiny_last_step(fmu_dir
     after = instance.get(*names)
     errors = [text for status, text in instance.messages if status >= FmiStatus.Error]
     assert errors == [] and len(sizes) == 5001 and 0.0 < sizes[-1] < 1e-11, (errors, sizes[-1])
-    if name in CPGS:
+    if name in SAMPLED:
         assert after == before  # no tick in the last 1.4e-12 s
     else:  # the fish integrated 1.4e-12 s more: it moved, by about its speed times that
         assert after != before and abs(after[0] - before[0]) < 1e-11

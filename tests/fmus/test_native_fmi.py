@@ -21,12 +21,13 @@ from nacpg_cosim.orchestration.fmi import logging_callbacks
 
 pytestmark = pytest.mark.integration
 
-NAMES = ("NACPG", "HopfCPG", "RoboticFish")
+NAMES = ("NACPG", "HopfCPG", "RoboticFish", "HeadingController")
 START = {"NACPG": {"A_1": 0.2, "A_4": 0.5, "dphi_1": 0.4, "h_a_2": 0.3},
          "HopfCPG": {"A_2": 0.3, "dphi_2": 0.5},
-         "RoboticFish": {"theta_cmd_1": 0.2, "theta_cmd_4": -0.4, "head.mass": 1.5}}
+         "RoboticFish": {"theta_cmd_1": 0.2, "theta_cmd_4": -0.4, "head.mass": 1.5},
+         "HeadingController": {"k_p": 0.7, "psi_cmd": 0.8, "waypoints": 2.0, "wp_x_1": 0.3, "wp_x_2": -1.0}}
 """Start values that leave each FMU's defaults."""
-DRIVEN = {"NACPG": "A_2", "HopfCPG": "A_1", "RoboticFish": "theta_cmd_2"}
+DRIVEN = {"NACPG": "A_2", "HopfCPG": "A_1", "RoboticFish": "theta_cmd_2", "HeadingController": "psi"}
 """An input of each that the runs below change."""
 
 

@@ -136,7 +136,8 @@ def fmi3_host(tmp_path_factory) -> Path:
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 @pytest.mark.parametrize("name, driven, value", [("NACPG", "A_2", 0.5), ("HopfCPG", "A_1", 0.3),
-                                                 ("RoboticFish", "theta_cmd_1", 0.3)])
+                                                 ("RoboticFish", "theta_cmd_1", 0.3),
+                                                 ("HeadingController", "psi", 0.3)])
 def test_fmi3_builds_in_a_c_host_match_fmpy_and_pass_memcheck(fmi3_host, fmu_dir, name, driven, value):
     fmu = fmu_dir / "fmi3" / f"{name}.fmu"
     description = read_model_description(str(fmu))

@@ -36,7 +36,8 @@ def version(request) -> str:
 
 @pytest.fixture(scope="module")
 def folders(fmu_dir, version) -> dict[str, str]:
-    return {name: extract(str(fmu_path(fmu_dir, version, name))) for name in ("NACPG", "HopfCPG", "RoboticFish")}
+    return {name: extract(str(fmu_path(fmu_dir, version, name)))
+            for name in ("NACPG", "HopfCPG", "RoboticFish", "HeadingController")}
 
 
 def fmu_path(fmu_dir, version: str, name: str):
@@ -114,6 +115,10 @@ def test_a_state_with_an_enumeration_or_boolean_out_of_range_is_refused(fmu_dir,
      "head.mass = 0.0 must be a finite number > 0"),
     ("RoboticFish", {"head.joint_offset": 0.1}, {"head.joint_offset": 0.11}, struct.pack("<d", 0.3),
      "head.joint_offset = 0.3 must be shorter than head.length = 0.25"),
+    ("HeadingController", {"psi": 0.1}, {"psi": 0.2}, NAN, "psi = nan: not finite"),
+    ("HeadingController", {"b_max": 0.3}, {"b_max": 0.4}, struct.pack("<d", 0.0), "b_max = 0.0 must be > 0"),
+    ("HeadingController", {"waypoints": 2.0}, {"waypoints": 3.0}, struct.pack("<d", 2.5),
+     "waypoints = 2.5 must be a whole number"),
 ])
 def test_a_state_with_a_value_no_setter_accepts_is_refused(fmu_dir, folders, version, name, start, changed, value,
                                                           expected):
@@ -168,7 +173,8 @@ def test_a_real_state_still_travels_after_the_checks(fmu_dir, folders, version):
     an amplitude rescaled), passes the checks in another instance."""
     for name, start, driven in (("NACPG", {"scheme": "paper", "topology": "fully_connected", "h_a_2": -0.4},
                                  "A_3"), ("HopfCPG", {"dphi_1": 0.5}, "A_2"), ("RoboticFish", {"head.mass": 1.6},
-                                                                              "theta_cmd_1")):
+                                                                              "theta_cmd_1"),
+                                ("HeadingController", {"window": 0.25, "k_i": 1.0}, "psi")):
         instance = instance_of(fmu_dir, folders, version, name, start)
         for k in range(60):
             if k % 20 == 0:

@@ -12,7 +12,7 @@ from nacpg_cosim.orchestration.errors import FmiStatus
 
 pytestmark = pytest.mark.integration
 
-OUTPUT = {"NACPG": "theta_1", "HopfCPG": "x_2", "RoboticFish": "power"}
+OUTPUT = {"NACPG": "theta_1", "HopfCPG": "x_2", "RoboticFish": "power", "HeadingController": "u"}
 """An output of each FMU."""
 
 

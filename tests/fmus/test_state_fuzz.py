@@ -98,7 +98,7 @@ def mutations(draw, base: bytes) -> bytes:
 
 
 @pytest.fixture(scope="module", params=[(version, name) for version in ("2.0", "3.0")
-                                        for name in ("NACPG", "HopfCPG", "RoboticFish")],
+                                        for name in ("NACPG", "HopfCPG", "RoboticFish", "HeadingController")],
                 ids=lambda p: f"{p[1]}-fmi{p[0][0]}")
 def worker(request, fmu_dir):
     version, name = request.param

@@ -83,4 +83,4 @@ def mirrored_loop(fmu_dir: Path, command: float, sign: float, steps: int = 1200)
 def test_plus_and_minus_90_deg_give_mirrored_paths(fmu_dir):
     left, right = mirrored_loop(fmu_dir, math.pi / 2, 1.0), mirrored_loop(fmu_dir, -math.pi / 2, -1.0)
     assert left[-1, 2] > 1.2  # it turned
-    assert np.abs(right - left * [1.0, -1.0, -1.0]).max() <= 1e-12
+    assert np.array_equal(right, left * [1.0, -1.0, -1.0])  # bit for bit, within the 1e-12 asked
