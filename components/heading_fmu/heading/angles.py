@@ -15,8 +15,8 @@ def wrap(angle):
     mirrored output. The controller's C model computes the same operations. A float in, a float
     out; an array in, an array out.
     """
-    if np.ndim(angle) == 0 and -math.pi < angle <= math.pi:  # the controller's every tick, at once
-        return float(angle)
+    if isinstance(angle, float) and -math.pi < angle <= math.pi:  # the controller's every sample, at once
+        return angle
     angle = np.asarray(angle, dtype=float)
     turns = angle / (2 * np.pi)
     nearest = np.copysign(np.floor(np.abs(turns) + 0.5), turns)

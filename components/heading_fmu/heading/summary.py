@@ -15,18 +15,23 @@ In waypoint mode the run is one window, measured from its start, its course the 
 start position through the waypoints, until the last is reached. Each window also counts the
 time the law's output spends at its limit and how often it reaches it (chatter at the limits).
 Each window's rows are kept until it closes: 6 floats a sample, 17 MB an hour.
+
+In waypoint mode it also writes ``course.png``: the head's path, the waypoints with their
+acceptance circles and the course's legs, seen from above (matplotlib, imported when written).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from . import metrics
-from .controller import PERIOD, Gains
+from .controller import PERIOD, Course, Gains
 
 MODEL_NAME = "HeadingController"
 """The model name of the controller FMUs, whatever their flavour."""
@@ -38,6 +43,8 @@ ENTRY_NAMES = ("rms_heading_error", "time_to_within", "settling_time", "overshoo
                "saturated_time", "limit_hits")
 LEG = 1000.0
 """The length [m] of the line a heading step's course error is measured from: the run's whole path."""
+COURSE_FIGURE = "course"
+"""The waypoint figure's file stem: course.png (``course-<component>.png`` beside other controllers)."""
 
 
 @dataclass(frozen=True)
@@ -49,7 +56,7 @@ class HeadingSummary:
     entry_units: tuple[tuple[str, str], ...] = (("rms_heading_error", "rad"), ("time_to_within", "s"),
                                                 ("settling_time", "s"), ("overshoot", "rad"),
                                                 ("course_error", "m"), ("saturated_time", "s"))
-    file_patterns: tuple[str, ...] = ()
+    file_patterns: tuple[str, ...] = (f"{COURSE_FIGURE}*.png",)
 
     def requests(self, system) -> dict[str, dict[str, tuple[str, str]]]:
         """For each component whose model is :data:`MODEL_NAME`: its outputs of :data:`RECORDED`,
@@ -68,7 +75,7 @@ class HeadingSummary:
         return found
 
     def start(self, request, run) -> HeadingRun:
-        return HeadingRun(run)
+        return HeadingRun(request.component, run)
 
     def describe(self, entry: dict) -> str:
         """``10-30 s: heading error RMS 24.6 deg, within 5 deg after 4.45 s, settled after 4.45 s, ...``."""
@@ -83,17 +90,21 @@ class HeadingSummary:
 class HeadingRun:
     """One controller's run as it goes (``orchestration.summaries.Summarizer``)."""
 
-    def __init__(self, run) -> None:
+    def __init__(self, component: str, run) -> None:
+        self.component = component
         values = run.start_values
         count = int(values.get("waypoints", 0.0))
         self._waypoints = [(values.get(f"wp_x_{k}", 0.0), values.get(f"wp_y_{k}", 0.0)) for k in range(1, count + 1)]
         self._b_max = values.get("b_max", Gains().b_max)
+        self._radius = values.get("acceptance_radius", Course().acceptance_radius)
         self._cuts = [] if self._waypoints else sorted(run.event_times)
         self._rows: dict[str, list[np.ndarray]] = {}
         self._entries: list[dict] = []
         self._problem: str | None = None
         self._start: float | None = None
         """The start [s] of the window the kept rows belong to."""
+        self._path: tuple[np.ndarray, np.ndarray] | None = None
+        """The head's x, y of the last window closed (the whole course in waypoint mode)."""
 
     def add(self, time: np.ndarray, arrays: Mapping[str, np.ndarray]) -> None:
         missing = [name for name in (*RECORDED, *POSITION) if name not in arrays]
@@ -122,6 +133,7 @@ class HeadingRun:
         self._rows = {}
         if len(rows.get("time", ())) < 2:
             return
+        self._path = rows["x"], rows["y"]
         self._entries.append({"from": self._start, **window_entry(rows, self._waypoints, self._b_max)})
 
     def entries(self) -> tuple[list[dict], list[str]]:
@@ -130,8 +142,12 @@ class HeadingRun:
         self._close()
         return self._entries, []
 
-    def write_files(self, folder, alone: bool) -> list:
-        return []
+    def write_files(self, folder: Path, alone: bool) -> list[Path]:
+        """course.png in waypoint mode, once the run's entries are made; nothing otherwise."""
+        if not self._waypoints or self._path is None:
+            return []
+        name = COURSE_FIGURE if alone else f"{COURSE_FIGURE}-{self.component}"
+        return [write_course_figure(Path(folder) / f"{name}.png", *self._path, self._waypoints, self._radius)]
 
 
 def window_entry(rows: Mapping[str, np.ndarray], waypoints: list[tuple[float, float]], b_max: float) -> dict:
@@ -157,3 +173,29 @@ def window_entry(rows: Mapping[str, np.ndarray], waypoints: list[tuple[float, fl
             "course_error": metrics.course_error(x, y, course),
             "saturated_time": float(np.count_nonzero(at_limit) * PERIOD),
             "limit_hits": float(np.count_nonzero(at_limit[1:] & ~at_limit[:-1]) + at_limit[0])}
+
+
+def write_course_figure(path: Path, x: np.ndarray, y: np.ndarray, waypoints: list[tuple[float, float]],
+                        radius: float) -> Path:
+    """``path`` (a PNG): the head's path from (x[0], y[0]), the legs through the waypoints and each
+    waypoint's acceptance circle, numbered; written beside and moved into place, whole or not at all."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    figure = Figure(figsize=(6, 6), layout="constrained")
+    axes = figure.add_subplot()
+    course = np.array([(x[0], y[0]), *waypoints])
+    axes.plot(course[:, 0], course[:, 1], "--", color="grey", linewidth=1.0, label="course")
+    axes.plot(x, y, color="tab:orange", linewidth=1.2, label="head")
+    for number, (wx, wy) in enumerate(waypoints, start=1):
+        axes.add_patch(Circle((wx, wy), radius, fill=False, color="tab:blue"))
+        axes.annotate(str(number), (wx, wy), ha="center", va="center", color="tab:blue")
+    axes.set_aspect("equal")
+    axes.set_xlabel("x [m]")
+    axes.set_ylabel("y [m]")
+    axes.grid(True, alpha=0.3)
+    axes.legend(fontsize="small")
+    partial = path.with_name(f".{path.name}.partial")
+    figure.savefig(partial, format="png", dpi=110)
+    os.replace(partial, path)
+    return path
