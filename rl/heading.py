@@ -149,6 +149,16 @@ class FishHeadingEnv(SwimClock, gym.Env):
         """The straight gait's speed along its path, as a reset swims it [m/s]."""
         self.reference_speed = self._restart()["speed"]
 
+    @property
+    def step_duration(self) -> float:
+        """Simulated seconds per step [s]."""
+        return self._step_periods * self.swim.period
+
+    @property
+    def reset_duration(self) -> float:
+        """Simulated seconds per reset: the warm-up, then a step [s]; the episode's time starts after it."""
+        return self._warmup_time + self.step_duration
+
     def _restart(self) -> dict[str, float]:
         """From rest on the gait, straight, for the warm-up and a step: headings count from the
         step's; what it measured, relative to it."""
