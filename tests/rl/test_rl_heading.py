@@ -1,5 +1,6 @@
 """nacpg/FishHeading-v0 on the real co-simulation: gymnasium's env checker, commands drawn from
-the env's random numbers, mirrored commands, bad arguments, and a DQN training through cpg-rl."""
+the env's random numbers, mirrored commands, bad arguments (any of them, hypothesis), and a DQN
+training through cpg-rl."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nacpg_cosim import rl
 from nacpg_cosim.rl.cli import main
@@ -73,6 +76,20 @@ def test_a_command_of_plus_and_minus_x_gives_mirrored_observations(env, degrees)
     assert left[0, 0] == -right[0, 0] and np.array_equal(left[0, 1:], right[0, 1:])  # one straight swim
     assert np.abs(left - right * MIRROR).max(axis=0) == pytest.approx(np.zeros(5), abs=0.025)
     assert np.all(np.sign(left[3:, 1]) == -np.sign(right[3:, 1]))  # turning, the opposite ways
+
+
+POSITIVE = ("offset_step", "asymmetry_step", "offset_bound", "asymmetry_bound", "step_periods", "warmup_time",
+            "error_scale")
+
+
+@settings(max_examples=40, deadline=None)
+@given(bad=st.dictionaries(st.sampled_from(POSITIVE), st.sampled_from([0, -1.0, math.nan, math.inf, True, "1"]),
+                           min_size=1))
+def test_every_argument_that_is_not_a_positive_finite_number_is_named(bad):
+    """Refused before anything is loaded: no FMU is needed."""
+    with pytest.raises(ValueError) as refused:
+        FishHeadingEnv(**bad)
+    assert all(f"{name} = " in str(refused.value) for name in bad)
 
 
 def test_bad_arguments_are_named_at_once(fmu_dir):
