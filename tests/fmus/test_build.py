@@ -161,7 +161,7 @@ def test_every_real_declares_a_unit_whose_base_unit_the_master_reads_alike(fmu_d
 
     from nacpg_cosim.orchestration.units import DIMENSIONS, SI_EXPONENTS, UNITS
 
-    for name in ("NACPG", "HopfCPG", "RoboticFish"):
+    for name in ("NACPG", "HopfCPG", "HeadingController", "RoboticFish"):  # the fish last: its N s/m2 below
         description = read_model_description(str(fmu_dir / f"{flavour}{name}.fmu"))
         reals = [v for v in description.modelVariables if v.type in ("Real", "Float64")]
         assert [v.name for v in reals if not v.unit] == [], name

@@ -45,6 +45,9 @@ def test_held_out_heading_steps_settle_without_overshoot_chatter_or_servo_clampi
         after = arrays["time"] >= STEP_AT
         held, stepped = (window_entry({name: values[part] for name, values in rows.items()}, [], 0.3)
                          for part in (~after, after))
+        print(f"{frequency} Hz, {step:+d} deg: settled after {stepped['settling_time']:.2f} s, overshoot "
+              f"{math.degrees(stepped['overshoot']):.1f} deg, {stepped['limit_hits']:.0f} limit hit(s); held "
+              f"{math.degrees(held['rms_heading_error']):.1f} deg RMS")
         assert stepped["settling_time"] <= SETTLING[abs(step)], (step, frequency, stepped)
         assert math.degrees(stepped["overshoot"]) < 2.0 and stepped["limit_hits"] <= 1, (step, frequency, stepped)
         assert held["limit_hits"] == 0 and math.degrees(held["rms_heading_error"]) < 3.0, (frequency, held)
@@ -81,6 +84,9 @@ def mirrored_loop(fmu_dir: Path, command: float, sign: float, steps: int = 1200)
 
 
 def test_plus_and_minus_90_deg_give_mirrored_paths(fmu_dir):
+    """``pytest -s`` prints the largest difference (0: bit for bit)."""
     left, right = mirrored_loop(fmu_dir, math.pi / 2, 1.0), mirrored_loop(fmu_dir, -math.pi / 2, -1.0)
     assert left[-1, 2] > 1.2  # it turned
-    assert np.array_equal(right, left * [1.0, -1.0, -1.0])  # bit for bit, within the 1e-12 asked
+    difference = np.abs(right - left * [1.0, -1.0, -1.0]).max()
+    print(f"+90 deg against -90 deg mirrored, 12 s: largest difference in x, y, psi {difference:g}")
+    assert difference == 0.0  # bit for bit, within the 1e-12 asked
