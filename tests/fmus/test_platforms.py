@@ -104,7 +104,7 @@ def test_the_windows_dlls_export_fmi_and_import_only_the_system(fmu_dir, tmp_pat
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if objdump is None or "x86_64-windows" not in native_build.available_platforms()[0]:
         pytest.skip("no mingw-w64 toolchain")
-    for key in ("NACPG", "fmi3/NACPG", "RoboticFish", "fmi3/RoboticFish"):
+    for key in NATIVE_KEYS:
         prefix = "fmi2" if COMPONENTS[key].fmi_version == "2.0" else "fmi3"
         folder = native_build.PLATFORMS["x86_64-windows"].folder(COMPONENTS[key].fmi_version)
         name = COMPONENTS[key].name
