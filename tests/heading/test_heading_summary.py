@@ -31,7 +31,7 @@ def test_a_heading_step_window_is_measured_from_the_commands_change(tmp_path):
     for part in np.array_split(np.arange(len(t)), 7):  # the rows come in batches
         run.add(t[part], {name: values[part] for name, values in columns.items()})
     (held, stepped), notes = run.entries()
-    assert notes == [] and (held["from"], stepped["from"], stepped["to"]) == (0.0, 10.0, 20.0)
+    assert notes == [] and (held["from"], held["to"], stepped["from"], stepped["to"]) == (0.0, 10.0, 10.0, 20.0)
     mean_square_time = 1e-4 * 999 * 1000 * 1999 / 6 / 1000  # of t = 0, 0.01, .. 9.99 s
     assert held["rms_heading_error"] == 0.0
     assert held["course_error"] == pytest.approx(0.02 * math.sqrt(mean_square_time), rel=1e-9)

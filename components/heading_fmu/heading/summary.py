@@ -14,7 +14,7 @@ was sent along (from its position at the window's start, in the direction comman
 In waypoint mode the run is one window, measured from its start, its course the legs from the
 start position through the waypoints, until the last is reached. Each window also counts the
 time the law's output spends at its limit and how often it reaches it (chatter at the limits).
-Each window's rows are kept until it closes: 6 floats a sample, 17 MB an hour.
+Each window's rows are kept until it closes: 7 floats a sample, 20 MB an hour of one window.
 
 In waypoint mode it also writes ``course.png``: the head's path, the waypoints with their
 acceptance circles and the course's legs, seen from above (matplotlib, imported when written).
@@ -119,7 +119,7 @@ class HeadingRun:
             cut = self._cuts.pop(0)
             inside = int(np.searchsorted(columns["time"], cut - 1e-9))
             self._keep({name: values[:inside] for name, values in columns.items()})
-            self._close()
+            self._close(cut)
             self._start = cut
             columns = {name: values[inside:] for name, values in columns.items()}
         self._keep(columns)
@@ -128,13 +128,15 @@ class HeadingRun:
         for name, values in columns.items():
             self._rows.setdefault(name, []).append(values.copy())
 
-    def _close(self) -> None:
+    def _close(self, end: float | None = None) -> None:
+        """The entry of the rows kept, a window from :attr:`_start` to ``end`` (None: its last sample)."""
         rows = {name: np.concatenate(parts) for name, parts in self._rows.items()}
         self._rows = {}
         if len(rows.get("time", ())) < 2:
             return
         self._path = rows["x"], rows["y"]
-        self._entries.append({"from": self._start, **window_entry(rows, self._waypoints, self._b_max)})
+        entry = window_entry(rows, self._waypoints, self._b_max)
+        self._entries.append({"from": self._start, **entry, "to": entry["to"] if end is None else end})
 
     def entries(self) -> tuple[list[dict], list[str]]:
         if self._problem is not None:
