@@ -44,6 +44,10 @@ from nacpg_cosim.orchestration.fmi import Port, Variable
 from nacpg_cosim.orchestration.scenario_file import ALGORITHMS
 from nacpg_cosim.orchestration.system import Connection
 
+FEED, STEP, READ = 0, 1, 2
+"""The kinds of call in :meth:`FixedStepAlgorithm.operations`: write a slot's connected inputs,
+step it, read its outputs."""
+
 
 @dataclass
 class Slot:
@@ -210,7 +214,8 @@ class FixedStepAlgorithm:
         published = [s for s in self.slots if (phase + 1) % s.decimation == 0 and s.typed_outputs]
         return (fed, published) if fed or published else None
 
-    def _located(self, error: FmuCallError, slot: Slot, step: int) -> FmuCallError:
+    def located(self, error: FmuCallError, slot: Slot, step: int) -> FmuCallError:
+        """``error`` naming ``slot``'s component, the time of master step ``step`` and its log."""
         return error.located(slot.name, self.time(step), slot.instance.recent_log())
 
     def _feed(self, slot: Slot) -> None:
@@ -237,7 +242,7 @@ class FixedStepAlgorithm:
                     self._feed(slot)
                     slot.feed_typed()
                 except FmuCallError as error:
-                    raise self._located(error, slot, 0) from error
+                    raise self.located(error, slot, 0) from error
 
     def do_step(self, step: int) -> None:
         """Advance every FMU due at master step ``step`` from ``time(step)``."""
@@ -268,7 +273,39 @@ class FixedStepAlgorithm:
                         slot.instance.read(slot.outputs)
                         slot.publish_typed()
         except FmuCallError as error:
-            raise self._located(error, slot, step) from error
+            raise self.located(error, slot, step) from error
+
+    def operations(self, phase: int) -> list[tuple[int, Slot]]:
+        """The float64 calls of a phase of the cycle in the order :meth:`do_step` makes them:
+        (FEED, slot) writes its connected inputs, (STEP, slot) steps it, (READ, slot) reads its
+        outputs; a feed or read of no variable is left out, as an instance makes no such call.
+        The calls of the ports of other types are not among them."""
+        stepping, fed, publishing, _ = self._due[phase]
+        read = [slot for slot in publishing if slot.outputs.size]
+        if self.algorithm == "jacobi":
+            return [(FEED, s) for s in fed] + [(STEP, s) for s in stepping] + [(READ, s) for s in read]
+        calls = []
+        for slot in self.slots:
+            if slot in stepping:
+                calls += [(FEED, slot)] * (slot in fed) + [(STEP, slot)]
+            calls += [(READ, slot)] * (slot in read)
+        return calls
+
+    def finish_step(self, step: int, first: int) -> None:
+        """Make the float64 calls of master step ``step`` from the ``first`` of its
+        :meth:`operations` on: the rest of a step that the loop in C left (an FMU discarded it
+        to end the simulation)."""
+        time, slot = self.time(step), None
+        try:
+            for kind, slot in self.operations(step % len(self._due))[first:]:
+                if kind == FEED:
+                    self._feed(slot)
+                elif kind == STEP:
+                    slot.instance.do_step(time, slot.step_size)
+                else:
+                    slot.instance.read(slot.outputs)
+        except FmuCallError as error:
+            raise self.located(error, slot, step) from error
 
 
 def _needed(order: Sequence[str], read: Sequence[tuple[str, Variable]],

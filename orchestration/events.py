@@ -31,6 +31,11 @@ class ScenarioManager:
         self._next = 0
         self._next_step = self._events[0].step if self._events else None
 
+    @property
+    def next_step(self) -> int | None:
+        """The step of the next event due, None if none is."""
+        return self._next_step
+
     def step_commencing(self, step: int) -> None:
         """Apply the events due at ``step`` (a cheap comparison when none is)."""
         while self._next_step is not None and self._next_step <= step:

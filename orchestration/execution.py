@@ -40,6 +40,7 @@ from nacpg_cosim.orchestration.scenario_file import (
     VariableRef,
     load_scenario,
 )
+from nacpg_cosim.orchestration.stepper import END_REQUESTED, RECORDER_FULL, NativeLoop
 from nacpg_cosim.orchestration.system import Locator, System, on_grid, resolve
 from nacpg_cosim.orchestration.values import Assignment
 
@@ -98,12 +99,15 @@ class Execution:
     """Runs one :class:`~nacpg_cosim.orchestration.system.System`; create it once, reset it cheaply."""
 
     def __init__(self, system: System, record: bool = True, owns_system: bool = False,
-                 fmi_call_logger: Callable[[str], None] | None = None) -> None:
+                 fmi_call_logger: Callable[[str], None] | None = None,
+                 native_loop: bool = True) -> None:
         """
         :param system: the resolved system (see :func:`nacpg_cosim.orchestration.system.resolve`).
         :param record: keep a :class:`TimeSeriesRecorder` of ``system.outputs``.
         :param owns_system: close the system (delete the extracted FMUs) on :meth:`close`.
         :param fmi_call_logger: receives a line per FMI call (tracing).
+        :param native_loop: step in C where the system allows it (:mod:`~nacpg_cosim.orchestration.stepper`);
+            False: always in Python, to compare.
         """
         self.system = system
         self._owns_system = owns_system
@@ -142,6 +146,10 @@ class Execution:
         self._errored: set[str] = set()
         """Components that answered fmi2Error or fmi2Fatal: FMI allows them no fmi2Terminate."""
         self._closed = False
+        self._use_native_loop = native_loop
+        self._native: NativeLoop | None = None
+        self._native_key: tuple[int, ...] | None = None
+        """The observers the loop in C was made for."""
 
     def add_recorder(self, variables: Sequence[str | tuple[str, Variable]],
                      sink: Callable[[TimeSeriesRecorder], None] | None = None,
@@ -322,24 +330,14 @@ class Execution:
             raise CosimError(f"component '{self.ended_by[0]}' ended the simulation at "
                              f"t = {self.ended_by[1]:g} s; reset() to run again")
         started = clock.perf_counter()
-        manager, algorithm, observers = self.scenario_manager, self.algorithm, self.observers
-        end_requests = self._end_requests
         try:
             with DeferredInterrupt() as interrupt:
-                time_of = self.system.time
-                for step in range(self.step_count, self.step_count + count):
-                    manager.step_commencing(step)
-                    algorithm.do_step(step)
-                    if end_requests and self._end_reached(step):
-                        break  # an FMU ended at this step's start (FMI 2: it discarded it): not counted
-                    self.step_count = step + 1
-                    time = time_of(step + 1)
-                    for observer in observers:
-                        observer.step_complete(step + 1, time)
-                    if end_requests and self._end_reached(step + 1):
-                        break
-                    if interrupt.pending:
-                        raise KeyboardInterrupt
+                end = self.step_count + count
+                loop = self._native_loop()
+                if loop is None:
+                    self._python_steps(end, interrupt)
+                else:
+                    self._native_steps(loop, end, interrupt)
         except FmuCallError as error:
             self.failure = error
             if error.status >= FmiStatus.Error and error.component:
@@ -349,6 +347,59 @@ class Execution:
             raise
         finally:
             self.wall_time += clock.perf_counter() - started
+
+    def _native_loop(self) -> NativeLoop | None:
+        """The loop in C for this execution's system and observers, made again when the
+        observers change; None if it steps in Python."""
+        key = tuple(map(id, self.observers))
+        if self._native_key != key:
+            self._native_key = key
+            self._native = NativeLoop.of(self.algorithm, self.system.start_time, self.observers) \
+                if self._use_native_loop else None
+        return self._native
+
+    def _python_steps(self, end: int, interrupt: DeferredInterrupt) -> None:
+        """Step in Python up to master step ``end``, or to where an FMU ends the run."""
+        manager, algorithm = self.scenario_manager, self.algorithm
+        for step in range(self.step_count, end):
+            manager.step_commencing(step)
+            algorithm.do_step(step)
+            if self._complete(step):
+                break
+            if interrupt.pending:
+                raise KeyboardInterrupt
+
+    def _native_steps(self, loop: NativeLoop, end: int, interrupt: DeferredInterrupt) -> None:
+        """Step in C up to master step ``end``, or to where an FMU ends the run; the steps that
+        need Python (an event's, one a recorder must grow or stream for, those after an FMU
+        asked to end at a later time) step there."""
+        manager = self.scenario_manager
+        while self.step_count < end and self.ended_by is None:
+            step = self.step_count
+            due = manager.next_step
+            until = end if due is None else min(end, max(due, step))
+            if until == step or self._end_requests:
+                self._python_steps(step + 1, interrupt)
+                continue
+            done, outcome = loop.run(step, until - step)
+            self.step_count = step + done
+            if outcome == RECORDER_FULL:
+                self._python_steps(self.step_count + 1, interrupt)
+            elif outcome == END_REQUESTED:
+                self._complete(self.step_count)
+            if interrupt.pending:
+                raise KeyboardInterrupt
+
+    def _complete(self, step: int) -> bool:
+        """After the algorithm's master step ``step``: count it and tell the observers, unless an
+        FMU ended the run at its start; whether an FMU ended the run."""
+        if self._end_requests and self._end_reached(step):
+            return True  # an FMU ended at this step's start (FMI 2: it discarded it): not counted
+        self.step_count = step + 1
+        time = self.system.time(step + 1)
+        for observer in self.observers:
+            observer.step_complete(step + 1, time)
+        return bool(self._end_requests) and self._end_reached(step + 1)
 
     def _end_reached(self, step: int) -> bool:
         """Whether the earliest time an FMU asked to end at is at or before master step ``step``

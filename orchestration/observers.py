@@ -125,6 +125,22 @@ class TimeSeriesRecorder:
         self._steps[row] = step
         self._rows = row + 1
 
+    @property
+    def float64_only(self) -> bool:
+        """Whether it records float64 signals only: what the loop in C records."""
+        return not self._typed
+
+    def buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Its rows and their step numbers as allocated now, the signals' indices of its columns
+        and its decimation: where the loop in C (:mod:`~nacpg_cosim.orchestration.stepper`)
+        records, which then says with :meth:`hold` how many rows they hold. The loop leaves a
+        full buffer to :meth:`step_complete`, which grows it or streams it."""
+        return self._data, self._steps, self._indices, self._decimation
+
+    def hold(self, rows: int) -> None:
+        """The buffers hold ``rows`` rows (the loop in C wrote the new ones)."""
+        self._rows = rows
+
     def flush(self) -> None:
         """Hand the rows held to the sink and drop them."""
         if self._sink is not None and self._rows:

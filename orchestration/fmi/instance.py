@@ -159,10 +159,12 @@ class FmuInstance:
         self._component = self._fmu.component
         self._freed = False
         step_flags, terminate = _step_flags(self.interface)
+        self.traced = fmi_call_logger is not None
+        """Whether every FMI call goes through fmpy's wrappers, which trace it."""
         self.do_step, self._port_call = (
-            _traced_calls(self._fmu, self._component, self.interface, step_flags, self._ended_by_discard)
-            if fmi_call_logger is not None
-            else _direct_calls(self._fmu.dll, self._component, self.interface, step_flags, self._ended_by_discard))
+            _traced_calls(self._fmu, self._component, self.interface, step_flags, self.ended_by_discard)
+            if self.traced
+            else _direct_calls(self._fmu.dll, self._component, self.interface, step_flags, self.ended_by_discard))
         self.read = self._port_call(self.interface.get_real)
         self.write = self._port_call(self.interface.set_real)
         self._typed_calls: dict[str, tuple[PortCall, PortCall]] = {}
@@ -194,7 +196,7 @@ class FmuInstance:
         if not fmu.component:
             raise RuntimeError("fmi3InstantiateCoSimulation returned NULL")
 
-    def _ended_by_discard(self, time: float, size: float) -> bool:
+    def ended_by_discard(self, time: float, size: float) -> bool:
         """After a discarded FMI 2 doStep: whether the FMU asks to end the simulation
         (fmi2Terminated), as fmpy and fmusim ask; if so its request joins ``end_requests``, at
         fmi2LastSuccessfulTime. An FMU that cannot say is taken as failed, and so is one whose
@@ -209,18 +211,30 @@ class FmuInstance:
         except FMICallException:
             return False
         end = time + size
-        self.end_requests.append((self.name, end if abs(reached - end) <= 1e-9 * max(1.0, abs(end)) else reached))
+        self.request_end(end if abs(reached - end) <= 1e-9 * max(1.0, abs(end)) else reached)
         return True
+
+    def request_end(self, time: float) -> None:
+        """The FMU asked to end the simulation at ``time``: say so in ``end_requests``."""
+        self.end_requests.append((self.name, time))
 
     def _reporting_end_requests(self, do_step: Callable[[float, float], None],
                                 terminate: ctypes.c_bool) -> Callable[[float, float], None]:
-        requests, name = self.end_requests, self.name
-
         def do_step_reporting(time: float, size: float) -> None:
             do_step(time, size)
             if terminate.value:
-                requests.append((name, time + size))
+                self.request_end(time + size)
         return do_step_reporting
+
+    def hot_functions(self) -> tuple[int, int, int, int]:
+        """The instance's handle and the addresses of its library's doStep, get and set
+        Real/Float64 functions, for a loop in C that calls them itself
+        (:mod:`nacpg_cosim.orchestration.stepper`)."""
+        if self._freed:
+            raise CosimError(f"component '{self.name}': its FMU instance is freed")
+        library, interface = self._fmu.dll, self.interface
+        return (self._component, *(ctypes.cast(library[name], ctypes.c_void_p).value
+                                   for name in (interface.do_step, interface.get_real, interface.set_real)))
 
     def port(self, value_references: Sequence[int], values: np.ndarray | None = None,
              variable_type: str | None = None, sizes: Sequence[int] | None = None) -> Port:
