@@ -381,8 +381,10 @@ class Execution:
             if until == step or self._end_requests:
                 self._python_steps(step + 1, interrupt)
                 continue
-            done, outcome = loop.run(step, until - step)
-            self.step_count = step + done
+            try:
+                outcome = loop.run(step, until - step)
+            finally:
+                self.step_count = step + loop.completed
             if outcome == RECORDER_FULL:
                 self._python_steps(self.step_count + 1, interrupt)
             elif outcome == END_REQUESTED:

@@ -186,8 +186,9 @@ class NativeLoop:
             return None
         return cls(library, algorithm, start_time, observers)
 
-    def run(self, first: int, count: int) -> tuple[int, int]:
-        """Run up to ``count`` master steps from step ``first``: (steps completed, why it stopped).
+    def run(self, first: int, count: int) -> int:
+        """Run up to ``count`` master steps from step ``first``; why it stopped (:attr:`completed`
+        says how many steps it completed).
 
         A failure raises FmuCallError as the Python loop does (the component, the time of the
         step and the log). A step an FMU discarded to end the simulation is finished in Python,
@@ -195,6 +196,7 @@ class NativeLoop:
         FMU's request: the caller completes that step. The recorders hold every row of the steps
         completed.
         """
+        self._result.done = 0
         for place, recorder in zip(self._recorders, self.recorders):
             rows, steps, columns, every = recorder.buffers()
             place.rows, place.steps, place.capacity = rows.ctypes.data, steps.ctypes.data, len(steps)
@@ -212,13 +214,18 @@ class NativeLoop:
             self._report_end_requests(step)
             if outcome == DISCARDED and slot.instance.ended_by_discard(self.algorithm.time(step), slot.step_size):
                 self.algorithm.finish_step(step, result.operation + 1)
-                return result.done, END_REQUESTED
+                return END_REQUESTED
             interface = slot.instance.interface
             function = {FEED: interface.set_real, STEP: interface.do_step, READ: interface.get_real}[kind]
             raise self.algorithm.located(FmuCallError(function, result.status), slot, step)
         if outcome == END_REQUESTED:
             self._report_end_requests(step)
-        return result.done, outcome
+        return outcome
+
+    @property
+    def completed(self) -> int:
+        """How many steps the last :meth:`run` completed."""
+        return self._result.done
 
     def _report_end_requests(self, step: int) -> None:
         """Each FMI 3 FMU that asked to end the simulation in master step ``step`` says so, in
