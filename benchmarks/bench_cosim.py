@@ -6,14 +6,16 @@ Prints, from one run of this script (the systems' runs interleaved, medians of t
 * us per step and real-time factor of four systems wired the same way (four connections, ten
   recorded outputs): the native NACPG.fmu + RoboticFish.fmu, their pythonfmu flavour
   (python/NACPG.fmu + python/RoboticFish.fmu), and two empty FMUs of each flavour (the FMI floor
-  of that flavour; benchmarks/empty_fmu.py), each also without a recorder;
-* the native pair's real-time factor (goal: at least 1,000) and its cost beside two empty native
-  FMUs (goal: at most 2.5x); the pythonfmu pair's cost beside two empty pythonfmu FMUs (the old
-  goal: at most 2x); the native pair's speed-up over the pythonfmu one;
-* for the native pair and its floor, the FMI calls and input copies alone against the master's
-  loop, events and observers; for the native pair, the recording overhead and the one-off CSV
-  write (each cost the median of per-repeat differences of runs made back to back, or "within this
-  machine's noise" when some difference is not positive);
+  of that flavour; benchmarks/empty_fmu.py), each stepped in the master's loop in C, also without
+  a recorder, and in its Python loop (``native_loop=False``);
+* the floor of the master's step: a plain C loop (benchmarks/cosim_floor.c) over the same native
+  FMUs, instantiated by the master, making the same calls (get, set, doStep, get, into a row
+  buffer) and nothing else; the master's step against it (goal: at most 1.2x);
+* the native pair's real-time factor (goal: at least 1,500), the two empty native FMUs' step
+  (goal: at most 1 us) and the pythonfmu pair in the Python loop and in the loop in C;
+* for the native pair, the recording overhead and the one-off CSV write (each cost the median of
+  per-repeat differences of runs made back to back, or "within this machine's noise" when some
+  difference is not positive);
 * reads of the native pair's variables by name (``execution.get``), through handles and through
   one group of the ten outputs;
 * with ``--against DIR``, the native pair built into DIR (an older build, say) interleaved with
@@ -26,7 +28,9 @@ Not a timed test; with the venv active (``. .venv/bin/activate``):
 from __future__ import annotations
 
 import argparse
+import ctypes
 import statistics
+import subprocess
 import tempfile
 import time
 from collections.abc import Callable
@@ -36,6 +40,7 @@ import numpy as np
 from empty_fmu import build_native_empty_fmu
 
 from nacpg_cosim.components.build import build_all, fmu_folder
+from nacpg_cosim.orchestration import stepper
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.observers import write_csv
 from nacpg_cosim.orchestration.pythonfmu_exit import end_process
@@ -81,24 +86,53 @@ def timed_runs(execution: Execution, repeats: int) -> list[float]:
     return times
 
 
-def bare_calls(execution: Execution) -> float:
-    """Seconds for the FMI calls and input copies the master makes, made straight (Gauss-Seidel
-    order), without its loop, events and observers. An FMU with no connected input gets no write,
-    as in the master: an empty fmi2SetReal for the source FMU each step made this 'floor' cost
-    more than the master's whole step, so the loop's cost printed negative."""
-    slots, signals = execution.algorithm.slots, execution.algorithm.signals
-    step = execution.system.step_size
-    fed = [slot.inputs.size > 0 for slot in slots]
+FLOOR_SOURCE = Path(__file__).resolve().with_name("cosim_floor.c")
+LOOPS = {"C": True, "Python": False}
+"""The master's loops, by name: the ``native_loop`` argument of each."""
+
+
+class FloorFmu(ctypes.Structure):
+    """cosim_floor.c's ``fmu``."""
+
+    _fields_ = [(name, ctypes.c_void_p) for name in ("instance", "do_step", "get", "set", "input_references",
+                                                     "output_references")] + [
+        ("input_count", ctypes.c_size_t), ("output_count", ctypes.c_size_t), ("inputs", ctypes.c_void_p),
+        ("outputs", ctypes.c_void_p), ("sources", ctypes.c_void_p)]
+
+
+def compile_floor(folder: Path) -> ctypes.CDLL:
+    """cosim_floor.c, compiled with the master's loop's flags into ``folder``."""
+    library = folder / "cosim_floor.so"
+    subprocess.run(["cc", *stepper.FLAGS, "-o", str(library), str(FLOOR_SOURCE)], check=True)
+    floor = ctypes.CDLL(str(library))
+    floor.floor_run.restype = ctypes.c_int64
+    floor.floor_run.argtypes = (ctypes.POINTER(FloorFmu), ctypes.c_int, ctypes.c_int64, ctypes.c_double,
+                                *(ctypes.c_void_p,) * 2, ctypes.c_int, ctypes.c_void_p)
+    return floor
+
+
+def floor_run(floor: ctypes.CDLL, execution: Execution) -> tuple[float, np.ndarray]:
+    """Seconds for a run of ``execution``'s FMUs (FMI 2.0, no decimation) from a reset to the stop
+    time in the plain C loop, and the rows it recorded of the recorder's signals."""
+    algorithm, steps = execution.algorithm, execution.system.steps
+    fmus = (FloorFmu * len(algorithm.slots))()
+    for place, slot in zip(fmus, algorithm.slots):
+        place.instance, place.do_step, place.get, place.set = slot.instance.hot_functions()
+        for prefix, port in (("input", slot.inputs), ("output", slot.outputs)):
+            setattr(place, f"{prefix}_references", ctypes.addressof(port.value_references))
+            setattr(place, f"{prefix}_count", port.size)
+            setattr(place, f"{prefix}s", port.values.ctypes.data)
+        place.sources = slot.sources.ctypes.data
+    recorded = execution.recorder.buffers()[2]
+    rows = np.empty((steps, len(recorded)))
     execution.reset()
     started = time.perf_counter()
-    for n in range(execution.system.steps):
-        for slot, has_inputs in zip(slots, fed):
-            if has_inputs:
-                signals.take(slot.sources, out=slot.inputs.values)
-                slot.instance.write(slot.inputs)
-            slot.instance.do_step(n * step, step)
-            slot.instance.read(slot.outputs)
-    return time.perf_counter() - started
+    done = floor.floor_run(fmus, len(fmus), steps, execution.system.step_size, algorithm.signals.ctypes.data,
+                           recorded.ctypes.data, len(recorded), rows.ctypes.data)
+    elapsed = time.perf_counter() - started
+    if done != steps:
+        raise RuntimeError(f"the plain C loop stopped at step {done} of {steps}: an FMI call failed")
+    return elapsed, rows
 
 
 def paired_cost(totals: list[float], parts: list[float], steps: int) -> str:
@@ -150,50 +184,58 @@ def main() -> None:
         empty = build_native_empty_fmu(Path(scratch), [f"u_{k}" for k in range(1, 5)],
                                        [f"y_{k}" for k in range(1, 11)])
         print(f"empty FMUs (pythonfmu, then native) built in {time.perf_counter() - started:.2f} s")
+        floor = compile_floor(Path(scratch))
         texts = {label: PAPER.format(stop=STOP_TIME, nacpg=folder / "NACPG.fmu", fish=folder / "RoboticFish.fmu")
                  for label, folder in {**pairs, **({against: args.against} if against else {})}.items()}
         texts[EMPTY_NATIVE] = EMPTY.format(stop=STOP_TIME, empty=empty)
         texts[EMPTY_PYTHON] = EMPTY.format(stop=STOP_TIME, empty=empty.parent / "python" / empty.name)
         systems = {label: resolve(parse_scenario(text)) for label, text in texts.items()}
-        executions = {(label, record): Execution(system, record=record)
-                      for label, system in systems.items() for record in (True, False)}
+        executions = {(label, record, loop): Execution(system, record=record, native_loop=LOOPS[loop])
+                      for label, system in systems.items() for record, loop in ((True, "C"), (False, "C"),
+                                                                                 (True, "Python"))}
         for execution in executions.values():
             execution.initialize()
-        samples: dict[tuple[str, bool], list[float]] = {key: [] for key in executions}
-        bare: dict[str, list[float]] = {label: [] for label in (NATIVE, EMPTY_NATIVE)}
+        samples: dict[tuple[str, bool, str], list[float]] = {key: [] for key in executions}
+        floors: dict[str, list[float]] = {label: [] for label in (NATIVE, EMPTY_NATIVE)}
         for _ in range(args.repeats):  # interleaved: every system sees the same machine load
-            for (label, record), execution in executions.items():
-                samples[(label, record)] += timed_runs(execution, 1)
-                if label in bare and not record:  # its pair, right after it
-                    bare[label].append(bare_calls(execution))
+            for (label, record, loop), execution in executions.items():
+                samples[(label, record, loop)] += timed_runs(execution, 1)
+                if label in floors and record and loop == "C":  # its floor, right after it
+                    floors[label].append(floor_run(floor, execution)[0])
         steps = next(iter(systems.values())).steps
         per_step = {key: statistics.median(values) / steps * 1e6 for key, values in samples.items()}
+        floor_step = {label: statistics.median(values) / steps * 1e6 for label, values in floors.items()}
         print(f"{steps} steps of 10 ms ({STOP_TIME:g} s simulated), median of {args.repeats} runs")
-        width = 2 + max(len(label) for label, _ in per_step)
-        print(f"{'system':<{width}}{'recording':>10}{'us/step':>10}{'RTF':>9}")
-        for (label, record), micros in per_step.items():
-            print(f"{label:<{width}}{'on' if record else 'off':>10}{micros:>10.2f}{1e4 / micros:>9.0f}")
-        native, python = per_step[(NATIVE, True)], per_step[(PYTHON, True)]
-        native_floor, python_floor = per_step[(EMPTY_NATIVE, True)], per_step[(EMPTY_PYTHON, True)]
-        print(f"real-time factor {NATIVE}: {1e4 / native:.0f} (goal >= 1000)")
-        print(f"{NATIVE} vs two empty native FMUs: {native / native_floor:.2f} x (goal <= 2.5)")
-        print(f"{PYTHON} vs two empty pythonfmu FMUs: {python / python_floor:.2f} x (old goal <= 2)")
+        width = 2 + max(len(label) for label, _, _ in per_step)
+        print(f"{'system':<{width}}{'loop':>7}{'recording':>10}{'us/step':>10}{'RTF':>9}")
+        for (label, record, loop), micros in per_step.items():
+            print(f"{label:<{width}}{loop:>7}{'on' if record else 'off':>10}{micros:>10.2f}{1e4 / micros:>9.0f}")
+        for label, micros in floor_step.items():
+            print(f"{label:<{width}}{'plain C':>7}{'on':>10}{micros:>10.2f}{1e4 / micros:>9.0f}")
+        native, python = per_step[(NATIVE, True, "C")], per_step[(PYTHON, True, "C")]
+        empty_native = per_step[(EMPTY_NATIVE, True, "C")]
+        print(f"real-time factor {NATIVE}: {1e4 / native:.0f} (goal >= 1500)")
+        print(f"{NATIVE} against the plain C loop over the same FMUs: {native / floor_step[NATIVE]:.2f} x "
+              "(goal <= 1.2)")
+        print(f"{EMPTY_NATIVE}: {empty_native:.2f} us/step (goal <= 1), "
+              f"{empty_native / floor_step[EMPTY_NATIVE]:.2f} x the plain C loop")
+        for label in (NATIVE, PYTHON, EMPTY_NATIVE, EMPTY_PYTHON):
+            before, after = per_step[(label, True, "Python")], per_step[(label, True, "C")]
+            print(f"{label}: the Python loop {before:.2f} us/step, the loop in C {after:.2f} us/step "
+                  f"({before / after:.2f} x faster)")
         if against:
-            print(f"{NATIVE} against {against}: {native / per_step[(against, True)]:.3f} x the step "
-                  f"(recording off: {per_step[(NATIVE, False)] / per_step[(against, False)]:.3f} x)")
-        print(f"native vs pythonfmu: {NATIVE} {python / native:.1f} x faster than {PYTHON}; "
-              f"the empty native pair {python_floor / native_floor:.1f} x faster than the pythonfmu one")
-        for label, values in bare.items():
-            calls = statistics.median(values) / steps * 1e6
-            print(f"{label}: the FMI calls and input copies alone {calls:.2f} us/step; the "
-                  f"master's loop, events and observers {paired_cost(samples[(label, False)], values, steps)}")
-        recorder = executions[(NATIVE, True)].recorder
+            print(f"{NATIVE} against {against}: {native / per_step[(against, True, 'C')]:.3f} x the step "
+                  f"(recording off: {per_step[(NATIVE, False, 'C')] / per_step[(against, False, 'C')]:.3f} x)")
+        print(f"native vs pythonfmu: {NATIVE} {python / native:.1f} x faster than {PYTHON}")
+        timed_runs(executions[(NATIVE, True, "C")], 1)  # its floor reset it
+        recorder = executions[(NATIVE, True, "C")].recorder
         started = time.perf_counter()
         write_csv(recorder, Path(scratch) / "timeseries.csv")
         written = time.perf_counter() - started
-        print(f"recording ({NATIVE}): {paired_cost(samples[(NATIVE, True)], samples[(NATIVE, False)], steps)}, "
-              f"against a step of {native:.2f} us; CSV of {len(recorder)} rows written once in {written * 1e3:.0f} ms")
-        bench_reads(executions[(NATIVE, True)])
+        recording = paired_cost(samples[(NATIVE, True, "C")], samples[(NATIVE, False, "C")], steps)
+        print(f"recording ({NATIVE}, loop in C): {recording}, against a step of {native:.2f} us; CSV of "
+              f"{len(recorder)} rows written once in {written * 1e3:.0f} ms")
+        bench_reads(executions[(NATIVE, True, "C")])
         for execution in executions.values():
             execution.close()
         for system in systems.values():

@@ -3,10 +3,10 @@ master printed a negative cost for the master's loop."""
 
 from __future__ import annotations
 
-import collections
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from nacpg_cosim.components.build import BuiltinLocator
@@ -20,29 +20,20 @@ import bench_cosim  # noqa: E402
 pytestmark = pytest.mark.integration
 
 
-def test_bench_cosims_floor_makes_the_fmi_calls_the_master_makes():
-    """bench_cosim prints the master's loop, events and observers as a run's time less bare_calls':
-    bare_calls must make every write, doStep and read of the run, and no other (it wrote the NACPG's
-    empty inputs each step, 2,000 calls the master never makes, and the loop printed -8 us/step)."""
+def test_bench_cosims_floor_makes_the_fmi_calls_the_master_makes(tmp_path):
+    """bench_cosim prints the master's step against a plain C loop's over the same FMUs: that loop
+    must make the master's calls, with its arguments, in its order (Jacobi), and record what the
+    master records, so both record the same bits (a floor that made other calls than the master
+    once printed a negative cost for the master's loop)."""
     system = resolve(parse_scenario(bench_cosim.PAPER.format(stop=0.2, nacpg="NACPG", fish="RoboticFish")),
                      BuiltinLocator())
-    calls: collections.Counter = collections.Counter()
-    with Execution(system, record=False) as execution:
+    with Execution(system) as execution:
         execution.initialize()
-        for slot in execution.algorithm.slots:
-            for method in ("write", "do_step", "read"):
-                made = getattr(slot.instance, method)
-
-                def counted(*args, made=made, key=(slot.instance.name, method)):
-                    calls[key] += 1
-                    return made(*args)
-                setattr(slot.instance, method, counted)
-        execution.reset()
         execution.run()
-        by_the_master = dict(calls)
-        calls.clear()
-        bench_cosim.bare_calls(execution)
+        recorded = execution.recorder.arrays()
+        _, rows = bench_cosim.floor_run(bench_cosim.compile_floor(tmp_path), execution)
     system.close()
-    assert dict(calls) == by_the_master
-    assert by_the_master[("cpg", "do_step")] == 20
-    assert ("cpg", "write") not in by_the_master
+    assert rows.shape == (20, 10)
+    for column, (component, variable) in enumerate(system.outputs):
+        assert np.array_equal(rows[:, column], recorded[f"{component}.{variable.name}"][1:])
+    assert np.ptp(rows[:, 4]) > 0.0  # the fish moved
