@@ -12,7 +12,9 @@ This is the Python API (the RL env uses it)::
         execution.run_for(5.0)
 
 Each master step runs, in this order, the scenario manager (events due at this step), the
-algorithm's step, then every observer's ``step_complete`` (libcosim's ``execution``).
+algorithm's step, then every observer's ``step_complete`` (libcosim's ``execution``). The steps
+between events run in C where the system allows it (:mod:`~nacpg_cosim.orchestration.stepper`),
+with the same results to the bit.
 
 An FMI 3.0 FMU may ask to end the simulation (doStep's terminateSimulation). That is not a
 failure: the execution stops at the end of the step in which that FMU reached the time it asked
