@@ -169,7 +169,11 @@ class NativeLoop:
         self._phase_starts = (ctypes.c_int64 * len(starts))(*starts.tolist())
         self.recorders = list(recorders)
         self._recorders = (_Recorder * max(len(recorders), 1))()
-        self._columns = [recorder.buffers()[2] for recorder in recorders]  # kept alive with the plan
+        for place, recorder in zip(self._recorders, recorders):
+            _, _, columns, place.every = recorder.buffers()
+            place.column_count, place.columns = len(columns), columns.ctypes.data
+        self._bound: list[np.ndarray | None] = [None] * len(recorders)
+        """The row buffer of each recorder that the plan points to (a full one is replaced)."""
         self._plan = _Plan(algorithm.signals.ctypes.data, start_time, algorithm.step_size, BUDGET, self._slots,
                            self._operations, self._phase_starts, len(self.phases), self._recorders, len(recorders))
         self._result = _Result()
@@ -197,11 +201,12 @@ class NativeLoop:
         completed.
         """
         self._result.done = 0
-        for place, recorder in zip(self._recorders, self.recorders):
-            rows, steps, columns, every = recorder.buffers()
-            place.rows, place.steps, place.capacity = rows.ctypes.data, steps.ctypes.data, len(steps)
-            place.held, place.column_count, place.every = len(recorder), len(columns), every
-            place.columns = columns.ctypes.data
+        for number, (place, recorder) in enumerate(zip(self._recorders, self.recorders)):
+            rows, steps, _, _ = recorder.buffers()
+            if rows is not self._bound[number]:
+                place.rows, place.steps, place.capacity = rows.ctypes.data, steps.ctypes.data, len(steps)
+                self._bound[number] = rows
+            place.held = len(recorder)
         result = self._result
         try:
             outcome = self._run(self._plan, first, count, result)
