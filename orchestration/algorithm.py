@@ -206,6 +206,11 @@ class FixedStepAlgorithm:
                  self._typed_due(phase))
                 for phase in range(cycle)]
 
+    @property
+    def cycle(self) -> int:
+        """How many master steps the decimation cycle has (the lcm of the decimations)."""
+        return len(self._due)
+
     def _typed_due(self, phase: int) -> tuple[list[Slot], list[Slot]] | None:
         """Of the slots due at ``phase``, those that step with inputs of other types than float64
         and those that publish outputs of other types; None if there are none (the hot loop of a
@@ -286,9 +291,12 @@ class FixedStepAlgorithm:
             return [(FEED, s) for s in fed] + [(STEP, s) for s in stepping] + [(READ, s) for s in read]
         calls = []
         for slot in self.slots:
+            if slot in fed:
+                calls.append((FEED, slot))
             if slot in stepping:
-                calls += [(FEED, slot)] * (slot in fed) + [(STEP, slot)]
-            calls += [(READ, slot)] * (slot in read)
+                calls.append((STEP, slot))
+            if slot in read:
+                calls.append((READ, slot))
         return calls
 
     def finish_step(self, step: int, first: int) -> None:
@@ -297,7 +305,7 @@ class FixedStepAlgorithm:
         to end the simulation)."""
         time, slot = self.time(step), None
         try:
-            for kind, slot in self.operations(step % len(self._due))[first:]:
+            for kind, slot in self.operations(step % self.cycle)[first:]:
                 if kind == FEED:
                     self._feed(slot)
                 elif kind == STEP:

@@ -160,7 +160,7 @@ class NativeLoop:
             place.step_size = slot.step_size
             place.inputs, place.outputs = _port(slot.inputs), _port(slot.outputs)
             place.sources = slot.sources.ctypes.data
-        self.phases = [algorithm.operations(phase) for phase in range(len(algorithm._due))]
+        self.phases = [algorithm.operations(phase) for phase in range(algorithm.cycle)]
         """Per phase of the cycle, its calls: what :attr:`FixedStepAlgorithm.operations` says."""
         numbers = {id(slot): number for number, slot in enumerate(slots)}
         calls = [(kind, numbers[id(slot)]) for phase in self.phases for kind, slot in phase]
@@ -208,11 +208,9 @@ class NativeLoop:
                 self._bound[number] = rows
             place.held = len(recorder)
         result = self._result
-        try:
-            outcome = self._run(self._plan, first, count, result)
-        finally:
-            for place, recorder in zip(self._recorders, self.recorders):
-                recorder.hold(place.held)
+        outcome = self._run(self._plan, first, count, result)
+        for place, recorder in zip(self._recorders, self.recorders):
+            recorder.hold(place.held)
         step = first + result.done
         if outcome in (FAILED, DISCARDED):
             kind, slot = self.phases[step % len(self.phases)][result.operation]
