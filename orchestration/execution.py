@@ -318,9 +318,11 @@ class Execution:
         """Run ``count`` master steps. An FMU failure raises FmuCallError and is kept in
         :attr:`failure`; the recorder holds every step completed before it.
 
-        Ctrl-C raises KeyboardInterrupt after the step in progress, never inside an FMU: the
-        FMUs share this interpreter, and pythonfmu turns an exception in a slave into fmi2Fatal.
-        A second Ctrl-C interrupts at once.
+        Ctrl-C raises KeyboardInterrupt between two steps, never inside an FMU: the FMUs share
+        this interpreter, and pythonfmu turns an exception in a slave into fmi2Fatal. That is
+        after the step in progress in the Python loop, within :data:`~nacpg_cosim.orchestration.stepper.BUDGET`
+        (0.05 s) in the loop in C. A second Ctrl-C interrupts at once (in the loop in C: a
+        pythonfmu FMU's next Python code).
         """
         self.require_open()
         if not self._initialized:
