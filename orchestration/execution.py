@@ -321,8 +321,8 @@ class Execution:
         Ctrl-C raises KeyboardInterrupt between two steps, never inside an FMU: the FMUs share
         this interpreter, and pythonfmu turns an exception in a slave into fmi2Fatal. That is
         after the step in progress in the Python loop, within :data:`~nacpg_cosim.orchestration.stepper.BUDGET`
-        (0.05 s) in the loop in C. A second Ctrl-C interrupts at once (in the loop in C: a
-        pythonfmu FMU's next Python code).
+        (0.05 s) in the loop in C. A second Ctrl-C interrupts at once (in the loop in C, as
+        soon as Python code runs: a pythonfmu FMU's, or the loop's return).
         """
         self.require_open()
         if not self._initialized:
