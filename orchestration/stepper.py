@@ -56,7 +56,7 @@ FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-fPIC", "-shared")
 shared library."""
 BUDGET = 0.05
 """Seconds a run of the loop takes at most (give or take a step): Ctrl-C answers within it."""
-PYTHON_LOOP = "NACPG_COSIM_PYTHON_LOOP"
+PYTHON_LOOP = "ORCHESTRATE_PYTHON_LOOP"
 """An environment variable: set to 1, executions step in the Python loop."""
 DONE, BUDGET_SPENT, RECORDER_FULL, FAILED, DISCARDED, END_REQUESTED = range(6)
 """Why a run stopped (stepper.c's outcome)."""

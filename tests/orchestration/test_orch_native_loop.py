@@ -3,6 +3,7 @@ bit, the same errors, end requests and interrupts, and the systems that fall bac
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import threading
@@ -272,3 +273,21 @@ def test_the_loop_compiles_with_the_projects_portable_flags_into_a_file_named_by
     name = stepper.library_name()
     monkeypatch.setattr(stepper, "FLAGS", (*stepper.FLAGS, "-g"))
     assert stepper.library_name() != name
+
+
+def test_orchestrate_run_writes_the_same_timeseries_and_summary_from_either_loop(tmp_path, fmu_dir, monkeypatch):
+    """The streamed timeseries.csv and the summary's metrics (recorders with sinks, the swim
+    plug-in's): the same bytes and numbers."""
+    from nacpg_cosim.orchestration import cli
+
+    written = {}
+    for loop in ("python", "c"):
+        monkeypatch.setenv(stepper.PYTHON_LOOP, "1" if loop == "python" else "0")
+        out = tmp_path / loop
+        scenario = Path(scenarios.__file__).parent / "fish-initial-gait.yaml"
+        assert cli.main(["run", str(scenario), "--results", str(out), "--fmu-dir", str(fmu_dir),
+                         "--no-animation"]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        written[loop] = (out / "timeseries.csv").read_bytes(), summary["metrics"]
+    assert written["c"] == written["python"]
+    assert written["c"][0].count(b"\n") == 2002 and written["c"][1]  # a header and 2,001 rows
