@@ -291,3 +291,15 @@ def test_orchestrate_run_writes_the_same_timeseries_and_summary_from_either_loop
         written[loop] = (out / "timeseries.csv").read_bytes(), summary["metrics"]
     assert written["c"] == written["python"]
     assert written["c"][0].count(b"\n") == 2002 and written["c"][1]  # a header and 2,001 rows
+
+
+def test_without_a_compiler_the_loop_is_unavailable_and_executions_step_in_python(sine_gain, tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", "false")
+    with pytest.raises(OSError, match="false failed on .*stepper.c"):
+        stepper._compile(tmp_path / stepper.library_name())
+    assert not (tmp_path / stepper.library_name()).exists() and list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(stepper, "load_library", lambda: None)
+    with Execution.from_scenario(sine_gain()) as execution:
+        assert not in_c(execution)
+        execution.run()
+        assert execution.step_count == 60
