@@ -18,8 +18,9 @@ callbacks, which also take it.
 Systems fall back to the Python loop (:meth:`NativeLoop.of` says None) when they have variables
 of other types than float64 recorded or connected (integers, Booleans, strings, Float32, Binary:
 ports of their own type, copied with numpy's conversions), when the FMI calls are traced
-(``--fmi-logging``), when an observer is not a float64 :class:`TimeSeriesRecorder`, when an FMU
-has asked to end the simulation at a later time, and when there is no C compiler. Setting
+(``--fmi-logging``), when an observer is not a float64 :class:`TimeSeriesRecorder`, and when
+there is no C compiler; so do the steps after an FMU asked to end the simulation at a later
+time (a decimated FMI 3 FMU, at the end of its step), up to that time. Setting
 :data:`PYTHON_LOOP` in the environment (or ``Execution(..., native_loop=False)``) selects the
 Python loop, to compare.
 
