@@ -321,7 +321,7 @@ class Execution:
         Ctrl-C raises KeyboardInterrupt between two steps, never inside an FMU: the FMUs share
         this interpreter, and pythonfmu turns an exception in a slave into fmi2Fatal. That is
         after the step in progress in the Python loop, within :data:`~nacpg_cosim.orchestration.stepper.BUDGET`
-        (0.05 s) in the loop in C. A second Ctrl-C interrupts at once (in the loop in C, as
+        (0.02 s) in the loop in C. A second Ctrl-C interrupts at once (in the loop in C, as
         soon as Python code runs: a pythonfmu FMU's, or the loop's return).
         """
         self.require_open()

@@ -55,7 +55,7 @@ SOURCE = Path(__file__).with_name("stepper.c")
 FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-fPIC", "-shared")
 """The project's portable code-generation flags (the fish kernel's and the native FMUs'), as a
 shared library."""
-BUDGET = 0.05
+BUDGET = 0.02
 """Seconds a run of the loop takes at most (give or take a step): Ctrl-C answers within it."""
 PYTHON_LOOP = "ORCHESTRATE_PYTHON_LOOP"
 """An environment variable: set to 1, executions step in the Python loop."""
