@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from orch_fixtures import write_scenario
 
 from nacpg_cosim.fish.summary import WINDOW_METRICS
-from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration import cli, stepper
 from nacpg_cosim.orchestration.sweep import parse_constraint, parse_vary
 from nacpg_cosim.orchestration.sweep.run import pareto_front
 from nacpg_cosim.orchestration.sweep.space import Axis, CheckedConstraint, latin_hypercube, sample
@@ -72,8 +72,12 @@ def test_a_point_gives_the_metrics_of_orchestrate_run_with_its_set(fmu_dir, tmp_
     assert "non-dominated" in capsys.readouterr().out
 
 
-def test_the_same_seed_gives_the_same_table_with_one_and_two_workers(fmu_dir, tmp_path):
+def test_the_same_seed_gives_the_same_table_with_one_and_two_workers_and_either_loop(fmu_dir, tmp_path,
+                                                                                     monkeypatch):
+    """One worker steps in the Python loop (the workers inherit the environment), two in C."""
+    monkeypatch.setenv(stepper.PYTHON_LOOP, "1")
     assert sweep(fmu_dir, tmp_path / "one", *LHS, "--workers", "1") == 0
+    monkeypatch.delenv(stepper.PYTHON_LOOP)
     assert sweep(fmu_dir, tmp_path / "two", *LHS, "--workers", "2") == 0
     assert without_wall_time(tmp_path / "one") == without_wall_time(tmp_path / "two")
     table = rows(tmp_path / "two")
