@@ -112,20 +112,21 @@ def test_a_doubled_table_is_repaired_by_a_rerun(fmu_dir, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("damage, problem", [
-    ("7,0.1,completed,,2.0\n", "line 6: not a row of this sweep (5 of 13 cells, index '7' of 0..3)"),
-    ("x" * 30 + "\n", "line 6: not a row of this sweep (1 of 13 cells, index 'xxxxxxxxxxxxxxxxxxxx' of 0..3)"),
+    ("7,0.1,completed,,2.0\n", "line 6: not a row of this sweep (5 of {cells} cells, index '7' of 0..3)"),
+    ("x" * 30 + "\n", "line 6: not a row of this sweep (1 of {cells} cells, index 'xxxxxxxxxxxxxxxxxxxx' of 0..3)"),
     ('"unclosed\n', "line 6: not a row of this sweep"),
-    ("\x00\n", "line 6: not a row of this sweep (1 of 13 cells, index '\\x00' of"),
+    ("\x00\n", "line 6: not a row of this sweep (1 of {cells} cells, index '\\x00' of"),
 ])
 def test_a_damaged_table_exits_2_naming_the_line(fmu_dir, tmp_path, capsys, damage, problem):
     out = tmp_path / "sweep"
     assert sweep(fmu_dir, out, *SMALL_SWEEP) == 0
-    before = (out / "sweep.csv").read_text() + damage
+    table = (out / "sweep.csv").read_text()
+    before = table + damage
     (out / "sweep.csv").write_text(before)
     capsys.readouterr()
     assert sweep(fmu_dir, out, *SMALL_SWEEP) == 2
     err = capsys.readouterr().err
-    assert problem in err and "Traceback" not in err
+    assert problem.format(cells=table.splitlines()[0].count(",") + 1) in err and "Traceback" not in err
     assert (out / "sweep.csv").read_text() == before
 
 
