@@ -4,12 +4,13 @@ The master knows no model. Like libcosim's observers, a plug-in looks at the res
 says which components it applies to and which variables it needs (:meth:`SummaryPlugin.requests`);
 the master records those besides the scenario's outputs and, before the run, asks the plug-in
 for a :class:`Summarizer` of each component, told the event times and the start values
-(:class:`RunInfo`). The summarizer is handed the recorded rows as the run goes, a few thousand at
-a time, so it keeps what it needs and no more (memory need not grow with the run's length); after
-the run it gives the summary's entries for that component (:meth:`Summarizer.entries`) and, when
-asked, writes files of its own such as an animation (:meth:`Summarizer.write_files`). A plug-in
-that raises is a note in the summary (and a logged traceback), and is not called again: the run's
-other results are written all the same.
+(:class:`RunInfo`), and the places other plug-ins mark on it (:meth:`SummaryPlugin.markers`: a
+course's waypoints on the fish that swims it, for its animation). The summarizer is handed the
+recorded rows as the run goes, a few thousand at a time, so it keeps what it needs and no more
+(memory need not grow with the run's length); after the run it gives the summary's entries for
+that component (:meth:`Summarizer.entries`) and, when asked, writes files of its own such as an
+animation (:meth:`Summarizer.write_files`). A plug-in that raises is a note in the summary (and a
+logged traceback), and is not called again: the run's other results are written all the same.
 
 Plug-ins are found through the entry-point group :data:`ENTRY_POINT_GROUP` (:func:`installed`):
 a package declares, in its ``pyproject.toml``::
@@ -64,6 +65,9 @@ class RunInfo:
     animation_seconds: float | None = None
     """How many seconds at the end of the run an animation shows (None: the plug-in's default;
     ``orchestrate run --animation-seconds``)."""
+    markers: tuple[tuple[float, float, float], ...] = ()
+    """Places that plug-ins mark on the component (:meth:`SummaryPlugin.markers`), for its files
+    to show: (x, y, radius) [m] in the frame of its x, y, in order."""
 
 
 class Summarizer(Protocol):
@@ -105,6 +109,11 @@ class SummaryPlugin(Protocol):
     def describe(self, entry: dict) -> str:
         """One line of text for ``entry`` (what ``orchestrate run`` prints after the component's name)."""
 
+    def markers(self, request: Request, run: RunInfo) -> Mapping[str, Sequence[tuple[float, float, float]]]:
+        """Optional: places to mark on other components, before any summarizer starts:
+        ``{component: [(x, y, radius), ...]}`` [m] (a course's waypoints, on the fish that swims
+        it), handed to their summarizers as :attr:`RunInfo.markers`."""
+
 
 def installed() -> tuple[SummaryPlugin, ...]:
     """The plug-ins of every installed package (entry-point group :data:`ENTRY_POINT_GROUP`)."""
@@ -124,12 +133,12 @@ class Plan:
         """The recorded columns this plan reads (``component.variable``)."""
         return tuple(f"{c}.{v}" for c, v in self.request.variables.values())
 
-    def start(self, system: System, animation_seconds: float | None = None) -> Summarizer:
-        """The plug-in's summarizer of this request's component in a run of ``system``."""
+    def run_info(self, system: System, animation_seconds: float | None = None) -> RunInfo:
+        """What the plug-in is told of a run of ``system`` for this request's component, but the markers."""
         spec = system.components[self.request.component]
         starts = {a.variable.name: a.value for a in spec.start if a.variable.causality == "parameter"}
         events = tuple(system.time(e.step) for e in system.events)
-        return self.plugin.start(self.request, RunInfo(events, starts, animation_seconds))
+        return RunInfo(events, starts, animation_seconds)
 
     def roles(self, arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The request's variables among the recorded ``arrays`` (``component.variable`` keys), by role."""
@@ -156,12 +165,31 @@ class Summaries:
         self._failures: list[str] = []
         self._last_time = -math.inf
         self._summarizers: list[Summarizer | None] = []
-        for plan in self.plans:
+        runs = [plan.run_info(system, animation_seconds) for plan in self.plans]
+        markers = self._markers(runs)
+        for plan, run in zip(self.plans, runs):
             try:
-                self._summarizers.append(plan.start(system, animation_seconds))
+                run = dataclasses.replace(run, markers=tuple(markers.get(plan.request.component, ())))
+                self._summarizers.append(plan.plugin.start(plan.request, run))
             except Exception as error:  # another package's code: the run goes on without it
                 self._failures.append(_failure(plan, "start", error))
                 self._summarizers.append(None)
+
+    def _markers(self, runs: Sequence[RunInfo]) -> dict[str, list[tuple[float, float, float]]]:
+        """Every plug-in's markers, by the component marked, in the plans' order."""
+        found: dict[str, list[tuple[float, float, float]]] = {}
+        for plan, run in zip(self.plans, runs):
+            if not hasattr(plan.plugin, "markers"):
+                continue
+            try:
+                marked = {component: [(float(x), float(y), float(r)) for x, y, r in places]
+                          for component, places in plan.plugin.markers(plan.request, run).items()}
+            except Exception as error:  # as in __init__
+                self._failures.append(_failure(plan, "markers", error))
+                continue
+            for component, places in marked.items():
+                found.setdefault(component, []).extend(places)
+        return found
 
     def add(self, arrays: Mapping[str, np.ndarray]) -> None:
         """The next recorded rows: ``time`` and ``component.variable`` keys; rows at or before

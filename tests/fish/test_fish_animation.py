@@ -233,3 +233,29 @@ def test_an_interrupted_animation_leaves_a_gif_of_the_frames_drawn_and_no_mp4(tm
         assert gif.n_frames == 30
     assert not (tmp_path / "swim.mp4").exists()
     assert sorted(path.name for path in tmp_path.iterdir()) == ["swim.gif"]
+
+
+def test_the_course_map_shows_the_marked_places_and_the_path_swum_and_nothing_else_changes(initial_swim):
+    """Each waypoint's circle in WAYPOINT's colour, at its radius from its centre in the map (a
+    pixel's rounding); the path up to the frame's time; outside the map, the frame without a course."""
+    markers = np.array([[0.5, 0.3, 0.1], [1.0, -0.3, 0.05]])
+    course = animation.Course(markers, np.column_stack([initial_swim.time, initial_swim.x, initial_swim.y])[::7])
+    with_map = [scene(frame) for frame in animation.iter_swim_frames(initial_swim, course=course)]
+    without = [scene(frame) for frame in animation.iter_swim_frames(initial_swim)]
+    course_map = animation.CourseMap(course, animation.SCENE_SIZE)
+    left, top, right, bottom = course_map.box
+    inside = np.zeros(with_map[0].shape, dtype=bool)
+    inside[top:bottom + 1, left:right + 1] = True
+    for drawn, plain in zip(with_map, without):
+        assert np.array_equal(drawn[~inside], plain[~inside])
+        assert not (plain == animation.WAYPOINT).any()
+    rows, columns = np.nonzero(with_map[-1] == animation.WAYPOINT)
+    centres = course_map.pixels(markers[:, :2])
+    radii = markers[:, 2] * (animation.MAP_SIZE - 2 * animation.MAP_MARGIN) / np.ptp(
+        np.concatenate([course.path[:, 1:], markers[:, :2] - markers[:, 2:], markers[:, :2] + markers[:, 2:]]),
+        axis=0).max()
+    distances = np.hypot(columns[:, None] + 0.5 - centres[:, 0], rows[:, None] + 0.5 - centres[:, 1])
+    assert (np.min(np.abs(distances - radii), axis=1) < 1.5).all()
+    assert set(np.argmin(np.abs(distances - radii), axis=1)) == {0, 1}  # both circles drawn
+    path_pixels = [np.count_nonzero(frame[inside] == animation.PATH) for frame in with_map]
+    assert path_pixels[0] < path_pixels[len(path_pixels) // 2] < path_pixels[-1]  # the path grows

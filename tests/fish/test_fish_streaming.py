@@ -138,3 +138,44 @@ def test_the_plugin_keeps_what_the_animation_of_the_last_seconds_reads(tmp_path)
     assert (tmp_path / "streamed" / "swim.gif").read_bytes() == (tmp_path / "swim.gif").read_bytes()
     for period in (0.5, 1.0, 4.0):  # the tail covers what the first frame reads
         assert animation.history(period) <= fish_summary.ANIMATION_HISTORY + period
+
+
+@settings(max_examples=25)
+@given(rows=st.integers(1, 20_000), batch=st.integers(1, 3000), capacity=st.integers(2, 500))
+def test_a_decimated_track_keeps_every_stride_th_row_and_the_last_within_its_capacity(rows, batch, capacity):
+    time = np.arange(rows) * 0.01
+    track = streaming.DecimatedTrack(capacity)
+    for start in range(0, rows, batch):
+        part = slice(start, start + batch)
+        track.add(time[part], 2 * time[part], -time[part])
+    stride = 1
+    while math.ceil(rows / stride) > capacity:  # the smallest power of two that fits
+        stride *= 2
+    assert track.stride == stride
+    expected = np.unique(np.concatenate([time[::stride], time[-1:]]))
+    assert np.array_equal(track.points(), np.column_stack([expected, 2 * expected, -expected]))
+
+
+def test_the_plugin_draws_the_marked_course_in_the_animation_and_course_png(tmp_path):
+    """With markers (the heading controller's waypoints): course.png, and the GIF's frames show
+    them in WAYPOINT's colour, drawn from a track of at most 2,049 points; without: neither."""
+    from PIL import Image
+
+    from nacpg_cosim.fish import animation
+
+    time, arrays = recorded_swim()
+    written = {}
+    for name, markers in (("marked", ((1.0, 0.5, 0.2), (2.0, -1.0, 0.2))), ("plain", ())):
+        run = fish_summary.SwimSummary().start(Request("fish", {}), RunInfo((), {}, 1.0, markers))
+        for start in range(0, len(time), 700):
+            run.add(time[start:start + 700], {key: values[start:start + 700] for key, values in arrays.items()})
+        (tmp_path / name).mkdir()
+        written[name] = {path.name for path in run.write_files(tmp_path / name, alone=True)}
+        with Image.open(tmp_path / name / "swim.gif") as gif:
+            gif.seek(gif.n_frames - 1)
+            colour = animation.PALETTE[3 * animation.WAYPOINT:3 * animation.WAYPOINT + 3]
+            written[name, "waypoint pixels"] = np.count_nonzero((np.asarray(gif.convert("RGB")) == colour).all(axis=-1))
+        if markers:
+            assert len(run._track.points()) <= run._track.capacity + 1
+    assert {"course.png", "swim.gif"} <= written["marked"] and written[("marked", "waypoint pixels")] > 20
+    assert "course.png" not in written["plain"] and written[("plain", "waypoint pixels")] == 0

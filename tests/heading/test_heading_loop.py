@@ -10,7 +10,7 @@ from fmi_host import Instance
 
 from nacpg_cosim.components.build import BuiltinLocator
 from nacpg_cosim.fish.parameters import FishParameters, get_scalar
-from nacpg_cosim.heading.summary import window_entry
+from nacpg_cosim.heading.streaming import RunningWindow
 from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.scenario_file import parse_scenario
 
@@ -34,6 +34,13 @@ def step_run(fmu_dir: Path, step_deg: float, frequency: float) -> dict[str, np.n
         return execution.recorder.arrays()
 
 
+def window_figures(rows: dict[str, np.ndarray], part: np.ndarray) -> dict[str, float]:
+    """The heading summary's figures of the rows of ``part``, in heading mode with b_max 0.3."""
+    window = RunningWindow(float(rows["time"][part][0]), [], 0.3)
+    window.add(rows["time"][part], {name: values[part] for name, values in rows.items()})
+    return window.entry()
+
+
 @pytest.mark.parametrize("frequency", [0.7, 1.0, 1.5])
 def test_held_out_heading_steps_settle_without_overshoot_chatter_or_servo_clamping(fmu_dir, frequency):
     fish = FishParameters()
@@ -43,8 +50,7 @@ def test_held_out_heading_steps_settle_without_overshoot_chatter_or_servo_clampi
         rows = {name.partition(".")[2]: values for name, values in arrays.items() if name.startswith("controller.")}
         rows.update(time=arrays["time"], x=arrays["fish.x"], y=arrays["fish.y"], reached=0 * arrays["time"])
         after = arrays["time"] >= STEP_AT
-        held, stepped = (window_entry({name: values[part] for name, values in rows.items()}, [], 0.3)
-                         for part in (~after, after))
+        held, stepped = (window_figures(rows, part) for part in (~after, after))
         print(f"{frequency} Hz, {step:+d} deg: settled after {stepped['settling_time']:.2f} s, overshoot "
               f"{math.degrees(stepped['overshoot']):.1f} deg, {stepped['limit_hits']:.0f} limit hit(s); held "
               f"{math.degrees(held['rms_heading_error']):.1f} deg RMS")

@@ -135,6 +135,38 @@ def test_a_failing_plugin_is_a_note_and_the_results_are_written(tmp_path, fixtur
     assert "timeseries.csv" in summary["files"] and (out / "inputs-g.txt").exists()
 
 
+class MarkingSummary(InputSummary):
+    """Marks the component feeding each OrchGain at (k, -k), radius 0.5 m, from the gain's start values."""
+
+    def markers(self, request, run):
+        k = run.start_values["k"]
+        return {request.variables["input"][0]: [(k, -k, 0.5)]}
+
+
+class BrokenMarkers(InputSummary):
+    def markers(self, request, run):
+        return {"src": [(1.0, 2.0)]}  # no radius
+
+
+def test_a_plugins_markers_reach_the_summarizers_of_the_component_marked(tmp_path, fixture_fmus):
+    """MarkingSummary marks src for any plug-in of src (here a second InputSummary of src's own);
+    markers that cannot be read are a note, and every summarizer starts all the same."""
+    system = resolve(load_scenario(write_scenario(tmp_path, GAIN, fixture_fmus)))
+
+    @dataclass(frozen=True)
+    class OfSource(InputSummary):
+        def requests(self, system):
+            return {"src": {"input": ("src", "y")}}
+
+    _, plans = summaries.plan_summaries(system, [MarkingSummary(), OfSource(), BrokenMarkers()])
+    run = summaries.Summaries(system, plans)
+    assert [(plan.request.component, summarizer.run.markers) for plan, summarizer
+            in zip(plans, run._summarizers)] == [("g", ()), ("src", ((3.0, -3.0, 0.5),)), ("g", ())]
+    notes = []
+    run.entries(notes)
+    assert notes[0].startswith("g: the summary plug-in BrokenMarkers.markers failed: ValueError(")
+
+
 def test_the_fish_plugin_asks_for_the_pose_joints_and_the_drivers_frequency():
     require_fish()
     system = resolve(load_scenario(SCENARIOS / "fish-initial-gait.yaml"), BuiltinLocator())

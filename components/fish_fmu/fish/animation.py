@@ -69,9 +69,18 @@ VELOCITY_OUTPUTS = ("vx", "vy", "r")
 WATER, GRID, BODY, EDGE, TEXT, CAPTION, SEPARATOR = range(7)
 TRAIL = 7
 """First of the TRAIL_SHADES palette entries of the trail, faintest first."""
+WAYPOINT = TRAIL + TRAIL_SHADES
+"""The course map's marked places."""
+PATH = WAYPOINT - 1
+"""The course map's path: the trail's full colour."""
+MAP_SIZE = 96
+"""Side of the course map [px], in the lower right corner of the view."""
+MAP_MARGIN = 4
+"""Pixels between the course map and the view's edges, and round the course inside it."""
 _COLOURS = {WATER: (232, 241, 250), GRID: (205, 218, 232), BODY: (86, 125, 178), EDGE: (28, 46, 82),
             TEXT: (20, 20, 20), CAPTION: (255, 255, 255), SEPARATOR: (120, 120, 120)}
 _TRAIL_COLOUR = (225, 110, 25)
+_WAYPOINT_COLOUR = (190, 30, 140)
 
 
 def _palette() -> list[int]:
@@ -79,12 +88,13 @@ def _palette() -> list[int]:
     water, trail = np.array(_COLOURS[WATER]), np.array(_TRAIL_COLOUR)
     for shade in range(1, TRAIL_SHADES + 1):
         colours.append(tuple(np.round(water + (trail - water) * shade / TRAIL_SHADES).astype(int)))
+    colours.append(_WAYPOINT_COLOUR)
     flat = [channel for colour in colours for channel in colour]
     return flat + [0] * (3 * 32 - len(flat))  # 32 colours: 5-bit GIF codes, faster to encode
 
 
 PALETTE = _palette()
-"""The frames' palette of 32 colours: the entries named above, then the trail's shades."""
+"""The frames' palette of 32 colours: the entries named above, the trail's shades, then :data:`WAYPOINT`'s."""
 
 
 class _Caption:
@@ -250,14 +260,70 @@ def camera_centres(swim: Swim, window: float) -> np.ndarray:
     return track - behind * heading
 
 
+@dataclass(frozen=True)
+class Course:
+    """A course to show in a corner of the view: the places marked on it and the path swum."""
+
+    markers: np.ndarray
+    """(k, 3): x, y and radius [m] of each marked place (waypoints), in order."""
+    path: np.ndarray
+    """(m, 3): time [s], x, y [m] of the head over the whole run, in time order (a decimated,
+    bounded record: :class:`fish.streaming.DecimatedTrack`)."""
+
+
+class CourseMap:
+    """The course map in the view's lower right corner, :data:`MAP_SIZE` pixels square, north up:
+    the legs from the path's start through the marked places (grid lines), each place's circle
+    (:data:`WAYPOINT`), the path up to the frame's time and the head's position. It spans the
+    whole course and the whole path, so it holds still while the fish swims."""
+
+    def __init__(self, course: Course, view_size: tuple[int, int]) -> None:
+        width, height = view_size
+        self.box = (width - MAP_SIZE - MAP_MARGIN, height - MAP_SIZE - MAP_MARGIN,
+                    width - MAP_MARGIN - 1, height - MAP_MARGIN - 1)
+        markers, path = np.asarray(course.markers, dtype=float), np.asarray(course.path, dtype=float)
+        radius = markers[:, 2:3]
+        extent = np.concatenate([path[:, 1:], markers[:, :2] - radius, markers[:, :2] + radius])
+        low, high = extent.min(axis=0), extent.max(axis=0)
+        span = float(np.max(high - low))
+        self._scale = (MAP_SIZE - 2 * MAP_MARGIN) / span if span > 0.0 else 1.0
+        self._centre = (low + high) / 2
+        self._time = path[:, 0]
+        self._path = self.pixels(path[:, 1:]).ravel().tolist()
+        self._legs = self.pixels(np.concatenate([path[:1, 1:], markers[:, :2]])).ravel().tolist()
+        self._circles = [[*(centre - size), *(centre + size)] for centre, size in
+                         zip(self.pixels(markers[:, :2]), np.maximum(2.0, markers[:, 2] * self._scale))]
+
+    def pixels(self, points: np.ndarray) -> np.ndarray:
+        """World points (n, 2) [m] to (col, row) in the view's box."""
+        left, top, right, bottom = self.box
+        return np.column_stack([(left + right + 1) / 2 + (points[:, 0] - self._centre[0]) * self._scale,
+                                (top + bottom + 1) / 2 - (points[:, 1] - self._centre[1]) * self._scale])
+
+    def draw(self, draw: ImageDraw.ImageDraw, time: float, x: float, y: float, left: int, top: int) -> None:
+        """The map at ``time`` [s], the head at ``x``, ``y`` [m], into the view drawn at (left, top)."""
+        def moved(values: list[float]) -> list[float]:
+            return [value + (left if i % 2 == 0 else top) for i, value in enumerate(values)]
+
+        draw.rectangle(moved(list(self.box)), fill=CAPTION, outline=SEPARATOR)
+        draw.line(moved(self._legs), fill=GRID)
+        for circle in self._circles:
+            draw.ellipse(moved(circle), outline=WAYPOINT)
+        head = self.pixels(np.array([[x, y]]))[0].tolist()
+        shown = int(np.searchsorted(self._time, time, side="right"))
+        draw.line(moved(self._path[:2 * shown] + head), fill=PATH)
+        draw.ellipse(moved([head[0] - 2, head[1] - 2, head[0] + 2, head[1] + 2]), fill=EDGE)
+
+
 class SwimView:
     """One swimmer's scene: the body at the rows shown, its trail and the following camera."""
 
     def __init__(self, swim: Swim, rows: np.ndarray, camera_window: float = 1.0,
-                 size: tuple[int, int] = SCENE_SIZE):
+                 size: tuple[int, int] = SCENE_SIZE, course: Course | None = None):
         self.swim = swim
         self.rows = rows
         self.size = size
+        self.course_map = None if course is None else CourseMap(course, size)
         self.scale = size[0] / (VIEW_BODY_LENGTHS * swim.geometry.body_length)
         """[px/m]"""
         self.camera = camera_centres(swim, camera_window)[rows]
@@ -298,6 +364,9 @@ class SwimView:
             for edge in edges[start:end]:
                 draw.line(edge, fill=EDGE)
             start = end
+        if self.course_map is not None:
+            row = self.rows[frame]
+            self.course_map.draw(draw, self.swim.time[row], self.swim.x[row], self.swim.y[row], left, top)
 
     def _draw_grid(self, draw: ImageDraw.ImageDraw, frame: int, left: int, top: int) -> None:
         width, height = self.size
@@ -368,11 +437,13 @@ def render_frames(views: Sequence[SwimView], captions: Sequence[Caption],
 
 def iter_swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_window: float = 1.0,
                      swing_point_offset: float = 0.0, swing_frame: str = "world",
-                     last_seconds: float | None = None, start: float | None = None) -> Iterator[Image.Image]:
+                     last_seconds: float | None = None, start: float | None = None,
+                     course: Course | None = None) -> Iterator[Image.Image]:
     """The frames of one swim, or of several side by side at the same times (as many frames as
     the shortest lasts), drawn one at a time; ``last_seconds``: only the frames of that many
     seconds at the end (the frames keep their times; ``start``: the time of frame 0, see
-    :func:`frame_rows`). Each caption gives the swim's name, the
+    :func:`frame_rows`); ``course``: a course map in each view's corner (:class:`CourseMap`).
+    Each caption gives the swim's name, the
     time, its speed over the last ``speed_window`` seconds (pass the gait period to average the
     wiggle out) and, for a swim with velocities, its V_range over that window in ``swing_frame``
     (``"world"``: "V_range"; ``"head"``: "head sway", as the head's IMU reads it) taken
@@ -390,7 +461,7 @@ def iter_swim_frames(swims: Swim | Sequence[Swim], fps: float = FPS, speed_windo
         rows = rows[count - shown:count]
         first = int(np.searchsorted(swim.time, swim.time[rows[0]] - history(speed_window)))
         swim, rows = swim.since(first), rows - first
-        views.append(SwimView(swim, rows, camera_window=speed_window))
+        views.append(SwimView(swim, rows, camera_window=speed_window, course=course))
         captions.append(_caption(swim, rows, speed_window, swing_point_offset, swing_frame))
     del all_rows
     yield from iter_frames(views, captions, caption_lines=2)
@@ -556,13 +627,14 @@ def write_animation(stem: Path, frames: Iterable[Image.Image], fps: float = FPS,
 def write_swim_animation(folder: Path, time: np.ndarray, arrays: Mapping[str, np.ndarray],
                          body: BodyGeometry | FishParameters, *, speed_window: float = 1.0,
                          mp4: bool = True, name: str = "swim",
-                         last_seconds: float | None = None, start: float | None = None) -> list[Path]:
+                         last_seconds: float | None = None, start: float | None = None,
+                         course: Course | None = None) -> list[Path]:
     """``folder``/swim.gif (and swim.mp4) of a recorded run, its last ``last_seconds`` (None:
     all of it) in real time: ``arrays`` holds the fish's :data:`RECORDED_OUTPUTS` sampled at
     ``time`` (the end of a run that started at ``start``, if given); ``body`` is its geometry
-    or parameters."""
+    or parameters; ``course``, if given, is drawn in a corner (:class:`CourseMap`)."""
     frames = iter_swim_frames(Swim.from_arrays(time, arrays, body), speed_window=speed_window,
-                              last_seconds=last_seconds, start=start)
+                              last_seconds=last_seconds, start=start, course=course)
     return write_animation(Path(folder) / name, frames, mp4=mp4)
 
 

@@ -201,3 +201,35 @@ class RunningWindow:
                 "path_curvature": curvature,
                 "turning_radius": metrics.turning_radius(curvature),
                 "path_speed": metrics.arc_length(length, turned, curvature) / elapsed}
+
+
+class DecimatedTrack:
+    """The head's path of a run of any length in bounded memory: every :attr:`stride`-th row
+    from the first, at most ``capacity`` of them (when full, every other one is dropped and the
+    stride doubles), and the last row."""
+
+    def __init__(self, capacity: int = 2048) -> None:
+        self.capacity = capacity
+        self.stride = 1
+        self._rows = 0
+        """Rows added."""
+        self._kept = np.empty((0, 3))
+        self._last = np.empty((0, 3))
+
+    def add(self, time: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+        """The next rows' times [s] and positions [m]."""
+        if not len(time):
+            return
+        rows = np.column_stack([time, x, y]).astype(float)
+        self._kept = np.concatenate([self._kept, rows[(-self._rows) % self.stride::self.stride]])
+        self._rows += len(rows)
+        self._last = rows[-1:]
+        while len(self._kept) > self.capacity:
+            self._kept = self._kept[::2].copy()
+            self.stride *= 2
+
+    def points(self) -> np.ndarray:
+        """(n, 3): time [s], x, y [m] of the rows kept, the last row included."""
+        if len(self._kept) and len(self._last) and self._kept[-1, 0] == self._last[0, 0]:
+            return self._kept.copy()
+        return np.concatenate([self._kept, self._last])

@@ -15,20 +15,27 @@ by a gait period, whatever the run's length). The Strouhal number places the fin
 edge from the head pose and joint angles. The animation shows the run's last
 :data:`ANIMATION_SECONDS`, so only those (and a few seconds before) are kept for it.
 
-This module needs numpy and scipy only; the animation (PIL) is imported when one is written.
+Where other plug-ins mark places on the fish (``RunInfo.markers``: the heading controller's
+waypoints), the head's path of the whole run is kept too, decimated to a bounded number of points
+(:class:`fish.streaming.DecimatedTrack`): the animation draws it with the markers in a course map
+in a corner, and :data:`COURSE_FIGURE`.png shows it from above.
+
+This module needs numpy and scipy only; the animation (PIL) and the course figure (matplotlib)
+are imported when written.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import parameters, streaming
-from .streaming import RunningWindow
+from .streaming import DecimatedTrack, RunningWindow
 
 MODEL_NAME = "RoboticFish"
 """The model name of the fish FMUs, whatever their flavour."""
@@ -47,6 +54,8 @@ ANIMATION = "swim"
 ANIMATION_SECONDS = 60.0
 """A run's animation shows its last minute, in real time (a shorter run whole; ``orchestrate run
 --animation-seconds``): its file and the time to write it stay bounded, whatever the run's length."""
+COURSE_FIGURE = "course"
+"""The course figure's file stem: course.png (``course-<component>.png`` beside other fish)."""
 ANIMATION_HISTORY = 5.0
 """Seconds kept before the animation's first frame besides a gait period: what its first frames
 read before their time (the trail, :func:`fish.animation.history`)."""
@@ -76,7 +85,7 @@ class SwimSummary:
                                                 ("path_speed", "m/s"))
     """The SI unit of each entry that has one; the Strouhal number and the cost of transport are
     dimensionless and print bare."""
-    file_patterns: tuple[str, ...] = (f"{ANIMATION}*.gif", f"{ANIMATION}*.mp4")
+    file_patterns: tuple[str, ...] = (f"{ANIMATION}*.gif", f"{ANIMATION}*.mp4", f"{COURSE_FIGURE}*.png")
 
     def requests(self, system) -> dict[str, dict[str, tuple[str, str]]]:
         """For each component whose model is :data:`MODEL_NAME`: its outputs of :data:`RECORDED`,
@@ -106,8 +115,8 @@ class SwimSummary:
 class SwimRun:
     """One fish's run as it goes (``orchestration.summaries.Summarizer``): a
     :class:`~fish.streaming.RunningWindow` per window between events, each closed at its event,
-    and the rows of the last :data:`ANIMATION_SECONDS` (and :data:`ANIMATION_HISTORY` and a
-    period) for the animation."""
+    the rows of the last :data:`ANIMATION_SECONDS` (and :data:`ANIMATION_HISTORY` and a
+    period) for the animation, and the decimated path where places are marked."""
 
     def __init__(self, component: str, run) -> None:
         self.component = component
@@ -131,6 +140,8 @@ class SwimRun:
         """The run's first time: the animation's frames keep the run's times."""
         self._previous: dict[str, np.ndarray] | None = None
         """The last row added, as one-row columns."""
+        self._markers = np.array(run.markers, dtype=float).reshape(-1, 3)
+        self._track = DecimatedTrack() if len(self._markers) else None
 
     def add(self, time: np.ndarray, arrays: Mapping[str, np.ndarray]) -> None:
         """The next rows: metrics and the animation's tail."""
@@ -139,6 +150,8 @@ class SwimRun:
         if not self._checked:
             self._check(float(time[0]), arrays)
         self._keep_tail(time, arrays)
+        if self._track is not None and "x" in arrays and "y" in arrays:
+            self._track.add(time, arrays["x"], arrays["y"])
         if self._problem is not None:
             return
         columns = {"time": np.asarray(time, dtype=float), **{name: arrays[name] for name in streaming.COLUMNS},
@@ -204,9 +217,10 @@ class SwimRun:
 
     def write_files(self, folder: Path, alone: bool) -> list[Path]:
         """swim.gif (and swim.mp4 where ffmpeg is found) of the fish, its last
-        :data:`ANIMATION_SECONDS` in real time; nothing if the pose or the joint angles were not
-        recorded or the run is a single row."""
-        from .animation import RECORDED_OUTPUTS, write_swim_animation
+        :data:`ANIMATION_SECONDS` in real time, with a course map where places are marked, and
+        course.png then too (first); nothing if the pose or the joint angles were not recorded or the run is a
+        single row."""
+        from .animation import RECORDED_OUTPUTS, Course, write_swim_animation
 
         tail = self._tail
         if len(tail.get("time", ())) < 2 or any(name not in tail for name in RECORDED_OUTPUTS) \
@@ -214,9 +228,40 @@ class SwimRun:
             return []
         frequency = tail.get(FREQUENCY)
         period = 2 * math.pi / frequency[-1] if frequency is not None and frequency[-1] > 0 else 1.0
-        name = ANIMATION if alone else f"{ANIMATION}-{self.component}"
-        return write_swim_animation(folder, tail["time"], tail, self._params, speed_window=period, name=name,
-                                    last_seconds=self._animation_seconds, start=self._start)
+        suffix = "" if alone else f"-{self.component}"
+        written, course = [], None
+        if self._track is not None:
+            course = Course(self._markers, self._track.points())
+            written.append(write_course_figure(Path(folder) / f"{COURSE_FIGURE}{suffix}.png", course.path[:, 1],
+                                               course.path[:, 2], course.markers))
+        return written + write_swim_animation(folder, tail["time"], tail, self._params, speed_window=period,
+                                              name=ANIMATION + suffix, last_seconds=self._animation_seconds,
+                                              start=self._start, course=course)
+
+
+def write_course_figure(path: Path, x: np.ndarray, y: np.ndarray, markers: Sequence[Sequence[float]]) -> Path:
+    """``path`` (a PNG): the head's path from (x[0], y[0]), the legs through the marked places and
+    each place's circle (x, y, radius), numbered; written beside and moved into place, whole or not at all."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    figure = Figure(figsize=(6, 6), layout="constrained")
+    axes = figure.add_subplot()
+    course = np.array([(x[0], y[0]), *((wx, wy) for wx, wy, _ in markers)])
+    axes.plot(course[:, 0], course[:, 1], "--", color="grey", linewidth=1.0, label="course")
+    axes.plot(x, y, color="tab:orange", linewidth=1.2, label="head")
+    for number, (wx, wy, radius) in enumerate(markers, start=1):
+        axes.add_patch(Circle((wx, wy), radius, fill=False, color="tab:blue"))
+        axes.annotate(str(number), (wx, wy), ha="center", va="center", color="tab:blue")
+    axes.set_aspect("equal")
+    axes.set_xlabel("x [m]")
+    axes.set_ylabel("y [m]")
+    axes.grid(True, alpha=0.3)
+    axes.legend(fontsize="small")
+    partial = path.with_name(f".{path.name}.partial")
+    figure.savefig(partial, format="png", dpi=110)
+    os.replace(partial, path)
+    return path
 
 
 def _rows(columns: Mapping[str, np.ndarray], begin: int, end: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:

@@ -10,28 +10,29 @@ In heading mode the run is cut at its event times into windows, each a step of t
 measured from the command's change in it, one tick after the event (:mod:`heading.metrics`):
 the RMS heading error, the time to within 5 deg, the settling time (``inf`` when the last sample
 is outside the band), the overshoot, and the course error, the head's distance from the line it
-was sent along (from its position at the window's start, in the direction commanded at its end).
-In waypoint mode the run is one window, measured from its start, its course the legs from the
+was sent along (from its position at the command's change, in the direction commanded). In
+waypoint mode the run is one window, measured from its start, its course the legs from the
 start position through the waypoints, until the last is reached. Each window also counts the
 time the law's output spends at its limit and how often it reaches it (chatter at the limits).
-Each window's rows are kept until it closes: 7 floats a sample, 20 MB an hour of one window.
+The figures are computed as the rows come (:mod:`heading.streaming`): a few numbers a window,
+whatever its length.
 
-In waypoint mode it also writes ``course.png``: the head's path, the waypoints with their
-acceptance circles and the course's legs, seen from above (matplotlib, imported when written).
+In waypoint mode it marks the waypoints, with their acceptance radius, on the head's component
+(:meth:`HeadingSummary.markers`): the fish's plug-in draws them in ``swim.gif``'s course map and in
+``course.png``.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from . import metrics
-from .controller import PERIOD, Course, Gains
+from .controller import Course, Gains
+from .streaming import RunningWindow
 
 MODEL_NAME = "HeadingController"
 """The model name of the controller FMUs, whatever their flavour."""
@@ -41,10 +42,6 @@ POSITION = ("x", "y")
 """The head position of the component connected to the controller's psi input."""
 ENTRY_NAMES = ("rms_heading_error", "time_to_within", "settling_time", "overshoot", "course_error",
                "saturated_time", "limit_hits")
-LEG = 1000.0
-"""The length [m] of the line a heading step's course error is measured from: the run's whole path."""
-COURSE_FIGURE = "course"
-"""The waypoint figure's file stem: course.png (``course-<component>.png`` beside other controllers)."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +53,7 @@ class HeadingSummary:
     entry_units: tuple[tuple[str, str], ...] = (("rms_heading_error", "rad"), ("time_to_within", "s"),
                                                 ("settling_time", "s"), ("overshoot", "rad"),
                                                 ("course_error", "m"), ("saturated_time", "s"))
-    file_patterns: tuple[str, ...] = (f"{COURSE_FIGURE}*.png",)
+    file_patterns: tuple[str, ...] = ()
 
     def requests(self, system) -> dict[str, dict[str, tuple[str, str]]]:
         """For each component whose model is :data:`MODEL_NAME`: its outputs of :data:`RECORDED`,
@@ -74,6 +71,13 @@ class HeadingSummary:
             found[name] = variables
         return found
 
+    def markers(self, request, run) -> dict[str, list[tuple[float, float, float]]]:
+        """In waypoint mode, for the component whose x, y the controller reads: its waypoints in
+        order, as (x, y, acceptance radius) [m]."""
+        waypoints, radius = course_of(run.start_values)
+        source = request.variables.get(POSITION[0], (None,))[0]
+        return {source: [(x, y, radius) for x, y in waypoints]} if waypoints and source is not None else {}
+
     def start(self, request, run) -> HeadingRun:
         return HeadingRun(request.component, run)
 
@@ -88,116 +92,56 @@ class HeadingSummary:
 
 
 class HeadingRun:
-    """One controller's run as it goes (``orchestration.summaries.Summarizer``)."""
+    """One controller's run as it goes (``orchestration.summaries.Summarizer``): a
+    :class:`~heading.streaming.RunningWindow` per window, each closed at its event."""
 
     def __init__(self, component: str, run) -> None:
         self.component = component
-        values = run.start_values
-        count = int(values.get("waypoints", 0.0))
-        self._waypoints = [(values.get(f"wp_x_{k}", 0.0), values.get(f"wp_y_{k}", 0.0)) for k in range(1, count + 1)]
-        self._b_max = values.get("b_max", Gains().b_max)
-        self._radius = values.get("acceptance_radius", Course().acceptance_radius)
+        self._waypoints, _ = course_of(run.start_values)
+        self._b_max = run.start_values.get("b_max", Gains().b_max)
         self._cuts = [] if self._waypoints else sorted(run.event_times)
-        self._rows: dict[str, list[np.ndarray]] = {}
+        self._window: RunningWindow | None = None
         self._entries: list[dict] = []
         self._problem: str | None = None
-        self._start: float | None = None
-        """The start [s] of the window the kept rows belong to."""
-        self._path: tuple[np.ndarray, np.ndarray] | None = None
-        """The head's x, y of the last window closed (the whole course in waypoint mode)."""
 
     def add(self, time: np.ndarray, arrays: Mapping[str, np.ndarray]) -> None:
         missing = [name for name in (*RECORDED, *POSITION) if name not in arrays]
         if missing:
             self._problem = f"not recorded: {', '.join(missing)}; heading metrics skipped"
             return
-        columns = {"time": np.asarray(time, dtype=float), **{name: np.asarray(arrays[name], dtype=float)
-                                                              for name in (*RECORDED, *POSITION)}}
-        if self._start is None:
-            self._start = float(columns["time"][0])
-        while self._cuts and columns["time"][-1] > self._cuts[0] + 1e-9:
+        time = np.asarray(time, dtype=float)
+        columns = {name: np.asarray(arrays[name], dtype=float) for name in (*RECORDED, *POSITION)}
+        if self._window is None:
+            self._window = RunningWindow(float(time[0]), self._waypoints, self._b_max)
+        while self._cuts and time[-1] >= self._cuts[0] - 1e-9:  # a row at the event starts the next window
             cut = self._cuts.pop(0)
-            inside = int(np.searchsorted(columns["time"], cut - 1e-9))
-            self._keep({name: values[:inside] for name, values in columns.items()})
+            inside = int(np.searchsorted(time, cut - 1e-9))
+            self._window.add(time[:inside], {name: values[:inside] for name, values in columns.items()})
             self._close(cut)
-            self._start = cut
-            columns = {name: values[inside:] for name, values in columns.items()}
-        self._keep(columns)
-
-    def _keep(self, columns: Mapping[str, np.ndarray]) -> None:
-        for name, values in columns.items():
-            self._rows.setdefault(name, []).append(values.copy())
+            self._window = RunningWindow(cut, self._waypoints, self._b_max)
+            time, columns = time[inside:], {name: values[inside:] for name, values in columns.items()}
+        self._window.add(time, columns)
 
     def _close(self, end: float | None = None) -> None:
-        """The entry of the rows kept, a window from :attr:`_start` to ``end`` (None: its last sample)."""
-        rows = {name: np.concatenate(parts) for name, parts in self._rows.items()}
-        self._rows = {}
-        if len(rows.get("time", ())) < 2:
-            return
-        self._path = rows["x"], rows["y"]
-        entry = window_entry(rows, self._waypoints, self._b_max)
-        self._entries.append({"from": self._start, **entry, "to": entry["to"] if end is None else end})
+        """The entry of the window, ending at ``end`` (None: its last row); none of one row."""
+        if self._window.rows >= 2:
+            self._entries.append(self._window.entry(end))
 
     def entries(self) -> tuple[list[dict], list[str]]:
         if self._problem is not None:
             return [], [self._problem]
-        self._close()
+        if self._window is not None:  # the last window ends with the run
+            self._close()
+            self._window = None
         return self._entries, []
 
     def write_files(self, folder: Path, alone: bool) -> list[Path]:
-        """course.png in waypoint mode, once the run's entries are made; nothing otherwise."""
-        if not self._waypoints or self._path is None:
-            return []
-        name = COURSE_FIGURE if alone else f"{COURSE_FIGURE}-{self.component}"
-        return [write_course_figure(Path(folder) / f"{name}.png", *self._path, self._waypoints, self._radius)]
+        """None: the course is drawn by the fish's plug-in, from :meth:`HeadingSummary.markers`."""
+        return []
 
 
-def window_entry(rows: Mapping[str, np.ndarray], waypoints: list[tuple[float, float]], b_max: float) -> dict:
-    """The summary's figures of one window's ``rows`` (time, psi_mean, heading_cmd, u, reached, x, y)
-    but its start."""
-    t, psi, command, u = rows["time"], rows["psi_mean"], rows["heading_cmd"], rows["u"]
-    since = float(t[0]) if waypoints else metrics.last_command_change(t, command)
-    x, y = rows["x"], rows["y"]
-    if waypoints:
-        done = rows["reached"] >= len(waypoints)
-        end = int(np.argmax(done)) + 1 if done.any() else len(t)
-        course = [(float(x[0]), float(y[0])), *waypoints]
-        x, y = x[:end], y[:end]
-    else:
-        course = [(float(x[0]), float(y[0])),
-                  (float(x[0]) + LEG * math.cos(command[-1]), float(y[0]) + LEG * math.sin(command[-1]))]
-    at_limit = np.abs(u) >= b_max
-    return {"to": float(t[-1]),
-            "rms_heading_error": metrics.rms_heading_error(t, psi, command, since=since),
-            "time_to_within": metrics.time_to_within(t, psi, command, since=since),
-            "settling_time": metrics.settling_time(t, psi, command, since=since),
-            "overshoot": metrics.overshoot(t, psi, command, since=since),
-            "course_error": metrics.course_error(x, y, course),
-            "saturated_time": float(np.count_nonzero(at_limit) * PERIOD),
-            "limit_hits": float(np.count_nonzero(at_limit[1:] & ~at_limit[:-1]) + at_limit[0])}
-
-
-def write_course_figure(path: Path, x: np.ndarray, y: np.ndarray, waypoints: list[tuple[float, float]],
-                        radius: float) -> Path:
-    """``path`` (a PNG): the head's path from (x[0], y[0]), the legs through the waypoints and each
-    waypoint's acceptance circle, numbered; written beside and moved into place, whole or not at all."""
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Circle
-
-    figure = Figure(figsize=(6, 6), layout="constrained")
-    axes = figure.add_subplot()
-    course = np.array([(x[0], y[0]), *waypoints])
-    axes.plot(course[:, 0], course[:, 1], "--", color="grey", linewidth=1.0, label="course")
-    axes.plot(x, y, color="tab:orange", linewidth=1.2, label="head")
-    for number, (wx, wy) in enumerate(waypoints, start=1):
-        axes.add_patch(Circle((wx, wy), radius, fill=False, color="tab:blue"))
-        axes.annotate(str(number), (wx, wy), ha="center", va="center", color="tab:blue")
-    axes.set_aspect("equal")
-    axes.set_xlabel("x [m]")
-    axes.set_ylabel("y [m]")
-    axes.grid(True, alpha=0.3)
-    axes.legend(fontsize="small")
-    partial = path.with_name(f".{path.name}.partial")
-    figure.savefig(partial, format="png", dpi=110)
-    os.replace(partial, path)
-    return path
+def course_of(start_values: Mapping[str, float | str]) -> tuple[list[tuple[float, float]], float]:
+    """The waypoints (none: heading mode) and the acceptance radius [m] a controller's start values give."""
+    count = int(start_values.get("waypoints", 0.0))
+    waypoints = [(start_values.get(f"wp_x_{k}", 0.0), start_values.get(f"wp_y_{k}", 0.0)) for k in range(1, count + 1)]
+    return waypoints, start_values.get("acceptance_radius", Course().acceptance_radius)
