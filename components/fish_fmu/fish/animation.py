@@ -288,8 +288,11 @@ class CourseMap:
         span = float(np.max(high - low))
         self._scale = (MAP_SIZE - 2 * MAP_MARGIN) / span if span > 0.0 else 1.0
         self._centre = (low + high) / 2
-        self._time = path[:, 0]
-        self._path = self.pixels(path[:, 1:]).ravel().tolist()
+        pixels = self.pixels(path[:, 1:])
+        moved = np.concatenate([[True], (np.diff(np.floor(pixels), axis=0) != 0.0).any(axis=1)])
+        self._time = path[moved, 0]
+        """The times of the path's points that enter another pixel: the others draw nothing new."""
+        self._path = pixels[moved].ravel().tolist()
         self._legs = self.pixels(np.concatenate([path[:1, 1:], markers[:, :2]])).ravel().tolist()
         self._circles = [[*(centre - size), *(centre + size)] for centre, size in
                          zip(self.pixels(markers[:, :2]), np.maximum(2.0, markers[:, 2] * self._scale))]
