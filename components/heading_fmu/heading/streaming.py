@@ -90,7 +90,7 @@ class RunningStep:
                 "time_to_within": math.inf if self._first_within is None else self._first_within - self.start,
                 "settling_time": settling,
                 "overshoot": max(0.0, self._past_command),
-                "course_error": math.sqrt(self._distance_squares / self._on_course) if self._on_course else math.nan}
+                "course_error": math.sqrt(self._distance_squares / self._on_course)}
 
 
 class RunningWindow:
