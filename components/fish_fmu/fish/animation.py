@@ -13,7 +13,9 @@ over the last gait period (or second), so the body stays large and centred while
 and the tail's travelling wave show against a world-fixed grid that scrolls by. A fixed
 frame with the whole path was the other choice: a 20 s swim covers about 6 m, eleven body
 lengths, and the tail's wave would be a few pixels wide in it. The view spans
-:data:`VIEW_BODY_LENGTHS` body lengths, whatever the fish's size.
+:data:`VIEW_BODY_LENGTHS` body lengths, whatever the fish's size. Given a course (waypoints, and
+the whole path decimated), a small map in the corner shows what the view cannot
+(:class:`CourseMap`).
 
 Frames are palette images drawn with PIL.ImageDraw (no matplotlib per frame), one at a time
 (:func:`iter_swim_frames`), and written as they come (:func:`write_animation`: the GIF by
@@ -305,21 +307,22 @@ class CourseMap:
 
     def draw(self, draw: ImageDraw.ImageDraw, time: float, x: float, y: float, left: int, top: int) -> None:
         """The map at ``time`` [s], the head at ``x``, ``y`` [m], into the view drawn at (left, top)."""
-        def moved(values: list[float]) -> list[float]:
+        def shifted(values: list[float]) -> list[float]:
             return [value + (left if i % 2 == 0 else top) for i, value in enumerate(values)]
 
-        draw.rectangle(moved(list(self.box)), fill=CAPTION, outline=SEPARATOR)
-        draw.line(moved(self._legs), fill=GRID)
+        draw.rectangle(shifted(list(self.box)), fill=CAPTION, outline=SEPARATOR)
+        draw.line(shifted(self._legs), fill=GRID)
         for circle in self._circles:
-            draw.ellipse(moved(circle), outline=WAYPOINT)
+            draw.ellipse(shifted(circle), outline=WAYPOINT)
         head = self.pixels(np.array([[x, y]]))[0].tolist()
         shown = int(np.searchsorted(self._time, time, side="right"))
-        draw.line(moved(self._path[:2 * shown] + head), fill=PATH)
-        draw.ellipse(moved([head[0] - 2, head[1] - 2, head[0] + 2, head[1] + 2]), fill=EDGE)
+        draw.line(shifted(self._path[:2 * shown] + head), fill=PATH)
+        draw.ellipse(shifted([head[0] - 2, head[1] - 2, head[0] + 2, head[1] + 2]), fill=EDGE)
 
 
 class SwimView:
-    """One swimmer's scene: the body at the rows shown, its trail and the following camera."""
+    """One swimmer's scene: the body at the rows shown, its trail and the following camera, and
+    the course map if given a course."""
 
     def __init__(self, swim: Swim, rows: np.ndarray, camera_window: float = 1.0,
                  size: tuple[int, int] = SCENE_SIZE, course: Course | None = None):
