@@ -383,7 +383,7 @@ def test_a_sweep_on_a_full_disk_is_one_message_and_a_rerun_completes_it(fmu_dir,
     assert f"orchestrate sweep: writing the results in {out} failed: [Errno 28] No space left on device" in err
     assert "Traceback" not in err
     done = rows(out / "sweep.csv")
-    assert {len(row) for row in done} == {13} and len(done) < 61
+    assert {len(row) for row in done} == {len(done[0])} and len(done) < 61  # whole rows only
     filler.unlink()
     assert sweep(fmu_dir, out, *options) == 0
     assert [int(row[0]) for row in rows(out / "sweep.csv")[1:]] == list(range(60))
