@@ -37,9 +37,13 @@ from nacpg_cosim.scenarios import __path__ as scenario_folders
 pytestmark = pytest.mark.integration
 
 HOSTS = Path(__file__).with_name("native_host")
-SCENARIO = Path(scenario_folders[0]) / "paper-initial-gait.yaml"
-STEPS = 1000
-"""10 s of 10 ms steps."""
+SCENARIO_FOLDER = Path(scenario_folders[0])
+PLATFORM_STEPS = {"paper-initial-gait": 1000, "heading-step": 1200, "waypoints": 1100}
+"""The scenarios run on every platform, each for this many 10 ms steps: the paper's for 10 s,
+heading-step 2 s past its step to 90 deg at 10 s, waypoints 0.9 s past reaching its first
+waypoint at 10.2 s."""
+NATIVE_NAMES = ("NACPG", "RoboticFish", "HeadingController")
+"""The native FMUs those scenarios use."""
 LIBM_TOLERANCE = 1e-12
 """Relative, of each output's largest magnitude over the run: where a platform's libm rounds sin,
 cos, exp, ... differently in the last bit (relative 2.2e-16 to 5.6e-16, libm_probe.c)."""
@@ -243,29 +247,37 @@ def bits(text: str) -> np.ndarray:
     return np.array(rows, dtype=np.uint64).view(np.float64)
 
 
-def scenario_arguments(fmu_dir: Path, fmi_version: str, suffix: str) -> list[str]:
-    """pair_host's arguments for the paper's scenario, the FMUs' libraries (file names ending in
-    ``suffix``) beside the host."""
-    scenario = load_scenario(SCENARIO)
-    cpg, fish = (next(c for c in scenario.components if c.name == name) for name in ("cpg", "fish"))
+def scenario_arguments(fmu_dir: Path, scenario_name: str, fmi_version: str, suffix: str) -> list[str]:
+    """system_host's arguments for the scenario ``scenario_name`` in FMI ``fmi_version``, every
+    output of each FMU printed, the FMUs' libraries (file names ending in ``suffix``) beside the host."""
+    scenario = load_scenario(SCENARIO_FOLDER / f"{scenario_name}.yaml")
+    numbers = {part.name: number for number, part in enumerate(scenario.components)}
     descriptions = {part.name: read_model_description(str(fmu_dir / f"{fmu_key(part.fmu, fmi_version)}.fmu"))
-                    for part in (cpg, fish)}
+                    for part in scenario.components}
     variables = {name: {v.name: v for v in description.modelVariables} for name, description in descriptions.items()}
 
-    def start(setting) -> str:
-        variable = variables["cpg"][setting.target.variable]
-        value = struct.unpack("<Q", struct.pack("<d", setting.value.to(variable.unit)))[0]
-        return f"{variable.valueReference}:{value:016x}"
+    def reference(ref) -> str:
+        return f"{numbers[ref.component]}.{variables[ref.component][ref.variable].valueReference}"
 
-    wires = ",".join(f"{variables['cpg'][c.source.variable].valueReference}:"
-                     f"{variables['fish'][c.target.variable].valueReference}" for c in scenario.connections)
-    outputs = {name: ",".join(str(v.valueReference) for v in description.modelVariables if v.causality == "output")
-               for name, description in descriptions.items()}
-    # a path for dlopen, a bare name for LoadLibrary, which looks beside the program
-    libraries = {part.name: ("" if suffix == ".dll" else "./") + part.fmu + suffix for part in (cpg, fish)}
-    return [fmi_version[0], str(STEPS), libraries["cpg"], descriptions["cpg"].guid, libraries["fish"],
-            descriptions["fish"].guid, ",".join(start(s) for s in cpg.start), "-", wires, outputs["cpg"],
-            outputs["fish"]]
+    def value_bits(setting, component: str) -> str:
+        value = setting.value.to(variables[component][setting.target.variable].unit)
+        return f"{struct.unpack('<Q', struct.pack('<d', value))[0]:016x}"
+
+    def listed(items: list[str]) -> str:
+        return ",".join(items) or "-"
+
+    wires = listed([f"{reference(c.source)}:{reference(c.target)}" for c in scenario.connections])
+    events = listed([f"{round(event.time / scenario.step_size)}:{reference(s.target)}:{value_bits(s, s.target.component)}"
+                     for event in scenario.events for s in event.settings])
+    arguments = [fmi_version[0], str(PLATFORM_STEPS[scenario_name]), wires, events]
+    for part in scenario.components:
+        description, known = descriptions[part.name], variables[part.name]
+        starts = listed([f"{known[s.target.variable].valueReference}:{value_bits(s, part.name)}" for s in part.start])
+        outputs = listed([str(v.valueReference) for v in description.modelVariables if v.causality == "output"])
+        # a path for dlopen, a bare name for LoadLibrary, which looks beside the program
+        library = ("" if suffix == ".dll" else "./") + part.fmu + suffix
+        arguments += [library, description.guid, starts, outputs]
+    return arguments
 
 
 def fmu_key(name: str, fmi_version: str) -> str:
@@ -275,22 +287,25 @@ def fmu_key(name: str, fmi_version: str) -> str:
 
 @pytest.fixture(scope="session")
 def platform_runs(fmu_dir, tmp_path_factory, wine_prefix):
-    """pair_host's output on a platform for an FMI version, run once per session."""
-    runs: dict[tuple[str, str], np.ndarray] = {}
+    """system_host's output on a platform for a scenario and an FMI version, run once per session."""
+    runs: dict[tuple[str, str, str], np.ndarray] = {}
+    hosts: dict[tuple[str, str], Path] = {}
 
-    def run(platform: str, fmi_version: str) -> np.ndarray:
-        if (platform, fmi_version) not in runs:
+    def run(platform: str, scenario_name: str, fmi_version: str) -> np.ndarray:
+        if (platform, scenario_name, fmi_version) not in runs:
             require(platform)
             chosen = native_build.PLATFORMS[platform]
-            folder = tmp_path_factory.mktemp(f"{platform}-fmi{fmi_version[0]}")
-            for name in ("NACPG", "RoboticFish"):
-                with zipfile.ZipFile(fmu_dir / f"{fmu_key(name, fmi_version)}.fmu") as archive:
-                    library = f"{name}{chosen.suffix}"
-                    (folder / library).write_bytes(archive.read(f"binaries/{chosen.folder(fmi_version)}/{library}"))
-            host = compile_program(platform, HOSTS / "pair_host.c", folder)
-            arguments = scenario_arguments(fmu_dir, fmi_version, chosen.suffix)
-            runs[platform, fmi_version] = bits(run_on(platform, host, arguments, wine_prefix))
-        return runs[platform, fmi_version]
+            if (platform, fmi_version) not in hosts:
+                folder = tmp_path_factory.mktemp(f"{platform}-fmi{fmi_version[0]}")
+                for name in NATIVE_NAMES:
+                    with zipfile.ZipFile(fmu_dir / f"{fmu_key(name, fmi_version)}.fmu") as archive:
+                        library = f"{name}{chosen.suffix}"
+                        (folder / library).write_bytes(archive.read(f"binaries/{chosen.folder(fmi_version)}/{library}"))
+                hosts[platform, fmi_version] = compile_program(platform, HOSTS / "system_host.c", folder)
+            arguments = scenario_arguments(fmu_dir, scenario_name, fmi_version, chosen.suffix)
+            runs[platform, scenario_name, fmi_version] = bits(run_on(platform, hosts[platform, fmi_version], arguments,
+                                                                     wine_prefix))
+        return runs[platform, scenario_name, fmi_version]
 
     return run
 
@@ -330,16 +345,19 @@ def test_each_platforms_libm_is_within_the_last_bits(platform, libm_differences)
 
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
 @pytest.mark.parametrize("platform", ["x86_64-windows", "aarch64-linux"])
-def test_the_papers_scenario_gives_linux64s_numbers_on_every_platform(platform, fmi_version, platform_runs,
-                                                                      libm_differences):
-    reference, run = platform_runs("x86_64-linux", fmi_version), platform_runs(platform, fmi_version)
-    assert run.shape == reference.shape == (STEPS + 1, reference.shape[1])
+@pytest.mark.parametrize("scenario_name", list(PLATFORM_STEPS))
+def test_each_scenario_gives_linux64s_numbers_on_every_platform(scenario_name, platform, fmi_version, platform_runs,
+                                                                libm_differences):
+    reference = platform_runs("x86_64-linux", scenario_name, fmi_version)
+    run = platform_runs(platform, scenario_name, fmi_version)
+    assert run.shape == reference.shape == (PLATFORM_STEPS[scenario_name] + 1, reference.shape[1])
     half = reference.shape[1] // 2
-    assert np.array_equal(run[:, :half].view(np.uint64), run[:, half:].view(np.uint64))  # the two pairs agree
+    assert np.array_equal(run[:, :half].view(np.uint64), run[:, half:].view(np.uint64))  # the two copies agree
     if not np.array_equal(run.view(np.uint64), reference.view(np.uint64)):
         differing = [name for name, value in libm_differences(platform).items() if value > 0]
         assert differing, f"{platform} differs from x86_64-linux with the same libm"
         scale = np.max(np.abs(reference), axis=0)
         relative = np.max(np.abs(run - reference), axis=0) / np.where(scale > 0, scale, 1.0)
-        print(platform, fmi_version, f"largest relative difference {relative.max():.3g} (libm: {differing})")
+        print(scenario_name, platform, fmi_version, f"largest relative difference {relative.max():.3g} "
+              f"(libm: {differing})")
         assert relative.max() <= LIBM_TOLERANCE
