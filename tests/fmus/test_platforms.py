@@ -2,13 +2,14 @@
 
 Every native FMU (FMI 2.0 and 3.0) carries exactly the platforms built, each binary of the right
 format; a Windows DLL exports the FMI functions and imports nothing but KERNEL32 and msvcrt.
-tests/fmus/native_host/pair_host.c, cross-compiled for each platform, runs the paper's scenario
-(NACPG -> RoboticFish) for 10 s with two instances of each FMU, under wine64 for Windows and
-qemu-aarch64 for ARM; its outputs equal x86_64 Linux's bit for bit, or, where the platform's libm
-rounds a function differently (tests/fmus/native_host/libm_probe.c says which), within
-:data:`LIBM_TOLERANCE`. A test skips when the platform's compiler or runner is missing.
+tests/fmus/native_host/system_host.c, cross-compiled for each platform, runs a scenario's FMUs,
+wires and events with two copies of the system, under wine64 for Windows and qemu-aarch64 for ARM:
+the paper's (NACPG -> RoboticFish) and the heading controller's closed loops, heading-step and
+waypoints (HeadingController -> NACPG -> RoboticFish -> HeadingController). On x86_64 Linux it gives
+the orchestrator's numbers bit for bit. Elsewhere its outputs equal x86_64 Linux's bit for bit, or,
+where the platform's libm rounds a function differently (tests/fmus/native_host/libm_probe.c says
+which), within :data:`LIBM_TOLERANCE`. A test skips when the platform's compiler or runner is missing.
 """
-
 from __future__ import annotations
 
 import contextlib
@@ -29,8 +30,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from nacpg_cosim.components import native_build
-from nacpg_cosim.components.build import COMPONENTS, build_all, is_current
+from nacpg_cosim.components.build import COMPONENTS, BuiltinLocator, build_all, is_current
 from nacpg_cosim.orchestration import cli
+from nacpg_cosim.orchestration.execution import Execution
 from nacpg_cosim.orchestration.scenario_file import load_scenario
 from nacpg_cosim.scenarios import __path__ as scenario_folders
 
@@ -247,9 +249,10 @@ def bits(text: str) -> np.ndarray:
     return np.array(rows, dtype=np.uint64).view(np.float64)
 
 
-def scenario_arguments(fmu_dir: Path, scenario_name: str, fmi_version: str, suffix: str) -> list[str]:
-    """system_host's arguments for the scenario ``scenario_name`` in FMI ``fmi_version``, every
-    output of each FMU printed, the FMUs' libraries (file names ending in ``suffix``) beside the host."""
+def host_call(fmu_dir: Path, scenario_name: str, fmi_version: str, suffix: str) -> tuple[list[str], list[str]]:
+    """system_host's arguments for the scenario ``scenario_name`` in FMI ``fmi_version``, the FMUs'
+    libraries (file names ending in ``suffix``) beside the host, and the names of the columns of
+    one copy it prints: every output of each FMU."""
     scenario = load_scenario(SCENARIO_FOLDER / f"{scenario_name}.yaml")
     numbers = {part.name: number for number, part in enumerate(scenario.components)}
     descriptions = {part.name: read_model_description(str(fmu_dir / f"{fmu_key(part.fmu, fmi_version)}.fmu"))
@@ -259,25 +262,27 @@ def scenario_arguments(fmu_dir: Path, scenario_name: str, fmi_version: str, suff
     def reference(ref) -> str:
         return f"{numbers[ref.component]}.{variables[ref.component][ref.variable].valueReference}"
 
-    def value_bits(setting, component: str) -> str:
-        value = setting.value.to(variables[component][setting.target.variable].unit)
+    def value_bits(setting) -> str:
+        value = setting.value.to(variables[setting.target.component][setting.target.variable].unit)
         return f"{struct.unpack('<Q', struct.pack('<d', value))[0]:016x}"
 
     def listed(items: list[str]) -> str:
         return ",".join(items) or "-"
 
     wires = listed([f"{reference(c.source)}:{reference(c.target)}" for c in scenario.connections])
-    events = listed([f"{round(event.time / scenario.step_size)}:{reference(s.target)}:{value_bits(s, s.target.component)}"
+    events = listed([f"{round(event.time / scenario.step_size)}:{reference(s.target)}:{value_bits(s)}"
                      for event in scenario.events for s in event.settings])
-    arguments = [fmi_version[0], str(PLATFORM_STEPS[scenario_name]), wires, events]
+    arguments, columns = [fmi_version[0], str(PLATFORM_STEPS[scenario_name]), wires, events], []
     for part in scenario.components:
-        description, known = descriptions[part.name], variables[part.name]
-        starts = listed([f"{known[s.target.variable].valueReference}:{value_bits(s, part.name)}" for s in part.start])
-        outputs = listed([str(v.valueReference) for v in description.modelVariables if v.causality == "output"])
+        description = descriptions[part.name]
+        outputs = [v for v in description.modelVariables if v.causality == "output"]
+        starts = listed([f"{variables[part.name][s.target.variable].valueReference}:{value_bits(s)}"
+                         for s in part.start])
         # a path for dlopen, a bare name for LoadLibrary, which looks beside the program
         library = ("" if suffix == ".dll" else "./") + part.fmu + suffix
-        arguments += [library, description.guid, starts, outputs]
-    return arguments
+        arguments += [library, description.guid, starts, listed([str(v.valueReference) for v in outputs])]
+        columns += [f"{part.name}.{v.name}" for v in outputs]
+    return arguments, columns
 
 
 def fmu_key(name: str, fmi_version: str) -> str:
@@ -302,7 +307,7 @@ def platform_runs(fmu_dir, tmp_path_factory, wine_prefix):
                         library = f"{name}{chosen.suffix}"
                         (folder / library).write_bytes(archive.read(f"binaries/{chosen.folder(fmi_version)}/{library}"))
                 hosts[platform, fmi_version] = compile_program(platform, HOSTS / "system_host.c", folder)
-            arguments = scenario_arguments(fmu_dir, scenario_name, fmi_version, chosen.suffix)
+            arguments, _ = host_call(fmu_dir, scenario_name, fmi_version, chosen.suffix)
             runs[platform, scenario_name, fmi_version] = bits(run_on(platform, hosts[platform, fmi_version], arguments,
                                                                      wine_prefix))
         return runs[platform, scenario_name, fmi_version]
@@ -341,6 +346,26 @@ def test_each_platforms_libm_is_within_the_last_bits(platform, libm_differences)
     for name in ("fmod", "remainder", "sqrt"):  # exact in IEEE 754: every libm agrees
         assert differences[name] == 0.0, name
     assert max(differences.values()) < 4 * np.finfo(float).eps
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+@pytest.mark.parametrize("scenario_name", list(PLATFORM_STEPS))
+def test_the_host_runs_each_scenario_as_the_orchestrator_does(scenario_name, fmi_version, fmu_dir, platform_runs):
+    """On x86_64 Linux system_host gives `orchestrate run`'s numbers bit for bit: it starts, wires,
+    steps and sets at events what the scenario says, so the other platforms are held to the scenario."""
+    scenario = load_scenario(SCENARIO_FOLDER / f"{scenario_name}.yaml")
+    parts = tuple(dataclasses.replace(part, fmu=fmu_key(part.fmu, fmi_version)) for part in scenario.components)
+    scenario = dataclasses.replace(scenario, components=parts)
+    with Execution.from_scenario(scenario, BuiltinLocator(fmu_dir)) as execution:
+        execution.step(PLATFORM_STEPS[scenario_name])
+        recorded = execution.recorder.arrays()
+    _, columns = host_call(fmu_dir, scenario_name, fmi_version, ".so")
+    host = platform_runs("x86_64-linux", scenario_name, fmi_version)
+    recorded.pop("time")
+    for name, values in recorded.items():
+        assert np.array_equal(host[:, columns.index(name)].view(np.uint64), values.view(np.uint64)), name
+    if "controller.heading_cmd" in recorded:  # the run goes past the heading step, or the first waypoint
+        assert abs(recorded["controller.heading_cmd"][-1] - recorded["controller.heading_cmd"][1]) > 1.0
 
 
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
