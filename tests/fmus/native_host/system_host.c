@@ -236,10 +236,12 @@ int main(int argc, char **argv) {
         return 2;
     }
     const int version = atoi(argv[1]);
+    if (version != 2 && version != 3) fail("VERSION is 2 or 3, not", argv[1]);
     const long steps = strtol(argv[2], NULL, 10);
     const size_t count = (size_t)(argc - 5) / 4;
     const list wires = parse(argv[3], "d.d:d.d"), events = parse(argv[4], "d:d.d:x");
-    check_fmus(&wires, 0, count, argv[3]), check_fmus(&wires, 2, count, argv[3]);
+    check_fmus(&wires, 0, count, argv[3]);
+    check_fmus(&wires, 2, count, argv[3]);
     check_fmus(&events, 1, count, argv[4]);
     list outputs[MAX_FMUS];
     fmu units[COPIES][MAX_FMUS];
