@@ -42,7 +42,7 @@ HOSTS = Path(__file__).with_name("native_host")
 SCENARIO_FOLDER = Path(scenario_folders[0])
 PLATFORM_STEPS = {"paper-initial-gait": 1000, "heading-step": 1200, "waypoints": 1100}
 """The scenarios run on every platform, each for this many 10 ms steps: the paper's for 10 s,
-heading-step 2 s past its step to 90 deg at 10 s, waypoints 0.9 s past reaching its first
+heading-step 2 s past its step to 90 deg at 10 s, waypoints 0.8 s past reaching its first
 waypoint at 10.2 s."""
 NATIVE_NAMES = ("NACPG", "RoboticFish", "HeadingController")
 """The native FMUs those scenarios use."""
