@@ -244,12 +244,16 @@ class Execution:
         self.initialization_time = clock.perf_counter() - started
 
     def apply_start_values(self, start: Sequence[Assignment] = ()) -> list[Problem]:
-        """Set up the experiment and set the start values; return those the FMUs refuse."""
+        """Set up the experiment and set the start values; return those the FMUs refuse. A
+        system's start value that ``start`` overrides is not set (the override is: the FMU ends
+        with the same values, and a sweep's point sets each varied variable once)."""
         problems = []
+        overridden = {(a.component, a.variable.name) for a in start}
         for name, instance in self.instances.items():
             instance.setup_experiment(self.system.start_time, self.stop_time)
+            kept = [a for a in self.system.components[name].start if (name, a.variable.name) not in overridden]
             extra = [a for a in start if a.component == name]
-            for assignment in (*self.system.components[name].start, *extra):
+            for assignment in (*kept, *extra):
                 try:
                     instance.set_value(assignment.variable, assignment.value)
                 except FmuCallError as error:
