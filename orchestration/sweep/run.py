@@ -39,10 +39,11 @@ from nacpg_cosim.orchestration.sweep.table import (
 from nacpg_cosim.orchestration.sweep.workers import PointJob, PointResult, run_batch
 from nacpg_cosim.orchestration.system import Locator, System
 
-MAX_BATCH = 32
-"""Points per task at the most: enough to make the scheduling of a task negligible."""
-TASKS_PER_WORKER = 8
-"""At least this many tasks per worker when there are enough points, to balance the load."""
+MAX_BATCH = 64
+"""Points per task at the most: a task costs its worker a round trip to the scheduler (about 4.5 ms
+here, half a point), so the fewer the better, short of leaving a worker idle at the end."""
+MIN_BATCH = 4
+"""Points per task at the least, but for the sweep's last points."""
 
 
 @dataclass(frozen=True)
@@ -137,9 +138,16 @@ def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary],
                  tuple((column, unit) for column, unit in units.items() if unit))
 
 
-def batch_size(points: int, workers: int) -> int:
-    """Points per task: up to MAX_BATCH, with at least TASKS_PER_WORKER tasks per worker."""
-    return max(1, min(MAX_BATCH, points // (max(workers, 1) * TASKS_PER_WORKER)))
+def batches(todo: Sequence[int], workers: int) -> list[list[int]]:
+    """``todo`` cut into tasks in order, each of a share of the points left (one in twice as many
+    as there are workers), from MAX_BATCH down to MIN_BATCH: few tasks, and short ones at the end,
+    so that the workers finish together (guided self-scheduling)."""
+    tasks, start, share = [], 0, 2 * max(workers, 1)
+    while start < len(todo):
+        size = min(MAX_BATCH, max(MIN_BATCH, -(-(len(todo) - start) // share)))
+        tasks.append(list(todo[start:start + size]))
+        start += size
+    return tasks
 
 
 @dataclass
@@ -172,8 +180,7 @@ def run_sweep(sweep: Sweep, folder: Path, engine: Engine, progress: Progress | N
     (folder / DEFINITION).write_text(json.dumps(sweep.definition, indent=2) + "\n", encoding="utf-8")
     table = SweepTable(folder / TABLE, list(sweep.columns), len(sweep.points))
     todo = [i for i in range(len(sweep.points)) if i not in table.done]
-    size = batch_size(len(todo), engine.workers)
-    batches = [[(i, tuple(sweep.points[i].tolist())) for i in todo[k:k + size]] for k in range(0, len(todo), size)]
+    tasks = [[(i, tuple(sweep.points[i].tolist())) for i in task] for task in batches(todo, engine.workers)]
     report = SweepReport(len(sweep.points))
     if progress is not None:
         progress.reset(total=len(todo))
@@ -189,13 +196,13 @@ def run_sweep(sweep: Sweep, folder: Path, engine: Engine, progress: Progress | N
                             None, {}, None)]
 
     try:
-        while batches:
-            for _, results in engine.map(partial(run_batch, sweep.job), batches, lost=given_up):
+        while tasks:
+            for _, results in engine.map(partial(run_batch, sweep.job), tasks, lost=given_up):
                 table.append([_row(sweep, r) for r in results])
                 report.ran += len(results)
                 if progress is not None:
                     progress.update(len(results))
-            batches = [[point] for batch in lost for point in batch]
+            tasks = [[point] for batch in lost for point in batch]
             lost.clear()
     finally:
         table.sort()

@@ -23,7 +23,7 @@ from orch_fixtures import write_scenario
 from nacpg_cosim.fish.summary import WINDOW_METRICS
 from nacpg_cosim.orchestration import cli, stepper
 from nacpg_cosim.orchestration.sweep import parse_constraint, parse_vary
-from nacpg_cosim.orchestration.sweep.run import pareto_front
+from nacpg_cosim.orchestration.sweep.run import MAX_BATCH, MIN_BATCH, batches, pareto_front
 from nacpg_cosim.orchestration.sweep.space import Axis, CheckedConstraint, latin_hypercube, sample
 from nacpg_cosim.orchestration.sweep.table import SweepTable
 from nacpg_cosim.orchestration.units import Quantity
@@ -147,7 +147,7 @@ def test_a_point_that_kills_its_worker_is_a_failed_row_and_the_others_complete(f
           brittle: {fmu: $OrchFail}
         connections: [src.y -> brittle.u]
         """, fixture_fmus)
-    crash_at = ["9"] * 16  # 16 points on one worker: batches of two, so the poison shares one
+    crash_at = ["9"] * 16  # 16 points on one worker: batches of 8, 4 and 4, so the poison shares one
     crash_at[5] = "0.2"
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):  # two deaths a task, not four
         assert cli.main(["sweep", str(scenario), "--out", str(tmp_path / "sweep"), "--workers", "1",
@@ -263,6 +263,17 @@ def test_a_latin_hypercube_has_one_point_in_each_stratum_of_every_axis(count, di
     points = latin_hypercube(np.random.default_rng(seed), count, dimensions)
     for k in range(dimensions):
         assert sorted(np.floor(points[:, k] * count).astype(int)) == list(range(count))
+
+
+@given(st.integers(0, 5000), st.integers(1, 64))
+def test_tasks_take_every_point_once_in_order_and_shrink_to_the_end(points, workers):
+    tasks = batches(range(points), workers)
+    sizes = [len(task) for task in tasks]
+    assert [i for task in tasks for i in task] == list(range(points))
+    assert all(MIN_BATCH <= size <= MAX_BATCH for size in sizes[:-1]) and all(0 < size <= MAX_BATCH for size in sizes)
+    assert sizes == sorted(sizes, reverse=True)
+    assert all(size <= MIN_BATCH for size in sizes[-workers:])  # a worker's last task is short
+    assert len(tasks) <= points / MAX_BATCH + 2 * workers * (np.log(MAX_BATCH / MIN_BATCH) + 1) + 1
 
 
 @given(st.lists(st.tuples(st.integers(0, 6), st.integers(0, 6)), min_size=1, max_size=40))
