@@ -43,6 +43,7 @@ from nacpg_cosim.orchestration.sweep import define_sweep, parse_constraint, pars
 from nacpg_cosim.orchestration.sweep.run import MAX_BATCH, read_table
 from nacpg_cosim.orchestration.sweep.table import TABLE
 from nacpg_cosim.orchestration.system import resolve
+from nacpg_cosim.orchestration.values import Assignment
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fish-initial-gait.yaml"
 VARY = [*(f"cpg.A_{k}=5..30 deg" for k in range(1, 5)), *(f"cpg.dphi_{k}=0..60 deg" for k in range(1, 4))]
@@ -60,11 +61,12 @@ def in_process(system, sweep, points: int) -> dict[str, float]:
     """Mean seconds of a point's parts, run here as a worker runs them."""
     system, plans = plan_summaries(dataclasses.replace(system, outputs=()), installed())
     parts: dict[str, list[float]] = {"reset": [], "run": [], "metrics": []}
+    varied = [system.variable(name) for name in sweep.job.names]
     with Execution(system) as execution:
         execution.initialize()
         for values in sweep.points[:points].tolist():
             started = time.perf_counter()
-            execution.reset(dict(zip(sweep.job.names, values)))
+            execution.restart([Assignment(c, v, value) for (c, v), value in zip(varied, values)])
             reset = time.perf_counter()
             execution.run()
             ran = time.perf_counter()

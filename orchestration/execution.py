@@ -279,14 +279,19 @@ class Execution:
         from them rather than change to them (a CPG starts on its new limit cycle).
         """
         self.require_open()
-        assignments = self.system.assignments(parse_settings((start or {}).items()), during_run=False)
+        self.restart(self.system.assignments(parse_settings((start or {}).items()), during_run=False))
+
+    def restart(self, start: Sequence[Assignment] = ()) -> None:
+        """:meth:`reset` with start values checked already (a sweep's are, once, when it is
+        defined: its workers skip a check that took half of a reset)."""
+        self.require_open()
         for name, instance in self.instances.items():
             if name in self._fatal:
                 raise CosimError(f"component '{name}' failed fatally and cannot be reset",
                                  ErrorCode.MODEL_ERROR)
             self._guarded(instance, instance.reset)
         self._errored.clear()
-        self.initialize(assignments)
+        self.initialize(start)
 
     def require_open(self) -> None:
         """Raise CosimError if the execution is closed (its FMUs freed)."""

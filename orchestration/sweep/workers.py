@@ -13,11 +13,12 @@ from dataclasses import dataclass
 from nacpg_cosim.orchestration.engine import worker_cache
 from nacpg_cosim.orchestration.errors import CosimError
 from nacpg_cosim.orchestration.execution import Execution
-from nacpg_cosim.orchestration.fmi import instance_logger
+from nacpg_cosim.orchestration.fmi import Variable, instance_logger
 from nacpg_cosim.orchestration.scenario_file import Scenario
 from nacpg_cosim.orchestration.summaries import Plan, SummaryPlugin, plan_summaries, summarize
 from nacpg_cosim.orchestration.sweep.table import window_suffixes
 from nacpg_cosim.orchestration.system import Locator, resolve
+from nacpg_cosim.orchestration.values import Assignment
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,8 @@ class PointJob:
     locate: Locator | None
     """Finds named components' FMUs on the workers (picklable; absolute paths: workers may run elsewhere)."""
     names: tuple[str, ...]
-    """The varied variables, in the order of a point's values."""
+    """The varied variables, in the order of a point's values (in the variables' units, inside
+    their declared ranges: :func:`~nacpg_cosim.orchestration.sweep.define_sweep` checked them)."""
     plugins: tuple[SummaryPlugin, ...] = ()
     """The summary plug-ins whose entries are the table's metric columns."""
 
@@ -82,12 +84,15 @@ class PointRunner:
         self.execution: Execution | None = None
         self.plans: list[Plan] = []
         self.suffixes: list[str] = []
+        self.varied: list[tuple[str, Variable]] = []
+        """The varied variables, looked up: a point's values are checked already, in their units."""
 
     def _ready(self) -> Execution:
         if self.execution is None:
             system = resolve(self.job.scenario, self.job.locate)
             system, self.plans = plan_summaries(dataclasses.replace(system, outputs=()), self.job.plugins)
             self.suffixes = window_suffixes(system)
+            self.varied = [system.variable(name) for name in self.job.names]
             self.execution = Execution(system, owns_system=True)
             self.execution.initialize()
         return self.execution
@@ -103,7 +108,7 @@ class PointRunner:
         try:
             execution = self._ready()
             started = clock.perf_counter()  # a worker's first point does not count the loading
-            execution.reset(dict(zip(self.job.names, values)))
+            execution.restart([Assignment(c, v, value) for (c, v), value in zip(self.varied, values)])
             execution.run()
         except CosimError as error:
             end_time = self.execution.time if self.execution is not None else None
