@@ -16,6 +16,7 @@ from nacpg_cosim.orchestration.fmi import FmuModel
 from nacpg_cosim.orchestration.scenario_file import Setting, load_scenario, parse_value, parse_variable_ref
 from nacpg_cosim.orchestration.system import resolve
 from nacpg_cosim.orchestration.units import UNITS, UnitError
+from nacpg_cosim.orchestration.values import Assignment
 
 pytestmark = pytest.mark.integration
 
@@ -137,6 +138,22 @@ def test_reset_can_start_from_other_values(tmp_path, fixture_fmus):
         execution.reset()
         execution.run_for(0.5)
         assert execution.get("g.y") == pytest.approx(3 * 2 * np.sin(2 * np.pi * 0.49), rel=1e-13)
+
+
+def test_restart_from_checked_values_runs_as_reset_from_their_names(tmp_path, fixture_fmus):
+    path = write_scenario(tmp_path, SINE_GAIN, {**fixture_fmus, **DEFAULTS})
+    with Execution.from_scenario(path) as execution:
+        execution.reset({"src.amplitude": 0.5, "g.k": -1})
+        execution.run()
+        by_name = execution.recorder.arrays()
+        execution.restart([Assignment(*execution.system.variable("src.amplitude"), 0.5),
+                           Assignment(*execution.system.variable("g.k"), -1.0)])
+        execution.run()
+        checked = execution.recorder.arrays()
+    np.testing.assert_allclose(by_name["src.y"], 0.5 * np.sin(2 * np.pi * by_name["time"]), rtol=0, atol=1e-15)
+    assert by_name.keys() == checked.keys()
+    for name in by_name:
+        np.testing.assert_array_equal(by_name[name], checked[name])
 
 
 def test_set_values_checks_names_causality_and_units(tmp_path, fixture_fmus):
