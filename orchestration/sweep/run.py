@@ -43,7 +43,10 @@ MAX_BATCH = 64
 """Points per task at the most: a task costs its worker a round trip to the scheduler (about 4.5 ms
 here, half a point), so the fewer the better, short of leaving a worker idle at the end."""
 MIN_BATCH = 4
-"""Points per task at the least, but for the sweep's last points."""
+"""Points per task at the least, but for the sweep's last points and for long points (below)."""
+TASK_STEPS = 64_000
+"""Master steps a task holds at the most (64 points of 10 s at 10 ms), however long the points:
+what a lost worker or a Ctrl-C throws away of the points under way is bounded too."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,8 @@ class Sweep:
     """The columns the Pareto front trades off (:func:`objectives`), of the last window."""
     units: tuple[tuple[str, str], ...] = ()
     """``(column, unit)`` of the varied variables and metrics that have a unit."""
+    point_steps: int = 0
+    """Master steps a point runs: what bounds a task's points (:data:`TASK_STEPS`)."""
 
     def labelled(self, column: str) -> str:
         """``column [unit]``, or the bare column without a unit: a figure's label."""
@@ -135,16 +140,19 @@ def define_sweep(system: System, locate: Locator | None, varies: Sequence[Vary],
                    tuple(plugins))
     units = {**{axis.name: axis.unit for axis in axes}, **metric_units(system, plans)}
     return Sweep(job, tuple(axes), points, columns, definition, objectives(plans, columns),
-                 tuple((column, unit) for column, unit in units.items() if unit))
+                 tuple((column, unit) for column, unit in units.items() if unit), system.steps)
 
 
-def batches(todo: Sequence[int], workers: int) -> list[list[int]]:
+def batches(todo: Sequence[int], workers: int, point_steps: int = 0) -> list[list[int]]:
     """``todo`` cut into tasks in order, each of a share of the points left (one in twice as many
     as there are workers), from MAX_BATCH down to MIN_BATCH: few tasks, and short ones at the end,
-    so that the workers finish together (guided self-scheduling)."""
+    so that the workers finish together (guided self-scheduling). Points of ``point_steps``
+    master steps each fill a task up to :data:`TASK_STEPS` steps at the most (one point at least)."""
+    largest = min(MAX_BATCH, max(1, TASK_STEPS // point_steps)) if point_steps > 0 else MAX_BATCH
+    smallest = min(MIN_BATCH, largest)
     tasks, start, share = [], 0, 2 * max(workers, 1)
     while start < len(todo):
-        size = min(MAX_BATCH, max(MIN_BATCH, -(-(len(todo) - start) // share)))
+        size = min(largest, max(smallest, -(-(len(todo) - start) // share)))
         tasks.append(list(todo[start:start + size]))
         start += size
     return tasks
@@ -180,7 +188,8 @@ def run_sweep(sweep: Sweep, folder: Path, engine: Engine, progress: Progress | N
     (folder / DEFINITION).write_text(json.dumps(sweep.definition, indent=2) + "\n", encoding="utf-8")
     table = SweepTable(folder / TABLE, list(sweep.columns), len(sweep.points))
     todo = [i for i in range(len(sweep.points)) if i not in table.done]
-    tasks = [[(i, tuple(sweep.points[i].tolist())) for i in task] for task in batches(todo, engine.workers)]
+    tasks = [[(i, tuple(sweep.points[i].tolist())) for i in task]
+             for task in batches(todo, engine.workers, sweep.point_steps)]
     report = SweepReport(len(sweep.points))
     if progress is not None:
         progress.reset(total=len(todo))

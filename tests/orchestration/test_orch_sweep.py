@@ -23,7 +23,7 @@ from orch_fixtures import write_scenario
 from nacpg_cosim.fish.summary import WINDOW_METRICS
 from nacpg_cosim.orchestration import cli, stepper
 from nacpg_cosim.orchestration.sweep import parse_constraint, parse_vary
-from nacpg_cosim.orchestration.sweep.run import MAX_BATCH, MIN_BATCH, batches, pareto_front
+from nacpg_cosim.orchestration.sweep.run import MAX_BATCH, MIN_BATCH, TASK_STEPS, batches, pareto_front
 from nacpg_cosim.orchestration.sweep.space import Axis, CheckedConstraint, latin_hypercube, sample
 from nacpg_cosim.orchestration.sweep.table import SweepTable
 from nacpg_cosim.orchestration.units import Quantity
@@ -274,6 +274,15 @@ def test_tasks_take_every_point_once_in_order_and_shrink_to_the_end(points, work
     assert sizes == sorted(sizes, reverse=True)
     assert all(size <= MIN_BATCH for size in sizes[-workers:])  # a worker's last task is short
     assert len(tasks) <= points / MAX_BATCH + 2 * workers * (np.log(MAX_BATCH / MIN_BATCH) + 1) + 1
+
+
+@given(st.integers(1, 2000), st.integers(1, 8), st.integers(1, 10**7))
+def test_a_task_holds_at_most_its_share_of_steps_and_one_point_at_least(points, workers, point_steps):
+    tasks = batches(range(points), workers, point_steps)
+    assert [i for task in tasks for i in task] == list(range(points))
+    assert all(len(task) * point_steps <= TASK_STEPS or len(task) == 1 for task in tasks)
+    if point_steps <= TASK_STEPS // MAX_BATCH:  # short points: as many as without the bound
+        assert tasks == batches(range(points), workers)
 
 
 @given(st.lists(st.tuples(st.integers(0, 6), st.integers(0, 6)), min_size=1, max_size=40))
