@@ -44,9 +44,17 @@ NAMESPACES = {
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
     "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
+"""The SSP 1.0 namespaces and the tools' annotation namespaces, by the prefixes the export writes and
+the import reads."""
 OSP_ANNOTATION = "com.opensimulationplatform"
 OMS_ANNOTATION = "org.openmodelica"
+SSD = "SystemStructure.ssd"
+"""The system structure of a package, at its root."""
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+SSV_TYPE = "application/x-ssp-parameter-set"
 START_VALUES = "resources/start.ssv"
+UnitDefinition = tuple[float, float, tuple[int, ...]]
+"""``(factor, offset, SI exponents)``: ``SI = factor * value + offset``."""
 
 for _prefix, _uri in NAMESPACES.items():
     ET.register_namespace(_prefix, _uri)
@@ -99,12 +107,12 @@ def description(system: System) -> str:
     return text
 
 
-def _unit(model: FmuModel, unit: str | None) -> tuple[float, float, tuple[int, ...]] | None:
+def _unit(model: FmuModel, unit: str | None) -> UnitDefinition | None:
     """The SI definition of one of ``model``'s units, (factor, offset, exponents), if it has one."""
     return None if unit is None else model.unit_definitions.to_si(unit)
 
 
-def _units(parent: ET.Element, definitions: dict[str, tuple[float, float, tuple[int, ...]]]) -> None:
+def _units(parent: ET.Element, definitions: dict[str, UnitDefinition]) -> None:
     units = _sub(parent, "ssd:Units")
     for name, (factor, offset, exponents) in definitions.items():
         attributes = {key: str(power) for key, power in zip(SI_EXPONENTS, exponents) if power}
@@ -140,10 +148,10 @@ def system_structure(system: System, sources: dict[str, str]) -> ET.Element:
         exposed[connection.target].append(connection.target_variable)
     for component, variable in system.outputs:
         exposed[component].append(variable)
-    units: dict[str, tuple[float, float, tuple[int, ...]]] = {}
+    units: dict[str, UnitDefinition] = {}
     for name, spec in system.components.items():
         element = _sub(elements, "ssd:Component", name=name, source=sources[name],
-                       type="application/x-fmu-sharedlibrary")
+                       type=FMU_TYPE)
         connectors = _sub(element, "ssd:Connectors")
         for variable in dict.fromkeys(exposed[name]):
             definition = _unit(spec.model, variable.unit)
@@ -229,7 +237,7 @@ def export_ssp(system: System, out: Path) -> list[str]:
         sources[name] = files[path]
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("SystemStructure.ssd", _xml(system_structure(system, sources)))
+        archive.writestr(SSD, _xml(system_structure(system, sources)))
         if any(spec.start for spec in system.components.values()):
             archive.writestr(START_VALUES, _xml(start_values(system)))
         for path, member in files.items():

@@ -44,23 +44,15 @@ from nacpg_cosim.orchestration.scenario_file import (
     read_file,
     span_problem,
 )
+from nacpg_cosim.orchestration.ssp import FMU_TYPE, NAMESPACES, SSD, SSV_TYPE, UnitDefinition
 from nacpg_cosim.orchestration.units import SI_EXPONENTS, Quantity, UnitError
 
-SSD = "SystemStructure.ssd"
-"""The system structure of a package, at its root."""
 MAX_XML_BYTES = 16 * 2**20
 """An SSD or SSV document is read up to this size (16 MiB), and refused beyond."""
 MAX_MEMBER_BYTES = 2**30
 """An FMU in a package is extracted up to this size (1 GiB), and refused beyond."""
 MAX_MEMBERS = 10_000
 """Members a package may have."""
-FMU_TYPE = "application/x-fmu-sharedlibrary"
-SSV_TYPE = "application/x-ssp-parameter-set"
-NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
-      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 _NO_CONVERSION = "transformations on connections", " (the master converts no values)"
 REFUSED = {
     "ssd:ParameterMapping": ("parameter mappings", ""),
@@ -75,14 +67,12 @@ REFUSED = {
 """Elements whose meaning the importer would lose, refused wherever they are: what they are, and why."""
 _XML = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
                        remove_comments=True, remove_pis=True)
-UnitDefinition = tuple[float, float, tuple[int, ...]]
-"""``(factor, offset, SI exponents)``: ``SI = factor * value + offset``."""
 
 
 def _prefixed(element: etree._Element) -> str:
-    """``ssd:Connection``: the tag with the prefix of :data:`NS`."""
+    """``ssd:Connection``: the tag with the prefix of :data:`NAMESPACES`."""
     namespace, _, name = element.tag.rpartition("}")
-    prefix = next((key for key, uri in NS.items() if f"{{{uri}" == namespace), None)
+    prefix = next((key for key, uri in NAMESPACES.items() if f"{{{uri}" == namespace), None)
     return f"{prefix}:{name}" if prefix else name
 
 
@@ -220,25 +210,26 @@ class _SspReader:
         if _prefixed(root) != "ssd:SystemStructureDescription":
             raise ConfigError([Problem(f"{name}: the root is {_prefixed(root)}, not ssd:SystemStructureDescription",
                                        root.sourceline)])
-        system = root.find("ssd:System", NS)
+        system = root.find("ssd:System", NAMESPACES)
         if system is None:
             raise ConfigError([Problem(f"{name}: no ssd:System", root.sourceline)])
         for element in system.iter(etree.Element):
             refused = REFUSED.get(_prefixed(element))
             if refused and element is not system:
                 self.problem(f"{_prefixed(element)}: {refused[0]} are not supported{refused[1]}", element)
-        for connector in system.iterfind("ssd:Connectors/ssd:Connector", NS):
+        for connector in system.iterfind("ssd:Connectors/ssd:Connector", NAMESPACES):
             self.problem(f"ssd:Connector {connector.get('name')!r} of the system: the system's own connectors "
                          "are not supported; connect components to each other", connector)
-        self.units = {unit.get("name"): self.unit_definition(unit) for unit in root.iterfind("ssd:Units/ssc:Unit", NS)}
-        start, stop = self.experiment(root.find("ssd:DefaultExperiment", NS))
+        self.units = {unit.get("name"): self.unit_definition(unit)
+                      for unit in root.iterfind("ssd:Units/ssc:Unit", NAMESPACES)}
+        start, stop = self.experiment(root.find("ssd:DefaultExperiment", NAMESPACES))
         step = self.step(root, system)
-        components = [config for element in system.iterfind("ssd:Elements/ssd:Component", NS)
+        components = [config for element in system.iterfind("ssd:Elements/ssd:Component", NAMESPACES)
                       if (config := self.component(element, step))]
         names = {config.name for config in components}
         settings = self.bindings(system, None, names)
         components = [_with_start(config, settings) for config in components]
-        connections = tuple(found for element in system.iterfind("ssd:Connections/ssd:Connection", NS)
+        connections = tuple(found for element in system.iterfind("ssd:Connections/ssd:Connection", NAMESPACES)
                             if (found := self.connection(element)))
         for model in self.models.values():
             if model is not None:
@@ -246,7 +237,7 @@ class _SspReader:
         if stop is not None:
             span = span_problem(start, stop, step)
             if span:
-                self.problem(f"ssd:DefaultExperiment: {span}", root.find("ssd:DefaultExperiment", NS))
+                self.problem(f"ssd:DefaultExperiment: {span}", root.find("ssd:DefaultExperiment", NAMESPACES))
         return Scenario(name=system.get("name") or root.get("name") or self.files.path.stem,
                         stop_time=stop, components=tuple(components), step_size=step, start_time=start,
                         connections=connections, source=self.files.path)
@@ -266,7 +257,7 @@ class _SspReader:
         return value
 
     def unit_definition(self, unit: etree._Element) -> UnitDefinition:
-        base = unit.find("ssc:BaseUnit", NS)
+        base = unit.find("ssc:BaseUnit", NAMESPACES)
         if base is None:
             self.problem(f"ssc:Unit {unit.get('name')!r} has no ssc:BaseUnit", unit)
             return (1.0, 0.0, (0,) * len(SI_EXPONENTS))
@@ -289,8 +280,8 @@ class _SspReader:
     def step(self, root: etree._Element, system: etree._Element) -> float | None:
         """The master step: OSP's and OpenModelica's annotations, which must agree."""
         found = {}
-        for element, attribute in ((root.find(".//osp:FixedStepAlgorithm", NS), "baseStepSize"),
-                                   (system.find("ssd:Annotations//oms:FixedStepMaster", NS), "stepSize")):
+        for element, attribute in ((root.find(".//osp:FixedStepAlgorithm", NAMESPACES), "baseStepSize"),
+                                   (system.find("ssd:Annotations//oms:FixedStepMaster", NAMESPACES), "stepSize")):
             if element is not None and (value := self.number(element, attribute, positive=True)):
                 found[_prefixed(element)] = (value, element)
         values = {value for value, _ in found.values()}
@@ -327,7 +318,7 @@ class _SspReader:
 
     def decimation(self, element: etree._Element, step: float | None) -> int:
         """An OSP StepSizeHint as a whole number of master steps."""
-        hint = element.find("ssd:Annotations//osp:StepSizeHint", NS)
+        hint = element.find("ssd:Annotations//osp:StepSizeHint", NAMESPACES)
         value = None if hint is None else self.number(hint, "value", positive=True)
         if value is None or step is None:
             return 1
@@ -356,8 +347,8 @@ class _SspReader:
 
     def connector_units(self, element: etree._Element, component: str) -> None:
         """Each connector's unit is its FMU variable's: the master converts no values."""
-        for connector in element.iterfind("ssd:Connectors/ssd:Connector", NS):
-            typed = connector.find("ssc:Real", NS)
+        for connector in element.iterfind("ssd:Connectors/ssd:Connector", NAMESPACES):
+            typed = connector.find("ssc:Real", NAMESPACES)
             unit = None if typed is None else typed.get("unit")
             declared = self.variable_unit(component, connector.get("name", ""))
             if unit is None or declared is None or declared[0] in (None, unit):
@@ -370,13 +361,13 @@ class _SspReader:
         """The start values of ``element``'s parameter bindings: a component's (``component``),
         or the system's (None), whose parameters are named ``component.variable``."""
         found = []
-        for binding in element.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        for binding in element.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NAMESPACES):
             if binding.get("type", SSV_TYPE) != SSV_TYPE or binding.get("prefix"):
                 self.problem(f"ssd:ParameterBinding: only parameter sets ({SSV_TYPE}) without a prefix are "
                              "supported", binding)
                 continue
             source = binding.get("source")
-            inline = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+            inline = binding.find("ssd:ParameterValues/ssv:ParameterSet", NAMESPACES)
             if source is not None:
                 try:
                     values, where = parse_xml(self.files.read(source), source), source
@@ -392,7 +383,7 @@ class _SspReader:
             else:
                 self.problem("ssd:ParameterBinding: neither a source nor inline ssd:ParameterValues", binding)
                 continue
-            found += [setting for parameter in values.iterfind("ssv:Parameters/ssv:Parameter", NS)
+            found += [setting for parameter in values.iterfind("ssv:Parameters/ssv:Parameter", NAMESPACES)
                       if (setting := self.parameter(parameter, component, names, where, binding))]
         return tuple(found)
 
