@@ -231,8 +231,7 @@ class FmuInstance:
         """The instance's handle and the addresses of its library's doStep, get and set
         Real/Float64 functions, for a loop in C that calls them itself
         (:mod:`nacpg_cosim.orchestration.stepper`)."""
-        if self._freed:
-            raise CosimError(f"component '{self.name}': its FMU instance is freed")
+        self._require_live()
         library, interface = self._fmu.dll, self.interface
         return (self._component, *(ctypes.cast(library[name], ctypes.c_void_p).value
                                    for name in (interface.do_step, interface.get_real, interface.set_real)))
@@ -263,16 +262,14 @@ class FmuInstance:
 
     def read_port(self, port: Port) -> None:
         """Read a port of any type (:attr:`read` is the Real one's, for the hot loop)."""
-        if self._freed:
-            raise CosimError(f"component '{self.name}': its FMU instance is freed")
+        self._require_live()
         self._calls(port.accessor)[0](port)
         if isinstance(port, StringPort):
             port.decode()
 
     def write_port(self, port: Port) -> None:
         """Write a port of any type."""
-        if self._freed:
-            raise CosimError(f"component '{self.name}': its FMU instance is freed")
+        self._require_live()
         if isinstance(port, StringPort):
             port.encode()
         self._calls(port.accessor)[1](port)
@@ -281,9 +278,14 @@ class FmuInstance:
         """The FMU's last ``count`` log messages, most recent last."""
         return self.log.recent(count)
 
-    def _call(self, method: Callable, *args, **kwargs):
-        if self._freed:  # the library may be unloaded: a call would crash the process
+    def _require_live(self) -> None:
+        """Raise CosimError once the instance is freed: its library may be unloaded, and a call
+        into it would crash the process."""
+        if self._freed:
             raise CosimError(f"component '{self.name}': its FMU instance is freed")
+
+    def _call(self, method: Callable, *args, **kwargs):
+        self._require_live()
         with fmu_call_errors():
             return method(*args, **kwargs)
 
@@ -331,8 +333,7 @@ class FmuInstance:
         """A port of one Real/Float64 variable, made once: a start value or an event's set
         through it takes 1.3 us, against 5.3 us through fmpy's setReal, which converts its
         lists at each call (a sweep's every point sets its start values again)."""
-        if self._freed:
-            raise CosimError(f"component '{self.name}': its FMU instance is freed")
+        self._require_live()
         port = self._scalar_ports.get(value_reference)
         if port is None:
             port = self._scalar_ports[value_reference] = self.port([value_reference], np.zeros(1))
