@@ -183,6 +183,11 @@ class FishHeadingEnv(SwimClock, gym.Env):
                 "lateral_swing": metrics.velocity_swing(time, x, y, psi, recorded["vx"], recorded["vy"],
                                                         recorded["r"], period, time[0], "head")}
 
+    def _nothing_measured(self) -> dict[str, float]:
+        """What a failed co-simulation measures: no heading, no motion, the whole command as error."""
+        return {"heading": 0.0, "heading_error": self._command, "yaw_rate": 0.0, "speed": 0.0,
+                "lateral_swing": 0.0}
+
     def _observe(self, measured: dict[str, float]) -> tuple[np.ndarray, dict]:
         rate = np.clip(measured["yaw_rate"], -YAW_RATE_BOUND, YAW_RATE_BOUND)
         speed = np.clip(measured["speed"], -SPEED_BOUND, SPEED_BOUND)
@@ -206,8 +211,7 @@ class FishHeadingEnv(SwimClock, gym.Env):
         except CosimError as error:  # the first step will end the episode with it
             logger.warning("co-simulation failure during a reset: %s", error)
             self._failure = error
-            measured = {"heading": 0.0, "heading_error": self._command, "yaw_rate": 0.0, "speed": 0.0,
-                        "lateral_swing": 0.0}
+            measured = self._nothing_measured()
         return self._observe(measured)
 
     def step(self, action):
@@ -225,8 +229,7 @@ class FishHeadingEnv(SwimClock, gym.Env):
             measured = self._measure()
         except CosimError as error:
             logger.warning("co-simulation failure ends the episode: %s", error)
-            observation, info = self._observe({"heading": 0.0, "heading_error": self._command, "yaw_rate": 0.0,
-                                               "speed": 0.0, "lateral_swing": 0.0})
+            observation, info = self._observe(self._nothing_measured())
             return observation, 0.0, False, True, {**info, "cosim_error": str(error), "action": ACTIONS[action]}
         observation, info = self._observe(measured)
         info["action"] = ACTIONS[action]
