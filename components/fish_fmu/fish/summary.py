@@ -259,8 +259,12 @@ def write_course_figure(path: Path, x: np.ndarray, y: np.ndarray, markers: Seque
     axes.grid(True, alpha=0.3)
     axes.legend(fontsize="small")
     partial = path.with_name(f".{path.name}.partial")
-    figure.savefig(partial, format="png", dpi=110)
-    os.replace(partial, path)
+    try:
+        figure.savefig(partial, format="png", dpi=110)
+        os.replace(partial, path)
+    except BaseException:  # an interrupt or a full disk leaves no partial file behind
+        partial.unlink(missing_ok=True)
+        raise
     return path
 
 
